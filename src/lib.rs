@@ -1,0 +1,18 @@
+//! # crowdpatch
+//!
+//! Crowd patches (Yersin, Maïm, Pettré, Thalmann 2009; Thalmann & Musse, *Crowd Simulation*,
+//! ch. 7.7): small convex pieces of ground, each holding a perfectly periodic local crowd,
+//! joined to their neighbours through shared space-time boundary conditions (patterns).
+//!
+//! Data flows one way: data files ([`template::DataSet`]) → [`pattern`]s and templates →
+//! [`patch`]es → [`library`] → world → crowd → render. The core is pure: it knows nothing of
+//! graphics.
+
+pub mod geom;
+pub mod library;
+pub mod limits;
+pub mod patch;
+pub mod pattern;
+pub mod report;
+pub mod template;
+pub mod time;

@@ -1,0 +1,73 @@
+use serde::{Deserialize, Serialize};
+
+use crate::limits::WalkerLimits;
+
+/// Settings of patch generation. `Default` is what libraries are baked with.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenerationConfig {
+    pub limits: WalkerLimits,
+    /// Phase-grid step h, seconds (rounded so that it divides the period). Default 0.1 s.
+    pub step: f64,
+    /// Cap on collision-avoidance iterations per attempt. Default 150.
+    pub max_iterations: u32,
+    /// Extra distance the solver keeps beyond contact, metres. Default 0.05.
+    pub clearance_margin: f32,
+    /// Shortest time a crossing is held on the edge normal inside the patch, s. Default 0.2.
+    pub crossing_hold: f64,
+    /// Attempts (new pairings) before giving up with a typed error. Default 4.
+    pub attempts: u32,
+    /// Stiffness of the springs that keep each particle chain smooth (0..1). Default 0.3.
+    pub smoothing: f32,
+}
+
+impl Default for GenerationConfig {
+    fn default() -> Self {
+        Self {
+            limits: WalkerLimits::default(),
+            step: 0.1,
+            max_iterations: 150,
+            clearance_margin: 0.05,
+            crossing_hold: 0.2,
+            attempts: 4,
+            smoothing: 0.3,
+        }
+    }
+}
+
+impl GenerationConfig {
+    /// Checks that every number is usable; returns what is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        let l = &self.limits;
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !(pos(f64::from(l.radius))
+            && pos(f64::from(l.v_min))
+            && l.v_min < l.v_max
+            && l.v_max.is_finite()
+            && pos(f64::from(l.a_max)))
+        {
+            return Err(format!(
+                "walker limits {l:?} need radius > 0 and 0 < v_min < v_max"
+            ));
+        }
+        if !(pos(self.step) && self.step <= 1.0) {
+            return Err(format!("phase step {} s must be in (0, 1]", self.step));
+        }
+        if !(pos(self.crossing_hold)
+            && self.crossing_hold + self.step <= crate::limits::CROSSING_HORIZON)
+        {
+            return Err(format!(
+                "crossing hold {} s plus step {} s must stay within the patterns' horizon {} s",
+                self.crossing_hold,
+                self.step,
+                crate::limits::CROSSING_HORIZON
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.smoothing)
+            || !self.clearance_margin.is_finite()
+            || self.clearance_margin < 0.0
+        {
+            return Err("smoothing must be in 0..1 and the clearance margin ≥ 0".into());
+        }
+        Ok(())
+    }
+}

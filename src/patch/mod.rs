@@ -1,0 +1,24 @@
+//! Patches (book 7.7.2–7.7.3): a convex piece of ground, its face patterns, its static and
+//! endogenous objects and the periodic exogenous trajectories generated between them.
+//!
+//! * [`generate`] builds a patch in the book's steps: assembly, objects, then walkers
+//!   (pairing, velocity adaptation, particle-based collision avoidance).
+//! * [`verify`] checks a finished patch independently of how it was made.
+
+mod avoidance;
+mod config;
+mod error;
+mod generate;
+mod objects;
+#[allow(clippy::module_inception)]
+mod patch;
+mod spline;
+mod trajectory;
+mod verify;
+
+pub use config::GenerationConfig;
+pub use error::GenerateError;
+pub use generate::{PatchInput, generate};
+pub use patch::{EndogenousObject, Face, IoRef, Patch, Shape, StaticObject, WalkerState};
+pub use trajectory::Trajectory;
+pub use verify::{VerifyReport, VerifyStats, Violation, verify};

@@ -1,0 +1,299 @@
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use super::Trajectory;
+use crate::geom::ConvexPolygon;
+use crate::limits::WalkerLimits;
+use crate::pattern::{IoPoint, Pattern, Side};
+use crate::time::{PhaseGrid, phase};
+
+/// A face of a patch seen through its pattern. Faces `0..polygon.len()` are the polygon's
+/// edges (face i runs from vertex i to i + 1); later faces are *portals*: doors inside the
+/// patch (a building's entrances) where walkers appear and disappear.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Face {
+    /// Start and end as the patch walks the face, interior (walkable side) on the left.
+    pub a: Vec2,
+    pub b: Vec2,
+    pub pattern: Pattern,
+    /// The pattern's canonical direction runs b → a (the neighbour owns the forward one):
+    /// its `u` is mirrored and its sides swapped for this patch.
+    pub reversed: bool,
+}
+
+impl Face {
+    /// Unit normal pointing into the patch.
+    #[must_use]
+    pub fn inward_normal(&self) -> Vec2 {
+        (self.b - self.a).perp().normalize_or_zero()
+    }
+
+    #[must_use]
+    pub fn length(&self) -> f32 {
+        self.a.distance(self.b)
+    }
+
+    /// Whether crossing `p` enters this patch.
+    #[must_use]
+    pub fn is_input(&self, p: &IoPoint) -> bool {
+        (p.toward == Side::Left) != self.reversed
+    }
+
+    /// Patch-local position of crossing `p`.
+    #[must_use]
+    pub fn position(&self, p: &IoPoint) -> Vec2 {
+        let len = self.length();
+        if len <= 0.0 {
+            return self.a;
+        }
+        let u = if self.reversed { len - p.u } else { p.u };
+        self.a + (self.b - self.a) * (u / len)
+    }
+
+    /// Velocity of a walker at crossing `p` (along the normal, into or out of the patch).
+    #[must_use]
+    pub fn crossing_velocity(&self, p: &IoPoint) -> Vec2 {
+        let n = self.inward_normal() * p.speed;
+        if self.is_input(p) { n } else { -n }
+    }
+}
+
+/// Which crossing: face index and point index in that face's pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct IoRef {
+    pub face: u16,
+    pub point: u16,
+}
+
+/// A footprint in patch-local coordinates.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Shape {
+    Circle {
+        centre: Vec2,
+        radius: f32,
+    },
+    /// Counter-clockwise polygon (convex or not).
+    Polygon(Vec<Vec2>),
+}
+
+/// An obstacle that never moves: bench, lamp, tree, bin, building.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StaticObject {
+    pub kind: String,
+    pub shape: Shape,
+}
+
+/// An object that moves inside the patch on a closed loop of period π / `laps`.
+/// `samples[j]` is its position at `j · π / samples.len()`; the loop closes by construction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EndogenousObject {
+    pub kind: String,
+    pub radius: f32,
+    pub laps: u32,
+    pub samples: Vec<Vec2>,
+}
+
+impl EndogenousObject {
+    /// Position at absolute or patch time `t`.
+    #[must_use]
+    pub fn position(&self, t: f64, period: f64) -> Vec2 {
+        let n = self.samples.len();
+        if n == 0 {
+            return Vec2::NAN;
+        }
+        if n == 1 {
+            return self.samples[0];
+        }
+        let x = phase(t, period) / period * n as f64;
+        let i = (x.floor() as usize).min(n - 1);
+        let a = (x - i as f64) as f32;
+        self.samples[i].lerp(self.samples[(i + 1) % n], a)
+    }
+
+    /// Knot times and points over one period, closing point included.
+    #[must_use]
+    pub fn closed_track(&self, period: f64) -> (Vec<f64>, Vec<Vec2>) {
+        let n = self.samples.len().max(1);
+        let times = (0..=n).map(|j| j as f64 * period / n as f64).collect();
+        let mut points = self.samples.clone();
+        if let Some(&first) = self.samples.first() {
+            points.push(first);
+        }
+        (times, points)
+    }
+}
+
+/// One walker present at some time: which trajectory, which lap of it (0 for the first
+/// period after its input), where and how fast.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WalkerState {
+    pub trajectory: u32,
+    pub lap: u32,
+    pub position: Vec2,
+    pub velocity: Vec2,
+}
+
+/// A finished crowd patch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Patch {
+    pub template: String,
+    pub seed: u64,
+    pub grid: PhaseGrid,
+    pub limits: WalkerLimits,
+    pub polygon: ConvexPolygon,
+    pub faces: Vec<Face>,
+    pub statics: Vec<StaticObject>,
+    pub endogenous: Vec<EndogenousObject>,
+    pub trajectories: Vec<Trajectory>,
+}
+
+impl Patch {
+    #[must_use]
+    pub fn period(&self) -> f64 {
+        self.grid.period
+    }
+
+    /// The crossing a reference points at, if it exists.
+    #[must_use]
+    pub fn io(&self, r: IoRef) -> Option<(&Face, &IoPoint)> {
+        let face = self.faces.get(usize::from(r.face))?;
+        let point = face.pattern.points.get(usize::from(r.point))?;
+        Some((face, point))
+    }
+
+    /// Every crossing of the patch: (reference, is input).
+    pub fn crossings(&self) -> impl Iterator<Item = (IoRef, bool)> + '_ {
+        self.faces.iter().enumerate().flat_map(|(f, face)| {
+            face.pattern
+                .points
+                .iter()
+                .enumerate()
+                .map(move |(p, point)| {
+                    (
+                        IoRef {
+                            face: f as u16,
+                            point: p as u16,
+                        },
+                        face.is_input(point),
+                    )
+                })
+        })
+    }
+
+    /// The walkers present at time `t` (absolute f64 seconds; only its phase matters; a
+    /// walker is present on `[t_start, t_end)`, so at a border it belongs to one patch),
+    /// written into `out` (cleared first) so that a frame loop allocates nothing.
+    pub fn walkers_at(&self, t: f64, out: &mut Vec<WalkerState>) {
+        out.clear();
+        let period = self.period();
+        let p = phase(t, period);
+        for (i, tr) in self.trajectories.iter().enumerate() {
+            let mut lap = 0u32;
+            loop {
+                let s = p + f64::from(lap) * period;
+                if s >= tr.t_end {
+                    break;
+                }
+                if s >= tr.t_start {
+                    let (position, velocity) = tr.sample(s, &self.grid);
+                    out.push(WalkerState {
+                        trajectory: i as u32,
+                        lap,
+                        position,
+                        velocity,
+                    });
+                }
+                lap += 1;
+            }
+        }
+    }
+
+    /// Mean number of walkers present (Σ durations / π).
+    #[must_use]
+    pub fn mean_walkers_present(&self) -> f64 {
+        self.trajectories
+            .iter()
+            .map(Trajectory::duration)
+            .sum::<f64>()
+            / self.period()
+    }
+}
+
+impl Shape {
+    /// Distance from the segment `a`–`b` to this shape's boundary-or-inside (0 if touching).
+    #[must_use]
+    pub fn segment_distance(&self, a: glam::DVec2, b: glam::DVec2) -> f64 {
+        match self {
+            Shape::Circle { centre, radius } => {
+                (crate::geom::point_segment_distance(centre.as_dvec2(), a, b) - f64::from(*radius))
+                    .max(0.0)
+            }
+            Shape::Polygon(v) => {
+                let poly: Vec<glam::DVec2> = v.iter().map(|p| p.as_dvec2()).collect();
+                crate::geom::segment_polygon_distance(a, b, &poly)
+            }
+        }
+    }
+
+    /// Distance from a point to this shape (0 inside).
+    #[must_use]
+    pub fn point_distance(&self, p: Vec2) -> f32 {
+        self.segment_distance(p.as_dvec2(), p.as_dvec2()) as f32
+    }
+
+    /// Distance between two shapes (0 where they touch or overlap).
+    #[must_use]
+    pub fn distance(&self, other: &Shape) -> f32 {
+        match (self, other) {
+            (Shape::Circle { centre, radius }, s) | (s, Shape::Circle { centre, radius }) => {
+                (s.point_distance(*centre) - radius).max(0.0)
+            }
+            (Shape::Polygon(a), Shape::Polygon(b)) => {
+                let n = b.len();
+                (0..n)
+                    .map(|i| {
+                        self.segment_distance(b[i].as_dvec2(), b[(i + 1) % n].as_dvec2()) as f32
+                    })
+                    .fold(f32::INFINITY, f32::min)
+                    .min(if a.is_empty() || b.is_empty() {
+                        f32::INFINITY
+                    } else {
+                        other.point_distance(a[0])
+                    })
+            }
+        }
+    }
+
+    /// Closest point of the shape's boundary to `p`, and whether `p` is inside.
+    #[must_use]
+    pub fn closest_boundary_point(&self, p: Vec2) -> (Vec2, bool) {
+        match self {
+            Shape::Circle { centre, radius } => {
+                let d = p - *centre;
+                let dir = d.try_normalize().unwrap_or(Vec2::X);
+                (*centre + dir * *radius, d.length() < *radius)
+            }
+            Shape::Polygon(v) => {
+                let n = v.len();
+                let mut best = (Vec2::NAN, f32::INFINITY);
+                for i in 0..n {
+                    let (a, b) = (v[i], v[(i + 1) % n]);
+                    let ab = b - a;
+                    let l2 = ab.length_squared();
+                    let t = if l2 > 0.0 {
+                        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    let q = a + ab * t;
+                    let d = q.distance_squared(p);
+                    if d < best.1 {
+                        best = (q, d);
+                    }
+                }
+                let poly: Vec<glam::DVec2> = v.iter().map(|q| q.as_dvec2()).collect();
+                (best.0, crate::geom::point_in_polygon(p.as_dvec2(), &poly))
+            }
+        }
+    }
+}

@@ -1,0 +1,579 @@
+//! `verify()`: checks a finished patch independently of how it was made. It only reads the
+//! patch's data (faces, objects, knots) and the runtime's own evaluation, and reports every
+//! violation with its numbers.
+
+use std::fmt;
+
+use glam::DVec2;
+
+use super::objects::ENDOGENOUS_MAX_SPEED;
+use super::trajectory::OwnedMotion;
+use super::{IoRef, Patch, WalkerState};
+use crate::geom::closest_approach;
+use crate::time::circular_difference;
+
+/// Tolerances of the boundary conditions (the numbers).
+pub const POSITION_TOLERANCE: f64 = 1e-6;
+pub const TIME_TOLERANCE: f64 = 1e-9;
+pub const VELOCITY_TOLERANCE: f64 = 1e-3;
+/// Clearances may fall short of contact by at most this, metres.
+pub const CLEARANCE_SLACK: f64 = 0.01;
+/// Speed limits hold to within this, m/s.
+pub const SPEED_TOLERANCE: f64 = 1e-3;
+
+/// Which end of a trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum End {
+    Input,
+    Output,
+}
+
+/// One broken condition, with the numbers that break it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Violation {
+    NotFinite {
+        what: String,
+    },
+    BadReference {
+        trajectory: usize,
+        end: End,
+    },
+    WrongDirection {
+        trajectory: usize,
+        end: End,
+    },
+    SameFace {
+        trajectory: usize,
+        face: u16,
+    },
+    CrossingUse {
+        face: u16,
+        point: u16,
+        uses: usize,
+    },
+    BoundaryPosition {
+        trajectory: usize,
+        end: End,
+        error: f64,
+    },
+    BoundaryTime {
+        trajectory: usize,
+        end: End,
+        error: f64,
+    },
+    BoundaryVelocity {
+        trajectory: usize,
+        end: End,
+        error: f64,
+    },
+    KnotLayout {
+        trajectory: usize,
+        why: String,
+    },
+    Periodicity {
+        time: f64,
+        error: f64,
+    },
+    WalkerClearance {
+        a: usize,
+        b: usize,
+        time: f64,
+        distance: f64,
+        required: f64,
+    },
+    ObstacleClearance {
+        trajectory: usize,
+        obstacle: usize,
+        distance: f64,
+        required: f64,
+    },
+    EndogenousClearance {
+        trajectory: usize,
+        object: usize,
+        time: f64,
+        distance: f64,
+        required: f64,
+    },
+    Speed {
+        trajectory: usize,
+        segment: usize,
+        speed: f64,
+    },
+    Acceleration {
+        trajectory: usize,
+        knot: usize,
+        acceleration: f64,
+    },
+    Outside {
+        trajectory: usize,
+        knot: usize,
+        distance: f64,
+    },
+    EndogenousOutside {
+        object: usize,
+        distance: f64,
+    },
+    EndogenousSpeed {
+        object: usize,
+        speed: f64,
+    },
+}
+
+impl fmt::Display for Violation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use Violation::*;
+        match self {
+            NotFinite { what } => write!(f, "not a finite number: {what}"),
+            BadReference { trajectory, end } => {
+                write!(f, "trajectory {trajectory}: {end:?} refers to no crossing")
+            }
+            WrongDirection { trajectory, end } => write!(
+                f,
+                "trajectory {trajectory}: {end:?} crossing goes the other way"
+            ),
+            SameFace { trajectory, face } => write!(
+                f,
+                "trajectory {trajectory}: enters and leaves through face {face}"
+            ),
+            CrossingUse { face, point, uses } => write!(
+                f,
+                "crossing {face}/{point} is used by {uses} trajectories, not 1"
+            ),
+            BoundaryPosition {
+                trajectory,
+                end,
+                error,
+            } => write!(
+                f,
+                "trajectory {trajectory}: {end:?} position off by {error:.3e} m"
+            ),
+            BoundaryTime {
+                trajectory,
+                end,
+                error,
+            } => write!(
+                f,
+                "trajectory {trajectory}: {end:?} time off by {error:.3e} s"
+            ),
+            BoundaryVelocity {
+                trajectory,
+                end,
+                error,
+            } => write!(
+                f,
+                "trajectory {trajectory}: {end:?} velocity off by {error:.3e} m/s"
+            ),
+            KnotLayout { trajectory, why } => write!(f, "trajectory {trajectory}: {why}"),
+            Periodicity { time, error } => {
+                write!(f, "state at T = {time} differs from T + π by {error:.3e} m")
+            }
+            WalkerClearance {
+                a,
+                b,
+                time,
+                distance,
+                required,
+            } => {
+                write!(
+                    f,
+                    "walkers {a} and {b} are {distance:.3} m apart at t = {time:.3} s (need {required:.3})"
+                )
+            }
+            ObstacleClearance {
+                trajectory,
+                obstacle,
+                distance,
+                required,
+            } => {
+                write!(
+                    f,
+                    "trajectory {trajectory} passes {distance:.3} m from obstacle {obstacle} (need {required:.3})"
+                )
+            }
+            EndogenousClearance {
+                trajectory,
+                object,
+                time,
+                distance,
+                required,
+            } => write!(
+                f,
+                "trajectory {trajectory} passes {distance:.3} m from endogenous object {object} at t = {time:.3} (need {required:.3})"
+            ),
+            Speed {
+                trajectory,
+                segment,
+                speed,
+            } => write!(
+                f,
+                "trajectory {trajectory}, segment {segment}: speed {speed:.3} m/s"
+            ),
+            Acceleration {
+                trajectory,
+                knot,
+                acceleration,
+            } => {
+                write!(
+                    f,
+                    "trajectory {trajectory}, knot {knot}: acceleration {acceleration:.2} m/s²"
+                )
+            }
+            Outside {
+                trajectory,
+                knot,
+                distance,
+            } => write!(
+                f,
+                "trajectory {trajectory}, knot {knot}: {distance:.3} m outside the patch"
+            ),
+            EndogenousOutside { object, distance } => write!(
+                f,
+                "endogenous object {object}: {distance:.3} m outside the patch"
+            ),
+            EndogenousSpeed { object, speed } => write!(
+                f,
+                "endogenous object {object} moves at {speed:.2} m/s (loop not closed?)"
+            ),
+        }
+    }
+}
+
+/// Measured extremes of a patch, for reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VerifyStats {
+    pub min_walker_distance: f64,
+    pub min_obstacle_clearance: f64,
+    pub min_speed: f64,
+    pub max_speed: f64,
+    pub max_acceleration: f64,
+    pub trajectories: usize,
+    pub mean_present: f64,
+}
+
+/// Result of [`verify`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VerifyReport {
+    pub violations: Vec<Violation>,
+    pub stats: VerifyStats,
+}
+
+impl VerifyReport {
+    #[must_use]
+    pub fn is_ok(&self) -> bool {
+        self.violations.is_empty()
+    }
+
+    /// Deepest overlap between walkers below contact (2r), metres; 0 if none.
+    #[must_use]
+    pub fn deepest_overlap(&self, radius: f32) -> f64 {
+        (2.0 * f64::from(radius) - self.stats.min_walker_distance).max(0.0)
+    }
+}
+
+/// Checks every condition of a finished patch. Never panics, whatever the data.
+#[must_use]
+pub fn verify(patch: &Patch) -> VerifyReport {
+    let mut v = Vec::new();
+    let mut stats = VerifyStats {
+        min_walker_distance: f64::INFINITY,
+        min_obstacle_clearance: f64::INFINITY,
+        min_speed: f64::INFINITY,
+        ..VerifyStats::default()
+    };
+    let grid = &patch.grid;
+    let period = grid.period;
+    let lim = &patch.limits;
+    let r = f64::from(lim.radius);
+
+    // Finite numbers everywhere; nothing else is meaningful without them.
+    let finite = patch.polygon.vertices().iter().all(|p| p.is_finite())
+        && period.is_finite()
+        && period > 0.0
+        && grid.steps > 0
+        && patch.trajectories.iter().all(|t| {
+            t.t_start.is_finite() && t.t_end.is_finite() && t.points.iter().all(|p| p.is_finite())
+        })
+        && patch
+            .endogenous
+            .iter()
+            .all(|o| o.samples.iter().all(|p| p.is_finite()));
+    if !finite {
+        let what = patch
+            .trajectories
+            .iter()
+            .position(|t| {
+                !(t.t_start.is_finite()
+                    && t.t_end.is_finite()
+                    && t.points.iter().all(|p| p.is_finite()))
+            })
+            .map_or("patch data".to_owned(), |i| format!("trajectory {i}"));
+        v.push(Violation::NotFinite { what });
+        return VerifyReport {
+            violations: v,
+            stats,
+        };
+    }
+
+    // Layout and boundary conditions.
+    let mut uses: std::collections::BTreeMap<IoRef, usize> =
+        patch.crossings().map(|(r, _)| (r, 0)).collect();
+    let mut motions: Vec<OwnedMotion> = Vec::with_capacity(patch.trajectories.len());
+    for (i, tr) in patch.trajectories.iter().enumerate() {
+        let times = tr.times(grid);
+        let layout_ok = tr.points.len() >= 3
+            && times.windows(2).all(|w| w[1] > w[0])
+            && (0.0..period).contains(&tr.t_start)
+            && tr.t_end > tr.t_start;
+        if !layout_ok {
+            v.push(Violation::KnotLayout {
+                trajectory: i,
+                why: "knot times are not increasing from a start in [0, π)".into(),
+            });
+            motions.push(OwnedMotion {
+                times: Vec::new(),
+                points: Vec::new(),
+            });
+            continue;
+        }
+        for (end, r_io, knot, t) in [
+            (End::Input, tr.input, 0, tr.t_start),
+            (End::Output, tr.output, tr.points.len() - 1, tr.t_end),
+        ] {
+            let Some((face, point)) = patch.io(r_io) else {
+                v.push(Violation::BadReference { trajectory: i, end });
+                continue;
+            };
+            *uses.entry(r_io).or_default() += 1;
+            if face.is_input(point) != (end == End::Input) {
+                v.push(Violation::WrongDirection { trajectory: i, end });
+            }
+            let pos_err = f64::from(tr.points[knot].distance(face.position(point)));
+            if pos_err > POSITION_TOLERANCE {
+                v.push(Violation::BoundaryPosition {
+                    trajectory: i,
+                    end,
+                    error: pos_err,
+                });
+            }
+            let t_err = circular_difference(t, point.t, period).abs();
+            if t_err > TIME_TOLERANCE {
+                v.push(Violation::BoundaryTime {
+                    trajectory: i,
+                    end,
+                    error: t_err,
+                });
+            }
+            let (a, b) = if end == End::Input {
+                (0, 1)
+            } else {
+                (knot - 1, knot)
+            };
+            let dt = times[b] - times[a];
+            let vel = (tr.points[b].as_dvec2() - tr.points[a].as_dvec2()) / dt;
+            let vel_err = vel.distance(face.crossing_velocity(point).as_dvec2());
+            if vel_err > VELOCITY_TOLERANCE {
+                v.push(Violation::BoundaryVelocity {
+                    trajectory: i,
+                    end,
+                    error: vel_err,
+                });
+            }
+        }
+        if tr.input.face == tr.output.face {
+            v.push(Violation::SameFace {
+                trajectory: i,
+                face: tr.input.face,
+            });
+        }
+        // Speeds, accelerations, inside the polygon.
+        let mut prev_vel: Option<(DVec2, f64)> = None;
+        for k in 0..tr.points.len() - 1 {
+            let dt = times[k + 1] - times[k];
+            let vel = (tr.points[k + 1].as_dvec2() - tr.points[k].as_dvec2()) / dt;
+            let speed = vel.length();
+            stats.min_speed = stats.min_speed.min(speed);
+            stats.max_speed = stats.max_speed.max(speed);
+            if speed < f64::from(lim.v_min) - SPEED_TOLERANCE
+                || speed > f64::from(lim.v_max) + SPEED_TOLERANCE
+            {
+                v.push(Violation::Speed {
+                    trajectory: i,
+                    segment: k,
+                    speed,
+                });
+            }
+            if let Some((pv, pdt)) = prev_vel {
+                let acc = (vel - pv).length() / (0.5 * (dt + pdt));
+                stats.max_acceleration = stats.max_acceleration.max(acc);
+                if acc > f64::from(lim.a_max) * (1.0 + 1e-3) {
+                    v.push(Violation::Acceleration {
+                        trajectory: i,
+                        knot: k,
+                        acceleration: acc,
+                    });
+                }
+            }
+            prev_vel = Some((vel, dt));
+        }
+        for (k, p) in tr.points.iter().enumerate() {
+            let d = patch.polygon.inside_distance(*p);
+            if d < -1e-4 {
+                v.push(Violation::Outside {
+                    trajectory: i,
+                    knot: k,
+                    distance: -f64::from(d),
+                });
+            }
+        }
+        motions.push(OwnedMotion {
+            times,
+            points: tr.points.clone(),
+        });
+    }
+    for (io, n) in &uses {
+        if *n != 1 {
+            v.push(Violation::CrossingUse {
+                face: io.face,
+                point: io.point,
+                uses: *n,
+            });
+        }
+    }
+
+    // Walker–walker clearance at all times: every pair of walker instances that can be
+    // present at the same phase (trajectory b shifted by whole periods).
+    let need_ww = 2.0 * r - CLEARANCE_SLACK;
+    for a in 0..motions.len() {
+        let ma = &motions[a];
+        if ma.times.is_empty() {
+            continue;
+        }
+        for b in a..motions.len() {
+            let mb = &motions[b];
+            if mb.times.is_empty() {
+                continue;
+            }
+            let kmin = ((ma.times[0] - mb.times[mb.times.len() - 1]) / period).floor() as i64;
+            let kmax = ((ma.times[ma.times.len() - 1] - mb.times[0]) / period).ceil() as i64;
+            for k in kmin..=kmax {
+                if a == b && k == 0 {
+                    continue;
+                }
+                if let Some((d, t)) = closest_approach(ma.motion(0.0), mb.motion(k as f64 * period))
+                {
+                    // Two walkers meeting exactly at a border crossing instant (one leaving
+                    // as the other arrives) only touch at the ends of their spans.
+                    stats.min_walker_distance = stats.min_walker_distance.min(d);
+                    if d < need_ww {
+                        v.push(Violation::WalkerClearance {
+                            a,
+                            b,
+                            time: t,
+                            distance: d,
+                            required: need_ww,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    // Static obstacles.
+    let need_obstacle = r - CLEARANCE_SLACK;
+    for (i, m) in motions.iter().enumerate() {
+        for (o, s) in patch.statics.iter().enumerate() {
+            let d = m
+                .points
+                .windows(2)
+                .map(|w| s.shape.segment_distance(w[0].as_dvec2(), w[1].as_dvec2()))
+                .fold(f64::INFINITY, f64::min);
+            stats.min_obstacle_clearance = stats.min_obstacle_clearance.min(d);
+            if d < need_obstacle {
+                v.push(Violation::ObstacleClearance {
+                    trajectory: i,
+                    obstacle: o,
+                    distance: d,
+                    required: need_obstacle,
+                });
+            }
+        }
+    }
+
+    // Endogenous objects: closed, inside, and avoided at all times.
+    for (o, obj) in patch.endogenous.iter().enumerate() {
+        let (times, points) = obj.closed_track(period);
+        for w in points.windows(2).zip(times.windows(2)) {
+            let speed = f64::from(w.0[0].distance(w.0[1])) / (w.1[1] - w.1[0]);
+            if speed > f64::from(ENDOGENOUS_MAX_SPEED) * 1.001 {
+                v.push(Violation::EndogenousSpeed { object: o, speed });
+                break;
+            }
+        }
+        if let Some(d) = points
+            .iter()
+            .map(|p| patch.polygon.inside_distance(*p))
+            .reduce(f32::min)
+            && d < 0.0
+        {
+            v.push(Violation::EndogenousOutside {
+                object: o,
+                distance: -f64::from(d),
+            });
+        }
+        let track = OwnedMotion { times, points };
+        let need = r + f64::from(obj.radius) - CLEARANCE_SLACK;
+        for (i, m) in motions.iter().enumerate() {
+            if m.times.is_empty() {
+                continue;
+            }
+            let kmin = (m.times[0] / period).floor() as i64 - 1;
+            let kmax = (m.times[m.times.len() - 1] / period).ceil() as i64;
+            for k in kmin..=kmax {
+                if let Some((d, t)) =
+                    closest_approach(m.motion(0.0), track.motion(k as f64 * period))
+                {
+                    stats.min_obstacle_clearance =
+                        stats.min_obstacle_clearance.min(d - f64::from(obj.radius));
+                    if d < need {
+                        v.push(Violation::EndogenousClearance {
+                            trajectory: i,
+                            object: o,
+                            time: t,
+                            distance: d,
+                            required: need,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    // Periodicity of what is played: the state at T equals the state at T + π, also at
+    // large absolute times, and walkers continue across the period's wrap.
+    let mut at_t: Vec<WalkerState> = Vec::new();
+    let mut at_t_pi: Vec<WalkerState> = Vec::new();
+    for &t in &[0.0, 0.37 * period, period - 1e-3, 1e6 * period + 0.5] {
+        patch.walkers_at(t, &mut at_t);
+        patch.walkers_at(t + period, &mut at_t_pi);
+        let error = if at_t.len() != at_t_pi.len() {
+            f64::INFINITY
+        } else {
+            at_t.iter()
+                .zip(&at_t_pi)
+                .map(|(a, b)| f64::from(a.position.distance(b.position)))
+                .fold(0.0, f64::max)
+        };
+        if error > 1e-4 {
+            v.push(Violation::Periodicity { time: t, error });
+        }
+    }
+    stats.trajectories = patch.trajectories.len();
+    stats.mean_present = patch.mean_walkers_present();
+    if stats.min_walker_distance == f64::INFINITY {
+        stats.min_walker_distance = f64::NAN;
+    }
+    VerifyReport {
+        violations: v,
+        stats,
+    }
+}

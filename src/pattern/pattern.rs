@@ -1,0 +1,138 @@
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use super::{IoPoint, Side};
+use crate::geom::{Motion, closest_approach};
+use crate::limits::CROSSING_HORIZON;
+
+/// The concrete boundary conditions of one edge: crossings over one period.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pattern {
+    /// Spec name (the RON file's `name`).
+    pub name: String,
+    /// Which generated variant of the spec this is.
+    pub variant: u32,
+    /// Edge length, metres.
+    pub length: f32,
+    /// Period π, seconds.
+    pub period: f64,
+    pub points: Vec<IoPoint>,
+}
+
+impl Pattern {
+    /// A pattern without crossings (façades, blank walls).
+    #[must_use]
+    pub fn empty(length: f32, period: f64) -> Self {
+        Self {
+            name: "empty".into(),
+            variant: 0,
+            length,
+            period,
+            points: Vec::new(),
+        }
+    }
+
+    /// Number of crossings toward `side`.
+    #[must_use]
+    pub fn count_toward(&self, side: Side) -> usize {
+        self.points.iter().filter(|p| p.toward == side).count()
+    }
+
+    /// Stable identifier used in library keys: `name#variant`.
+    #[must_use]
+    pub fn id(&self) -> String {
+        format!("{}#{}", self.name, self.variant)
+    }
+}
+
+/// Whether two crossings of the same edge come closer than `min_distance` while both walkers
+/// are held on the edge normal (within [`CROSSING_HORIZON`] of their crossing, on either side
+/// of the edge), in periodic time.
+#[must_use]
+pub fn crossings_conflict(a: &IoPoint, b: &IoPoint, period: f64, min_distance: f64) -> bool {
+    // Edge frame: x along the edge, y along its left normal.
+    let track = |p: &IoPoint, shift: f64| -> ([f64; 2], [DVec2; 2]) {
+        let vy = match p.toward {
+            Side::Left => f64::from(p.speed),
+            Side::Right => -f64::from(p.speed),
+        };
+        let h = CROSSING_HORIZON;
+        let x = f64::from(p.u);
+        (
+            [p.t + shift - h, p.t + shift + h],
+            [DVec2::new(x, -vy * h), DVec2::new(x, vy * h)],
+        )
+    };
+    let (ta, pa) = track(a, 0.0);
+    let pa32 = pa.map(|p| p.as_vec2());
+    for k in -1..=1 {
+        let (tb, pb) = track(b, k as f64 * period);
+        let pb32 = pb.map(|p| p.as_vec2());
+        let ma = Motion {
+            times: &ta,
+            points: &pa32,
+            shift: 0.0,
+        };
+        let mb = Motion {
+            times: &tb,
+            points: &pb32,
+            shift: 0.0,
+        };
+        if let Some((d, _)) = closest_approach(ma, mb)
+            && d < min_distance
+        {
+            return true;
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(u: f32, t: f64, toward: Side) -> IoPoint {
+        IoPoint {
+            u,
+            t,
+            toward,
+            speed: 1.3,
+        }
+    }
+
+    #[test]
+    fn same_place_same_time_conflicts() {
+        assert!(crossings_conflict(
+            &p(2.0, 1.0, Side::Left),
+            &p(2.0, 1.0, Side::Right),
+            10.0,
+            0.6
+        ));
+    }
+
+    #[test]
+    fn apart_in_space_or_time_is_fine() {
+        assert!(!crossings_conflict(
+            &p(2.0, 1.0, Side::Left),
+            &p(3.0, 1.0, Side::Left),
+            10.0,
+            0.6
+        ));
+        assert!(!crossings_conflict(
+            &p(2.0, 1.0, Side::Left),
+            &p(2.0, 4.0, Side::Right),
+            10.0,
+            0.6
+        ));
+    }
+
+    #[test]
+    fn conflict_wraps_around_the_period() {
+        assert!(crossings_conflict(
+            &p(2.0, 9.9, Side::Left),
+            &p(2.0, 0.05, Side::Right),
+            10.0,
+            0.6
+        ));
+    }
+}

@@ -1,0 +1,344 @@
+//! Pattern specs (book 7.7.4 pattern types) and their seeded generator.
+
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::{IoPoint, Pattern, Side, crossings_conflict};
+
+/// A sub-range given as fractions (0..1) of an edge's length or of the period.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Span {
+    pub from: f32,
+    pub to: f32,
+}
+
+impl Span {
+    pub const FULL: Span = Span { from: 0.0, to: 1.0 };
+}
+
+/// A lane of a space distribution: crossings only within `span`, all toward one side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Lane {
+    pub span: Span,
+    pub toward: Side,
+    pub count: u32,
+}
+
+/// The pattern types of book 7.7.4.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PatternKind {
+    /// No crossings: façades and walls.
+    Empty,
+    /// All crossings toward one side.
+    OneWay { count: u32, toward: Side },
+    /// Crossings limited in space: doors (one narrow lane each way), lanes of a crowded street.
+    Space { lanes: Vec<Lane> },
+    /// Crossings limited in time to windows of the period (a zebra crossing's green phase),
+    /// `per_side` each way.
+    Time { windows: Vec<Span>, per_side: u32 },
+    /// Crossings anywhere, any time, `per_side` each way.
+    Random { per_side: u32 },
+}
+
+/// A pattern spec: one RON file in `patterns/`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PatternSpec {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub kind: PatternKind,
+    /// Crossing speed range along the edge normal, m/s.
+    #[serde(default = "default_speed")]
+    pub speed: (f32, f32),
+    /// No crossing closer than this to either end of the edge, metres (default 0.8): two
+    /// walkers crossing the two faces of a corner at once would meet there.
+    #[serde(default = "default_end_margin")]
+    pub end_margin: f32,
+}
+
+fn default_end_margin() -> f32 {
+    0.8
+}
+
+fn default_speed() -> (f32, f32) {
+    (1.1, 1.5)
+}
+
+/// Why a spec could not be turned into a pattern.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PatternError {
+    #[error(
+        "pattern `{name}`: an edge of {length:.2} m leaves no room for a walker of radius {radius} m in span {from:.2}..{to:.2}"
+    )]
+    EdgeTooShort {
+        name: String,
+        length: f32,
+        radius: f32,
+        from: f32,
+        to: f32,
+    },
+    #[error(
+        "pattern `{name}`: only {placed} of {wanted} crossings fit on {length:.2} m without two walkers meeting; lower the count or lengthen the edge"
+    )]
+    TooDense {
+        name: String,
+        placed: usize,
+        wanted: usize,
+        length: f32,
+    },
+    #[error("pattern `{name}`: {what}")]
+    Invalid { name: String, what: String },
+}
+
+/// Stable 64-bit FNV-1a, so seeds derived from names never change between builds.
+#[must_use]
+pub fn stable_hash(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+impl PatternSpec {
+    /// Checks ranges and speeds; returns a message naming the problem.
+    pub fn validate(&self) -> Result<(), PatternError> {
+        let bad = |what: String| {
+            Err(PatternError::Invalid {
+                name: self.name.clone(),
+                what,
+            })
+        };
+        let (lo, hi) = self.speed;
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+            return bad(format!(
+                "speed range {lo}..{hi} must be positive and increasing"
+            ));
+        }
+        if !(self.end_margin.is_finite() && self.end_margin >= 0.0) {
+            return bad(format!(
+                "end margin {} must be a length ≥ 0",
+                self.end_margin
+            ));
+        }
+        let span_ok = |s: &Span| {
+            s.from.is_finite() && s.to.is_finite() && 0.0 <= s.from && s.from < s.to && s.to <= 1.0
+        };
+        match &self.kind {
+            PatternKind::Space { lanes } => {
+                if let Some(l) = lanes.iter().find(|l| !span_ok(&l.span)) {
+                    return bad(format!(
+                        "lane span {}..{} must satisfy 0 ≤ from < to ≤ 1",
+                        l.span.from, l.span.to
+                    ));
+                }
+            }
+            PatternKind::Time { windows, .. } => {
+                if windows.is_empty() {
+                    return bad("a time distribution needs at least one window".into());
+                }
+                if let Some(w) = windows.iter().find(|w| !span_ok(w)) {
+                    return bad(format!(
+                        "window {}..{} must satisfy 0 ≤ from < to ≤ 1",
+                        w.from, w.to
+                    ));
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Number of crossings toward each side: (left, right).
+    #[must_use]
+    pub fn counts(&self) -> (u32, u32) {
+        match &self.kind {
+            PatternKind::Empty => (0, 0),
+            PatternKind::OneWay {
+                count,
+                toward: Side::Left,
+            } => (*count, 0),
+            PatternKind::OneWay {
+                count,
+                toward: Side::Right,
+            } => (0, *count),
+            PatternKind::Space { lanes } => {
+                lanes.iter().fold((0, 0), |(l, r), lane| match lane.toward {
+                    Side::Left => (l + lane.count, r),
+                    Side::Right => (l, r + lane.count),
+                })
+            }
+            PatternKind::Time { per_side, .. } | PatternKind::Random { per_side } => {
+                (*per_side, *per_side)
+            }
+        }
+    }
+
+    /// Generates variant `variant` of this spec for an edge of `length` metres, seeded by
+    /// `seed`, the spec's name and the variant. Crossings closer than a walker diameter (plus
+    /// 10 cm) in space-time are never generated.
+    pub fn generate(
+        &self,
+        length: f32,
+        period: f64,
+        seed: u64,
+        variant: u32,
+        radius: f32,
+    ) -> Result<Pattern, PatternError> {
+        self.validate()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            seed ^ stable_hash(self.name.as_bytes()) ^ (u64::from(variant) << 32),
+        );
+        // (span of u as fraction, time windows, side, how many)
+        let mut wanted: Vec<(Span, Vec<Span>, Side, u32)> = Vec::new();
+        match &self.kind {
+            PatternKind::Empty => {}
+            PatternKind::OneWay { count, toward } => {
+                wanted.push((Span::FULL, vec![Span::FULL], *toward, *count))
+            }
+            PatternKind::Space { lanes } => {
+                for l in lanes {
+                    wanted.push((l.span, vec![Span::FULL], l.toward, l.count));
+                }
+            }
+            PatternKind::Time { windows, per_side } => {
+                wanted.push((Span::FULL, windows.clone(), Side::Left, *per_side));
+                wanted.push((Span::FULL, windows.clone(), Side::Right, *per_side));
+            }
+            PatternKind::Random { per_side } => {
+                wanted.push((Span::FULL, vec![Span::FULL], Side::Left, *per_side));
+                wanted.push((Span::FULL, vec![Span::FULL], Side::Right, *per_side));
+            }
+        }
+        let total: usize = wanted.iter().map(|w| w.3 as usize).sum();
+        let min_distance = 2.0 * f64::from(radius) + 0.1;
+        let mut points: Vec<IoPoint> = Vec::with_capacity(total);
+        // Interleave sides so that a crowded pattern does not favour the first lane.
+        let mut queue: Vec<usize> = Vec::with_capacity(total);
+        let max_count = wanted.iter().map(|w| w.3).max().unwrap_or(0);
+        for i in 0..max_count {
+            for (w, item) in wanted.iter().enumerate() {
+                if i < item.3 {
+                    queue.push(w);
+                }
+            }
+        }
+        for &w in &queue {
+            let (span, windows, side, _) = &wanted[w];
+            let end = self.end_margin.max(radius);
+            let lo = (span.from * length).max(end);
+            let hi = (span.to * length).min(length - end);
+            if !(lo < hi) {
+                return Err(PatternError::EdgeTooShort {
+                    name: self.name.clone(),
+                    length,
+                    radius,
+                    from: span.from,
+                    to: span.to,
+                });
+            }
+            let mut placed = false;
+            for _attempt in 0..400 {
+                let u = rng.random_range(lo..hi);
+                let window = windows[rng.random_range(0..windows.len())];
+                let t = period * f64::from(rng.random_range(window.from..window.to));
+                let t = if t >= period { 0.0 } else { t };
+                let speed = if self.speed.0 < self.speed.1 {
+                    rng.random_range(self.speed.0..self.speed.1)
+                } else {
+                    self.speed.0
+                };
+                let candidate = IoPoint {
+                    u,
+                    t,
+                    toward: *side,
+                    speed,
+                };
+                if points
+                    .iter()
+                    .all(|p| !crossings_conflict(p, &candidate, period, min_distance))
+                {
+                    points.push(candidate);
+                    placed = true;
+                    break;
+                }
+            }
+            if !placed {
+                return Err(PatternError::TooDense {
+                    name: self.name.clone(),
+                    placed: points.len(),
+                    wanted: total,
+                    length,
+                });
+            }
+        }
+        points.sort_by(|a, b| a.t.total_cmp(&b.t).then(a.u.total_cmp(&b.u)));
+        Ok(Pattern {
+            name: self.name.clone(),
+            variant,
+            length,
+            period,
+            points,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(kind: PatternKind) -> PatternSpec {
+        PatternSpec {
+            name: "test".into(),
+            description: String::new(),
+            kind,
+            speed: (1.1, 1.5),
+            end_margin: 0.3,
+        }
+    }
+
+    #[test]
+    fn random_is_balanced_and_deterministic() {
+        let s = spec(PatternKind::Random { per_side: 4 });
+        let a = s.generate(8.0, 10.0, 7, 0, 0.3).unwrap();
+        let b = s.generate(8.0, 10.0, 7, 0, 0.3).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.count_toward(Side::Left), 4);
+        assert_eq!(a.count_toward(Side::Right), 4);
+        assert_ne!(a, s.generate(8.0, 10.0, 7, 1, 0.3).unwrap());
+    }
+
+    #[test]
+    fn points_keep_apart_in_space_time() {
+        let s = spec(PatternKind::Random { per_side: 6 });
+        let p = s.generate(8.0, 10.0, 3, 0, 0.3).unwrap();
+        for (i, a) in p.points.iter().enumerate() {
+            for b in &p.points[i + 1..] {
+                assert!(!crossings_conflict(a, b, 10.0, 0.7));
+            }
+        }
+    }
+
+    #[test]
+    fn time_windows_are_respected() {
+        let s = spec(PatternKind::Time {
+            windows: vec![Span { from: 0.1, to: 0.4 }],
+            per_side: 3,
+        });
+        let p = s.generate(8.0, 10.0, 1, 0, 0.3).unwrap();
+        assert!(p.points.iter().all(|q| (1.0..=4.0).contains(&q.t)));
+    }
+
+    #[test]
+    fn too_short_and_too_dense_are_typed_errors() {
+        let s = spec(PatternKind::Random { per_side: 1 });
+        assert!(matches!(
+            s.generate(0.5, 10.0, 1, 0, 0.3),
+            Err(PatternError::EdgeTooShort { .. })
+        ));
+        let s = spec(PatternKind::Random { per_side: 200 });
+        assert!(matches!(
+            s.generate(2.0, 10.0, 1, 0, 0.3),
+            Err(PatternError::TooDense { .. })
+        ));
+    }
+}

@@ -1,0 +1,106 @@
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use super::Footprint;
+use crate::pattern::{PatternKind, PatternSpec};
+
+/// The pattern types by name, for face rules.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum KindTag {
+    Empty,
+    OneWay,
+    Space,
+    Time,
+    Random,
+}
+
+impl KindTag {
+    #[must_use]
+    pub fn of(kind: &PatternKind) -> Self {
+        match kind {
+            PatternKind::Empty => Self::Empty,
+            PatternKind::OneWay { .. } => Self::OneWay,
+            PatternKind::Space { .. } => Self::Space,
+            PatternKind::Time { .. } => Self::Time,
+            PatternKind::Random { .. } => Self::Random,
+        }
+    }
+}
+
+/// Which patterns a face accepts: pattern kinds, and the specs a bake draws from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaceRule {
+    pub kinds: Vec<KindTag>,
+    pub patterns: Vec<String>,
+    /// Orientation a bake gives the face's pattern (`true`: the patch walks the edge against
+    /// the pattern's canonical direction); `None`: drawn at random.
+    #[serde(default)]
+    pub reversed: Option<bool>,
+}
+
+impl FaceRule {
+    #[must_use]
+    pub fn accepts(&self, spec: &PatternSpec) -> bool {
+        self.kinds.contains(&KindTag::of(&spec.kind))
+    }
+}
+
+/// A door inside the patch: walkers come out of (and go into) the segment `a`–`b`, whose
+/// left side is the walkable one.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PortalSpec {
+    pub a: Vec2,
+    pub b: Vec2,
+    pub pattern: String,
+}
+
+/// How many of a catalogue object to draw: a count range, inclusive.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pick {
+    pub object: String,
+    pub count: (u32, u32),
+}
+
+/// A patch template (`templates/NAME.ron`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PatchTemplate {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Default shape (counter-clockwise), used when baking a library of this template.
+    pub polygon: Vec<Vec2>,
+    /// Rule per face of the default shape.
+    pub faces: Vec<FaceRule>,
+    /// Rule for the faces of any other shape (city cells).
+    pub other_faces: FaceRule,
+    /// Obstacles fixed in template coordinates (a building's block), as polygons.
+    #[serde(default)]
+    pub fixed: Vec<(String, Vec<Vec2>)>,
+    #[serde(default)]
+    pub portals: Vec<PortalSpec>,
+    #[serde(default)]
+    pub statics: Vec<Pick>,
+    #[serde(default)]
+    pub endogenous: Vec<Pick>,
+}
+
+impl PatchTemplate {
+    /// The rule for face `i` of a polygon with `faces` faces.
+    #[must_use]
+    pub fn rule(&self, i: usize, faces: usize) -> &FaceRule {
+        if faces == self.polygon.len() {
+            self.faces.get(i).unwrap_or(&self.other_faces)
+        } else {
+            &self.other_faces
+        }
+    }
+
+    /// The fixed obstacles as footprints (for drawing and placement).
+    #[must_use]
+    pub fn fixed_footprints(&self) -> Vec<(String, Footprint)> {
+        self.fixed
+            .iter()
+            .map(|(k, p)| (k.clone(), Footprint::Polygon(p.clone())))
+            .collect()
+    }
+}
