@@ -120,6 +120,74 @@ impl Chain {
         true
     }
 
+    /// Global smoothing: the chain closest to its current self (least squares) whose second
+    /// differences (accelerations × h²) are penalised with weight `mu`, the two particles at
+    /// each end held. One banded (pentadiagonal) solve per axis; spreads every sharp turn
+    /// over about `mu^(1/4)` particles, which local projections only do over many rounds.
+    fn smooth_globally(&mut self, mu: f32) {
+        let n = self.x.len();
+        if n < 7 {
+            return;
+        }
+        let (lo, hi) = (2usize, n - 3); // free particles lo..=hi
+        let m = hi - lo + 1;
+        let mut band = vec![[0.0f64; 5]; m]; // band[r][2 + d] = A[r][r + d]
+        let mut rhs = vec![glam::DVec2::ZERO; m];
+        for r in 0..m {
+            band[r][2] = 1.0;
+            rhs[r] = self.x[lo + r].as_dvec2();
+        }
+        let mu = f64::from(mu);
+        // Each second difference d_c = x[c-1] - 2 x[c] + x[c+1], c = 1..=n-2.
+        for c in 1..=n - 2 {
+            let idx = [c - 1, c, c + 1];
+            let coef = [1.0, -2.0, 1.0];
+            for a in 0..3 {
+                let ia = idx[a];
+                if ia < lo || ia > hi {
+                    continue;
+                }
+                let ra = ia - lo;
+                for b in 0..3 {
+                    let ib = idx[b];
+                    let v = mu * coef[a] * coef[b];
+                    if ib < lo || ib > hi {
+                        rhs[ra] -= self.x[ib].as_dvec2() * v;
+                    } else {
+                        let d = ib as isize - ia as isize;
+                        band[ra][(2 + d) as usize] += v;
+                    }
+                }
+            }
+        }
+        // Banded Gaussian elimination (symmetric positive definite: no pivoting needed).
+        // A[i][c] lives at band[i][2 + c - i].
+        for r in 0..m {
+            let piv = band[r][2];
+            for i in r + 1..(r + 3).min(m) {
+                let f = band[i][2 + r - i] / piv;
+                let f = if f.is_finite() { f } else { 0.0 };
+                for c in r..(r + 3).min(m) {
+                    band[i][2 + c - i] -= f * band[r][2 + c - r];
+                }
+                let sub = rhs[r] * f;
+                rhs[i] -= sub;
+            }
+        }
+        for r in (0..m).rev() {
+            let mut v = rhs[r];
+            for d in 1..=2 {
+                if r + d < m {
+                    v -= rhs[r + d] * band[r][2 + d];
+                }
+            }
+            rhs[r] = v / band[r][2];
+        }
+        for r in 0..m {
+            self.x[lo + r] = rhs[r].as_vec2();
+        }
+    }
+
     /// Inverse mass: 0 for the two pinned particles at each end.
     fn w(&self, k: usize) -> f32 {
         if k < 2 || k + 2 >= self.x.len() {
@@ -178,6 +246,16 @@ impl<'a> Environment<'a> {
                 .unwrap_or(1.2),
         }
     }
+}
+
+#[derive(Debug, Default)]
+struct Tally {
+    ww: u32,
+    endo: u32,
+    circle: u32,
+    poly: u32,
+    inside: u32,
+    accel: u32,
 }
 
 /// What the solver did.
@@ -256,12 +334,16 @@ pub(crate) fn solve(
     let v_hi = env.limits.v_max * h * 0.995;
     let v_lo = env.limits.v_min * h * 1.005;
     let a_lim = env.limits.a_max * 0.7 * h * h;
-    let a_lim_hard = env.limits.a_max * 0.85 * h * h;
+    let a_lim_hard = env.limits.a_max * 0.97 * h * h;
     // Pushes spread over about ±0.5 s of the path.
     let width = ((env.push_width / env.grid.step()).round() as usize).clamp(1, 80);
+    let mu = ((0.4 / env.grid.step()) as f32).max(1.0).powi(4);
     let mut stats = SolveStats::default();
+    let debug = std::env::var_os("CROWDPATCH_DEBUG_SOLVER").is_some();
     for it in 0..max_iterations {
         let mut worst = f32::NEG_INFINITY;
+        let mut tally = Tally::default();
+        let mut rough = vec![false; chains.len()];
         // Springs: smooth the displacement from the initial layout.
         if env.smoothing > 0.0 {
             for ch in chains.iter_mut() {
@@ -298,7 +380,7 @@ pub(crate) fn solve(
                     }
                     let old = [a0, a1, b0, b1];
                     let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, ww_target);
-                    worst = worst.max(pen - env.margin + strict);
+                    { let v = pen - env.margin + strict; if v > 0.0 { tally.ww += 1; } worst = worst.max(v); }
                     if pen > 0.0 {
                         chains[ca].push(ka, a0 - old[0], width);
                         chains[ca].push(ka + 1, a1 - old[1], width);
@@ -322,7 +404,7 @@ pub(crate) fn solve(
                     let old = [a0, a1];
                     let target = r + radius + env.margin;
                     let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, target);
-                    worst = worst.max(pen - env.margin + strict);
+                    { let v = pen - env.margin + strict; if v > 0.0 { tally.endo += 1; } worst = worst.max(v); }
                     if pen > 0.0 {
                         chains[c].push(k, a0 - old[0], width);
                         chains[c].push(k + 1, a1 - old[1], width);
@@ -330,7 +412,7 @@ pub(crate) fn solve(
                 }
             }
         }
-        for ch in chains.iter_mut() {
+        for (c, ch) in chains.iter_mut().enumerate() {
             let n = ch.x.len();
             // Static obstacles: circles exactly along each segment, polygons at particles
             // and segment midpoints.
@@ -354,7 +436,7 @@ pub(crate) fn solve(
                                 [w0, w1, 0.0, 0.0],
                                 r + radius + env.margin,
                             );
-                            worst = worst.max(pen - env.margin + strict);
+                            { let v = pen - env.margin + strict; if v > 0.0 { tally.circle += 1; } worst = worst.max(v); }
                             if pen > 0.0 {
                                 ch.push(k, a0 - old[0], width);
                                 ch.push(k + 1, a1 - old[1], width);
@@ -375,7 +457,7 @@ pub(crate) fn solve(
                                     p.distance(q)
                                 };
                                 let target = r + env.margin;
-                                worst = worst.max(target - dist - env.margin + strict);
+                                { let v = target - dist - env.margin + strict; if v > 0.0 { tally.poly += 1; } worst = worst.max(v); }
                                 if dist < target {
                                     let out = if inside {
                                         (q - p).try_normalize()
@@ -423,13 +505,17 @@ pub(crate) fn solve(
             // Inside the patch, a body radius from its faces.
             for k in 2..n.saturating_sub(2) {
                 let d = env.polygon.inside_distance(ch.x[k]);
-                worst = worst.max(-d + strict * 0.1);
+                { let v = -d + strict * 0.1; if v > 0.0 { tally.inside += 1; } worst = worst.max(v); }
                 if d < r {
-                    env.polygon.project_inside(&mut ch.x[k], r);
+                    // Smoothly, like every push: a projected particle alone is a kink.
+                    let mut target = ch.x[k];
+                    env.polygon.project_inside(&mut target, r);
+                    let delta = target - ch.x[k];
+                    ch.push(k, delta, width);
                 }
             }
             // Speed limits: re-time the chain where a segment is out of range.
-            if ch.retime(v_lo, v_hi, width) {
+            if std::env::var_os("NORETIME").is_none() && ch.retime(v_lo, v_hi, width) {
                 worst = worst.max(strict);
             }
             // Acceleration: second differences bounded (a few Gauss–Seidel sweeps).
@@ -442,12 +528,23 @@ pub(crate) fn solve(
                 let s = ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1];
                 let len = s.length();
                 if len > a_lim {
-                    worst = worst.max((len - a_lim_hard) / (h * h) * 0.01);
+                    { let v = (len - a_lim_hard) / (h * h) * 0.01; if v > 0.0 { tally.accel += 1; rough[c] = true; if debug && it % 50 == 49 { eprintln!("    accel knot {k}/{n} w {wm} {w0} {wp} a {}", len / (h * h)); } } worst = worst.max(v); }
                     let dir = s / len;
                     let lambda = (len - a_lim) / denom;
                     ch.x[k - 1] -= dir * (lambda * wm);
                     ch.x[k] += dir * (2.0 * lambda * w0);
                     ch.x[k + 1] -= dir * (lambda * wp);
+                }
+            }
+        }
+        if debug {
+            eprintln!("  it {it}: worst {worst:.4} {tally:?}");
+        }
+        let contacts = tally.ww + tally.endo + tally.circle + tally.poly + tally.inside;
+        if contacts == 0 && tally.accel > 0 && std::env::var_os("NOGLOBAL").is_none() {
+            for (c, ch) in chains.iter_mut().enumerate() {
+                if rough[c] {
+                    ch.smooth_globally(mu);
                 }
             }
         }

@@ -9,7 +9,7 @@ use rand::{RngExt, SeedableRng};
 use super::avoidance::{Chain, Environment, solve};
 use super::objects::place_objects;
 use super::spline::clamped_spline;
-use super::{Face, GenerateError, GenerationConfig, IoRef, Patch, Shape, Trajectory, verify};
+use super::{Face, GenerateError, GenerationConfig, IoRef, Patch, Shape, Trajectory, VerifyReport, verify};
 use crate::geom::{ConvexPolygon, Motion, closest_approach};
 use crate::pattern::Pattern;
 use crate::template::{DataSet, PatchTemplate};
@@ -475,6 +475,30 @@ pub fn generate(
     data: &DataSet,
     config: &GenerationConfig,
 ) -> Result<Patch, GenerateError> {
+    generate_inner(input, template, data, config, false).map(|(patch, _)| patch)
+}
+
+/// Like [`generate`], but one attempt only, and the patch is returned with its
+/// [`VerifyReport`] even when it still has violations. For measuring what accuracy costs
+/// (`crowdpatch report accuracy`); never hand such a patch to a world.
+pub fn generate_unchecked(
+    input: &PatchInput,
+    template: &PatchTemplate,
+    data: &DataSet,
+    config: &GenerationConfig,
+) -> Result<(Patch, VerifyReport), GenerateError> {
+    let mut one = config.clone();
+    one.attempts = 1;
+    generate_inner(input, template, data, &one, true)
+}
+
+fn generate_inner(
+    input: &PatchInput,
+    template: &PatchTemplate,
+    data: &DataSet,
+    config: &GenerationConfig,
+    keep_violations: bool,
+) -> Result<(Patch, VerifyReport), GenerateError> {
     config.validate().map_err(GenerateError::InvalidConfig)?;
     let faces = assemble(input, template, data, config)?;
     let period = faces[0].pattern.period;
@@ -803,8 +827,8 @@ pub fn generate(
                 }
             }
         }
-        if report.is_ok() {
-            return Ok(patch);
+        if report.is_ok() || keep_violations {
+            return Ok((patch, report));
         }
         last_error = Some(GenerateError::Unresolved {
             attempts: attempt + 1,

@@ -18,7 +18,7 @@ mod verify;
 
 pub use config::GenerationConfig;
 pub use error::GenerateError;
-pub use generate::{PatchInput, generate};
+pub use generate::{PatchInput, generate, generate_unchecked};
 pub use patch::{EndogenousObject, Face, IoRef, Patch, Shape, StaticObject, WalkerState};
 pub use trajectory::Trajectory;
 pub use verify::{VerifyReport, VerifyStats, Violation, verify};

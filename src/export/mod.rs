@@ -1,0 +1,8 @@
+//! Getting patches out for other tools and for people: the JSON export schema
+//! (`crowdpatch-export` v1) and an SVG drawing in the style of the book's Fig. 7.11.
+
+mod json;
+mod svg;
+
+pub use json::{ExportDocument, export_document};
+pub use svg::patch_svg;

@@ -1,0 +1,628 @@
+//! The library file: one SQLite database per baked library.
+//!
+//! Layout (schema version [`SCHEMA_VERSION`]):
+//! * `PRAGMA application_id` = [`APPLICATION_ID`], `PRAGMA user_version` = schema version;
+//! * `meta(key, value)`: `template`, `seed`, `period` and `config` (JSON of the
+//!   [`GenerationConfig`]), all as text;
+//! * `patches(id, template, key, walkers, data)`: `data` is the postcard encoding of the whole
+//!   [`Patch`], `key` its [`patch_key`], `walkers` its mean number of walkers present.
+//!
+//! Nothing run-dependent (time, host, thread count) is written, so the same inserts in the same
+//! transactions give byte-identical files. Opening validates the file before anything is read
+//! from it: a damaged, foreign or newer file is reported as such, never half-read.
+
+use std::collections::BTreeMap;
+use std::fs::OpenOptions;
+use std::path::{Path, PathBuf};
+
+use rusqlite::{Connection, ErrorCode, OpenFlags, params};
+
+use crate::patch::{GenerationConfig, Patch};
+
+/// Version of the file layout this build writes and reads.
+pub const SCHEMA_VERSION: i32 = 1;
+
+/// SQLite `application_id` of crowdpatch libraries ("CPLB").
+pub const APPLICATION_ID: i32 = 0x4350_4C42;
+
+/// The meta keys every library holds.
+const META_KEYS: [&str; 4] = ["template", "seed", "period", "config"];
+
+const SCHEMA: &str = "
+    CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+    CREATE TABLE patches (
+        id INTEGER PRIMARY KEY,
+        template TEXT NOT NULL,
+        key TEXT NOT NULL,
+        walkers REAL NOT NULL,
+        data BLOB NOT NULL
+    );
+    CREATE INDEX patches_key ON patches (key);
+";
+
+/// What a library was baked from; the same for every patch in it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LibraryMeta {
+    pub template: String,
+    pub seed: u64,
+    pub period: f64,
+    pub config: GenerationConfig,
+}
+
+impl LibraryMeta {
+    /// The meta rows as stored. Comparing these texts (not the parsed values) is exact: a
+    /// float that survives a JSON round trip one ULP off still compares by what is written.
+    fn rows(&self) -> Vec<(&'static str, String)> {
+        let config =
+            serde_json::to_string(&self.config).expect("GenerationConfig is plain numbers and always serializes");
+        vec![
+            ("template", self.template.clone()),
+            ("seed", self.seed.to_string()),
+            // `Display` of f64 is the shortest text that parses back to the same value.
+            ("period", self.period.to_string()),
+            ("config", config),
+        ]
+    }
+}
+
+/// Why a library file could not be created, opened, read or written. Every message names the
+/// file and says what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum LibraryError {
+    #[error("{}: cannot open the library file: {source}; check the path and its permissions", .path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: not a crowdpatch library ({why}); give the path of a file written by `crowdpatch bake`", .path.display())]
+    NotALibrary { path: PathBuf, why: String },
+    #[error("{}: written by a newer crowdpatch (schema version {found}, this build reads up to {supported}); upgrade crowdpatch to read it", .path.display())]
+    NewerSchema { path: PathBuf, found: i32, supported: i32 },
+    #[error("{}: the library is damaged ({why}); bake it again or restore a copy", .path.display())]
+    Corrupt { path: PathBuf, why: String },
+    #[error("{}: patch {id} does not decode ({why}); the file is damaged or from an incompatible build: bake it again", .path.display())]
+    Decode { path: PathBuf, id: u64, why: String },
+    #[error("{}: patch {id} cannot be encoded ({why}); this is a bug, please report it", .path.display())]
+    Encode { path: PathBuf, id: u64, why: String },
+    #[error("{}: there is no patch {id}; list the ids the library holds with `ids()`", .path.display())]
+    Missing { path: PathBuf, id: u64 },
+    #[error("{}: the file already exists; choose another path or delete the file first", .path.display())]
+    Exists { path: PathBuf },
+    #[error("{}: {what}; use the settings the library was baked with, or bake into a new file", .path.display())]
+    Mismatch { path: PathBuf, what: String },
+    #[error("{}: SQLite error: {source}; check that the disk is not full and no other program is writing the file", .path.display())]
+    Sql { path: PathBuf, source: rusqlite::Error },
+}
+
+/// Maps an SQLite error to the typed error it means: a file that is not a database, a damaged
+/// one, or some other failure.
+fn sql_error(path: &Path, source: rusqlite::Error) -> LibraryError {
+    let path = path.to_owned();
+    match source.sqlite_error_code() {
+        Some(ErrorCode::NotADatabase) => LibraryError::NotALibrary { path, why: "not an SQLite database".into() },
+        Some(ErrorCode::DatabaseCorrupt) => LibraryError::Corrupt { path, why: source.to_string() },
+        _ => LibraryError::Sql { path, source },
+    }
+}
+
+/// The library key of a patch: its template and, face by face, the pattern id with `+` for the
+/// canonical direction or `-` for reversed, e.g. `street|street_random#3+|lanes_two_way#1-|…`.
+/// Patches with the same key are interchangeable in a world.
+#[must_use]
+pub fn patch_key(patch: &Patch) -> String {
+    let mut key = patch.template.clone();
+    for face in &patch.faces {
+        key.push('|');
+        key.push_str(&face.pattern.id());
+        key.push(if face.reversed { '-' } else { '+' });
+    }
+    key
+}
+
+/// An open library file.
+#[derive(Debug)]
+pub struct LibraryStore {
+    conn: Connection,
+    path: PathBuf,
+    meta: LibraryMeta,
+}
+
+impl LibraryStore {
+    /// Creates a new, empty library at `path`. Fails with [`LibraryError::Exists`] if the file
+    /// exists: a library is never overwritten.
+    pub fn create(path: &Path, meta: &LibraryMeta) -> Result<Self, LibraryError> {
+        // `create_new` is atomic: of two bakes racing for one path, one gets `Exists`.
+        match OpenOptions::new().write(true).create_new(true).open(path) {
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                return Err(LibraryError::Exists { path: path.to_owned() });
+            }
+            Err(source) => {
+                return Err(LibraryError::Io { path: path.to_owned(), source });
+            }
+        }
+        let made = Self::write_schema(path, meta);
+        if made.is_err() {
+            // The empty file is ours; leave nothing half-made that a retry would refuse.
+            let _ = std::fs::remove_file(path);
+        }
+        made
+    }
+
+    /// Fills the (empty) file at `path` with the schema and meta rows, in one transaction.
+    fn write_schema(path: &Path, meta: &LibraryMeta) -> Result<Self, LibraryError> {
+        let err = |e| sql_error(path, e);
+        let mut conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_WRITE).map_err(err)?;
+        set_journal_mode(&conn).map_err(err)?;
+        let tx = conn.transaction().map_err(err)?;
+        tx.pragma_update(None, "application_id", APPLICATION_ID).map_err(err)?;
+        tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(err)?;
+        tx.execute_batch(SCHEMA).map_err(err)?;
+        for (key, value) in meta.rows() {
+            tx.execute("INSERT INTO meta (key, value) VALUES (?1, ?2)", params![key, value]).map_err(err)?;
+        }
+        tx.commit().map_err(err)?;
+        Ok(Self { conn, path: path.to_owned(), meta: meta.clone() })
+    }
+
+    /// Opens an existing library for reading and writing (never creates one).
+    pub fn open(path: &Path) -> Result<Self, LibraryError> {
+        Self::open_with(path, OpenFlags::SQLITE_OPEN_READ_WRITE)
+    }
+
+    /// Opens an existing library for reading only.
+    pub fn open_read_only(path: &Path) -> Result<Self, LibraryError> {
+        Self::open_with(path, OpenFlags::SQLITE_OPEN_READ_ONLY)
+    }
+
+    fn open_with(path: &Path, flags: OpenFlags) -> Result<Self, LibraryError> {
+        // SQLite's own "unable to open" says less than the OS does about a missing file.
+        if let Err(source) = std::fs::metadata(path) {
+            return Err(LibraryError::Io { path: path.to_owned(), source });
+        }
+        let err = |e| sql_error(path, e);
+        // No SQLITE_OPEN_CREATE: opening never makes a file.
+        let conn = Connection::open_with_flags(path, flags | OpenFlags::SQLITE_OPEN_NO_MUTEX).map_err(err)?;
+        validate(&conn, path)?;
+        if !flags.contains(OpenFlags::SQLITE_OPEN_READ_ONLY) {
+            set_journal_mode(&conn).map_err(err)?;
+        }
+        let meta = read_meta(&conn, path)?;
+        Ok(Self { conn, path: path.to_owned(), meta })
+    }
+
+    /// An id or count read from SQLite (an i64); only a foreign writer stores a negative one.
+    fn to_id(&self, v: i64) -> Result<u64, LibraryError> {
+        u64::try_from(v).map_err(|_| LibraryError::Corrupt {
+            path: self.path.clone(),
+            why: format!("negative patch id or count {v}"),
+        })
+    }
+
+    #[must_use]
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    #[must_use]
+    pub fn meta(&self) -> &LibraryMeta {
+        &self.meta
+    }
+
+    /// [`LibraryError::Mismatch`] naming the first setting where `meta` differs from what this
+    /// library was baked with.
+    pub fn check_meta(&self, meta: &LibraryMeta) -> Result<(), LibraryError> {
+        for ((key, have), (_, want)) in self.meta.rows().into_iter().zip(meta.rows()) {
+            if have != want {
+                return Err(LibraryError::Mismatch {
+                    path: self.path.clone(),
+                    what: format!("the library was baked with {key} {have}, not {want}"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of patches stored.
+    pub fn count(&self) -> Result<u64, LibraryError> {
+        let n: i64 = self
+            .conn
+            .query_one("SELECT COUNT(*) FROM patches", [], |r| r.get(0))
+            .map_err(|e| sql_error(&self.path, e))?;
+        self.to_id(n)
+    }
+
+    /// One past the largest stored id (0 for an empty library): where a bake resumes.
+    pub fn next_id(&self) -> Result<u64, LibraryError> {
+        let max: Option<i64> = self
+            .conn
+            .query_one("SELECT MAX(id) FROM patches", [], |r| r.get(0))
+            .map_err(|e| sql_error(&self.path, e))?;
+        match max {
+            None => Ok(0),
+            Some(m) => Ok(self.to_id(m)? + 1),
+        }
+    }
+
+    /// Mean over the stored patches of the mean number of walkers present (0 when empty).
+    pub fn mean_walkers(&self) -> Result<f64, LibraryError> {
+        let mean: Option<f64> = self
+            .conn
+            .query_one("SELECT AVG(walkers) FROM patches", [], |r| r.get(0))
+            .map_err(|e| sql_error(&self.path, e))?;
+        Ok(mean.unwrap_or(0.0))
+    }
+
+    /// The stored ids, ascending.
+    pub fn ids(&self) -> Result<Vec<u64>, LibraryError> {
+        let err = |e| sql_error(&self.path, e);
+        let mut stmt = self.conn.prepare("SELECT id FROM patches ORDER BY id").map_err(err)?;
+        let ids = stmt.query_map([], |r| r.get(0)).map_err(err)?.collect::<Result<Vec<i64>, _>>().map_err(err)?;
+        ids.into_iter().map(|id| self.to_id(id)).collect()
+    }
+
+    /// Patch `id`, decoded.
+    pub fn get(&self, id: u64) -> Result<Patch, LibraryError> {
+        let missing = || LibraryError::Missing { path: self.path.clone(), id };
+        let row_id = i64::try_from(id).map_err(|_| missing())?;
+        let (template, data) = self
+            .conn
+            .query_row("SELECT template, data FROM patches WHERE id = ?1", [row_id], |r| {
+                Ok((r.get::<_, String>(0)?, r.get::<_, Vec<u8>>(1)))
+            })
+            .map_err(|e| match e {
+                rusqlite::Error::QueryReturnedNoRows => missing(),
+                e => sql_error(&self.path, e),
+            })?;
+        decode(&self.path, id, &template, data)
+    }
+
+    /// Calls `f` with every patch in id order, decoding one at a time (the library is never
+    /// held in memory whole). A patch that does not decode is passed as its error and the walk
+    /// goes on; an SQLite failure stops it.
+    pub fn for_each(&self, mut f: impl FnMut(u64, Result<Patch, LibraryError>)) -> Result<(), LibraryError> {
+        let err = |e| sql_error(&self.path, e);
+        let mut stmt = self.conn.prepare("SELECT id, template, data FROM patches ORDER BY id").map_err(err)?;
+        let mut rows = stmt.query([]).map_err(err)?;
+        while let Some(row) = rows.next().map_err(err)? {
+            let id = self.to_id(row.get(0).map_err(err)?)?;
+            let template: String = row.get(1).map_err(err)?;
+            f(id, decode(&self.path, id, &template, row.get(2)));
+        }
+        Ok(())
+    }
+
+    /// Inserts `patches` (id, patch) in ONE transaction: either all rows land or none do.
+    /// Every patch must be of the library's template; an id already stored is an error.
+    pub fn insert_batch(&mut self, patches: &[(u64, &Patch)]) -> Result<(), LibraryError> {
+        let path = self.path.clone();
+        let err = |e| sql_error(&path, e);
+        let tx = self.conn.transaction().map_err(err)?;
+        {
+            let mut insert = tx
+                .prepare_cached(
+                    "INSERT INTO patches (id, template, key, walkers, data) \
+                     VALUES (?1, ?2, ?3, ?4, ?5)",
+                )
+                .map_err(err)?;
+            for &(id, patch) in patches {
+                if patch.template != self.meta.template {
+                    return Err(LibraryError::Mismatch {
+                        path,
+                        what: format!(
+                            "patch {id} is of template `{}` but the library holds `{}`",
+                            patch.template, self.meta.template
+                        ),
+                    });
+                }
+                let encode_error = |why: String| LibraryError::Encode { path: path.clone(), id, why };
+                let row_id =
+                    i64::try_from(id).map_err(|_| encode_error("ids stop at 2^63 - 1 (SQLite integers)".into()))?;
+                let data = postcard::to_stdvec(patch).map_err(|e| encode_error(e.to_string()))?;
+                insert
+                    .execute(params![row_id, patch.template, patch_key(patch), patch.mean_walkers_present(), data])
+                    .map_err(err)?;
+            }
+        }
+        // Dropping `tx` on an early return above rolls the whole batch back.
+        tx.commit().map_err(err)
+    }
+}
+
+/// Rollback journal deleted after each transaction (SQLite's default, set explicitly so that a
+/// library never leaves a `-wal` file beside it).
+fn set_journal_mode(conn: &Connection) -> rusqlite::Result<()> {
+    let _mode: String = conn.pragma_update_and_check(None, "journal_mode", "DELETE", |r| r.get(0))?;
+    Ok(())
+}
+
+/// Checks, before anything else is read, that the file is a crowdpatch library this build can
+/// read and that SQLite finds it intact.
+fn validate(conn: &Connection, path: &Path) -> Result<(), LibraryError> {
+    let err = |e| sql_error(path, e);
+    // The first read of the header: a file of random bytes fails here as NotADatabase.
+    let app: i32 = conn.pragma_query_one(None, "application_id").map_err(err)?;
+    if app != APPLICATION_ID {
+        return Err(LibraryError::NotALibrary {
+            path: path.to_owned(),
+            why: format!("SQLite application id {app:#010x}, not crowdpatch's {APPLICATION_ID:#010x}"),
+        });
+    }
+    let version: i32 = conn.pragma_query_one(None, "user_version").map_err(err)?;
+    if version > SCHEMA_VERSION {
+        return Err(LibraryError::NewerSchema { path: path.to_owned(), found: version, supported: SCHEMA_VERSION });
+    }
+    if version < 1 {
+        return Err(LibraryError::Corrupt {
+            path: path.to_owned(),
+            why: format!("schema version {version}: the library was never finished"),
+        });
+    }
+    quick_check(conn, path)?;
+    // Preparing a statement fails if a table or column is missing.
+    for sql in ["SELECT key, value FROM meta LIMIT 0", "SELECT id, template, key, walkers, data FROM patches LIMIT 0"] {
+        conn.prepare(sql).map_err(|e| LibraryError::Corrupt {
+            path: path.to_owned(),
+            why: format!("missing table or column: {e}"),
+        })?;
+    }
+    Ok(())
+}
+
+/// `PRAGMA quick_check`: one row "ok", or rows describing the damage.
+fn quick_check(conn: &Connection, path: &Path) -> Result<(), LibraryError> {
+    let mut problems = Vec::new();
+    conn.pragma_query(None, "quick_check", |r| {
+        problems.push(r.get::<_, String>(0)?);
+        Ok(())
+    })
+    .map_err(|e| sql_error(path, e))?;
+    if problems == ["ok"] {
+        return Ok(());
+    }
+    problems.truncate(3);
+    Err(LibraryError::Corrupt { path: path.to_owned(), why: format!("SQLite quick_check: {}", problems.join("; ")) })
+}
+
+/// Reads and parses the meta rows; any missing or unparsable one means a damaged file.
+fn read_meta(conn: &Connection, path: &Path) -> Result<LibraryMeta, LibraryError> {
+    let err = |e| sql_error(path, e);
+    let mut stmt = conn.prepare("SELECT key, value FROM meta").map_err(err)?;
+    let rows: BTreeMap<String, String> =
+        stmt.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).map_err(err)?.collect::<Result<_, _>>().map_err(err)?;
+    let corrupt = |why: String| LibraryError::Corrupt { path: path.to_owned(), why };
+    if let Some(missing) = META_KEYS.iter().find(|k| !rows.contains_key(**k)) {
+        return Err(corrupt(format!("meta key `{missing}` is missing")));
+    }
+    let bad =
+        |key: &str, e: &dyn std::fmt::Display| corrupt(format!("meta `{key}` = `{}` does not parse: {e}", rows[key]));
+    Ok(LibraryMeta {
+        template: rows["template"].clone(),
+        seed: rows["seed"].parse().map_err(|e| bad("seed", &e))?,
+        period: rows["period"].parse().map_err(|e| bad("period", &e))?,
+        config: serde_json::from_str(&rows["config"]).map_err(|e| bad("config", &e))?,
+    })
+}
+
+/// Decodes one row's blob (`data` is the column read, which fails if it is not a blob);
+/// trailing bytes or a template that differs from the row's mean damage.
+fn decode(path: &Path, id: u64, template: &str, data: rusqlite::Result<Vec<u8>>) -> Result<Patch, LibraryError> {
+    let decode_error = |why: String| LibraryError::Decode { path: path.to_owned(), id, why };
+    let data = data.map_err(|e| decode_error(e.to_string()))?;
+    let (patch, rest) = postcard::take_from_bytes::<Patch>(&data).map_err(|e| decode_error(e.to_string()))?;
+    if !rest.is_empty() {
+        return Err(decode_error(format!("{} bytes left over after the patch", rest.len())));
+    }
+    if patch.template != template {
+        return Err(decode_error(format!("the blob holds template `{}`, the row says `{template}`", patch.template)));
+    }
+    Ok(patch)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::OnceLock;
+
+    use super::*;
+    use crate::library::bake::{BakeOptions, bake_id};
+    use crate::template::DataSet;
+
+    const PERIOD: f64 = 10.0;
+
+    fn meta() -> LibraryMeta {
+        LibraryMeta { template: "street".into(), seed: 7, period: PERIOD, config: GenerationConfig::default() }
+    }
+
+    /// Three real street patches, generated once for all tests of this module.
+    fn patches() -> &'static [Patch] {
+        static PATCHES: OnceLock<Vec<Patch>> = OnceLock::new();
+        PATCHES.get_or_init(|| {
+            let data = DataSet::embedded().unwrap();
+            let opts = BakeOptions::new("street", 3, 7, PERIOD);
+            let template = &data.templates["street"];
+            (0..3).map(|id| bake_id(template, &data, &opts, id).patch.unwrap()).collect()
+        })
+    }
+
+    /// A library holding `patches()` as ids 0, 1, 2.
+    fn library(path: &Path) -> LibraryStore {
+        let mut store = LibraryStore::create(path, &meta()).unwrap();
+        let rows: Vec<(u64, &Patch)> = patches().iter().enumerate().map(|(i, p)| (i as u64, p)).collect();
+        store.insert_batch(&rows).unwrap();
+        store
+    }
+
+    #[test]
+    fn round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib.sqlite");
+        let store = library(&path);
+        assert_eq!(store.count().unwrap(), 3);
+        assert_eq!(store.ids().unwrap(), vec![0, 1, 2]);
+        assert_eq!(store.next_id().unwrap(), 3);
+        for (i, p) in patches().iter().enumerate() {
+            assert_eq!(&store.get(i as u64).unwrap(), p);
+        }
+        assert!(matches!(store.get(3), Err(LibraryError::Missing { id: 3, .. })));
+        drop(store);
+
+        // Reopened read-only: same meta, and for_each streams the same patches in id order.
+        let store = LibraryStore::open_read_only(&path).unwrap();
+        assert_eq!(store.meta(), &meta());
+        let mut seen = Vec::new();
+        store.for_each(|id, p| seen.push((id, p.unwrap()))).unwrap();
+        let want: Vec<(u64, Patch)> = patches().iter().cloned().enumerate().map(|(i, p)| (i as u64, p)).collect();
+        assert_eq!(seen, want);
+        // No journal or WAL file is left beside the library.
+        let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(files.len(), 1);
+    }
+
+    #[test]
+    fn key_names_template_and_faces() {
+        let p = &patches()[0];
+        let key = patch_key(p);
+        let parts: Vec<&str> = key.split('|').collect();
+        assert_eq!(parts[0], "street");
+        assert_eq!(parts.len(), 1 + p.faces.len());
+        for (part, face) in parts[1..].iter().zip(&p.faces) {
+            let sign = if face.reversed { '-' } else { '+' };
+            assert_eq!(*part, format!("{}{sign}", face.pattern.id()));
+        }
+    }
+
+    #[test]
+    fn same_inserts_give_same_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        drop(library(&a));
+        drop(library(&b));
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    }
+
+    #[test]
+    fn batch_is_all_or_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        let mut store = LibraryStore::create(&path, &meta()).unwrap();
+        let mut other = patches()[1].clone();
+        other.template = "plaza".into();
+        let err = store.insert_batch(&[(0, &patches()[0]), (1, &other)]).unwrap_err();
+        assert!(matches!(err, LibraryError::Mismatch { .. }), "{err}");
+        assert_eq!(store.count().unwrap(), 0);
+        // A duplicate id fails the whole batch too.
+        store.insert_batch(&[(0, &patches()[0])]).unwrap();
+        let err = store.insert_batch(&[(1, &patches()[1]), (0, &patches()[2])]).unwrap_err();
+        assert!(matches!(err, LibraryError::Sql { .. }), "{err}");
+        assert_eq!(store.ids().unwrap(), vec![0]);
+    }
+
+    #[test]
+    fn never_overwrites_and_never_creates_on_open() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        drop(library(&path));
+        let err = LibraryStore::create(&path, &meta()).unwrap_err();
+        assert!(matches!(err, LibraryError::Exists { .. }), "{err}");
+        assert_eq!(LibraryStore::open(&path).unwrap().count().unwrap(), 3);
+
+        let missing = dir.path().join("missing");
+        let err = LibraryStore::open(&missing).unwrap_err();
+        assert!(matches!(err, LibraryError::Io { .. }), "{err}");
+        assert!(err.to_string().contains("missing"), "{err}");
+        assert!(!missing.exists());
+    }
+
+    #[test]
+    fn random_bytes_are_not_a_library() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("noise");
+        let mut x = 0x1234_5678_u64;
+        let bytes: Vec<u8> = (0..8192)
+            .map(|_| {
+                x = crate::library::mix(x, 0);
+                x as u8
+            })
+            .collect();
+        std::fs::write(&path, bytes).unwrap();
+        for err in [LibraryStore::open(&path).unwrap_err(), LibraryStore::open_read_only(&path).unwrap_err()] {
+            assert!(matches!(err, LibraryError::NotALibrary { .. }), "{err}");
+            assert!(err.to_string().contains("noise"), "{err}");
+        }
+    }
+
+    #[test]
+    fn empty_file_is_not_a_library() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("empty");
+        std::fs::write(&path, b"").unwrap();
+        let err = LibraryStore::open(&path).unwrap_err();
+        assert!(matches!(err, LibraryError::NotALibrary { .. }), "{err}");
+    }
+
+    #[test]
+    fn foreign_sqlite_is_not_a_library() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("foreign.db");
+        let conn = Connection::open(&path).unwrap();
+        conn.execute_batch("CREATE TABLE users (name TEXT); INSERT INTO users VALUES ('ann');").unwrap();
+        drop(conn);
+        let err = LibraryStore::open(&path).unwrap_err();
+        assert!(matches!(err, LibraryError::NotALibrary { .. }), "{err}");
+    }
+
+    #[test]
+    fn newer_schema_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        drop(library(&path));
+        let conn = Connection::open(&path).unwrap();
+        conn.pragma_update(None, "user_version", 99).unwrap();
+        drop(conn);
+        for err in [LibraryStore::open(&path).unwrap_err(), LibraryStore::open_read_only(&path).unwrap_err()] {
+            assert!(matches!(err, LibraryError::NewerSchema { found: 99, supported: SCHEMA_VERSION, .. }), "{err}");
+            assert!(err.to_string().contains("upgrade"), "{err}");
+        }
+    }
+
+    #[test]
+    fn truncated_file_is_reported() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        drop(library(&path));
+        let bytes = std::fs::read(&path).unwrap();
+        let cut = dir.path().join("cut");
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+        let err = LibraryStore::open(&cut).unwrap_err();
+        assert!(matches!(err, LibraryError::Corrupt { .. }), "{err}");
+        assert!(err.to_string().contains("cut"), "{err}");
+    }
+
+    #[test]
+    fn missing_meta_is_corrupt() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        drop(library(&path));
+        let conn = Connection::open(&path).unwrap();
+        conn.execute("DELETE FROM meta WHERE key = 'config'", []).unwrap();
+        drop(conn);
+        let err = LibraryStore::open(&path).unwrap_err();
+        assert!(matches!(err, LibraryError::Corrupt { .. }), "{err}");
+        assert!(err.to_string().contains("config"), "{err}");
+    }
+
+    #[test]
+    fn garbage_blob_is_a_decode_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        drop(library(&path));
+        let conn = Connection::open(&path).unwrap();
+        conn.execute("UPDATE patches SET data = ?1 WHERE id = 1", [vec![0xffu8; 64]]).unwrap();
+        drop(conn);
+        let store = LibraryStore::open(&path).unwrap();
+        let err = store.get(1).unwrap_err();
+        assert!(matches!(err, LibraryError::Decode { id: 1, .. }), "{err}");
+        assert_eq!(&store.get(2).unwrap(), &patches()[2]);
+        // Streaming reports the bad patch and goes on.
+        let mut results = Vec::new();
+        store.for_each(|id, p| results.push((id, p.is_ok()))).unwrap();
+        assert_eq!(results, vec![(0, true), (1, false), (2, true)]);
+    }
+}
