@@ -26,7 +26,7 @@ fn main() {
     let mut speeds = vec![];
     let mut errs = std::collections::BTreeMap::<String, usize>::new();
     for s in 0..n {
-        let input = random_input(t, &data, s, 10.0, &config).unwrap();
+        let input = random_input(t, &data, 1, s, 10.0, &config).unwrap();
         let t0 = std::time::Instant::now();
         let r = generate(&input, t, &data, &config);
         times.push(t0.elapsed().as_secs_f64() * 1e3);

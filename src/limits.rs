@@ -19,13 +19,7 @@ pub struct WalkerLimits {
 
 impl Default for WalkerLimits {
     fn default() -> Self {
-        Self {
-            radius: 0.3,
-            v_min: 0.5,
-            v_max: 2.0,
-            v_pref: 1.3,
-            a_max: 4.0,
-        }
+        Self { radius: 0.3, v_min: 0.5, v_max: 2.0, v_pref: 1.3, a_max: 4.0 }
     }
 }
 

@@ -158,7 +158,8 @@ fn run_bake(data: &DataSet, opts: &BakeOptions, out: &Path, quiet: bool) -> Resu
             .progress_chars("=> "),
     );
     bar.set_message(format!("baking {}", opts.template));
-    let summary = bake(data, opts, out, &|done| bar.set_position(done)).with_context(|| format!("baking {}", out.display()))?;
+    let summary =
+        bake(data, opts, out, &|done| bar.set_position(done)).with_context(|| format!("baking {}", out.display()))?;
     bar.finish_and_clear();
     Ok(summary)
 }
@@ -239,7 +240,8 @@ fn run() -> Result<ExitCode> {
             Ok(if bad == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
         Command::Inspect { library, patch, svg } => {
-            let store = LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
+            let store =
+                LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
             let p = store.get(patch).with_context(|| format!("reading patch {patch} of {}", library.display()))?;
             let report = verify(&p);
             println!(
@@ -252,7 +254,12 @@ fn run() -> Result<ExitCode> {
                 p.mean_walkers_present()
             );
             for (i, f) in p.faces.iter().enumerate() {
-                println!("  face {i}: pattern {} ({} crossings{})", f.pattern.id(), f.pattern.points.len(), if f.reversed { ", reversed" } else { "" });
+                println!(
+                    "  face {i}: pattern {} ({} crossings{})",
+                    f.pattern.id(),
+                    f.pattern.points.len(),
+                    if f.reversed { ", reversed" } else { "" }
+                );
             }
             println!(
                 "  verify: {} violations; closest walkers {:.3} m; speeds {:.2}–{:.2} m/s; max acceleration {:.2} m/s²",
@@ -272,11 +279,13 @@ fn run() -> Result<ExitCode> {
             if !(sample_dt.is_finite() && sample_dt > 0.0) {
                 bail!("--sample-dt {sample_dt} must be a positive number of seconds");
             }
-            let store = LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
+            let store =
+                LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
             let ids = if patch.is_empty() { store.ids()? } else { patch };
             let mut patches = Vec::with_capacity(ids.len());
             for id in ids {
-                patches.push((id, store.get(id).with_context(|| format!("reading patch {id} of {}", library.display()))?));
+                patches
+                    .push((id, store.get(id).with_context(|| format!("reading patch {id} of {}", library.display()))?));
             }
             let doc = export_document(&patches, sample_dt);
             write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;

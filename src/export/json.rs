@@ -113,7 +113,12 @@ fn exogenous(i: usize, tr: &Trajectory, patch: &Patch, dt: f64) -> ExportExogeno
             [t, f64::from(p.x), f64::from(p.y)]
         })
         .collect();
-    ExportExogenous { id: i, input: [tr.input.face, tr.input.point], output: [tr.output.face, tr.output.point], samples }
+    ExportExogenous {
+        id: i,
+        input: [tr.input.face, tr.input.point],
+        output: [tr.output.face, tr.output.point],
+        samples,
+    }
 }
 
 fn one_patch(id: u64, patch: &Patch, dt: f64) -> ExportPatch {
@@ -132,7 +137,12 @@ fn one_patch(id: u64, patch: &Patch, dt: f64) -> ExportPatch {
                     .pattern
                     .points
                     .iter()
-                    .map(|p| ExportPoint { p: xy(f.position(p)), t: p.t, dir: if f.is_input(p) { "in" } else { "out" }, speed: p.speed })
+                    .map(|p| ExportPoint {
+                        p: xy(f.position(p)),
+                        t: p.t,
+                        dir: if f.is_input(p) { "in" } else { "out" },
+                        speed: p.speed,
+                    })
                     .collect(),
             })
             .collect(),
@@ -140,10 +150,16 @@ fn one_patch(id: u64, patch: &Patch, dt: f64) -> ExportPatch {
             .statics
             .iter()
             .map(|s| match &s.shape {
-                Shape::Circle { centre, radius } => {
-                    ExportStatic { kind: s.kind.clone(), circle: Some(ExportCircle { c: xy(*centre), r: *radius }), polygon: None }
-                }
-                Shape::Polygon(v) => ExportStatic { kind: s.kind.clone(), circle: None, polygon: Some(v.iter().map(|p| xy(*p)).collect()) },
+                Shape::Circle { centre, radius } => ExportStatic {
+                    kind: s.kind.clone(),
+                    circle: Some(ExportCircle { c: xy(*centre), r: *radius }),
+                    polygon: None,
+                },
+                Shape::Polygon(v) => ExportStatic {
+                    kind: s.kind.clone(),
+                    circle: None,
+                    polygon: Some(v.iter().map(|p| xy(*p)).collect()),
+                },
             })
             .collect(),
         endogenous: patch
@@ -176,7 +192,10 @@ pub fn export_document(patches: &[(u64, Patch)], sample_dt: f64) -> ExportDocume
         version: 1,
         period: first.map_or(0.0, Patch::period),
         walker_radius: first.map_or(0.0, |p| p.limits.radius),
-        limits: ExportLimits { v_min: first.map_or(0.0, |p| p.limits.v_min), v_max: first.map_or(0.0, |p| p.limits.v_max) },
+        limits: ExportLimits {
+            v_min: first.map_or(0.0, |p| p.limits.v_min),
+            v_max: first.map_or(0.0, |p| p.limits.v_max),
+        },
         patches: patches.iter().map(|(id, p)| one_patch(*id, p, sample_dt)).collect(),
         links: Vec::new(),
     }

@@ -22,9 +22,17 @@ fn phase_colour(t: f64, period: f64) -> String {
 pub fn patch_svg(patch: &Patch, title: &str) -> String {
     let (lo, hi) = patch.polygon.bounds();
     let size = (hi - lo) * SCALE + Vec2::splat(2.0 * PAD);
-    let legend_h = 60.0;
+    let legend_h = 72.0;
     let map = |p: Vec2| -> (f32, f32) { (PAD + (p.x - lo.x) * SCALE, PAD + (hi.y - p.y) * SCALE) };
-    let pts = |v: &[Vec2]| v.iter().map(|p| { let (x, y) = map(*p); format!("{x:.1},{y:.1}") }).collect::<Vec<_>>().join(" ");
+    let pts = |v: &[Vec2]| {
+        v.iter()
+            .map(|p| {
+                let (x, y) = map(*p);
+                format!("{x:.1},{y:.1}")
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     let period = patch.period();
     let mut s = String::new();
     let _ = writeln!(
@@ -34,15 +42,29 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
         h = size.y + legend_h
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(s, r##"<polygon points="{}" fill="#f4f1ea" stroke="#333" stroke-width="2"/>"##, pts(patch.polygon.vertices()));
+    let _ = writeln!(
+        s,
+        r##"<polygon points="{}" fill="#f4f1ea" stroke="#333" stroke-width="2"/>"##,
+        pts(patch.polygon.vertices())
+    );
     for o in &patch.statics {
         match &o.shape {
             Shape::Circle { centre, radius } => {
                 let (x, y) = map(*centre);
-                let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#888"><title>{}</title></circle>"##, radius * SCALE, o.kind);
+                let _ = writeln!(
+                    s,
+                    r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#888"><title>{}</title></circle>"##,
+                    radius * SCALE,
+                    o.kind
+                );
             }
             Shape::Polygon(v) => {
-                let _ = writeln!(s, r##"<polygon points="{}" fill="#999" stroke="#555"><title>{}</title></polygon>"##, pts(v), o.kind);
+                let _ = writeln!(
+                    s,
+                    r##"<polygon points="{}" fill="#999" stroke="#555"><title>{}</title></polygon>"##,
+                    pts(v),
+                    o.kind
+                );
             }
         }
     }
@@ -54,7 +76,12 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
             pts(&track)
         );
         let (x, y) = map(o.samples[0]);
-        let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#e08000" fill-opacity="0.35"><title>{}</title></circle>"##, o.radius * SCALE, o.kind);
+        let _ = writeln!(
+            s,
+            r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#e08000" fill-opacity="0.35"><title>{}</title></circle>"##,
+            o.radius * SCALE,
+            o.kind
+        );
     }
     for (i, tr) in patch.trajectories.iter().enumerate() {
         let times = tr.times(&patch.grid);
@@ -86,7 +113,10 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
                     tip.0, tip.1
                 );
             } else {
-                let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="6" fill="{c}" stroke="#000"><title>out, {label}</title></circle>"##);
+                let _ = writeln!(
+                    s,
+                    r##"<circle cx="{x:.1}" cy="{y:.1}" r="6" fill="{c}" stroke="#000"><title>out, {label}</title></circle>"##
+                );
             }
         }
     }
@@ -95,9 +125,20 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
     let _ = writeln!(s, r#"<text x="{PAD}" y="{:.0}">{}</text>"#, y0 + 10.0, escape(title));
     for i in 0..50 {
         let t = period * f64::from(i) / 50.0;
-        let _ = writeln!(s, r#"<rect x="{:.1}" y="{:.0}" width="5" height="12" fill="{}"/>"#, PAD + i as f32 * 5.0, y0 + 20.0, phase_colour(t, period));
+        let _ = writeln!(
+            s,
+            r#"<rect x="{:.1}" y="{:.0}" width="5" height="12" fill="{}"/>"#,
+            PAD + i as f32 * 5.0,
+            y0 + 20.0,
+            phase_colour(t, period)
+        );
     }
-    let _ = writeln!(s, r#"<text x="{:.0}" y="{:.0}">phase 0 … π = {period} s   ▲ input  ● output  grey: obstacles  orange: endogenous</text>"#, PAD + 260.0, y0 + 31.0);
+    let _ = writeln!(s, r#"<text x="{:.0}" y="{:.0}">phase 0 … π = {period} s</text>"#, PAD + 260.0, y0 + 31.0);
+    let _ = writeln!(
+        s,
+        r#"<text x="{PAD}" y="{:.0}">▲ input  ● output  grey: obstacles  orange: endogenous loops</text>"#,
+        y0 + 50.0
+    );
     s.push_str("</svg>\n");
     s
 }

@@ -7,6 +7,4 @@ mod segment;
 
 pub use motion::{Motion, closest_approach};
 pub use polygon::{ConvexPolygon, PolygonError};
-pub use segment::{
-    point_in_polygon, point_segment_distance, segment_polygon_distance, segment_segment_distance,
-};
+pub use segment::{point_in_polygon, point_segment_distance, segment_polygon_distance, segment_segment_distance};

@@ -69,18 +69,16 @@ fn on_segment(m: &Motion<'_>, i: usize, t: f64) -> DVec2 {
 pub fn closest_approach(a: Motion<'_>, b: Motion<'_>) -> Option<(f64, f64)> {
     let lo = a.start().max(b.start());
     let hi = a.end().min(b.end());
-    if !(lo <= hi) {
+    // Also false for NaN spans: no overlap.
+    if lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
         return None;
     }
     if a.times.len() < 2 || b.times.len() < 2 {
         return Some(((a.at(lo) - b.at(lo)).length(), lo));
     }
     // ia, ib: index of the knot that ends the current segment of a, b.
-    let first_after = |m: &Motion<'_>, t: f64| {
-        m.times
-            .partition_point(|&x| x + m.shift <= t)
-            .clamp(1, m.times.len() - 1)
-    };
+    let first_after =
+        |m: &Motion<'_>, t: f64| m.times.partition_point(|&x| x + m.shift <= t).clamp(1, m.times.len() - 1);
     let mut ia = first_after(&a, lo);
     let mut ib = first_after(&b, lo);
     let mut t_prev = lo;
@@ -93,11 +91,7 @@ pub fn closest_approach(a: Motion<'_>, b: Motion<'_>) -> Option<(f64, f64)> {
         let d = on_segment(&a, ia, t) - on_segment(&b, ib, t);
         let e = d - d_prev;
         let len2 = e.length_squared();
-        let u = if len2 > 0.0 {
-            (-d_prev.dot(e) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let u = if len2 > 0.0 { (-d_prev.dot(e) / len2).clamp(0.0, 1.0) } else { 0.0 };
         let m = (d_prev + e * u).length();
         if m < best.0 {
             best = (m, t_prev + (t - t_prev) * u);
@@ -135,16 +129,8 @@ mod tests {
         let ta = [0.0, 1.0];
         let pa = [Vec2::new(-2.0, 0.0), Vec2::new(2.0, 0.0)];
         let pb = [Vec2::new(2.0, 0.1), Vec2::new(-2.0, 0.1)];
-        let a = Motion {
-            times: &ta,
-            points: &pa,
-            shift: 0.0,
-        };
-        let b = Motion {
-            times: &ta,
-            points: &pb,
-            shift: 0.0,
-        };
+        let a = Motion { times: &ta, points: &pa, shift: 0.0 };
+        let b = Motion { times: &ta, points: &pb, shift: 0.0 };
         let (d, t) = closest_approach(a, b).unwrap();
         assert!((d - 0.1).abs() < 1e-6, "{d}");
         assert!((t - 0.5).abs() < 1e-9);
@@ -154,16 +140,8 @@ mod tests {
     fn disjoint_spans_do_not_meet() {
         let t = [0.0, 1.0];
         let p = [Vec2::ZERO, Vec2::X];
-        let a = Motion {
-            times: &t,
-            points: &p,
-            shift: 0.0,
-        };
-        let b = Motion {
-            times: &t,
-            points: &p,
-            shift: 2.0,
-        };
+        let a = Motion { times: &t, points: &p, shift: 0.0 };
+        let b = Motion { times: &t, points: &p, shift: 2.0 };
         assert!(closest_approach(a, b).is_none());
     }
 }
@@ -175,10 +153,7 @@ mod brute_force {
 
     fn motion_strategy() -> impl Strategy<Value = (Vec<f64>, Vec<Vec2>)> {
         (2usize..12, 0.0f64..5.0).prop_flat_map(|(n, t0)| {
-            (
-                proptest::collection::vec(0.05f64..2.0, n),
-                proptest::collection::vec((-5.0f32..5.0, -5.0f32..5.0), n),
-            )
+            (proptest::collection::vec(0.05f64..2.0, n), proptest::collection::vec((-5.0f32..5.0, -5.0f32..5.0), n))
                 .prop_map(move |(dts, ps)| {
                     let mut t = t0;
                     let times = dts
@@ -188,10 +163,7 @@ mod brute_force {
                             t
                         })
                         .collect();
-                    (
-                        times,
-                        ps.into_iter().map(|(x, y)| Vec2::new(x, y)).collect(),
-                    )
+                    (times, ps.into_iter().map(|(x, y)| Vec2::new(x, y)).collect())
                 })
         })
     }

@@ -12,9 +12,7 @@ pub enum PolygonError {
     NotFinite(usize),
     #[error("edge {index} is {length:.3e} m long: vertices must be distinct")]
     DegenerateEdge { index: usize, length: f32 },
-    #[error(
-        "the polygon turns clockwise or reflex at vertex {0}: it must be convex and counter-clockwise"
-    )]
+    #[error("the polygon turns clockwise or reflex at vertex {0}: it must be convex and counter-clockwise")]
     NotConvexCcw(usize),
 }
 
@@ -68,13 +66,8 @@ impl ConvexPolygon {
     /// An axis-aligned rectangle from the origin, `width` × `height`.
     #[must_use]
     pub fn rectangle(width: f32, height: f32) -> Self {
-        Self::new(vec![
-            Vec2::ZERO,
-            Vec2::new(width, 0.0),
-            Vec2::new(width, height),
-            Vec2::new(0.0, height),
-        ])
-        .expect("a rectangle with positive sides is convex")
+        Self::new(vec![Vec2::ZERO, Vec2::new(width, 0.0), Vec2::new(width, height), Vec2::new(0.0, height)])
+            .expect("a rectangle with positive sides is convex")
     }
 
     #[must_use]
@@ -114,9 +107,7 @@ impl ConvexPolygon {
     /// Minimum signed distance to the faces: positive inside, negative outside.
     #[must_use]
     pub fn inside_distance(&self, p: Vec2) -> f32 {
-        (0..self.len())
-            .map(|i| self.face_distance(i, p))
-            .fold(f32::INFINITY, f32::min)
+        (0..self.len()).map(|i| self.face_distance(i, p)).fold(f32::INFINITY, f32::min)
     }
 
     /// Moves `p` inside the polygon shrunk by `margin` (approximately, by successive
@@ -141,9 +132,7 @@ impl ConvexPolygon {
     #[must_use]
     pub fn area(&self) -> f32 {
         let n = self.len();
-        0.5 * (0..n)
-            .map(|i| self.vertices[i].perp_dot(self.vertices[(i + 1) % n]))
-            .sum::<f32>()
+        0.5 * (0..n).map(|i| self.vertices[i].perp_dot(self.vertices[(i + 1) % n])).sum::<f32>()
     }
 
     #[must_use]
@@ -160,25 +149,15 @@ impl ConvexPolygon {
     /// Axis-aligned bounds (min, max).
     #[must_use]
     pub fn bounds(&self) -> (Vec2, Vec2) {
-        let min = self
-            .vertices
-            .iter()
-            .copied()
-            .fold(Vec2::INFINITY, Vec2::min);
-        let max = self
-            .vertices
-            .iter()
-            .copied()
-            .fold(Vec2::NEG_INFINITY, Vec2::max);
+        let min = self.vertices.iter().copied().fold(Vec2::INFINITY, Vec2::min);
+        let max = self.vertices.iter().copied().fold(Vec2::NEG_INFINITY, Vec2::max);
         (min, max)
     }
 
     /// The same polygon moved by `offset`.
     #[must_use]
     pub fn translated(&self, offset: Vec2) -> Self {
-        Self {
-            vertices: self.vertices.iter().map(|v| *v + offset).collect(),
-        }
+        Self { vertices: self.vertices.iter().map(|v| *v + offset).collect() }
     }
 }
 
@@ -189,15 +168,9 @@ mod tests {
     #[test]
     fn rejects_clockwise_and_degenerate() {
         let cw = vec![Vec2::ZERO, Vec2::Y, Vec2::ONE, Vec2::X];
-        assert!(matches!(
-            ConvexPolygon::new(cw),
-            Err(PolygonError::NotConvexCcw(_))
-        ));
+        assert!(matches!(ConvexPolygon::new(cw), Err(PolygonError::NotConvexCcw(_))));
         let dup = vec![Vec2::ZERO, Vec2::ZERO, Vec2::X, Vec2::Y];
-        assert!(matches!(
-            ConvexPolygon::new(dup),
-            Err(PolygonError::DegenerateEdge { .. })
-        ));
+        assert!(matches!(ConvexPolygon::new(dup), Err(PolygonError::DegenerateEdge { .. })));
         let nan = vec![Vec2::ZERO, Vec2::new(f32::NAN, 0.0), Vec2::Y];
         assert_eq!(ConvexPolygon::new(nan), Err(PolygonError::NotFinite(1)));
     }

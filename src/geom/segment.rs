@@ -7,11 +7,7 @@ use glam::DVec2;
 pub fn point_segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
     let len2 = ab.length_squared();
-    let t = if len2 > 0.0 {
-        ((p - a).dot(ab) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let t = if len2 > 0.0 { ((p - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
     (a + ab * t).distance(p)
 }
 
@@ -26,9 +22,7 @@ pub fn segment_segment_distance(a0: DVec2, a1: DVec2, b0: DVec2, b1: DVec2) -> f
     let d2 = orient(a0, a1, b1);
     let d3 = orient(b0, b1, a0);
     let d4 = orient(b0, b1, a1);
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
         return 0.0;
     }
     point_segment_distance(a0, b0, b1)
@@ -48,9 +42,7 @@ pub fn segment_polygon_distance(a: DVec2, b: DVec2, polygon: &[DVec2]) -> f64 {
         return 0.0;
     }
     let n = polygon.len();
-    (0..n)
-        .map(|i| segment_segment_distance(a, b, polygon[i], polygon[(i + 1) % n]))
-        .fold(f64::INFINITY, f64::min)
+    (0..n).map(|i| segment_segment_distance(a, b, polygon[i], polygon[(i + 1) % n])).fold(f64::INFINITY, f64::min)
 }
 
 /// Even-odd point-in-polygon test.

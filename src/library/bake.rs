@@ -223,7 +223,7 @@ pub(super) fn bake_id(template: &PatchTemplate, data: &DataSet, opts: &BakeOptio
     let mut rejections = Vec::new();
     let mut patch = None;
     for draw in 0..MAX_DRAWS {
-        let drawn = random_input(template, data, mix(seed, draw), opts.period, &opts.config);
+        let drawn = random_input(template, data, opts.seed, mix(seed, draw), opts.period, &opts.config);
         let input = match drawn {
             Ok(input) => input,
             Err(e) => {

@@ -16,10 +16,7 @@ pub const PATTERN_VARIANTS: u32 = 8;
 #[derive(Debug, thiserror::Error)]
 pub enum InstantiateError {
     #[error("template `{template}`: {source}")]
-    Pattern {
-        template: String,
-        source: PatternError,
-    },
+    Pattern { template: String, source: PatternError },
     #[error("template `{template}`: unknown pattern `{name}`")]
     UnknownPattern { template: String, name: String },
     #[error("template `{template}`: no draw of its face patterns balances inputs and outputs")]
@@ -45,37 +42,29 @@ pub fn pattern(
     let spec = data
         .patterns
         .get(name)
-        .ok_or_else(|| PatternError::Invalid {
-            name: name.to_owned(),
-            what: "unknown pattern".into(),
-        })?;
+        .ok_or_else(|| PatternError::Invalid { name: name.to_owned(), what: "unknown pattern".into() })?;
     spec.generate(length, period, seed, variant, radius)
 }
 
 /// Draws face patterns (and portal patterns) for the template's default shape so that
-/// Σ in = Σ out, seeded by `seed`. The pattern variants come from the library's finite set.
+/// Σ in = Σ out, seeded by `seed`. The pattern variants come from the library's finite set,
+/// which depends on `world_seed` only: `street_random#3` is the same pattern in every patch
+/// of a world, so patches are interchangeable by key.
 pub fn random_input(
     template: &PatchTemplate,
     data: &DataSet,
+    world_seed: u64,
     seed: u64,
     period: f64,
     config: &GenerationConfig,
 ) -> Result<PatchInput, InstantiateError> {
-    let polygon = ConvexPolygon::new(template.polygon.clone()).map_err(|source| {
-        InstantiateError::Polygon {
-            template: template.name.clone(),
-            source,
-        }
-    })?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0f_7a11_u64.rotate_left(17));
+    let polygon = ConvexPolygon::new(template.polygon.clone())
+        .map_err(|source| InstantiateError::Polygon { template: template.name.clone(), source })?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005e_ed0f_7a11_u64.rotate_left(17));
     let r = config.limits.radius;
     let make = |name: &str, variant: u32, length: f32| {
-        pattern(data, name, variant, length, period, seed_of_world(seed), r).map_err(|source| {
-            InstantiateError::Pattern {
-                template: template.name.clone(),
-                source,
-            }
-        })
+        pattern(data, name, variant, length, period, seed_of_world(world_seed), r)
+            .map_err(|source| InstantiateError::Pattern { template: template.name.clone(), source })
     };
     for _draw in 0..64 {
         let mut faces = Vec::with_capacity(polygon.len());
@@ -84,47 +73,29 @@ pub fn random_input(
             let rule = template.rule(i, polygon.len());
             let name = &rule.patterns[rng.random_range(0..rule.patterns.len())];
             if !data.patterns.contains_key(name) {
-                return Err(InstantiateError::UnknownPattern {
-                    template: template.name.clone(),
-                    name: name.clone(),
-                });
+                return Err(InstantiateError::UnknownPattern { template: template.name.clone(), name: name.clone() });
             }
             let reversed = rule.reversed.unwrap_or_else(|| rng.random_bool(0.5));
             let (a, b) = polygon.face(i);
             let p = make(name, rng.random_range(0..PATTERN_VARIANTS), a.distance(b))?;
             let (left, right) = (p.count_toward(Side::Left), p.count_toward(Side::Right));
-            let (i_n, o_n) = if reversed {
-                (right, left)
-            } else {
-                (left, right)
-            };
+            let (i_n, o_n) = if reversed { (right, left) } else { (left, right) };
             ins += i_n;
             outs += o_n;
             faces.push((p, reversed));
         }
         let mut portals = Vec::with_capacity(template.portals.len());
         for spec in &template.portals {
-            let p = make(
-                &spec.pattern,
-                rng.random_range(0..PATTERN_VARIANTS),
-                spec.a.distance(spec.b),
-            )?;
+            let p = make(&spec.pattern, rng.random_range(0..PATTERN_VARIANTS), spec.a.distance(spec.b))?;
             ins += p.count_toward(Side::Left);
             outs += p.count_toward(Side::Right);
             portals.push(p);
         }
         if ins == outs {
-            return Ok(PatchInput {
-                polygon,
-                faces,
-                portals,
-                seed: rng.random(),
-            });
+            return Ok(PatchInput { polygon, faces, portals, seed: rng.random() });
         }
     }
-    Err(InstantiateError::NoBalance {
-        template: template.name.clone(),
-    })
+    Err(InstantiateError::NoBalance { template: template.name.clone() })
 }
 
 /// Patterns are shared by the whole library: their seed depends on the library seed only.

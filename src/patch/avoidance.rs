@@ -17,6 +17,9 @@ use crate::geom::ConvexPolygon;
 use crate::limits::WalkerLimits;
 use crate::time::PhaseGrid;
 
+/// Pushes are spread over this many seconds of a walker's path on each side.
+const PUSH_WIDTH: f64 = 1.2;
+
 /// One trajectory's particle chain: `x[k]` at grid index `first + k`.
 #[derive(Clone, Debug)]
 pub(crate) struct Chain {
@@ -27,11 +30,7 @@ pub(crate) struct Chain {
 
 impl Chain {
     pub fn new(first: i64, x: Vec<Vec2>) -> Self {
-        Self {
-            first,
-            base: x.clone(),
-            x,
-        }
+        Self { first, base: x.clone(), x }
     }
 
     /// Moves particle `k` by `delta`, and its neighbours by a smooth window of half-width
@@ -82,10 +81,10 @@ impl Chain {
             for i in 0..m {
                 prefix[i + 1] = prefix[i] + want[i];
             }
-            for i in 1..m.saturating_sub(1) {
+            for (i, out) in tmp.iter_mut().enumerate().take(m.saturating_sub(1)).skip(1) {
                 let a = i.saturating_sub(width).max(1);
                 let b = (i + width + 1).min(m - 1);
-                tmp[i] = (prefix[b] - prefix[a]) / (b - a) as f32;
+                *out = (prefix[b] - prefix[a]) / (b - a) as f32;
             }
             want.clone_from(&tmp);
         }
@@ -183,18 +182,14 @@ impl Chain {
             }
             rhs[r] = v / band[r][2];
         }
-        for r in 0..m {
-            self.x[lo + r] = rhs[r].as_vec2();
+        for (x, v) in self.x[lo..=hi].iter_mut().zip(&rhs) {
+            *x = v.as_vec2();
         }
     }
 
     /// Inverse mass: 0 for the two pinned particles at each end.
     fn w(&self, k: usize) -> f32 {
-        if k < 2 || k + 2 >= self.x.len() {
-            0.0
-        } else {
-            1.0
-        }
+        if k < 2 || k + 2 >= self.x.len() { 0.0 } else { 1.0 }
     }
 }
 
@@ -223,14 +218,7 @@ impl<'a> Environment<'a> {
         let n = grid.steps as i64;
         let endogenous = endogenous
             .iter()
-            .map(|o| {
-                (
-                    o.radius,
-                    (0..=n)
-                        .map(|j| o.position(grid.time(j), grid.period))
-                        .collect(),
-                )
-            })
+            .map(|o| (o.radius, (0..=n).map(|j| o.position(grid.time(j), grid.period)).collect()))
             .collect();
         Self {
             polygon,
@@ -240,10 +228,7 @@ impl<'a> Environment<'a> {
             limits: *limits,
             margin: config.clearance_margin,
             smoothing: config.smoothing,
-            push_width: std::env::var("PUSHW")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(1.2),
+            push_width: PUSH_WIDTH,
         }
     }
 }
@@ -258,43 +243,20 @@ struct Tally {
     accel: u32,
 }
 
-/// What the solver did.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct SolveStats {
-    pub iterations: u32,
-    /// Worst violation of a hard limit in the last iteration, metres (≤ 0: none).
-    pub residual: f32,
-}
-
 /// Pushes two moving particles' segments apart at their closest approach.
 /// Returns the penetration below `target` (≤ 0: no contact).
 #[allow(clippy::too_many_arguments)]
-fn separate(
-    a0: &mut Vec2,
-    a1: &mut Vec2,
-    b0: &mut Vec2,
-    b1: &mut Vec2,
-    w: [f32; 4],
-    target: f32,
-) -> f32 {
+fn separate(a0: &mut Vec2, a1: &mut Vec2, b0: &mut Vec2, b1: &mut Vec2, w: [f32; 4], target: f32) -> f32 {
     let d0 = *a0 - *b0;
     let e = (*a1 - *b1) - d0;
     let len2 = e.length_squared();
-    let u = if len2 > 1e-12 {
-        (-d0.dot(e) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let u = if len2 > 1e-12 { (-d0.dot(e) / len2).clamp(0.0, 1.0) } else { 0.0 };
     let d = d0 + e * u;
     let dist = d.length();
     if dist >= target {
         return target - dist;
     }
-    let n = if dist > 1e-6 {
-        d / dist
-    } else {
-        (*a1 - *a0).perp().try_normalize().unwrap_or(Vec2::X)
-    };
+    let n = if dist > 1e-6 { d / dist } else { (*a1 - *a0).perp().try_normalize().unwrap_or(Vec2::X) };
     let (g0, g1) = (1.0 - u, u);
     let denom = (w[0] + w[2]) * g0 * g0 + (w[1] + w[3]) * g1 * g1;
     if denom > 1e-9 {
@@ -320,11 +282,7 @@ fn buckets(chains: &[Chain], grid: &PhaseGrid) -> Vec<Vec<(u32, u32)>> {
 
 /// Runs at most `max_iterations` projection rounds; stops early when a round finds no
 /// violated hard limit.
-pub(crate) fn solve(
-    chains: &mut [Chain],
-    env: &Environment<'_>,
-    max_iterations: u32,
-) -> SolveStats {
+pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32) {
     let r = env.limits.radius;
     let h = env.grid.step() as f32;
     // A round "violates" when it finds less than contact minus 5 mm (verify allows 1 cm).
@@ -338,8 +296,6 @@ pub(crate) fn solve(
     // Pushes spread over about ±0.5 s of the path.
     let width = ((env.push_width / env.grid.step()).round() as usize).clamp(1, 80);
     let mu = ((0.4 / env.grid.step()) as f32).max(1.0).powi(4);
-    let mut stats = SolveStats::default();
-    let debug = std::env::var_os("CROWDPATCH_DEBUG_SOLVER").is_some();
     for it in 0..max_iterations {
         let mut worst = f32::NEG_INFINITY;
         let mut tally = Tally::default();
@@ -361,12 +317,7 @@ pub(crate) fn solve(
                 for j in i + 1..bucket.len() {
                     let (ca, ka) = (bucket[i].0 as usize, bucket[i].1 as usize);
                     let (cb, kb) = (bucket[j].0 as usize, bucket[j].1 as usize);
-                    let w = [
-                        chains[ca].w(ka),
-                        chains[ca].w(ka + 1),
-                        chains[cb].w(kb),
-                        chains[cb].w(kb + 1),
-                    ];
+                    let w = [chains[ca].w(ka), chains[ca].w(ka + 1), chains[cb].w(kb), chains[cb].w(kb + 1)];
                     let (mut a0, mut a1) = (chains[ca].x[ka], chains[ca].x[ka + 1]);
                     let (mut b0, mut b1) = (chains[cb].x[kb], chains[cb].x[kb + 1]);
                     // Quick reject: segments farther apart than the target plus their lengths.
@@ -380,7 +331,13 @@ pub(crate) fn solve(
                     }
                     let old = [a0, a1, b0, b1];
                     let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, ww_target);
-                    { let v = pen - env.margin + strict; if v > 0.0 { tally.ww += 1; } worst = worst.max(v); }
+                    {
+                        let v = pen - env.margin + strict;
+                        if v > 0.0 {
+                            tally.ww += 1;
+                        }
+                        worst = worst.max(v);
+                    }
                     if pen > 0.0 {
                         chains[ca].push(ka, a0 - old[0], width);
                         chains[ca].push(ka + 1, a1 - old[1], width);
@@ -404,7 +361,13 @@ pub(crate) fn solve(
                     let old = [a0, a1];
                     let target = r + radius + env.margin;
                     let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, target);
-                    { let v = pen - env.margin + strict; if v > 0.0 { tally.endo += 1; } worst = worst.max(v); }
+                    {
+                        let v = pen - env.margin + strict;
+                        if v > 0.0 {
+                            tally.endo += 1;
+                        }
+                        worst = worst.max(v);
+                    }
                     if pen > 0.0 {
                         chains[c].push(k, a0 - old[0], width);
                         chains[c].push(k + 1, a1 - old[1], width);
@@ -436,58 +399,52 @@ pub(crate) fn solve(
                                 [w0, w1, 0.0, 0.0],
                                 r + radius + env.margin,
                             );
-                            { let v = pen - env.margin + strict; if v > 0.0 { tally.circle += 1; } worst = worst.max(v); }
+                            {
+                                let v = pen - env.margin + strict;
+                                if v > 0.0 {
+                                    tally.circle += 1;
+                                }
+                                worst = worst.max(v);
+                            }
                             if pen > 0.0 {
                                 ch.push(k, a0 - old[0], width);
                                 ch.push(k + 1, a1 - old[1], width);
                             }
                         }
                         Shape::Polygon(_) => {
-                            for (u, weight) in
-                                [(0.0f32, [w0, 0.0]), (0.5, [w0, w1]), (1.0, [0.0, w1])]
-                            {
+                            for (u, weight) in [(0.0f32, [w0, 0.0]), (0.5, [w0, w1]), (1.0, [0.0, w1])] {
                                 if weight[0] + weight[1] == 0.0 {
                                     continue;
                                 }
                                 let p = ch.x[k].lerp(ch.x[k + 1], u);
                                 let (q, inside) = shape.closest_boundary_point(p);
-                                let dist = if inside {
-                                    -p.distance(q)
-                                } else {
-                                    p.distance(q)
-                                };
+                                let dist = if inside { -p.distance(q) } else { p.distance(q) };
                                 let target = r + env.margin;
-                                { let v = target - dist - env.margin + strict; if v > 0.0 { tally.poly += 1; } worst = worst.max(v); }
+                                {
+                                    let v = target - dist - env.margin + strict;
+                                    if v > 0.0 {
+                                        tally.poly += 1;
+                                    }
+                                    worst = worst.max(v);
+                                }
                                 if dist < target {
-                                    let out = if inside {
-                                        (q - p).try_normalize()
-                                    } else {
-                                        (p - q).try_normalize()
-                                    };
+                                    let out = if inside { (q - p).try_normalize() } else { (p - q).try_normalize() };
                                     let out = out.unwrap_or(Vec2::Y);
                                     // Push sideways to the walker's motion: a push along it
                                     // would only squeeze and stretch the chain.
-                                    let along = (ch.x[k + 1] - ch.x[k])
-                                        .try_normalize()
-                                        .unwrap_or(Vec2::ZERO);
+                                    let along = (ch.x[k + 1] - ch.x[k]).try_normalize().unwrap_or(Vec2::ZERO);
                                     let lateral = out - along * along.dot(out);
                                     let delta = if lateral.length() > 0.3 {
-                                        lateral.normalize()
-                                            * ((target - dist) / lateral.length()).min(1.0)
+                                        lateral.normalize() * ((target - dist) / lateral.length()).min(1.0)
                                     } else {
                                         let side = along.perp();
                                         let centre = match shape {
                                             Shape::Polygon(v) => {
-                                                v.iter().copied().sum::<Vec2>()
-                                                    / v.len().max(1) as f32
+                                                v.iter().copied().sum::<Vec2>() / v.len().max(1) as f32
                                             }
                                             Shape::Circle { centre, .. } => *centre,
                                         };
-                                        let sign = if side.dot(p - centre) >= 0.0 {
-                                            1.0
-                                        } else {
-                                            -1.0
-                                        };
+                                        let sign = if side.dot(p - centre) >= 0.0 { 1.0 } else { -1.0 };
                                         side * sign * (target - dist).max(0.05)
                                     };
                                     let (g0, g1) = (1.0 - u, u);
@@ -505,7 +462,13 @@ pub(crate) fn solve(
             // Inside the patch, a body radius from its faces.
             for k in 2..n.saturating_sub(2) {
                 let d = env.polygon.inside_distance(ch.x[k]);
-                { let v = -d + strict * 0.1; if v > 0.0 { tally.inside += 1; } worst = worst.max(v); }
+                {
+                    let v = -d + strict * 0.1;
+                    if v > 0.0 {
+                        tally.inside += 1;
+                    }
+                    worst = worst.max(v);
+                }
                 if d < r {
                     // Smoothly, like every push: a projected particle alone is a kink.
                     let mut target = ch.x[k];
@@ -515,7 +478,7 @@ pub(crate) fn solve(
                 }
             }
             // Speed limits: re-time the chain where a segment is out of range.
-            if std::env::var_os("NORETIME").is_none() && ch.retime(v_lo, v_hi, width) {
+            if ch.retime(v_lo, v_hi, width) {
                 worst = worst.max(strict);
             }
             // Acceleration: second differences bounded (a few Gauss–Seidel sweeps).
@@ -528,7 +491,14 @@ pub(crate) fn solve(
                 let s = ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1];
                 let len = s.length();
                 if len > a_lim {
-                    { let v = (len - a_lim_hard) / (h * h) * 0.01; if v > 0.0 { tally.accel += 1; rough[c] = true; if debug && it % 50 == 49 { eprintln!("    accel knot {k}/{n} w {wm} {w0} {wp} a {}", len / (h * h)); } } worst = worst.max(v); }
+                    {
+                        let v = (len - a_lim_hard) / (h * h) * 0.01;
+                        if v > 0.0 {
+                            tally.accel += 1;
+                            rough[c] = true;
+                        }
+                        worst = worst.max(v);
+                    }
                     let dir = s / len;
                     let lambda = (len - a_lim) / denom;
                     ch.x[k - 1] -= dir * (lambda * wm);
@@ -537,24 +507,16 @@ pub(crate) fn solve(
                 }
             }
         }
-        if debug {
-            eprintln!("  it {it}: worst {worst:.4} {tally:?}");
-        }
         let contacts = tally.ww + tally.endo + tally.circle + tally.poly + tally.inside;
-        if contacts == 0 && tally.accel > 0 && std::env::var_os("NOGLOBAL").is_none() {
+        if contacts == 0 && tally.accel > 0 {
             for (c, ch) in chains.iter_mut().enumerate() {
                 if rough[c] {
                     ch.smooth_globally(mu);
                 }
             }
         }
-        stats = SolveStats {
-            iterations: it + 1,
-            residual: worst,
-        };
         if worst <= 0.0 && it >= 2 {
             break;
         }
     }
-    stats
 }

@@ -45,16 +45,12 @@ impl GenerationConfig {
             && l.v_max.is_finite()
             && pos(f64::from(l.a_max)))
         {
-            return Err(format!(
-                "walker limits {l:?} need radius > 0 and 0 < v_min < v_max"
-            ));
+            return Err(format!("walker limits {l:?} need radius > 0 and 0 < v_min < v_max"));
         }
         if !(pos(self.step) && self.step <= 1.0) {
             return Err(format!("phase step {} s must be in (0, 1]", self.step));
         }
-        if !(pos(self.crossing_hold)
-            && self.crossing_hold + self.step <= crate::limits::CROSSING_HORIZON)
-        {
+        if !(pos(self.crossing_hold) && self.crossing_hold + self.step <= crate::limits::CROSSING_HORIZON) {
             return Err(format!(
                 "crossing hold {} s plus step {} s must stay within the patterns' horizon {} s",
                 self.crossing_hold,
@@ -62,10 +58,7 @@ impl GenerationConfig {
                 crate::limits::CROSSING_HORIZON
             ));
         }
-        if !(0.0..=1.0).contains(&self.smoothing)
-            || !self.clearance_margin.is_finite()
-            || self.clearance_margin < 0.0
-        {
+        if !(0.0..=1.0).contains(&self.smoothing) || !self.clearance_margin.is_finite() || self.clearance_margin < 0.0 {
             return Err("smoothing must be in 0..1 and the clearance margin ≥ 0".into());
         }
         Ok(())

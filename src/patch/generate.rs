@@ -37,6 +37,9 @@ struct Crossing {
     hold: f64,
 }
 
+/// A crossing's held stretch as a linear motion (times, positions) and its (face, point).
+type HeldCrossing = ([f64; 2], [Vec2; 2], (usize, usize));
+
 /// Velocity adaptation's answer for one input→output pair.
 #[derive(Clone, Debug)]
 struct Plan {
@@ -66,15 +69,7 @@ fn plan(cin: &Crossing, cout: &Crossing, grid: &PhaseGrid, v_cap: f32, k_min: u3
         let span = (grid.time(g_b) - grid.time(g_a)) as f32;
         let chord_speed = p_a.distance(p_b) / span.max(1e-6);
         if chord_speed <= v_cap {
-            return Some(Plan {
-                t_end,
-                g_a,
-                g_b,
-                p_a,
-                p_b,
-                chord_speed,
-                k,
-            });
+            return Some(Plan { t_end, g_a, g_b, p_a, p_b, chord_speed, k });
         }
     }
     None
@@ -150,11 +145,7 @@ fn shuffle<T>(v: &mut [T], rng: &mut ChaCha8Rng) {
 /// walker needs (negative: unusable).
 fn waypoint_score(w: Vec2, polygon: &ConvexPolygon, obstacles: &[Shape], r: f32) -> f32 {
     let wall = polygon.inside_distance(w) - (r + 0.3);
-    let obstacle = obstacles
-        .iter()
-        .map(|s| s.point_distance(w))
-        .fold(f32::INFINITY, f32::min)
-        - (r + 0.2);
+    let obstacle = obstacles.iter().map(|s| s.point_distance(w)).fold(f32::INFINITY, f32::min) - (r + 0.2);
     wall.min(obstacle)
 }
 
@@ -185,11 +176,7 @@ fn detour(
         let w = mid + e1 * (ha * th.cos()) + e2 * (hb * th.sin());
         // Prefer the flanks of the ellipse: its tips make hairpin turns.
         let s = waypoint_score(w, polygon, obstacles, r);
-        let s = if s >= 0.0 {
-            s + 2.0 * th.sin().abs()
-        } else {
-            s
-        };
+        let s = if s >= 0.0 { s + 2.0 * th.sin().abs() } else { s };
         if s >= 0.0 && best.is_none_or(|(bs, _)| s > bs) {
             best = Some((s, w));
         }
@@ -203,9 +190,7 @@ fn detour(
         .vertices()
         .iter()
         .filter_map(|&v| {
-            (0..20)
-                .map(|k| v.lerp(centre, k as f32 / 20.0))
-                .find(|&p| waypoint_score(p, polygon, obstacles, r) >= 0.0)
+            (0..20).map(|k| v.lerp(centre, k as f32 / 20.0)).find(|&p| waypoint_score(p, polygon, obstacles, r) >= 0.0)
         })
         .collect();
     anchors.push(centre);
@@ -228,16 +213,10 @@ fn detour(
         let (mut lo, mut hi) = (0.0f32, 1.0f32);
         for _ in 0..30 {
             let m = 0.5 * (lo + hi);
-            if path_len(q1.lerp(p, m), q2.lerp(q, m)) < target {
-                lo = m
-            } else {
-                hi = m
-            }
+            if path_len(q1.lerp(p, m), q2.lerp(q, m)) < target { lo = m } else { hi = m }
         }
         let (w1, w2) = (q1.lerp(p, hi), q2.lerp(q, hi));
-        if waypoint_score(w1, polygon, obstacles, r) >= -0.2
-            && waypoint_score(w2, polygon, obstacles, r) >= -0.2
-        {
+        if waypoint_score(w1, polygon, obstacles, r) >= -0.2 && waypoint_score(w2, polygon, obstacles, r) >= -0.2 {
             return Some(vec![w1, w2]);
         }
     }
@@ -248,14 +227,7 @@ fn detour(
 /// `v_in`, arriving along `v_out`), walked with a speed profile that ramps from the crossing
 /// speed to a cruising speed and back, so that speed and acceleration start within limits.
 /// Returns `steps + 1` positions, one per grid step, and the cruising speed.
-fn lay_out(
-    pts: &[Vec2],
-    v_in: Vec2,
-    v_out: Vec2,
-    steps: i64,
-    h: f64,
-    v_min: f32,
-) -> (Vec<Vec2>, f32) {
+fn lay_out(pts: &[Vec2], v_in: Vec2, v_out: Vec2, steps: i64, h: f64, v_min: f32) -> (Vec<Vec2>, f32) {
     // Geometry: clamped spline in a pseudo-time proportional to chord length, sampled densely.
     let lens: Vec<f32> = pts.windows(2).map(|w| w[0].distance(w[1])).collect();
     let total: f32 = lens.iter().sum::<f32>().max(1e-4);
@@ -270,9 +242,7 @@ fn lay_out(
     }
     times.push(tau_total);
     let dense_n = (steps as usize * 8).max(16);
-    let at: Vec<f64> = (0..=dense_n)
-        .map(|i| tau_total * i as f64 / dense_n as f64)
-        .collect();
+    let at: Vec<f64> = (0..=dense_n).map(|i| tau_total * i as f64 / dense_n as f64).collect();
     let dir_in = v_in / s_in * mean_speed;
     let dir_out = v_out / s_out * mean_speed;
     let curve = clamped_spline(&times, pts, dir_in, dir_out, &at);
@@ -299,11 +269,7 @@ fn lay_out(
     let (mut lo, mut hi) = (f64::from(v_min) * 0.5, 4.0f64);
     for _ in 0..50 {
         let m = 0.5 * (lo + hi);
-        if walked(m, a) < f64::from(length) {
-            lo = m
-        } else {
-            hi = m
-        }
+        if walked(m, a) < f64::from(length) { lo = m } else { hi = m }
     }
     let vc = 0.5 * (lo + hi);
     let distance_at = |t: f64| -> f64 {
@@ -321,8 +287,7 @@ fn lay_out(
         let t_cruise_end = duration - t2;
         if t > t_cruise_end && t1 <= t_cruise_end {
             let u = t - t_cruise_end;
-            d = 0.5 * (vi + v1) * t1 + vc * (t_cruise_end - t1).max(0.0) + vc * u
-                - 0.5 * ao * u * u;
+            d = 0.5 * (vi + v1) * t1 + vc * (t_cruise_end - t1).max(0.0) + vc * u - 0.5 * ao * u * u;
         }
         d
     };
@@ -354,10 +319,7 @@ fn assemble(
 ) -> Result<Vec<Face>, GenerateError> {
     let n = input.polygon.len();
     if input.faces.len() != n {
-        return Err(GenerateError::FaceCount {
-            polygon: n,
-            patterns: input.faces.len(),
-        });
+        return Err(GenerateError::FaceCount { polygon: n, patterns: input.faces.len() });
     }
     if input.portals.len() != template.portals.len() {
         return Err(GenerateError::PortalCount {
@@ -372,27 +334,15 @@ fn assemble(
         .enumerate()
         .map(|(i, (pattern, reversed))| {
             let (a, b) = input.polygon.face(i);
-            Face {
-                a,
-                b,
-                pattern: pattern.clone(),
-                reversed: *reversed,
-            }
+            Face { a, b, pattern: pattern.clone(), reversed: *reversed }
         })
         .collect();
     for (spec, pattern) in template.portals.iter().zip(&input.portals) {
-        faces.push(Face {
-            a: spec.a,
-            b: spec.b,
-            pattern: pattern.clone(),
-            reversed: false,
-        });
+        faces.push(Face { a: spec.a, b: spec.b, pattern: pattern.clone(), reversed: false });
     }
     let period = faces[0].pattern.period;
     if !(period.is_finite() && period > 0.0) {
-        return Err(GenerateError::InvalidConfig(format!(
-            "period {period} s must be positive"
-        )));
+        return Err(GenerateError::InvalidConfig(format!("period {period} s must be positive")));
     }
     let (mut inputs, mut outputs) = (0usize, 0usize);
     for (i, f) in faces.iter().enumerate() {
@@ -414,14 +364,11 @@ fn assemble(
             });
         }
         if i < n {
-            let spec =
-                data.patterns
-                    .get(&f.pattern.name)
-                    .ok_or_else(|| GenerateError::Unknown {
-                        what: "pattern",
-                        name: f.pattern.name.clone(),
-                        template: template.name.clone(),
-                    })?;
+            let spec = data.patterns.get(&f.pattern.name).ok_or_else(|| GenerateError::Unknown {
+                what: "pattern",
+                name: f.pattern.name.clone(),
+                template: template.name.clone(),
+            })?;
             if !template.rule(i, n).accepts(spec) {
                 return Err(GenerateError::PatternNotAccepted {
                     face: i,
@@ -437,15 +384,9 @@ fn assemble(
                 && p.speed.is_finite()
                 && p.speed > 0.0)
             {
-                return Err(GenerateError::InvalidConfig(format!(
-                    "face {i}: crossing {p:?} is out of range"
-                )));
+                return Err(GenerateError::InvalidConfig(format!("face {i}: crossing {p:?} is out of range")));
             }
-            if f.is_input(p) {
-                inputs += 1
-            } else {
-                outputs += 1
-            }
+            if f.is_input(p) { inputs += 1 } else { outputs += 1 }
         }
     }
     if inputs != outputs {
@@ -455,11 +396,7 @@ fn assemble(
         let here_in = f.pattern.points.iter().filter(|p| f.is_input(p)).count();
         let here_out = f.pattern.points.len() - here_in;
         if here_in > outputs - here_out {
-            return Err(GenerateError::NoWayOut {
-                face: i,
-                inputs: here_in,
-                outputs_elsewhere: outputs - here_out,
-            });
+            return Err(GenerateError::NoWayOut { face: i, inputs: here_in, outputs_elsewhere: outputs - here_out });
         }
     }
     let _ = config;
@@ -514,9 +451,7 @@ fn generate_inner(
     let mut outs = Vec::new();
     for (fi, f) in faces.iter().enumerate() {
         for (pi, p) in f.pattern.points.iter().enumerate() {
-            let hold = config
-                .crossing_hold
-                .max(f64::from(r + 0.05) / f64::from(p.speed));
+            let hold = config.crossing_hold.max(f64::from(r + 0.05) / f64::from(p.speed));
             let position = f.position(p);
             let inward = f.inward_normal();
             for depth_time in [hold, hold + grid.step()] {
@@ -527,33 +462,22 @@ fn generate_inner(
                     .fold(f32::INFINITY, f32::min);
                 let own_ok = fi >= polygon.len() || polygon.face_distance(fi, end) >= r - 1e-4;
                 if others < r || !own_ok {
-                    return Err(GenerateError::CrossingLeavesPatch {
-                        face: fi,
-                        point: pi,
-                        hold,
-                    });
+                    return Err(GenerateError::CrossingLeavesPatch { face: fi, point: pi, hold });
                 }
             }
             let c = Crossing {
-                at: IoRef {
-                    face: fi as u16,
-                    point: pi as u16,
-                },
+                at: IoRef { face: fi as u16, point: pi as u16 },
                 position,
                 velocity: f.crossing_velocity(p),
                 t: p.t,
                 hold,
             };
-            if f.is_input(p) {
-                ins.push(c)
-            } else {
-                outs.push(c)
-            }
+            if f.is_input(p) { ins.push(c) } else { outs.push(c) }
         }
     }
 
     // Held crossings must not meet each other, on the same face or across a corner.
-    let held: Vec<([f64; 2], [Vec2; 2], (usize, usize))> = ins
+    let held: Vec<HeldCrossing> = ins
         .iter()
         .map(|c| (c, true))
         .chain(outs.iter().map(|c| (c, false)))
@@ -561,90 +485,45 @@ fn generate_inner(
             let h = (c.hold + grid.step() + 0.3) as f32;
             let id = (usize::from(c.at.face), usize::from(c.at.point));
             if is_in {
-                (
-                    [c.t, c.t + f64::from(h)],
-                    [c.position, c.position + c.velocity * h],
-                    id,
-                )
+                ([c.t, c.t + f64::from(h)], [c.position, c.position + c.velocity * h], id)
             } else {
-                (
-                    [c.t - f64::from(h), c.t],
-                    [c.position - c.velocity * h, c.position],
-                    id,
-                )
+                ([c.t - f64::from(h), c.t], [c.position - c.velocity * h, c.position], id)
             }
         })
         .collect();
     for (i, a) in held.iter().enumerate() {
         for b in &held[i + 1..] {
             for k in -1..=1 {
-                let ma = Motion {
-                    times: &a.0,
-                    points: &a.1,
-                    shift: 0.0,
-                };
-                let mb = Motion {
-                    times: &b.0,
-                    points: &b.1,
-                    shift: f64::from(k) * period,
-                };
+                let ma = Motion { times: &a.0, points: &a.1, shift: 0.0 };
+                let mb = Motion { times: &b.0, points: &b.1, shift: f64::from(k) * period };
                 if let Some((d, _)) = closest_approach(ma, mb)
                     && d < f64::from(2.0 * r + 0.05)
                 {
-                    return Err(GenerateError::CrossingsCollide {
-                        a: a.2,
-                        b: b.2,
-                        distance: d,
-                    });
+                    return Err(GenerateError::CrossingsCollide { a: a.2, b: b.2, distance: d });
                 }
             }
         }
     }
 
-    let (statics, endogenous) = place_objects(
-        template,
-        &data.catalogue,
-        polygon,
-        &faces,
-        &limits,
-        &mut rng,
-    )?;
+    let (statics, endogenous) = place_objects(template, &data.catalogue, polygon, &faces, &limits, &mut rng)?;
     let obstacles: Vec<Shape> = statics.iter().map(|s| s.shape.clone()).collect();
     let v_cap = (limits.v_max * 0.9).max(limits.v_min);
 
     let mut last_error = None;
     for attempt in 0..config.attempts.max(1) {
         // Step 1: initialization — pairing across different faces.
-        let prefs: Vec<f32> = ins
-            .iter()
-            .map(|_| limits.v_pref + rng.random_range(-0.2..0.2f32))
-            .collect();
-        let plans: Vec<Vec<Option<Plan>>> = ins
-            .iter()
-            .map(|ci| {
-                outs.iter()
-                    .map(|co| plan(ci, co, &grid, v_cap, 0))
-                    .collect()
-            })
-            .collect();
+        let prefs: Vec<f32> = ins.iter().map(|_| limits.v_pref + rng.random_range(-0.2..0.2f32)).collect();
+        let plans: Vec<Vec<Option<Plan>>> =
+            ins.iter().map(|ci| outs.iter().map(|co| plan(ci, co, &grid, v_cap, 0)).collect()).collect();
         let cost = |i: usize, o: usize| match &plans[i][o] {
             Some(p) => {
                 let dv = p.chord_speed - prefs[i];
-                dv * dv
-                    + if p.chord_speed < limits.v_min {
-                        4.0
-                    } else {
-                        0.0
-                    }
+                dv * dv + if p.chord_speed < limits.v_min { 4.0 } else { 0.0 }
             }
             None => 1e6,
         };
         let Some(pairing) = pair(&ins, &outs, &cost, &mut rng) else {
-            return Err(GenerateError::NoWayOut {
-                face: 0,
-                inputs: ins.len(),
-                outputs_elsewhere: 0,
-            });
+            return Err(GenerateError::NoWayOut { face: 0, inputs: ins.len(), outputs_elsewhere: 0 });
         };
 
         // Step 2: velocity adaptation — extra periods (k) and waypoints.
@@ -664,32 +543,13 @@ fn generate_inner(
             let mut p = p;
             let (mut knots, cruise) = loop {
                 let span = (grid.time(p.g_b) - grid.time(p.g_a)) as f32;
-                let target_speed = if p.chord_speed < slow {
-                    slow
-                } else {
-                    p.chord_speed
-                };
-                let waypoints = detour(
-                    p.p_a,
-                    p.p_b,
-                    target_speed * span,
-                    polygon,
-                    &obstacles,
-                    r,
-                    &mut rng,
-                )
-                .unwrap_or_default();
+                let target_speed = if p.chord_speed < slow { slow } else { p.chord_speed };
+                let waypoints =
+                    detour(p.p_a, p.p_b, target_speed * span, polygon, &obstacles, r, &mut rng).unwrap_or_default();
                 let mut pts = vec![p.p_a];
                 pts.extend(&waypoints);
                 pts.push(p.p_b);
-                let (knots, cruise) = lay_out(
-                    &pts,
-                    ci.velocity,
-                    co.velocity,
-                    p.g_b - p.g_a,
-                    grid.step(),
-                    limits.v_min,
-                );
+                let (knots, cruise) = lay_out(&pts, ci.velocity, co.velocity, p.g_b - p.g_a, grid.step(), limits.v_min);
                 // The curved path is longer than the chord: take another period if too fast.
                 if cruise > limits.v_max * 0.9
                     && let Some(next) = plan(ci, co, &grid, v_cap, p.k + 1)
@@ -717,15 +577,7 @@ fn generate_inner(
             x.push(p.p_a - ci.velocity * h);
             x.extend(knots);
             x.push(p.p_b + co.velocity * h);
-            chains.push((
-                Chain::new(p.g_a - 1, x),
-                ci.at,
-                co.at,
-                ci.t,
-                p.t_end,
-                ci.position,
-                co.position,
-            ));
+            chains.push((Chain::new(p.g_a - 1, x), ci.at, co.at, ci.t, p.t_end, ci.position, co.position));
         }
         if let Some(e) = failure {
             last_error = Some(e);
@@ -734,16 +586,13 @@ fn generate_inner(
         let present: f64 = chains.iter().map(|c| c.4 - c.3).sum::<f64>() / period;
         let occupied = present as f32 * std::f32::consts::PI * r * r;
         if occupied > 0.3 * polygon.area() {
-            return Err(GenerateError::InfeasibleDensity {
-                walkers: present,
-                area: polygon.area(),
-            });
+            return Err(GenerateError::InfeasibleDensity { walkers: present, area: polygon.area() });
         }
 
         // Step 3: collision avoidance in periodic space-time.
         let mut solver_chains: Vec<Chain> = chains.iter().map(|c| c.0.clone()).collect();
         let env = Environment::new(polygon, &obstacles, &endogenous, &grid, &limits, config);
-        let solve_stats = solve(&mut solver_chains, &env, config.max_iterations);
+        solve(&mut solver_chains, &env, config.max_iterations);
 
         let trajectories: Vec<Trajectory> = chains
             .iter()
@@ -754,14 +603,7 @@ fn generate_inner(
                 points.push(c.5);
                 points.extend_from_slice(inner);
                 points.push(c.6);
-                Trajectory {
-                    input: c.1,
-                    output: c.2,
-                    t_start: c.3,
-                    t_end: c.4,
-                    first_knot: s.first + 1,
-                    points,
-                }
+                Trajectory { input: c.1, output: c.2, t_start: c.3, t_end: c.4, first_knot: s.first + 1, points }
             })
             .collect();
         let patch = Patch {
@@ -776,57 +618,6 @@ fn generate_inner(
             trajectories,
         };
         let report = verify(&patch);
-        if std::env::var_os("CROWDPATCH_DEBUG").is_some() {
-            let mut kinds = std::collections::BTreeMap::<String, usize>::new();
-            for v in &report.violations {
-                *kinds
-                    .entry(
-                        format!("{v:?}")
-                            .split([' ', '{'])
-                            .next()
-                            .unwrap_or("")
-                            .to_owned(),
-                    )
-                    .or_default() += 1;
-            }
-            eprintln!("attempt {attempt}: {solve_stats:?} {kinds:?}");
-            if std::env::var_os("CROWDPATCH_DEBUG_ALL").is_some() {
-                for v in &report.violations {
-                    eprintln!("   {v}");
-                    if let super::Violation::Acceleration {
-                        trajectory, knot, ..
-                    } = v
-                    {
-                        let tr = &patch.trajectories[*trajectory];
-                        let times = tr.times(&grid);
-                        for k in knot.saturating_sub(4)..(knot + 4).min(tr.points.len() - 1) {
-                            let vel = (tr.points[k + 1] - tr.points[k])
-                                / (times[k + 1] - times[k]) as f32;
-                            eprintln!(
-                                "        seg {k}: v {vel:?} |v| {:.3} p {:?}",
-                                vel.length(),
-                                tr.points[k]
-                            );
-                        }
-                    }
-                    if let super::Violation::WalkerClearance { a, b, time, .. } = v {
-                        for t in [a, b] {
-                            let tr = &patch.trajectories[*t];
-                            eprintln!(
-                                "      {t}: {:?} -> {:?} t {:.3}..{:.3}",
-                                tr.input, tr.output, tr.t_start, tr.t_end
-                            );
-                            for lap in -2..=2 {
-                                let s = time + f64::from(lap) * period;
-                                if s >= tr.t_start && s <= tr.t_end {
-                                    eprintln!("         at {s:.3}: {:?}", tr.sample(s, &grid).0);
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
         if report.is_ok() || keep_violations {
             return Ok((patch, report));
         }
@@ -836,9 +627,5 @@ fn generate_inner(
             first: report.violations[0].to_string(),
         });
     }
-    Err(last_error.unwrap_or(GenerateError::Unresolved {
-        attempts: 0,
-        violations: 0,
-        first: String::new(),
-    }))
+    Err(last_error.unwrap_or(GenerateError::Unresolved { attempts: 0, violations: 0, first: String::new() }))
 }

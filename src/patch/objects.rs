@@ -24,10 +24,7 @@ fn crossing_lanes(faces: &[Face]) -> Vec<(Vec2, Vec2)> {
         .flat_map(|f| {
             f.pattern.points.iter().map(move |p| {
                 let at = f.position(p);
-                (
-                    at,
-                    at + f.inward_normal() * (p.speed * CROSSING_HORIZON as f32),
-                )
+                (at, at + f.inward_normal() * (p.speed * CROSSING_HORIZON as f32))
             })
         })
         .collect()
@@ -45,16 +42,9 @@ impl Placer<'_> {
         if self.polygon.inside_distance(centre) < reach + self.gap {
             return false;
         }
-        let lane_clear = self
-            .lanes
-            .iter()
-            .all(|(a, b)| shape.segment_distance(a.as_dvec2(), b.as_dvec2()) as f32 >= self.gap);
-        lane_clear
-            && self
-                .taken
-                .iter()
-                .enumerate()
-                .all(|(i, t)| Some(i) == skip || t.distance(shape) >= self.gap)
+        let lane_clear =
+            self.lanes.iter().all(|(a, b)| shape.segment_distance(a.as_dvec2(), b.as_dvec2()) as f32 >= self.gap);
+        lane_clear && self.taken.iter().enumerate().all(|(i, t)| Some(i) == skip || t.distance(shape) >= self.gap)
     }
 
     fn random_point(&self, rng: &mut ChaCha8Rng) -> Vec2 {
@@ -65,10 +55,7 @@ impl Placer<'_> {
 
 fn placed_footprint(f: &Footprint, at: Vec2, angle: f32) -> Shape {
     match f {
-        Footprint::Circle { radius } => Shape::Circle {
-            centre: at,
-            radius: *radius,
-        },
+        Footprint::Circle { radius } => Shape::Circle { centre: at, radius: *radius },
         Footprint::Polygon(v) => {
             let r = Mat2::from_angle(angle);
             Shape::Polygon(v.iter().map(|p| at + r * *p).collect())
@@ -100,12 +87,7 @@ pub(crate) fn place_objects(
     rng: &mut ChaCha8Rng,
 ) -> Result<(Vec<StaticObject>, Vec<EndogenousObject>), GenerateError> {
     let r = limits.radius;
-    let mut placer = Placer {
-        polygon,
-        lanes: crossing_lanes(faces),
-        taken: Vec::new(),
-        gap: 2.0 * r + 0.15,
-    };
+    let mut placer = Placer { polygon, lanes: crossing_lanes(faces), taken: Vec::new(), gap: 2.0 * r + 0.15 };
     let mut statics = Vec::new();
     for (kind, points) in &template.fixed {
         if let Some(p) = points.iter().find(|p| polygon.inside_distance(**p) < -1e-3) {
@@ -116,21 +98,13 @@ pub(crate) fn place_objects(
         }
         let shape = Shape::Polygon(points.clone());
         placer.taken.push(shape.clone());
-        statics.push(StaticObject {
-            kind: kind.clone(),
-            shape,
-        });
+        statics.push(StaticObject { kind: kind.clone(), shape });
     }
-    let unknown = |what, name: &str| GenerateError::Unknown {
-        what,
-        name: name.to_owned(),
-        template: template.name.clone(),
-    };
+    let unknown =
+        |what, name: &str| GenerateError::Unknown { what, name: name.to_owned(), template: template.name.clone() };
     let mut benches: Vec<(usize, Vec2, f32)> = Vec::new();
     for pick in &template.statics {
-        let def = catalogue
-            .static_def(&pick.object)
-            .ok_or_else(|| unknown("static object", &pick.object))?;
+        let def = catalogue.static_def(&pick.object).ok_or_else(|| unknown("static object", &pick.object))?;
         let count = rng.random_range(pick.count.0..=pick.count.1.max(pick.count.0));
         for _ in 0..count {
             for _try in 0..60 {
@@ -142,10 +116,7 @@ pub(crate) fn place_objects(
                         benches.push((placer.taken.len(), at, angle));
                     }
                     placer.taken.push(shape.clone());
-                    statics.push(StaticObject {
-                        kind: def.name.clone(),
-                        shape,
-                    });
+                    statics.push(StaticObject { kind: def.name.clone(), shape });
                     break;
                 }
             }
@@ -154,9 +125,7 @@ pub(crate) fn place_objects(
     let mut endogenous = Vec::new();
     let mut free_benches = benches.clone();
     for pick in &template.endogenous {
-        let def = catalogue
-            .endogenous_def(&pick.object)
-            .ok_or_else(|| unknown("endogenous object", &pick.object))?;
+        let def = catalogue.endogenous_def(&pick.object).ok_or_else(|| unknown("endogenous object", &pick.object))?;
         let count = rng.random_range(pick.count.0..=pick.count.1.max(pick.count.0));
         for _ in 0..count {
             match &def.behaviour {
@@ -165,10 +134,7 @@ pub(crate) fn place_objects(
                         continue;
                     };
                     let at = centre + Mat2::from_angle(angle) * Vec2::new(0.0, 0.3);
-                    let shape = Shape::Circle {
-                        centre: at,
-                        radius: *radius,
-                    };
+                    let shape = Shape::Circle { centre: at, radius: *radius };
                     if placer.fits(&shape, *radius, at, Some(slot)) {
                         placer.taken.push(shape);
                         endogenous.push(EndogenousObject {
@@ -182,10 +148,7 @@ pub(crate) fn place_objects(
                 EndogenousBehaviour::Idle { radius, sway } => {
                     for _try in 0..60 {
                         let at = placer.random_point(rng);
-                        let shape = Shape::Circle {
-                            centre: at,
-                            radius: radius + sway,
-                        };
+                        let shape = Shape::Circle { centre: at, radius: radius + sway };
                         if placer.fits(&shape, radius + sway, at, None) {
                             placer.taken.push(shape);
                             let phase0 = rng.random_range(0.0..std::f32::consts::TAU);
@@ -199,19 +162,12 @@ pub(crate) fn place_objects(
                         }
                     }
                 }
-                EndogenousBehaviour::Talking {
-                    radius,
-                    members,
-                    circle,
-                } => {
+                EndogenousBehaviour::Talking { radius, members, circle } => {
                     let n = rng.random_range(members.0.max(1)..=members.1.max(members.0.max(1)));
                     let reach = circle + radius + 0.03;
                     for _try in 0..60 {
                         let at = placer.random_point(rng);
-                        let shape = Shape::Circle {
-                            centre: at,
-                            radius: reach,
-                        };
+                        let shape = Shape::Circle { centre: at, radius: reach };
                         if placer.fits(&shape, reach, at, None) {
                             placer.taken.push(shape);
                             let a0 = rng.random_range(0.0..std::f32::consts::TAU);
@@ -236,24 +192,19 @@ pub(crate) fn place_objects(
                         let b = rng.random_range(size.0..=a);
                         let laps = rng.random_range(laps.0.max(1)..=laps.1.max(laps.0.max(1)));
                         // Ramanujan's perimeter of the ellipse; slow down by fewer laps if needed.
-                        let perimeter = std::f32::consts::PI
-                            * (3.0 * (a + b) - ((3.0 * a + b) * (a + 3.0 * b)).sqrt());
+                        let perimeter = std::f32::consts::PI * (3.0 * (a + b) - ((3.0 * a + b) * (a + 3.0 * b)).sqrt());
                         if perimeter * laps as f32 / period > ENDOGENOUS_MAX_SPEED * 0.9 {
                             continue;
                         }
                         let at = placer.random_point(rng);
                         let reach = a + radius;
-                        let shape = Shape::Circle {
-                            centre: at,
-                            radius: reach,
-                        };
+                        let shape = Shape::Circle { centre: at, radius: reach };
                         if placer.fits(&shape, reach, at, None) {
                             placer.taken.push(shape);
                             let rot = Mat2::from_angle(rng.random_range(0.0..std::f32::consts::PI));
                             let samples = (0..LOOP_SAMPLES)
                                 .map(|j| {
-                                    let phi = std::f32::consts::TAU * (laps as usize * j) as f32
-                                        / LOOP_SAMPLES as f32;
+                                    let phi = std::f32::consts::TAU * (laps as usize * j) as f32 / LOOP_SAMPLES as f32;
                                     at + rot * Vec2::new(a * phi.cos(), b * phi.sin())
                                 })
                                 .collect();

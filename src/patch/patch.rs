@@ -168,15 +168,7 @@ impl Patch {
                 .points
                 .iter()
                 .enumerate()
-                .map(move |(p, point)| {
-                    (
-                        IoRef {
-                            face: f as u16,
-                            point: p as u16,
-                        },
-                        face.is_input(point),
-                    )
-                })
+                .map(move |(p, point)| (IoRef { face: f as u16, point: p as u16 }, face.is_input(point)))
         })
     }
 
@@ -196,12 +188,7 @@ impl Patch {
                 }
                 if s >= tr.t_start {
                     let (position, velocity) = tr.sample(s, &self.grid);
-                    out.push(WalkerState {
-                        trajectory: i as u32,
-                        lap,
-                        position,
-                        velocity,
-                    });
+                    out.push(WalkerState { trajectory: i as u32, lap, position, velocity });
                 }
                 lap += 1;
             }
@@ -211,11 +198,7 @@ impl Patch {
     /// Mean number of walkers present (Σ durations / π).
     #[must_use]
     pub fn mean_walkers_present(&self) -> f64 {
-        self.trajectories
-            .iter()
-            .map(Trajectory::duration)
-            .sum::<f64>()
-            / self.period()
+        self.trajectories.iter().map(Trajectory::duration).sum::<f64>() / self.period()
     }
 }
 
@@ -225,8 +208,7 @@ impl Shape {
     pub fn segment_distance(&self, a: glam::DVec2, b: glam::DVec2) -> f64 {
         match self {
             Shape::Circle { centre, radius } => {
-                (crate::geom::point_segment_distance(centre.as_dvec2(), a, b) - f64::from(*radius))
-                    .max(0.0)
+                (crate::geom::point_segment_distance(centre.as_dvec2(), a, b) - f64::from(*radius)).max(0.0)
             }
             Shape::Polygon(v) => {
                 let poly: Vec<glam::DVec2> = v.iter().map(|p| p.as_dvec2()).collect();
@@ -251,15 +233,9 @@ impl Shape {
             (Shape::Polygon(a), Shape::Polygon(b)) => {
                 let n = b.len();
                 (0..n)
-                    .map(|i| {
-                        self.segment_distance(b[i].as_dvec2(), b[(i + 1) % n].as_dvec2()) as f32
-                    })
+                    .map(|i| self.segment_distance(b[i].as_dvec2(), b[(i + 1) % n].as_dvec2()) as f32)
                     .fold(f32::INFINITY, f32::min)
-                    .min(if a.is_empty() || b.is_empty() {
-                        f32::INFINITY
-                    } else {
-                        other.point_distance(a[0])
-                    })
+                    .min(if a.is_empty() || b.is_empty() { f32::INFINITY } else { other.point_distance(a[0]) })
             }
         }
     }
@@ -280,11 +256,7 @@ impl Shape {
                     let (a, b) = (v[i], v[(i + 1) % n]);
                     let ab = b - a;
                     let l2 = ab.length_squared();
-                    let t = if l2 > 0.0 {
-                        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
-                    } else {
-                        0.0
-                    };
+                    let t = if l2 > 0.0 { ((p - a).dot(ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
                     let q = a + ab * t;
                     let d = q.distance_squared(p);
                     if d < best.1 {

@@ -11,10 +11,7 @@ pub fn clamped_spline(times: &[f64], points: &[Vec2], v0: Vec2, v1: Vec2, at: &[
     let n = points.len();
     debug_assert_eq!(times.len(), n);
     if n < 2 {
-        return at
-            .iter()
-            .map(|_| points.first().copied().unwrap_or(Vec2::ZERO))
-            .collect();
+        return at.iter().map(|_| points.first().copied().unwrap_or(Vec2::ZERO)).collect();
     }
     // Slopes m_i at the knots: m_0 = v0, m_{n-1} = v1, interior from C² continuity
     // (tridiagonal system solved by the Thomas algorithm).

@@ -37,9 +37,7 @@ impl Trajectory {
     /// Times of all knots.
     #[must_use]
     pub fn times(&self, grid: &PhaseGrid) -> Vec<f64> {
-        (0..self.points.len())
-            .map(|i| self.knot_time(i, grid))
-            .collect()
+        (0..self.points.len()).map(|i| self.knot_time(i, grid)).collect()
     }
 
     /// Position and velocity at patch time `s ∈ [t_start, t_end]` (clamped), by linear
@@ -48,10 +46,7 @@ impl Trajectory {
     pub fn sample(&self, s: f64, grid: &PhaseGrid) -> (Vec2, Vec2) {
         let n = self.points.len();
         if n < 2 {
-            return (
-                self.points.first().copied().unwrap_or(Vec2::NAN),
-                Vec2::ZERO,
-            );
+            return (self.points.first().copied().unwrap_or(Vec2::NAN), Vec2::ZERO);
         }
         let s = s.clamp(self.t_start, self.t_end);
         // Segment index i: between knot i and i + 1.
@@ -93,10 +88,6 @@ pub(crate) struct OwnedMotion {
 
 impl OwnedMotion {
     pub fn motion(&self, shift: f64) -> Motion<'_> {
-        Motion {
-            times: &self.times,
-            points: &self.points,
-            shift,
-        }
+        Motion { times: &self.times, points: &self.points, shift }
     }
 }

@@ -31,92 +31,24 @@ pub enum End {
 /// One broken condition, with the numbers that break it.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Violation {
-    NotFinite {
-        what: String,
-    },
-    BadReference {
-        trajectory: usize,
-        end: End,
-    },
-    WrongDirection {
-        trajectory: usize,
-        end: End,
-    },
-    SameFace {
-        trajectory: usize,
-        face: u16,
-    },
-    CrossingUse {
-        face: u16,
-        point: u16,
-        uses: usize,
-    },
-    BoundaryPosition {
-        trajectory: usize,
-        end: End,
-        error: f64,
-    },
-    BoundaryTime {
-        trajectory: usize,
-        end: End,
-        error: f64,
-    },
-    BoundaryVelocity {
-        trajectory: usize,
-        end: End,
-        error: f64,
-    },
-    KnotLayout {
-        trajectory: usize,
-        why: String,
-    },
-    Periodicity {
-        time: f64,
-        error: f64,
-    },
-    WalkerClearance {
-        a: usize,
-        b: usize,
-        time: f64,
-        distance: f64,
-        required: f64,
-    },
-    ObstacleClearance {
-        trajectory: usize,
-        obstacle: usize,
-        distance: f64,
-        required: f64,
-    },
-    EndogenousClearance {
-        trajectory: usize,
-        object: usize,
-        time: f64,
-        distance: f64,
-        required: f64,
-    },
-    Speed {
-        trajectory: usize,
-        segment: usize,
-        speed: f64,
-    },
-    Acceleration {
-        trajectory: usize,
-        knot: usize,
-        acceleration: f64,
-    },
-    Outside {
-        trajectory: usize,
-        knot: usize,
-        distance: f64,
-    },
-    EndogenousOutside {
-        object: usize,
-        distance: f64,
-    },
-    EndogenousSpeed {
-        object: usize,
-        speed: f64,
-    },
+    NotFinite { what: String },
+    BadReference { trajectory: usize, end: End },
+    WrongDirection { trajectory: usize, end: End },
+    SameFace { trajectory: usize, face: u16 },
+    CrossingUse { face: u16, point: u16, uses: usize },
+    BoundaryPosition { trajectory: usize, end: End, error: f64 },
+    BoundaryTime { trajectory: usize, end: End, error: f64 },
+    BoundaryVelocity { trajectory: usize, end: End, error: f64 },
+    KnotLayout { trajectory: usize, why: String },
+    Periodicity { time: f64, error: f64 },
+    WalkerClearance { a: usize, b: usize, time: f64, distance: f64, required: f64 },
+    ObstacleClearance { trajectory: usize, obstacle: usize, distance: f64, required: f64 },
+    EndogenousClearance { trajectory: usize, object: usize, time: f64, distance: f64, required: f64 },
+    Speed { trajectory: usize, segment: usize, speed: f64 },
+    Acceleration { trajectory: usize, knot: usize, acceleration: f64 },
+    Outside { trajectory: usize, knot: usize, distance: f64 },
+    EndogenousOutside { object: usize, distance: f64 },
+    EndogenousSpeed { object: usize, speed: f64 },
 }
 
 impl fmt::Display for Violation {
@@ -127,113 +59,56 @@ impl fmt::Display for Violation {
             BadReference { trajectory, end } => {
                 write!(f, "trajectory {trajectory}: {end:?} refers to no crossing")
             }
-            WrongDirection { trajectory, end } => write!(
-                f,
-                "trajectory {trajectory}: {end:?} crossing goes the other way"
-            ),
-            SameFace { trajectory, face } => write!(
-                f,
-                "trajectory {trajectory}: enters and leaves through face {face}"
-            ),
-            CrossingUse { face, point, uses } => write!(
-                f,
-                "crossing {face}/{point} is used by {uses} trajectories, not 1"
-            ),
-            BoundaryPosition {
-                trajectory,
-                end,
-                error,
-            } => write!(
-                f,
-                "trajectory {trajectory}: {end:?} position off by {error:.3e} m"
-            ),
-            BoundaryTime {
-                trajectory,
-                end,
-                error,
-            } => write!(
-                f,
-                "trajectory {trajectory}: {end:?} time off by {error:.3e} s"
-            ),
-            BoundaryVelocity {
-                trajectory,
-                end,
-                error,
-            } => write!(
-                f,
-                "trajectory {trajectory}: {end:?} velocity off by {error:.3e} m/s"
-            ),
+            WrongDirection { trajectory, end } => {
+                write!(f, "trajectory {trajectory}: {end:?} crossing goes the other way")
+            }
+            SameFace { trajectory, face } => {
+                write!(f, "trajectory {trajectory}: enters and leaves through face {face}")
+            }
+            CrossingUse { face, point, uses } => {
+                write!(f, "crossing {face}/{point} is used by {uses} trajectories, not 1")
+            }
+            BoundaryPosition { trajectory, end, error } => {
+                write!(f, "trajectory {trajectory}: {end:?} position off by {error:.3e} m")
+            }
+            BoundaryTime { trajectory, end, error } => {
+                write!(f, "trajectory {trajectory}: {end:?} time off by {error:.3e} s")
+            }
+            BoundaryVelocity { trajectory, end, error } => {
+                write!(f, "trajectory {trajectory}: {end:?} velocity off by {error:.3e} m/s")
+            }
             KnotLayout { trajectory, why } => write!(f, "trajectory {trajectory}: {why}"),
             Periodicity { time, error } => {
                 write!(f, "state at T = {time} differs from T + π by {error:.3e} m")
             }
-            WalkerClearance {
-                a,
-                b,
-                time,
-                distance,
-                required,
-            } => {
-                write!(
-                    f,
-                    "walkers {a} and {b} are {distance:.3} m apart at t = {time:.3} s (need {required:.3})"
-                )
+            WalkerClearance { a, b, time, distance, required } => {
+                write!(f, "walkers {a} and {b} are {distance:.3} m apart at t = {time:.3} s (need {required:.3})")
             }
-            ObstacleClearance {
-                trajectory,
-                obstacle,
-                distance,
-                required,
-            } => {
+            ObstacleClearance { trajectory, obstacle, distance, required } => {
                 write!(
                     f,
                     "trajectory {trajectory} passes {distance:.3} m from obstacle {obstacle} (need {required:.3})"
                 )
             }
-            EndogenousClearance {
-                trajectory,
-                object,
-                time,
-                distance,
-                required,
-            } => write!(
+            EndogenousClearance { trajectory, object, time, distance, required } => write!(
                 f,
                 "trajectory {trajectory} passes {distance:.3} m from endogenous object {object} at t = {time:.3} (need {required:.3})"
             ),
-            Speed {
-                trajectory,
-                segment,
-                speed,
-            } => write!(
-                f,
-                "trajectory {trajectory}, segment {segment}: speed {speed:.3} m/s"
-            ),
-            Acceleration {
-                trajectory,
-                knot,
-                acceleration,
-            } => {
-                write!(
-                    f,
-                    "trajectory {trajectory}, knot {knot}: acceleration {acceleration:.2} m/s²"
-                )
+            Speed { trajectory, segment, speed } => {
+                write!(f, "trajectory {trajectory}, segment {segment}: speed {speed:.3} m/s")
             }
-            Outside {
-                trajectory,
-                knot,
-                distance,
-            } => write!(
-                f,
-                "trajectory {trajectory}, knot {knot}: {distance:.3} m outside the patch"
-            ),
-            EndogenousOutside { object, distance } => write!(
-                f,
-                "endogenous object {object}: {distance:.3} m outside the patch"
-            ),
-            EndogenousSpeed { object, speed } => write!(
-                f,
-                "endogenous object {object} moves at {speed:.2} m/s (loop not closed?)"
-            ),
+            Acceleration { trajectory, knot, acceleration } => {
+                write!(f, "trajectory {trajectory}, knot {knot}: acceleration {acceleration:.2} m/s²")
+            }
+            Outside { trajectory, knot, distance } => {
+                write!(f, "trajectory {trajectory}, knot {knot}: {distance:.3} m outside the patch")
+            }
+            EndogenousOutside { object, distance } => {
+                write!(f, "endogenous object {object}: {distance:.3} m outside the patch")
+            }
+            EndogenousSpeed { object, speed } => {
+                write!(f, "endogenous object {object} moves at {speed:.2} m/s (loop not closed?)")
+            }
         }
     }
 }
@@ -290,33 +165,23 @@ pub fn verify(patch: &Patch) -> VerifyReport {
         && period.is_finite()
         && period > 0.0
         && grid.steps > 0
-        && patch.trajectories.iter().all(|t| {
-            t.t_start.is_finite() && t.t_end.is_finite() && t.points.iter().all(|p| p.is_finite())
-        })
         && patch
-            .endogenous
+            .trajectories
             .iter()
-            .all(|o| o.samples.iter().all(|p| p.is_finite()));
+            .all(|t| t.t_start.is_finite() && t.t_end.is_finite() && t.points.iter().all(|p| p.is_finite()))
+        && patch.endogenous.iter().all(|o| o.samples.iter().all(|p| p.is_finite()));
     if !finite {
         let what = patch
             .trajectories
             .iter()
-            .position(|t| {
-                !(t.t_start.is_finite()
-                    && t.t_end.is_finite()
-                    && t.points.iter().all(|p| p.is_finite()))
-            })
+            .position(|t| !(t.t_start.is_finite() && t.t_end.is_finite() && t.points.iter().all(|p| p.is_finite())))
             .map_or("patch data".to_owned(), |i| format!("trajectory {i}"));
         v.push(Violation::NotFinite { what });
-        return VerifyReport {
-            violations: v,
-            stats,
-        };
+        return VerifyReport { violations: v, stats };
     }
 
     // Layout and boundary conditions.
-    let mut uses: std::collections::BTreeMap<IoRef, usize> =
-        patch.crossings().map(|(r, _)| (r, 0)).collect();
+    let mut uses: std::collections::BTreeMap<IoRef, usize> = patch.crossings().map(|(r, _)| (r, 0)).collect();
     let mut motions: Vec<OwnedMotion> = Vec::with_capacity(patch.trajectories.len());
     for (i, tr) in patch.trajectories.iter().enumerate() {
         let times = tr.times(grid);
@@ -329,16 +194,12 @@ pub fn verify(patch: &Patch) -> VerifyReport {
                 trajectory: i,
                 why: "knot times are not increasing from a start in [0, π)".into(),
             });
-            motions.push(OwnedMotion {
-                times: Vec::new(),
-                points: Vec::new(),
-            });
+            motions.push(OwnedMotion { times: Vec::new(), points: Vec::new() });
             continue;
         }
-        for (end, r_io, knot, t) in [
-            (End::Input, tr.input, 0, tr.t_start),
-            (End::Output, tr.output, tr.points.len() - 1, tr.t_end),
-        ] {
+        for (end, r_io, knot, t) in
+            [(End::Input, tr.input, 0, tr.t_start), (End::Output, tr.output, tr.points.len() - 1, tr.t_end)]
+        {
             let Some((face, point)) = patch.io(r_io) else {
                 v.push(Violation::BadReference { trajectory: i, end });
                 continue;
@@ -349,41 +210,22 @@ pub fn verify(patch: &Patch) -> VerifyReport {
             }
             let pos_err = f64::from(tr.points[knot].distance(face.position(point)));
             if pos_err > POSITION_TOLERANCE {
-                v.push(Violation::BoundaryPosition {
-                    trajectory: i,
-                    end,
-                    error: pos_err,
-                });
+                v.push(Violation::BoundaryPosition { trajectory: i, end, error: pos_err });
             }
             let t_err = circular_difference(t, point.t, period).abs();
             if t_err > TIME_TOLERANCE {
-                v.push(Violation::BoundaryTime {
-                    trajectory: i,
-                    end,
-                    error: t_err,
-                });
+                v.push(Violation::BoundaryTime { trajectory: i, end, error: t_err });
             }
-            let (a, b) = if end == End::Input {
-                (0, 1)
-            } else {
-                (knot - 1, knot)
-            };
+            let (a, b) = if end == End::Input { (0, 1) } else { (knot - 1, knot) };
             let dt = times[b] - times[a];
             let vel = (tr.points[b].as_dvec2() - tr.points[a].as_dvec2()) / dt;
             let vel_err = vel.distance(face.crossing_velocity(point).as_dvec2());
             if vel_err > VELOCITY_TOLERANCE {
-                v.push(Violation::BoundaryVelocity {
-                    trajectory: i,
-                    end,
-                    error: vel_err,
-                });
+                v.push(Violation::BoundaryVelocity { trajectory: i, end, error: vel_err });
             }
         }
         if tr.input.face == tr.output.face {
-            v.push(Violation::SameFace {
-                trajectory: i,
-                face: tr.input.face,
-            });
+            v.push(Violation::SameFace { trajectory: i, face: tr.input.face });
         }
         // Speeds, accelerations, inside the polygon.
         let mut prev_vel: Option<(DVec2, f64)> = None;
@@ -393,24 +235,14 @@ pub fn verify(patch: &Patch) -> VerifyReport {
             let speed = vel.length();
             stats.min_speed = stats.min_speed.min(speed);
             stats.max_speed = stats.max_speed.max(speed);
-            if speed < f64::from(lim.v_min) - SPEED_TOLERANCE
-                || speed > f64::from(lim.v_max) + SPEED_TOLERANCE
-            {
-                v.push(Violation::Speed {
-                    trajectory: i,
-                    segment: k,
-                    speed,
-                });
+            if speed < f64::from(lim.v_min) - SPEED_TOLERANCE || speed > f64::from(lim.v_max) + SPEED_TOLERANCE {
+                v.push(Violation::Speed { trajectory: i, segment: k, speed });
             }
             if let Some((pv, pdt)) = prev_vel {
                 let acc = (vel - pv).length() / (0.5 * (dt + pdt));
                 stats.max_acceleration = stats.max_acceleration.max(acc);
                 if acc > f64::from(lim.a_max) * (1.0 + 1e-3) {
-                    v.push(Violation::Acceleration {
-                        trajectory: i,
-                        knot: k,
-                        acceleration: acc,
-                    });
+                    v.push(Violation::Acceleration { trajectory: i, knot: k, acceleration: acc });
                 }
             }
             prev_vel = Some((vel, dt));
@@ -418,25 +250,14 @@ pub fn verify(patch: &Patch) -> VerifyReport {
         for (k, p) in tr.points.iter().enumerate() {
             let d = patch.polygon.inside_distance(*p);
             if d < -1e-4 {
-                v.push(Violation::Outside {
-                    trajectory: i,
-                    knot: k,
-                    distance: -f64::from(d),
-                });
+                v.push(Violation::Outside { trajectory: i, knot: k, distance: -f64::from(d) });
             }
         }
-        motions.push(OwnedMotion {
-            times,
-            points: tr.points.clone(),
-        });
+        motions.push(OwnedMotion { times, points: tr.points.clone() });
     }
     for (io, n) in &uses {
         if *n != 1 {
-            v.push(Violation::CrossingUse {
-                face: io.face,
-                point: io.point,
-                uses: *n,
-            });
+            v.push(Violation::CrossingUse { face: io.face, point: io.point, uses: *n });
         }
     }
 
@@ -448,8 +269,7 @@ pub fn verify(patch: &Patch) -> VerifyReport {
         if ma.times.is_empty() {
             continue;
         }
-        for b in a..motions.len() {
-            let mb = &motions[b];
+        for (b, mb) in motions.iter().enumerate().skip(a) {
             if mb.times.is_empty() {
                 continue;
             }
@@ -459,19 +279,12 @@ pub fn verify(patch: &Patch) -> VerifyReport {
                 if a == b && k == 0 {
                     continue;
                 }
-                if let Some((d, t)) = closest_approach(ma.motion(0.0), mb.motion(k as f64 * period))
-                {
+                if let Some((d, t)) = closest_approach(ma.motion(0.0), mb.motion(k as f64 * period)) {
                     // Two walkers meeting exactly at a border crossing instant (one leaving
                     // as the other arrives) only touch at the ends of their spans.
                     stats.min_walker_distance = stats.min_walker_distance.min(d);
                     if d < need_ww {
-                        v.push(Violation::WalkerClearance {
-                            a,
-                            b,
-                            time: t,
-                            distance: d,
-                            required: need_ww,
-                        });
+                        v.push(Violation::WalkerClearance { a, b, time: t, distance: d, required: need_ww });
                     }
                 }
             }
@@ -509,16 +322,10 @@ pub fn verify(patch: &Patch) -> VerifyReport {
                 break;
             }
         }
-        if let Some(d) = points
-            .iter()
-            .map(|p| patch.polygon.inside_distance(*p))
-            .reduce(f32::min)
+        if let Some(d) = points.iter().map(|p| patch.polygon.inside_distance(*p)).reduce(f32::min)
             && d < 0.0
         {
-            v.push(Violation::EndogenousOutside {
-                object: o,
-                distance: -f64::from(d),
-            });
+            v.push(Violation::EndogenousOutside { object: o, distance: -f64::from(d) });
         }
         let track = OwnedMotion { times, points };
         let need = r + f64::from(obj.radius) - CLEARANCE_SLACK;
@@ -529,11 +336,8 @@ pub fn verify(patch: &Patch) -> VerifyReport {
             let kmin = (m.times[0] / period).floor() as i64 - 1;
             let kmax = (m.times[m.times.len() - 1] / period).ceil() as i64;
             for k in kmin..=kmax {
-                if let Some((d, t)) =
-                    closest_approach(m.motion(0.0), track.motion(k as f64 * period))
-                {
-                    stats.min_obstacle_clearance =
-                        stats.min_obstacle_clearance.min(d - f64::from(obj.radius));
+                if let Some((d, t)) = closest_approach(m.motion(0.0), track.motion(k as f64 * period)) {
+                    stats.min_obstacle_clearance = stats.min_obstacle_clearance.min(d - f64::from(obj.radius));
                     if d < need {
                         v.push(Violation::EndogenousClearance {
                             trajectory: i,
@@ -558,10 +362,7 @@ pub fn verify(patch: &Patch) -> VerifyReport {
         let error = if at_t.len() != at_t_pi.len() {
             f64::INFINITY
         } else {
-            at_t.iter()
-                .zip(&at_t_pi)
-                .map(|(a, b)| f64::from(a.position.distance(b.position)))
-                .fold(0.0, f64::max)
+            at_t.iter().zip(&at_t_pi).map(|(a, b)| f64::from(a.position.distance(b.position))).fold(0.0, f64::max)
         };
         if error > 1e-4 {
             v.push(Violation::Periodicity { time: t, error });
@@ -572,8 +373,5 @@ pub fn verify(patch: &Patch) -> VerifyReport {
     if stats.min_walker_distance == f64::INFINITY {
         stats.min_walker_distance = f64::NAN;
     }
-    VerifyReport {
-        violations: v,
-        stats,
-    }
+    VerifyReport { violations: v, stats }
 }

@@ -9,4 +9,4 @@ mod spec;
 
 pub use io_point::{IoPoint, Side};
 pub use pattern::{Pattern, crossings_conflict};
-pub use spec::{PatternError, PatternKind, PatternSpec, Span};
+pub use spec::{Lane, PatternError, PatternKind, PatternSpec, Span, stable_hash};

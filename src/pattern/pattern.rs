@@ -23,13 +23,7 @@ impl Pattern {
     /// A pattern without crossings (façades, blank walls).
     #[must_use]
     pub fn empty(length: f32, period: f64) -> Self {
-        Self {
-            name: "empty".into(),
-            variant: 0,
-            length,
-            period,
-            points: Vec::new(),
-        }
+        Self { name: "empty".into(), variant: 0, length, period, points: Vec::new() }
     }
 
     /// Number of crossings toward `side`.
@@ -58,26 +52,15 @@ pub fn crossings_conflict(a: &IoPoint, b: &IoPoint, period: f64, min_distance: f
         };
         let h = CROSSING_HORIZON;
         let x = f64::from(p.u);
-        (
-            [p.t + shift - h, p.t + shift + h],
-            [DVec2::new(x, -vy * h), DVec2::new(x, vy * h)],
-        )
+        ([p.t + shift - h, p.t + shift + h], [DVec2::new(x, -vy * h), DVec2::new(x, vy * h)])
     };
     let (ta, pa) = track(a, 0.0);
     let pa32 = pa.map(|p| p.as_vec2());
     for k in -1..=1 {
         let (tb, pb) = track(b, k as f64 * period);
         let pb32 = pb.map(|p| p.as_vec2());
-        let ma = Motion {
-            times: &ta,
-            points: &pa32,
-            shift: 0.0,
-        };
-        let mb = Motion {
-            times: &tb,
-            points: &pb32,
-            shift: 0.0,
-        };
+        let ma = Motion { times: &ta, points: &pa32, shift: 0.0 };
+        let mb = Motion { times: &tb, points: &pb32, shift: 0.0 };
         if let Some((d, _)) = closest_approach(ma, mb)
             && d < min_distance
         {
@@ -92,47 +75,22 @@ mod tests {
     use super::*;
 
     fn p(u: f32, t: f64, toward: Side) -> IoPoint {
-        IoPoint {
-            u,
-            t,
-            toward,
-            speed: 1.3,
-        }
+        IoPoint { u, t, toward, speed: 1.3 }
     }
 
     #[test]
     fn same_place_same_time_conflicts() {
-        assert!(crossings_conflict(
-            &p(2.0, 1.0, Side::Left),
-            &p(2.0, 1.0, Side::Right),
-            10.0,
-            0.6
-        ));
+        assert!(crossings_conflict(&p(2.0, 1.0, Side::Left), &p(2.0, 1.0, Side::Right), 10.0, 0.6));
     }
 
     #[test]
     fn apart_in_space_or_time_is_fine() {
-        assert!(!crossings_conflict(
-            &p(2.0, 1.0, Side::Left),
-            &p(3.0, 1.0, Side::Left),
-            10.0,
-            0.6
-        ));
-        assert!(!crossings_conflict(
-            &p(2.0, 1.0, Side::Left),
-            &p(2.0, 4.0, Side::Right),
-            10.0,
-            0.6
-        ));
+        assert!(!crossings_conflict(&p(2.0, 1.0, Side::Left), &p(3.0, 1.0, Side::Left), 10.0, 0.6));
+        assert!(!crossings_conflict(&p(2.0, 1.0, Side::Left), &p(2.0, 4.0, Side::Right), 10.0, 0.6));
     }
 
     #[test]
     fn conflict_wraps_around_the_period() {
-        assert!(crossings_conflict(
-            &p(2.0, 9.9, Side::Left),
-            &p(2.0, 0.05, Side::Right),
-            10.0,
-            0.6
-        ));
+        assert!(crossings_conflict(&p(2.0, 9.9, Side::Left), &p(2.0, 0.05, Side::Right), 10.0, 0.6));
     }
 }

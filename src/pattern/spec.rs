@@ -71,22 +71,11 @@ pub enum PatternError {
     #[error(
         "pattern `{name}`: an edge of {length:.2} m leaves no room for a walker of radius {radius} m in span {from:.2}..{to:.2}"
     )]
-    EdgeTooShort {
-        name: String,
-        length: f32,
-        radius: f32,
-        from: f32,
-        to: f32,
-    },
+    EdgeTooShort { name: String, length: f32, radius: f32, from: f32, to: f32 },
     #[error(
         "pattern `{name}`: only {placed} of {wanted} crossings fit on {length:.2} m without two walkers meeting; lower the count or lengthen the edge"
     )]
-    TooDense {
-        name: String,
-        placed: usize,
-        wanted: usize,
-        length: f32,
-    },
+    TooDense { name: String, placed: usize, wanted: usize, length: f32 },
     #[error("pattern `{name}`: {what}")]
     Invalid { name: String, what: String },
 }
@@ -94,42 +83,26 @@ pub enum PatternError {
 /// Stable 64-bit FNV-1a, so seeds derived from names never change between builds.
 #[must_use]
 pub fn stable_hash(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 impl PatternSpec {
     /// Checks ranges and speeds; returns a message naming the problem.
     pub fn validate(&self) -> Result<(), PatternError> {
-        let bad = |what: String| {
-            Err(PatternError::Invalid {
-                name: self.name.clone(),
-                what,
-            })
-        };
+        let bad = |what: String| Err(PatternError::Invalid { name: self.name.clone(), what });
         let (lo, hi) = self.speed;
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
-            return bad(format!(
-                "speed range {lo}..{hi} must be positive and increasing"
-            ));
+            return bad(format!("speed range {lo}..{hi} must be positive and increasing"));
         }
         if !(self.end_margin.is_finite() && self.end_margin >= 0.0) {
-            return bad(format!(
-                "end margin {} must be a length ≥ 0",
-                self.end_margin
-            ));
+            return bad(format!("end margin {} must be a length ≥ 0", self.end_margin));
         }
-        let span_ok = |s: &Span| {
-            s.from.is_finite() && s.to.is_finite() && 0.0 <= s.from && s.from < s.to && s.to <= 1.0
-        };
+        let span_ok =
+            |s: &Span| s.from.is_finite() && s.to.is_finite() && 0.0 <= s.from && s.from < s.to && s.to <= 1.0;
         match &self.kind {
             PatternKind::Space { lanes } => {
                 if let Some(l) = lanes.iter().find(|l| !span_ok(&l.span)) {
-                    return bad(format!(
-                        "lane span {}..{} must satisfy 0 ≤ from < to ≤ 1",
-                        l.span.from, l.span.to
-                    ));
+                    return bad(format!("lane span {}..{} must satisfy 0 ≤ from < to ≤ 1", l.span.from, l.span.to));
                 }
             }
             PatternKind::Time { windows, .. } => {
@@ -137,10 +110,7 @@ impl PatternSpec {
                     return bad("a time distribution needs at least one window".into());
                 }
                 if let Some(w) = windows.iter().find(|w| !span_ok(w)) {
-                    return bad(format!(
-                        "window {}..{} must satisfy 0 ≤ from < to ≤ 1",
-                        w.from, w.to
-                    ));
+                    return bad(format!("window {}..{} must satisfy 0 ≤ from < to ≤ 1", w.from, w.to));
                 }
             }
             _ => {}
@@ -153,23 +123,13 @@ impl PatternSpec {
     pub fn counts(&self) -> (u32, u32) {
         match &self.kind {
             PatternKind::Empty => (0, 0),
-            PatternKind::OneWay {
-                count,
-                toward: Side::Left,
-            } => (*count, 0),
-            PatternKind::OneWay {
-                count,
-                toward: Side::Right,
-            } => (0, *count),
-            PatternKind::Space { lanes } => {
-                lanes.iter().fold((0, 0), |(l, r), lane| match lane.toward {
-                    Side::Left => (l + lane.count, r),
-                    Side::Right => (l, r + lane.count),
-                })
-            }
-            PatternKind::Time { per_side, .. } | PatternKind::Random { per_side } => {
-                (*per_side, *per_side)
-            }
+            PatternKind::OneWay { count, toward: Side::Left } => (*count, 0),
+            PatternKind::OneWay { count, toward: Side::Right } => (0, *count),
+            PatternKind::Space { lanes } => lanes.iter().fold((0, 0), |(l, r), lane| match lane.toward {
+                Side::Left => (l + lane.count, r),
+                Side::Right => (l, r + lane.count),
+            }),
+            PatternKind::Time { per_side, .. } | PatternKind::Random { per_side } => (*per_side, *per_side),
         }
     }
 
@@ -185,16 +145,12 @@ impl PatternSpec {
         radius: f32,
     ) -> Result<Pattern, PatternError> {
         self.validate()?;
-        let mut rng = ChaCha8Rng::seed_from_u64(
-            seed ^ stable_hash(self.name.as_bytes()) ^ (u64::from(variant) << 32),
-        );
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ stable_hash(self.name.as_bytes()) ^ (u64::from(variant) << 32));
         // (span of u as fraction, time windows, side, how many)
         let mut wanted: Vec<(Span, Vec<Span>, Side, u32)> = Vec::new();
         match &self.kind {
             PatternKind::Empty => {}
-            PatternKind::OneWay { count, toward } => {
-                wanted.push((Span::FULL, vec![Span::FULL], *toward, *count))
-            }
+            PatternKind::OneWay { count, toward } => wanted.push((Span::FULL, vec![Span::FULL], *toward, *count)),
             PatternKind::Space { lanes } => {
                 for l in lanes {
                     wanted.push((l.span, vec![Span::FULL], l.toward, l.count));
@@ -227,7 +183,7 @@ impl PatternSpec {
             let end = self.end_margin.max(radius);
             let lo = (span.from * length).max(end);
             let hi = (span.to * length).min(length - end);
-            if !(lo < hi) {
+            if lo.partial_cmp(&hi).is_none_or(|o| o.is_ge()) {
                 return Err(PatternError::EdgeTooShort {
                     name: self.name.clone(),
                     length,
@@ -247,16 +203,8 @@ impl PatternSpec {
                 } else {
                     self.speed.0
                 };
-                let candidate = IoPoint {
-                    u,
-                    t,
-                    toward: *side,
-                    speed,
-                };
-                if points
-                    .iter()
-                    .all(|p| !crossings_conflict(p, &candidate, period, min_distance))
-                {
+                let candidate = IoPoint { u, t, toward: *side, speed };
+                if points.iter().all(|p| !crossings_conflict(p, &candidate, period, min_distance)) {
                     points.push(candidate);
                     placed = true;
                     break;
@@ -272,13 +220,7 @@ impl PatternSpec {
             }
         }
         points.sort_by(|a, b| a.t.total_cmp(&b.t).then(a.u.total_cmp(&b.u)));
-        Ok(Pattern {
-            name: self.name.clone(),
-            variant,
-            length,
-            period,
-            points,
-        })
+        Ok(Pattern { name: self.name.clone(), variant, length, period, points })
     }
 }
 
@@ -287,13 +229,7 @@ mod tests {
     use super::*;
 
     fn spec(kind: PatternKind) -> PatternSpec {
-        PatternSpec {
-            name: "test".into(),
-            description: String::new(),
-            kind,
-            speed: (1.1, 1.5),
-            end_margin: 0.3,
-        }
+        PatternSpec { name: "test".into(), description: String::new(), kind, speed: (1.1, 1.5), end_margin: 0.3 }
     }
 
     #[test]
@@ -320,10 +256,7 @@ mod tests {
 
     #[test]
     fn time_windows_are_respected() {
-        let s = spec(PatternKind::Time {
-            windows: vec![Span { from: 0.1, to: 0.4 }],
-            per_side: 3,
-        });
+        let s = spec(PatternKind::Time { windows: vec![Span { from: 0.1, to: 0.4 }], per_side: 3 });
         let p = s.generate(8.0, 10.0, 1, 0, 0.3).unwrap();
         assert!(p.points.iter().all(|q| (1.0..=4.0).contains(&q.t)));
     }
@@ -331,14 +264,8 @@ mod tests {
     #[test]
     fn too_short_and_too_dense_are_typed_errors() {
         let s = spec(PatternKind::Random { per_side: 1 });
-        assert!(matches!(
-            s.generate(0.5, 10.0, 1, 0, 0.3),
-            Err(PatternError::EdgeTooShort { .. })
-        ));
+        assert!(matches!(s.generate(0.5, 10.0, 1, 0, 0.3), Err(PatternError::EdgeTooShort { .. })));
         let s = spec(PatternKind::Random { per_side: 200 });
-        assert!(matches!(
-            s.generate(2.0, 10.0, 1, 0, 0.3),
-            Err(PatternError::TooDense { .. })
-        ));
+        assert!(matches!(s.generate(2.0, 10.0, 1, 0, 0.3), Err(PatternError::TooDense { .. })));
     }
 }

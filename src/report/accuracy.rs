@@ -59,7 +59,7 @@ pub fn run_accuracy(data: &DataSet, opts: &AccuracyOptions) -> Result<Vec<Accura
     let template = data.template(&opts.template)?;
     let base = GenerationConfig::default();
     let inputs: Vec<_> = (0..opts.patches as u64)
-        .filter_map(|i| random_input(template, data, opts.seed.wrapping_add(i), opts.period, &base).ok())
+        .filter_map(|i| random_input(template, data, opts.seed, opts.seed.wrapping_add(i), opts.period, &base).ok())
         .collect();
     let mut rows = Vec::new();
     for &step in &opts.steps {

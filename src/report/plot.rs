@@ -1,4 +1,5 @@
-//! PNG plots of measured sweeps (plotters, bitmap backend, an embedded font).
+//! PNG line charts of measured sweeps (plotters, bitmap backend, an embedded font), one
+//! generic drawing routine for every report.
 
 use std::path::Path;
 use std::sync::Once;
@@ -14,6 +15,20 @@ pub struct PlotError {
     pub why: String,
 }
 
+/// One line of a chart.
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One chart: side by side with the others in the same PNG.
+pub struct Panel {
+    pub title: String,
+    pub x_label: String,
+    pub log_x: bool,
+    pub series: Vec<Series>,
+}
+
 fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
@@ -22,46 +37,88 @@ fn register_font() {
     });
 }
 
-/// Two panels: time per patch and deepest overlap against the phase step, one line per cap.
-pub fn plot_accuracy(rows: &[AccuracyRow], path: &Path) -> Result<(), PlotError> {
+fn bounds(panel: &Panel) -> (f64, f64, f64) {
+    let xs = panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let y1 = panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).fold(0.0f64, f64::max);
+    let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0, x1) } else { (0.1, 1.0) };
+    (x0, x1, if y1 > 0.0 { y1 * 1.2 } else { 1.0 })
+}
+
+/// Draws `panels` side by side, 600 × 480 pixels each, into `path`.
+pub fn plot_panels(panels: &[Panel], path: &Path) -> Result<(), PlotError> {
     register_font();
     let err = |e: &dyn std::fmt::Display| PlotError { path: path.display().to_string(), why: e.to_string() };
-    let root = BitMapBackend::new(path, (1200, 480)).into_drawing_area();
+    let width = 600 * panels.len().max(1) as u32;
+    let root = BitMapBackend::new(path, (width, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let (left, right) = root.split_horizontally(600);
-    let mut caps: Vec<u32> = rows.iter().map(|r| r.cap).collect();
-    caps.sort_unstable();
-    caps.dedup();
-    let steps: Vec<f64> = rows.iter().map(|r| r.step).collect();
-    let (smin, smax) = steps.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
-    let tmax = rows.iter().map(|r| r.ms_median).fold(0.01f64, f64::max) * 1.5;
-    let omax = rows.iter().map(|r| r.deepest_overlap * 100.0).fold(0.5f64, f64::max) * 1.2;
-    let panels: [(&DrawingArea<BitMapBackend, plotters::coord::Shift>, &str, f64, fn(&AccuracyRow) -> f64); 2] = [
-        (&left, "generation time per patch, median (ms)", tmax, |r| r.ms_median.max(1e-3)),
-        (&right, "deepest overlap after the cap (cm)", omax, |r| r.deepest_overlap * 100.0),
-    ];
-    for (area, title, ymax, value) in panels {
-        let mut chart = ChartBuilder::on(area)
-            .caption(title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(52)
-            .build_cartesian_2d((smin * 0.8..smax * 1.25).log_scale(), 0.0..ymax)
-            .map_err(|e| err(&e))?;
-        chart.configure_mesh().x_desc("phase-grid step h (s)").draw().map_err(|e| err(&e))?;
-        for (i, cap) in caps.iter().enumerate() {
-            let colour = Palette99::pick(i).to_rgba();
-            let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.cap == *cap).map(|r| (r.step, value(r))).collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            chart
-                .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-                .map_err(|e| err(&e))?
-                .label(format!("cap {cap} iterations"))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
-            chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, colour.filled()))).map_err(|e| err(&e))?;
+    let areas = root.split_evenly((1, panels.len().max(1)));
+    for (area, panel) in areas.iter().zip(panels) {
+        let (x0, x1, y1) = bounds(panel);
+        let mut builder = ChartBuilder::on(area);
+        builder.caption(&panel.title, ("sans-serif", 18)).margin(12).x_label_area_size(36).y_label_area_size(52);
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart.map_err(|e| err(&e))?;
+                chart.configure_mesh().x_desc(panel.x_label.as_str()).draw().map_err(|e| err(&e))?;
+                for (i, s) in panel.series.iter().enumerate() {
+                    let colour = Palette99::pick(i).to_rgba();
+                    chart
+                        .draw_series(LineSeries::new(s.points.clone(), colour.stroke_width(2)))
+                        .map_err(|e| err(&e))?
+                        .label(s.label.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                    chart
+                        .draw_series(s.points.iter().map(|p| Circle::new(*p, 3, colour.filled())))
+                        .map_err(|e| err(&e))?;
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(|e| err(&e))?;
+            }};
         }
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+        // Log and linear axes are different chart types in plotters.
+        if panel.log_x {
+            draw!(builder.build_cartesian_2d((x0 * 0.8..x1 * 1.25).log_scale(), 0.0..y1));
+        } else {
+            draw!(builder.build_cartesian_2d(x0..x1, 0.0..y1));
+        }
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+/// Time per patch and deepest overlap against the phase step, one line per iteration cap.
+pub fn plot_accuracy(rows: &[AccuracyRow], path: &Path) -> Result<(), PlotError> {
+    let mut caps: Vec<u32> = rows.iter().map(|r| r.cap).collect();
+    caps.sort_unstable();
+    caps.dedup();
+    let series = |value: fn(&AccuracyRow) -> f64| -> Vec<Series> {
+        caps.iter()
+            .map(|cap| {
+                let mut points: Vec<(f64, f64)> =
+                    rows.iter().filter(|r| r.cap == *cap).map(|r| (r.step, value(r))).collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series { label: format!("cap {cap} iterations"), points }
+            })
+            .collect()
+    };
+    let panels = [
+        Panel {
+            title: "generation time per patch, median (ms)".into(),
+            x_label: "phase-grid step h (s)".into(),
+            log_x: true,
+            series: series(|r| r.ms_median),
+        },
+        Panel {
+            title: "deepest overlap after the cap (cm)".into(),
+            x_label: "phase-grid step h (s)".into(),
+            log_x: true,
+            series: series(|r| r.deepest_overlap * 100.0),
+        },
+    ];
+    plot_panels(&panels, path)
 }

@@ -34,19 +34,11 @@ pub enum EndogenousBehaviour {
     /// A person standing, swaying by `sway` metres around a point.
     Idle { radius: f32, sway: f32 },
     /// `members` people (a range) standing on a circle of `circle` metres, facing in.
-    Talking {
-        radius: f32,
-        members: (u32, u32),
-        circle: f32,
-    },
+    Talking { radius: f32, members: (u32, u32), circle: f32 },
     /// A person sitting on the front edge of a bench (needs a `bench` in the patch).
     Seated { radius: f32 },
     /// Walks an elliptic circuit of semi-axes within `size`, `laps` (a range) per period.
-    Loop {
-        radius: f32,
-        size: (f32, f32),
-        laps: (u32, u32),
-    },
+    Loop { radius: f32, size: (f32, f32), laps: (u32, u32) },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

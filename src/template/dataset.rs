@@ -10,17 +10,9 @@ use crate::pattern::PatternSpec;
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
     #[error("{path}: cannot read: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("{path}:{line}:{column}: {message}")]
-    Syntax {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    Syntax { path: PathBuf, line: usize, column: usize, message: String },
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
 }
@@ -35,71 +27,23 @@ pub struct DataSet {
 
 /// The files shipped in `patterns/` and `templates/`, embedded so the binary needs no set-up.
 const EMBEDDED: &[(&str, &str)] = &[
-    (
-        "patterns/empty.ron",
-        include_str!("../../patterns/empty.ron"),
-    ),
-    (
-        "patterns/street_random.ron",
-        include_str!("../../patterns/street_random.ron"),
-    ),
-    (
-        "patterns/street_sparse.ron",
-        include_str!("../../patterns/street_sparse.ron"),
-    ),
-    (
-        "patterns/street_dense.ron",
-        include_str!("../../patterns/street_dense.ron"),
-    ),
-    (
-        "patterns/lanes_two_way.ron",
-        include_str!("../../patterns/lanes_two_way.ron"),
-    ),
-    (
-        "patterns/sidewalk_lanes.ron",
-        include_str!("../../patterns/sidewalk_lanes.ron"),
-    ),
+    ("patterns/empty.ron", include_str!("../../patterns/empty.ron")),
+    ("patterns/street_random.ron", include_str!("../../patterns/street_random.ron")),
+    ("patterns/street_sparse.ron", include_str!("../../patterns/street_sparse.ron")),
+    ("patterns/street_dense.ron", include_str!("../../patterns/street_dense.ron")),
+    ("patterns/lanes_two_way.ron", include_str!("../../patterns/lanes_two_way.ron")),
+    ("patterns/sidewalk_lanes.ron", include_str!("../../patterns/sidewalk_lanes.ron")),
     ("patterns/door.ron", include_str!("../../patterns/door.ron")),
-    (
-        "patterns/one_way_left.ron",
-        include_str!("../../patterns/one_way_left.ron"),
-    ),
-    (
-        "patterns/one_way_right.ron",
-        include_str!("../../patterns/one_way_right.ron"),
-    ),
-    (
-        "patterns/zebra_crossing.ron",
-        include_str!("../../patterns/zebra_crossing.ron"),
-    ),
-    (
-        "patterns/plaza_random.ron",
-        include_str!("../../patterns/plaza_random.ron"),
-    ),
-    (
-        "templates/catalogue.ron",
-        include_str!("../../templates/catalogue.ron"),
-    ),
-    (
-        "templates/street.ron",
-        include_str!("../../templates/street.ron"),
-    ),
-    (
-        "templates/street_dense.ron",
-        include_str!("../../templates/street_dense.ron"),
-    ),
-    (
-        "templates/crossing.ron",
-        include_str!("../../templates/crossing.ron"),
-    ),
-    (
-        "templates/building.ron",
-        include_str!("../../templates/building.ron"),
-    ),
-    (
-        "templates/plaza.ron",
-        include_str!("../../templates/plaza.ron"),
-    ),
+    ("patterns/one_way_left.ron", include_str!("../../patterns/one_way_left.ron")),
+    ("patterns/one_way_right.ron", include_str!("../../patterns/one_way_right.ron")),
+    ("patterns/zebra_crossing.ron", include_str!("../../patterns/zebra_crossing.ron")),
+    ("patterns/plaza_random.ron", include_str!("../../patterns/plaza_random.ron")),
+    ("templates/catalogue.ron", include_str!("../../templates/catalogue.ron")),
+    ("templates/street.ron", include_str!("../../templates/street.ron")),
+    ("templates/street_dense.ron", include_str!("../../templates/street_dense.ron")),
+    ("templates/crossing.ron", include_str!("../../templates/crossing.ron")),
+    ("templates/building.ron", include_str!("../../templates/building.ron")),
+    ("templates/plaza.ron", include_str!("../../templates/plaza.ron")),
 ];
 
 fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, LoadError> {
@@ -107,21 +51,14 @@ fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, LoadError> {
         path: path.to_owned(),
         line: e.span.start.line,
         column: e.span.start.col,
-        message: format!(
-            "{} (fix the file, or see the shipped files in patterns/ and templates/)",
-            e.code
-        ),
+        message: format!("{} (fix the file, or see the shipped files in patterns/ and templates/)", e.code),
     })
 }
 
 impl DataSet {
     /// The data embedded in the binary (the repository's `patterns/` and `templates/`).
     pub fn embedded() -> Result<Self, LoadError> {
-        Self::from_files(
-            EMBEDDED
-                .iter()
-                .map(|(p, t)| (PathBuf::from(p), (*t).to_owned())),
-        )
+        Self::from_files(EMBEDDED.iter().map(|(p, t)| (PathBuf::from(p), (*t).to_owned())))
     }
 
     /// Names of the embedded files, relative to the repository root.
@@ -135,10 +72,8 @@ impl DataSet {
         let mut files = Vec::new();
         for sub in ["patterns", "templates"] {
             let folder = dir.join(sub);
-            let entries = std::fs::read_dir(&folder).map_err(|source| LoadError::Io {
-                path: folder.clone(),
-                source,
-            })?;
+            let entries =
+                std::fs::read_dir(&folder).map_err(|source| LoadError::Io { path: folder.clone(), source })?;
             let mut paths: Vec<PathBuf> = entries
                 .filter_map(Result::ok)
                 .map(|e| e.path())
@@ -146,10 +81,8 @@ impl DataSet {
                 .collect();
             paths.sort();
             for path in paths {
-                let text = std::fs::read_to_string(&path).map_err(|source| LoadError::Io {
-                    path: path.clone(),
-                    source,
-                })?;
+                let text =
+                    std::fs::read_to_string(&path).map_err(|source| LoadError::Io { path: path.clone(), source })?;
                 files.push((path, text));
             }
         }
@@ -160,21 +93,12 @@ impl DataSet {
         let mut set = Self::default();
         let mut template_paths = BTreeMap::new();
         for (path, text) in files {
-            let in_patterns = path
-                .parent()
-                .and_then(Path::file_name)
-                .is_some_and(|n| n == "patterns");
+            let in_patterns = path.parent().and_then(Path::file_name).is_some_and(|n| n == "patterns");
             if in_patterns {
                 let spec: PatternSpec = parse(&path, &text)?;
-                spec.validate().map_err(|e| LoadError::Invalid {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
+                spec.validate().map_err(|e| LoadError::Invalid { path: path.clone(), message: e.to_string() })?;
                 if set.patterns.insert(spec.name.clone(), spec).is_some() {
-                    return Err(LoadError::Invalid {
-                        path,
-                        message: "a pattern of this name is defined twice".into(),
-                    });
+                    return Err(LoadError::Invalid { path, message: "a pattern of this name is defined twice".into() });
                 }
             } else if path.file_name().is_some_and(|n| n == "catalogue.ron") {
                 set.catalogue = parse(&path, &text)?;
@@ -191,10 +115,7 @@ impl DataSet {
         }
         for (name, t) in &set.templates {
             set.check_template(t)
-                .map_err(|message| LoadError::Invalid {
-                    path: template_paths[name].clone(),
-                    message,
-                })?;
+                .map_err(|message| LoadError::Invalid { path: template_paths[name].clone(), message })?;
         }
         Ok(set)
     }
@@ -203,27 +124,13 @@ impl DataSet {
     fn check_template(&self, t: &PatchTemplate) -> Result<(), String> {
         crate::geom::ConvexPolygon::new(t.polygon.clone()).map_err(|e| format!("polygon: {e}"))?;
         if t.faces.len() != t.polygon.len() {
-            return Err(format!(
-                "{} face rules for a polygon of {} faces",
-                t.faces.len(),
-                t.polygon.len()
-            ));
+            return Err(format!("{} face rules for a polygon of {} faces", t.faces.len(), t.polygon.len()));
         }
-        for (i, rule) in t
-            .faces
-            .iter()
-            .chain(std::iter::once(&t.other_faces))
-            .enumerate()
-        {
+        for (i, rule) in t.faces.iter().chain(std::iter::once(&t.other_faces)).enumerate() {
             for name in &rule.patterns {
-                let spec = self
-                    .patterns
-                    .get(name)
-                    .ok_or_else(|| format!("face {i}: unknown pattern `{name}`"))?;
+                let spec = self.patterns.get(name).ok_or_else(|| format!("face {i}: unknown pattern `{name}`"))?;
                 if !rule.accepts(spec) {
-                    return Err(format!(
-                        "face {i}: pattern `{name}` is of a kind the face does not accept"
-                    ));
+                    return Err(format!("face {i}: pattern `{name}` is of a kind the face does not accept"));
                 }
             }
             if rule.patterns.is_empty() {
@@ -237,18 +144,12 @@ impl DataSet {
         }
         for pick in &t.statics {
             if self.catalogue.static_def(&pick.object).is_none() {
-                return Err(format!(
-                    "unknown static object `{}` (see templates/catalogue.ron)",
-                    pick.object
-                ));
+                return Err(format!("unknown static object `{}` (see templates/catalogue.ron)", pick.object));
             }
         }
         for pick in &t.endogenous {
             if self.catalogue.endogenous_def(&pick.object).is_none() {
-                return Err(format!(
-                    "unknown endogenous object `{}` (see templates/catalogue.ron)",
-                    pick.object
-                ));
+                return Err(format!("unknown endogenous object `{}` (see templates/catalogue.ron)", pick.object));
             }
         }
         Ok(())
@@ -259,11 +160,7 @@ impl DataSet {
         self.templates.get(name).ok_or_else(|| {
             format!(
                 "unknown template `{name}`; known: {}",
-                self.templates
-                    .keys()
-                    .cloned()
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                self.templates.keys().cloned().collect::<Vec<_>>().join(", ")
             )
         })
     }
@@ -290,28 +187,20 @@ mod tests {
             for e in std::fs::read_dir(root.join(sub)).unwrap() {
                 let p = e.unwrap().path();
                 if p.extension().is_some_and(|x| x == "ron") {
-                    names.push(format!(
-                        "{sub}/{}",
-                        p.file_name().unwrap().to_string_lossy()
-                    ));
+                    names.push(format!("{sub}/{}", p.file_name().unwrap().to_string_lossy()));
                 }
             }
         }
         names.sort();
-        let mut embedded: Vec<String> = DataSet::embedded_names()
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let mut embedded: Vec<String> = DataSet::embedded_names().iter().map(|s| s.to_string()).collect();
         embedded.sort();
         assert_eq!(names, embedded);
     }
 
     #[test]
     fn syntax_error_names_file_line_and_column() {
-        let files = vec![(
-            PathBuf::from("patterns/bad.ron"),
-            "PatternSpec(\n  name: \"x\",\n  kind: Nope,\n)".to_owned(),
-        )];
+        let files =
+            vec![(PathBuf::from("patterns/bad.ron"), "PatternSpec(\n  name: \"x\",\n  kind: Nope,\n)".to_owned())];
         let err = DataSet::from_files(files).unwrap_err().to_string();
         assert!(err.starts_with("patterns/bad.ron:3:"), "{err}");
     }

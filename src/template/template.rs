@@ -88,19 +88,12 @@ impl PatchTemplate {
     /// The rule for face `i` of a polygon with `faces` faces.
     #[must_use]
     pub fn rule(&self, i: usize, faces: usize) -> &FaceRule {
-        if faces == self.polygon.len() {
-            self.faces.get(i).unwrap_or(&self.other_faces)
-        } else {
-            &self.other_faces
-        }
+        if faces == self.polygon.len() { self.faces.get(i).unwrap_or(&self.other_faces) } else { &self.other_faces }
     }
 
     /// The fixed obstacles as footprints (for drawing and placement).
     #[must_use]
     pub fn fixed_footprints(&self) -> Vec<(String, Footprint)> {
-        self.fixed
-            .iter()
-            .map(|(k, p)| (k.clone(), Footprint::Polygon(p.clone())))
-            .collect()
+        self.fixed.iter().map(|(k, p)| (k.clone(), Footprint::Polygon(p.clone()))).collect()
     }
 }

@@ -1,0 +1,142 @@
+//! End-to-end tests of the `crowdpatch` binary: bake, verify, inspect, export, and clear
+//! errors (non-zero exit, no panic) on bad files.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn crowdpatch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crowdpatch")).args(args).output().expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn bake(out: &Path, count: &str, threads: &str) -> Output {
+    crowdpatch(&[
+        "bake",
+        "--template",
+        "street",
+        "--count",
+        count,
+        "--seed",
+        "9",
+        "--threads",
+        threads,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ])
+}
+
+#[test]
+fn bake_is_deterministic_across_thread_counts_and_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.db"), dir.path().join("b.db"));
+    let oa = bake(&a, "12", "1");
+    assert!(oa.status.success(), "{}", text(&oa));
+    let ob = bake(&b, "12", "2");
+    assert!(ob.status.success(), "{}", text(&ob));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "same seed, different thread count: same bytes");
+    // --json prints one JSON object with the timing summary.
+    let summary: serde_json::Value = serde_json::from_slice(&oa.stdout).expect("one JSON object");
+    for key in ["ms_median", "ms_p99", "count", "walkers_present_mean"] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}: {summary}");
+    }
+    assert_eq!(summary["count"], 12);
+    let v = crowdpatch(&["verify", a.to_str().unwrap()]);
+    assert!(v.status.success(), "{}", text(&v));
+    assert!(text(&v).contains("12 patches verified, 0 with violations"), "{}", text(&v));
+}
+
+#[test]
+fn inspect_draws_and_export_writes_the_schema() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lib.db");
+    assert!(bake(&db, "3", "0").status.success());
+    let svg = dir.path().join("p.svg");
+    let o = crowdpatch(&["inspect", db.to_str().unwrap(), "--patch", "0", "--svg", svg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let drawing = std::fs::read_to_string(&svg).unwrap();
+    assert!(drawing.starts_with("<svg") && drawing.contains("<line"));
+    let json = dir.path().join("patches.json");
+    let o = crowdpatch(&["export", db.to_str().unwrap(), "--out", json.to_str().unwrap(), "--sample-dt", "0.05"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(doc["format"], "crowdpatch-export");
+    assert_eq!(doc["version"], 1);
+    assert_eq!(doc["period"], 10.0);
+    assert_eq!(doc["patches"].as_array().unwrap().len(), 3);
+    let p = &doc["patches"][0];
+    for key in ["id", "template", "origin", "polygon", "faces", "static", "endogenous", "exogenous"] {
+        assert!(p.get(key).is_some(), "patch lacks {key}");
+    }
+    let ex = &p["exogenous"][0];
+    let samples = ex["samples"].as_array().unwrap();
+    assert!(samples.len() > 10 && samples[0].as_array().unwrap().len() == 3);
+    assert!(["in", "out"].contains(&p["faces"][0]["points"][0]["dir"].as_str().unwrap_or("in")));
+}
+
+#[test]
+fn bad_files_get_clear_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let junk = dir.path().join("junk.db");
+    std::fs::write(&junk, b"this is not a database, just some bytes to confuse SQLite").unwrap();
+    for cmd in [vec!["verify", junk.to_str().unwrap()], vec!["inspect", junk.to_str().unwrap(), "--patch", "0"]] {
+        let o = crowdpatch(&cmd);
+        assert!(!o.status.success());
+        let t = text(&o);
+        assert!(t.contains("junk.db") && !t.contains("panicked"), "{t}");
+    }
+    let missing = dir.path().join("missing.db");
+    let o = crowdpatch(&["verify", missing.to_str().unwrap()]);
+    assert!(!o.status.success() && text(&o).contains("missing.db"));
+    assert!(!missing.exists(), "verify must not create files");
+    // A bake into an existing library of other settings refuses and keeps the file.
+    let db = dir.path().join("lib.db");
+    assert!(bake(&db, "2", "1").status.success());
+    let before = std::fs::read(&db).unwrap();
+    let o =
+        crowdpatch(&["bake", "--template", "street", "--count", "2", "--seed", "10", "--out", db.to_str().unwrap()]);
+    assert!(!o.status.success(), "{}", text(&o));
+    assert_eq!(before, std::fs::read(&db).unwrap());
+    let o =
+        crowdpatch(&["bake", "--template", "nope", "--count", "2", "--out", dir.path().join("x.db").to_str().unwrap()]);
+    assert!(!o.status.success() && text(&o).contains("street"), "{}", text(&o));
+}
+
+#[test]
+fn verify_fails_on_a_damaged_patch() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lib.db");
+    assert!(bake(&db, "2", "1").status.success());
+    // Damage patch 1 through the library API: move one knot by 30 cm.
+    let mut store = crowdpatch::library::LibraryStore::open(&db).unwrap();
+    let mut p = store.get(1).unwrap();
+    p.trajectories[0].points[5].x += 0.3;
+    drop(store);
+    replace_patch(&db, 1, &p);
+    let o = crowdpatch(&["verify", db.to_str().unwrap()]);
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("patch 1:"), "{}", text(&o));
+    store = crowdpatch::library::LibraryStore::open(&db).unwrap();
+    assert_eq!(store.count().unwrap(), 2);
+}
+
+/// Rewrites the library with patch `id` replaced (the store never overwrites a patch, so the
+/// file is rebuilt with the same meta).
+fn replace_patch(db: &Path, id: u64, patch: &crowdpatch::patch::Patch) {
+    let store = crowdpatch::library::LibraryStore::open(db).unwrap();
+    let meta = store.meta().clone();
+    let patches: Vec<(u64, crowdpatch::patch::Patch)> = store
+        .ids()
+        .unwrap()
+        .into_iter()
+        .map(|i| (i, if i == id { patch.clone() } else { store.get(i).unwrap() }))
+        .collect();
+    drop(store);
+    std::fs::remove_file(db).unwrap();
+    let mut fresh = crowdpatch::library::LibraryStore::create(db, &meta).unwrap();
+    let refs: Vec<(u64, &crowdpatch::patch::Patch)> = patches.iter().map(|(i, p)| (*i, p)).collect();
+    fresh.insert_batch(&refs).unwrap();
+}

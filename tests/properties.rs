@@ -1,0 +1,146 @@
+//! Property tests over random and adversarial patches: random convex polygons of 3–8 sides
+//! and 4–40 m, random patterns of every kind and obstacles. Every case either verifies or
+//! gives a typed error; never a panic, never NaN. `PROPTEST_CASES` scales the case count
+//! (CI runs the defaults below: 1,000 cases in all).
+
+mod common;
+
+use common::*;
+use crowdpatch::geom::ConvexPolygon;
+use crowdpatch::patch::{GenerationConfig, PatchInput, generate, verify};
+use crowdpatch::pattern::{IoPoint, Pattern, PatternKind, PatternSpec, Side, Span};
+use crowdpatch::template::{PatchTemplate, Pick};
+use glam::Vec2;
+use proptest::prelude::*;
+
+fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}
+
+/// Points on an ellipse are in convex position: a random convex polygon of `n` sides.
+fn polygon(n: usize, size: f32, aspect: f32, angles: &[f32]) -> Option<ConvexPolygon> {
+    let mut a: Vec<f32> = angles[..n].to_vec();
+    a.sort_by(f32::total_cmp);
+    let v: Vec<Vec2> = a.iter().map(|t| Vec2::new(t.cos() * size * 0.5, t.sin() * size * 0.5 * aspect)).collect();
+    ConvexPolygon::new(v).ok()
+}
+
+fn spec(kind_pick: u8, count: u32) -> PatternSpec {
+    let kind = match kind_pick % 5 {
+        0 => PatternKind::Empty,
+        1 => PatternKind::Random { per_side: count },
+        2 => PatternKind::Time { windows: vec![Span { from: 0.1, to: 0.45 }], per_side: count },
+        3 => PatternKind::Space {
+            lanes: vec![
+                crowdpatch::pattern::Lane { span: Span { from: 0.0, to: 0.5 }, toward: Side::Left, count },
+                crowdpatch::pattern::Lane { span: Span { from: 0.5, to: 1.0 }, toward: Side::Right, count },
+            ],
+        },
+        _ => PatternKind::Random { per_side: count.min(1) },
+    };
+    PatternSpec { name: "street_random".into(), description: String::new(), kind, speed: (1.0, 1.5), end_margin: 0.8 }
+}
+
+fn template_with_objects(statics: u32, endogenous: u32) -> PatchTemplate {
+    let mut t = open_template();
+    t.statics = vec![
+        Pick { object: "lamp".into(), count: (0, statics) },
+        Pick { object: "bench".into(), count: (0, statics.min(1)) },
+        Pick { object: "tree".into(), count: (0, statics.min(1)) },
+    ];
+    t.endogenous = vec![
+        Pick { object: "idle_person".into(), count: (0, endogenous) },
+        Pick { object: "dog".into(), count: (0, endogenous.min(1)) },
+    ];
+    t
+}
+
+/// Runs one case: Ok must verify and hold no NaN, Err must be a typed error (any variant).
+fn check(input: &PatchInput, template: &PatchTemplate) -> Result<(), TestCaseError> {
+    let data = data();
+    match generate(input, template, &data, &GenerationConfig::default()) {
+        Ok(patch) => {
+            let report = verify(&patch);
+            prop_assert!(report.is_ok(), "generated patch fails verify: {:?}", report.violations.first());
+            prop_assert!(patch.trajectories.iter().all(|t| t.points.iter().all(|p| p.is_finite())));
+            if std::env::var_os("SHOW").is_some() {
+                eprintln!("OK {}", patch.trajectories.len());
+            }
+        }
+        Err(e) => {
+            // Typed and printable: the message names the reason.
+            prop_assert!(!e.to_string().is_empty());
+            if std::env::var_os("SHOW").is_some() {
+                eprintln!("ERR {}", format!("{e:?}").split([' ', '{', '(']).next().unwrap_or(""));
+            }
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(600), max_shrink_iters: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_convex_patches_verify_or_fail_typed(
+        n in 3usize..=8,
+        size in 4.0f32..40.0,
+        aspect in 0.3f32..1.0,
+        angles in proptest::collection::vec(0.0f32..std::f32::consts::TAU, 8),
+        kinds in proptest::collection::vec(0u8..5, 8),
+        count in 1u32..4,
+        statics in 0u32..4,
+        endogenous in 0u32..3,
+        seed in any::<u64>(),
+        flips in proptest::collection::vec(any::<bool>(), 8),
+    ) {
+        let Some(poly) = polygon(n, size, aspect, &angles) else { return Ok(()) };
+        let mut faces = Vec::new();
+        for i in 0..poly.len() {
+            let (a, b) = poly.face(i);
+            let len = a.distance(b);
+            let p = spec(kinds[i], count).generate(len, PERIOD, seed ^ i as u64, 0, 0.3).unwrap_or_else(|_| Pattern::empty(len, PERIOD));
+            faces.push((p, flips[i]));
+        }
+        let input = PatchInput { polygon: poly, faces, portals: vec![], seed };
+        check(&input, &template_with_objects(statics, endogenous))?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(400), max_shrink_iters: 64, ..ProptestConfig::default() })]
+
+    /// Hand-placed crossings: at corners, at equal times on different faces, many on one
+    /// face, with obstacles next to them.
+    #[test]
+    fn adversarial_crossings_verify_or_fail_typed(
+        size in 4.0f32..20.0,
+        corner_u in 0.0f32..0.6,
+        t in 0.0f64..10.0,
+        extra in 0usize..8,
+        same_time in any::<bool>(),
+        statics in 0u32..6,
+        seed in any::<u64>(),
+    ) {
+        let sq = ConvexPolygon::rectangle(size, size);
+        let mut pts: Vec<Vec<IoPoint>> = vec![Vec::new(); 4];
+        let io = |u: f32, t: f64, toward| IoPoint { u, t, toward, speed: 1.3 };
+        // A crossing right at a corner on face 0 and one at the same corner on face 1.
+        pts[0].push(io(size - corner_u, t, Side::Left));
+        pts[1].push(io(corner_u, if same_time { t } else { (t + 5.0) % 10.0 }, Side::Right));
+        // Many crossings on face 2, balanced by face 3.
+        for k in 0..extra {
+            let u = size * (k as f32 + 0.5) / extra as f32;
+            let tk = if same_time { t } else { (t + k as f64 * 1.3) % 10.0 };
+            pts[2].push(io(u, tk, Side::Left));
+            pts[3].push(io(u, tk, Side::Right));
+        }
+        let faces = pts
+            .into_iter()
+            .map(|points| (Pattern { name: "street_random".into(), variant: 0, length: size, period: PERIOD, points }, false))
+            .collect();
+        let input = PatchInput { polygon: sq, faces, portals: vec![], seed };
+        check(&input, &template_with_objects(statics, 1))?;
+    }
+}
