@@ -24,6 +24,7 @@ fn main() {
     let mut times = vec![];
     let mut present = 0.0;
     let mut speeds = vec![];
+    let mut vt: Vec<f64> = vec![];
     let mut errs = std::collections::BTreeMap::<String, usize>::new();
     for s in 0..n {
         let input = random_input(t, &data, 1, s, 10.0, &config).unwrap();
@@ -42,7 +43,7 @@ fn main() {
             }
             Err(e) => {
                 let k = e.to_string();
-                let k: String = k.chars().take(90).collect();
+                let k: String = k.chars().take(200).collect();
                 *errs.entry(k).or_default() += 1;
             }
         }
@@ -56,6 +57,8 @@ fn main() {
         present / ok.max(1) as f64,
         speeds.get(speeds.len() / 2).copied().unwrap_or(0.0)
     );
+    vt.sort_by(f64::total_cmp);
+    println!("verify median {:.3} ms", vt.get(vt.len() / 2).copied().unwrap_or(0.0));
     for (k, v) in errs {
         println!("  {v} × {k}");
     }

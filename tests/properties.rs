@@ -56,56 +56,69 @@ fn template_with_objects(statics: u32, endogenous: u32) -> PatchTemplate {
 }
 
 /// Runs one case: Ok must verify and hold no NaN, Err must be a typed error (any variant).
-fn check(input: &PatchInput, template: &PatchTemplate) -> Result<(), TestCaseError> {
+/// Returns whether a patch with walkers came out.
+fn check(input: &PatchInput, template: &PatchTemplate) -> Result<bool, TestCaseError> {
     let data = data();
     match generate(input, template, &data, &GenerationConfig::default()) {
         Ok(patch) => {
             let report = verify(&patch);
             prop_assert!(report.is_ok(), "generated patch fails verify: {:?}", report.violations.first());
             prop_assert!(patch.trajectories.iter().all(|t| t.points.iter().all(|p| p.is_finite())));
-            if std::env::var_os("SHOW").is_some() {
-                eprintln!("OK {}", patch.trajectories.len());
-            }
+            Ok(!patch.trajectories.is_empty())
         }
         Err(e) => {
             // Typed and printable: the message names the reason.
             prop_assert!(!e.to_string().is_empty());
-            if std::env::var_os("SHOW").is_some() {
-                eprintln!("ERR {}", format!("{e:?}").split([' ', '{', '(']).next().unwrap_or(""));
-            }
-            return Ok(());
+            Ok(false)
         }
     }
-    Ok(())
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(600), max_shrink_iters: 64, ..ProptestConfig::default() })]
-
-    #[test]
-    fn random_convex_patches_verify_or_fail_typed(
-        n in 3usize..=8,
-        size in 4.0f32..40.0,
-        aspect in 0.3f32..1.0,
-        angles in proptest::collection::vec(0.0f32..std::f32::consts::TAU, 8),
-        kinds in proptest::collection::vec(0u8..5, 8),
-        count in 1u32..4,
-        statics in 0u32..4,
-        endogenous in 0u32..3,
-        seed in any::<u64>(),
-        flips in proptest::collection::vec(any::<bool>(), 8),
-    ) {
-        let Some(poly) = polygon(n, size, aspect, &angles) else { return Ok(()) };
-        let mut faces = Vec::new();
-        for i in 0..poly.len() {
-            let (a, b) = poly.face(i);
-            let len = a.distance(b);
-            let p = spec(kinds[i], count).generate(len, PERIOD, seed ^ i as u64, 0, 0.3).unwrap_or_else(|_| Pattern::empty(len, PERIOD));
-            faces.push((p, flips[i]));
-        }
-        let input = PatchInput { polygon: poly, faces, portals: vec![], seed };
-        check(&input, &template_with_objects(statics, endogenous))?;
+/// Random convex patches, run with an explicit runner so the outcomes can be counted: a
+/// property test where every case ends in an early error would test nothing.
+#[test]
+fn random_convex_patches_verify_or_fail_typed() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let with_walkers = AtomicUsize::new(0);
+    let total = AtomicUsize::new(0);
+    let config = ProptestConfig { cases: cases(600), max_shrink_iters: 64, ..ProptestConfig::default() };
+    let mut runner = proptest::test_runner::TestRunner::new(config);
+    let strategy = (
+        3usize..=8,
+        4.0f32..40.0,
+        0.3f32..1.0,
+        proptest::collection::vec(0.0f32..std::f32::consts::TAU, 8),
+        proptest::collection::vec(0u8..5, 8),
+        1u32..4,
+        (0u32..4, 0u32..3),
+        any::<u64>(),
+        proptest::collection::vec(any::<bool>(), 8),
+    );
+    let result =
+        runner.run(&strategy, |(n, size, aspect, angles, kinds, count, (statics, endogenous), seed, flips)| {
+            total.fetch_add(1, Ordering::Relaxed);
+            let Some(poly) = polygon(n, size, aspect, &angles) else { return Ok(()) };
+            let mut faces = Vec::new();
+            for i in 0..poly.len() {
+                let (a, b) = poly.face(i);
+                let len = a.distance(b);
+                let p = spec(kinds[i], count)
+                    .generate(len, PERIOD, seed ^ i as u64, 0, 0.3)
+                    .unwrap_or_else(|_| Pattern::empty(len, PERIOD));
+                faces.push((p, flips[i]));
+            }
+            let input = PatchInput { polygon: poly, faces, portals: vec![], seed };
+            if check(&input, &template_with_objects(statics, endogenous))? {
+                with_walkers.fetch_add(1, Ordering::Relaxed);
+            }
+            Ok(())
+        });
+    if let Err(e) = result {
+        panic!("{e}");
     }
+    let (w, t) = (with_walkers.load(Ordering::Relaxed), total.load(Ordering::Relaxed));
+    eprintln!("{w} of {t} random cases generated patches with walkers");
+    assert!(w * 10 >= t * 3, "only {w} of {t} random cases generated walkers: the property would test little");
 }
 
 proptest! {

@@ -12,7 +12,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crowdpatch::export::{export_document, patch_svg};
 use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, bake};
 use crowdpatch::patch::verify;
-use crowdpatch::report::{AccuracyOptions, accuracy_markdown, plot_accuracy, run_accuracy};
+use crowdpatch::report::{
+    AccuracyOptions, accuracy_markdown, crowd_markdown, crowd_statistics, plot_accuracy, run_accuracy,
+};
 use crowdpatch::template::DataSet;
 
 #[derive(Parser)]
@@ -296,7 +298,13 @@ fn run() -> Result<ExitCode> {
             let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
             eprintln!("measuring {} configurations × {} patches…", opts.steps.len() * opts.caps.len(), opts.patches);
             let rows = run_accuracy(&data, &opts).map_err(anyhow::Error::msg)?;
-            let md = accuracy_markdown(&rows, &opts);
+            let mut md = accuracy_markdown(&rows, &opts);
+            let mut crowd = Vec::new();
+            for t in ["street", "street_dense", "crossing", "building", "plaza"] {
+                crowd.push(crowd_statistics(&data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg)?);
+            }
+            md.push('\n');
+            md.push_str(&crowd_markdown(&crowd));
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let png = out.join("accuracy.png");
             plot_accuracy(&rows, &png)?;

@@ -197,6 +197,7 @@ impl Chain {
 pub(crate) struct Environment<'a> {
     polygon: &'a ConvexPolygon,
     obstacles: &'a [Shape],
+    obstacle_bounds: Vec<(Vec2, f32)>,
     /// Endogenous objects' positions at every phase sample 0..=N, and their radii.
     endogenous: Vec<(f32, Vec<Vec2>)>,
     grid: PhaseGrid,
@@ -223,6 +224,7 @@ impl<'a> Environment<'a> {
         Self {
             polygon,
             obstacles,
+            obstacle_bounds: obstacles.iter().map(Shape::bounding_circle).collect(),
             endogenous,
             grid: *grid,
             limits: *limits,
@@ -358,6 +360,10 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
                 for (radius, track) in &env.endogenous {
                     let (mut b0, mut b1) = (track[ph], track[ph + 1]);
                     let (mut a0, mut a1) = (chains[c].x[k], chains[c].x[k + 1]);
+                    let reach = r + radius + env.margin + 2.0 * v_hi + 0.1;
+                    if a0.distance_squared(b0) > reach * reach {
+                        continue;
+                    }
                     let old = [a0, a1];
                     let target = r + radius + env.margin;
                     let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, target);
@@ -385,7 +391,12 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
                 if w0 + w1 == 0.0 {
                     continue;
                 }
-                for shape in env.obstacles {
+                for (shape, (bc, br)) in env.obstacles.iter().zip(&env.obstacle_bounds) {
+                    // Quick reject: the segment is far from the obstacle's bounding circle.
+                    let reach = br + r + env.margin + ch.x[k].distance(ch.x[k + 1]);
+                    if ch.x[k].distance_squared(*bc) > reach * reach {
+                        continue;
+                    }
                     match shape {
                         Shape::Circle { centre, radius } => {
                             let (mut a0, mut a1) = (ch.x[k], ch.x[k + 1]);

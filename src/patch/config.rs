@@ -8,7 +8,7 @@ pub struct GenerationConfig {
     pub limits: WalkerLimits,
     /// Phase-grid step h, seconds (rounded so that it divides the period). Default 0.1 s.
     pub step: f64,
-    /// Cap on collision-avoidance iterations per attempt. Default 150.
+    /// Cap on collision-avoidance iterations per attempt. Default 60.
     pub max_iterations: u32,
     /// Extra distance the solver keeps beyond contact, metres. Default 0.05.
     pub clearance_margin: f32,
@@ -25,7 +25,7 @@ impl Default for GenerationConfig {
         Self {
             limits: WalkerLimits::default(),
             step: 0.1,
-            max_iterations: 150,
+            max_iterations: 60,
             clearance_margin: 0.05,
             crossing_hold: 0.2,
             attempts: 4,

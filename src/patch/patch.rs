@@ -202,7 +202,38 @@ impl Patch {
     }
 }
 
+/// Even-odd point-in-polygon test on patch-local f32 vertices (no allocation: the solver
+/// asks it for every particle near an obstacle).
+fn point_in_polygon_f32(p: Vec2, polygon: &[Vec2]) -> bool {
+    let n = polygon.len();
+    let mut inside = false;
+    let mut j = n.wrapping_sub(1);
+    for i in 0..n {
+        let (pi, pj) = (polygon[i], polygon[j]);
+        if (pi.y > p.y) != (pj.y > p.y) {
+            let x = pj.x + (p.y - pj.y) * (pi.x - pj.x) / (pi.y - pj.y);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
+        j = i;
+    }
+    inside
+}
+
 impl Shape {
+    /// A circle holding the shape: (centre, radius).
+    #[must_use]
+    pub fn bounding_circle(&self) -> (Vec2, f32) {
+        match self {
+            Shape::Circle { centre, radius } => (*centre, *radius),
+            Shape::Polygon(v) => {
+                let c = v.iter().copied().sum::<Vec2>() / v.len().max(1) as f32;
+                (c, v.iter().map(|p| p.distance(c)).fold(0.0, f32::max))
+            }
+        }
+    }
+
     /// Distance from the segment `a`–`b` to this shape's boundary-or-inside (0 if touching).
     #[must_use]
     pub fn segment_distance(&self, a: glam::DVec2, b: glam::DVec2) -> f64 {
@@ -263,8 +294,7 @@ impl Shape {
                         best = (q, d);
                     }
                 }
-                let poly: Vec<glam::DVec2> = v.iter().map(|q| q.as_dvec2()).collect();
-                (best.0, crate::geom::point_in_polygon(p.as_dvec2(), &poly))
+                (best.0, point_in_polygon_f32(p, v))
             }
         }
     }

@@ -51,14 +51,14 @@ pub struct PatternSpec {
     /// Crossing speed range along the edge normal, m/s.
     #[serde(default = "default_speed")]
     pub speed: (f32, f32),
-    /// No crossing closer than this to either end of the edge, metres (default 0.8): two
+    /// No crossing closer than this to either end of the edge, metres (default 1.2): two
     /// walkers crossing the two faces of a corner at once would meet there.
     #[serde(default = "default_end_margin")]
     pub end_margin: f32,
 }
 
 fn default_end_margin() -> f32 {
-    0.8
+    1.2
 }
 
 fn default_speed() -> (f32, f32) {

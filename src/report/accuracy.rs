@@ -146,3 +146,101 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], opts: &AccuracyOptions) -> String
     }
     s
 }
+
+/// Crowd statistics of baked patches, against real pedestrians (ETH/UCY: median speeds
+/// 1.05–1.47 m/s; fewer than 1 % of nearest-neighbour distances under 0.36 m).
+#[derive(Clone, Debug, Serialize)]
+pub struct CrowdStats {
+    pub template: String,
+    pub patches: usize,
+    pub walkers: usize,
+    /// Mean speed of each walker (path length / duration), m/s.
+    pub speed_p10: f64,
+    pub speed_median: f64,
+    pub speed_p90: f64,
+    /// Distance from each walker present to its nearest other walker, sampled every 0.25 s.
+    pub nn_p01: f64,
+    pub nn_median: f64,
+    pub nn_below_036: f64,
+    pub mean_present: f64,
+}
+
+/// Measures [`CrowdStats`] over up to `patches` patches generated with the default settings.
+pub fn crowd_statistics(
+    data: &DataSet,
+    template: &str,
+    patches: usize,
+    seed: u64,
+    period: f64,
+) -> Result<CrowdStats, String> {
+    let t = data.template(template)?;
+    let config = GenerationConfig::default();
+    let mut speeds = Vec::new();
+    let mut nn = Vec::new();
+    let mut present = 0.0;
+    let mut made = 0usize;
+    let mut walkers = Vec::new();
+    for i in 0..(patches as u64 * 4) {
+        if made == patches {
+            break;
+        }
+        let Ok(input) = random_input(t, data, seed, seed.wrapping_add(i), period, &config) else { continue };
+        let Ok(patch) = crate::patch::generate(&input, t, data, &config) else { continue };
+        made += 1;
+        present += patch.mean_walkers_present();
+        speeds.extend(patch.trajectories.iter().map(|tr| f64::from(tr.length()) / tr.duration()));
+        for k in 0..(period / 0.25) as usize {
+            patch.walkers_at(k as f64 * 0.25, &mut walkers);
+            for (i, a) in walkers.iter().enumerate() {
+                let d = walkers
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, b)| f64::from(a.position.distance(b.position)))
+                    .fold(f64::INFINITY, f64::min);
+                if d.is_finite() {
+                    nn.push(d);
+                }
+            }
+        }
+    }
+    let below = if nn.is_empty() { 0.0 } else { nn.iter().filter(|&&d| d < 0.36).count() as f64 / nn.len() as f64 };
+    Ok(CrowdStats {
+        template: template.to_owned(),
+        patches: made,
+        walkers: speeds.len(),
+        speed_p10: quantile(&mut speeds, 0.1),
+        speed_median: quantile(&mut speeds, 0.5),
+        speed_p90: quantile(&mut speeds, 0.9),
+        nn_p01: quantile(&mut nn, 0.01),
+        nn_median: quantile(&mut nn, 0.5),
+        nn_below_036: below,
+        mean_present: if made > 0 { present / made as f64 } else { 0.0 },
+    })
+}
+
+/// Crowd statistics as a markdown table.
+#[must_use]
+pub fn crowd_markdown(stats: &[CrowdStats]) -> String {
+    let mut s = String::from(
+        "### Crowd statistics at default settings (real pedestrians, ETH/UCY: median speed 1.05–1.47 m/s, < 1 % of nearest-neighbour distances under 0.36 m)\n\n",
+    );
+    s.push_str("| template | patches | walkers | present (mean) | speed p10 | speed median | speed p90 | NN distance p1 (m) | NN median (m) | NN < 0.36 m |\n");
+    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for c in stats {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} % |\n",
+            c.template,
+            c.patches,
+            c.walkers,
+            c.mean_present,
+            c.speed_p10,
+            c.speed_median,
+            c.speed_p90,
+            c.nn_p01,
+            c.nn_median,
+            c.nn_below_036 * 100.0
+        ));
+    }
+    s
+}

@@ -4,7 +4,9 @@
 mod accuracy;
 mod plot;
 
-pub use accuracy::{AccuracyOptions, AccuracyRow, accuracy_markdown, run_accuracy};
+pub use accuracy::{
+    AccuracyOptions, AccuracyRow, CrowdStats, accuracy_markdown, crowd_markdown, crowd_statistics, run_accuracy,
+};
 pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 
 /// Value at quantile `q` (0..1) of `values` (sorted inside); 0 for no values.

@@ -60,7 +60,12 @@ pub fn plot_panels(panels: &[Panel], path: &Path) -> Result<(), PlotError> {
         macro_rules! draw {
             ($chart:expr) => {{
                 let mut chart = $chart.map_err(|e| err(&e))?;
-                chart.configure_mesh().x_desc(panel.x_label.as_str()).draw().map_err(|e| err(&e))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(panel.x_label.as_str())
+                    .x_label_formatter(&|x| format!("{x:.3}"))
+                    .draw()
+                    .map_err(|e| err(&e))?;
                 for (i, s) in panel.series.iter().enumerate() {
                     let colour = Palette99::pick(i).to_rgba();
                     chart

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The test command: does all set-up on a fresh machine, then runs every check.
+# Usage: scripts/test.sh            (what CI runs through .ci/run)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+log() { printf '\n==> %s\n' "$*"; }
+
+# --- set-up -----------------------------------------------------------------------------
+# The core needs a C compiler (rusqlite builds SQLite from source). Install what is missing.
+need=()
+command -v cc >/dev/null 2>&1 || need+=(build-essential)
+command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+if [ ${#need[@]} -gt 0 ]; then
+  log "installing ${need[*]}"
+  if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends "${need[@]}"
+fi
+command -v cargo >/dev/null 2>&1 || { echo "cargo is not installed: install Rust 1.95 (rustup) first" >&2; exit 1; }
+export CARGO_TERM_COLOR=never
+
+# --- style ------------------------------------------------------------------------------
+if cargo fmt --version >/dev/null 2>&1; then
+  log "cargo fmt --check"
+  cargo fmt --check
+else
+  echo "warning: rustfmt is not installed; formatting not checked" >&2
+fi
+if cargo clippy --version >/dev/null 2>&1; then
+  log "cargo clippy (core, all targets)"
+  cargo clippy --no-default-features --all-targets -- -D warnings
+else
+  echo "warning: clippy is not installed; lints not checked" >&2
+fi
+
+# --- tests ------------------------------------------------------------------------------
+# Unit, integration and property tests of the core (1,000 property cases by default).
+log "cargo test --no-default-features"
+cargo test --no-default-features
+# The default features (render) must still build and test.
+log "cargo test (default features)"
+cargo test --lib --bins
+# Benchmarks compile and run once each.
+log "cargo test --benches"
+cargo test --no-default-features --benches
+log "all checks passed"
