@@ -140,3 +140,65 @@ fn replace_patch(db: &Path, id: u64, patch: &crowdpatch::patch::Patch) {
     let refs: Vec<(u64, &crowdpatch::patch::Patch)> = patches.iter().map(|(i, p)| (*i, p)).collect();
     fresh.insert_batch(&refs).unwrap();
 }
+
+#[test]
+fn a_killed_bake_keeps_what_it_committed_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lib.db");
+    let args = [
+        "bake",
+        "--template",
+        "crossing",
+        "--count",
+        "4000",
+        "--seed",
+        "3",
+        "--threads",
+        "1",
+        "--out",
+        db.to_str().unwrap(),
+    ];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until at least one chunk is committed, then kill the bake mid-run (SIGKILL: no
+    // chance to clean up).
+    let started = std::time::Instant::now();
+    loop {
+        let committed =
+            crowdpatch::library::LibraryStore::open_read_only(&db).ok().and_then(|s| s.count().ok()).unwrap_or(0);
+        if committed >= 64 || started.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    let _ = child.wait();
+    let store =
+        crowdpatch::library::LibraryStore::open_read_only(&db).expect("the killed bake left a readable library");
+    let kept = store.count().unwrap();
+    assert!(kept >= 64 && kept < 4000, "kept {kept}");
+    assert_eq!(kept % 64, 0, "only whole committed chunks are kept");
+    drop(store);
+    let v = crowdpatch(&["verify", db.to_str().unwrap()]);
+    assert!(v.status.success(), "{}", text(&v));
+    // The same command resumes and ends with the patches of an uninterrupted bake.
+    let small =
+        ["bake", "--template", "crossing", "--count", &(kept + 10).to_string(), "--seed", "3", "--threads", "1"];
+    let o = crowdpatch(&[&small[..], &["--out", db.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let fresh = dir.path().join("fresh.db");
+    let o = crowdpatch(&[&small[..], &["--out", fresh.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let (a, b) = (
+        crowdpatch::library::LibraryStore::open_read_only(&db).unwrap(),
+        crowdpatch::library::LibraryStore::open_read_only(&fresh).unwrap(),
+    );
+    assert_eq!(a.ids().unwrap(), b.ids().unwrap());
+    for id in a.ids().unwrap() {
+        assert_eq!(a.get(id).unwrap(), b.get(id).unwrap(), "patch {id}");
+    }
+}

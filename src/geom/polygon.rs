@@ -22,6 +22,10 @@ pub enum PolygonError {
 #[serde(try_from = "Vec<Vec2>", into = "Vec<Vec2>")]
 pub struct ConvexPolygon {
     vertices: Vec<Vec2>,
+    /// Inward unit normal and offset of each face: distance of `p` = normal · p − offset.
+    /// Derived from the vertices once (the solver asks for face distances constantly).
+    normals: Vec<Vec2>,
+    offsets: Vec<f32>,
 }
 
 impl TryFrom<Vec<Vec2>> for ConvexPolygon {
@@ -60,7 +64,9 @@ impl ConvexPolygon {
                 return Err(PolygonError::NotConvexCcw((i + 1) % n));
             }
         }
-        Ok(Self { vertices })
+        let normals: Vec<Vec2> = (0..n).map(|i| (vertices[(i + 1) % n] - vertices[i]).perp().normalize()).collect();
+        let offsets = normals.iter().zip(&vertices).map(|(n, a)| n.dot(*a)).collect();
+        Ok(Self { vertices, normals, offsets })
     }
 
     /// An axis-aligned rectangle from the origin, `width` × `height`.
@@ -95,19 +101,14 @@ impl ConvexPolygon {
     /// Signed distance from `p` to the line of face `i`, positive inside.
     #[must_use]
     pub fn face_distance(&self, i: usize, p: Vec2) -> f32 {
-        let (a, b) = self.face(i);
-        let d = b - a;
-        let len = d.length();
-        if len <= 0.0 {
-            return 0.0;
-        }
-        d.perp_dot(p - a) / len
+        let i = i % self.len();
+        self.normals[i].dot(p) - self.offsets[i]
     }
 
     /// Minimum signed distance to the faces: positive inside, negative outside.
     #[must_use]
     pub fn inside_distance(&self, p: Vec2) -> f32 {
-        (0..self.len()).map(|i| self.face_distance(i, p)).fold(f32::INFINITY, f32::min)
+        self.normals.iter().zip(&self.offsets).map(|(n, c)| n.dot(p) - c).fold(f32::INFINITY, f32::min)
     }
 
     /// Moves `p` inside the polygon shrunk by `margin` (approximately, by successive
@@ -157,7 +158,7 @@ impl ConvexPolygon {
     /// The same polygon moved by `offset`.
     #[must_use]
     pub fn translated(&self, offset: Vec2) -> Self {
-        Self { vertices: self.vertices.iter().map(|v| *v + offset).collect() }
+        Self::new(self.vertices.iter().map(|v| *v + offset).collect()).expect("a translated convex polygon is convex")
     }
 }
 

@@ -20,6 +20,21 @@ use crate::time::PhaseGrid;
 /// Pushes are spread over this many seconds of a walker's path on each side.
 const PUSH_WIDTH: f64 = 1.2;
 
+/// The raised-cosine window a push is spread with: `weights[half + j]` for particle `k + j`.
+struct PushWindow {
+    half: usize,
+    weights: Vec<f32>,
+}
+
+impl PushWindow {
+    fn new(half: usize) -> Self {
+        let w = half as isize;
+        let weights =
+            (-w..=w).map(|j| 0.5 * (1.0 + (std::f32::consts::PI * j as f32 / (w + 1) as f32).cos())).collect();
+        Self { half, weights }
+    }
+}
+
 /// One trajectory's particle chain: `x[k]` at grid index `first + k`.
 #[derive(Clone, Debug)]
 pub(crate) struct Chain {
@@ -37,22 +52,21 @@ impl Chain {
     /// `width` particles, so that a push bends the path instead of kinking it (a kink of one
     /// particle is an acceleration of |delta| / h²). Near the pinned ends the push fades out:
     /// there the patterns keep walkers apart.
-    fn push(&mut self, k: usize, delta: Vec2, width: usize) {
+    fn push(&mut self, k: usize, delta: Vec2, window: &PushWindow) {
         let n = self.x.len();
         if n < 5 {
             return;
         }
-        let w = width as isize;
-        for j in -w..=w {
+        let w = window.half as isize;
+        for (j, weight) in (-w..=w).zip(&window.weights) {
             let i = k as isize + j;
             if i < 2 || i as usize + 2 >= n {
                 continue;
             }
-            let c = (std::f32::consts::PI * j as f32 / (w + 1) as f32).cos();
             // Fade toward the pinned ends so the push never kinks the held crossing.
             let to_end = (i as usize - 1).min(n - 2 - i as usize) as f32;
             let fade = (to_end / (w as f32 * 0.5).max(1.0)).min(1.0);
-            self.x[i as usize] += delta * (0.5 * (1.0 + c) * fade);
+            self.x[i as usize] += delta * (weight * fade);
         }
     }
 
@@ -204,7 +218,6 @@ pub(crate) struct Environment<'a> {
     limits: WalkerLimits,
     margin: f32,
     smoothing: f32,
-    push_width: f64,
 }
 
 impl<'a> Environment<'a> {
@@ -230,24 +243,27 @@ impl<'a> Environment<'a> {
             limits: *limits,
             margin: config.clearance_margin,
             smoothing: config.smoothing,
-            push_width: PUSH_WIDTH,
         }
     }
 }
 
+/// What one projection round found: hard-limit violations by kind, and which chains still
+/// turn too sharply.
 #[derive(Debug, Default)]
-struct Tally {
-    ww: u32,
-    endo: u32,
-    circle: u32,
-    poly: u32,
-    inside: u32,
-    accel: u32,
+struct Round {
+    contacts: u32,
+    sharp: u32,
+    rough: Vec<bool>,
+}
+
+impl Round {
+    fn new(chains: usize) -> Self {
+        Self { contacts: 0, sharp: 0, rough: vec![false; chains] }
+    }
 }
 
 /// Pushes two moving particles' segments apart at their closest approach.
 /// Returns the penetration below `target` (≤ 0: no contact).
-#[allow(clippy::too_many_arguments)]
 fn separate(a0: &mut Vec2, a1: &mut Vec2, b0: &mut Vec2, b1: &mut Vec2, w: [f32; 4], target: f32) -> f32 {
     let d0 = *a0 - *b0;
     let e = (*a1 - *b1) - d0;
@@ -282,251 +298,288 @@ fn buckets(chains: &[Chain], grid: &PhaseGrid) -> Vec<Vec<(u32, u32)>> {
     b
 }
 
-/// Runs at most `max_iterations` projection rounds; stops early when a round finds no
-/// violated hard limit.
-pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32) {
-    let r = env.limits.radius;
-    let h = env.grid.step() as f32;
-    // A round "violates" when it finds less than contact minus 5 mm (verify allows 1 cm).
-    let strict = -0.005;
-    let buckets = buckets(chains, &env.grid);
-    let ww_target = 2.0 * r + env.margin;
-    let v_hi = env.limits.v_max * h * 0.995;
-    let v_lo = env.limits.v_min * h * 1.005;
-    let a_lim = env.limits.a_max * 0.7 * h * h;
-    let a_lim_hard = env.limits.a_max * 0.97 * h * h;
-    // Pushes spread over about ±0.5 s of the path.
-    let width = ((env.push_width / env.grid.step()).round() as usize).clamp(1, 80);
-    let mu = ((0.4 / env.grid.step()) as f32).max(1.0).powi(4);
-    for it in 0..max_iterations {
-        let mut worst = f32::NEG_INFINITY;
-        let mut tally = Tally::default();
-        let mut rough = vec![false; chains.len()];
-        // Springs: smooth the displacement from the initial layout.
-        if env.smoothing > 0.0 {
-            for ch in chains.iter_mut() {
-                for k in 2..ch.x.len().saturating_sub(2) {
-                    let dm = ch.x[k - 1] - ch.base[k - 1];
-                    let dp = ch.x[k + 1] - ch.base[k + 1];
-                    let d = ch.x[k] - ch.base[k];
-                    ch.x[k] += ((dm + dp) * 0.5 - d) * env.smoothing;
-                }
+/// The constraint projections, with every limit prepared once per patch.
+struct Solver<'e, 'a> {
+    env: &'e Environment<'a>,
+    buckets: Vec<Vec<(u32, u32)>>,
+    r: f32,
+    /// Walker–walker distance the projection aims for (contact plus margin).
+    ww_target: f32,
+    /// A contact counts as a violation below its target by more than the margin and this
+    /// (5 mm short of contact; verify allows 1 cm).
+    slack: f32,
+    /// Segment length bounds (speed limits × h, slightly inside).
+    v_lo: f32,
+    v_hi: f32,
+    /// Second-difference bounds: the projection aims at `a_aim`, `a_hard` is a violation.
+    a_aim: f32,
+    a_hard: f32,
+    /// How a push is spread along a chain.
+    window: PushWindow,
+    /// Weight of the global smoothing.
+    mu: f32,
+}
+
+impl<'e, 'a> Solver<'e, 'a> {
+    fn new(chains: &[Chain], env: &'e Environment<'a>) -> Self {
+        let h = env.grid.step() as f32;
+        let r = env.limits.radius;
+        Self {
+            env,
+            buckets: buckets(chains, &env.grid),
+            r,
+            ww_target: 2.0 * r + env.margin,
+            slack: 0.005,
+            v_lo: env.limits.v_min * h * 1.005,
+            v_hi: env.limits.v_max * h * 0.995,
+            a_aim: env.limits.a_max * 0.7 * h * h,
+            a_hard: env.limits.a_max * 0.97 * h * h,
+            window: PushWindow::new(((PUSH_WIDTH / env.grid.step()).round() as usize).clamp(1, 80)),
+            // Sharp turns are spread over about 0.4 s.
+            mu: ((0.4 / env.grid.step()) as f32).max(1.0).powi(4),
+        }
+    }
+
+    /// Whether a contact of penetration `pen` (below its target) breaks the hard limit.
+    fn violates(&self, pen: f32) -> bool {
+        pen - self.env.margin - self.slack > 0.0
+    }
+
+    /// Springs: smooth each chain's displacement from its initial layout.
+    fn springs(&self, chains: &mut [Chain]) {
+        let s = self.env.smoothing;
+        if s <= 0.0 {
+            return;
+        }
+        for ch in chains.iter_mut() {
+            for k in 2..ch.x.len().saturating_sub(2) {
+                let dm = ch.x[k - 1] - ch.base[k - 1];
+                let dp = ch.x[k + 1] - ch.base[k + 1];
+                let d = ch.x[k] - ch.base[k];
+                ch.x[k] += ((dm + dp) * 0.5 - d) * s;
             }
         }
-        // Walker–walker, in every phase interval, between samples too.
-        for bucket in &buckets {
+    }
+
+    /// Walker–walker clearance in every phase interval, between samples too.
+    fn walkers(&self, chains: &mut [Chain], round: &mut Round, starts: &mut Vec<Vec2>) {
+        let reach = (self.ww_target + 2.0 * self.v_hi + 0.1).powi(2);
+        for bucket in &self.buckets {
+            // Segment starts gathered once per bucket for the quick reject (kept up to date
+            // below when a push moves them).
+            starts.clear();
+            starts.extend(bucket.iter().map(|&(c, k)| chains[c as usize].x[k as usize]));
             for i in 0..bucket.len() {
                 for j in i + 1..bucket.len() {
+                    if (starts[i] - starts[j]).length_squared() > reach {
+                        continue;
+                    }
                     let (ca, ka) = (bucket[i].0 as usize, bucket[i].1 as usize);
                     let (cb, kb) = (bucket[j].0 as usize, bucket[j].1 as usize);
                     let w = [chains[ca].w(ka), chains[ca].w(ka + 1), chains[cb].w(kb), chains[cb].w(kb + 1)];
-                    let (mut a0, mut a1) = (chains[ca].x[ka], chains[ca].x[ka + 1]);
-                    let (mut b0, mut b1) = (chains[cb].x[kb], chains[cb].x[kb + 1]);
-                    // Quick reject: segments farther apart than the target plus their lengths.
-                    if (a0 - b0).length_squared() > (ww_target + 2.0 * v_hi + 0.1).powi(2) {
-                        continue;
-                    }
+                    // Both held: outside the patch that is the neighbour's business, inside
+                    // it the patterns keep held walkers apart.
                     if w == [0.0; 4] {
-                        // Both fixed: nothing to move; outside the patch it is the
-                        // neighbours' business, inside it the patterns keep them apart.
                         continue;
                     }
-                    let old = [a0, a1, b0, b1];
-                    let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, ww_target);
-                    {
-                        let v = pen - env.margin + strict;
-                        if v > 0.0 {
-                            tally.ww += 1;
-                        }
-                        worst = worst.max(v);
-                    }
+                    let old = [chains[ca].x[ka], chains[ca].x[ka + 1], chains[cb].x[kb], chains[cb].x[kb + 1]];
+                    let [mut a0, mut a1, mut b0, mut b1] = old;
+                    let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, self.ww_target);
+                    round.contacts += u32::from(self.violates(pen));
                     if pen > 0.0 {
-                        chains[ca].push(ka, a0 - old[0], width);
-                        chains[ca].push(ka + 1, a1 - old[1], width);
-                        chains[cb].push(kb, b0 - old[2], width);
-                        chains[cb].push(kb + 1, b1 - old[3], width);
+                        let window = &self.window;
+                        chains[ca].push(ka, a0 - old[0], window);
+                        chains[ca].push(ka + 1, a1 - old[1], window);
+                        chains[cb].push(kb, b0 - old[2], window);
+                        chains[cb].push(kb + 1, b1 - old[3], window);
+                        starts[i] = chains[ca].x[ka];
+                        starts[j] = chains[cb].x[kb];
                     }
                 }
             }
         }
-        // Endogenous objects: moving, unmovable.
-        for (ph, bucket) in buckets.iter().enumerate() {
+    }
+
+    /// Endogenous objects: moving, and never moved.
+    fn endogenous(&self, chains: &mut [Chain], round: &mut Round) {
+        for (ph, bucket) in self.buckets.iter().enumerate() {
             for &(c, k) in bucket {
                 let (c, k) = (c as usize, k as usize);
                 let w = [chains[c].w(k), chains[c].w(k + 1), 0.0, 0.0];
                 if w[0] + w[1] == 0.0 {
                     continue;
                 }
-                for (radius, track) in &env.endogenous {
+                for (radius, track) in &self.env.endogenous {
                     let (mut b0, mut b1) = (track[ph], track[ph + 1]);
-                    let (mut a0, mut a1) = (chains[c].x[k], chains[c].x[k + 1]);
-                    let reach = r + radius + env.margin + 2.0 * v_hi + 0.1;
-                    if a0.distance_squared(b0) > reach * reach {
+                    let old = [chains[c].x[k], chains[c].x[k + 1]];
+                    let reach = self.r + radius + self.env.margin + 2.0 * self.v_hi + 0.1;
+                    if old[0].distance_squared(b0) > reach * reach {
                         continue;
                     }
-                    let old = [a0, a1];
-                    let target = r + radius + env.margin;
-                    let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, target);
-                    {
-                        let v = pen - env.margin + strict;
-                        if v > 0.0 {
-                            tally.endo += 1;
-                        }
-                        worst = worst.max(v);
-                    }
+                    let [mut a0, mut a1] = old;
+                    let pen = separate(&mut a0, &mut a1, &mut b0, &mut b1, w, self.r + radius + self.env.margin);
+                    round.contacts += u32::from(self.violates(pen));
                     if pen > 0.0 {
-                        chains[c].push(k, a0 - old[0], width);
-                        chains[c].push(k + 1, a1 - old[1], width);
+                        chains[c].push(k, a0 - old[0], &self.window);
+                        chains[c].push(k + 1, a1 - old[1], &self.window);
                     }
                 }
             }
         }
+    }
+
+    /// Static obstacles: circles exactly along each segment, polygons at particles and
+    /// segment midpoints.
+    fn statics(&self, ch: &mut Chain, round: &mut Round) {
+        let env = self.env;
+        for k in 0..ch.x.len() - 1 {
+            let (w0, w1) = (ch.w(k), ch.w(k + 1));
+            if w0 + w1 == 0.0 {
+                continue;
+            }
+            for (shape, (bc, br)) in env.obstacles.iter().zip(&env.obstacle_bounds) {
+                // Quick reject: the segment is far from the obstacle's bounding circle.
+                let reach = br + self.r + env.margin + ch.x[k].distance(ch.x[k + 1]);
+                if ch.x[k].distance_squared(*bc) > reach * reach {
+                    continue;
+                }
+                match shape {
+                    Shape::Circle { centre, radius } => {
+                        let old = [ch.x[k], ch.x[k + 1]];
+                        let [mut a0, mut a1] = old;
+                        let (mut c0, mut c1) = (*centre, *centre);
+                        let target = self.r + radius + env.margin;
+                        let pen = separate(&mut a0, &mut a1, &mut c0, &mut c1, [w0, w1, 0.0, 0.0], target);
+                        round.contacts += u32::from(self.violates(pen));
+                        if pen > 0.0 {
+                            ch.push(k, a0 - old[0], &self.window);
+                            ch.push(k + 1, a1 - old[1], &self.window);
+                        }
+                    }
+                    Shape::Polygon(_) => {
+                        for (u, weight) in [(0.0f32, [w0, 0.0]), (0.5, [w0, w1]), (1.0, [0.0, w1])] {
+                            if weight[0] + weight[1] > 0.0 {
+                                self.polygon_push(ch, k, u, weight, shape, *bc, round);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Pushes the point at `u` along segment `k` out of a polygon obstacle, sideways to the
+    /// walker's motion (a push along it would only squeeze and stretch the chain).
+    #[allow(clippy::too_many_arguments)]
+    fn polygon_push(
+        &self,
+        ch: &mut Chain,
+        k: usize,
+        u: f32,
+        weight: [f32; 2],
+        shape: &Shape,
+        centre: Vec2,
+        round: &mut Round,
+    ) {
+        let p = ch.x[k].lerp(ch.x[k + 1], u);
+        let (q, inside) = shape.closest_boundary_point(p);
+        let dist = if inside { -p.distance(q) } else { p.distance(q) };
+        let target = self.r + self.env.margin;
+        round.contacts += u32::from(self.violates(target - dist));
+        if dist >= target {
+            return;
+        }
+        let out = if inside { (q - p).try_normalize() } else { (p - q).try_normalize() };
+        let out = out.unwrap_or(Vec2::Y);
+        let along = (ch.x[k + 1] - ch.x[k]).try_normalize().unwrap_or(Vec2::ZERO);
+        let lateral = out - along * along.dot(out);
+        let delta = if lateral.length() > 0.3 {
+            lateral.normalize() * ((target - dist) / lateral.length()).min(1.0)
+        } else {
+            // Heading straight at it: go round on the side the walker already is.
+            let side = along.perp();
+            let sign = if side.dot(p - centre) >= 0.0 { 1.0 } else { -1.0 };
+            side * sign * (target - dist).max(0.05)
+        };
+        let (g0, g1) = (1.0 - u, u);
+        let denom = weight[0] * g0 * g0 + weight[1] * g1 * g1;
+        if denom > 1e-9 {
+            ch.push(k, delta * (weight[0] * g0 / denom), &self.window);
+            ch.push(k + 1, delta * (weight[1] * g1 / denom), &self.window);
+        }
+    }
+
+    /// Inside the patch, a body radius from its faces (smoothly, like every push: a
+    /// particle projected alone is a kink).
+    fn inside(&self, ch: &mut Chain, round: &mut Round) {
+        for k in 2..ch.x.len().saturating_sub(2) {
+            let d = self.env.polygon.inside_distance(ch.x[k]);
+            round.contacts += u32::from(-d - 0.0005 > 0.0);
+            if d < self.r {
+                let mut target = ch.x[k];
+                self.env.polygon.project_inside(&mut target, self.r);
+                let delta = target - ch.x[k];
+                ch.push(k, delta, &self.window);
+            }
+        }
+    }
+
+    /// Acceleration: second differences bounded, a few Gauss–Seidel sweeps. Returns
+    /// whether a hard violation was found.
+    fn acceleration(&self, ch: &mut Chain, round: &mut Round) -> bool {
+        let n = ch.x.len();
+        let mut rough = false;
+        for k in (1..n - 1).chain(1..n - 1).chain(1..n - 1) {
+            // Away from the pinned ends all three particles move (the common case).
+            let (wm, w0, wp) = if k >= 3 && k + 4 <= n { (1.0, 1.0, 1.0) } else { (ch.w(k - 1), ch.w(k), ch.w(k + 1)) };
+            let denom = wm + 4.0 * w0 + wp;
+            if denom == 0.0 {
+                continue;
+            }
+            let s = ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1];
+            let len = s.length();
+            if len > self.a_aim {
+                if len > self.a_hard {
+                    round.sharp += 1;
+                    rough = true;
+                }
+                let dir = s / len;
+                let lambda = (len - self.a_aim) / denom;
+                ch.x[k - 1] -= dir * (lambda * wm);
+                ch.x[k] += dir * (2.0 * lambda * w0);
+                ch.x[k + 1] -= dir * (lambda * wp);
+            }
+        }
+        rough
+    }
+}
+
+/// Runs at most `max_iterations` projection rounds; stops early (after at least three) when
+/// a round finds no violated hard limit.
+pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32) {
+    let solver = Solver::new(chains, env);
+    let mut starts = Vec::new();
+    for it in 0..max_iterations {
+        let mut round = Round::new(chains.len());
+        solver.springs(chains);
+        solver.walkers(chains, &mut round, &mut starts);
+        solver.endogenous(chains, &mut round);
         for (c, ch) in chains.iter_mut().enumerate() {
-            let n = ch.x.len();
-            // Static obstacles: circles exactly along each segment, polygons at particles
-            // and segment midpoints.
-            for k in 0..n - 1 {
-                let w0 = ch.w(k);
-                let w1 = ch.w(k + 1);
-                if w0 + w1 == 0.0 {
-                    continue;
-                }
-                for (shape, (bc, br)) in env.obstacles.iter().zip(&env.obstacle_bounds) {
-                    // Quick reject: the segment is far from the obstacle's bounding circle.
-                    let reach = br + r + env.margin + ch.x[k].distance(ch.x[k + 1]);
-                    if ch.x[k].distance_squared(*bc) > reach * reach {
-                        continue;
-                    }
-                    match shape {
-                        Shape::Circle { centre, radius } => {
-                            let (mut a0, mut a1) = (ch.x[k], ch.x[k + 1]);
-                            let old = [a0, a1];
-                            let (mut c0, mut c1) = (*centre, *centre);
-                            let pen = separate(
-                                &mut a0,
-                                &mut a1,
-                                &mut c0,
-                                &mut c1,
-                                [w0, w1, 0.0, 0.0],
-                                r + radius + env.margin,
-                            );
-                            {
-                                let v = pen - env.margin + strict;
-                                if v > 0.0 {
-                                    tally.circle += 1;
-                                }
-                                worst = worst.max(v);
-                            }
-                            if pen > 0.0 {
-                                ch.push(k, a0 - old[0], width);
-                                ch.push(k + 1, a1 - old[1], width);
-                            }
-                        }
-                        Shape::Polygon(_) => {
-                            for (u, weight) in [(0.0f32, [w0, 0.0]), (0.5, [w0, w1]), (1.0, [0.0, w1])] {
-                                if weight[0] + weight[1] == 0.0 {
-                                    continue;
-                                }
-                                let p = ch.x[k].lerp(ch.x[k + 1], u);
-                                let (q, inside) = shape.closest_boundary_point(p);
-                                let dist = if inside { -p.distance(q) } else { p.distance(q) };
-                                let target = r + env.margin;
-                                {
-                                    let v = target - dist - env.margin + strict;
-                                    if v > 0.0 {
-                                        tally.poly += 1;
-                                    }
-                                    worst = worst.max(v);
-                                }
-                                if dist < target {
-                                    let out = if inside { (q - p).try_normalize() } else { (p - q).try_normalize() };
-                                    let out = out.unwrap_or(Vec2::Y);
-                                    // Push sideways to the walker's motion: a push along it
-                                    // would only squeeze and stretch the chain.
-                                    let along = (ch.x[k + 1] - ch.x[k]).try_normalize().unwrap_or(Vec2::ZERO);
-                                    let lateral = out - along * along.dot(out);
-                                    let delta = if lateral.length() > 0.3 {
-                                        lateral.normalize() * ((target - dist) / lateral.length()).min(1.0)
-                                    } else {
-                                        let side = along.perp();
-                                        let centre = match shape {
-                                            Shape::Polygon(v) => {
-                                                v.iter().copied().sum::<Vec2>() / v.len().max(1) as f32
-                                            }
-                                            Shape::Circle { centre, .. } => *centre,
-                                        };
-                                        let sign = if side.dot(p - centre) >= 0.0 { 1.0 } else { -1.0 };
-                                        side * sign * (target - dist).max(0.05)
-                                    };
-                                    let (g0, g1) = (1.0 - u, u);
-                                    let denom = weight[0] * g0 * g0 + weight[1] * g1 * g1;
-                                    if denom > 1e-9 {
-                                        ch.push(k, delta * (weight[0] * g0 / denom), width);
-                                        ch.push(k + 1, delta * (weight[1] * g1 / denom), width);
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            // Inside the patch, a body radius from its faces.
-            for k in 2..n.saturating_sub(2) {
-                let d = env.polygon.inside_distance(ch.x[k]);
-                {
-                    let v = -d + strict * 0.1;
-                    if v > 0.0 {
-                        tally.inside += 1;
-                    }
-                    worst = worst.max(v);
-                }
-                if d < r {
-                    // Smoothly, like every push: a projected particle alone is a kink.
-                    let mut target = ch.x[k];
-                    env.polygon.project_inside(&mut target, r);
-                    let delta = target - ch.x[k];
-                    ch.push(k, delta, width);
-                }
-            }
+            solver.statics(ch, &mut round);
+            solver.inside(ch, &mut round);
             // Speed limits: re-time the chain where a segment is out of range.
-            if ch.retime(v_lo, v_hi, width) {
-                worst = worst.max(strict);
-            }
-            // Acceleration: second differences bounded (a few Gauss–Seidel sweeps).
-            for k in (1..n - 1).chain(1..n - 1).chain(1..n - 1) {
-                let (wm, w0, wp) = (ch.w(k - 1), ch.w(k), ch.w(k + 1));
-                let denom = wm + 4.0 * w0 + wp;
-                if denom == 0.0 {
-                    continue;
-                }
-                let s = ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1];
-                let len = s.length();
-                if len > a_lim {
-                    {
-                        let v = (len - a_lim_hard) / (h * h) * 0.01;
-                        if v > 0.0 {
-                            tally.accel += 1;
-                            rough[c] = true;
-                        }
-                        worst = worst.max(v);
-                    }
-                    let dir = s / len;
-                    let lambda = (len - a_lim) / denom;
-                    ch.x[k - 1] -= dir * (lambda * wm);
-                    ch.x[k] += dir * (2.0 * lambda * w0);
-                    ch.x[k + 1] -= dir * (lambda * wp);
+            ch.retime(solver.v_lo, solver.v_hi, solver.window.half);
+            round.rough[c] = solver.acceleration(ch, &mut round);
+        }
+        // Contacts gone but turns still too sharp: smooth those chains globally.
+        if round.contacts == 0 && round.sharp > 0 {
+            for (ch, rough) in chains.iter_mut().zip(&round.rough) {
+                if *rough {
+                    ch.smooth_globally(solver.mu);
                 }
             }
         }
-        let contacts = tally.ww + tally.endo + tally.circle + tally.poly + tally.inside;
-        if contacts == 0 && tally.accel > 0 {
-            for (c, ch) in chains.iter_mut().enumerate() {
-                if rough[c] {
-                    ch.smooth_globally(mu);
-                }
-            }
-        }
-        if worst <= 0.0 && it >= 2 {
+        if round.contacts == 0 && round.sharp == 0 && it >= 2 {
             break;
         }
     }
