@@ -180,7 +180,7 @@ fn a_killed_bake_keeps_what_it_committed_and_resumes() {
     let store =
         crowdpatch::library::LibraryStore::open_read_only(&db).expect("the killed bake left a readable library");
     let kept = store.count().unwrap();
-    assert!(kept >= 64 && kept < 4000, "kept {kept}");
+    assert!((64..4000).contains(&kept), "kept {kept}");
     assert_eq!(kept % 64, 0, "only whole committed chunks are kept");
     drop(store);
     let v = crowdpatch(&["verify", db.to_str().unwrap()]);
