@@ -111,7 +111,7 @@ fn a_nan_is_caught() {
         let mut p = patch.clone();
         p.trajectories[0].points[3].x = f32::NAN;
         let report = verify(&p);
-        assert!(matches!(report.violations.as_slice(), [Violation::NotFinite { .. }]));
+        assert!(matches!(report.violations.as_slice(), [Violation::Structure { .. }]));
         let mut p = patch.clone();
         p.trajectories[0].t_end = f64::NAN;
         assert!(!verify(&p).is_ok());
@@ -141,4 +141,57 @@ fn a_broken_endogenous_loop_is_caught() {
         tested += 1;
     }
     assert!(tested >= 1, "no patch had a moving endogenous object");
+}
+
+/// Damage to what verify relies on — limits, faces, patterns, objects, spans — is reported
+/// as broken structure, never accepted and never a panic or a hang.
+#[test]
+fn broken_structure_is_caught() {
+    type Damage = fn(&mut Patch);
+    let damages: Vec<(&str, Damage)> = vec![
+        ("NaN radius", |p| p.limits.radius = f32::NAN),
+        ("NaN v_max", |p| p.limits.v_max = f32::NAN),
+        ("v_min above v_max", |p| p.limits.v_min = 3.0),
+        ("NaN a_max", |p| p.limits.a_max = f32::NAN),
+        ("pattern of another period", |p| p.faces[0].pattern.period = 20.0),
+        ("pattern of another length", |p| p.faces[1].pattern.length = 1.0),
+        ("face moved off the polygon", |p| p.faces[2].a.x += 0.5),
+        ("faces missing", |p| p.faces.truncate(1)),
+        ("NaN crossing time", |p| {
+            let f = p.faces.iter_mut().find(|f| !f.pattern.points.is_empty()).unwrap();
+            f.pattern.points[0].t = f64::NAN;
+        }),
+        ("crossing beyond its face", |p| {
+            let f = p.faces.iter_mut().find(|f| !f.pattern.points.is_empty()).unwrap();
+            f.pattern.points[0].u = 100.0;
+        }),
+        ("negative crossing speed", |p| {
+            let f = p.faces.iter_mut().find(|f| !f.pattern.points.is_empty()).unwrap();
+            f.pattern.points[0].speed = -1.0;
+        }),
+        ("trajectory spanning a million periods", |p| p.trajectories[0].t_end += 1.0e6 * PERIOD),
+        ("grid of no steps", |p| p.grid.steps = 0),
+    ];
+    for patch in valid_patches() {
+        for (name, damage) in &damages {
+            let mut p = patch.clone();
+            damage(&mut p);
+            let report = verify(&p);
+            assert!(
+                report.violations.iter().any(|v| matches!(v, Violation::Structure { .. })),
+                "{name}: {:?}",
+                report.violations
+            );
+        }
+        if !patch.endogenous.is_empty() {
+            for (name, damage) in [
+                ("no samples", (|p: &mut Patch| p.endogenous[0].samples.clear()) as Damage),
+                ("NaN endogenous radius", |p: &mut Patch| p.endogenous[0].radius = f32::NAN),
+            ] {
+                let mut p = patch.clone();
+                damage(&mut p);
+                assert!(!verify(&p).is_ok(), "{name}");
+            }
+        }
+    }
 }

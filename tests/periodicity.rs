@@ -87,9 +87,16 @@ fn walkers_continue_across_the_wrap_of_the_period() {
 #[test]
 fn exported_samples_are_the_motion_to_within_a_millimetre() {
     let ps = patches("street", 2);
+    let list: Vec<(u64, Patch)> = ps.iter().cloned().enumerate().map(|(i, p)| (i as u64, p)).collect();
+    // 0.05 s divides the 0.1 s grid step; 0.07 s does not (knots are then added as samples).
+    for dt in [0.05, 0.07] {
+        check_export(&ps, &export_document(PERIOD, &ps[0].limits, &list, dt));
+    }
+}
+
+fn check_export(ps: &[Patch], doc: &crowdpatch::export::ExportDocument) {
     let grid = ps[0].grid;
-    let doc = export_document(&ps.iter().cloned().enumerate().map(|(i, p)| (i as u64, p)).collect::<Vec<_>>(), 0.05);
-    for (ep, p) in doc.patches.iter().zip(&ps) {
+    for (ep, p) in doc.patches.iter().zip(ps) {
         for (ex, tr) in ep.exogenous.iter().zip(&p.trajectories) {
             assert!((ex.samples[0][0] - tr.t_start).abs() < 1e-12);
             assert!((ex.samples.last().unwrap()[0] - tr.t_end).abs() < 1e-12);

@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use crowdpatch::geom::ConvexPolygon;
 use crowdpatch::library::random_input;
-use crowdpatch::patch::{GenerateError, GenerationConfig, generate};
+use crowdpatch::patch::{GenerateError, GenerationConfig, PatchInput, generate};
 use crowdpatch::pattern::{PatternError, PatternKind, PatternSpec, Side};
 use glam::{DVec2, Vec2};
 
@@ -97,6 +97,8 @@ fn forty_walkers_in_an_8_m_square() {
         }
     }
     eprintln!("40 walkers in 64 m²: {outcomes:?}");
+    // Hard, but not out of reach: at least one of the seeds must give a valid patch.
+    assert!(outcomes.iter().any(|o| o.starts_with("ok")), "no 40-walker patch: {outcomes:?}");
 }
 
 #[test]
@@ -167,18 +169,31 @@ fn unbalanced_patterns_and_mismatched_periods_are_typed_errors() {
 }
 
 /// A patch placed 10⁷ m from the origin and played at T = 10⁹ s shows exactly the local
-/// motion of the same patch at the origin at T = 0: positions are patch-local f32, the
-/// patch's origin and absolute time are f64.
+/// motion of the same patch at the origin at T = 0: world coordinates (f64) are split into a
+/// whole-metre origin and patch-local f32 offsets before generation, and absolute time is
+/// f64 folded into the period.
 #[test]
 fn far_from_the_origin_and_late_in_time() {
     let data = data();
     let template = data.template("street").unwrap();
     let config = GenerationConfig::default();
-    let input = random_input(template, &data, 1, 7, PERIOD, &config).unwrap();
-    let near = generate(&input, template, &data, &config).unwrap();
-    let far = generate(&input, template, &data, &config).unwrap();
-    assert_eq!(near, far, "generation depends only on patch-local data");
-    let origin_far = DVec2::new(1.0e7, -1.0e7);
+    let drawn = random_input(template, &data, 1, 7, PERIOD, &config).unwrap();
+    let corners: Vec<DVec2> = drawn.polygon.vertices().iter().map(|v| v.as_dvec2()).collect();
+    // Inside its metre the patch sits at (0.375, 0.625): exact in f64, not representable
+    // next to 10⁷ in f32 (whose spacing there is 1 m).
+    let inside_metre = DVec2::new(0.375, 0.625);
+    let far_corner = DVec2::new(1.0e7, -1.0e7) + inside_metre;
+    let generate_at = |offset: DVec2| {
+        let world: Vec<DVec2> = corners.iter().map(|c| *c + offset).collect();
+        let (origin, local) = crowdpatch::geom::localize(&world);
+        let input = PatchInput { polygon: ConvexPolygon::new(local).unwrap(), ..drawn.clone() };
+        (origin, generate(&input, template, &data, &config).unwrap())
+    };
+    let (origin_near, near) = generate_at(inside_metre);
+    let (origin_far, far) = generate_at(far_corner);
+    assert_eq!(origin_far, DVec2::new(1.0e7, -1.0e7));
+    // The same local patch, bit for bit.
+    assert_eq!(near, far);
     let (mut a, mut b) = (Vec::new(), Vec::new());
     for k in 0..40 {
         // Quarter seconds are exact in f64, so 10⁹ + phase is exactly that phase.
@@ -187,12 +202,13 @@ fn far_from_the_origin_and_late_in_time() {
         far.walkers_at(1.0e9 + phase, &mut b);
         assert_eq!(a.len(), b.len());
         for (wa, wb) in a.iter().zip(&b) {
-            let world = origin_far + wb.position.as_dvec2();
-            let local_again = world - origin_far;
-            assert!((local_again - wa.position.as_dvec2()).length() < 1e-9);
+            // World positions: origin (f64) + local (f32).
+            let world_near = origin_near + wa.position.as_dvec2();
+            let world_far = origin_far + wb.position.as_dvec2();
+            let err = (world_far - world_near - (far_corner - inside_metre)).length();
+            assert!(err < 1e-9, "walker {} off by {err} m far from the origin", wa.trajectory);
         }
     }
-    // Why f32 world coordinates would not do: 10⁷ m in f32 is quantised to a metre.
-    let naive = 1.0e7f32 + 0.3;
-    assert!((naive - 1.0e7f32 - 0.3).abs() > 0.2);
+    // Why not world coordinates in f32: 10⁷ m in f32 is quantised to a metre.
+    assert!((1.0e7f32 + 0.3 - 1.0e7f32 - 0.3).abs() > 0.2);
 }

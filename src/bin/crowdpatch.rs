@@ -171,11 +171,22 @@ fn run_verify(library: &Path, all: bool) -> Result<(u64, u64)> {
     let store = LibraryStore::open_read_only(library).with_context(|| format!("opening {}", library.display()))?;
     let (mut total, mut bad) = (0u64, 0u64);
     let mut worst_gap = f64::INFINITY;
+    let meta = store.meta().clone();
+    let grid = crowdpatch::time::PhaseGrid::with_step(meta.period, meta.config.step);
     store
         .for_each(|id, patch| {
             total += 1;
             match patch {
                 Ok(p) => {
+                    // A patch is checked against the library's settings, not only its own.
+                    if p.template != meta.template || p.grid != grid || p.limits != meta.config.limits {
+                        bad += 1;
+                        println!(
+                            "patch {id}: template `{}`, grid {:?}, limits {:?} differ from the library's (`{}`, {grid:?}, {:?})",
+                            p.template, p.grid, p.limits, meta.template, meta.config.limits
+                        );
+                        return;
+                    }
                     let report = verify(&p);
                     worst_gap = worst_gap.min(report.stats.min_walker_distance);
                     if !report.is_ok() {
@@ -235,6 +246,15 @@ fn run() -> Result<ExitCode> {
             opts.config.step = step;
             let summary = run_bake(&data, &opts, &out, json)?;
             print_summary(&summary, json)?;
+            if summary.failed > 0 {
+                eprintln!(
+                    "warning: {} ids could not be generated in {} draws each and are missing from {}",
+                    summary.failed,
+                    crowdpatch::library::MAX_DRAWS,
+                    out.display()
+                );
+                return Ok(ExitCode::FAILURE);
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Verify { library, all } => {
@@ -278,18 +298,25 @@ fn run() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Export { library, out, sample_dt, patch } => {
-            if !(sample_dt.is_finite() && sample_dt > 0.0) {
-                bail!("--sample-dt {sample_dt} must be a positive number of seconds");
+            if !(sample_dt.is_finite() && (1e-3..=60.0).contains(&sample_dt)) {
+                bail!("--sample-dt {sample_dt} must be between 0.001 and 60 seconds");
             }
             let store =
                 LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
             let ids = if patch.is_empty() { store.ids()? } else { patch };
             let mut patches = Vec::with_capacity(ids.len());
             for id in ids {
-                patches
-                    .push((id, store.get(id).with_context(|| format!("reading patch {id} of {}", library.display()))?));
+                let p = store.get(id).with_context(|| format!("reading patch {id} of {}", library.display()))?;
+                if let Some(v) = verify(&p).violations.first() {
+                    bail!(
+                        "patch {id} of {} fails verification ({v}); run `crowdpatch verify` on it",
+                        library.display()
+                    );
+                }
+                patches.push((id, p));
             }
-            let doc = export_document(&patches, sample_dt);
+            let meta = store.meta();
+            let doc = export_document(meta.period, &meta.config.limits, &patches, sample_dt);
             write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;
             println!("exported {} patches to {}", patches.len(), out.display());
             Ok(ExitCode::SUCCESS)

@@ -7,6 +7,7 @@
 
 use serde::Serialize;
 
+use crate::limits::WalkerLimits;
 use crate::patch::{Patch, Shape, Trajectory};
 
 #[derive(Serialize)]
@@ -106,7 +107,13 @@ fn sample_times(start: f64, end: f64, dt: f64) -> Vec<f64> {
 }
 
 fn exogenous(i: usize, tr: &Trajectory, patch: &Patch, dt: f64) -> ExportExogenous {
-    let samples = sample_times(tr.t_start, tr.t_end, dt)
+    // Every knot is a sample too, so straight lines between samples are the motion exactly
+    // whatever `dt` (with a `dt` that divides the grid step the knots are samples already).
+    let mut times = sample_times(tr.t_start, tr.t_end, dt);
+    times.extend(tr.times(&patch.grid));
+    times.sort_by(f64::total_cmp);
+    times.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let samples = times
         .into_iter()
         .map(|t| {
             let (p, _) = tr.sample(t, &patch.grid);
@@ -132,7 +139,7 @@ fn one_patch(id: u64, patch: &Patch, dt: f64) -> ExportPatch {
             .faces
             .iter()
             .map(|f| ExportFace {
-                pattern: f.pattern.id(),
+                pattern: f.pattern.name.clone(),
                 points: f
                     .pattern
                     .points
@@ -182,20 +189,18 @@ fn one_patch(id: u64, patch: &Patch, dt: f64) -> ExportPatch {
     }
 }
 
-/// Builds the export document for `patches` (id, patch), sampled every `sample_dt` seconds.
-/// Precondition: `sample_dt > 0` and finite (the CLI checks it); the patches share a period.
+/// Builds the export document for `patches` (id, patch) of a library of `period` and
+/// `limits`, sampled every `sample_dt` seconds.
+/// Precondition: `sample_dt` is at least a millisecond (the CLI checks it) and the patches
+/// passed `verify()`.
 #[must_use]
-pub fn export_document(patches: &[(u64, Patch)], sample_dt: f64) -> ExportDocument {
-    let first = patches.first().map(|(_, p)| p);
+pub fn export_document(period: f64, limits: &WalkerLimits, patches: &[(u64, Patch)], sample_dt: f64) -> ExportDocument {
     ExportDocument {
         format: "crowdpatch-export",
         version: 1,
-        period: first.map_or(0.0, Patch::period),
-        walker_radius: first.map_or(0.0, |p| p.limits.radius),
-        limits: ExportLimits {
-            v_min: first.map_or(0.0, |p| p.limits.v_min),
-            v_max: first.map_or(0.0, |p| p.limits.v_max),
-        },
+        period,
+        walker_radius: limits.radius,
+        limits: ExportLimits { v_min: limits.v_min, v_max: limits.v_max },
         patches: patches.iter().map(|(id, p)| one_patch(*id, p, sample_dt)).collect(),
         links: Vec::new(),
     }

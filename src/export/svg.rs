@@ -75,7 +75,8 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
             r##"<polyline points="{}" fill="none" stroke="#e08000" stroke-width="2" stroke-dasharray="4 3"/>"##,
             pts(&track)
         );
-        let (x, y) = map(o.samples[0]);
+        let Some(&first) = o.samples.first() else { continue };
+        let (x, y) = map(first);
         let _ = writeln!(
             s,
             r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#e08000" fill-opacity="0.35"><title>{}</title></circle>"##,

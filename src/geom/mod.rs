@@ -6,5 +6,17 @@ mod polygon;
 mod segment;
 
 pub use motion::{Motion, closest_approach};
+
+use glam::{DVec2, Vec2};
+
+/// Splits world coordinates (f64) into an origin and patch-local f32 offsets. The origin is
+/// the whole-metre corner below the points, so local coordinates stay small (precise in
+/// f32) wherever the patch lies, 10⁷ m away included.
+#[must_use]
+pub fn localize(world: &[DVec2]) -> (DVec2, Vec<Vec2>) {
+    let min = world.iter().copied().fold(DVec2::INFINITY, DVec2::min);
+    let origin = if min.is_finite() { min.floor() } else { DVec2::ZERO };
+    (origin, world.iter().map(|p| (*p - origin).as_vec2()).collect())
+}
 pub use polygon::{ConvexPolygon, PolygonError};
 pub use segment::{point_in_polygon, point_segment_distance, segment_polygon_distance, segment_segment_distance};

@@ -1,6 +1,6 @@
 //! Distances between points, segments and polygons, in f64 for verification accuracy.
 
-use glam::DVec2;
+use glam::{DVec2, Vec2};
 
 /// Distance from `p` to the segment `a`–`b` (a degenerate segment is a point).
 #[must_use]
@@ -31,10 +31,11 @@ pub fn segment_segment_distance(a0: DVec2, a1: DVec2, b0: DVec2, b1: DVec2) -> f
         .min(point_segment_distance(b1, a0, a1))
 }
 
-/// Distance from segment `a`–`b` to a closed polygon (any orientation, convex or not);
-/// 0 where the segment touches or lies inside it.
+/// Distance from segment `a`–`b` to a closed polygon of patch-local vertices (any
+/// orientation, convex or not); 0 where the segment touches or lies inside it. Arithmetic in
+/// f64, no allocation.
 #[must_use]
-pub fn segment_polygon_distance(a: DVec2, b: DVec2, polygon: &[DVec2]) -> f64 {
+pub fn segment_polygon_distance(a: DVec2, b: DVec2, polygon: &[Vec2]) -> f64 {
     if polygon.is_empty() {
         return f64::INFINITY;
     }
@@ -42,17 +43,19 @@ pub fn segment_polygon_distance(a: DVec2, b: DVec2, polygon: &[DVec2]) -> f64 {
         return 0.0;
     }
     let n = polygon.len();
-    (0..n).map(|i| segment_segment_distance(a, b, polygon[i], polygon[(i + 1) % n])).fold(f64::INFINITY, f64::min)
+    (0..n)
+        .map(|i| segment_segment_distance(a, b, polygon[i].as_dvec2(), polygon[(i + 1) % n].as_dvec2()))
+        .fold(f64::INFINITY, f64::min)
 }
 
-/// Even-odd point-in-polygon test.
+/// Even-odd point-in-polygon test on patch-local vertices, in f64.
 #[must_use]
-pub fn point_in_polygon(p: DVec2, polygon: &[DVec2]) -> bool {
+pub fn point_in_polygon(p: DVec2, polygon: &[Vec2]) -> bool {
     let n = polygon.len();
     let mut inside = false;
     let mut j = n.wrapping_sub(1);
     for i in 0..n {
-        let (pi, pj) = (polygon[i], polygon[j]);
+        let (pi, pj) = (polygon[i].as_dvec2(), polygon[j].as_dvec2());
         if (pi.y > p.y) != (pj.y > p.y) {
             let x = pj.x + (p.y - pj.y) * (pi.x - pj.x) / (pi.y - pj.y);
             if p.x < x {
@@ -92,7 +95,7 @@ mod tests {
 
     #[test]
     fn segment_inside_polygon_is_zero() {
-        let sq = [DVec2::ZERO, DVec2::X, DVec2::ONE, DVec2::Y];
+        let sq = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
         let d = segment_polygon_distance(DVec2::splat(0.4), DVec2::splat(0.6), &sq);
         assert_eq!(d, 0.0);
         let d = segment_polygon_distance(DVec2::new(2.0, 0.5), DVec2::new(3.0, 0.5), &sq);

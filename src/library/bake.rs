@@ -188,7 +188,7 @@ fn check_options<'a>(data: &'a DataSet, opts: &BakeOptions) -> Result<&'a PatchT
     if !(opts.period.is_finite() && opts.period > 0.0) {
         return Err(BakeError::InvalidConfig(format!("period {} s must be a positive number of seconds", opts.period)));
     }
-    opts.config.validate().map_err(BakeError::InvalidConfig)?;
+    opts.config.validate_for(opts.period).map_err(BakeError::InvalidConfig)?;
     data.templates.get(&opts.template).ok_or_else(|| BakeError::UnknownTemplate {
         name: opts.template.clone(),
         known: data.templates.keys().cloned().collect(),

@@ -35,6 +35,30 @@ impl Default for GenerationConfig {
 }
 
 impl GenerationConfig {
+    /// Checks the settings against a period: the phase grid must have at most
+    /// `MAX_STEPS` steps, and the held crossing plus the *rounded* grid step must stay
+    /// within the patterns' horizon.
+    pub fn validate_for(&self, period: f64) -> Result<crate::time::PhaseGrid, String> {
+        self.validate()?;
+        if !(period.is_finite() && period > 0.0 && period / self.step <= f64::from(super::verify::MAX_STEPS)) {
+            return Err(format!(
+                "period {period} s with step {} s: the phase grid needs a positive period and at most {} steps",
+                self.step,
+                super::verify::MAX_STEPS
+            ));
+        }
+        let grid = crate::time::PhaseGrid::with_step(period, self.step);
+        if self.crossing_hold + grid.step() > crate::limits::CROSSING_HORIZON {
+            return Err(format!(
+                "crossing hold {} s plus the grid step {} s exceed the patterns' horizon {} s",
+                self.crossing_hold,
+                grid.step(),
+                crate::limits::CROSSING_HORIZON
+            ));
+        }
+        Ok(grid)
+    }
+
     /// Checks that every number is usable; returns what is wrong.
     pub fn validate(&self) -> Result<(), String> {
         let l = &self.limits;

@@ -439,7 +439,7 @@ fn generate_inner(
     config.validate().map_err(GenerateError::InvalidConfig)?;
     let faces = assemble(input, template, data, config)?;
     let period = faces[0].pattern.period;
-    let grid = PhaseGrid::with_step(period, config.step);
+    let grid = config.validate_for(period).map_err(GenerateError::InvalidConfig)?;
     let limits = config.limits;
     let r = limits.radius;
     let polygon = &input.polygon;
@@ -491,9 +491,11 @@ fn generate_inner(
             }
         })
         .collect();
+    let longest = held.iter().map(|h| h.0[1] - h.0[0]).fold(0.0, f64::max);
+    let shifts = (2.0 * longest / period).ceil() as i32 + 1;
     for (i, a) in held.iter().enumerate() {
         for b in &held[i + 1..] {
-            for k in -1..=1 {
+            for k in -shifts..=shifts {
                 let ma = Motion { times: &a.0, points: &a.1, shift: 0.0 };
                 let mb = Motion { times: &b.0, points: &b.1, shift: f64::from(k) * period };
                 if let Some((d, _)) = closest_approach(ma, mb)

@@ -180,8 +180,9 @@ impl Patch {
         let period = self.period();
         let p = phase(t, period);
         for (i, tr) in self.trajectories.iter().enumerate() {
-            let mut lap = 0u32;
-            loop {
+            // A verified trajectory spans at most `MAX_PERIODS`; the cap keeps a damaged one
+            // from looping for ever.
+            for lap in 0..=super::verify::MAX_PERIODS as u32 + 1 {
                 let s = p + f64::from(lap) * period;
                 if s >= tr.t_end {
                     break;
@@ -190,7 +191,6 @@ impl Patch {
                     let (position, velocity) = tr.sample(s, &self.grid);
                     out.push(WalkerState { trajectory: i as u32, lap, position, velocity });
                 }
-                lap += 1;
             }
         }
     }
@@ -200,25 +200,6 @@ impl Patch {
     pub fn mean_walkers_present(&self) -> f64 {
         self.trajectories.iter().map(Trajectory::duration).sum::<f64>() / self.period()
     }
-}
-
-/// Even-odd point-in-polygon test on patch-local f32 vertices (no allocation: the solver
-/// asks it for every particle near an obstacle).
-fn point_in_polygon_f32(p: Vec2, polygon: &[Vec2]) -> bool {
-    let n = polygon.len();
-    let mut inside = false;
-    let mut j = n.wrapping_sub(1);
-    for i in 0..n {
-        let (pi, pj) = (polygon[i], polygon[j]);
-        if (pi.y > p.y) != (pj.y > p.y) {
-            let x = pj.x + (p.y - pj.y) * (pi.x - pj.x) / (pi.y - pj.y);
-            if p.x < x {
-                inside = !inside;
-            }
-        }
-        j = i;
-    }
-    inside
 }
 
 impl Shape {
@@ -241,10 +222,7 @@ impl Shape {
             Shape::Circle { centre, radius } => {
                 (crate::geom::point_segment_distance(centre.as_dvec2(), a, b) - f64::from(*radius)).max(0.0)
             }
-            Shape::Polygon(v) => {
-                let poly: Vec<glam::DVec2> = v.iter().map(|p| p.as_dvec2()).collect();
-                crate::geom::segment_polygon_distance(a, b, &poly)
-            }
+            Shape::Polygon(v) => crate::geom::segment_polygon_distance(a, b, v),
         }
     }
 
@@ -294,7 +272,7 @@ impl Shape {
                         best = (q, d);
                     }
                 }
-                (best.0, point_in_polygon_f32(p, v))
+                (best.0, crate::geom::point_in_polygon(p.as_dvec2(), v))
             }
         }
     }

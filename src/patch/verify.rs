@@ -31,31 +31,100 @@ pub enum End {
 /// One broken condition, with the numbers that break it.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Violation {
-    NotFinite { what: String },
-    BadReference { trajectory: usize, end: End },
-    WrongDirection { trajectory: usize, end: End },
-    SameFace { trajectory: usize, face: u16 },
-    CrossingUse { face: u16, point: u16, uses: usize },
-    BoundaryPosition { trajectory: usize, end: End, error: f64 },
-    BoundaryTime { trajectory: usize, end: End, error: f64 },
-    BoundaryVelocity { trajectory: usize, end: End, error: f64 },
-    KnotLayout { trajectory: usize, why: String },
-    Periodicity { time: f64, error: f64 },
-    WalkerClearance { a: usize, b: usize, time: f64, distance: f64, required: f64 },
-    ObstacleClearance { trajectory: usize, obstacle: usize, distance: f64, required: f64 },
-    EndogenousClearance { trajectory: usize, object: usize, time: f64, distance: f64, required: f64 },
-    Speed { trajectory: usize, segment: usize, speed: f64 },
-    Acceleration { trajectory: usize, knot: usize, acceleration: f64 },
-    Outside { trajectory: usize, knot: usize, distance: f64 },
-    EndogenousOutside { object: usize, distance: f64 },
-    EndogenousSpeed { object: usize, speed: f64 },
+    /// The patch's data is not self-consistent (or not finite): nothing else was checked.
+    Structure {
+        what: String,
+    },
+    BadReference {
+        trajectory: usize,
+        end: End,
+    },
+    WrongDirection {
+        trajectory: usize,
+        end: End,
+    },
+    SameFace {
+        trajectory: usize,
+        face: u16,
+    },
+    CrossingUse {
+        face: u16,
+        point: u16,
+        uses: usize,
+    },
+    BoundaryPosition {
+        trajectory: usize,
+        end: End,
+        error: f64,
+    },
+    BoundaryTime {
+        trajectory: usize,
+        end: End,
+        error: f64,
+    },
+    BoundaryVelocity {
+        trajectory: usize,
+        end: End,
+        error: f64,
+    },
+    KnotLayout {
+        trajectory: usize,
+        why: String,
+    },
+    Periodicity {
+        time: f64,
+        error: f64,
+    },
+    WalkerClearance {
+        a: usize,
+        b: usize,
+        time: f64,
+        distance: f64,
+        required: f64,
+    },
+    ObstacleClearance {
+        trajectory: usize,
+        obstacle: usize,
+        distance: f64,
+        required: f64,
+    },
+    EndogenousClearance {
+        trajectory: usize,
+        object: usize,
+        time: f64,
+        distance: f64,
+        required: f64,
+    },
+    Speed {
+        trajectory: usize,
+        segment: usize,
+        speed: f64,
+    },
+    Acceleration {
+        trajectory: usize,
+        knot: usize,
+        acceleration: f64,
+    },
+    Outside {
+        trajectory: usize,
+        knot: usize,
+        distance: f64,
+    },
+    EndogenousOutside {
+        object: usize,
+        distance: f64,
+    },
+    EndogenousSpeed {
+        object: usize,
+        speed: f64,
+    },
 }
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use Violation::*;
         match self {
-            NotFinite { what } => write!(f, "not a finite number: {what}"),
+            Structure { what } => write!(f, "broken patch data: {what}"),
             BadReference { trajectory, end } => {
                 write!(f, "trajectory {trajectory}: {end:?} refers to no crossing")
             }
@@ -145,6 +214,116 @@ impl VerifyReport {
     }
 }
 
+/// Longest trajectory accepted, in periods (generation uses at most 4 extra periods).
+pub const MAX_PERIODS: f64 = 5.0;
+/// Most phase-grid steps per period accepted.
+pub const MAX_STEPS: u32 = 100_000;
+
+/// A crossing as verify computes it, from the polygon and the pattern alone (deliberately
+/// not with `Face::position`: a bug shared with the generator would hide itself).
+struct CrossingGeometry {
+    position: DVec2,
+    velocity: DVec2,
+    is_input: bool,
+}
+
+fn crossing_geometry(
+    patch: &Patch,
+    face_index: usize,
+    face: &super::Face,
+    p: &crate::pattern::IoPoint,
+) -> CrossingGeometry {
+    let (a, b) = if face_index < patch.polygon.len() { patch.polygon.face(face_index) } else { (face.a, face.b) };
+    let (a, b) = (a.as_dvec2(), b.as_dvec2());
+    let len = a.distance(b);
+    let along = if len > 0.0 { (b - a) / len } else { DVec2::ZERO };
+    let u = if face.reversed { len - f64::from(p.u) } else { f64::from(p.u) };
+    let inward = DVec2::new(-along.y, along.x);
+    let is_input = (p.toward == crate::pattern::Side::Left) != face.reversed;
+    let speed = f64::from(p.speed);
+    CrossingGeometry {
+        position: a + along * u,
+        velocity: if is_input { inward * speed } else { -inward * speed },
+        is_input,
+    }
+}
+
+/// Everything the other checks rely on: finite numbers, sane limits, faces that are the
+/// polygon's, patterns of the patch's period and of their face's length, crossings inside
+/// their face and period, objects with a size, trajectories of bounded span.
+fn structure(patch: &Patch) -> Vec<Violation> {
+    let mut v = Vec::new();
+    let mut bad = |what: String| v.push(Violation::Structure { what });
+    let grid = &patch.grid;
+    let period = grid.period;
+    if !(period.is_finite() && period > 0.0 && (1..=MAX_STEPS).contains(&grid.steps)) {
+        bad(format!("phase grid {grid:?}: the period must be positive and 1..={MAX_STEPS} steps"));
+        return v;
+    }
+    let l = &patch.limits;
+    let finite_pos = |x: f32| x.is_finite() && x > 0.0;
+    if !(finite_pos(l.radius) && finite_pos(l.v_min) && l.v_max.is_finite() && l.v_min < l.v_max && finite_pos(l.a_max))
+    {
+        bad(format!("walker limits {l:?} need a radius, 0 < v_min < v_max and a_max > 0"));
+    }
+    let n = patch.polygon.len();
+    if patch.faces.len() < n {
+        bad(format!("{} faces for a polygon of {n}", patch.faces.len()));
+    }
+    for (i, f) in patch.faces.iter().enumerate() {
+        if !(f.a.is_finite() && f.b.is_finite()) {
+            bad(format!("face {i}: end points are not finite"));
+            continue;
+        }
+        if i < n && (f.a, f.b) != patch.polygon.face(i) {
+            bad(format!("face {i} is not the polygon's face {i}"));
+        }
+        let len = f.a.distance(f.b);
+        let pat = &f.pattern;
+        if (pat.period - period).abs() > TIME_TOLERANCE {
+            bad(format!("face {i}: pattern period {} s, patch period {period} s", pat.period));
+        }
+        // Written so that a NaN length counts as a mismatch.
+        if (pat.length - len).abs().partial_cmp(&(1e-3 * len.max(1.0))).is_none_or(|o| o.is_gt()) {
+            bad(format!("face {i}: pattern is {} m long, the face {len} m", pat.length));
+        }
+        for (k, p) in pat.points.iter().enumerate() {
+            let ok = p.u.is_finite()
+                && (0.0..=len).contains(&p.u)
+                && p.t.is_finite()
+                && (0.0..period).contains(&p.t)
+                && finite_pos(p.speed);
+            if !ok {
+                bad(format!("face {i}, crossing {k}: {p:?} is outside its face, its period or has no speed"));
+            }
+        }
+    }
+    for (i, s) in patch.statics.iter().enumerate() {
+        let ok = match &s.shape {
+            super::Shape::Circle { centre, radius } => centre.is_finite() && finite_pos(*radius),
+            super::Shape::Polygon(p) => p.len() >= 3 && p.iter().all(|q| q.is_finite()),
+        };
+        if !ok {
+            bad(format!("static object {i} ({}) has no valid shape", s.kind));
+        }
+    }
+    for (i, o) in patch.endogenous.iter().enumerate() {
+        if !(finite_pos(o.radius) && !o.samples.is_empty() && o.samples.iter().all(|p| p.is_finite()) && o.laps >= 1) {
+            bad(format!("endogenous object {i} ({}) needs a radius, samples and finite positions", o.kind));
+        }
+    }
+    let max_index = i64::from(grid.steps) * (MAX_PERIODS as i64 + 2);
+    for (i, t) in patch.trajectories.iter().enumerate() {
+        let finite = t.t_start.is_finite() && t.t_end.is_finite() && t.points.iter().all(|p| p.is_finite());
+        if !finite {
+            bad(format!("trajectory {i} holds a number that is not finite"));
+        } else if t.t_end - t.t_start > MAX_PERIODS * period || t.first_knot.abs() > max_index {
+            bad(format!("trajectory {i} spans more than {MAX_PERIODS} periods"));
+        }
+    }
+    v
+}
+
 /// Checks every condition of a finished patch. Never panics, whatever the data.
 #[must_use]
 pub fn verify(patch: &Patch) -> VerifyReport {
@@ -160,24 +339,10 @@ pub fn verify(patch: &Patch) -> VerifyReport {
     let lim = &patch.limits;
     let r = f64::from(lim.radius);
 
-    // Finite numbers everywhere; nothing else is meaningful without them.
-    let finite = patch.polygon.vertices().iter().all(|p| p.is_finite())
-        && period.is_finite()
-        && period > 0.0
-        && grid.steps > 0
-        && patch
-            .trajectories
-            .iter()
-            .all(|t| t.t_start.is_finite() && t.t_end.is_finite() && t.points.iter().all(|p| p.is_finite()))
-        && patch.endogenous.iter().all(|o| o.samples.iter().all(|p| p.is_finite()));
-    if !finite {
-        let what = patch
-            .trajectories
-            .iter()
-            .position(|t| !(t.t_start.is_finite() && t.t_end.is_finite() && t.points.iter().all(|p| p.is_finite())))
-            .map_or("patch data".to_owned(), |i| format!("trajectory {i}"));
-        v.push(Violation::NotFinite { what });
-        return VerifyReport { violations: v, stats };
+    // Structure and finite numbers first: nothing else is meaningful without them.
+    let broken = structure(patch);
+    if !broken.is_empty() {
+        return VerifyReport { violations: broken, stats };
     }
 
     // Layout and boundary conditions.
@@ -205,10 +370,11 @@ pub fn verify(patch: &Patch) -> VerifyReport {
                 continue;
             };
             *uses.entry(r_io).or_default() += 1;
-            if face.is_input(point) != (end == End::Input) {
+            let crossing = crossing_geometry(patch, usize::from(r_io.face), face, point);
+            if crossing.is_input != (end == End::Input) {
                 v.push(Violation::WrongDirection { trajectory: i, end });
             }
-            let pos_err = f64::from(tr.points[knot].distance(face.position(point)));
+            let pos_err = tr.points[knot].as_dvec2().distance(crossing.position);
             if pos_err > POSITION_TOLERANCE {
                 v.push(Violation::BoundaryPosition { trajectory: i, end, error: pos_err });
             }
@@ -219,7 +385,7 @@ pub fn verify(patch: &Patch) -> VerifyReport {
             let (a, b) = if end == End::Input { (0, 1) } else { (knot - 1, knot) };
             let dt = times[b] - times[a];
             let vel = (tr.points[b].as_dvec2() - tr.points[a].as_dvec2()) / dt;
-            let vel_err = vel.distance(face.crossing_velocity(point).as_dvec2());
+            let vel_err = vel.distance(crossing.velocity);
             if vel_err > VELOCITY_TOLERANCE {
                 v.push(Violation::BoundaryVelocity { trajectory: i, end, error: vel_err });
             }

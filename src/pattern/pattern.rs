@@ -32,10 +32,11 @@ impl Pattern {
         self.points.iter().filter(|p| p.toward == side).count()
     }
 
-    /// Stable identifier used in library keys: `name#variant`.
+    /// Stable identifier used in library keys: `name#variant@length`. The length is part of
+    /// it because the same variant of a spec on edges of other lengths has other points.
     #[must_use]
     pub fn id(&self) -> String {
-        format!("{}#{}", self.name, self.variant)
+        format!("{}#{}@{:.2}", self.name, self.variant, self.length)
     }
 }
 
@@ -56,7 +57,9 @@ pub fn crossings_conflict(a: &IoPoint, b: &IoPoint, period: f64, min_distance: f
     };
     let (ta, pa) = track(a, 0.0);
     let pa32 = pa.map(|p| p.as_vec2());
-    for k in -1..=1 {
+    // Every period shift at which the two held stretches (2 × horizon long) can overlap.
+    let shifts = (2.0 * CROSSING_HORIZON / period).ceil() as i64 + 1;
+    for k in -shifts..=shifts {
         let (tb, pb) = track(b, k as f64 * period);
         let pb32 = pb.map(|p| p.as_vec2());
         let ma = Motion { times: &ta, points: &pa32, shift: 0.0 };

@@ -61,6 +61,9 @@ fn default_end_margin() -> f32 {
     1.2
 }
 
+/// Most crossings one pattern may hold per period.
+pub const MAX_CROSSINGS: u32 = 10_000;
+
 fn default_speed() -> (f32, f32) {
     (1.1, 1.5)
 }
@@ -94,6 +97,10 @@ impl PatternSpec {
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
             return bad(format!("speed range {lo}..{hi} must be positive and increasing"));
         }
+        let (l, r) = self.counts();
+        if l + r > u64::from(MAX_CROSSINGS) {
+            return bad(format!("{} crossings per period is more than the {MAX_CROSSINGS} a pattern may hold", l + r));
+        }
         if !(self.end_margin.is_finite() && self.end_margin >= 0.0) {
             return bad(format!("end margin {} must be a length ≥ 0", self.end_margin));
         }
@@ -118,18 +125,20 @@ impl PatternSpec {
         Ok(())
     }
 
-    /// Number of crossings toward each side: (left, right).
+    /// Number of crossings toward each side per period: (left, right).
     #[must_use]
-    pub fn counts(&self) -> (u32, u32) {
+    pub fn counts(&self) -> (u64, u64) {
         match &self.kind {
             PatternKind::Empty => (0, 0),
-            PatternKind::OneWay { count, toward: Side::Left } => (*count, 0),
-            PatternKind::OneWay { count, toward: Side::Right } => (0, *count),
+            PatternKind::OneWay { count, toward: Side::Left } => (u64::from(*count), 0),
+            PatternKind::OneWay { count, toward: Side::Right } => (0, u64::from(*count)),
             PatternKind::Space { lanes } => lanes.iter().fold((0, 0), |(l, r), lane| match lane.toward {
-                Side::Left => (l + lane.count, r),
-                Side::Right => (l, r + lane.count),
+                Side::Left => (l + u64::from(lane.count), r),
+                Side::Right => (l, r + u64::from(lane.count)),
             }),
-            PatternKind::Time { per_side, .. } | PatternKind::Random { per_side } => (*per_side, *per_side),
+            PatternKind::Time { per_side, .. } | PatternKind::Random { per_side } => {
+                (u64::from(*per_side), u64::from(*per_side))
+            }
         }
     }
 

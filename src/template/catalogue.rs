@@ -55,6 +55,43 @@ pub struct Catalogue {
 }
 
 impl Catalogue {
+    /// Checks every number of the catalogue; returns what is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |x: f32| x.is_finite() && x > 0.0;
+        let range = |(a, b): (u32, u32), lo: u32, hi: u32| lo <= a && a <= b && b <= hi;
+        for d in &self.statics {
+            let ok = match &d.footprint {
+                Footprint::Circle { radius } => pos(*radius),
+                Footprint::Polygon(v) => v.len() >= 3 && v.iter().all(|p| p.is_finite()),
+            };
+            if !ok {
+                return Err(format!(
+                    "static object `{}`: a circle needs a radius > 0, a polygon 3 finite vertices",
+                    d.name
+                ));
+            }
+        }
+        for d in &self.endogenous {
+            let ok = match &d.behaviour {
+                EndogenousBehaviour::Idle { radius, sway } => pos(*radius) && sway.is_finite() && *sway >= 0.0,
+                EndogenousBehaviour::Talking { radius, members, circle } => {
+                    pos(*radius) && pos(*circle) && range(*members, 1, 12)
+                }
+                EndogenousBehaviour::Seated { radius } => pos(*radius),
+                EndogenousBehaviour::Loop { radius, size, laps } => {
+                    pos(*radius) && pos(size.0) && size.1.is_finite() && size.0 <= size.1 && range(*laps, 1, 20)
+                }
+            };
+            if !ok {
+                return Err(format!(
+                    "endogenous object `{}`: radii and sizes must be > 0, ranges (low, high) increasing, members 1–12, laps 1–20",
+                    d.name
+                ));
+            }
+        }
+        Ok(())
+    }
+
     #[must_use]
     pub fn static_def(&self, name: &str) -> Option<&StaticDef> {
         self.statics.iter().find(|d| d.name == name)

@@ -101,7 +101,9 @@ impl DataSet {
                     return Err(LoadError::Invalid { path, message: "a pattern of this name is defined twice".into() });
                 }
             } else if path.file_name().is_some_and(|n| n == "catalogue.ron") {
-                set.catalogue = parse(&path, &text)?;
+                let catalogue: Catalogue = parse(&path, &text)?;
+                catalogue.validate().map_err(|message| LoadError::Invalid { path: path.clone(), message })?;
+                set.catalogue = catalogue;
             } else {
                 let t: PatchTemplate = parse(&path, &text)?;
                 template_paths.insert(t.name.clone(), path.clone());
@@ -140,6 +142,24 @@ impl DataSet {
         for p in &t.portals {
             if !self.patterns.contains_key(&p.pattern) {
                 return Err(format!("portal: unknown pattern `{}`", p.pattern));
+            }
+        }
+        for p in &t.portals {
+            if !(p.a.is_finite() && p.b.is_finite() && p.a.distance(p.b) > 1e-3) {
+                return Err("a portal needs two distinct, finite end points".into());
+            }
+        }
+        for (kind, points) in &t.fixed {
+            if points.len() < 3 || !points.iter().all(|p| p.is_finite()) {
+                return Err(format!("fixed obstacle `{kind}` needs at least 3 finite vertices"));
+            }
+        }
+        for pick in t.statics.iter().chain(&t.endogenous) {
+            if !(pick.count.0 <= pick.count.1 && pick.count.1 <= 100) {
+                return Err(format!(
+                    "`{}`: count range ({}, {}) must be increasing and at most 100",
+                    pick.object, pick.count.0, pick.count.1
+                ));
             }
         }
         for pick in &t.statics {
@@ -195,6 +215,17 @@ mod tests {
         let mut embedded: Vec<String> = DataSet::embedded_names().iter().map(|s| s.to_string()).collect();
         embedded.sort();
         assert_eq!(names, embedded);
+    }
+
+    #[test]
+    fn bad_catalogue_numbers_are_reported_with_the_file() {
+        let files = vec![(
+            PathBuf::from("templates/catalogue.ron"),
+            "Catalogue(statics: [], endogenous: [(name: \"dog\", behaviour: Loop(radius: 0.3, size: (2.0, 1.0), laps: (1, 2)))])"
+                .to_owned(),
+        )];
+        let err = DataSet::from_files(files).unwrap_err().to_string();
+        assert!(err.starts_with("templates/catalogue.ron: endogenous object `dog`"), "{err}");
     }
 
     #[test]
