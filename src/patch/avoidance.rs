@@ -570,6 +570,8 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
             // Speed limits: re-time the chain where a segment is out of range.
             ch.retime(solver.v_lo, solver.v_hi, solver.window.half);
             round.rough[c] = solver.acceleration(ch, &mut round);
+            // The acceleration sweeps may have shortened a segment below v_min: re-time last.
+            ch.retime(solver.v_lo, solver.v_hi, solver.window.half);
         }
         // Contacts gone but turns still too sharp: smooth those chains globally.
         if round.contacts == 0 && round.sharp > 0 {
