@@ -17,6 +17,9 @@ use crate::geom::ConvexPolygon;
 use crate::limits::WalkerLimits;
 use crate::time::PhaseGrid;
 
+/// Rounds without fewer violations after which an attempt is given up.
+const STALL_ROUNDS: u32 = 8;
+
 /// Pushes are spread over this many seconds of a walker's path on each side.
 const PUSH_WIDTH: f64 = 1.2;
 
@@ -559,6 +562,7 @@ impl<'e, 'a> Solver<'e, 'a> {
 pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32) {
     let solver = Solver::new(chains, env);
     let mut starts = Vec::new();
+    let (mut fewest, mut stalled) = (u32::MAX, 0u32);
     for it in 0..max_iterations {
         let mut round = Round::new(chains.len());
         solver.springs(chains);
@@ -583,6 +587,16 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
         }
         if round.contacts == 0 && round.sharp == 0 && it >= 2 {
             break;
+        }
+        // No progress for a while: stop, the caller tries another pairing.
+        let left = round.contacts + round.sharp;
+        if left < fewest {
+            (fewest, stalled) = (left, 0);
+        } else {
+            stalled += 1;
+            if stalled >= STALL_ROUNDS {
+                break;
+            }
         }
     }
 }
