@@ -60,16 +60,17 @@ impl Chain {
         if n < 5 {
             return;
         }
-        let w = window.half as isize;
-        for (j, weight) in (-w..=w).zip(&window.weights) {
-            let i = k as isize + j;
-            if i < 2 || i as usize + 2 >= n {
-                continue;
-            }
+        let w = window.half;
+        // Free particles 2..=n-3 within the window around k.
+        let lo = k.saturating_sub(w).max(2);
+        let hi = (k + w).min(n - 3);
+        let ramp = (w as f32 * 0.5).max(1.0);
+        for i in lo..=hi {
+            let weight = window.weights[i + w - k];
             // Fade toward the pinned ends so the push never kinks the held crossing.
-            let to_end = (i as usize - 1).min(n - 2 - i as usize) as f32;
-            let fade = (to_end / (w as f32 * 0.5).max(1.0)).min(1.0);
-            self.x[i as usize] += delta * (weight * fade);
+            let to_end = (i - 1).min(n - 2 - i) as f32;
+            let fade = if to_end >= ramp { 1.0 } else { to_end / ramp };
+            self.x[i] += delta * (weight * fade);
         }
     }
 
@@ -440,10 +441,13 @@ impl<'e, 'a> Solver<'e, 'a> {
             if w0 + w1 == 0.0 {
                 continue;
             }
+            let seg2 = ch.x[k].distance_squared(ch.x[k + 1]);
             for (shape, (bc, br)) in env.obstacles.iter().zip(&env.obstacle_bounds) {
-                // Quick reject: the segment is far from the obstacle's bounding circle.
-                let reach = br + self.r + env.margin + ch.x[k].distance(ch.x[k + 1]);
-                if ch.x[k].distance_squared(*bc) > reach * reach {
+                // Quick reject: the segment is far from the obstacle's bounding circle
+                // (compared squared: |start − centre| > reach + length).
+                let reach = br + self.r + env.margin;
+                let d2 = ch.x[k].distance_squared(*bc);
+                if d2 > reach * reach && d2 > (reach + seg2.sqrt()).powi(2) {
                     continue;
                 }
                 match shape {
@@ -532,25 +536,35 @@ impl<'e, 'a> Solver<'e, 'a> {
     fn acceleration(&self, ch: &mut Chain, round: &mut Round) -> bool {
         let n = ch.x.len();
         let mut rough = false;
-        for k in (1..n - 1).chain(1..n - 1).chain(1..n - 1) {
-            // Away from the pinned ends all three particles move (the common case).
-            let (wm, w0, wp) = if k >= 3 && k + 4 <= n { (1.0, 1.0, 1.0) } else { (ch.w(k - 1), ch.w(k), ch.w(k + 1)) };
-            let denom = wm + 4.0 * w0 + wp;
-            if denom == 0.0 {
-                continue;
-            }
-            let s = ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1];
-            let len = s.length();
-            if len > self.a_aim {
-                if len > self.a_hard {
-                    round.sharp += 1;
-                    rough = true;
+        for _sweep in 0..3 {
+            let mut moved = false;
+            for k in 1..n - 1 {
+                // Away from the pinned ends all three particles move (the common case).
+                let (wm, w0, wp) =
+                    if k >= 3 && k + 4 <= n { (1.0, 1.0, 1.0) } else { (ch.w(k - 1), ch.w(k), ch.w(k + 1)) };
+                let denom = wm + 4.0 * w0 + wp;
+                if denom == 0.0 {
+                    continue;
                 }
-                let dir = s / len;
-                let lambda = (len - self.a_aim) / denom;
-                ch.x[k - 1] -= dir * (lambda * wm);
-                ch.x[k] += dir * (2.0 * lambda * w0);
-                ch.x[k + 1] -= dir * (lambda * wp);
+                let s = ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1];
+                let len2 = s.length_squared();
+                if len2 > self.a_aim * self.a_aim {
+                    let len = len2.sqrt();
+                    if len > self.a_hard {
+                        round.sharp += 1;
+                        rough = true;
+                    }
+                    let dir = s / len;
+                    let lambda = (len - self.a_aim) / denom;
+                    ch.x[k - 1] -= dir * (lambda * wm);
+                    ch.x[k] += dir * (2.0 * lambda * w0);
+                    ch.x[k + 1] -= dir * (lambda * wp);
+                    moved = true;
+                }
+            }
+            // A sweep that changed nothing leaves nothing for the next one.
+            if !moved {
+                break;
             }
         }
         rough
