@@ -123,7 +123,11 @@ pub fn run_accuracy(data: &DataSet, opts: &AccuracyOptions) -> Result<Vec<Accura
 #[must_use]
 pub fn accuracy_markdown(rows: &[AccuracyRow], opts: &AccuracyOptions) -> String {
     let mut s = format!(
-        "### Collision avoidance: phase step × iteration cap (template `{}`, {} inputs, one attempt each)\n\n",
+        "### Collision avoidance: phase step × iteration cap (template `{}`, {} inputs, one attempt each)\n\n\
+         Defaults: h = 0.1 s, cap 60 rounds, and an attempt also ends after 8 rounds without fewer violations \
+         (so caps above about 40 rarely change anything); `generate` then tries up to 4 pairings. \
+         *valid*: patches that pass `verify()` after this one attempt. *deepest overlap*: the worst residual \
+         overlap among the others, checked between samples too.\n\n",
         opts.template, opts.patches
     );
     s.push_str("| step h (s) | cap | ms/patch p50 | ms/patch p99 | valid | clearance violations | deepest overlap (cm) | other violations | max speed (m/s) | max accel (m/s²) |\n");

@@ -96,7 +96,8 @@ pub fn plot_panels(panels: &[Panel], path: &Path) -> Result<(), PlotError> {
     Ok(())
 }
 
-/// Time per patch and deepest overlap against the phase step, one line per iteration cap.
+/// Time per patch, patches valid after one attempt and deepest overlap against the phase
+/// grid's resolution (samples per second, 1/h), one line per iteration cap.
 pub fn plot_accuracy(rows: &[AccuracyRow], path: &Path) -> Result<(), PlotError> {
     let mut caps: Vec<u32> = rows.iter().map(|r| r.cap).collect();
     caps.sort_unstable();
@@ -105,25 +106,25 @@ pub fn plot_accuracy(rows: &[AccuracyRow], path: &Path) -> Result<(), PlotError>
         caps.iter()
             .map(|cap| {
                 let mut points: Vec<(f64, f64)> =
-                    rows.iter().filter(|r| r.cap == *cap).map(|r| (r.step, value(r))).collect();
+                    rows.iter().filter(|r| r.cap == *cap).map(|r| (1.0 / r.step, value(r))).collect();
                 points.sort_by(|a, b| a.0.total_cmp(&b.0));
                 Series { label: format!("cap {cap} iterations"), points }
             })
             .collect()
     };
+    let x_label = "phase samples per second (1/h)";
+    let panel = |title: &str, value: fn(&AccuracyRow) -> f64| Panel {
+        title: title.into(),
+        x_label: x_label.into(),
+        log_x: false,
+        series: series(value),
+    };
     let panels = [
-        Panel {
-            title: "generation time per patch, median (ms)".into(),
-            x_label: "phase-grid step h (s)".into(),
-            log_x: true,
-            series: series(|r| r.ms_median),
-        },
-        Panel {
-            title: "deepest overlap after the cap (cm)".into(),
-            x_label: "phase-grid step h (s)".into(),
-            log_x: true,
-            series: series(|r| r.deepest_overlap * 100.0),
-        },
+        panel("generation time per patch, median (ms)", |r| r.ms_median),
+        panel("patches valid after one attempt (%)", |r| {
+            if r.patches > 0 { 100.0 * r.valid as f64 / r.patches as f64 } else { 0.0 }
+        }),
+        panel("deepest overlap left (cm)", |r| r.deepest_overlap * 100.0),
     ];
     plot_panels(&panels, path)
 }
