@@ -63,7 +63,7 @@ pub fn plot_panels(panels: &[Panel], path: &Path) -> Result<(), PlotError> {
                 chart
                     .configure_mesh()
                     .x_desc(panel.x_label.as_str())
-                    .x_label_formatter(&|x| format!("{x:.3}"))
+                    .x_label_formatter(&|x| format!("{}", (x * 1000.0).round() / 1000.0))
                     .draw()
                     .map_err(|e| err(&e))?;
                 for (i, s) in panel.series.iter().enumerate() {
