@@ -16,7 +16,8 @@ pub struct GenerationConfig {
     pub crossing_hold: f64,
     /// Attempts (new pairings) before giving up with a typed error. Default 4.
     pub attempts: u32,
-    /// Stiffness of the springs that keep each particle chain smooth (0..1). Default 0.3.
+    /// Stiffness of springs that pull each chain back toward its initial layout (0..1).
+    /// Default 0: measured, they fight the (already smooth) pushes and slow convergence.
     pub smoothing: f32,
 }
 
@@ -29,7 +30,7 @@ impl Default for GenerationConfig {
             clearance_margin: 0.05,
             crossing_hold: 0.2,
             attempts: 4,
-            smoothing: 0.3,
+            smoothing: 0.0,
         }
     }
 }
