@@ -4,7 +4,7 @@
 //! Every trajectory is a chain of particles, one per phase-grid step, plus one virtual
 //! particle a step outside each end so that the crossing velocity is part of the chain. The
 //! two particles at each end are pinned (position and crossing velocity stay exact). Each
-//! iteration projects the constraints in turn: smooth displacement (springs), walker–walker
+//! iteration projects the constraints in turn: optional springs (off by default), walker–walker
 //! clearance between samples (the closest approach of two linearly moving particles),
 //! clearance to endogenous and static obstacles, staying inside the patch, acceleration and
 //! speed limits. Because phase sample `j` holds the particles of every walker active at
