@@ -119,6 +119,19 @@ pub fn run_accuracy(data: &DataSet, opts: &AccuracyOptions) -> Result<Vec<Accura
     Ok(rows)
 }
 
+/// A markdown table: `left` first columns aligned left, the rest (numbers) right.
+fn markdown_table(header: &[&str], left: usize, rows: impl Iterator<Item = Vec<String>>) -> String {
+    let mut s = format!("| {} |\n|", header.join(" | "));
+    for i in 0..header.len() {
+        s.push_str(if i < left { "---|" } else { "---:|" });
+    }
+    s.push('\n');
+    for row in rows {
+        s.push_str(&format!("| {} |\n", row.join(" | ")));
+    }
+    s
+}
+
 /// The sweep as a markdown table.
 #[must_use]
 pub fn accuracy_markdown(rows: &[AccuracyRow], opts: &AccuracyOptions) -> String {
@@ -130,24 +143,33 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], opts: &AccuracyOptions) -> String
          overlap among the others, checked between samples too.\n\n",
         opts.template, opts.patches
     );
-    s.push_str("| step h (s) | cap | ms/patch p50 | ms/patch p99 | valid | clearance violations | deepest overlap (cm) | other violations | max speed (m/s) | max accel (m/s²) |\n");
-    s.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for r in rows {
-        s.push_str(&format!(
-            "| {} | {} | {:.2} | {:.2} | {}/{} | {} | {:.1} | {} | {:.2} | {:.2} |\n",
-            r.step,
-            r.cap,
-            r.ms_median,
-            r.ms_p99,
-            r.valid,
-            r.patches,
-            r.clearance_violations,
-            r.deepest_overlap * 100.0,
-            r.other_violations,
-            r.max_speed,
-            r.max_acceleration
-        ));
-    }
+    let header = [
+        "step h (s)",
+        "cap",
+        "ms/patch p50",
+        "ms/patch p99",
+        "valid",
+        "clearance violations",
+        "deepest overlap (cm)",
+        "other violations",
+        "max speed (m/s)",
+        "max accel (m/s²)",
+    ];
+    let body = rows.iter().map(|r| {
+        vec![
+            r.step.to_string(),
+            r.cap.to_string(),
+            format!("{:.2}", r.ms_median),
+            format!("{:.2}", r.ms_p99),
+            format!("{}/{}", r.valid, r.patches),
+            r.clearance_violations.to_string(),
+            format!("{:.1}", r.deepest_overlap * 100.0),
+            r.other_violations.to_string(),
+            format!("{:.2}", r.max_speed),
+            format!("{:.2}", r.max_acceleration),
+        ]
+    });
+    s.push_str(&markdown_table(&header, 0, body));
     s
 }
 
@@ -229,22 +251,32 @@ pub fn crowd_markdown(stats: &[CrowdStats]) -> String {
     let mut s = String::from(
         "### Crowd statistics at default settings (real pedestrians, ETH/UCY: median speed 1.05–1.47 m/s, < 1 % of nearest-neighbour distances under 0.36 m)\n\n",
     );
-    s.push_str("| template | patches | walkers | present (mean) | speed p10 | speed median | speed p90 | NN distance p1 (m) | NN median (m) | NN < 0.36 m |\n");
-    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for c in stats {
-        s.push_str(&format!(
-            "| {} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} % |\n",
-            c.template,
-            c.patches,
-            c.walkers,
-            c.mean_present,
-            c.speed_p10,
-            c.speed_median,
-            c.speed_p90,
-            c.nn_p01,
-            c.nn_median,
-            c.nn_below_036 * 100.0
-        ));
-    }
+    let header = [
+        "template",
+        "patches",
+        "walkers",
+        "present (mean)",
+        "speed p10",
+        "speed median",
+        "speed p90",
+        "NN distance p1 (m)",
+        "NN median (m)",
+        "NN < 0.36 m",
+    ];
+    let body = stats.iter().map(|c| {
+        vec![
+            c.template.clone(),
+            c.patches.to_string(),
+            c.walkers.to_string(),
+            format!("{:.1}", c.mean_present),
+            format!("{:.2}", c.speed_p10),
+            format!("{:.2}", c.speed_median),
+            format!("{:.2}", c.speed_p90),
+            format!("{:.2}", c.nn_p01),
+            format!("{:.2}", c.nn_median),
+            format!("{:.2} %", c.nn_below_036 * 100.0),
+        ]
+    });
+    s.push_str(&markdown_table(&header, 1, body));
     s
 }
