@@ -108,8 +108,14 @@ fn pair(
         }
         false
     }
+    // Most inputs find a free output at once; augmenting paths only for the rest.
+    let mut seen = vec![false; n];
     for &i in &order {
-        let mut seen = vec![false; n];
+        if let Some(&o) = out_order.iter().find(|&&o| owner[o].is_none() && allowed(i, o)) {
+            owner[o] = Some(i);
+            continue;
+        }
+        seen.fill(false);
         if !augment(i, &mut seen, &mut owner, &out_order, &allowed) {
             return None;
         }
@@ -512,11 +518,13 @@ fn generate_inner(
     let v_cap = (limits.v_max * 0.9).max(limits.v_min);
 
     let mut last_error = None;
+    // Velocity adaptation's first answer for every input → output pair (attempts differ
+    // only in preferences and pairing).
+    let plans: Vec<Vec<Option<Plan>>> =
+        ins.iter().map(|ci| outs.iter().map(|co| plan(ci, co, &grid, v_cap, 0)).collect()).collect();
     for attempt in 0..config.attempts.max(1) {
         // Step 1: initialization — pairing across different faces.
         let prefs: Vec<f32> = ins.iter().map(|_| limits.v_pref + rng.random_range(-0.2..0.2f32)).collect();
-        let plans: Vec<Vec<Option<Plan>>> =
-            ins.iter().map(|ci| outs.iter().map(|co| plan(ci, co, &grid, v_cap, 0)).collect()).collect();
         let cost = |i: usize, o: usize| match &plans[i][o] {
             Some(p) => {
                 let dv = p.chord_speed - prefs[i];
@@ -619,7 +627,10 @@ fn generate_inner(
             endogenous: endogenous.clone(),
             trajectories,
         };
-        let report = verify(&patch);
+        // Later attempts may follow: stop at the first violation, except on the last one,
+        // whose full report names what is left.
+        let last = attempt + 1 == config.attempts.max(1);
+        let report = if last || keep_violations { verify(&patch) } else { super::verify::verify_first(&patch) };
         if report.is_ok() || keep_violations {
             return Ok((patch, report));
         }

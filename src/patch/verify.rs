@@ -327,6 +327,17 @@ fn structure(patch: &Patch) -> Vec<Violation> {
 /// Checks every condition of a finished patch. Never panics, whatever the data.
 #[must_use]
 pub fn verify(patch: &Patch) -> VerifyReport {
+    check(patch, false)
+}
+
+/// Like [`verify`], but stops at the first violation found (its report holds that one and
+/// partial stats): generation only needs to know whether an attempt failed.
+#[must_use]
+pub(crate) fn verify_first(patch: &Patch) -> VerifyReport {
+    check(patch, true)
+}
+
+fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
     let mut v = Vec::new();
     let mut stats = VerifyStats {
         min_walker_distance: f64::INFINITY,
@@ -427,10 +438,17 @@ pub fn verify(patch: &Patch) -> VerifyReport {
         }
     }
 
+    if stop_at_first && !v.is_empty() {
+        return VerifyReport { violations: v, stats };
+    }
+
     // Walker–walker clearance at all times: every pair of walker instances that can be
     // present at the same phase (trajectory b shifted by whole periods).
     let need_ww = 2.0 * r - CLEARANCE_SLACK;
     for a in 0..motions.len() {
+        if stop_at_first && !v.is_empty() {
+            return VerifyReport { violations: v, stats };
+        }
         let ma = &motions[a];
         if ma.times.is_empty() {
             continue;
@@ -455,6 +473,10 @@ pub fn verify(patch: &Patch) -> VerifyReport {
                 }
             }
         }
+    }
+
+    if stop_at_first && !v.is_empty() {
+        return VerifyReport { violations: v, stats };
     }
 
     // Static obstacles.
@@ -540,4 +562,39 @@ pub fn verify(patch: &Patch) -> VerifyReport {
         stats.min_walker_distance = f64::NAN;
     }
     VerifyReport { violations: v, stats }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::library::random_input;
+    use crate::patch::{GenerationConfig, generate};
+    use crate::template::DataSet;
+
+    /// The fail-fast check generation uses agrees with the full one on valid and damaged
+    /// patches, and finds a violation the full check also reports.
+    #[test]
+    fn fail_fast_agrees_with_the_full_check() {
+        let data = DataSet::embedded().unwrap();
+        let t = data.template("street").unwrap();
+        let config = GenerationConfig::default();
+        let mut checked = 0;
+        for seed in 0..6 {
+            let Ok(input) = random_input(t, &data, 1, seed, 10.0, &config) else { continue };
+            let Ok(patch) = generate(&input, t, &data, &config) else { continue };
+            let mut damaged = patch.clone();
+            damaged.trajectories[0].points[4].x += 0.3;
+            let mut overlapping = patch.clone();
+            overlapping.trajectories[1] = overlapping.trajectories[0].clone();
+            for p in [&patch, &damaged, &overlapping] {
+                let (full, fast) = (verify(p), verify_first(p));
+                assert_eq!(full.is_ok(), fast.is_ok());
+                if let Some(first) = fast.violations.first() {
+                    assert!(full.violations.contains(first));
+                }
+            }
+            checked += 1;
+        }
+        assert!(checked >= 3);
+    }
 }
