@@ -5,15 +5,18 @@
 //!   (pairing, velocity adaptation, particle-based collision avoidance).
 //! * [`verify`] checks a finished patch independently of how it was made.
 
+mod assembly;
 mod avoidance;
 mod config;
 mod error;
 mod generate;
 mod objects;
+mod pairing;
 #[allow(clippy::module_inception)]
 mod patch;
 mod spline;
 mod trajectory;
+mod velocity;
 mod verify;
 
 pub use config::GenerationConfig;

@@ -1,0 +1,221 @@
+//! Step 2 of the exogenous trajectories (book 7.7.3, velocity adaptation): for an input →
+//! output pair, how many extra periods the walk takes, which waypoints lengthen a walk that
+//! would be too slow, and the initial particle chain along that path.
+
+use glam::Vec2;
+use rand::RngExt;
+use rand::rngs::ChaCha8Rng;
+
+use super::pairing::shuffle;
+use super::spline::clamped_spline;
+use super::{IoRef, Shape};
+use crate::geom::ConvexPolygon;
+use crate::time::PhaseGrid;
+
+/// A crossing seen from the patch: where, when, with which velocity.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Crossing {
+    pub at: IoRef,
+    pub position: Vec2,
+    pub velocity: Vec2,
+    pub t: f64,
+    /// How long the walker is held on the normal inside the patch, s.
+    pub hold: f64,
+}
+
+/// Velocity adaptation's answer for one input→output pair.
+#[derive(Clone, Debug)]
+pub(super) struct Plan {
+    pub t_end: f64,
+    pub g_a: i64,
+    pub g_b: i64,
+    pub p_a: Vec2,
+    pub p_b: Vec2,
+    /// Speed of the straight path between the held ends.
+    pub chord_speed: f32,
+    /// Extra periods.
+    pub k: u32,
+}
+
+pub(super) fn plan(cin: &Crossing, cout: &Crossing, grid: &PhaseGrid, v_cap: f32, k_min: u32) -> Option<Plan> {
+    let period = grid.period;
+    let base = (cout.t - cin.t).rem_euclid(period);
+    for k in k_min..4 {
+        let t_end = cin.t + base + f64::from(k) * period;
+        let g_a = grid.ceil_index(cin.t + cin.hold);
+        let g_b = grid.floor_index(t_end - cout.hold);
+        if g_b - g_a < 3 {
+            continue;
+        }
+        let p_a = cin.position + cin.velocity * (grid.time(g_a) - cin.t) as f32;
+        let p_b = cout.position - cout.velocity * (t_end - grid.time(g_b)) as f32;
+        let span = (grid.time(g_b) - grid.time(g_a)) as f32;
+        let chord_speed = p_a.distance(p_b) / span.max(1e-6);
+        if chord_speed <= v_cap {
+            return Some(Plan { t_end, g_a, g_b, p_a, p_b, chord_speed, k });
+        }
+    }
+    None
+}
+
+/// Clearance score of a waypoint: how far it is from the walls and obstacles beyond what a
+/// walker needs (negative: unusable).
+pub(super) fn waypoint_score(w: Vec2, polygon: &ConvexPolygon, obstacles: &[Shape], r: f32) -> f32 {
+    let wall = polygon.inside_distance(w) - (r + 0.3);
+    let obstacle = obstacles.iter().map(|s| s.point_distance(w)).fold(f32::INFINITY, f32::min) - (r + 0.2);
+    wall.min(obstacle)
+}
+
+/// Waypoints that lengthen the path `a → b` to `target` metres (book: velocity adaptation).
+pub(super) fn detour(
+    a: Vec2,
+    b: Vec2,
+    target: f32,
+    polygon: &ConvexPolygon,
+    obstacles: &[Shape],
+    r: f32,
+    rng: &mut ChaCha8Rng,
+) -> Option<Vec<Vec2>> {
+    let chord = a.distance(b);
+    if target <= chord {
+        return Some(Vec::new());
+    }
+    // One waypoint on the ellipse with foci a, b whose string is `target`.
+    let (ha, c) = (target * 0.5, chord * 0.5);
+    let hb = (ha * ha - c * c).max(0.0).sqrt();
+    let e1 = (b - a).try_normalize().unwrap_or(Vec2::X);
+    let e2 = e1.perp();
+    let mid = (a + b) * 0.5;
+    let offset = rng.random_range(0.0..std::f32::consts::TAU);
+    let mut best: Option<(f32, Vec2)> = None;
+    for i in 0..24 {
+        let th = offset + std::f32::consts::TAU * i as f32 / 24.0;
+        let w = mid + e1 * (ha * th.cos()) + e2 * (hb * th.sin());
+        // Prefer the flanks of the ellipse: its tips make hairpin turns.
+        let s = waypoint_score(w, polygon, obstacles, r);
+        let s = if s >= 0.0 { s + 2.0 * th.sin().abs() } else { s };
+        if s >= 0.0 && best.is_none_or(|(bs, _)| s > bs) {
+            best = Some((s, w));
+        }
+    }
+    if let Some((_, w)) = best {
+        return Some(vec![w]);
+    }
+    // Two waypoints pulled toward anchors near the corners, scaled to the length wanted.
+    let centre = polygon.centroid();
+    let mut anchors: Vec<Vec2> = polygon
+        .vertices()
+        .iter()
+        .filter_map(|&v| {
+            (0..20).map(|k| v.lerp(centre, k as f32 / 20.0)).find(|&p| waypoint_score(p, polygon, obstacles, r) >= 0.0)
+        })
+        .collect();
+    anchors.push(centre);
+    let q1 = a.lerp(b, 1.0 / 3.0);
+    let q2 = a.lerp(b, 2.0 / 3.0);
+    let mut pairs: Vec<(Vec2, Vec2)> = Vec::new();
+    for &p in &anchors {
+        for &q in &anchors {
+            if p != q {
+                pairs.push((p, q));
+            }
+        }
+    }
+    shuffle(&mut pairs, rng);
+    let path_len = |w1: Vec2, w2: Vec2| a.distance(w1) + w1.distance(w2) + w2.distance(b);
+    for (p, q) in pairs {
+        if path_len(p, q) < target {
+            continue;
+        }
+        let (mut lo, mut hi) = (0.0f32, 1.0f32);
+        for _ in 0..30 {
+            let m = 0.5 * (lo + hi);
+            if path_len(q1.lerp(p, m), q2.lerp(q, m)) < target { lo = m } else { hi = m }
+        }
+        let (w1, w2) = (q1.lerp(p, hi), q2.lerp(q, hi));
+        if waypoint_score(w1, polygon, obstacles, r) >= -0.2 && waypoint_score(w2, polygon, obstacles, r) >= -0.2 {
+            return Some(vec![w1, w2]);
+        }
+    }
+    None
+}
+
+/// Lays out the particle chain of one walker: a smooth path through `pts` (leaving along
+/// `v_in`, arriving along `v_out`), walked with a speed profile that ramps from the crossing
+/// speed to a cruising speed and back, so that speed and acceleration start within limits.
+/// Returns `steps + 1` positions, one per grid step, and the cruising speed.
+pub(super) fn lay_out(pts: &[Vec2], v_in: Vec2, v_out: Vec2, steps: i64, h: f64, v_min: f32) -> (Vec<Vec2>, f32) {
+    // Geometry: clamped spline in a pseudo-time proportional to chord length, sampled densely.
+    let lens: Vec<f32> = pts.windows(2).map(|w| w[0].distance(w[1])).collect();
+    let total: f32 = lens.iter().sum::<f32>().max(1e-4);
+    let (s_in, s_out) = (v_in.length().max(1e-3), v_out.length().max(1e-3));
+    let mean_speed = 0.5 * (s_in + s_out);
+    let tau_total = f64::from(total / mean_speed);
+    let mut times = vec![0.0];
+    let mut acc = 0.0;
+    for l in &lens[..lens.len() - 1] {
+        acc += l;
+        times.push(tau_total * f64::from(acc / total));
+    }
+    times.push(tau_total);
+    let dense_n = (steps as usize * 8).max(16);
+    let at: Vec<f64> = (0..=dense_n).map(|i| tau_total * i as f64 / dense_n as f64).collect();
+    let dir_in = v_in / s_in * mean_speed;
+    let dir_out = v_out / s_out * mean_speed;
+    let curve = clamped_spline(&times, pts, dir_in, dir_out, &at);
+    let mut arc = Vec::with_capacity(curve.len());
+    let mut l = 0.0f32;
+    arc.push(0.0);
+    for w in curve.windows(2) {
+        l += w[0].distance(w[1]);
+        arc.push(l);
+    }
+    let length = l.max(1e-4);
+    // Timing: ramps of acceleration `a` from the crossing speeds to a cruise speed `vc`
+    // chosen (by bisection) so that the distance walked is the path length.
+    let duration = steps as f64 * h;
+    let walked = |vc: f64, a: f64| -> f64 {
+        let (vi, vo) = (f64::from(s_in), f64::from(s_out));
+        let t1 = ((vc - vi).abs() / a).min(duration * 0.5);
+        let t2 = ((vc - vo).abs() / a).min(duration * 0.5);
+        let v1 = vi + (vc - vi).signum() * a * t1;
+        let v2 = vo + (vc - vo).signum() * a * t2;
+        0.5 * (vi + v1) * t1 + 0.5 * (v2 + vo) * t2 + vc * (duration - t1 - t2).max(0.0)
+    };
+    let a = 0.8;
+    let (mut lo, mut hi) = (f64::from(v_min) * 0.5, 4.0f64);
+    for _ in 0..50 {
+        let m = 0.5 * (lo + hi);
+        if walked(m, a) < f64::from(length) { lo = m } else { hi = m }
+    }
+    let vc = 0.5 * (lo + hi);
+    let distance_at = |t: f64| -> f64 {
+        let (vi, vo) = (f64::from(s_in), f64::from(s_out));
+        let t1 = ((vc - vi).abs() / a).min(duration * 0.5);
+        let t2 = ((vc - vo).abs() / a).min(duration * 0.5);
+        let ai = (vc - vi).signum() * a;
+        let ao = (vc - vo).signum() * a;
+        let v1 = vi + ai * t1;
+        let mut d = if t < t1 {
+            vi * t + 0.5 * ai * t * t
+        } else {
+            0.5 * (vi + v1) * t1 + vc * (t - t1).min((duration - t1 - t2).max(0.0))
+        };
+        let t_cruise_end = duration - t2;
+        if t > t_cruise_end && t1 <= t_cruise_end {
+            let u = t - t_cruise_end;
+            d = 0.5 * (vi + v1) * t1 + vc * (t_cruise_end - t1).max(0.0) + vc * u - 0.5 * ao * u * u;
+        }
+        d
+    };
+    let scale = f64::from(length) / distance_at(duration).max(1e-6);
+    let knots = (0..=steps)
+        .map(|k| {
+            let d = (distance_at(k as f64 * h) * scale).clamp(0.0, f64::from(length)) as f32;
+            let i = arc.partition_point(|&x| x <= d).clamp(1, arc.len() - 1);
+            let seg = (arc[i] - arc[i - 1]).max(1e-9);
+            curve[i - 1].lerp(curve[i], ((d - arc[i - 1]) / seg).clamp(0.0, 1.0))
+        })
+        .collect();
+    (knots, (vc * scale) as f32)
+}
