@@ -5,7 +5,7 @@ mod motion;
 mod polygon;
 mod segment;
 
-pub use motion::{Motion, closest_approach};
+pub use motion::{Chunks, Motion, closest_approach, closest_approach_below};
 
 use glam::{DVec2, Vec2};
 

@@ -118,6 +118,92 @@ pub fn closest_approach(a: Motion<'_>, b: Motion<'_>) -> Option<(f64, f64)> {
     Some(best)
 }
 
+/// Stretches of a motion (a few knots each, sharing their end knots) with their bounding
+/// boxes, so that far-apart stretches of two motions can be skipped.
+#[derive(Clone, Debug, Default)]
+pub struct Chunks {
+    /// (first knot, last knot, min corner, max corner) of each stretch.
+    spans: Vec<(usize, usize, glam::Vec2, glam::Vec2)>,
+}
+
+/// Knots per stretch.
+const CHUNK: usize = 16;
+
+impl Chunks {
+    #[must_use]
+    pub fn new(m: &Motion<'_>) -> Self {
+        let n = m.points.len();
+        let mut spans = Vec::new();
+        let mut lo = 0;
+        while lo + 1 < n {
+            let hi = (lo + CHUNK).min(n - 1);
+            let pts = &m.points[lo..=hi];
+            let min = pts.iter().copied().fold(glam::Vec2::INFINITY, glam::Vec2::min);
+            let max = pts.iter().copied().fold(glam::Vec2::NEG_INFINITY, glam::Vec2::max);
+            spans.push((lo, hi, min, max));
+            lo = hi;
+        }
+        Self { spans }
+    }
+}
+
+fn box_distance(a: (glam::Vec2, glam::Vec2), b: (glam::Vec2, glam::Vec2)) -> f64 {
+    let dx = (b.0.x - a.1.x).max(a.0.x - b.1.x).max(0.0);
+    let dy = (b.0.y - a.1.y).max(a.0.y - b.1.y).max(0.0);
+    f64::from(dx).hypot(f64::from(dy))
+}
+
+/// [`closest_approach`] restricted to what can come closer than `below`: stretches whose
+/// boxes are at least `below` apart are skipped. If the true minimum is below `below`, the
+/// answer is exactly `closest_approach`'s (same distance, same first time); otherwise it is
+/// `None` or a distance ≥ `below`'s lower bound. Both motions need chunks made from them.
+#[must_use]
+pub fn closest_approach_below(
+    a: Motion<'_>,
+    ca: &Chunks,
+    b: Motion<'_>,
+    cb: &Chunks,
+    below: f64,
+) -> Option<(f64, f64)> {
+    if a.times.len() < 2 || b.times.len() < 2 {
+        return closest_approach(a, b);
+    }
+    let (mut i, mut j) = (0, 0);
+    let mut best: Option<(f64, f64)> = None;
+    while i < ca.spans.len() && j < cb.spans.len() {
+        let (alo, ahi, amin, amax) = ca.spans[i];
+        let (blo, bhi, bmin, bmax) = cb.spans[j];
+        let (a0, a1) = (a.times[alo] + a.shift, a.times[ahi] + a.shift);
+        let (b0, b1) = (b.times[blo] + b.shift, b.times[bhi] + b.shift);
+        if a1 < b0 {
+            i += 1;
+            continue;
+        }
+        if b1 < a0 {
+            j += 1;
+            continue;
+        }
+        if box_distance((amin, amax), (bmin, bmax)) < below {
+            let sa = Motion { times: &a.times[alo..=ahi], points: &a.points[alo..=ahi], shift: a.shift };
+            let sb = Motion { times: &b.times[blo..=bhi], points: &b.points[blo..=bhi], shift: b.shift };
+            if let Some((d, t)) = closest_approach(sa, sb)
+                && best.is_none_or(|(bd, _)| d < bd)
+            {
+                best = Some((d, t));
+            }
+        }
+        if a1 < b1 {
+            i += 1;
+        } else if b1 < a1 {
+            j += 1;
+        } else {
+            i += 1;
+            j += 1;
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,7 +238,16 @@ mod brute_force {
     use proptest::prelude::*;
 
     fn motion_strategy() -> impl Strategy<Value = (Vec<f64>, Vec<Vec2>)> {
-        (2usize..12, 0.0f64..5.0).prop_flat_map(|(n, t0)| {
+        motion_strategy_of(2..12)
+    }
+
+    /// Long enough for several stretches of [`Chunks`].
+    fn long_motion_strategy() -> impl Strategy<Value = (Vec<f64>, Vec<Vec2>)> {
+        motion_strategy_of(2..70)
+    }
+
+    fn motion_strategy_of(knots: std::ops::Range<usize>) -> impl Strategy<Value = (Vec<f64>, Vec<Vec2>)> {
+        (knots, 0.0f64..5.0).prop_flat_map(|(n, t0)| {
             (proptest::collection::vec(0.05f64..2.0, n), proptest::collection::vec((-5.0f32..5.0, -5.0f32..5.0), n))
                 .prop_map(move |(dts, ps)| {
                     let mut t = t0;
@@ -169,6 +264,20 @@ mod brute_force {
     }
 
     proptest! {
+        #[test]
+        fn pruned_search_is_exact_below_its_bound(a in long_motion_strategy(), b in long_motion_strategy(), shift in -20.0f64..20.0, below in 0.0f64..6.0) {
+            let ma = Motion { times: &a.0, points: &a.1, shift: 0.0 };
+            let mb = Motion { times: &b.0, points: &b.1, shift };
+            let full = closest_approach(ma, mb);
+            let pruned = closest_approach_below(ma, &Chunks::new(&ma), mb, &Chunks::new(&mb), below);
+            match full {
+                Some((d, t)) if d < below => prop_assert_eq!(pruned, Some((d, t))),
+                _ => prop_assert!(pruned.is_none_or(|(d, _)| d >= full.map_or(0.0, |f| f.0))),
+            }
+            let unbounded = closest_approach_below(ma, &Chunks::new(&ma), mb, &Chunks::new(&mb), f64::INFINITY);
+            prop_assert_eq!(unbounded.map(|x| x.0), full.map(|x| x.0));
+        }
+
         #[test]
         fn merge_walk_matches_dense_sampling(a in motion_strategy(), b in motion_strategy(), shift in -3.0f64..3.0) {
             let ma = Motion { times: &a.0, points: &a.1, shift: 0.0 };

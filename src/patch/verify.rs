@@ -9,7 +9,7 @@ use glam::DVec2;
 use super::objects::ENDOGENOUS_MAX_SPEED;
 use super::trajectory::OwnedMotion;
 use super::{IoRef, Patch, WalkerState};
-use crate::geom::closest_approach;
+use crate::geom::{Chunks, closest_approach, closest_approach_below};
 use crate::time::circular_difference;
 
 /// Tolerances of the boundary conditions (the numbers).
@@ -445,6 +445,7 @@ fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
     // Walker–walker clearance at all times: every pair of walker instances that can be
     // present at the same phase (trajectory b shifted by whole periods).
     let need_ww = 2.0 * r - CLEARANCE_SLACK;
+    let chunks: Vec<Chunks> = motions.iter().map(|m| Chunks::new(&m.motion(0.0))).collect();
     for a in 0..motions.len() {
         if stop_at_first && !v.is_empty() {
             return VerifyReport { violations: v, stats };
@@ -463,9 +464,12 @@ fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
                 if a == b && k == 0 {
                     continue;
                 }
-                if let Some((d, t)) = closest_approach(ma.motion(0.0), mb.motion(k as f64 * period)) {
-                    // Two walkers meeting exactly at a border crossing instant (one leaving
-                    // as the other arrives) only touch at the ends of their spans.
+                // Stretches farther apart than both the clearance and the closest pair so
+                // far can change neither the violations nor the statistics: skipped.
+                let below = need_ww.max(stats.min_walker_distance);
+                let found =
+                    closest_approach_below(ma.motion(0.0), &chunks[a], mb.motion(k as f64 * period), &chunks[b], below);
+                if let Some((d, t)) = found {
                     stats.min_walker_distance = stats.min_walker_distance.min(d);
                     if d < need_ww {
                         v.push(Violation::WalkerClearance { a, b, time: t, distance: d, required: need_ww });
