@@ -10,7 +10,8 @@ pub struct GenerationConfig {
     pub step: f64,
     /// Cap on collision-avoidance iterations per attempt. Default 60.
     pub max_iterations: u32,
-    /// Extra distance the solver keeps beyond contact, metres. Default 0.05.
+    /// Extra distance the solver keeps beyond contact, metres. Default 0.03 (measured: 0.05
+    /// rejected about twice as many draws, 0.02 no fewer).
     pub clearance_margin: f32,
     /// Shortest time a crossing is held on the edge normal inside the patch, s. Default 0.2.
     pub crossing_hold: f64,
@@ -27,7 +28,7 @@ impl Default for GenerationConfig {
             limits: WalkerLimits::default(),
             step: 0.1,
             max_iterations: 60,
-            clearance_margin: 0.05,
+            clearance_margin: 0.03,
             crossing_hold: 0.2,
             attempts: 4,
             smoothing: 0.0,
