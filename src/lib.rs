@@ -15,5 +15,6 @@ pub mod limits;
 pub mod patch;
 pub mod pattern;
 pub mod report;
+pub mod seed;
 pub mod template;
 pub mod time;

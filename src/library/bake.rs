@@ -107,15 +107,7 @@ pub enum BakeError {
     Library(#[from] LibraryError),
 }
 
-/// SplitMix64 step of `seed` advanced by `i`: independent, well-spread seeds for patch ids
-/// (and for the draws of one id) from a single library seed.
-#[must_use]
-pub fn mix(seed: u64, i: u64) -> u64 {
-    let mut z = seed.wrapping_add(i.wrapping_add(1).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub use crate::seed::mix;
 
 /// Bakes ids `0..opts.count` of `opts.template` into the library at `out`, creating it, or
 /// resuming it if it exists with the same template, seed, period and settings (a file baked
@@ -406,13 +398,6 @@ mod tests {
         assert_eq!(stats.p99, 99.0);
         assert_eq!(stats.mean, 50.5);
         assert_eq!(stats.max, 100.0);
-    }
-
-    #[test]
-    fn mix_spreads_ids() {
-        let seeds: std::collections::BTreeSet<u64> = (0..1000).map(|i| mix(42, i)).collect();
-        assert_eq!(seeds.len(), 1000);
-        assert_ne!(mix(42, 0), mix(43, 0));
     }
 
     #[test]

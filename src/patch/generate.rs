@@ -30,13 +30,6 @@ pub struct PatchInput {
 /// A crossing's held stretch as a linear motion (times, positions) and its (face, point).
 type HeldCrossing = ([f64; 2], [Vec2; 2], (usize, usize));
 
-fn splitmix(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    x ^ (x >> 31)
-}
-
 /// Generates a patch of `template` from `input`. The result passes [`verify`]; every failure
 /// is a typed [`GenerateError`]. Deterministic: the same input and settings give the same
 /// patch, bit for bit.
@@ -77,7 +70,7 @@ fn generate_inner(
     let limits = config.limits;
     let r = limits.radius;
     let polygon = &input.polygon;
-    let mut rng = ChaCha8Rng::seed_from_u64(splitmix(input.seed));
+    let mut rng = ChaCha8Rng::seed_from_u64(crate::seed::mix(input.seed, 0));
 
     // Crossings, with how long each is held on the normal: long enough to be a body radius
     // deep, and never leaving the patch (a crossing next to an acute corner cannot be used).
