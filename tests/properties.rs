@@ -76,17 +76,44 @@ fn check(input: &PatchInput, template: &PatchTemplate) -> Result<bool, TestCaseE
     }
 }
 
+/// Runs `cases` cases of `strategy` with a fixed seed (so the outcome counts are the same on
+/// every run and machine): each case `make`s an input (None: a draw that is not a patch,
+/// counted) and [`check`]s it. At least `min_tenths` tenths of the cases must produce
+/// walkers: a property test where every case ends in an early error would test nothing.
+fn run_counted<S: Strategy>(
+    what: &str,
+    cases: u32,
+    min_tenths: usize,
+    strategy: S,
+    make: impl Fn(S::Value) -> Option<(PatchInput, PatchTemplate)>,
+) {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let with_walkers = AtomicUsize::new(0);
+    let total = AtomicUsize::new(0);
+    let config = ProptestConfig { cases, max_shrink_iters: 64, ..ProptestConfig::default() };
+    let rng = proptest::test_runner::TestRng::deterministic_rng(proptest::test_runner::RngAlgorithm::ChaCha);
+    let mut runner = proptest::test_runner::TestRunner::new_with_rng(config, rng);
+    let result = runner.run(&strategy, |value| {
+        total.fetch_add(1, Ordering::Relaxed);
+        if let Some((input, template)) = make(value)
+            && check(&input, &template)?
+        {
+            with_walkers.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    let (w, t) = (with_walkers.load(Ordering::Relaxed), total.load(Ordering::Relaxed));
+    eprintln!("{w} of {t} {what} cases generated patches with walkers");
+    assert!(w * 10 >= t * min_tenths, "only {w} of {t} {what} cases generated walkers: the property would test little");
+}
+
 /// Random convex patches, run with an explicit runner so the outcomes can be counted: a
 /// property test where every case ends in an early error would test nothing.
 #[test]
 fn random_convex_patches_verify_or_fail_typed() {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    let with_walkers = AtomicUsize::new(0);
-    let total = AtomicUsize::new(0);
-    let config = ProptestConfig { cases: cases(600), max_shrink_iters: 64, ..ProptestConfig::default() };
-    // A fixed seed: the outcome counts below are then the same on every run and machine.
-    let rng = proptest::test_runner::TestRng::deterministic_rng(proptest::test_runner::RngAlgorithm::ChaCha);
-    let mut runner = proptest::test_runner::TestRunner::new_with_rng(config, rng);
     let strategy = (
         3usize..=8,
         4.0f32..40.0,
@@ -98,10 +125,13 @@ fn random_convex_patches_verify_or_fail_typed() {
         any::<u64>(),
         proptest::collection::vec(any::<bool>(), 8),
     );
-    let result =
-        runner.run(&strategy, |(n, size, aspect, angles, kinds, count, (statics, endogenous), seed, flips)| {
-            total.fetch_add(1, Ordering::Relaxed);
-            let Some(poly) = polygon(n, size, aspect, &angles) else { return Ok(()) };
+    run_counted(
+        "random",
+        cases(600),
+        3,
+        strategy,
+        |(n, size, aspect, angles, kinds, count, (statics, endogenous), seed, flips)| {
+            let poly = polygon(n, size, aspect, &angles)?;
             let mut faces = Vec::new();
             for i in 0..poly.len() {
                 let (a, b) = poly.face(i);
@@ -111,34 +141,20 @@ fn random_convex_patches_verify_or_fail_typed() {
                     .unwrap_or_else(|_| Pattern::empty(len, PERIOD));
                 faces.push((p, flips[i]));
             }
-            let input = PatchInput { polygon: poly, faces, portals: vec![], seed };
-            if check(&input, &template_with_objects(statics, endogenous))? {
-                with_walkers.fetch_add(1, Ordering::Relaxed);
-            }
-            Ok(())
-        });
-    if let Err(e) = result {
-        panic!("{e}");
-    }
-    let (w, t) = (with_walkers.load(Ordering::Relaxed), total.load(Ordering::Relaxed));
-    eprintln!("{w} of {t} random cases generated patches with walkers");
-    assert!(w * 10 >= t * 3, "only {w} of {t} random cases generated walkers: the property would test little");
+            Some((
+                PatchInput { polygon: poly, faces, portals: vec![], seed },
+                template_with_objects(statics, endogenous),
+            ))
+        },
+    );
 }
 
 /// Hand-placed crossings: at corners, at equal times on different faces, many on one face,
 /// with obstacles next to them. Outcomes are counted like the random cases'.
 #[test]
 fn adversarial_crossings_verify_or_fail_typed() {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    let with_walkers = AtomicUsize::new(0);
-    let total = AtomicUsize::new(0);
-    let config = ProptestConfig { cases: cases(400), max_shrink_iters: 64, ..ProptestConfig::default() };
-    // A fixed seed: the outcome counts below are then the same on every run and machine.
-    let rng = proptest::test_runner::TestRng::deterministic_rng(proptest::test_runner::RngAlgorithm::ChaCha);
-    let mut runner = proptest::test_runner::TestRunner::new_with_rng(config, rng);
     let strategy = (4.0f32..20.0, 0.0f32..0.6, 0.0f64..10.0, 0usize..8, any::<bool>(), 0u32..6, any::<u64>());
-    let result = runner.run(&strategy, |(size, corner_u, t, extra, same_time, statics, seed)| {
-        total.fetch_add(1, Ordering::Relaxed);
+    run_counted("adversarial", cases(400), 2, strategy, |(size, corner_u, t, extra, same_time, statics, seed)| {
         let sq = ConvexPolygon::rectangle(size, size);
         let mut pts: Vec<Vec<IoPoint>> = vec![Vec::new(); 4];
         let io = |u: f32, t: f64, toward| IoPoint { u, t, toward, speed: 1.3 };
@@ -158,16 +174,6 @@ fn adversarial_crossings_verify_or_fail_typed() {
                 (Pattern { name: "street_random".into(), variant: 0, length: size, period: PERIOD, points }, false)
             })
             .collect();
-        let input = PatchInput { polygon: sq, faces, portals: vec![], seed };
-        if check(&input, &template_with_objects(statics, 1))? {
-            with_walkers.fetch_add(1, Ordering::Relaxed);
-        }
-        Ok(())
+        Some((PatchInput { polygon: sq, faces, portals: vec![], seed }, template_with_objects(statics, 1)))
     });
-    if let Err(e) = result {
-        panic!("{e}");
-    }
-    let (w, t) = (with_walkers.load(Ordering::Relaxed), total.load(Ordering::Relaxed));
-    eprintln!("{w} of {t} adversarial cases generated patches with walkers");
-    assert!(w * 10 >= t * 2, "only {w} of {t} adversarial cases generated walkers: the property would test little");
 }
