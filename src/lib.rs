@@ -18,3 +18,4 @@ pub mod report;
 pub mod seed;
 pub mod template;
 pub mod time;
+pub mod world;

@@ -4,6 +4,8 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
@@ -15,7 +17,13 @@ use crowdpatch::patch::verify;
 use crowdpatch::report::{
     AccuracyOptions, accuracy_markdown, crowd_markdown, crowd_statistics, plot_accuracy, run_accuracy,
 };
+use crowdpatch::patch::GenerationConfig;
 use crowdpatch::template::DataSet;
+use crowdpatch::world::city::{MapOptions, partition, read_map};
+use crowdpatch::world::{
+    CameraPath, CityOptions, CityTimings, HeadlessOptions, HeadlessReport, StreetConfig, StreetLayout, StreetRecipe,
+    build_city, check_links, export_placed, open_city, run_headless, save_city, street_stretch, world_svg,
+};
 
 #[derive(Parser)]
 #[command(name = "crowdpatch", version, about = "Crowd patches: periodic crowds for infinite worlds")]
@@ -87,6 +95,88 @@ enum Command {
         /// Export only these patch ids (default: all).
         #[arg(long)]
         patch: Vec<u64>,
+    },
+    /// Walk the endless street. `--headless` runs it without a window and reports the
+    /// streaming and population counters.
+    Street {
+        /// Run without a window (the only mode until the renderer lands).
+        #[arg(long)]
+        headless: bool,
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 60.0)]
+        duration: f64,
+        /// Camera speed along the street, m/s (1.5 walking, 30 flying; negative: westward).
+        #[arg(long, default_value_t = 1.5)]
+        camera_speed: f64,
+        /// World seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Metres of street in view ahead of the camera.
+        #[arg(long, default_value_t = 320.0)]
+        view_distance: f64,
+        /// Worker threads generating patches (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// A world recipe (default: the shipped templates/worlds/endless_street.ron).
+        #[arg(long)]
+        recipe: Option<PathBuf>,
+        /// Run as fast as possible instead of pacing 60 steps to a real second (generation
+        /// then falls behind by design: not-ready steps are expected).
+        #[arg(long)]
+        fast: bool,
+        /// Print the report as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Build a city top-down from building footprints (GeoJSON): the free space cut into
+    /// convex cells, every cell a patch, written to one file.
+    City {
+        /// Building footprints: RFC 7946 GeoJSON, Polygon and MultiPolygon, WGS84 lon/lat.
+        #[arg(long)]
+        map: PathBuf,
+        /// The city file to write (replaced atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// The city's boundary polygon (GeoJSON); default: the buildings' bounding box plus
+        /// `--margin`.
+        #[arg(long)]
+        boundary: Option<PathBuf>,
+        /// Coordinates are already projected, in metres.
+        #[arg(long)]
+        metres: bool,
+        /// Margin around the buildings when no boundary is given, metres.
+        #[arg(long, default_value_t = 20.0)]
+        margin: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// SVG drawing of the cells and trajectories (default: OUT with .svg).
+        #[arg(long)]
+        svg: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export a placed world (patches with origins, and their links) as JSON.
+    ExportWorld {
+        /// Export a stretch of the endless street.
+        #[arg(long, requires_all = ["from", "to"], conflicts_with = "city")]
+        street: bool,
+        #[arg(long, allow_hyphen_values = true)]
+        from: Option<f64>,
+        #[arg(long, allow_hyphen_values = true)]
+        to: Option<f64>,
+        /// Export a city built by `crowdpatch city`.
+        #[arg(long)]
+        city: Option<PathBuf>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        #[arg(long)]
+        recipe: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 0.05)]
+        sample_dt: f64,
     },
     /// Measure accuracy against time.
     Report {
@@ -212,6 +302,46 @@ fn run_verify(library: &Path, all: bool) -> Result<(u64, u64)> {
     Ok((total, bad))
 }
 
+fn street_layout(data: DataSet, recipe: Option<&Path>, seed: u64) -> Result<Arc<StreetLayout>> {
+    let recipe = match recipe {
+        Some(p) => StreetRecipe::load(p, &data)?,
+        None => StreetRecipe::endless_street(&data)?,
+    };
+    Ok(Arc::new(StreetLayout::new(recipe, Arc::new(data), seed, GenerationConfig::default())?))
+}
+
+fn print_headless(r: &HeadlessReport) {
+    println!(
+        "street: {:.0} s simulated at {} m/s, {} steps{}, {:.2} s wall",
+        r.duration,
+        r.camera_speed,
+        r.steps,
+        if r.real_time { " paced to real time" } else { " as fast as possible" },
+        r.wall_seconds
+    );
+    println!(
+        "  patches: {} loaded, {} generated, {} evicted; at most {} in view, {} in memory",
+        r.patches_loaded, r.patches_generated, r.patches_evicted, r.patches_in_view_max, r.patches_in_memory_max
+    );
+    println!(
+        "  library: {} hits, {} misses (hit rate {:.1} %), {} patches held; generation p50 {:.2} ms, p99 {:.2} ms",
+        r.library_hits,
+        r.library_misses,
+        100.0 * r.hit_rate,
+        r.library_patches,
+        r.generation_ms_p50,
+        r.generation_ms_p99
+    );
+    println!(
+        "  walkers: {} alive (max {}), {} hand-offs, {} entered, {} left at the region's boundary",
+        r.walkers_alive, r.walkers_alive_max, r.handoffs, r.walkers_entered, r.walkers_left
+    );
+    println!(
+        "  lost {}, duplicated {}, broken links {}, steps with a patch in view not ready {} (all must be 0); warm-up {:.0} ms",
+        r.walkers_lost, r.walkers_duplicated, r.broken_links, r.not_ready_steps, r.warm_up_ms
+    );
+}
+
 fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     let data = load_data(cli.data.as_deref())?;
@@ -319,6 +449,122 @@ fn run() -> Result<ExitCode> {
             let doc = export_document(meta.period, &meta.config.limits, &patches, sample_dt);
             write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;
             println!("exported {} patches to {}", patches.len(), out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Street { headless, duration, camera_speed, seed, view_distance, threads, recipe, fast, json } => {
+            if !headless {
+                bail!("the street window comes with the renderer; run `crowdpatch street --headless` for now");
+            }
+            if !(duration.is_finite() && duration >= 0.0 && duration <= 1e7) {
+                bail!("--duration {duration} must be between 0 and 10⁷ simulated seconds");
+            }
+            if !(camera_speed.is_finite() && camera_speed.abs() <= 1000.0) {
+                bail!("--camera-speed {camera_speed} must be a finite speed up to 1000 m/s");
+            }
+            if !(view_distance.is_finite() && (8.0..=10_000.0).contains(&view_distance)) {
+                bail!("--view-distance {view_distance} must be between 8 and 10000 m");
+            }
+            let layout = street_layout(data, recipe.as_deref(), seed)?;
+            let street = StreetConfig { view_ahead: view_distance, threads, ..StreetConfig::default() };
+            let opts = HeadlessOptions { duration, camera_speed, street, real_time: !fast, ..HeadlessOptions::default() };
+            let r = run_headless(layout, &opts)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+            } else {
+                print_headless(&r);
+            }
+            let clean = r.walkers_lost == 0
+                && r.walkers_duplicated == 0
+                && r.broken_links == 0
+                && (fast || r.not_ready_steps == 0);
+            Ok(if clean { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+        }
+        Command::City { map, out, boundary, metres, margin, seed, svg, json } => {
+            if !(margin.is_finite() && (0.0..=10_000.0).contains(&margin)) {
+                bail!("--margin {margin} must be between 0 and 10000 m");
+            }
+            let t0 = Instant::now();
+            let opts = MapOptions { metres, margin, ..MapOptions::default() };
+            let city_map = read_map(&map, boundary.as_deref(), &opts)?;
+            let t1 = Instant::now();
+            let cells = partition(&city_map)?;
+            let t2 = Instant::now();
+            let city = build_city(&cells, &data, &CityOptions { seed, ..CityOptions::default() })?;
+            let t3 = Instant::now();
+            let meta = [
+                ("map", map.display().to_string()),
+                ("seed", seed.to_string()),
+                ("buildings", city_map.buildings.len().to_string()),
+            ];
+            save_city(&out, &city.patches, &meta)?;
+            let svg = svg.unwrap_or_else(|| out.with_extension("svg"));
+            let title = format!("{}: {} cells, {} buildings", map.display(), city.patches.len(), city_map.buildings.len());
+            write_atomic(&svg, world_svg(&city.patches, &city_map.buildings, &title, 4.0).as_bytes())?;
+            let t4 = Instant::now();
+            let timings = CityTimings {
+                read_ms: CityTimings::ms(t1 - t0),
+                partition_ms: CityTimings::ms(t2 - t1),
+                patches_ms: CityTimings::ms(t3 - t2),
+                write_ms: CityTimings::ms(t4 - t3),
+            };
+            let links = check_links(&city.patches);
+            if json {
+                let v = serde_json::json!({
+                    "buildings": city_map.buildings.len(),
+                    "map": format!("{:?}", city_map.stats),
+                    "free_area": cells.free_area,
+                    "triangles": cells.stats.triangles,
+                    "stats": city.stats,
+                    "links": links,
+                    "timings_ms": timings,
+                });
+                println!("{v}");
+            } else {
+                let s = &city.stats;
+                println!(
+                    "city: {} buildings ({:?})",
+                    city_map.buildings.len(),
+                    city_map.stats
+                );
+                println!(
+                    "  {} triangles → {} convex cells ({} thin), free area {:.1} m²",
+                    cells.stats.triangles, s.cells, s.thin_cells, cells.free_area
+                );
+                println!(
+                    "  {} patches, {} trajectories, {:.1} walkers present on average; {} of {} shared edges carry walkers, {} doors; {} edges emptied in {} rounds",
+                    s.patches, s.trajectories, s.walkers, s.shared_edges_with_walkers, s.shared_edges, s.doors, s.edges_emptied, s.rounds
+                );
+                println!(
+                    "  links: {} (unlinked {}), jumps ≤ {:.1e} m, {:.1e} s, {:.3} m/s",
+                    links.links, links.unlinked, links.position, links.time, links.velocity
+                );
+                println!(
+                    "  time: read {:.1} ms, triangulate + merge {:.1} ms, patches {:.1} ms, write {:.1} ms",
+                    timings.read_ms, timings.partition_ms, timings.patches_ms, timings.write_ms
+                );
+                println!("wrote {} and {}", out.display(), svg.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::ExportWorld { street, from, to, city, seed, threads, recipe, out, sample_dt } => {
+            if !(sample_dt.is_finite() && (1e-3..=60.0).contains(&sample_dt)) {
+                bail!("--sample-dt {sample_dt} must be between 0.001 and 60 seconds");
+            }
+            let placed = match (street, city) {
+                (true, None) => {
+                    let (from, to) = (from.unwrap_or(0.0), to.unwrap_or(0.0));
+                    let layout = street_layout(data, recipe.as_deref(), seed)?;
+                    street_stretch(layout, from, to, threads, CameraPath::Forward)?
+                }
+                (false, Some(db)) => open_city(&db).with_context(|| format!("opening the city {}", db.display()))?,
+                _ => bail!("say what to export: `--street --from X0 --to X1` or `--city city.db`"),
+            };
+            if placed.is_empty() {
+                bail!("nothing to export: the stretch or city holds no patch");
+            }
+            let doc = export_placed(&placed, sample_dt);
+            write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;
+            println!("exported {} patches and {} links to {}", doc.patches.len(), doc.links.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Report { what: ReportKind::Accuracy { template, patches, out } } => {

@@ -18,7 +18,15 @@ pub struct ExportDocument {
     pub walker_radius: f32,
     pub limits: ExportLimits,
     pub patches: Vec<ExportPatch>,
-    pub links: Vec<()>,
+    pub links: Vec<ExportLink>,
+}
+
+/// A link of a world: trajectory `from = [patch, exo]` ends where `to = [patch, exo]` starts
+/// (patch = index in `patches`, which is also its `id` in a world export).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct ExportLink {
+    pub from: [usize; 2],
+    pub to: [usize; 2],
 }
 
 #[derive(Serialize)]
@@ -128,12 +136,12 @@ fn exogenous(i: usize, tr: &Trajectory, patch: &Patch, dt: f64) -> ExportExogeno
     }
 }
 
-fn one_patch(id: u64, patch: &Patch, dt: f64) -> ExportPatch {
+fn one_patch(id: u64, patch: &Patch, origin: [f64; 2], dt: f64) -> ExportPatch {
     let period = patch.period();
     ExportPatch {
         id,
         template: patch.template.clone(),
-        origin: [0.0, 0.0],
+        origin,
         polygon: patch.polygon.vertices().iter().map(|v| xy(*v)).collect(),
         faces: patch
             .faces
@@ -190,19 +198,33 @@ fn one_patch(id: u64, patch: &Patch, dt: f64) -> ExportPatch {
 }
 
 /// Builds the export document for `patches` (id, patch) of a library of `period` and
-/// `limits`, sampled every `sample_dt` seconds.
+/// `limits`, sampled every `sample_dt` seconds (origins zero, no links).
 /// Precondition: `sample_dt` is at least a millisecond (the CLI checks it) and the patches
 /// passed `verify()`.
 #[must_use]
 pub fn export_document(period: f64, limits: &WalkerLimits, patches: &[(u64, Patch)], sample_dt: f64) -> ExportDocument {
+    let placed: Vec<(u64, &Patch, [f64; 2])> = patches.iter().map(|(id, p)| (*id, p, [0.0, 0.0])).collect();
+    export_world(period, limits, &placed, Vec::new(), sample_dt)
+}
+
+/// Builds the export document of a world: patches (id, patch, world origin) and the links
+/// between them. Same preconditions as [`export_document`].
+#[must_use]
+pub fn export_world(
+    period: f64,
+    limits: &WalkerLimits,
+    patches: &[(u64, &Patch, [f64; 2])],
+    links: Vec<ExportLink>,
+    sample_dt: f64,
+) -> ExportDocument {
     ExportDocument {
         format: "crowdpatch-export",
         version: 1,
         period,
         walker_radius: limits.radius,
         limits: ExportLimits { v_min: limits.v_min, v_max: limits.v_max },
-        patches: patches.iter().map(|(id, p)| one_patch(*id, p, sample_dt)).collect(),
-        links: Vec::new(),
+        patches: patches.iter().map(|(id, p, o)| one_patch(*id, p, *o, sample_dt)).collect(),
+        links,
     }
 }
 

@@ -4,5 +4,5 @@
 mod json;
 mod svg;
 
-pub use json::{ExportDocument, export_document};
+pub use json::{ExportDocument, ExportLink, export_document, export_world};
 pub use svg::patch_svg;

@@ -7,4 +7,4 @@ mod store;
 
 pub use bake::{BakeError, BakeOptions, BakeSummary, DEFAULT_BATCH, MAX_DRAWS, bake, mix};
 pub use instantiate::{InstantiateError, PATTERN_VARIANTS, pattern, random_input, seed_of_world};
-pub use store::{APPLICATION_ID, LibraryError, LibraryMeta, LibraryStore, SCHEMA_VERSION, patch_key};
+pub use store::{APPLICATION_ID, LibraryError, LibraryMeta, LibraryStore, SCHEMA_VERSION, input_key, patch_key};

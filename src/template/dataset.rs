@@ -44,6 +44,8 @@ const EMBEDDED: &[(&str, &str)] = &[
     ("templates/crossing.ron", include_str!("../../templates/crossing.ron")),
     ("templates/building.ron", include_str!("../../templates/building.ron")),
     ("templates/plaza.ron", include_str!("../../templates/plaza.ron")),
+    ("templates/pocket_park.ron", include_str!("../../templates/pocket_park.ron")),
+    ("templates/city_cell.ron", include_str!("../../templates/city_cell.ron")),
 ];
 
 fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, LoadError> {

@@ -91,6 +91,27 @@ impl PatchTemplate {
         if faces == self.polygon.len() { self.faces.get(i).unwrap_or(&self.other_faces) } else { &self.other_faces }
     }
 
+    /// This template turned half a turn about the centre of its polygon's bounding box (the
+    /// far side of a street faces the other way). Face `i` stays face `i`, with its rule;
+    /// turning keeps the polygon counter-clockwise and every portal's walkable side on its left.
+    #[must_use]
+    pub fn half_turned(&self) -> Self {
+        let (lo, hi) =
+            self.polygon.iter().fold((Vec2::INFINITY, Vec2::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+        let turn = |v: &Vec2| lo + hi - *v;
+        Self {
+            name: format!("{}@half_turn", self.name),
+            polygon: self.polygon.iter().map(turn).collect(),
+            fixed: self.fixed.iter().map(|(k, p)| (k.clone(), p.iter().map(turn).collect())).collect(),
+            portals: self
+                .portals
+                .iter()
+                .map(|p| PortalSpec { a: turn(&p.a), b: turn(&p.b), pattern: p.pattern.clone() })
+                .collect(),
+            ..self.clone()
+        }
+    }
+
     /// The fixed obstacles as footprints (for drawing and placement).
     #[must_use]
     pub fn fixed_footprints(&self) -> Vec<(String, Footprint)> {

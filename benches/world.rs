@@ -1,0 +1,96 @@
+//! World costs (criterion): walker evaluation throughput, streaming cost per metre walked and
+//! flown, and city build time against the number of buildings.
+//!
+//! `cargo bench --bench world --no-default-features`. One core for the measured loop; the
+//! library is filled beforehand, so streaming figures are the cost of the band (plans,
+//! lookups, loads, evictions, hand-offs), not of generation (measured by `generation` and
+//! reported by `crowdpatch street --headless`).
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use crowdpatch::patch::{GenerationConfig, WalkerState};
+use crowdpatch::template::DataSet;
+use crowdpatch::world::{PatchLibrary, StreetConfig, StreetLayout, StreetRecipe, StreetWorld};
+
+fn layout() -> Arc<StreetLayout> {
+    let data = Arc::new(DataSet::embedded().expect("embedded data"));
+    let recipe = StreetRecipe::endless_street(&data).expect("shipped recipe");
+    Arc::new(StreetLayout::new(recipe, data, 1, GenerationConfig::default()).expect("layout"))
+}
+
+/// A library holding every key of a long stretch (the street's key set is finite).
+fn warm_library(layout: &Arc<StreetLayout>) -> Arc<PatchLibrary> {
+    let library = Arc::new(PatchLibrary::new());
+    let config = StreetConfig { view_ahead: 400.0, threads: 0, ..StreetConfig::default() };
+    let mut w = StreetWorld::new(Arc::clone(layout), Arc::clone(&library), config, 0.0).expect("world");
+    for k in 0..100 {
+        w.update(f64::from(k) * 200.0, 30.0, f64::from(k)).expect("update");
+    }
+    w.settle().expect("settle");
+    library
+}
+
+fn walkers(c: &mut Criterion) {
+    let layout = layout();
+    let library = warm_library(&layout);
+    let config = StreetConfig { view_ahead: 4000.0, view_behind: 0.0, threads: 1, ..StreetConfig::default() };
+    let mut w = StreetWorld::new(Arc::clone(&layout), library, config, 0.0).expect("world");
+    w.update(0.0, 0.0, 123.4).expect("update");
+    let n = w.population().walkers().len();
+    let mut group = c.benchmark_group("walkers");
+    group.throughput(Throughput::Elements(n as u64));
+    let mut out = Vec::with_capacity(n);
+    group.bench_function(format!("population_evaluate_{n}"), |b| b.iter(|| w.population().evaluate(&mut out)));
+    // Baseline: each patch's own evaluation (`Patch::walkers_at`), no ids, no world offsets.
+    let patches: Vec<_> = w.ready_cells().map(|(_, _, p)| Arc::clone(p)).collect();
+    let mut states: Vec<WalkerState> = Vec::new();
+    group.bench_function(format!("patch_walkers_at_{n}"), |b| {
+        b.iter(|| {
+            let mut total = 0;
+            for p in &patches {
+                p.walkers_at(123.4, &mut states);
+                total += states.len();
+            }
+            total
+        })
+    });
+    group.finish();
+}
+
+fn streaming(c: &mut Criterion) {
+    let layout = layout();
+    let library = warm_library(&layout);
+    let mut group = c.benchmark_group("stream_per_metre");
+    group.sample_size(20);
+    for speed in [1.5, 30.0] {
+        let config = StreetConfig { threads: 1, ..StreetConfig::default() };
+        let mut w = StreetWorld::new(Arc::clone(&layout), Arc::clone(&library), config, 0.0).expect("world");
+        let dt = 1.0 / 60.0;
+        let (mut x, mut t) = (0.0, 0.0);
+        w.update(x, speed, t).expect("update");
+        let steps_per_metre = (1.0 / (speed * dt)).round().max(1.0) as u32;
+        group.bench_function(format!("camera_{speed}_mps"), |b| {
+            b.iter_custom(|iters| {
+                let start = Instant::now();
+                for _ in 0..iters {
+                    for _ in 0..steps_per_metre {
+                        x += speed * dt;
+                        t += dt;
+                        w.update(x, speed, t).expect("update");
+                    }
+                }
+                start.elapsed()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
+    targets = walkers, streaming
+}
+criterion_main!(benches);

@@ -1,0 +1,16 @@
+//! The top-down city (book 7.7.5): building footprints read from GeoJSON ([`read_map`]) and
+//! the free space between them cut into convex cells ([`partition`]), each of which becomes
+//! a patch downstream. Pure geometry in f64 world metres; cells pass
+//! [`crate::geom::ConvexPolygon::new`] after [`crate::geom::localize`].
+//!
+//! `map` defines the treatment of every messy case of footprint data (snapping, holes,
+//! overlaps, narrow gaps, the boundary); `partition` triangulates the free space (spade CDT)
+//! and merges triangles into convex cells (Hertel–Mehlhorn).
+
+mod error;
+mod map;
+mod partition;
+
+pub use error::CityError;
+pub use map::{CityMap, EARTH_RADIUS, MapOptions, MapStats, free_space, parse_map, project_lonlat, read_map};
+pub use partition::{Cell, CellEdge, Partition, PartitionStats, MAX_CELL_DIAMETER, THIN_WIDTH, partition};

@@ -1,0 +1,542 @@
+//! Partitioning a [`CityMap`]'s free space into convex cells.
+//!
+//! 1. **Free space** = boundary minus buildings, by geo's boolean operations (robust; its
+//!    area is [`Partition::free_area`], computed independently of the triangulation). Its
+//!    rings lose only vertices closer than 1 mm to a neighbour or within 0.1 mm of the line
+//!    through their neighbours (rounding debris of the boolean operations), and are welded
+//!    where two of them come closer than 1 mm (a vertex joins the nearby vertex or edge), so
+//!    that no needle triangle reaches the merge. The map has already welded near-touching
+//!    buildings, so what is left to weld here is rounding (~10⁻⁷ m) and moves no area that
+//!    matters.
+//! 2. **Constrained Delaunay triangulation** (spade) of those rings, every ring edge a
+//!    constraint; constraints that cross (they should not) are split at the crossing rather
+//!    than rejected. Triangles are classified free or not by region: the constraint
+//!    edge bounds regions that are wholly free or wholly not; one point of each region is
+//!    tested against the free space.
+//! 3. **Hertel–Mehlhorn**: free triangles are merged across diagonals (non-constraint edges
+//!    between two free triangles), longest diagonal first — except that diagonals of thin
+//!    triangles go first, so slivers get the first chance to join a neighbour — whenever
+//!    the union stays *clearly* convex: the turn at both ends of the removed diagonal must
+//!    have a sine above 10⁻³ and a height above 0.1 mm, and the merged polygon must pass
+//!    [`ConvexPolygon::new`] after [`localize`]. A diagonal once kept can never be removed
+//!    later (cells only grow, so angles at its ends only grow), so one pass is maximal: no
+//!    two adjacent output cells have a convex union.
+//! 4. **Slivers**: a cell narrower than [`THIN_WIDTH`] (its minimum width, exact for convex
+//!    polygons) is marked `thin`; the pattern layer gives such cells no walkers.
+//! 5. **Edges** are labelled: shared with another cell (mutual, identical endpoints: both are
+//!    the same spade vertices), a building facade (the nearest ring to the edge's midpoint is
+//!    that building) or the boundary.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::panic::AssertUnwindSafe;
+use std::time::{Duration, Instant};
+
+use geo::{Area, Contains, MultiPolygon};
+use glam::DVec2;
+use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
+
+use super::error::CityError;
+use super::map::{CityMap, clean_ring, free_space, from_line_string, ring_distance, signed_area, weld};
+use crate::geom::{ConvexPolygon, localize};
+
+/// Cells narrower than this (metres, a walker's width) are `thin`.
+pub const THIN_WIDTH: f64 = 0.6;
+/// Free-space ring cleaning: vertices closer than this (metres) are merged.
+const RING_MIN_EDGE: f64 = 1e-3;
+/// Free-space ring cleaning: vertices within this (metres) of their neighbours' segment are dropped.
+const RING_MAX_DEV: f64 = 1e-4;
+/// Free-space rings are welded where they come closer than this (metres).
+const WELD: f64 = 1e-3;
+/// Delaunay refinement (Ruppert/Chew, spade's `refine`) before merging: no free triangle
+/// with an angle below this (degrees) unless it is smaller than `REFINE_MIN_AREA`, none
+/// larger than `REFINE_MAX_AREA` (m²). Without it a long street between two façades is one
+/// needle triangle, and a patch that walkers cannot cross within a few periods.
+const REFINE_ANGLE: f64 = 20.0;
+const REFINE_MAX_AREA: f64 = 40.0;
+const REFINE_MIN_AREA: f64 = 0.5;
+/// Cells are merged only up to this diameter (metres): a patch is a local piece of crowd,
+/// and local f32 coordinates stay small.
+pub const MAX_CELL_DIAMETER: f64 = 20.0;
+/// A merge keeps a vertex only if the sine of its turn is above this.
+const MIN_TURN_SINE: f64 = 1e-3;
+/// ... and the vertex lies at least this far (metres) from the line through its neighbours.
+const MIN_TURN_HEIGHT: f64 = 1e-4;
+
+/// The free space as convex cells.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Partition {
+    pub cells: Vec<Cell>,
+    /// Area (m²) of boundary minus buildings, by geo, independent of the triangulation.
+    pub free_area: f64,
+    pub stats: PartitionStats,
+}
+
+/// One convex cell of free space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cell {
+    /// Counter-clockwise, strictly convex, world metres.
+    pub vertices: Vec<DVec2>,
+    /// `edges[i]` is the edge `vertices[i] → vertices[i + 1]`.
+    pub edges: Vec<CellEdge>,
+    /// Minimum width (metres): the smallest distance between two parallel lines enclosing it.
+    pub width: f64,
+    /// Narrower than [`THIN_WIDTH`]: no walker fits through.
+    pub thin: bool,
+}
+
+/// What lies across a cell edge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum CellEdge {
+    /// Another cell, whose edge `edge` is this edge reversed.
+    Shared { cell: usize, edge: usize },
+    /// A facade of `CityMap::buildings[building]`.
+    Facade { building: usize },
+    /// The map's boundary.
+    Boundary,
+}
+
+/// What partitioning did, and how long each stage took.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PartitionStats {
+    /// Rings of the free space (outer rings and holes).
+    pub rings: usize,
+    /// Free-space ring vertices dropped as rounding debris.
+    pub ring_vertices_cleaned: usize,
+    /// Vertices moved onto a nearby vertex or inserted into a nearby edge (see `weld`).
+    pub welded: usize,
+    /// Vertices of the triangulation (constraint splits included).
+    pub vertices: usize,
+    /// Triangles of the triangulation (inside the convex hull).
+    pub triangles: usize,
+    /// Free triangles: the cells before merging.
+    pub free_triangles: usize,
+    /// Cells after merging.
+    pub cells: usize,
+    /// Thin triangles before merging, thin cells after.
+    pub thin_triangles: usize,
+    pub thin_cells: usize,
+    /// Shortest cell edge (metres).
+    pub min_edge: f64,
+    pub time_free_space: Duration,
+    pub time_triangulate: Duration,
+    pub time_classify: Duration,
+    pub time_merge: Duration,
+    pub time_label: Duration,
+}
+
+/// A triangle of the triangulation: vertices CCW, neighbour across edge `i` (vertex `i` →
+/// `i + 1`), and whether that edge is a constraint.
+struct Tri {
+    v: [usize; 3],
+    nbr: [Option<usize>; 3],
+    constraint: [bool; 3],
+}
+
+/// Partitions the free space of `map` into convex cells.
+pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
+    let mut stats = PartitionStats::default();
+    // A hand-made map may hold anything: only finite rings reach the geometry.
+    let finite = |r: &[DVec2]| r.len() >= 3 && r.iter().all(|p| p.is_finite() && p.abs().max_element() < 1e12);
+    if !finite(&map.boundary) || !map.buildings.iter().all(|b| finite(b)) {
+        return Err(CityError::InvalidMap(
+            "it holds a ring with fewer than 3 vertices or a coordinate that is not finite (or beyond 10¹² m)".into(),
+        ));
+    }
+
+    let t = Instant::now();
+    let free = free_space(map);
+    let free_area = free.unsigned_area();
+    let mut rings = Vec::new();
+    for p in &free.0 {
+        for ls in std::iter::once(p.exterior()).chain(p.interiors()) {
+            let ring = from_line_string(ls);
+            if let Some(r) =
+                clean_ring(&ring, RING_MIN_EDGE, RING_MAX_DEV, &|_| false, &mut stats.ring_vertices_cleaned)
+            {
+                rings.push(r);
+            }
+        }
+    }
+    stats.welded = weld(&mut rings, WELD);
+    stats.rings = rings.len();
+    stats.time_free_space = t.elapsed();
+
+    let t = Instant::now();
+    let (pos, tris) = triangulate(&rings)?;
+    stats.vertices = pos.len();
+    stats.triangles = tris.len();
+    stats.time_triangulate = t.elapsed();
+
+    let t = Instant::now();
+    let free_tri = classify(&pos, &tris, &free);
+    stats.free_triangles = free_tri.iter().filter(|f| **f).count();
+    stats.time_classify = t.elapsed();
+
+    let t = Instant::now();
+    let polys = merge(&pos, &tris, &free_tri, &mut stats);
+    stats.time_merge = t.elapsed();
+
+    let t = Instant::now();
+    let cells = label(map, &pos, polys, &mut stats)?;
+    stats.cells = cells.len();
+    stats.thin_cells = cells.iter().filter(|c| c.thin).count();
+    stats.time_label = t.elapsed();
+    Ok(Partition { cells, free_area, stats })
+}
+
+/// The constrained Delaunay triangulation of the rings, as plain arrays. spade is guarded
+/// against panics: a panic inside it becomes a typed error.
+fn triangulate(rings: &[Vec<DVec2>]) -> Result<(Vec<DVec2>, Vec<Tri>), CityError> {
+    let built = std::panic::catch_unwind(AssertUnwindSafe(|| {
+        let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
+        let mut handles = Vec::with_capacity(rings.len());
+        for ring in rings {
+            let mut hs = Vec::with_capacity(ring.len());
+            for p in ring {
+                hs.push(cdt.insert(Point2::new(p.x, p.y)).map_err(|e| CityError::Triangulation(format!("{e:?}")))?);
+            }
+            handles.push(hs);
+        }
+        for hs in &handles {
+            for i in 0..hs.len() {
+                let (a, b) = (hs[i], hs[(i + 1) % hs.len()]);
+                if a != b {
+                    cdt.add_constraint_and_split(a, b, |p| p);
+                }
+            }
+        }
+        // Room for the refinement: a few Steiner points per REFINE_MAX_AREA of the map's box
+        // (spade's default, 10 × the input vertices, runs out on large open squares).
+        let (lo, hi) = rings.iter().flatten().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let box_area = ((hi - lo).x * (hi - lo).y).max(0.0);
+        let budget = 10 * cdt.num_vertices() + (4.0 * box_area / REFINE_MAX_AREA).min(1e7) as usize;
+        let params = RefinementParameters::<f64>::new()
+            .with_max_additional_vertices(budget)
+            .exclude_outer_faces(true)
+            .with_angle_limit(AngleLimit::from_deg(REFINE_ANGLE))
+            .with_max_allowed_area(REFINE_MAX_AREA)
+            .with_min_required_area(REFINE_MIN_AREA);
+        cdt.refine(params);
+        Ok::<_, CityError>(cdt)
+    }));
+    let cdt = match built {
+        Ok(r) => r?,
+        Err(_) => return Err(CityError::Triangulation("the triangulator panicked on this input".into())),
+    };
+    let pos: Vec<DVec2> = cdt.vertices().map(|v| DVec2::new(v.position().x, v.position().y)).collect();
+    // Inner faces are numbered from 1 in spade (0 is the outer face): index by position.
+    let mut index = vec![usize::MAX; cdt.num_all_faces()];
+    for (k, f) in cdt.inner_faces().enumerate() {
+        index[f.fix().index()] = k;
+    }
+    let tris = cdt
+        .inner_faces()
+        .map(|f| {
+            let e = f.adjacent_edges();
+            let v = e.map(|e| e.from().fix().index());
+            let nbr = e.map(|e| e.rev().face().as_inner().map(|g| index[g.fix().index()]));
+            let constraint = e.map(|e| cdt.is_constraint_edge(e.fix().as_undirected()));
+            Tri { v, nbr, constraint }
+        })
+        .collect();
+    Ok((pos, tris))
+}
+
+/// Free or not. Constraint edges cut the triangles into regions that are each wholly free
+/// or wholly not; one point per region — the centroid of its fattest triangle, well inside
+/// — is tested against the free space itself. (Parity of constraint crossings would be
+/// cheaper but breaks where welding made two rings share an edge.)
+fn classify(pos: &[DVec2], tris: &[Tri], free: &MultiPolygon) -> Vec<bool> {
+    let mut region = vec![usize::MAX; tris.len()];
+    let mut verdict = Vec::new();
+    for start in 0..tris.len() {
+        if region[start] != usize::MAX {
+            continue;
+        }
+        let id = verdict.len();
+        region[start] = id;
+        let mut queue = VecDeque::from([start]);
+        let mut fattest = (f64::NEG_INFINITY, start);
+        while let Some(k) = queue.pop_front() {
+            let [a, b, c] = tris[k].v.map(|i| pos[i]);
+            let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+            let fatness = if longest > 0.0 { (b - a).perp_dot(c - a) / (longest * longest) } else { 0.0 };
+            if fatness > fattest.0 {
+                fattest = (fatness, k);
+            }
+            for i in 0..3 {
+                if let Some(g) = tris[k].nbr[i]
+                    && !tris[k].constraint[i]
+                    && region[g] == usize::MAX
+                {
+                    region[g] = id;
+                    queue.push_back(g);
+                }
+            }
+        }
+        let [a, b, c] = tris[fattest.1].v.map(|i| pos[i]);
+        let m = (a + b + c) / 3.0;
+        verdict.push(free.contains(&geo::Point::new(m.x, m.y)));
+    }
+    region.into_iter().map(|r| verdict[r]).collect()
+}
+
+/// Hertel–Mehlhorn merging of the free triangles; returns the cells as vertex-index cycles.
+fn merge(pos: &[DVec2], tris: &[Tri], free: &[bool], stats: &mut PartitionStats) -> Vec<Vec<usize>> {
+    let mut cells: Vec<Option<Vec<usize>>> = tris.iter().zip(free).map(|(t, f)| f.then(|| t.v.to_vec())).collect();
+    let thin_tri: Vec<bool> =
+        cells.iter().map(|c| c.as_ref().is_some_and(|c| min_width(pos, c) < THIN_WIDTH)).collect();
+    stats.thin_triangles = thin_tri.iter().filter(|t| **t).count();
+    let mut parent: Vec<usize> = (0..tris.len()).collect();
+
+    let mut diagonals = Vec::new();
+    for (k, t) in tris.iter().enumerate() {
+        for i in 0..3 {
+            if let Some(g) = t.nbr[i]
+                && g > k
+                && free[k]
+                && free[g]
+                && !t.constraint[i]
+            {
+                let (u, v) = (t.v[i], t.v[(i + 1) % 3]);
+                let thin = thin_tri[k] || thin_tri[g];
+                diagonals.push((thin, pos[u].distance(pos[v]), u.min(v), u.max(v), u, v, k, g));
+            }
+        }
+    }
+    // Thin first, then longest first; vertex indices break ties, so the order is total.
+    diagonals.sort_by(|a, b| b.0.cmp(&a.0).then(b.1.total_cmp(&a.1)).then(a.2.cmp(&b.2)).then(a.3.cmp(&b.3)));
+
+    for &(_, _, _, _, u, v, k, g) in &diagonals {
+        let (ca, cb) = (find(&mut parent, k), find(&mut parent, g));
+        if ca == cb {
+            continue;
+        }
+        let (Some(a), Some(b)) = (&cells[ca], &cells[cb]) else { continue };
+        if let Some(m) = merged(pos, a, b, u, v) {
+            cells[ca] = Some(m);
+            cells[cb] = None;
+            parent[cb] = ca;
+        }
+    }
+    cells.into_iter().flatten().collect()
+}
+
+fn find(parent: &mut [usize], mut k: usize) -> usize {
+    while parent[k] != k {
+        parent[k] = parent[parent[k]];
+        k = parent[k];
+    }
+    k
+}
+
+/// The union of cells `a` (holding edge u → v) and `b` (holding v → u), if clearly convex.
+fn merged(pos: &[DVec2], a: &[usize], b: &[usize], u: usize, v: usize) -> Option<Vec<usize>> {
+    let (na, nb) = (a.len(), b.len());
+    let ia = (0..na).find(|&i| a[i] == u && a[(i + 1) % na] == v)?;
+    let ib = (0..nb).find(|&i| b[i] == v && b[(i + 1) % nb] == u)?;
+    // At u: from a's vertex before u to b's vertex after u. At v: from b's before v to a's after v.
+    let ok_u = clearly_convex(pos[a[(ia + na - 1) % na]], pos[u], pos[b[(ib + 2) % nb]]);
+    let ok_v = clearly_convex(pos[b[(ib + nb - 1) % nb]], pos[v], pos[a[(ia + 2) % na]]);
+    if !(ok_u && ok_v) {
+        return None;
+    }
+    let mut m = Vec::with_capacity(na + nb - 2);
+    m.extend((1..=na).map(|k| a[(ia + k) % na])); // v, ..., u
+    m.extend((2..nb).map(|k| b[(ib + k) % nb])); // after u, ..., before v
+    let world: Vec<DVec2> = m.iter().map(|&i| pos[i]).collect();
+    let small = world.iter().all(|p| world.iter().all(|q| p.distance(*q) <= MAX_CELL_DIAMETER));
+    (small && valid_f32(&world)).then_some(m)
+}
+
+/// The turn a → b → c is counter-clockwise by a margin that survives rounding.
+fn clearly_convex(a: DVec2, b: DVec2, c: DVec2) -> bool {
+    let (e1, e2) = (b - a, c - b);
+    let cross = e1.perp_dot(e2);
+    cross > MIN_TURN_SINE * e1.length() * e2.length() && cross > MIN_TURN_HEIGHT * (c - a).length()
+}
+
+fn valid_f32(world: &[DVec2]) -> bool {
+    let (_, local) = localize(world);
+    ConvexPolygon::new(local).is_ok()
+}
+
+/// Minimum width of a convex polygon: over its edges, the largest distance of a vertex from
+/// the edge's line (the minimum is attained with one side flush to an edge).
+#[must_use]
+pub fn min_width(pos: &[DVec2], cell: &[usize]) -> f64 {
+    let n = cell.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (pos[cell[i]], pos[cell[(i + 1) % n]]);
+            let len = a.distance(b);
+            if len <= 0.0 {
+                return 0.0;
+            }
+            cell.iter().map(|&k| (b - a).perp_dot(pos[k] - a) / len).fold(0.0, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Builds the output cells: validation, edge labels, widths.
+fn label(
+    map: &CityMap,
+    pos: &[DVec2],
+    polys: Vec<Vec<usize>>,
+    stats: &mut PartitionStats,
+) -> Result<Vec<Cell>, CityError> {
+    let mut edge_of: BTreeMap<(usize, usize), (usize, usize)> = BTreeMap::new();
+    for (c, p) in polys.iter().enumerate() {
+        for i in 0..p.len() {
+            edge_of.insert((p[i], p[(i + 1) % p.len()]), (c, i));
+        }
+    }
+    let boxes: Vec<(DVec2, DVec2)> = map
+        .buildings
+        .iter()
+        .map(|b| b.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p))))
+        .collect();
+    stats.min_edge = f64::INFINITY;
+    let mut cells = Vec::with_capacity(polys.len());
+    for p in &polys {
+        let vertices: Vec<DVec2> = p.iter().map(|&i| pos[i]).collect();
+        let (_, local) = localize(&vertices);
+        if let Err(e) = ConvexPolygon::new(local) {
+            let c = vertices.iter().copied().sum::<DVec2>() / vertices.len().max(1) as f64;
+            return Err(CityError::Degenerate {
+                x: c.x,
+                y: c.y,
+                message: format!("a free-space cell is not usable: {e}"),
+            });
+        }
+        if signed_area(&vertices) <= 0.0 {
+            let c = vertices[0];
+            return Err(CityError::Degenerate { x: c.x, y: c.y, message: "a cell is not counter-clockwise".into() });
+        }
+        let n = p.len();
+        let mut edges = Vec::with_capacity(n);
+        for i in 0..n {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            stats.min_edge = stats.min_edge.min(pos[a].distance(pos[b]));
+            let e = match edge_of.get(&(b, a)) {
+                Some(&(cell, edge)) => CellEdge::Shared { cell, edge },
+                None => nearest_ring(map, &boxes, (pos[a] + pos[b]) * 0.5),
+            };
+            edges.push(e);
+        }
+        let width = min_width(pos, p);
+        cells.push(Cell { vertices, edges, width, thin: width < THIN_WIDTH });
+    }
+    Ok(cells)
+}
+
+/// The ring nearest to `m`: a building's facade or the boundary (ties go to the building).
+fn nearest_ring(map: &CityMap, boxes: &[(DVec2, DVec2)], m: DVec2) -> CellEdge {
+    let mut best = ring_distance(&map.boundary, m);
+    let mut label = CellEdge::Boundary;
+    for (k, (lo, hi)) in boxes.iter().enumerate() {
+        let outside = (*lo - m).max(m - *hi).max(DVec2::ZERO);
+        if outside.length() > best {
+            continue;
+        }
+        let d = ring_distance(&map.buildings[k], m);
+        if d <= best {
+            best = d;
+            label = CellEdge::Facade { building: k };
+        }
+    }
+    label
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(x0: f64, y0: f64, s: f64) -> Vec<DVec2> {
+        vec![DVec2::new(x0, y0), DVec2::new(x0 + s, y0), DVec2::new(x0 + s, y0 + s), DVec2::new(x0, y0 + s)]
+    }
+
+    fn map(buildings: Vec<Vec<DVec2>>, boundary: Vec<DVec2>) -> CityMap {
+        CityMap { buildings, boundary, origin_lonlat: None, stats: Default::default() }
+    }
+
+    #[test]
+    fn small_empty_square_is_one_cell() {
+        // Below the refinement's area limit nothing is split.
+        let p = partition(&map(vec![], square(0.0, 0.0, 6.0))).unwrap();
+        assert_eq!(p.cells.len(), 1);
+        assert_eq!(p.cells[0].vertices.len(), 4);
+        assert!(p.cells[0].edges.iter().all(|e| *e == CellEdge::Boundary));
+        assert!((p.free_area - 36.0).abs() < 1e-9);
+        assert!(!p.cells[0].thin);
+    }
+
+    #[test]
+    fn large_empty_square_is_refined_into_bounded_cells() {
+        let p = partition(&map(vec![], square(0.0, 0.0, 60.0))).unwrap();
+        assert!(p.cells.len() > 4, "{}", p.cells.len());
+        let sum: f64 = p.cells.iter().map(|c| signed_area(&c.vertices)).sum();
+        assert!((sum - 3600.0).abs() < 1e-6, "{sum}");
+        for c in &p.cells {
+            let d = c.vertices.iter().flat_map(|a| c.vertices.iter().map(move |b| a.distance(*b))).fold(0.0, f64::max);
+            assert!(d <= MAX_CELL_DIAMETER + 1e-9, "a cell {d} m across");
+        }
+    }
+
+    #[test]
+    fn square_hole_gives_facades_and_mutual_shared_edges() {
+        let p = partition(&map(vec![square(4.0, 4.0, 2.0)], square(0.0, 0.0, 10.0))).unwrap();
+        assert!((p.free_area - 96.0).abs() < 1e-9);
+        let sum: f64 = p.cells.iter().map(|c| signed_area(&c.vertices)).sum();
+        assert!((sum - 96.0).abs() < 1e-9, "{sum}");
+        let facades =
+            p.cells.iter().flat_map(|c| &c.edges).filter(|e| matches!(e, CellEdge::Facade { building: 0 })).count();
+        assert_eq!(facades, 4);
+        for (c, cell) in p.cells.iter().enumerate() {
+            for (i, e) in cell.edges.iter().enumerate() {
+                if let CellEdge::Shared { cell: d, edge: j } = *e {
+                    assert_eq!(p.cells[d].edges[j], CellEdge::Shared { cell: c, edge: i });
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_hand_made_map_with_nan_is_an_error() {
+        let bad = map(vec![vec![DVec2::new(f64::NAN, 0.0), DVec2::X, DVec2::Y]], square(0.0, 0.0, 10.0));
+        assert!(matches!(partition(&bad), Err(CityError::InvalidMap(_))));
+        assert!(matches!(partition(&map(vec![], vec![DVec2::ZERO, DVec2::X])), Err(CityError::InvalidMap(_))));
+    }
+
+    #[test]
+    fn clearly_convex_rejects_straight_and_reflex_turns() {
+        let (a, b) = (DVec2::new(0.0, 0.0), DVec2::new(10.0, 0.0));
+        assert!(clearly_convex(a, b, DVec2::new(20.0, 1.0)));
+        assert!(!clearly_convex(a, b, DVec2::new(20.0, 0.0)));
+        assert!(!clearly_convex(a, b, DVec2::new(20.0, 1e-5)));
+        assert!(!clearly_convex(a, b, DVec2::new(20.0, -1.0)));
+    }
+
+    #[test]
+    fn a_corner_a_hair_from_another_building_is_welded() {
+        // Building 1's corner lies 0.5 mm below building 0's bottom edge: without the weld
+        // the triangulation would hold a 0.5 mm needle.
+        let b0 = square(0.0, 10.0, 10.0);
+        let b1 = vec![DVec2::new(5.0, 9.9995), DVec2::new(2.0, 5.0), DVec2::new(8.0, 5.0)];
+        let p = partition(&map(vec![b0, b1], square(-10.0, -10.0, 40.0))).unwrap();
+        assert!(p.stats.welded >= 1);
+        let sum: f64 = p.cells.iter().map(|c| signed_area(&c.vertices)).sum();
+        // The weld bends building 0's bottom edge down to the corner: the cells lose exactly
+        // that sliver, 10 m × 0.5 mm / 2 (up to the boolean operations' rounding of free_area).
+        assert!((p.free_area - sum - 2.5e-3).abs() < 1e-6, "{sum} vs {}", p.free_area);
+        for c in &p.cells {
+            assert!(ConvexPolygon::new(localize(&c.vertices).1).is_ok());
+        }
+    }
+
+    #[test]
+    fn min_width_of_a_rectangle_is_its_short_side() {
+        let pos = vec![DVec2::new(0.0, 0.0), DVec2::new(10.0, 0.0), DVec2::new(10.0, 0.4), DVec2::new(0.0, 0.4)];
+        assert!((min_width(&pos, &[0, 1, 2, 3]) - 0.4).abs() < 1e-12);
+    }
+}

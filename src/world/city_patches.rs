@@ -1,0 +1,303 @@
+//! The top-down city's second half: every convex cell of the free space becomes a patch
+//! (book 7.7.5). Patterns lie on shared edges (one per edge, seen by both cells), façades get
+//! empty or door patterns, the map's boundary lets walkers enter and leave.
+//!
+//! Hard cases get a defined treatment, never a crash:
+//! * an edge too short for its pattern (crossings keep `end_margin` from the ends) → empty;
+//! * a thin cell (no walker fits through) → all its edges empty, no objects;
+//! * a cell whose patterns cannot be satisfied (a dead end: Hall's condition, crossings meeting
+//!   at a sharp corner, an unresolved avoidance after every seed) → its edges are emptied and
+//!   its neighbours regenerated, until every cell has a patch (each round empties at least one
+//!   edge, so this ends);
+//! * a cell too small even for its objects → generated without objects.
+//!
+//! Deterministic: every choice is seeded from the city seed and cell/edge indices, and cells
+//! are generated in parallel but collected in order.
+
+use std::collections::BTreeSet;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use super::WorldError;
+use super::city::{CellEdge, Partition};
+use super::library::generate_key;
+use super::population::Placed;
+use crate::geom::{ConvexPolygon, localize};
+use crate::library::{pattern, seed_of_world};
+use crate::patch::{GenerateError, GenerationConfig, Patch, PatchInput};
+use crate::pattern::{Pattern, Side};
+use crate::seed::mix;
+use crate::template::{DataSet, PatchTemplate};
+
+/// How cells become patches.
+#[derive(Clone, Debug)]
+pub struct CityOptions {
+    pub seed: u64,
+    pub period: f64,
+    pub config: GenerationConfig,
+    /// Template of every cell (its `other_faces` rule applies).
+    pub template: String,
+    /// Pattern of edges between two cells.
+    pub shared_pattern: String,
+    /// Pattern of the map's boundary (walkers enter and leave the city there).
+    pub boundary_pattern: String,
+    /// Pattern of a façade with an entrance, and the share of façades (long enough) that
+    /// have one.
+    pub door_pattern: String,
+    pub door_share: f64,
+    /// Pattern variants drawn from per spec.
+    pub variants: u32,
+}
+
+impl Default for CityOptions {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            period: 10.0,
+            config: GenerationConfig::default(),
+            template: "city_cell".into(),
+            shared_pattern: "street_sparse".into(),
+            boundary_pattern: "street_sparse".into(),
+            door_pattern: "door".into(),
+            door_share: 0.3,
+            variants: 4,
+        }
+    }
+}
+
+/// What building a city did.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct CityStats {
+    pub cells: usize,
+    pub thin_cells: usize,
+    pub patches: usize,
+    pub trajectories: usize,
+    /// Mean walkers present at once, over the whole city.
+    pub walkers: f64,
+    pub shared_edges: usize,
+    pub shared_edges_with_walkers: usize,
+    pub doors: usize,
+    /// Edges emptied because a pattern did not fit or a cell could not satisfy it.
+    pub edges_emptied: usize,
+    /// Generation rounds (1 when no cell needed its edges emptied).
+    pub rounds: usize,
+    /// Cells generated without objects (too small for them).
+    pub bare_cells: usize,
+    pub generation_ms: f64,
+}
+
+/// A city's patches, placed, with links through `Placed::neighbours`.
+#[derive(Clone, Debug)]
+pub struct City {
+    pub patches: Vec<Placed>,
+    pub stats: CityStats,
+}
+
+/// An edge of the city: the lower (cell, edge) of its sides.
+type EdgeId = (usize, usize);
+
+fn edge_id(cell: usize, edge: usize, across: &CellEdge) -> EdgeId {
+    match *across {
+        CellEdge::Shared { cell: c, edge: e } if (c, e) < (cell, edge) => (c, e),
+        _ => (cell, edge),
+    }
+}
+
+const DOOR_TAG: u64 = 0xd002;
+const VARIANT_TAG: u64 = 0x7a61;
+
+/// Builds a patch for every cell of `partition`.
+pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> Result<City, WorldError> {
+    let started = Instant::now();
+    let template = data.template(&opts.template).map_err(WorldError::Recipe)?;
+    let bare = PatchTemplate { statics: Vec::new(), endogenous: Vec::new(), ..template.clone() };
+    let cells = &partition.cells;
+    let mut locals = Vec::with_capacity(cells.len());
+    for (i, c) in cells.iter().enumerate() {
+        let (origin, local) = localize(&c.vertices);
+        let polygon =
+            ConvexPolygon::new(local).map_err(|e| WorldError::Recipe(format!("city cell {i} is not usable: {e}")))?;
+        locals.push((origin, polygon));
+    }
+    let mut emptied: BTreeSet<EdgeId> = BTreeSet::new();
+    // Thin cells carry nobody.
+    for (i, c) in cells.iter().enumerate().filter(|(_, c)| c.thin) {
+        for (e, across) in c.edges.iter().enumerate() {
+            emptied.insert(edge_id(i, e, across));
+        }
+    }
+    let mut stats = CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
+    let mut patches: Vec<Option<Arc<Patch>>> = vec![None; cells.len()];
+    let mut todo: BTreeSet<usize> = (0..cells.len()).collect();
+    let mut bare_cells = BTreeSet::new();
+    while !todo.is_empty() {
+        stats.rounds += 1;
+        let list: Vec<usize> = todo.iter().copied().collect();
+        let inputs: Vec<(usize, PatchInput)> = list
+            .iter()
+            .map(|&i| Ok((i, cell_input(partition, &locals, i, &emptied, data, opts)?)))
+            .collect::<Result<_, WorldError>>()?;
+        let results: Vec<(usize, Result<Patch, WorldError>)> = inputs
+            .par_iter()
+            .map(|(i, input)| {
+                let use_bare = cells[*i].thin || bare_cells.contains(i);
+                let t = if use_bare { &bare } else { template };
+                (*i, generate_key(&format!("city cell {i}"), input, t, data, &opts.config).map(|(p, _)| p))
+            })
+            .collect();
+        todo.clear();
+        for (i, result) in results {
+            match result {
+                Ok(p) => patches[i] = Some(Arc::new(p)),
+                Err(WorldError::Generate { source, .. }) => {
+                    let c = &cells[i];
+                    // The faces the failure names, where it names some (a crossing too close
+                    // to an acute corner, two crossings meeting, a face with no way out);
+                    // every face otherwise.
+                    let named: Vec<usize> = match &source {
+                        GenerateError::CrossingLeavesPatch { face, .. } | GenerateError::NoWayOut { face, .. } => {
+                            vec![*face]
+                        }
+                        GenerateError::CrossingsCollide { a, b, .. } => vec![a.0, b.0],
+                        GenerateError::InfeasibleTrajectory { face_in, face_out, .. } => vec![*face_in, *face_out],
+                        _ => (0..c.edges.len()).collect(),
+                    };
+                    let carried: Vec<(usize, EdgeId)> = named
+                        .into_iter()
+                        .filter(|&e| e < c.edges.len())
+                        .map(|e| (e, edge_id(i, e, &c.edges[e])))
+                        .filter(|(_, id)| !emptied.contains(id))
+                        .collect();
+                    if carried.is_empty() {
+                        if c.edges.iter().enumerate().any(|(e, a)| !emptied.contains(&edge_id(i, e, a))) {
+                            // The named faces are empty already: empty the rest.
+                            for (e, a) in c.edges.iter().enumerate() {
+                                if emptied.insert(edge_id(i, e, a)) {
+                                    stats.edges_emptied += 1;
+                                    if let CellEdge::Shared { cell, .. } = *a {
+                                        patches[cell] = None;
+                                        todo.insert(cell);
+                                    }
+                                }
+                            }
+                            todo.insert(i);
+                            continue;
+                        }
+                        // Nothing left to empty: the objects are what does not fit.
+                        if !bare_cells.insert(i) {
+                            return Err(WorldError::Recipe(format!("city cell {i} cannot hold even an empty patch: {source}")));
+                        }
+                        todo.insert(i);
+                        continue;
+                    }
+                    for (e, id) in carried {
+                        emptied.insert(id);
+                        stats.edges_emptied += 1;
+                        if let CellEdge::Shared { cell, .. } = c.edges[e] {
+                            patches[cell] = None;
+                            todo.insert(cell);
+                        }
+                    }
+                    todo.insert(i);
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+    stats.bare_cells = bare_cells.len() + stats.thin_cells;
+    let mut placed = Vec::with_capacity(cells.len());
+    for (i, c) in cells.iter().enumerate() {
+        // Every cell left the loop with a patch.
+        let patch = patches[i].take().ok_or_else(|| WorldError::Recipe(format!("city cell {i} has no patch")))?;
+        let neighbours = c
+            .edges
+            .iter()
+            .map(|a| match *a {
+                CellEdge::Shared { cell, edge } => Some((cell as u64, edge as u16)),
+                _ => None,
+            })
+            .collect();
+        stats.trajectories += patch.trajectories.len();
+        stats.walkers += patch.mean_walkers_present();
+        for (e, a) in c.edges.iter().enumerate() {
+            let has_walkers = !patch.faces[e].pattern.points.is_empty();
+            match a {
+                CellEdge::Shared { cell, .. } if *cell > i => {
+                    stats.shared_edges += 1;
+                    stats.shared_edges_with_walkers += usize::from(has_walkers);
+                }
+                CellEdge::Facade { .. } => stats.doors += usize::from(has_walkers),
+                _ => {}
+            }
+        }
+        placed.push(Placed { id: i as u64, patch, origin: locals[i].0, neighbours });
+    }
+    stats.patches = placed.len();
+    stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
+    Ok(City { patches: placed, stats })
+}
+
+/// The patch input of cell `i`: its polygon (local), one pattern per edge, a seed.
+fn cell_input(
+    partition: &Partition,
+    locals: &[(DVec2, ConvexPolygon)],
+    i: usize,
+    emptied: &BTreeSet<EdgeId>,
+    data: &DataSet,
+    opts: &CityOptions,
+) -> Result<PatchInput, WorldError> {
+    let cell = &partition.cells[i];
+    let polygon = locals[i].1.clone();
+    let mut faces = Vec::with_capacity(cell.edges.len());
+    for (e, across) in cell.edges.iter().enumerate() {
+        let id = edge_id(i, e, across);
+        let length = cell.vertices[e].distance(cell.vertices[(e + 1) % cell.vertices.len()]) as f32;
+        let variant = (mix(mix(opts.seed ^ VARIANT_TAG, id.0 as u64), id.1 as u64) % u64::from(opts.variants.max(1))) as u32;
+        let name = match across {
+            CellEdge::Shared { .. } => Some(opts.shared_pattern.as_str()),
+            CellEdge::Boundary => Some(opts.boundary_pattern.as_str()),
+            CellEdge::Facade { .. } => {
+                let u = (mix(mix(opts.seed ^ DOOR_TAG, id.0 as u64), id.1 as u64) >> 11) as f64 / (1u64 << 53) as f64;
+                (u < opts.door_share).then_some(opts.door_pattern.as_str())
+            }
+        };
+        let p = match name {
+            Some(name) if !emptied.contains(&id) => edge_pattern(data, name, variant, length, opts)?,
+            _ => Pattern::empty(length, opts.period),
+        };
+        // The lower cell walks the edge in the pattern's canonical direction.
+        faces.push((p, id != (i, e)));
+    }
+    Ok(PatchInput { polygon, faces, portals: Vec::new(), seed: mix(opts.seed, i as u64) })
+}
+
+/// `name` on an edge of `length`, or the empty pattern where it does not fit or would not be
+/// two-way balanced (a short edge may hold fewer crossings one way).
+fn edge_pattern(data: &DataSet, name: &str, variant: u32, length: f32, opts: &CityOptions) -> Result<Pattern, WorldError> {
+    let made = pattern(data, name, variant, length, opts.period, seed_of_world(opts.seed), opts.config.limits.radius);
+    Ok(match made {
+        Ok(p) if p.count_toward(Side::Left) == p.count_toward(Side::Right) => p,
+        Ok(_) | Err(crate::pattern::PatternError::EdgeTooShort { .. }) => Pattern::empty(length, opts.period),
+        Err(source) => return Err(WorldError::Pattern { name: name.to_owned(), source }),
+    })
+}
+
+/// Time per stage of a city build (for `crowdpatch city`).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct CityTimings {
+    pub read_ms: f64,
+    pub partition_ms: f64,
+    pub patches_ms: f64,
+    pub write_ms: f64,
+}
+
+impl CityTimings {
+    /// Milliseconds of a duration.
+    #[must_use]
+    pub fn ms(d: Duration) -> f64 {
+        d.as_secs_f64() * 1e3
+    }
+}

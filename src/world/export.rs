@@ -1,0 +1,74 @@
+//! World exports: placed patches with their origins and links, in the export schema.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use super::WorldError;
+use super::layout::{CellId, StreetLayout};
+use super::library::PatchLibrary;
+use super::links::links;
+use super::population::Placed;
+use super::street::{StreetConfig, StreetWorld};
+use crate::export::{ExportDocument, ExportLink, export_world};
+
+/// The export document of `placed` (in the given order; a patch's `id` is its index).
+///
+/// # Panics
+/// If `placed` is empty (there is no period to write); callers check.
+#[must_use]
+pub fn export_placed(placed: &[Placed], sample_dt: f64) -> ExportDocument {
+    let first = &placed[0].patch;
+    let patches: Vec<_> =
+        placed.iter().enumerate().map(|(i, p)| (i as u64, p.patch.as_ref(), [p.origin.x, p.origin.y])).collect();
+    let links = links(placed)
+        .into_iter()
+        .map(|l| ExportLink { from: [l.from.0, l.from.1 as usize], to: [l.to.0, l.to.1 as usize] })
+        .collect();
+    export_world(first.period(), &first.limits, &patches, links, sample_dt)
+}
+
+/// How the camera travels while a stretch is streamed (the result must not depend on it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CameraPath {
+    Forward,
+    Backward,
+}
+
+/// The patches of the street between `x0` and `x1` (every row), streamed by a
+/// [`StreetWorld`] whose camera travels the stretch along `path`, in cell order.
+pub fn street_stretch(
+    layout: Arc<StreetLayout>,
+    x0: f64,
+    x1: f64,
+    threads: usize,
+    path: CameraPath,
+) -> Result<Vec<Placed>, WorldError> {
+    if !(x0.is_finite() && x1.is_finite() && x0 < x1) {
+        return Err(WorldError::Recipe(format!("the stretch {x0} .. {x1} must be finite with x0 < x1")));
+    }
+    let size = layout.cell_size();
+    let (c0, c1) = (layout.column_at(x0), layout.column_at(x1 - 1e-9));
+    let config = StreetConfig { view_ahead: 2.0 * size, view_behind: size, threads, ..StreetConfig::default() };
+    let mut world = StreetWorld::new(Arc::clone(&layout), Arc::new(PatchLibrary::new()), config, 0.0)?;
+    let mut found = BTreeMap::new();
+    let columns: Vec<i64> = match path {
+        CameraPath::Forward => (c0..=c1).collect(),
+        CameraPath::Backward => (c0..=c1).rev().collect(),
+    };
+    let speed = if path == CameraPath::Forward { 1.5 } else { -1.5 };
+    for (step, col) in columns.into_iter().enumerate() {
+        world.update((col as f64 + 0.5) * size, speed, step as f64)?;
+        world.settle()?;
+        for (cell, plan, patch) in world.ready_cells() {
+            if (c0..=c1).contains(&cell.col) {
+                found.entry(cell).or_insert_with(|| Placed {
+                    id: cell.key(),
+                    patch: Arc::clone(patch),
+                    origin: plan.origin,
+                    neighbours: plan.neighbours.iter().map(|n| n.map(|(c, f): (CellId, u16)| (c.key(), f))).collect(),
+                });
+            }
+        }
+    }
+    Ok(found.into_values().collect())
+}

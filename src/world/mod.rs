@@ -1,0 +1,49 @@
+//! Worlds assembled from patches (book 7.7.4–7.7.5): the endless street grown bottom-up
+//! around a camera ([`StreetWorld`]), the top-down city ([`city`]), the links between
+//! neighbouring patches and the runtime [`Population`] that hands walkers across them.
+//!
+//! Pure: no graphics. Patches come from the library by key; the world adds only where they
+//! stand (an f64 origin) and who their neighbours are.
+
+pub mod city;
+mod city_patches;
+mod city_store;
+mod export;
+mod layout;
+mod library;
+mod links;
+mod population;
+mod recipe;
+mod run;
+mod street;
+mod svg;
+
+pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city};
+pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
+pub use export::{CameraPath, export_placed, street_stretch};
+pub use layout::{CellId, CellPlan, StreetLayout};
+pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};
+pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};
+pub use population::{Audit, Placed, Population, PopulationStats, Walker, WalkerView};
+pub use recipe::{Axis, ColumnKind, ENDLESS_STREET, EdgeRule, RowRecipe, StreetRecipe};
+pub use run::{HeadlessOptions, HeadlessReport, run_headless};
+pub use svg::world_svg;
+pub use street::{StreetConfig, StreetStats, StreetWorld};
+
+use crate::patch::GenerateError;
+use crate::pattern::PatternError;
+
+/// Why a world could not be built or streamed.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error("world recipe: {0}")]
+    Recipe(String),
+    #[error("pattern `{name}`: {source}")]
+    Pattern { name: String, source: PatternError },
+    #[error("patch `{key}` could not be generated: {source}")]
+    Generate { key: String, source: GenerateError },
+    #[error("worker threads: {0}")]
+    Threads(String),
+    #[error("a lock was poisoned by a panicking worker")]
+    Poisoned,
+}

@@ -1,0 +1,237 @@
+//! World recipes: the book's *template map* for the endless street (which patch template
+//! stands where, and which pattern lies on each kind of edge), read from RON.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::library::PATTERN_VARIANTS;
+use crate::template::{DataSet, LoadError};
+
+/// The recipe shipped with the project (`templates/worlds/endless_street.ron`).
+pub const ENDLESS_STREET: (&str, &str) =
+    ("templates/worlds/endless_street.ron", include_str!("../../templates/worlds/endless_street.ron"));
+
+/// What a column of the street is: a cross street or a lot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
+pub enum ColumnKind {
+    Cross,
+    Lot,
+}
+
+/// Whether an edge separates two rows (walkers cross it going across the street) or two
+/// columns (going along it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
+pub enum Axis {
+    Across,
+    Along,
+}
+
+/// One row of cells along the street.
+#[derive(Clone, Debug, Deserialize)]
+pub struct RowRecipe {
+    pub name: String,
+    /// The row's templates are turned half a turn (the south side faces north).
+    #[serde(default)]
+    pub half_turn: bool,
+    /// Template of the row's cells in a cross-street column.
+    pub cross: String,
+    /// Templates of the row's lots, with weights.
+    pub lots: Vec<(String, f32)>,
+}
+
+/// The pattern on the edges between two templates (unordered) along one axis.
+#[derive(Clone, Debug, Deserialize)]
+pub struct EdgeRule {
+    pub axis: Axis,
+    pub between: (String, String),
+    pub pattern: String,
+}
+
+/// A world grown bottom-up: an infinite street of square cells (`templates/worlds/*.ron`).
+#[derive(Clone, Debug, Deserialize)]
+pub struct StreetRecipe {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Side of a cell (and of every template's square), metres.
+    pub cell_size: f32,
+    /// The world's period π, seconds.
+    pub period: f64,
+    /// Variants per pattern spec the world draws from (a finite set: patches repeat by key).
+    pub variants: u32,
+    /// The repeating sequence of column kinds.
+    pub block: Vec<ColumnKind>,
+    /// Rows from south (y = 0) to north.
+    pub rows: Vec<RowRecipe>,
+    pub edges: Vec<EdgeRule>,
+    /// Pattern on a template's face on the band's two long sides.
+    pub outer: Vec<(String, String)>,
+}
+
+impl StreetRecipe {
+    /// The shipped endless street.
+    ///
+    /// # Panics
+    /// Never for the shipped file (a test loads it); the error path exists for edited copies.
+    pub fn endless_street(data: &DataSet) -> Result<Self, LoadError> {
+        Self::parse(Path::new(ENDLESS_STREET.0), ENDLESS_STREET.1, data)
+    }
+
+    /// Reads a recipe file and checks it against `data`.
+    pub fn load(path: &Path, data: &DataSet) -> Result<Self, LoadError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io { path: path.to_owned(), source })?;
+        Self::parse(path, &text, data)
+    }
+
+    /// Parses `text` (from `path`, for messages) and checks it against `data`.
+    pub fn parse(path: &Path, text: &str, data: &DataSet) -> Result<Self, LoadError> {
+        let recipe: Self = ron::from_str(text).map_err(|e| LoadError::Syntax {
+            path: path.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: format!("{} (see templates/worlds/endless_street.ron for a working recipe)", e.code),
+        })?;
+        recipe.validate(data).map_err(|message| LoadError::Invalid { path: PathBuf::from(path), message })?;
+        Ok(recipe)
+    }
+
+    /// Templates a row may hold in a column of `kind`.
+    #[must_use]
+    pub fn templates_of(&self, row: usize, kind: ColumnKind) -> Vec<&str> {
+        let r = &self.rows[row];
+        match kind {
+            ColumnKind::Cross => vec![r.cross.as_str()],
+            ColumnKind::Lot => r.lots.iter().map(|(t, _)| t.as_str()).collect(),
+        }
+    }
+
+    /// The edge rule's pattern between templates `a` and `b` along `axis`.
+    #[must_use]
+    pub fn edge_pattern(&self, axis: Axis, a: &str, b: &str) -> Option<&str> {
+        self.edges
+            .iter()
+            .find(|e| {
+                e.axis == axis && ((e.between.0 == a && e.between.1 == b) || (e.between.0 == b && e.between.1 == a))
+            })
+            .map(|e| e.pattern.as_str())
+    }
+
+    /// The pattern on `template`'s outer face.
+    #[must_use]
+    pub fn outer_pattern(&self, template: &str) -> Option<&str> {
+        self.outer.iter().find(|(t, _)| t == template).map(|(_, p)| p.as_str())
+    }
+
+    /// Everything a layout relies on: names resolve, weights and sizes are sane, every pattern
+    /// is two-way balanced (the Σ in = Σ out argument), and every pair of templates that can
+    /// meet has an edge rule.
+    fn validate(&self, data: &DataSet) -> Result<(), String> {
+        if !(self.cell_size.is_finite() && self.cell_size >= 2.0) {
+            return Err(format!("cell_size {} must be at least 2 m", self.cell_size));
+        }
+        if !(self.period.is_finite() && self.period > 0.0) {
+            return Err(format!("period {} must be positive", self.period));
+        }
+        if !(1..=PATTERN_VARIANTS).contains(&self.variants) {
+            return Err(format!("variants {} must be in 1..={PATTERN_VARIANTS}", self.variants));
+        }
+        if self.block.is_empty() || self.rows.is_empty() {
+            return Err("a recipe needs a non-empty block and at least one row".into());
+        }
+        for (j, row) in self.rows.iter().enumerate() {
+            if row.lots.is_empty() || row.lots.iter().any(|(_, w)| !(w.is_finite() && *w > 0.0)) {
+                return Err(format!("row {j} (`{}`): lots need positive weights", row.name));
+            }
+            for kind in [ColumnKind::Cross, ColumnKind::Lot] {
+                for t in self.templates_of(j, kind) {
+                    let template = data.template(t).map_err(|e| format!("row {j} (`{}`): {e}", row.name))?;
+                    let side = self.cell_size;
+                    let square = [(0.0, 0.0), (side, 0.0), (side, side), (0.0, side)];
+                    let fits = template.polygon.len() == 4
+                        && template.polygon.iter().zip(square).all(|(v, (x, y))| v.x == x && v.y == y);
+                    if !fits {
+                        return Err(format!("template `{t}` is not the {side} m square a street cell is"));
+                    }
+                }
+            }
+        }
+        let balanced = |name: &str| -> Result<(), String> {
+            let spec = data.patterns.get(name).ok_or_else(|| format!("unknown pattern `{name}`"))?;
+            let (left, right) = spec.counts();
+            if left == right {
+                Ok(())
+            } else {
+                Err(format!(
+                    "pattern `{name}` crosses {left} one way and {right} the other: street edges must be two-way balanced"
+                ))
+            }
+        };
+        for e in &self.edges {
+            balanced(&e.pattern)?;
+        }
+        for (t, p) in &self.outer {
+            data.template(t).map_err(|e| format!("outer: {e}"))?;
+            balanced(p)?;
+        }
+        // Every pair that can meet has a rule.
+        let n = self.block.len();
+        for j in 0..self.rows.len() {
+            for c in 0..n {
+                let (here, next) = (self.block[c], self.block[(c + 1) % n]);
+                for a in self.templates_of(j, here) {
+                    for b in self.templates_of(j, next) {
+                        if self.edge_pattern(Axis::Along, a, b).is_none() {
+                            return Err(format!("no `Along` edge rule between `{a}` and `{b}` (row {j})"));
+                        }
+                    }
+                    if j + 1 < self.rows.len() {
+                        for b in self.templates_of(j + 1, here) {
+                            if self.edge_pattern(Axis::Across, a, b).is_none() {
+                                return Err(format!(
+                                    "no `Across` edge rule between `{a}` and `{b}` (rows {j}, {})",
+                                    j + 1
+                                ));
+                            }
+                        }
+                    }
+                    if (j == 0 || j + 1 == self.rows.len()) && self.outer_pattern(a).is_none() {
+                        return Err(format!("no `outer` pattern for `{a}` (row {j})"));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_recipe_loads() {
+        let data = DataSet::embedded().unwrap();
+        let r = StreetRecipe::endless_street(&data).unwrap();
+        assert_eq!(r.rows.len(), 4);
+        assert_eq!(r.cell_size, 8.0);
+        assert_eq!(r.period, 10.0);
+    }
+
+    #[test]
+    fn missing_rule_and_syntax_errors_are_reported_with_a_place() {
+        let data = DataSet::embedded().unwrap();
+        let text =
+            ENDLESS_STREET.1.replace(r#"(axis: Along, between: ("street", "street"), pattern: "lanes_two_way"),"#, "");
+        let e = StreetRecipe::parse(Path::new("x.ron"), &text, &data).unwrap_err().to_string();
+        assert!(e.contains("no `Along` edge rule between `street` and `street`"), "{e}");
+        let e = StreetRecipe::parse(Path::new("x.ron"), "StreetRecipe(name: 3)", &data).unwrap_err().to_string();
+        assert!(e.starts_with("x.ron:1:"), "{e}");
+        let text = ENDLESS_STREET.1.replace(
+            "\"street_sparse\"),\n        (axis: Across, between: (\"street\", \"crossing\")",
+            "\"one_way_left\"),\n        (axis: Across, between: (\"street\", \"crossing\")",
+        );
+        let e = StreetRecipe::parse(Path::new("x.ron"), &text, &data).unwrap_err().to_string();
+        assert!(e.contains("two-way balanced"), "{e}");
+    }
+}

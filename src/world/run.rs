@@ -1,0 +1,139 @@
+//! A headless run of the endless street: the camera moves along it at a constant speed and
+//! every counter the issue of worlds names is gathered (`crowdpatch street --headless`).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::WorldError;
+use super::layout::StreetLayout;
+use super::library::PatchLibrary;
+use super::street::{StreetConfig, StreetWorld};
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct HeadlessOptions {
+    /// Simulated seconds.
+    pub duration: f64,
+    /// Camera speed along the street, m/s (negative: westward).
+    pub camera_speed: f64,
+    /// Simulation steps per simulated second.
+    pub steps_per_second: u32,
+    /// Recount the population every this many steps (1: every step).
+    pub audit_every: u32,
+    /// Camera start (x, m) and absolute start time (s).
+    pub start_x: f64,
+    pub start_time: f64,
+    /// Pace the steps to the wall clock (60 steps/s is 60 steps per real second), as a frame
+    /// loop would: only then does "a patch in view was not ready" mean what it says. Off, the
+    /// run goes as fast as it can and the workers fall behind by design.
+    pub real_time: bool,
+    pub street: StreetConfig,
+}
+
+impl Default for HeadlessOptions {
+    fn default() -> Self {
+        Self {
+            duration: 60.0,
+            camera_speed: 1.5,
+            steps_per_second: 60,
+            audit_every: 1,
+            start_x: 0.0,
+            start_time: 0.0,
+            real_time: true,
+            street: StreetConfig::default(),
+        }
+    }
+}
+
+/// Everything a headless run measured.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct HeadlessReport {
+    pub duration: f64,
+    pub camera_speed: f64,
+    pub real_time: bool,
+    pub steps: u64,
+    pub patches_loaded: u64,
+    pub patches_generated: u64,
+    pub patches_evicted: u64,
+    pub library_hits: u64,
+    pub library_misses: u64,
+    pub hit_rate: f64,
+    pub library_patches: usize,
+    pub generation_ms_p50: f64,
+    pub generation_ms_p99: f64,
+    pub walkers_alive: usize,
+    pub walkers_alive_max: usize,
+    pub patches_in_view_max: usize,
+    pub patches_in_memory_max: usize,
+    pub handoffs: u64,
+    pub walkers_entered: u64,
+    pub walkers_left: u64,
+    pub walkers_lost: u64,
+    pub walkers_duplicated: u64,
+    pub broken_links: u64,
+    pub not_ready_steps: u64,
+    pub warm_up_ms: f64,
+    pub wall_seconds: f64,
+}
+
+/// The `q`-quantile of `v` (sorted in place), 0 for an empty list.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Runs the street for `opts.duration` simulated seconds.
+pub fn run_headless(layout: Arc<StreetLayout>, opts: &HeadlessOptions) -> Result<HeadlessReport, WorldError> {
+    if !(opts.duration.is_finite() && opts.duration >= 0.0 && opts.camera_speed.is_finite()) {
+        return Err(WorldError::Recipe("duration and camera speed must be finite, duration ≥ 0".into()));
+    }
+    let wall = Instant::now();
+    let mut world = StreetWorld::new(layout, Arc::new(PatchLibrary::new()), opts.street.clone(), opts.start_time)?;
+    let steps = (opts.duration * f64::from(opts.steps_per_second.max(1))).round() as u64;
+    let dt = 1.0 / f64::from(opts.steps_per_second.max(1));
+    let mut r =
+        HeadlessReport { duration: opts.duration, camera_speed: opts.camera_speed, real_time: opts.real_time, steps, ..Default::default() };
+    for step in 0..=steps {
+        let elapsed = step as f64 * dt;
+        if opts.real_time {
+            let ahead = elapsed - wall.elapsed().as_secs_f64();
+            if ahead > 0.0 {
+                std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+            }
+        }
+        world.update(opts.start_x + opts.camera_speed * elapsed, opts.camera_speed, opts.start_time + elapsed)?;
+        let pop = world.population();
+        r.walkers_alive_max = r.walkers_alive_max.max(pop.walkers().len());
+        r.patches_in_view_max = r.patches_in_view_max.max(pop.patches());
+        r.patches_in_memory_max = r.patches_in_memory_max.max(world.ready_cells().count());
+        if step % u64::from(opts.audit_every.max(1)) == 0 || step == steps {
+            let a = pop.audit();
+            r.walkers_lost += a.lost;
+            r.walkers_duplicated += a.duplicated;
+        }
+    }
+    let s = world.stats();
+    let p = world.population().stats();
+    let mut times = s.generation_ms.clone();
+    r.patches_loaded = s.loaded;
+    r.patches_generated = s.generated;
+    r.patches_evicted = s.evicted;
+    r.library_hits = s.hits;
+    r.library_misses = s.misses;
+    r.hit_rate = if s.hits + s.misses > 0 { s.hits as f64 / (s.hits + s.misses) as f64 } else { 0.0 };
+    r.library_patches = world.library().len();
+    r.generation_ms_p50 = quantile(&mut times, 0.5);
+    r.generation_ms_p99 = quantile(&mut times, 0.99);
+    r.walkers_alive = world.population().walkers().len();
+    r.handoffs = p.handoffs;
+    r.walkers_entered = p.entered + p.loaded_with_patch;
+    r.walkers_left = p.left + p.evicted_with_patch;
+    r.broken_links = p.broken_links;
+    r.not_ready_steps = s.not_ready_steps;
+    r.warm_up_ms = s.warm_up_ms;
+    r.wall_seconds = wall.elapsed().as_secs_f64();
+    Ok(r)
+}

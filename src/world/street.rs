@@ -1,0 +1,291 @@
+//! The endless street grown bottom-up around a moving camera (book 7.7.4).
+//!
+//! Three bands of columns around the camera's x:
+//! * **view** — `[x − view_behind, x + view_ahead]`: every patch there is in the population
+//!   (its walkers are shown). A patch enters the view only once its crowd is ready; if it is
+//!   not (generation lagging), the step waits for it and counts a *not-ready step*.
+//! * **prefetch** — the view plus the distance the camera covers in `lead_time` (at least at
+//!   walking speed), in the direction it moves: requested from the library, misses generated
+//!   on worker threads.
+//! * anything behind the view by more than `keep_behind` is evicted.
+//!
+//! The population changes only with the view band, a function of the camera's path, so the
+//! walkers (ids included) do not depend on threads or timing; the patches depend on the
+//! seed only.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::{Duration, Instant};
+
+use super::WorldError;
+use super::layout::{CellId, CellPlan, StreetLayout};
+use super::library::{PatchLibrary, generate_key};
+use super::population::{Placed, Population};
+use crate::patch::Patch;
+
+/// How the street streams.
+#[derive(Clone, Debug)]
+pub struct StreetConfig {
+    /// Metres of street shown ahead of the camera (the book's view distance).
+    pub view_ahead: f64,
+    /// Metres shown behind it.
+    pub view_behind: f64,
+    /// Seconds of camera travel the prefetch band reaches beyond the view.
+    pub lead_time: f64,
+    /// Metres behind the view a patch is kept before it is evicted (hysteresis).
+    pub keep_behind: f64,
+    /// Worker threads generating misses (0: one per core).
+    pub threads: usize,
+}
+
+impl Default for StreetConfig {
+    fn default() -> Self {
+        Self { view_ahead: 320.0, view_behind: 40.0, lead_time: 4.0, keep_behind: 16.0, threads: 0 }
+    }
+}
+
+/// Counters of a street's streaming.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct StreetStats {
+    /// Patches that entered the view (the population).
+    pub loaded: u64,
+    /// Patches generated (library misses, each key once).
+    pub generated: u64,
+    pub evicted: u64,
+    /// Requests answered by the library (or by a generation already under way for that key).
+    pub hits: u64,
+    pub misses: u64,
+    /// Steps in which a patch entering the view was not ready and the step waited.
+    pub not_ready_steps: u64,
+    /// Generation times of the misses, ms.
+    #[serde(skip)]
+    pub generation_ms: Vec<f64>,
+    /// Time spent before the first step bringing the first view in, ms.
+    pub warm_up_ms: f64,
+}
+
+struct Loaded {
+    plan: CellPlan,
+    patch: Arc<Patch>,
+}
+
+type JobResult = (String, Result<(Patch, Duration), WorldError>);
+
+/// The streamed endless street.
+pub struct StreetWorld {
+    layout: Arc<StreetLayout>,
+    library: Arc<PatchLibrary>,
+    config: StreetConfig,
+    pool: rayon::ThreadPool,
+    sender: Sender<JobResult>,
+    receiver: Receiver<JobResult>,
+    /// Keys being generated, and the cells waiting for each.
+    pending: HashMap<String, Vec<CellPlan>>,
+    pending_cells: HashSet<CellId>,
+    /// Cells whose patch is at hand (in the prefetch band or the view).
+    ready: BTreeMap<CellId, Loaded>,
+    population: Population,
+    stats: StreetStats,
+    started: bool,
+}
+
+impl StreetWorld {
+    /// A street of `layout` starting at absolute time `time`, sharing `library`.
+    pub fn new(
+        layout: Arc<StreetLayout>,
+        library: Arc<PatchLibrary>,
+        config: StreetConfig,
+        time: f64,
+    ) -> Result<Self, WorldError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(config.threads)
+            .thread_name(|i| format!("patch-gen-{i}"))
+            .build()
+            .map_err(|e| WorldError::Threads(e.to_string()))?;
+        let (sender, receiver) = channel();
+        let population = Population::new(layout.recipe.period, time);
+        Ok(Self {
+            layout,
+            library,
+            config,
+            pool,
+            sender,
+            receiver,
+            pending: HashMap::new(),
+            pending_cells: HashSet::new(),
+            ready: BTreeMap::new(),
+            population,
+            stats: StreetStats::default(),
+            started: false,
+        })
+    }
+
+    #[must_use]
+    pub fn layout(&self) -> &StreetLayout {
+        &self.layout
+    }
+
+    #[must_use]
+    pub fn population(&self) -> &Population {
+        &self.population
+    }
+
+    #[must_use]
+    pub fn stats(&self) -> &StreetStats {
+        &self.stats
+    }
+
+    #[must_use]
+    pub fn library(&self) -> &PatchLibrary {
+        &self.library
+    }
+
+    /// Cells with a patch at hand, in order.
+    pub fn ready_cells(&self) -> impl Iterator<Item = (CellId, &CellPlan, &Arc<Patch>)> {
+        self.ready.iter().map(|(c, l)| (*c, &l.plan, &l.patch))
+    }
+
+    /// Generation jobs under way.
+    #[must_use]
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    fn columns(&self, lo: f64, hi: f64) -> std::ops::RangeInclusive<i64> {
+        self.layout.column_at(lo)..=self.layout.column_at(hi)
+    }
+
+    /// The view band's columns for a camera at `x`.
+    #[must_use]
+    pub fn view_columns(&self, x: f64) -> std::ops::RangeInclusive<i64> {
+        self.columns(x - self.config.view_behind, x + self.config.view_ahead)
+    }
+
+    /// Moves the camera to `x` (moving at `speed` m/s, signed) and the world to absolute
+    /// time `time`: requests, loads, evicts, then advances the walkers.
+    pub fn update(&mut self, x: f64, speed: f64, time: f64) -> Result<(), WorldError> {
+        let first = !self.started;
+        let warm = Instant::now();
+        self.collect(false)?;
+        let lead = speed.abs().max(1.5) * self.config.lead_time + self.layout.cell_size();
+        let (behind, ahead) = if speed < 0.0 {
+            (self.config.view_behind + lead, self.config.view_ahead)
+        } else {
+            (self.config.view_behind, self.config.view_ahead + lead)
+        };
+        let rows = self.layout.rows();
+        for col in self.columns(x - behind, x + ahead) {
+            for row in 0..rows {
+                self.request(CellId { col, row })?;
+            }
+        }
+        // The view: load what is ready; wait for what is not.
+        let view = self.view_columns(x);
+        let mut waited = false;
+        for col in view.clone() {
+            for row in 0..rows {
+                let cell = CellId { col, row };
+                if self.population.contains(cell.key()) {
+                    continue;
+                }
+                while !self.ready.contains_key(&cell) {
+                    waited = true;
+                    self.collect(true)?;
+                }
+                let l = &self.ready[&cell];
+                let placed = Placed {
+                    id: cell.key(),
+                    patch: Arc::clone(&l.patch),
+                    origin: l.plan.origin,
+                    neighbours: l.plan.neighbours.iter().map(|n| n.map(|(c, f)| (c.key(), f))).collect(),
+                };
+                self.population.load(placed);
+                self.stats.loaded += 1;
+            }
+        }
+        if waited && !first {
+            self.stats.not_ready_steps += 1;
+        }
+        // Evict what fell out of the view (from the population) and far behind (from memory).
+        let (keep_lo, keep_hi) = (x - behind - self.config.keep_behind, x + ahead + self.config.keep_behind);
+        let keep = self.columns(keep_lo, keep_hi);
+        let gone: Vec<CellId> = self.ready.keys().copied().filter(|c| !view.contains(&c.col)).collect();
+        for cell in gone {
+            if self.population.contains(cell.key()) {
+                self.population.evict(cell.key());
+                self.stats.evicted += 1;
+            }
+            if !keep.contains(&cell.col) {
+                self.ready.remove(&cell);
+            }
+        }
+        if first {
+            self.stats.warm_up_ms = warm.elapsed().as_secs_f64() * 1e3;
+            self.started = true;
+        }
+        self.population.advance(time);
+        Ok(())
+    }
+
+    fn request(&mut self, cell: CellId) -> Result<(), WorldError> {
+        if self.ready.contains_key(&cell) || self.pending_cells.contains(&cell) {
+            return Ok(());
+        }
+        let plan = self.layout.plan(cell)?;
+        if let Some(patch) = self.library.get(&plan.key)? {
+            self.stats.hits += 1;
+            self.ready.insert(cell, Loaded { plan, patch });
+            return Ok(());
+        }
+        if let Some(waiting) = self.pending.get_mut(&plan.key) {
+            self.stats.hits += 1;
+            self.pending_cells.insert(cell);
+            waiting.push(plan);
+            return Ok(());
+        }
+        self.stats.misses += 1;
+        let key = plan.key.clone();
+        let (input, template) = (plan.input.clone(), Arc::clone(&plan.template));
+        let layout = Arc::clone(&self.layout);
+        let sender = self.sender.clone();
+        let job_key = key.clone();
+        self.pool.spawn(move || {
+            let result = generate_key(&job_key, &input, &template, &layout.data, &layout.config);
+            // The receiver lives as long as the world; a world dropped mid-job drops the result.
+            let _ = sender.send((job_key, result));
+        });
+        self.pending.insert(key, vec![plan]);
+        self.pending_cells.insert(cell);
+        Ok(())
+    }
+
+    /// Takes finished generations (blocking for one when `wait`).
+    fn collect(&mut self, wait: bool) -> Result<(), WorldError> {
+        let mut results = Vec::new();
+        if wait {
+            results
+                .push(self.receiver.recv().map_err(|_| WorldError::Threads("the generation workers stopped".into()))?);
+        }
+        results.extend(self.receiver.try_iter());
+        for (key, result) in results {
+            let (patch, took) = result?;
+            self.stats.generated += 1;
+            self.stats.generation_ms.push(took.as_secs_f64() * 1e3);
+            let patch = self.library.insert(key.clone(), Arc::new(patch))?;
+            for plan in self.pending.remove(&key).unwrap_or_default() {
+                self.pending_cells.remove(&plan.cell);
+                self.ready.insert(plan.cell, Loaded { plan, patch: Arc::clone(&patch) });
+            }
+        }
+        Ok(())
+    }
+
+    /// Waits until every requested patch is at hand (for exports and tests).
+    pub fn settle(&mut self) -> Result<(), WorldError> {
+        while !self.pending.is_empty() {
+            self.collect(true)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,91 @@
+//! The top-down city: cells become patches whose links are continuous and whose walkers keep
+//! apart across shared edges; the build is deterministic and messy maps never crash it.
+
+use crowdpatch::template::DataSet;
+use crowdpatch::world::city::{MapOptions, parse_map, partition, read_map};
+use crowdpatch::world::{City, CityOptions, build_city, check_links, cross_border_clearance, export_placed};
+
+fn city_of(map: &crowdpatch::world::city::CityMap, seed: u64) -> City {
+    let data = DataSet::embedded().expect("embedded data");
+    let cells = partition(map).expect("partition");
+    build_city(&cells, &data, &CityOptions { seed, ..CityOptions::default() }).expect("city")
+}
+
+fn example() -> crowdpatch::world::city::CityMap {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/blocks.geojson");
+    read_map(&path, None, &MapOptions::default()).expect("the example map reads")
+}
+
+#[test]
+fn example_city_links_are_continuous_and_every_shared_crossing_is_linked() {
+    let map = example();
+    let city = city_of(&map, 1);
+    let c = check_links(&city.patches);
+    assert!(c.links > 500, "{c:?}");
+    assert_eq!(c.unlinked, 0, "{c:?}");
+    assert!(c.position <= 1e-4, "{c:?}");
+    assert!(c.time <= 1e-9, "{c:?}");
+    assert!(c.velocity <= 0.05, "{c:?}");
+    // Most shared edges carry walkers: the treatment of hard cases is the exception.
+    let s = &city.stats;
+    assert!(s.shared_edges_with_walkers * 10 >= s.shared_edges * 7, "{s:?}");
+    for p in &city.patches {
+        let report = crowdpatch::patch::verify(&p.patch);
+        assert!(report.is_ok(), "cell {}: {}", p.id, report.violations[0]);
+    }
+}
+
+#[test]
+fn example_city_cells_cover_the_free_space() {
+    let map = example();
+    let cells = partition(&map).unwrap();
+    let city = city_of(&map, 1);
+    let area: f64 = city.patches.iter().map(|p| f64::from(p.patch.polygon.area())).sum();
+    assert!((area - cells.free_area).abs() <= 1e-5 * cells.free_area, "{area} vs {}", cells.free_area);
+}
+
+#[test]
+fn walkers_of_neighbouring_cells_keep_apart() {
+    let city = city_of(&example(), 2);
+    let r = f64::from(crowdpatch::limits::WalkerLimits::default().radius);
+    let (d, a, b, t) = cross_border_clearance(&city.patches, 2.0 * r).expect("neighbours share time");
+    eprintln!("closest cross-border pair: {d:.3} m (cells {a}, {b}, t = {t:.2} s)");
+    assert!(d >= 2.0 * r - 0.01, "walkers of cells {a} and {b} come {d:.3} m close at t = {t:.2} s");
+}
+
+#[test]
+fn a_city_is_the_same_whatever_the_thread_count() {
+    let map = example();
+    let bytes = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| serde_json::to_string(&export_placed(&city_of(&map, 5).patches, 0.1)).unwrap())
+    };
+    assert!(bytes(1) == bytes(2), "the city differs between 1 and 2 threads");
+}
+
+/// Every messy case in one map (metres): a near-duplicate vertex, overlapping and touching
+/// buildings, a courtyard, a building across the boundary, a 0.3 m gap, a 0.2 m notch.
+const MESSY: &str = r#"{"type": "FeatureCollection", "features": [
+  {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [[[0,0],[10,0],[10,0.001],[10,8],[0,8],[0,0]]]}},
+  {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [[[8,2],[16,2],[16,6],[8,6],[8,2]]]}},
+  {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [[[16,0],[22,0],[22,8],[16,8],[16,0]]]}},
+  {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [[[30,0],[42,0],[42,12],[30,12],[30,0]],[[33,3],[39,3],[39,9],[33,9],[33,3]]]}},
+  {"type": "Feature", "properties": {}, "geometry": {"type": "Polygon", "coordinates": [[[42.3,0],[50,0],[50,5],[45,5],[45,5.2],[50,5.2],[50,12],[42.3,12],[42.3,0]]]}},
+  {"type": "Feature", "properties": {}, "geometry": {"type": "MultiPolygon", "coordinates": [[[[0,20],[6,20],[6,26],[0,26],[0,20]]], [[[10,20],[14,20],[14,40],[10,40],[10,20]]]]}}
+]}"#;
+
+#[test]
+fn a_messy_map_builds_a_valid_city() {
+    let boundary = r#"{"type": "Polygon", "coordinates": [[[-8,-8],[58,-8],[58,34],[-8,34],[-8,-8]]]}"#;
+    let opts = MapOptions { metres: true, ..MapOptions::default() };
+    let map = parse_map(MESSY, "messy.geojson", Some((boundary, "boundary.geojson")), &opts).expect("messy map reads");
+    assert!(map.stats.clipped >= 1 && map.stats.merged >= 1 && map.stats.holes_filled >= 1, "{:?}", map.stats);
+    let city = city_of(&map, 3);
+    let c = check_links(&city.patches);
+    assert_eq!(c.unlinked, 0, "{c:?}");
+    assert!(c.position <= 1e-4 && c.velocity <= 0.05, "{c:?}");
+    assert!(city.stats.trajectories > 50, "{:?}", city.stats);
+    for p in &city.patches {
+        assert!(crowdpatch::patch::verify(&p.patch).is_ok(), "cell {}", p.id);
+    }
+}

@@ -1,0 +1,179 @@
+//! The endless street: streaming, links, hand-offs, determinism and numerics at scale.
+
+use std::sync::Arc;
+
+use crowdpatch::patch::GenerationConfig;
+use crowdpatch::template::DataSet;
+use crowdpatch::world::{
+    CellId, PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetRecipe, StreetWorld, check_links,
+};
+
+fn layout(seed: u64) -> Arc<StreetLayout> {
+    let data = Arc::new(DataSet::embedded().expect("embedded data"));
+    let recipe = StreetRecipe::endless_street(&data).expect("shipped recipe");
+    Arc::new(StreetLayout::new(recipe, data, seed, GenerationConfig::default()).expect("layout"))
+}
+
+fn world(layout: &Arc<StreetLayout>, threads: usize, view: f64) -> StreetWorld {
+    let config = StreetConfig { view_ahead: view, view_behind: 8.0, threads, ..StreetConfig::default() };
+    StreetWorld::new(Arc::clone(layout), Arc::new(PatchLibrary::new()), config, 0.0).expect("world")
+}
+
+/// The placed patches of the population (in cell order).
+fn placed(w: &StreetWorld) -> Vec<Placed> {
+    w.ready_cells()
+        .filter(|(c, _, _)| w.population().contains(c.key()))
+        .map(|(c, plan, patch)| Placed {
+            id: c.key(),
+            patch: Arc::clone(patch),
+            origin: plan.origin,
+            neighbours: plan.neighbours.iter().map(|n| n.map(|(c, f)| (c.key(), f))).collect(),
+        })
+        .collect()
+}
+
+#[test]
+fn links_of_a_streamed_stretch_are_continuous() {
+    let l = layout(11);
+    let mut w = world(&l, 2, 72.0);
+    w.update(0.0, 1.5, 0.0).unwrap();
+    let p = placed(&w);
+    assert!(p.len() >= 40, "{} patches", p.len());
+    let c = check_links(&p);
+    assert!(c.links > 100, "{c:?}");
+    assert_eq!(c.unlinked, 0, "{c:?}");
+    assert!(c.position <= 1e-4, "{c:?}");
+    assert!(c.time <= 1e-9, "{c:?}");
+    assert!(c.velocity <= 0.05, "{c:?}");
+}
+
+#[test]
+fn walkers_keep_their_ids_through_hand_offs() {
+    let l = layout(5);
+    let mut w = world(&l, 2, 80.0);
+    let dt = 1.0 / 60.0;
+    let mut ids_seen = std::collections::HashMap::new();
+    for step in 0..(60 * 40) {
+        let t = f64::from(step) * dt;
+        w.update(1.5 * t, 1.5, t).unwrap();
+        let a = w.population().audit();
+        assert_eq!((a.lost, a.duplicated), (0, 0), "step {step}: {a:?}");
+        // A walker's id always names the same person: it never jumps across the world.
+        let mut views = Vec::new();
+        w.population().evaluate(&mut views);
+        for v in &views {
+            if let Some(prev) = ids_seen.insert(v.id, v.world()) {
+                assert!(prev.distance(v.world()) < 2.0 * 2.0 * dt + 1e-3, "walker {} jumped", v.id);
+            }
+        }
+        ids_seen.retain(|id, _| views.iter().any(|v| v.id == *id));
+    }
+    let s = w.population().stats();
+    assert!(s.handoffs > 100, "{s:?}");
+    assert_eq!(s.broken_links, 0);
+    assert_eq!(w.stats().not_ready_steps, 0);
+}
+
+#[test]
+fn far_away_and_late_plays_exactly_the_local_motion() {
+    // The same patch (same key) at the origin at T = 0 and 10⁷ m away at T = 10⁹ s.
+    let l = layout(2);
+    let near = CellId { col: 0, row: 1 };
+    let plan = l.plan(near).unwrap();
+    let far_col =
+        (1..200_000).map(|k| 1_250_000 + k).find(|&c| l.plan(CellId { col: c, row: 1 }).unwrap().key == plan.key);
+    let far = CellId { col: far_col.expect("a far cell with the same key"), row: 1 };
+    let far_plan = l.plan(far).unwrap();
+    assert!(far_plan.origin.x >= 1e7);
+    let patch = Arc::new(
+        crowdpatch::world::generate_key(&plan.key, &plan.input, &plan.template, &l.data, &l.config).unwrap().0,
+    );
+    let place = |plan: &crowdpatch::world::CellPlan, t0: f64| {
+        let mut pop = Population::new(10.0, t0);
+        pop.load(Placed {
+            id: plan.cell.key(),
+            patch: Arc::clone(&patch),
+            origin: plan.origin,
+            neighbours: vec![None; 4],
+        });
+        pop
+    };
+    let (mut a, mut b) = (place(&plan, 0.0), place(&far_plan, 1e9));
+    let (mut va, mut vb) = (Vec::new(), Vec::new());
+    for k in 0..600 {
+        // Times that are exact both near 0 and near 10⁹ (multiples of 2⁻⁶ s).
+        let dt = f64::from(k) / 64.0;
+        a.advance(dt);
+        b.advance(1e9 + dt);
+        a.evaluate(&mut va);
+        b.evaluate(&mut vb);
+        assert_eq!(va.len(), vb.len(), "t = {dt}");
+        let mut la: Vec<_> = va.iter().map(|v| (v.trajectory, v.local.to_array(), v.velocity.to_array())).collect();
+        let mut lb: Vec<_> = vb.iter().map(|v| (v.trajectory, v.local.to_array(), v.velocity.to_array())).collect();
+        la.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        lb.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        assert_eq!(la, lb, "t = {dt}: local motion differs");
+        // World positions (f64) 10⁷ m out resolve 2 nm: relative to a camera standing in the
+        // patch they are the local motion to within 10 nm (f32 alone would be off by 1 m).
+        let camera = far_plan.origin + glam::DVec2::new(4.0, 4.0);
+        for v in &vb {
+            let relative = v.world() - camera;
+            let expected = v.local.as_dvec2() - glam::DVec2::new(4.0, 4.0);
+            assert!(relative.distance(expected) < 1e-8, "{relative} vs {expected}");
+        }
+    }
+}
+
+#[test]
+fn a_stretch_exports_the_same_bytes_whatever_threads_and_camera_path() {
+    use crowdpatch::world::{CameraPath, export_placed, street_stretch};
+    let export = |seed, threads, path| {
+        let p = street_stretch(layout(seed), 0.0, 80.0, threads, path).unwrap();
+        assert_eq!(p.len(), 40, "10 columns × 4 rows");
+        serde_json::to_string(&export_placed(&p, 0.1)).unwrap()
+    };
+    let a = export(9, 1, CameraPath::Forward);
+    let b = export(9, 2, CameraPath::Backward);
+    assert!(a == b, "same seed, other threads and camera path: the export differs");
+    assert_ne!(a, export(10, 2, CameraPath::Forward), "another seed is another street");
+    let doc: serde_json::Value = serde_json::from_str(&a).unwrap();
+    assert!(doc["links"].as_array().unwrap().len() > 100);
+    assert!(doc["patches"][39]["origin"][0].as_f64().unwrap() > 70.0);
+}
+
+#[test]
+fn a_street_walked_for_a_hundred_thousand_seconds_stays_bounded_and_loses_no_walker() {
+    use crowdpatch::world::{HeadlessOptions, run_headless};
+    let opts = |duration| HeadlessOptions {
+        duration,
+        camera_speed: 1.5,
+        // Coarse steps (the population splits them at a quarter period) and no pacing: the
+        // test is about bookkeeping, not frame timing.
+        steps_per_second: 1,
+        audit_every: 50,
+        real_time: false,
+        ..HeadlessOptions::default()
+    };
+    let short = run_headless(layout(4), &opts(2.0e4)).unwrap();
+    let long = run_headless(layout(4), &opts(1.0e5)).unwrap();
+    for r in [&short, &long] {
+        assert_eq!((r.walkers_lost, r.walkers_duplicated, r.broken_links), (0, 0, 0), "{r:?}");
+    }
+    // 150 km of street: memory is the band around the camera plus a finite library.
+    assert!(long.patches_loaded > 70_000, "{long:?}");
+    assert_eq!(long.patches_in_memory_max, short.patches_in_memory_max, "the band does not grow");
+    assert!(long.patches_in_view_max <= 200, "{long:?}");
+    assert!(long.library_patches <= 300, "2 variants per edge: a finite key set ({})", long.library_patches);
+    assert!(long.walkers_alive_max < short.walkers_alive_max + short.walkers_alive_max / 5, "{long:?} {short:?}");
+    assert!(long.hit_rate > 0.99, "{}", long.hit_rate);
+}
+
+#[test]
+fn walkers_of_neighbouring_patches_never_overlap_across_their_edge() {
+    use crowdpatch::world::cross_border_clearance;
+    let p = crowdpatch::world::street_stretch(layout(12), 0.0, 80.0, 2, crowdpatch::world::CameraPath::Forward).unwrap();
+    let r = f64::from(crowdpatch::limits::WalkerLimits::default().radius);
+    let (d, a, b, t) = cross_border_clearance(&p, 2.0 * r).expect("neighbours share time");
+    eprintln!("closest cross-border pair: {d:.3} m (patches {a}, {b}, t = {t:.2} s)");
+    assert!(d >= 2.0 * r - 0.01, "walkers of patches {a} and {b} come {d:.3} m close at t = {t:.2} s");
+}
