@@ -88,9 +88,48 @@ fn streaming(c: &mut Criterion) {
     group.finish();
 }
 
+/// A synthetic city: `n × n` blocks of 20 m × 14 m with 10 m streets, in metres.
+fn grid_map(n: usize) -> String {
+    let mut features = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (x, y) = (i as f64 * 30.0, j as f64 * 24.0);
+            features.push(format!(
+                r#"{{"type":"Feature","properties":{{}},"geometry":{{"type":"Polygon","coordinates":[[[{x},{y}],[{},{y}],[{},{}],[{x},{}],[{x},{y}]]]}}}}"#,
+                x + 20.0,
+                x + 20.0,
+                y + 14.0,
+                y + 14.0
+            ));
+        }
+    }
+    format!(r#"{{"type":"FeatureCollection","features":[{}]}}"#, features.join(","))
+}
+
+fn city(c: &mut Criterion) {
+    use crowdpatch::world::city::{MapOptions, parse_map, partition};
+    use crowdpatch::world::{CityOptions, build_city};
+    let data = DataSet::embedded().expect("embedded data");
+    let opts = MapOptions { metres: true, ..MapOptions::default() };
+    let mut group = c.benchmark_group("city_build");
+    group.sample_size(10);
+    for n in [2, 4, 8] {
+        let text = grid_map(n);
+        group.throughput(Throughput::Elements((n * n) as u64));
+        group.bench_function(format!("map_and_cells_{}_buildings", n * n), |b| {
+            b.iter(|| partition(&parse_map(&text, "grid", None, &opts).expect("map")).expect("cells"))
+        });
+        let cells = partition(&parse_map(&text, "grid", None, &opts).expect("map")).expect("cells");
+        group.bench_function(format!("patches_{}_buildings_{}_cells", n * n, cells.cells.len()), |b| {
+            b.iter(|| build_city(&cells, &data, &CityOptions::default()).expect("city"))
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
-    targets = walkers, streaming
+    targets = walkers, streaming, city
 }
 criterion_main!(benches);

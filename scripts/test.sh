@@ -43,5 +43,5 @@ log "cargo test (default features)"
 cargo test --lib --bins
 # Benchmarks compile and run once each.
 log "cargo test --benches"
-cargo test --no-default-features --bench generation
+cargo test --no-default-features --bench generation --bench world
 log "all checks passed"

@@ -202,3 +202,69 @@ fn a_killed_bake_keeps_what_it_committed_and_resumes() {
         assert_eq!(a.get(id).unwrap(), b.get(id).unwrap(), "patch {id}");
     }
 }
+
+#[test]
+fn headless_street_reports_every_counter_and_loses_no_walker() {
+    // Paced to real time at walking speed: a patch is requested seconds before it is in view.
+    let o = crowdpatch(&["street", "--headless", "--duration", "3", "--camera-speed", "1.5", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    for key in [
+        "patches_loaded",
+        "patches_generated",
+        "patches_evicted",
+        "library_hits",
+        "library_misses",
+        "generation_ms_p50",
+        "generation_ms_p99",
+        "walkers_alive",
+        "handoffs",
+    ] {
+        assert!(r[key].is_number(), "{key} missing: {r}");
+    }
+    assert!(r["patches_loaded"].as_u64().unwrap() > 100, "{r}");
+    assert!(r["walkers_alive"].as_u64().unwrap() > 100, "{r}");
+    assert!(r["handoffs"].as_u64().unwrap() > 0, "{r}");
+    for zero in ["walkers_lost", "walkers_duplicated", "broken_links", "not_ready_steps"] {
+        assert_eq!(r[zero].as_u64(), Some(0), "{zero}: {r}");
+    }
+    let o = crowdpatch(&["street", "--duration", "3"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--headless"), "{}", text(&o));
+}
+
+#[test]
+fn city_builds_exports_and_rejects_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/blocks.geojson");
+    let db = dir.path().join("city.db");
+    let o = crowdpatch(&["city", "--map", map.to_str().unwrap(), "--out", db.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    for word in ["buildings", "cells", "patches", "walkers", "time"] {
+        assert!(text(&o).contains(word), "{word}: {}", text(&o));
+    }
+    assert!(std::fs::read_to_string(db.with_extension("svg")).unwrap().contains("<polyline"));
+    let json = dir.path().join("city.json");
+    let o = crowdpatch(&["export-world", "--city", db.to_str().unwrap(), "--out", json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let links = doc["links"].as_array().unwrap();
+    assert!(links.len() > 100);
+    assert!(links[0]["from"].as_array().unwrap().len() == 2 && links[0]["to"].as_array().unwrap().len() == 2);
+    // A street stretch too.
+    let o = crowdpatch(&["export-world", "--street", "--from", "-16", "--to", "16", "--out", json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(doc["patches"].as_array().unwrap().len(), 16);
+    assert!(doc["patches"][0]["origin"][0].as_f64().unwrap() < 0.0);
+    // Bad input: a clear one-line error and exit 2, never a panic.
+    let bad = dir.path().join("bad.geojson");
+    std::fs::write(&bad, "{\"type\": \"FeatureCollection\",\n \"features\": [oops]}").unwrap();
+    let o = crowdpatch(&["city", "--map", bad.to_str().unwrap(), "--out", dir.path().join("x.db").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("bad.geojson:2:"), "{}", text(&o));
+    assert!(!dir.path().join("x.db").exists());
+    let o = crowdpatch(&["export-world", "--city", bad.to_str().unwrap(), "--out", json.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(!text(&o).contains("panicked"), "{}", text(&o));
+}

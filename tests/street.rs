@@ -171,7 +171,8 @@ fn a_street_walked_for_a_hundred_thousand_seconds_stays_bounded_and_loses_no_wal
 #[test]
 fn walkers_of_neighbouring_patches_never_overlap_across_their_edge() {
     use crowdpatch::world::cross_border_clearance;
-    let p = crowdpatch::world::street_stretch(layout(12), 0.0, 80.0, 2, crowdpatch::world::CameraPath::Forward).unwrap();
+    let p =
+        crowdpatch::world::street_stretch(layout(12), 0.0, 80.0, 2, crowdpatch::world::CameraPath::Forward).unwrap();
     let r = f64::from(crowdpatch::limits::WalkerLimits::default().radius);
     let (d, a, b, t) = cross_border_clearance(&p, 2.0 * r).expect("neighbours share time");
     eprintln!("closest cross-border pair: {d:.3} m (patches {a}, {b}, t = {t:.2} s)");

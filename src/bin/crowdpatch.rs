@@ -13,11 +13,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crowdpatch::export::{export_document, patch_svg};
 use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, bake};
+use crowdpatch::patch::GenerationConfig;
 use crowdpatch::patch::verify;
 use crowdpatch::report::{
     AccuracyOptions, accuracy_markdown, crowd_markdown, crowd_statistics, plot_accuracy, run_accuracy,
 };
-use crowdpatch::patch::GenerationConfig;
 use crowdpatch::template::DataSet;
 use crowdpatch::world::city::{MapOptions, partition, read_map};
 use crowdpatch::world::{
@@ -455,7 +455,7 @@ fn run() -> Result<ExitCode> {
             if !headless {
                 bail!("the street window comes with the renderer; run `crowdpatch street --headless` for now");
             }
-            if !(duration.is_finite() && duration >= 0.0 && duration <= 1e7) {
+            if !(duration.is_finite() && (0.0..=1e7).contains(&duration)) {
                 bail!("--duration {duration} must be between 0 and 10⁷ simulated seconds");
             }
             if !(camera_speed.is_finite() && camera_speed.abs() <= 1000.0) {
@@ -466,7 +466,8 @@ fn run() -> Result<ExitCode> {
             }
             let layout = street_layout(data, recipe.as_deref(), seed)?;
             let street = StreetConfig { view_ahead: view_distance, threads, ..StreetConfig::default() };
-            let opts = HeadlessOptions { duration, camera_speed, street, real_time: !fast, ..HeadlessOptions::default() };
+            let opts =
+                HeadlessOptions { duration, camera_speed, street, real_time: !fast, ..HeadlessOptions::default() };
             let r = run_headless(layout, &opts)?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
@@ -498,7 +499,8 @@ fn run() -> Result<ExitCode> {
             ];
             save_city(&out, &city.patches, &meta)?;
             let svg = svg.unwrap_or_else(|| out.with_extension("svg"));
-            let title = format!("{}: {} cells, {} buildings", map.display(), city.patches.len(), city_map.buildings.len());
+            let title =
+                format!("{}: {} cells, {} buildings", map.display(), city.patches.len(), city_map.buildings.len());
             write_atomic(&svg, world_svg(&city.patches, &city_map.buildings, &title, 4.0).as_bytes())?;
             let t4 = Instant::now();
             let timings = CityTimings {
@@ -521,19 +523,25 @@ fn run() -> Result<ExitCode> {
                 println!("{v}");
             } else {
                 let s = &city.stats;
-                println!(
-                    "city: {} buildings ({:?})",
-                    city_map.buildings.len(),
-                    city_map.stats
-                );
+                println!("city: {} buildings ({:?})", city_map.buildings.len(), city_map.stats);
                 println!(
                     "  {} triangles → {} convex cells ({} thin), free area {:.1} m²",
                     cells.stats.triangles, s.cells, s.thin_cells, cells.free_area
                 );
                 println!(
                     "  {} patches, {} trajectories, {:.1} walkers present on average; {} of {} shared edges carry walkers, {} doors; {} edges emptied in {} rounds",
-                    s.patches, s.trajectories, s.walkers, s.shared_edges_with_walkers, s.shared_edges, s.doors, s.edges_emptied, s.rounds
+                    s.patches,
+                    s.trajectories,
+                    s.walkers,
+                    s.shared_edges_with_walkers,
+                    s.shared_edges,
+                    s.doors,
+                    s.edges_emptied,
+                    s.rounds
                 );
+                if !s.failures.is_empty() {
+                    println!("  cell generations that emptied edges, by cause: {:?}", s.failures);
+                }
                 println!(
                     "  links: {} (unlinked {}), jumps ≤ {:.1e} m, {:.1e} s, {:.3} m/s",
                     links.links, links.unlinked, links.position, links.time, links.velocity

@@ -236,7 +236,8 @@ pub(super) fn bake_id(template: &PatchTemplate, data: &DataSet, opts: &BakeOptio
 
 /// The enum variant's name, read off its `Debug` text (`Unresolved { … }` → `Unresolved`):
 /// messages carry numbers, names group alike failures.
-fn variant_name(e: &dyn std::fmt::Debug) -> String {
+#[must_use]
+pub fn variant_name(e: &dyn std::fmt::Debug) -> String {
     format!("{e:?}").chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect()
 }
 

@@ -5,6 +5,6 @@ mod bake;
 mod instantiate;
 mod store;
 
-pub use bake::{BakeError, BakeOptions, BakeSummary, DEFAULT_BATCH, MAX_DRAWS, bake, mix};
+pub use bake::{BakeError, BakeOptions, BakeSummary, DEFAULT_BATCH, MAX_DRAWS, bake, mix, variant_name};
 pub use instantiate::{InstantiateError, PATTERN_VARIANTS, pattern, random_input, seed_of_world};
 pub use store::{APPLICATION_ID, LibraryError, LibraryMeta, LibraryStore, SCHEMA_VERSION, input_key, patch_key};

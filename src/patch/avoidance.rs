@@ -6,8 +6,9 @@
 //! two particles at each end are pinned (position and crossing velocity stay exact). Each
 //! iteration projects the constraints in turn: optional springs (off by default), walker–walker
 //! clearance between samples (the closest approach of two linearly moving particles),
-//! clearance to endogenous and static obstacles, staying inside the patch, acceleration and
-//! speed limits. Because phase sample `j` holds the particles of every walker active at
+//! clearance to endogenous and static obstacles and to the *ghosts* (the neighbours' walkers
+//! held just across the faces), staying a body radius inside the patch (a hard limit),
+//! acceleration and speed limits. Because phase sample `j` holds the particles of every walker active at
 //! `j`, whatever lap it is on, τ(0) = τ(π) holds by construction.
 
 use glam::Vec2;
@@ -218,10 +219,28 @@ pub(crate) struct Environment<'a> {
     obstacle_bounds: Vec<(Vec2, f32)>,
     /// Endogenous objects' positions at every phase sample 0..=N, and their radii.
     endogenous: Vec<(f32, Vec<Vec2>)>,
+    /// The neighbours' walkers held just across the faces (see [`Ghost`]).
+    ghosts: Vec<Ghost>,
     grid: PhaseGrid,
     limits: WalkerLimits,
     margin: f32,
     smoothing: f32,
+}
+
+/// A *ghost*: the part of a crossing walker that lies on the other side of a polygon face
+/// (the neighbour patch's walker, held on the edge normal), a moving obstacle present only
+/// during `[t0, t1]` and its shifts by whole periods. Times are those of the owner's own
+/// crossing (absolute, like the owner's chain): the owner's instance is shift 0, and there
+/// it is the owner itself, not an obstacle.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Ghost {
+    pub t0: f64,
+    pub t1: f64,
+    /// Position at `t0` and the (constant) velocity.
+    pub p0: Vec2,
+    pub velocity: Vec2,
+    /// Index of the chain whose input or output this crossing is.
+    pub owner: usize,
 }
 
 impl<'a> Environment<'a> {
@@ -229,6 +248,7 @@ impl<'a> Environment<'a> {
         polygon: &'a ConvexPolygon,
         obstacles: &'a [Shape],
         endogenous: &[EndogenousObject],
+        ghosts: Vec<Ghost>,
         grid: &PhaseGrid,
         limits: &WalkerLimits,
         config: &GenerationConfig,
@@ -243,6 +263,7 @@ impl<'a> Environment<'a> {
             obstacles,
             obstacle_bounds: obstacles.iter().map(Shape::bounding_circle).collect(),
             endogenous,
+            ghosts,
             grid: *grid,
             limits: *limits,
             margin: config.clearance_margin,
@@ -269,10 +290,24 @@ impl Round {
 /// Pushes two moving particles' segments apart at their closest approach.
 /// Returns the penetration below `target` (≤ 0: no contact).
 fn separate(a0: &mut Vec2, a1: &mut Vec2, b0: &mut Vec2, b1: &mut Vec2, w: [f32; 4], target: f32) -> f32 {
+    separate_during(a0, a1, b0, b1, w, target, [0.0, 1.0])
+}
+
+/// [`separate`] over the part `span` (fractions of the step, `0 ≤ span[0] ≤ span[1] ≤ 1`)
+/// of the step only: for an obstacle present during part of it.
+fn separate_during(
+    a0: &mut Vec2,
+    a1: &mut Vec2,
+    b0: &mut Vec2,
+    b1: &mut Vec2,
+    w: [f32; 4],
+    target: f32,
+    span: [f32; 2],
+) -> f32 {
     let d0 = *a0 - *b0;
     let e = (*a1 - *b1) - d0;
     let len2 = e.length_squared();
-    let u = if len2 > 1e-12 { (-d0.dot(e) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let u = if len2 > 1e-12 { (-d0.dot(e) / len2).clamp(span[0], span[1]) } else { span[0] };
     let d = d0 + e * u;
     let dist = d.length();
     if dist >= target {
@@ -302,6 +337,38 @@ fn buckets(chains: &[Chain], grid: &PhaseGrid) -> Vec<Vec<(u32, u32)>> {
     b
 }
 
+/// One phase interval of a ghost: the interval's absolute grid index in the ghost's own
+/// instance, the ghost's line through the interval (at its two ends) and the part of the
+/// interval (fractions of the step) during which it is present.
+#[derive(Clone, Copy, Debug)]
+struct GhostStep {
+    owner: usize,
+    g: i64,
+    b: [Vec2; 2],
+    span: [f32; 2],
+}
+
+/// For each phase interval, the ghosts present during part of it.
+fn ghost_buckets(ghosts: &[Ghost], grid: &PhaseGrid) -> Vec<Vec<GhostStep>> {
+    let mut b = vec![Vec::new(); grid.steps as usize];
+    let h = grid.step();
+    for g in ghosts {
+        if !(g.t0.is_finite() && g.t1.is_finite() && g.t1 >= g.t0) {
+            continue;
+        }
+        // Intervals [time(j), time(j + 1)] that meet [t0, t1] (a ghost is short: a few steps).
+        let lo = grid.floor_index(g.t0);
+        let hi = grid.ceil_index(g.t1).max(lo + 1);
+        for j in lo..hi.min(lo + i64::from(grid.steps)) {
+            let tau = grid.time(j);
+            let at = |t: f64| g.p0 + g.velocity * (t - g.t0) as f32;
+            let span = [((g.t0 - tau) / h).clamp(0.0, 1.0) as f32, ((g.t1 - tau) / h).clamp(0.0, 1.0) as f32];
+            b[grid.phase_index(j)].push(GhostStep { owner: g.owner, g: j, b: [at(tau), at(tau + h)], span });
+        }
+    }
+    b
+}
+
 /// The constraint projections, with every limit prepared once per patch.
 struct Solver<'e, 'a> {
     env: &'e Environment<'a>,
@@ -322,6 +389,11 @@ struct Solver<'e, 'a> {
     window: PushWindow,
     /// Weight of the global smoothing.
     mu: f32,
+    /// The ghosts present in each phase interval, prepared once.
+    ghost_buckets: Vec<Vec<GhostStep>>,
+    /// A face clearance counts as a violation below `r` by more than this (verify allows
+    /// half the walker–walker slack there).
+    face_slack: f32,
 }
 
 impl<'e, 'a> Solver<'e, 'a> {
@@ -341,6 +413,8 @@ impl<'e, 'a> Solver<'e, 'a> {
             window: PushWindow::new(((PUSH_WIDTH / env.grid.step()).round() as usize).clamp(1, 80)),
             // Sharp turns are spread over about 0.4 s.
             mu: ((0.4 / env.grid.step()) as f32).max(1.0).powi(4),
+            ghost_buckets: ghost_buckets(&env.ghosts, &env.grid),
+            face_slack: 0.0025,
         }
     }
 
@@ -516,16 +590,55 @@ impl<'e, 'a> Solver<'e, 'a> {
         }
     }
 
-    /// Inside the patch, a body radius from its faces (smoothly, like every push: a
-    /// particle projected alone is a kink).
+    /// Ghosts: the neighbours' walkers held across the faces, moving obstacles present only
+    /// in their time window (the owner's own instance is the owner, not an obstacle).
+    fn ghosts(&self, chains: &mut [Chain], round: &mut Round) {
+        let target = self.ww_target;
+        let reach = (target + 2.0 * self.v_hi + 0.1).powi(2);
+        for (bucket, here) in self.buckets.iter().zip(&self.ghost_buckets) {
+            for gs in here {
+                for &(c, k) in bucket {
+                    let (c, k) = (c as usize, k as usize);
+                    let old = [chains[c].x[k], chains[c].x[k + 1]];
+                    if old[0].distance_squared(gs.b[0]) > reach {
+                        continue;
+                    }
+                    // Same phase interval: the instances differ by whole periods, and the
+                    // owner's own instance is the owner itself.
+                    if gs.owner == c && chains[c].first + k as i64 == gs.g {
+                        continue;
+                    }
+                    let w = [chains[c].w(k), chains[c].w(k + 1), 0.0, 0.0];
+                    if w[0] + w[1] == 0.0 {
+                        continue;
+                    }
+                    let [mut a0, mut a1] = old;
+                    let [mut b0, mut b1] = gs.b;
+                    let pen = separate_during(&mut a0, &mut a1, &mut b0, &mut b1, w, target, gs.span);
+                    round.contacts += u32::from(self.violates(pen));
+                    if pen > 0.0 {
+                        chains[c].push(k, a0 - old[0], &self.window);
+                        chains[c].push(k + 1, a1 - old[1], &self.window);
+                    }
+                }
+            }
+        }
+    }
+
+    /// A body radius (plus the margin) inside every face, a hard limit for the free
+    /// particles: past its held crossing a walker is deeper than that already, and a walker
+    /// of the next patch keeps as far on its side, so the two never meet across the edge.
+    /// The distance to a face's line is linear along a segment: the particles are exact.
+    /// Pushed smoothly, like every push (a particle projected alone is a kink).
     fn inside(&self, ch: &mut Chain, round: &mut Round) {
+        let target = self.r;
         for k in 2..ch.x.len().saturating_sub(2) {
             let d = self.env.polygon.inside_distance(ch.x[k]);
-            round.contacts += u32::from(-d - 0.0005 > 0.0);
-            if d < self.r {
-                let mut target = ch.x[k];
-                self.env.polygon.project_inside(&mut target, self.r);
-                let delta = target - ch.x[k];
+            round.contacts += u32::from(d < self.r - self.face_slack);
+            if d < target {
+                let mut goal = ch.x[k];
+                self.env.polygon.project_inside(&mut goal, target);
+                let delta = goal - ch.x[k];
                 ch.push(k, delta, &self.window);
             }
         }
@@ -582,6 +695,7 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
         solver.springs(chains);
         solver.walkers(chains, &mut round, &mut starts);
         solver.endogenous(chains, &mut round);
+        solver.ghosts(chains, &mut round);
         for (c, ch) in chains.iter_mut().enumerate() {
             solver.statics(ch, &mut round);
             solver.inside(ch, &mut round);

@@ -7,12 +7,12 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
 use super::assembly::assemble;
-use super::avoidance::{Chain, Environment, solve};
+use super::avoidance::{Chain, Environment, Ghost, solve};
 use super::objects::place_objects;
 use super::pairing::pair;
 use super::velocity::{Crossing, Plan, detour, lay_out, plan};
 use super::{GenerateError, GenerationConfig, IoRef, Patch, Shape, Trajectory, VerifyReport, verify};
-use crate::geom::{ConvexPolygon, Motion, closest_approach};
+use crate::geom::{ConvexPolygon, Motion, closest_approach, segment_segment_distance};
 use crate::pattern::Pattern;
 use crate::template::{DataSet, PatchTemplate};
 
@@ -29,6 +29,12 @@ pub struct PatchInput {
 
 /// A crossing's held stretch as a linear motion (times, positions) and its (face, point).
 type HeldCrossing = ([f64; 2], [Vec2; 2], (usize, usize));
+
+/// How long a crossing's ghost lasts (the walker a body radius and 5 cm deep on the other
+/// side of the face), s; the same depth as verify's.
+fn ghost_time(r: f32, speed: f32) -> f64 {
+    if speed > 0.0 { f64::from(r + 0.05) / f64::from(speed) } else { 0.0 }
+}
 
 /// Generates a patch of `template` from `input`. The result passes [`verify`]; every failure
 /// is a typed [`GenerateError`]. Deterministic: the same input and settings give the same
@@ -74,6 +80,9 @@ fn generate_inner(
 
     // Crossings, with how long each is held on the normal: long enough to be a body radius
     // deep, and never leaving the patch (a crossing next to an acute corner cannot be used).
+    // Held, a walker is exempt from its own face's clearance only: it keeps a body radius
+    // from every other face's segment all along the hold (next to an obtuse corner it is
+    // closest at the crossing), and from their lines at both possible ends of the hold.
     let mut ins = Vec::new();
     let mut outs = Vec::new();
     for (fi, f) in faces.iter().enumerate() {
@@ -91,6 +100,17 @@ fn generate_inner(
                 if others < r || !own_ok {
                     return Err(GenerateError::CrossingLeavesPatch { face: fi, point: pi, hold });
                 }
+            }
+            let deepest = position + inward * (p.speed * (hold + grid.step()) as f32);
+            let along_hold = (0..polygon.len())
+                .filter(|&j| j != fi)
+                .map(|j| {
+                    let (a, b) = polygon.face(j);
+                    segment_segment_distance(position.as_dvec2(), deepest.as_dvec2(), a.as_dvec2(), b.as_dvec2())
+                })
+                .fold(f64::INFINITY, f64::min);
+            if along_hold < f64::from(r) {
+                return Err(GenerateError::CrossingLeavesPatch { face: fi, point: pi, hold });
             }
             let c = Crossing {
                 at: IoRef { face: fi as u16, point: pi as u16 },
@@ -118,19 +138,51 @@ fn generate_inner(
             }
         })
         .collect();
-    let longest = held.iter().map(|h| h.0[1] - h.0[0]).fold(0.0, f64::max);
+    // Nor the ghost of another crossing (its walker held on the neighbour's side of a face,
+    // see `verify`): a held walker cannot dodge it.
+    let ghosts: Vec<HeldCrossing> = ins
+        .iter()
+        .map(|c| (c, true))
+        .chain(outs.iter().map(|c| (c, false)))
+        .filter(|(c, _)| usize::from(c.at.face) < polygon.len())
+        .map(|(c, is_in)| {
+            let g = ghost_time(r, c.velocity.length());
+            let id = (usize::from(c.at.face), usize::from(c.at.point));
+            let depth = c.velocity * g as f32;
+            if is_in {
+                ([c.t - g, c.t], [c.position - depth, c.position], id)
+            } else {
+                ([c.t, c.t + g], [c.position, c.position + depth], id)
+            }
+        })
+        .collect();
+    let longest = held.iter().chain(&ghosts).map(|h| h.0[1] - h.0[0]).fold(0.0, f64::max);
     let shifts = (2.0 * longest / period).ceil() as i32 + 1;
+    let apart = f64::from(2.0 * r + 0.05);
+    let meet = |a: &HeldCrossing, b: &HeldCrossing| -> Result<(), GenerateError> {
+        // Quick reject: the two stretches' bounding circles are farther apart than that.
+        let (ca, cb) = ((a.1[0] + a.1[1]) * 0.5, (b.1[0] + b.1[1]) * 0.5);
+        let reach = 0.5 * (a.1[0].distance(a.1[1]) + b.1[0].distance(b.1[1])) + apart as f32 + 1e-3;
+        if ca.distance_squared(cb) > reach * reach {
+            return Ok(());
+        }
+        for k in -shifts..=shifts {
+            let ma = Motion { times: &a.0, points: &a.1, shift: 0.0 };
+            let mb = Motion { times: &b.0, points: &b.1, shift: f64::from(k) * period };
+            if let Some((d, _)) = closest_approach(ma, mb)
+                && d < apart
+            {
+                return Err(GenerateError::CrossingsCollide { a: a.2, b: b.2, distance: d });
+            }
+        }
+        Ok(())
+    };
     for (i, a) in held.iter().enumerate() {
         for b in &held[i + 1..] {
-            for k in -shifts..=shifts {
-                let ma = Motion { times: &a.0, points: &a.1, shift: 0.0 };
-                let mb = Motion { times: &b.0, points: &b.1, shift: f64::from(k) * period };
-                if let Some((d, _)) = closest_approach(ma, mb)
-                    && d < f64::from(2.0 * r + 0.05)
-                {
-                    return Err(GenerateError::CrossingsCollide { a: a.2, b: b.2, distance: d });
-                }
-            }
+            meet(a, b)?;
+        }
+        for b in ghosts.iter().filter(|b| b.2 != a.2) {
+            meet(a, b)?;
         }
     }
 
@@ -220,9 +272,29 @@ fn generate_inner(
             return Err(GenerateError::InfeasibleDensity { walkers: present, area: polygon.area() });
         }
 
-        // Step 3: collision avoidance in periodic space-time.
+        // Step 3: collision avoidance in periodic space-time, ghosts included (times of the
+        // owner's own crossing: its input at t_start, its output at t_end).
+        let mut solver_ghosts = Vec::new();
+        for (i, &o) in pairing.iter().enumerate() {
+            let (ci, co, t_end) = (&ins[i], &outs[o], chains[i].4);
+            if usize::from(ci.at.face) < polygon.len() {
+                let g = ghost_time(r, ci.velocity.length());
+                let p0 = ci.position - ci.velocity * g as f32;
+                solver_ghosts.push(Ghost { t0: ci.t - g, t1: ci.t, p0, velocity: ci.velocity, owner: i });
+            }
+            if usize::from(co.at.face) < polygon.len() {
+                let g = ghost_time(r, co.velocity.length());
+                solver_ghosts.push(Ghost {
+                    t0: t_end,
+                    t1: t_end + g,
+                    p0: co.position,
+                    velocity: co.velocity,
+                    owner: i,
+                });
+            }
+        }
         let mut solver_chains: Vec<Chain> = chains.iter().map(|c| c.0.clone()).collect();
-        let env = Environment::new(polygon, &obstacles, &endogenous, &grid, &limits, config);
+        let env = Environment::new(polygon, &obstacles, &endogenous, solver_ghosts, &grid, &limits, config);
         solve(&mut solver_chains, &env, config.max_iterations);
 
         let trajectories: Vec<Trajectory> = chains

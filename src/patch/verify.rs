@@ -9,7 +9,7 @@ use glam::DVec2;
 use super::objects::ENDOGENOUS_MAX_SPEED;
 use super::trajectory::OwnedMotion;
 use super::{IoRef, Patch, WalkerState};
-use crate::geom::{Chunks, closest_approach, closest_approach_below};
+use crate::geom::{Chunks, Motion, closest_approach, closest_approach_below};
 use crate::time::circular_difference;
 
 /// Tolerances of the boundary conditions (the numbers).
@@ -20,6 +20,14 @@ pub const VELOCITY_TOLERANCE: f64 = 1e-3;
 pub const CLEARANCE_SLACK: f64 = 0.01;
 /// Speed limits hold to within this, m/s.
 pub const SPEED_TOLERANCE: f64 = 1e-3;
+/// Distance to a face may fall short of a body radius by at most this, metres: half the
+/// walker–walker slack, so that two walkers on either side of a shared edge, each
+/// `r − FACE_SLACK` from it, are still `2r − CLEARANCE_SLACK` apart.
+pub const FACE_SLACK: f64 = 0.5 * CLEARANCE_SLACK;
+/// Depth beyond a body radius to which a crossing is held on the edge normal, metres: a
+/// walker is exempt from its own face's clearance for `(r + HOLD_DEPTH) / speed` after
+/// (before) its crossing, and that stretch of a neighbour's walker is this patch's ghost.
+pub const HOLD_DEPTH: f64 = 0.05;
 
 /// Which end of a trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -118,6 +126,25 @@ pub enum Violation {
         object: usize,
         speed: f64,
     },
+    /// A walker comes closer than a body radius to a face of the polygon (the line through
+    /// it) outside its own held crossings: the closest such moment on that face.
+    FaceClearance {
+        trajectory: usize,
+        face: usize,
+        time: f64,
+        distance: f64,
+        required: f64,
+    },
+    /// A walker comes too close to the ghost of crossing `face`/`point`: the neighbour's
+    /// walker held on the edge normal on the other side of the edge.
+    GhostClearance {
+        trajectory: usize,
+        face: u16,
+        point: u16,
+        time: f64,
+        distance: f64,
+        required: f64,
+    },
 }
 
 impl fmt::Display for Violation {
@@ -178,6 +205,14 @@ impl fmt::Display for Violation {
             EndogenousSpeed { object, speed } => {
                 write!(f, "endogenous object {object} moves at {speed:.2} m/s (loop not closed?)")
             }
+            FaceClearance { trajectory, face, time, distance, required } => write!(
+                f,
+                "trajectory {trajectory} is {distance:.3} m from face {face} at t = {time:.3} s, outside its held crossings (need {required:.3})"
+            ),
+            GhostClearance { trajectory, face, point, time, distance, required } => write!(
+                f,
+                "trajectory {trajectory} passes {distance:.3} m from the ghost of crossing {face}/{point} (the neighbour's walker) at t = {time:.3} s (need {required:.3})"
+            ),
         }
     }
 }
@@ -322,6 +357,153 @@ fn structure(patch: &Patch) -> Vec<Violation> {
         }
     }
     v
+}
+
+/// How long a crossing at `speed` is held on the edge normal at least: until the walker is a
+/// body radius and [`HOLD_DEPTH`] deep (generation rounds this up to the phase grid; beyond
+/// this depth the face clearance holds anyway, so no slack is needed for the rounding).
+fn held_for(r: f64, speed: f32) -> f64 {
+    let speed = f64::from(speed);
+    if speed > 0.0 { (r + HOLD_DEPTH) / speed } else { 0.0 }
+}
+
+/// Every walker keeps `r − FACE_SLACK` from the line of every polygon face (signed: a walker
+/// outside is a negative distance), along every segment, except while held: on the face of
+/// its own input during the held stretch after `t_start` (on its output face during the one
+/// before `t_end`) it is exempt, and from the other faces it then keeps that distance to the
+/// face *segment* (next to an obtuse corner the next face's line passes closer than its
+/// segment). The distance to a line is linear along a segment, its ends are exact; the
+/// distance between segments is exact. Portals (doors inside the patch) are no faces of the
+/// polygon and are not checked here.
+fn face_clearance(patch: &Patch, motions: &[OwnedMotion], v: &mut Vec<Violation>) {
+    let r = f64::from(patch.limits.radius);
+    let need = r - FACE_SLACK;
+    // Each face as (start, end, inward unit normal), from the polygon itself.
+    let faces: Vec<Option<(DVec2, DVec2, DVec2)>> = (0..patch.polygon.len())
+        .map(|f| {
+            let (a, b) = patch.polygon.face(f);
+            let (a, b) = (a.as_dvec2(), b.as_dvec2());
+            let len = a.distance(b);
+            (len > 0.0).then(|| {
+                let along = (b - a) / len;
+                (a, b, DVec2::new(-along.y, along.x))
+            })
+        })
+        .collect();
+    for (i, (tr, m)) in patch.trajectories.iter().zip(motions).enumerate() {
+        let n = m.times.len();
+        if n < 2 {
+            continue;
+        }
+        // A reference to no crossing is reported elsewhere: it is held nowhere.
+        let hold = |end: IoRef| patch.io(end).map_or(0.0, |(_, p)| held_for(r, p.speed));
+        let free_from = m.times[0] + hold(tr.input);
+        let free_until = m.times[n - 1] - hold(tr.output);
+        for (f, face) in faces.iter().enumerate() {
+            let Some((a, b, inward)) = *face else { continue };
+            let own_in = usize::from(tr.input.face) == f;
+            let own_out = usize::from(tr.output.face) == f;
+            let mut worst: Option<(f64, f64)> = None;
+            let mut note = |d: f64, t: f64| {
+                if worst.is_none_or(|(wd, _)| d < wd) {
+                    worst = Some((d, t));
+                }
+            };
+            for k in 0..n - 1 {
+                let (t0, t1) = (m.times[k], m.times[k + 1]);
+                let (p0, p1) = (m.points[k].as_dvec2(), m.points[k + 1].as_dvec2());
+                let dt = t1 - t0;
+                let at = |t: f64| if dt > 0.0 { p0 + (p1 - p0) * ((t - t0) / dt) } else { p1 };
+                // Pieces between the held stretches' ends; each wholly held or free.
+                let mut cuts = [t0, free_from.clamp(t0, t1), free_until.clamp(t0, t1), t1];
+                cuts.sort_by(f64::total_cmp);
+                for w in cuts.windows(2) {
+                    let (u0, u1) = (w[0], w[1]);
+                    if u1 <= u0 {
+                        continue;
+                    }
+                    let mid = 0.5 * (u0 + u1);
+                    let (held_in, held_out) = (mid <= free_from, mid >= free_until);
+                    if (own_in && held_in) || (own_out && held_out) {
+                        continue;
+                    }
+                    let (q0, q1) = (at(u0), at(u1));
+                    let (s0, s1) = (inward.dot(q0 - a), inward.dot(q1 - a));
+                    if held_in || held_out {
+                        // Outside the line is outside the patch: a negative distance.
+                        let d = if s0.min(s1) < 0.0 {
+                            s0.min(s1)
+                        } else {
+                            crate::geom::segment_segment_distance(q0, q1, a, b)
+                        };
+                        note(d, u0);
+                    } else {
+                        note(s0, u0);
+                        note(s1, u1);
+                    }
+                }
+            }
+            if let Some((distance, time)) = worst
+                && distance < need
+            {
+                v.push(Violation::FaceClearance { trajectory: i, face: f, time, distance, required: need });
+            }
+        }
+    }
+}
+
+/// Ghosts: for every crossing of a polygon face, the crossing walker's held stretch on the
+/// *other* side of the edge (the neighbour patch's walker), `(r + HOLD_DEPTH) / speed` long
+/// before an input or after an output, recurring every period. Every walker instance keeps
+/// `2r − CLEARANCE_SLACK` from it at all times (exact closest approach), except the walker
+/// whose own crossing that instance is: it is the same person.
+fn ghost_clearance(patch: &Patch, motions: &[OwnedMotion], v: &mut Vec<Violation>) {
+    let period = patch.grid.period;
+    let r = f64::from(patch.limits.radius);
+    let need = 2.0 * r - CLEARANCE_SLACK;
+    for (fi, face) in patch.faces.iter().enumerate().take(patch.polygon.len()) {
+        for (pi, p) in face.pattern.points.iter().enumerate() {
+            let c = crossing_geometry(patch, fi, face, p);
+            // Capped so that damaged data (a crossing speed near 0) cannot make a huge loop.
+            let g = held_for(r, p.speed).min(MAX_PERIODS * period);
+            let (times, points) = if c.is_input {
+                ([p.t - g, p.t], [(c.position - c.velocity * g).as_vec2(), c.position.as_vec2()])
+            } else {
+                ([p.t, p.t + g], [c.position.as_vec2(), (c.position + c.velocity * g).as_vec2()])
+            };
+            let me = IoRef { face: fi as u16, point: pi as u16 };
+            for (i, (tr, m)) in patch.trajectories.iter().zip(motions).enumerate() {
+                let n = m.times.len();
+                if n < 2 {
+                    continue;
+                }
+                // Ghost instances (shifted by k periods) that overlap the walker's span.
+                let kmin = ((m.times[0] - times[1]) / period).ceil() as i64;
+                let kmax = ((m.times[n - 1] - times[0]) / period).floor() as i64;
+                for k in kmin..=kmax {
+                    let shift = k as f64 * period;
+                    let own = (tr.input == me && (p.t + shift - tr.t_start).abs() < 0.5 * period)
+                        || (tr.output == me && (p.t + shift - tr.t_end).abs() < 0.5 * period);
+                    if own {
+                        continue;
+                    }
+                    let ghost = Motion { times: &times, points: &points, shift };
+                    if let Some((distance, time)) = closest_approach(m.motion(0.0), ghost)
+                        && distance < need
+                    {
+                        v.push(Violation::GhostClearance {
+                            trajectory: i,
+                            face: me.face,
+                            point: me.point,
+                            time,
+                            distance,
+                            required: need,
+                        });
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Checks every condition of a finished patch. Never panics, whatever the data.
@@ -479,6 +661,17 @@ fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
         }
     }
 
+    if stop_at_first && !v.is_empty() {
+        return VerifyReport { violations: v, stats };
+    }
+
+    // A body radius inside, and clear of the neighbours' walkers held at the borders: what
+    // makes walkers of adjacent patches keep apart although each patch is made alone.
+    face_clearance(patch, &motions, &mut v);
+    if stop_at_first && !v.is_empty() {
+        return VerifyReport { violations: v, stats };
+    }
+    ghost_clearance(patch, &motions, &mut v);
     if stop_at_first && !v.is_empty() {
         return VerifyReport { violations: v, stats };
     }

@@ -26,7 +26,7 @@ use super::city::{CellEdge, Partition};
 use super::library::generate_key;
 use super::population::Placed;
 use crate::geom::{ConvexPolygon, localize};
-use crate::library::{pattern, seed_of_world};
+use crate::library::{pattern, seed_of_world, variant_name};
 use crate::patch::{GenerateError, GenerationConfig, Patch, PatchInput};
 use crate::pattern::{Pattern, Side};
 use crate::seed::mix;
@@ -86,6 +86,8 @@ pub struct CityStats {
     pub rounds: usize,
     /// Cells generated without objects (too small for them).
     pub bare_cells: usize,
+    /// Why cell generations failed (and edges were emptied), by error kind.
+    pub failures: std::collections::BTreeMap<String, u64>,
     pub generation_ms: f64,
 }
 
@@ -129,7 +131,8 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
             emptied.insert(edge_id(i, e, across));
         }
     }
-    let mut stats = CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
+    let mut stats =
+        CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
     let mut patches: Vec<Option<Arc<Patch>>> = vec![None; cells.len()];
     let mut todo: BTreeSet<usize> = (0..cells.len()).collect();
     let mut bare_cells = BTreeSet::new();
@@ -153,6 +156,7 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
             match result {
                 Ok(p) => patches[i] = Some(Arc::new(p)),
                 Err(WorldError::Generate { source, .. }) => {
+                    *stats.failures.entry(variant_name(&source)).or_insert(0) += 1;
                     let c = &cells[i];
                     // The faces the failure names, where it names some (a crossing too close
                     // to an acute corner, two crossings meeting, a face with no way out);
@@ -188,7 +192,9 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
                         }
                         // Nothing left to empty: the objects are what does not fit.
                         if !bare_cells.insert(i) {
-                            return Err(WorldError::Recipe(format!("city cell {i} cannot hold even an empty patch: {source}")));
+                            return Err(WorldError::Recipe(format!(
+                                "city cell {i} cannot hold even an empty patch: {source}"
+                            )));
                         }
                         todo.insert(i);
                         continue;
@@ -255,7 +261,8 @@ fn cell_input(
     for (e, across) in cell.edges.iter().enumerate() {
         let id = edge_id(i, e, across);
         let length = cell.vertices[e].distance(cell.vertices[(e + 1) % cell.vertices.len()]) as f32;
-        let variant = (mix(mix(opts.seed ^ VARIANT_TAG, id.0 as u64), id.1 as u64) % u64::from(opts.variants.max(1))) as u32;
+        let variant =
+            (mix(mix(opts.seed ^ VARIANT_TAG, id.0 as u64), id.1 as u64) % u64::from(opts.variants.max(1))) as u32;
         let name = match across {
             CellEdge::Shared { .. } => Some(opts.shared_pattern.as_str()),
             CellEdge::Boundary => Some(opts.boundary_pattern.as_str()),
@@ -276,7 +283,13 @@ fn cell_input(
 
 /// `name` on an edge of `length`, or the empty pattern where it does not fit or would not be
 /// two-way balanced (a short edge may hold fewer crossings one way).
-fn edge_pattern(data: &DataSet, name: &str, variant: u32, length: f32, opts: &CityOptions) -> Result<Pattern, WorldError> {
+fn edge_pattern(
+    data: &DataSet,
+    name: &str,
+    variant: u32,
+    length: f32,
+    opts: &CityOptions,
+) -> Result<Pattern, WorldError> {
     let made = pattern(data, name, variant, length, opts.period, seed_of_world(opts.seed), opts.config.limits.radius);
     Ok(match made {
         Ok(p) if p.count_toward(Side::Left) == p.count_toward(Side::Right) => p,

@@ -88,7 +88,8 @@ pub fn open_city(path: &Path) -> Result<Vec<Placed>, CityStoreError> {
     if version != CITY_SCHEMA_VERSION {
         return Err(CityStoreError::Version { path: path.to_owned(), found: version });
     }
-    let check: String = conn.pragma_query_value(None, "quick_check", |r| r.get(0)).map_err(|e| corrupt(e.to_string()))?;
+    let check: String =
+        conn.pragma_query_value(None, "quick_check", |r| r.get(0)).map_err(|e| corrupt(e.to_string()))?;
     if check != "ok" {
         return Err(corrupt(check));
     }
@@ -97,7 +98,13 @@ pub fn open_city(path: &Path) -> Result<Vec<Placed>, CityStoreError> {
         .map_err(|e| corrupt(e.to_string()))?;
     let rows = stmt
         .query_map([], |r| {
-            Ok((r.get::<_, i64>(0)?, r.get::<_, f64>(1)?, r.get::<_, f64>(2)?, r.get::<_, Vec<u8>>(3)?, r.get::<_, Vec<u8>>(4)?))
+            Ok((
+                r.get::<_, i64>(0)?,
+                r.get::<_, f64>(1)?,
+                r.get::<_, f64>(2)?,
+                r.get::<_, Vec<u8>>(3)?,
+                r.get::<_, Vec<u8>>(4)?,
+            ))
         })
         .map_err(|e| corrupt(e.to_string()))?;
     let mut out = Vec::new();

@@ -116,7 +116,8 @@ pub fn cross_border_clearance(placed: &[Placed], reach: f64) -> Option<(f64, usi
         for j in i + 1..placed.len() {
             let (a_lo, a_hi) = bounds[i];
             let (b_lo, b_hi) = bounds[j];
-            if a_lo.x > b_hi.x + reach || b_lo.x > a_hi.x + reach || a_lo.y > b_hi.y + reach || b_lo.y > a_hi.y + reach {
+            if a_lo.x > b_hi.x + reach || b_lo.x > a_hi.x + reach || a_lo.y > b_hi.y + reach || b_lo.y > a_hi.y + reach
+            {
                 continue;
             }
             let (pa, pb) = (&placed[i], &placed[j]);

@@ -27,8 +27,8 @@ pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};
 pub use population::{Audit, Placed, Population, PopulationStats, Walker, WalkerView};
 pub use recipe::{Axis, ColumnKind, ENDLESS_STREET, EdgeRule, RowRecipe, StreetRecipe};
 pub use run::{HeadlessOptions, HeadlessReport, run_headless};
-pub use svg::world_svg;
 pub use street::{StreetConfig, StreetStats, StreetWorld};
+pub use svg::world_svg;
 
 use crate::patch::GenerateError;
 use crate::pattern::PatternError;

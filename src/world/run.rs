@@ -94,8 +94,13 @@ pub fn run_headless(layout: Arc<StreetLayout>, opts: &HeadlessOptions) -> Result
     let mut world = StreetWorld::new(layout, Arc::new(PatchLibrary::new()), opts.street.clone(), opts.start_time)?;
     let steps = (opts.duration * f64::from(opts.steps_per_second.max(1))).round() as u64;
     let dt = 1.0 / f64::from(opts.steps_per_second.max(1));
-    let mut r =
-        HeadlessReport { duration: opts.duration, camera_speed: opts.camera_speed, real_time: opts.real_time, steps, ..Default::default() };
+    let mut r = HeadlessReport {
+        duration: opts.duration,
+        camera_speed: opts.camera_speed,
+        real_time: opts.real_time,
+        steps,
+        ..Default::default()
+    };
     for step in 0..=steps {
         let elapsed = step as f64 * dt;
         if opts.real_time {

@@ -48,7 +48,11 @@ pub fn world_svg(placed: &[Placed], buildings: &[Vec<DVec2>], title: &str, scale
     }
     for p in placed {
         let pts: Vec<String> = p.patch.polygon.vertices().iter().map(|v| map(p.origin + v.as_dvec2())).collect();
-        let _ = writeln!(s, r##"<polygon points="{}" fill="#f4f1e8" stroke="#b0a890" stroke-width="0.8"/>"##, pts.join(" "));
+        let _ = writeln!(
+            s,
+            r##"<polygon points="{}" fill="#f4f1e8" stroke="#b0a890" stroke-width="0.8"/>"##,
+            pts.join(" ")
+        );
         for o in &p.patch.statics {
             match &o.shape {
                 Shape::Circle { centre, radius } => {

@@ -13,4 +13,4 @@ mod partition;
 
 pub use error::CityError;
 pub use map::{CityMap, EARTH_RADIUS, MapOptions, MapStats, free_space, parse_map, project_lonlat, read_map};
-pub use partition::{Cell, CellEdge, Partition, PartitionStats, MAX_CELL_DIAMETER, THIN_WIDTH, partition};
+pub use partition::{Cell, CellEdge, MAX_CELL_DIAMETER, Partition, PartitionStats, THIN_WIDTH, partition};

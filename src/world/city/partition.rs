@@ -207,7 +207,8 @@ fn triangulate(rings: &[Vec<DVec2>]) -> Result<(Vec<DVec2>, Vec<Tri>), CityError
         }
         // Room for the refinement: a few Steiner points per REFINE_MAX_AREA of the map's box
         // (spade's default, 10 × the input vertices, runs out on large open squares).
-        let (lo, hi) = rings.iter().flatten().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let (lo, hi) =
+            rings.iter().flatten().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
         let box_area = ((hi - lo).x * (hi - lo).y).max(0.0);
         let budget = 10 * cdt.num_vertices() + (4.0 * box_area / REFINE_MAX_AREA).min(1e7) as usize;
         let params = RefinementParameters::<f64>::new()
