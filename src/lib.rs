@@ -16,6 +16,7 @@ pub mod patch;
 pub mod pattern;
 pub mod report;
 pub mod seed;
+pub mod stats;
 pub mod template;
 pub mod time;
 pub mod world;

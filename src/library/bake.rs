@@ -16,6 +16,7 @@ use serde::Serialize;
 use super::random_input;
 use super::store::{LibraryError, LibraryMeta, LibraryStore};
 use crate::patch::{self, GenerationConfig, Patch};
+use crate::stats::quantile_sorted;
 use crate::template::{DataSet, PatchTemplate};
 
 /// Patches per transaction when [`BakeOptions::batch`] is 0.
@@ -277,17 +278,13 @@ impl TimeStats {
     fn of(mut ms: Vec<f64>) -> Self {
         ms.sort_by(f64::total_cmp);
         let mean = if ms.is_empty() { 0.0 } else { ms.iter().sum::<f64>() / ms.len() as f64 };
-        Self { median: percentile(&ms, 0.5), p99: percentile(&ms, 0.99), mean, max: ms.last().copied().unwrap_or(0.0) }
+        Self {
+            median: quantile_sorted(&ms, 0.5),
+            p99: quantile_sorted(&ms, 0.99),
+            mean,
+            max: ms.last().copied().unwrap_or(0.0),
+        }
     }
-}
-
-/// Nearest-rank percentile of sorted values: index `round((n − 1) · q)`; 0 for none.
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
-    sorted[i.min(sorted.len() - 1)]
 }
 
 #[cfg(test)]

@@ -105,6 +105,16 @@ pub fn run_accuracy(data: &DataSet, opts: &AccuracyOptions) -> Result<Vec<Accura
                             row.clearance_violations += 1;
                             row.deepest_overlap = row.deepest_overlap.max(required + 0.01 - distance);
                         }
+                        // Across the border: a neighbour's walker (its ghost), or the edge itself
+                        // (where a walker of the neighbour may stand a radius beyond).
+                        Violation::GhostClearance { distance, .. } => {
+                            row.clearance_violations += 1;
+                            row.deepest_overlap = row.deepest_overlap.max(2.0 * r - distance);
+                        }
+                        Violation::FaceClearance { distance, .. } => {
+                            row.clearance_violations += 1;
+                            row.deepest_overlap = row.deepest_overlap.max(r - distance);
+                        }
                         _ => row.other_violations += 1,
                     }
                 }

@@ -8,6 +8,7 @@ use super::WorldError;
 use super::layout::StreetLayout;
 use super::library::PatchLibrary;
 use super::street::{StreetConfig, StreetWorld};
+use crate::stats::quantile;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -74,15 +75,6 @@ pub struct HeadlessReport {
     pub not_ready_steps: u64,
     pub warm_up_ms: f64,
     pub wall_seconds: f64,
-}
-
-/// The `q`-quantile of `v` (sorted in place), 0 for an empty list.
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Runs the street for `opts.duration` simulated seconds.
