@@ -268,3 +268,13 @@ fn city_builds_exports_and_rejects_bad_input() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(!text(&o).contains("panicked"), "{}", text(&o));
 }
+
+#[test]
+fn world_report_writes_its_tables_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = crowdpatch(&["report", "world", "--distance", "200", "--out", dir.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let md = std::fs::read_to_string(dir.path().join("world.md")).unwrap();
+    assert!(md.contains("| variants per edge |") && md.contains("| view ahead (m) |"), "{md}");
+    assert!(std::fs::metadata(dir.path().join("world.png")).unwrap().len() > 1000);
+}

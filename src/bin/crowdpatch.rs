@@ -16,7 +16,8 @@ use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, bake};
 use crowdpatch::patch::GenerationConfig;
 use crowdpatch::patch::verify;
 use crowdpatch::report::{
-    AccuracyOptions, accuracy_markdown, crowd_markdown, crowd_statistics, plot_accuracy, run_accuracy,
+    AccuracyOptions, WorldReportOptions, accuracy_markdown, crowd_markdown, crowd_statistics, plot_accuracy,
+    plot_panels, run_accuracy, run_world_report, world_markdown, world_panels,
 };
 use crowdpatch::template::DataSet;
 use crowdpatch::world::city::{MapOptions, partition, read_map};
@@ -194,6 +195,16 @@ enum ReportKind {
         #[arg(long, default_value_t = 40)]
         patches: usize,
         /// Folder for accuracy.md and accuracy.png.
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+    },
+    /// Pattern variants against library reuse and generation time; view distance against
+    /// the cost of a streaming step.
+    World {
+        /// Metres flown per variant count.
+        #[arg(long, default_value_t = 3000.0)]
+        distance: f64,
+        /// Folder for world.md and world.png.
         #[arg(long, default_value = "report")]
         out: PathBuf,
     },
@@ -573,6 +584,25 @@ fn run() -> Result<ExitCode> {
             let doc = export_placed(&placed, sample_dt);
             write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;
             println!("exported {} patches and {} links to {}", doc.patches.len(), doc.links.len(), out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Report { what: ReportKind::World { distance, out } } => {
+            if !(distance.is_finite() && (100.0..=1e6).contains(&distance)) {
+                bail!("--distance {distance} must be between 100 m and 1000 km");
+            }
+            let opts = WorldReportOptions { distance, ..WorldReportOptions::default() };
+            eprintln!("flying {distance:.0} m for each of {} variant counts…", opts.variants.len());
+            let (variants, views) = run_world_report(&data, &opts)?;
+            let md = world_markdown(&variants, &views, &opts);
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let png = out.join("world.png");
+            plot_panels(&world_panels(&variants, &views), &png)?;
+            let text = format!(
+                "# Worlds: what variety and view distance cost\n\nMeasured by `crowdpatch report world` on this machine, release build.\n\n{md}\n![world](world.png)\n"
+            );
+            write_atomic(&out.join("world.md"), text.as_bytes())?;
+            println!("{md}");
+            println!("wrote {} and {}", out.join("world.md").display(), png.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Report { what: ReportKind::Accuracy { template, patches, out } } => {

@@ -130,7 +130,7 @@ pub fn run_accuracy(data: &DataSet, opts: &AccuracyOptions) -> Result<Vec<Accura
 }
 
 /// A markdown table: `left` first columns aligned left, the rest (numbers) right.
-fn markdown_table(header: &[&str], left: usize, rows: impl Iterator<Item = Vec<String>>) -> String {
+pub(crate) fn markdown_table(header: &[&str], left: usize, rows: impl Iterator<Item = Vec<String>>) -> String {
     let mut s = format!("| {} |\n|", header.join(" | "));
     for i in 0..header.len() {
         s.push_str(if i < left { "---|" } else { "---:|" });
