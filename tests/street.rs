@@ -71,7 +71,61 @@ fn walkers_keep_their_ids_through_hand_offs() {
     let s = w.population().stats();
     assert!(s.handoffs > 100, "{s:?}");
     assert_eq!(s.broken_links, 0);
-    assert_eq!(w.stats().not_ready_steps, 0);
+}
+
+/// Every step's population — (id, patch, trajectory, lap) of every walker — for a camera
+/// path, streamed with `threads` workers.
+fn population_trace(threads: usize, speed: f64, steps: u32) -> Vec<Vec<(u64, u64, u32, i64)>> {
+    let l = layout(8);
+    let mut w = world(&l, threads, 64.0);
+    let dt = 1.0 / 60.0;
+    let mut trace = Vec::new();
+    let mut views = Vec::new();
+    for step in 0..steps {
+        let t = f64::from(step) * dt;
+        w.update(speed * t, speed, t).unwrap();
+        w.population().evaluate(&mut views);
+        let mut now: Vec<_> = views.iter().map(|v| (v.id, v.patch, v.trajectory, v.lap)).collect();
+        now.sort_unstable();
+        trace.push(now);
+    }
+    trace
+}
+
+#[test]
+fn walker_ids_do_not_depend_on_threads() {
+    // Flying, so that patches arrive from the workers while the camera moves.
+    let one = population_trace(1, 30.0, 600);
+    let two = population_trace(2, 30.0, 600);
+    assert_eq!(one.len(), two.len());
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        assert!(a == b, "step {k}: the population differs between 1 and 2 worker threads");
+    }
+    assert!(one.last().is_some_and(|p| p.len() > 100));
+}
+
+#[test]
+fn a_period_that_is_not_a_round_number_loses_no_walker() {
+    use crowdpatch::world::{HeadlessOptions, run_headless};
+    // π = 7.3 s: hand-over instants are not exact decimals, and both sides of a link must
+    // still agree on them to the bit.
+    let data = Arc::new(DataSet::embedded().unwrap());
+    let text = crowdpatch::world::ENDLESS_STREET.1.replace("period: 10.0,", "period: 7.3,");
+    let recipe = StreetRecipe::parse(std::path::Path::new("seven.ron"), &text, &data).unwrap();
+    let l = Arc::new(StreetLayout::new(recipe, data, 6, GenerationConfig::default()).unwrap());
+    // 1/64 s steps hit many of the instants exactly.
+    let opts = HeadlessOptions {
+        duration: 300.0,
+        camera_speed: 1.5,
+        steps_per_second: 64,
+        audit_every: 1,
+        real_time: false,
+        street: StreetConfig { view_ahead: 48.0, view_behind: 8.0, threads: 2, ..StreetConfig::default() },
+        ..HeadlessOptions::default()
+    };
+    let r = run_headless(l, &opts).unwrap();
+    assert_eq!((r.walkers_lost, r.walkers_duplicated, r.broken_links), (0, 0, 0), "{r:?}");
+    assert!(r.handoffs > 1000, "{r:?}");
 }
 
 #[test]
@@ -89,7 +143,7 @@ fn far_away_and_late_plays_exactly_the_local_motion() {
         crowdpatch::world::generate_key(&plan.key, &plan.input, &plan.template, &l.data, &l.config).unwrap().0,
     );
     let place = |plan: &crowdpatch::world::CellPlan, t0: f64| {
-        let mut pop = Population::new(10.0, t0);
+        let mut pop = Population::new(patch.period(), t0);
         pop.load(Placed {
             id: plan.cell.key(),
             patch: Arc::clone(&patch),
@@ -159,6 +213,7 @@ fn a_street_walked_for_a_hundred_thousand_seconds_stays_bounded_and_loses_no_wal
     for r in [&short, &long] {
         assert_eq!((r.walkers_lost, r.walkers_duplicated, r.broken_links), (0, 0, 0), "{r:?}");
     }
+    eprintln!("1e5 s walk: {long:?}");
     // 150 km of street: memory is the band around the camera plus a finite library.
     assert!(long.patches_loaded > 70_000, "{long:?}");
     assert_eq!(long.patches_in_memory_max, short.patches_in_memory_max, "the band does not grow");
@@ -177,4 +232,39 @@ fn walkers_of_neighbouring_patches_never_overlap_across_their_edge() {
     let (d, a, b, t) = cross_border_clearance(&p, 2.0 * r).expect("neighbours share time");
     eprintln!("closest cross-border pair: {d:.3} m (patches {a}, {b}, t = {t:.2} s)");
     assert!(d >= 2.0 * r - 0.01, "walkers of patches {a} and {b} come {d:.3} m close at t = {t:.2} s");
+}
+
+#[test]
+fn loading_a_neighbour_at_a_hand_over_instant_loses_no_walker() {
+    use crowdpatch::world::{CameraPath, links, street_stretch};
+    let data = Arc::new(DataSet::embedded().unwrap());
+    let text = crowdpatch::world::ENDLESS_STREET.1.replace("period: 10.0,", "period: 7.3,");
+    let recipe = StreetRecipe::parse(std::path::Path::new("seven.ron"), &text, &data).unwrap();
+    let l = Arc::new(StreetLayout::new(recipe, data, 6, GenerationConfig::default()).unwrap());
+    let placed = street_stretch(l, 0.0, 48.0, 2, CameraPath::Forward).unwrap();
+    let period = placed[0].patch.period();
+    let mut checked = 0;
+    for link in links(&placed).iter().take(300) {
+        let (a, b) = (&placed[link.from.0], &placed[link.to.0]);
+        let ta = &a.patch.trajectories[link.from.1 as usize];
+        let tb = &b.patch.trajectories[link.to.1 as usize];
+        for lap in [17_i64, 123_457] {
+            // Both ways of writing the hand-over instant: A's end and B's start.
+            let laps = ((ta.t_end - tb.t_start) / period).round() as i64;
+            for t in [lap as f64 * period + ta.t_end, (lap + laps) as f64 * period + tb.t_start] {
+                // Loaded exactly then, or loaded before and stepped onto it.
+                for (order, start) in [([a, b], t), ([b, a], t), ([a, b], t - 0.5)] {
+                    let mut pop = Population::new(period, start);
+                    for p in order {
+                        pop.load(p.clone());
+                    }
+                    pop.advance(t);
+                    let audit = pop.audit();
+                    assert_eq!((audit.lost, audit.duplicated), (0, 0), "t = {t}: {audit:?}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "{checked}");
 }

@@ -495,6 +495,18 @@ fn run() -> Result<ExitCode> {
             if !(margin.is_finite() && (0.0..=10_000.0).contains(&margin)) {
                 bail!("--margin {margin} must be between 0 and 10000 m");
             }
+            let svg = svg.unwrap_or_else(|| out.with_extension("svg"));
+            let same = |a: &Path, b: &Path| {
+                a == b || (a.canonicalize().ok().is_some_and(|x| b.canonicalize().ok() == Some(x)))
+            };
+            if same(&out, &map) || same(&svg, &out) || same(&svg, &map) {
+                bail!(
+                    "--out, --svg and --map must be three different files (got {}, {}, {})",
+                    out.display(),
+                    svg.display(),
+                    map.display()
+                );
+            }
             let t0 = Instant::now();
             let opts = MapOptions { metres, margin, ..MapOptions::default() };
             let city_map = read_map(&map, boundary.as_deref(), &opts)?;
@@ -509,7 +521,6 @@ fn run() -> Result<ExitCode> {
                 ("buildings", city_map.buildings.len().to_string()),
             ];
             save_city(&out, &city.patches, &meta)?;
-            let svg = svg.unwrap_or_else(|| out.with_extension("svg"));
             let title =
                 format!("{}: {} cells, {} buildings", map.display(), city.patches.len(), city_map.buildings.len());
             write_atomic(&svg, world_svg(&city.patches, &city_map.buildings, &title, 4.0).as_bytes())?;

@@ -139,6 +139,9 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
     while !todo.is_empty() {
         stats.rounds += 1;
         let list: Vec<usize> = todo.iter().copied().collect();
+        // Failures are judged against the edges as this round generated them: an edge another
+        // cell emptied meanwhile already changed this cell's input.
+        let round_emptied = emptied.clone();
         let inputs: Vec<(usize, PatchInput)> = list
             .iter()
             .map(|&i| Ok((i, cell_input(partition, &locals, i, &emptied, data, opts)?)))
@@ -169,12 +172,18 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
                         GenerateError::InfeasibleTrajectory { face_in, face_out, .. } => vec![*face_in, *face_out],
                         _ => (0..c.edges.len()).collect(),
                     };
-                    let carried: Vec<(usize, EdgeId)> = named
+                    let named: Vec<(usize, EdgeId)> = named
                         .into_iter()
                         .filter(|&e| e < c.edges.len())
                         .map(|e| (e, edge_id(i, e, &c.edges[e])))
-                        .filter(|(_, id)| !emptied.contains(id))
                         .collect();
+                    if named.iter().any(|(_, id)| !round_emptied.contains(id) && emptied.contains(id)) {
+                        // A neighbour emptied a named edge this round: try again with that.
+                        todo.insert(i);
+                        continue;
+                    }
+                    let carried: Vec<(usize, EdgeId)> =
+                        named.into_iter().filter(|(_, id)| !emptied.contains(id)).collect();
                     if carried.is_empty() {
                         if c.edges.iter().enumerate().any(|(e, a)| !emptied.contains(&edge_id(i, e, a))) {
                             // The named faces are empty already: empty the rest.
@@ -200,7 +209,9 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
                         continue;
                     }
                     for (e, id) in carried {
-                        emptied.insert(id);
+                        if !emptied.insert(id) {
+                            continue;
+                        }
                         stats.edges_emptied += 1;
                         if let CellEdge::Shared { cell, .. } = c.edges[e] {
                             patches[cell] = None;

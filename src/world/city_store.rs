@@ -45,8 +45,20 @@ pub enum CityStoreError {
 
 /// Writes `patches` (with `meta` key/value rows) to `path`, replacing it atomically.
 pub fn save_city(path: &Path, patches: &[Placed], meta: &[(&str, String)]) -> Result<(), CityStoreError> {
-    let tmp = path.with_extension("db.tmp~");
+    let mut name = path.file_name().map(std::ffi::OsString::from).unwrap_or_default();
+    name.push(".tmp~");
+    let tmp = path.with_file_name(name);
     let _ = std::fs::remove_file(&tmp);
+    let written = write_to(&tmp, patches, meta);
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written?;
+    std::fs::rename(&tmp, path).map_err(|source| CityStoreError::Io { path: path.to_owned(), source })
+}
+
+fn write_to(tmp: &Path, patches: &[Placed], meta: &[(&str, String)]) -> Result<(), CityStoreError> {
+    let tmp = tmp.to_owned();
     let sql = |source| CityStoreError::Sql { path: tmp.clone(), source };
     {
         let mut conn = Connection::open(&tmp).map_err(sql)?;
@@ -70,7 +82,7 @@ pub fn save_city(path: &Path, patches: &[Placed], meta: &[(&str, String)]) -> Re
         }
         tx.commit().map_err(sql)?;
     }
-    std::fs::rename(&tmp, path).map_err(|source| CityStoreError::Io { path: path.to_owned(), source })
+    Ok(())
 }
 
 /// Reads a city written by [`save_city`], in id order.
@@ -116,7 +128,25 @@ pub fn open_city(path: &Path) -> Result<Vec<Placed>, CityStoreError> {
         if !(x.is_finite() && y.is_finite()) || neighbours.len() != patch.polygon.len() {
             return Err(corrupt(format!("cell {id}: origin or neighbour list does not fit its patch")));
         }
+        // A patch that decodes is not yet a patch to play: check it as the library does.
+        if let Some(v) = crate::patch::verify(&patch).violations.first() {
+            return Err(corrupt(format!("cell {id} fails verification: {v}")));
+        }
         out.push(Placed { id: id as u64, patch: Arc::new(patch), origin: DVec2::new(x, y), neighbours });
+    }
+    // Links must point back, or hand-overs would go one way only.
+    let index: std::collections::HashMap<u64, &Placed> = out.iter().map(|p| (p.id, p)).collect();
+    for p in &out {
+        for (f, n) in p.neighbours.iter().enumerate() {
+            let Some((other, g)) = *n else { continue };
+            let back = index.get(&other).and_then(|o| o.neighbours.get(usize::from(g)).copied().flatten());
+            if back != Some((p.id, f as u16)) {
+                return Err(corrupt(format!(
+                    "cell {} face {f} points to cell {other}, which does not point back",
+                    p.id
+                )));
+            }
+        }
     }
     Ok(out)
 }

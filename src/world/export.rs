@@ -27,6 +27,9 @@ pub fn export_placed(placed: &[Placed], sample_dt: f64) -> ExportDocument {
     export_world(first.period(), &first.limits, &patches, links, sample_dt)
 }
 
+/// Longest stretch of street one export holds, metres.
+pub const MAX_STRETCH: f64 = 20_000.0;
+
 /// How the camera travels while a stretch is streamed (the result must not depend on it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CameraPath {
@@ -43,11 +46,14 @@ pub fn street_stretch(
     threads: usize,
     path: CameraPath,
 ) -> Result<Vec<Placed>, WorldError> {
-    if !(x0.is_finite() && x1.is_finite() && x0 < x1) {
-        return Err(WorldError::Recipe(format!("the stretch {x0} .. {x1} must be finite with x0 < x1")));
+    if !(x0.is_finite() && x1.is_finite() && x0 < x1 && x1 - x0 <= MAX_STRETCH && x0.abs().max(x1.abs()) <= 1e15) {
+        return Err(WorldError::Recipe(format!(
+            "the stretch {x0} .. {x1} must be finite, with x0 < x1 and at most {MAX_STRETCH} m long"
+        )));
     }
     let size = layout.cell_size();
-    let (c0, c1) = (layout.column_at(x0), layout.column_at(x1 - 1e-9));
+    // The last column starting before x1.
+    let (c0, c1) = (layout.column_at(x0), ((x1 / size).ceil() as i64 - 1).max(layout.column_at(x0)));
     let config = StreetConfig { view_ahead: 2.0 * size, view_behind: size, threads, ..StreetConfig::default() };
     let mut world = StreetWorld::new(Arc::clone(&layout), Arc::new(PatchLibrary::new()), config, 0.0)?;
     let mut found = BTreeMap::new();

@@ -91,6 +91,14 @@ impl StreetLayout {
         Ok(Self { recipe, data, seed, config, templates, patterns: Mutex::new(HashMap::new()) })
     }
 
+    /// A fingerprint of everything a patch of this layout depends on besides its key.
+    #[must_use]
+    pub fn fingerprint(&self) -> u64 {
+        let settings =
+            format!("{}|{}|{:?}|{:?}", self.recipe.name, self.recipe.period, self.config, self.recipe.variants);
+        mix(self.seed, stable_hash(settings.as_bytes()))
+    }
+
     /// Number of rows across the street.
     #[must_use]
     pub fn rows(&self) -> u32 {
@@ -207,7 +215,7 @@ impl StreetLayout {
                     let name = self.recipe.edge_pattern(axis, &base, other_base).ok_or_else(|| {
                         WorldError::Recipe(format!("no {axis:?} edge rule between `{base}` and `{other_base}`"))
                     })?;
-                    (name, other_t.rule(usize::from(k), n).reversed)
+                    (name, other_t.rule(usize::from(k), other_t.polygon.len()).reversed)
                 }
                 None => {
                     let name = self
@@ -301,10 +309,15 @@ mod tests {
                 let cell = CellId { col, row };
                 let plan = l.plan(cell).unwrap();
                 for (i, n) in plan.neighbours.iter().enumerate() {
+                    let (a, b) = plan.input.polygon.face(i);
+                    // The face's outward side, in world y: only the band's two long sides are open.
+                    let outward_y = plan.origin.y + f64::from((a + b).y * 0.5) + f64::from(-(b - a).perp().y);
+                    let outside = outward_y < 0.0 || outward_y > l.cell_size() * f64::from(l.rows());
                     let Some((other, k)) = *n else {
-                        assert!(row == 0 || row + 1 == l.rows(), "{cell:?} face {i} has no neighbour");
+                        assert!(outside, "{cell:?} face {i} has no neighbour but faces inward");
                         continue;
                     };
+                    assert!(!outside, "{cell:?} face {i} faces out of the band but has a neighbour");
                     let theirs = l.plan(other).unwrap();
                     assert_eq!(theirs.neighbours[usize::from(k)], Some((cell, i as u16)));
                     let (p, r) = &plan.input.faces[i];

@@ -21,12 +21,31 @@ pub const SEEDS_PER_KEY: u64 = 6;
 #[derive(Debug, Default)]
 pub struct PatchLibrary {
     patches: Mutex<HashMap<String, Arc<Patch>>>,
+    /// The layout the patches were made for (keys omit the seed and settings).
+    owner: Mutex<Option<u64>>,
 }
 
 impl PatchLibrary {
     #[must_use]
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Binds the library to the layout of `fingerprint` (seed, recipe, settings) on first use;
+    /// a library already holding another layout's patches is refused, as keys alone would
+    /// not tell them apart.
+    pub fn claim(&self, fingerprint: u64) -> Result<(), WorldError> {
+        let mut owner = self.owner.lock().map_err(|_| WorldError::Poisoned)?;
+        match *owner {
+            Some(f) if f != fingerprint => Err(WorldError::Recipe(
+                "this patch library holds another world's patches (other seed, recipe or settings); use a new one"
+                    .into(),
+            )),
+            _ => {
+                *owner = Some(fingerprint);
+                Ok(())
+            }
+        }
     }
 
     /// The patch of `key`, if the library has it.

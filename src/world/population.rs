@@ -97,6 +97,34 @@ struct Slot {
     input_of: Vec<Vec<u32>>,
     /// Trajectories whose input lies on the region's boundary (new walkers start there).
     sources: Vec<u32>,
+    /// Per trajectory: the phase of its input crossing, and its output crossing as (whole
+    /// periods after the start's lap, phase). Spans are `lap·π + phase` on both sides of a
+    /// link, from the one shared pattern time, so a hand-over instant is the same f64 in
+    /// both patches whatever the period.
+    starts: Vec<f64>,
+    ends: Vec<(i64, f64)>,
+}
+
+impl Slot {
+    /// The absolute span of lap `lap` of trajectory `k`.
+    fn span(&self, k: u32, lap: i64, period: f64) -> (f64, f64) {
+        let (laps, phase) = self.ends[k as usize];
+        (lap as f64 * period + self.starts[k as usize], (lap + laps) as f64 * period + phase)
+    }
+
+    /// The last lap of trajectory `k` starting at or before `t`.
+    fn last_lap_started(&self, k: u32, t: f64, period: f64) -> i64 {
+        let ts = self.starts[k as usize];
+        let mut lap = ((t - ts) / period).floor() as i64;
+        // `floor` of a rounded quotient can be one off; the span arithmetic decides.
+        while lap as f64 * period + ts > t {
+            lap -= 1;
+        }
+        while (lap + 1) as f64 * period + ts <= t {
+            lap += 1;
+        }
+        lap
+    }
 }
 
 /// The walkers of a loaded region.
@@ -116,14 +144,20 @@ pub struct Population {
 /// starts at most once per source per step.
 const MAX_STEP_FRACTION: f64 = 0.25;
 
+/// Jumps in time longer than this many periods are taken at once (see `advance`); verified
+/// trajectories span at most 5 periods.
+const JUMP_PERIODS: f64 = 8.0;
+
 impl Population {
     /// An empty population of a world of `period`, at absolute time `time`.
     ///
     /// # Panics
-    /// If `period` is not positive and finite (a world's period is validated on load).
+    /// If `period` is not positive and finite or `time` is not finite (worlds validate both
+    /// before they get here).
     #[must_use]
     pub fn new(period: f64, time: f64) -> Self {
         assert!(period.is_finite() && period > 0.0, "period must be positive");
+        assert!(time.is_finite(), "time must be finite");
         Self {
             period,
             time,
@@ -173,11 +207,17 @@ impl Population {
         self.slots[s as usize].as_ref().expect("a live slot")
     }
 
-    /// The absolute span of lap `lap` of trajectory `k`.
-    fn span(&self, patch: &Patch, k: u32, lap: i64) -> (f64, f64) {
-        let tr = &patch.trajectories[k as usize];
-        let base = lap as f64 * self.period;
-        (base + tr.t_start, base + tr.t_end)
+    /// Every lap of every trajectory of slot `s` present at `t`: (trajectory, lap).
+    fn present(&self, s: u32, t: f64, out: &mut Vec<(u32, i64)>) {
+        out.clear();
+        let slot = self.slot(s);
+        for k in 0..slot.starts.len() as u32 {
+            let mut lap = slot.last_lap_started(k, t, self.period);
+            while slot.span(k, lap, self.period).1 > t {
+                out.push((k, lap));
+                lap -= 1;
+            }
+        }
     }
 
     /// Adds a patch to the loaded region at the current time; the walkers it holds now join
@@ -204,23 +244,25 @@ impl Population {
                 (self.slots.len() - 1) as u32
             }
         };
-        self.slots[s as usize] = Some(Slot { placed, input_of, sources: Vec::new() });
+        let period = self.period;
+        let phase_of = |r: crate::patch::IoRef, fallback: f64| patch.io(r).map_or(fallback, |(_, p)| p.t);
+        let starts: Vec<f64> = patch.trajectories.iter().map(|tr| phase_of(tr.input, tr.t_start)).collect();
+        let ends = patch
+            .trajectories
+            .iter()
+            .zip(&starts)
+            .map(|(tr, ts)| {
+                let phase = phase_of(tr.output, crate::time::phase(tr.t_end, period));
+                (((tr.t_end - tr.t_start - (phase - ts)) / period).round() as i64, phase)
+            })
+            .collect();
+        self.slots[s as usize] = Some(Slot { placed, input_of, sources: Vec::new(), starts, ends });
         self.by_id.insert(id, s);
-        for k in 0..patch.trajectories.len() as u32 {
-            let tr = &patch.trajectories[k as usize];
-            // Laps present now: nπ + t_start ≤ T < nπ + t_end.
-            let mut lap = ((self.time - tr.t_start) / self.period).floor() as i64;
-            loop {
-                let (start, end) = self.span(&patch, k, lap);
-                if end <= self.time {
-                    break;
-                }
-                if start <= self.time {
-                    self.spawn(s, k, lap);
-                    self.stats.loaded_with_patch += 1;
-                }
-                lap -= 1;
-            }
+        let mut now = Vec::new();
+        self.present(s, self.time, &mut now);
+        for (k, lap) in now {
+            self.spawn(s, k, lap);
+            self.stats.loaded_with_patch += 1;
         }
         self.refresh_sources(id);
         for n in neighbours {
@@ -255,7 +297,14 @@ impl Population {
             .enumerate()
             .filter(|(_, tr)| {
                 let f = usize::from(tr.input.face);
-                f >= faces || slot.placed.neighbours[f].is_none_or(|(n, _)| !self.by_id.contains_key(&n))
+                f >= faces
+                    || slot
+                        .placed
+                        .neighbours
+                        .get(f)
+                        .copied()
+                        .flatten()
+                        .is_none_or(|(n, _)| !self.by_id.contains_key(&n))
             })
             .map(|(k, _)| k as u32)
             .collect();
@@ -271,7 +320,30 @@ impl Population {
 
     /// Advances to absolute time `t` (≥ the current time): walkers start at boundary inputs,
     /// hand over at links, and leave at the boundary. Long steps are split.
+    /// A non-finite `t` is ignored (nothing moves).
     pub fn advance(&mut self, t: f64) {
+        if !t.is_finite() {
+            return;
+        }
+        // A jump longer than any trajectory: nobody present now is present then, and stepping
+        // through it would cost a step per quarter period. Everybody leaves; whoever is
+        // present at `t` enters (new ids).
+        if t - self.time > JUMP_PERIODS * self.period {
+            self.stats.left += self.walkers.len() as u64;
+            self.walkers.clear();
+            self.time = t;
+            let mut now = Vec::new();
+            for s in 0..self.slots.len() as u32 {
+                if self.slots[s as usize].is_some() {
+                    self.present(s, t, &mut now);
+                    for &(k, lap) in &now {
+                        self.spawn(s, k, lap);
+                        self.stats.entered += 1;
+                    }
+                }
+            }
+            return;
+        }
         let max = self.period * MAX_STEP_FRACTION;
         while self.time < t {
             let next = if t - self.time > max { self.time + max } else { t };
@@ -284,13 +356,12 @@ impl Population {
         // New walkers at boundary inputs whose instance starts in (t0, t1].
         for s in 0..self.slots.len() as u32 {
             let Some(slot) = self.slots[s as usize].as_ref() else { continue };
-            let patch = Arc::clone(&slot.placed.patch);
             for i in 0..slot.sources.len() {
-                let k = self.slot(s).sources[i];
-                let tr = &patch.trajectories[k as usize];
-                let lap = ((t1 - tr.t_start) / self.period).floor() as i64;
-                let (start, _) = self.span(&patch, k, lap);
-                if start > t0 && start <= t1 {
+                let slot = self.slot(s);
+                let k = slot.sources[i];
+                let lap = slot.last_lap_started(k, t1, self.period);
+                let (start, _) = slot.span(k, lap, self.period);
+                if start > t0 {
                     self.spawn(s, k, lap);
                     self.stats.entered += 1;
                 }
@@ -302,8 +373,7 @@ impl Population {
             let mut w = self.walkers[i];
             let mut gone = false;
             loop {
-                let patch = &self.slot(w.slot).placed.patch;
-                let (_, end) = self.span(patch, w.trajectory, w.lap);
+                let (_, end) = self.slot(w.slot).span(w.trajectory, w.lap, self.period);
                 if end > t1 {
                     break;
                 }
@@ -343,9 +413,13 @@ impl Population {
             self.stats.broken_links += 1;
             return None;
         };
-        let next_tr = &next.placed.patch.trajectories[k as usize];
-        // Same crossing, same absolute time: lap + whole periods between the two phases.
-        let laps = ((tr.t_end - next_tr.t_start) / self.period).round() as i64;
+        // Same crossing, so the same phase on both sides, and the same absolute time: the
+        // next instance starts on the lap this one ends on.
+        let (laps, phase) = slot.ends[w.trajectory as usize];
+        if next.starts[k as usize] != phase {
+            self.stats.broken_links += 1;
+            return None;
+        }
         Some(Walker { id: w.id, slot: ns, trajectory: k, lap: w.lap + laps })
     }
 
@@ -377,21 +451,10 @@ impl Population {
     #[must_use]
     pub fn audit(&self) -> Audit {
         let mut present: HashMap<(u32, u32, i64), u32> = HashMap::new();
-        for (&_, &s) in &self.by_id {
-            let patch = &self.slot(s).placed.patch;
-            for (k, tr) in patch.trajectories.iter().enumerate() {
-                let mut lap = ((self.time - tr.t_start) / self.period).floor() as i64;
-                loop {
-                    let (start, end) = self.span(patch, k as u32, lap);
-                    if end <= self.time {
-                        break;
-                    }
-                    if start <= self.time {
-                        present.insert((s, k as u32, lap), 0);
-                    }
-                    lap -= 1;
-                }
-            }
+        let mut now = Vec::new();
+        for &s in self.by_id.values() {
+            self.present(s, self.time, &mut now);
+            present.extend(now.iter().map(|&(k, lap)| ((s, k, lap), 0)));
         }
         let mut audit = Audit { present: present.len() as u64, ..Audit::default() };
         let mut ids = std::collections::HashSet::with_capacity(self.walkers.len());

@@ -136,8 +136,8 @@ impl StreetRecipe {
         if !(1..=PATTERN_VARIANTS).contains(&self.variants) {
             return Err(format!("variants {} must be in 1..={PATTERN_VARIANTS}", self.variants));
         }
-        if self.block.is_empty() || self.rows.is_empty() {
-            return Err("a recipe needs a non-empty block and at least one row".into());
+        if self.block.is_empty() || self.rows.is_empty() || self.rows.len() > 255 {
+            return Err("a recipe needs a non-empty block and 1 to 255 rows".into());
         }
         for (j, row) in self.rows.iter().enumerate() {
             if row.lots.is_empty() || row.lots.iter().any(|(_, w)| !(w.is_finite() && *w > 0.0)) {
@@ -169,6 +169,16 @@ impl StreetRecipe {
         };
         for e in &self.edges {
             balanced(&e.pattern)?;
+        }
+        // Doors too: every face of every patch, portals included, must balance.
+        for (j, _) in self.rows.iter().enumerate() {
+            for kind in [ColumnKind::Cross, ColumnKind::Lot] {
+                for t in self.templates_of(j, kind) {
+                    for portal in &data.template(t)?.portals {
+                        balanced(&portal.pattern)?;
+                    }
+                }
+            }
         }
         for (t, p) in &self.outer {
             data.template(t).map_err(|e| format!("outer: {e}"))?;

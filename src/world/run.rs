@@ -79,8 +79,15 @@ pub struct HeadlessReport {
 
 /// Runs the street for `opts.duration` simulated seconds.
 pub fn run_headless(layout: Arc<StreetLayout>, opts: &HeadlessOptions) -> Result<HeadlessReport, WorldError> {
-    if !(opts.duration.is_finite() && opts.duration >= 0.0 && opts.camera_speed.is_finite()) {
-        return Err(WorldError::Recipe("duration and camera speed must be finite, duration ≥ 0".into()));
+    if !(opts.duration.is_finite()
+        && opts.duration >= 0.0
+        && opts.camera_speed.is_finite()
+        && opts.start_x.is_finite()
+        && opts.start_time.is_finite())
+    {
+        return Err(WorldError::Recipe(
+            "duration, camera speed, start and start time must be finite, duration ≥ 0".into(),
+        ));
     }
     let wall = Instant::now();
     let mut world = StreetWorld::new(layout, Arc::new(PatchLibrary::new()), opts.street.clone(), opts.start_time)?;

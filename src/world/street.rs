@@ -33,15 +33,30 @@ pub struct StreetConfig {
     pub view_behind: f64,
     /// Seconds of camera travel the prefetch band reaches beyond the view.
     pub lead_time: f64,
-    /// Metres behind the view a patch is kept before it is evicted (hysteresis).
-    pub keep_behind: f64,
+    /// Metres beyond the prefetch band a patch is kept before it is dropped from memory
+    /// (hysteresis).
+    pub keep_margin: f64,
     /// Worker threads generating misses (0: one per core).
     pub threads: usize,
 }
 
 impl Default for StreetConfig {
     fn default() -> Self {
-        Self { view_ahead: 320.0, view_behind: 40.0, lead_time: 4.0, keep_behind: 16.0, threads: 0 }
+        Self { view_ahead: 320.0, view_behind: 40.0, lead_time: 4.0, keep_margin: 16.0, threads: 0 }
+    }
+}
+
+/// Largest absolute time a world accepts: beyond 2⁵⁰ s a step of 1/60 s is lost in f64.
+pub const MAX_TIME: f64 = 1_125_899_906_842_624.0;
+
+/// Camera position, speed and time must be finite (and the time within [`MAX_TIME`]).
+fn check_clock(x: f64, speed: f64, time: f64) -> Result<(), WorldError> {
+    if x.is_finite() && speed.is_finite() && time.is_finite() && time.abs() <= MAX_TIME && x.abs() <= 1e15 {
+        Ok(())
+    } else {
+        Err(WorldError::Recipe(format!(
+            "camera at x = {x} m, {speed} m/s, t = {time} s: must be finite and |t| ≤ 2⁵⁰ s"
+        )))
     }
 }
 
@@ -98,6 +113,12 @@ impl StreetWorld {
         config: StreetConfig,
         time: f64,
     ) -> Result<Self, WorldError> {
+        check_clock(0.0, 0.0, time)?;
+        let bands = [config.view_ahead, config.view_behind, config.lead_time, config.keep_margin];
+        if bands.iter().any(|b| !(b.is_finite() && *b >= 0.0 && *b <= 1e6)) {
+            return Err(WorldError::Recipe(format!("street bands must lie in [0, 10⁶]: {config:?}")));
+        }
+        library.claim(layout.fingerprint())?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(config.threads)
             .thread_name(|i| format!("patch-gen-{i}"))
@@ -156,21 +177,27 @@ impl StreetWorld {
         self.layout.column_at(lo)..=self.layout.column_at(hi)
     }
 
-    /// The view band's columns for a camera at `x`.
+    /// The view band's columns for a camera at `x` looking along the sign of `speed` (+x
+    /// when standing).
     #[must_use]
-    pub fn view_columns(&self, x: f64) -> std::ops::RangeInclusive<i64> {
-        self.columns(x - self.config.view_behind, x + self.config.view_ahead)
+    pub fn view_columns(&self, x: f64, speed: f64) -> std::ops::RangeInclusive<i64> {
+        if speed < 0.0 {
+            self.columns(x - self.config.view_ahead, x + self.config.view_behind)
+        } else {
+            self.columns(x - self.config.view_behind, x + self.config.view_ahead)
+        }
     }
 
     /// Moves the camera to `x` (moving at `speed` m/s, signed) and the world to absolute
     /// time `time`: requests, loads, evicts, then advances the walkers.
     pub fn update(&mut self, x: f64, speed: f64, time: f64) -> Result<(), WorldError> {
+        check_clock(x, speed, time)?;
         let first = !self.started;
         let warm = Instant::now();
         self.collect(false)?;
         let lead = speed.abs().max(1.5) * self.config.lead_time + self.layout.cell_size();
         let (behind, ahead) = if speed < 0.0 {
-            (self.config.view_behind + lead, self.config.view_ahead)
+            (self.config.view_ahead + lead, self.config.view_behind)
         } else {
             (self.config.view_behind, self.config.view_ahead + lead)
         };
@@ -181,7 +208,7 @@ impl StreetWorld {
             }
         }
         // The view: load what is ready; wait for what is not.
-        let view = self.view_columns(x);
+        let view = self.view_columns(x, speed);
         let mut waited = false;
         for col in view.clone() {
             for row in 0..rows {
@@ -208,7 +235,7 @@ impl StreetWorld {
             self.stats.not_ready_steps += 1;
         }
         // Evict what fell out of the view (from the population) and far behind (from memory).
-        let (keep_lo, keep_hi) = (x - behind - self.config.keep_behind, x + ahead + self.config.keep_behind);
+        let (keep_lo, keep_hi) = (x - behind - self.config.keep_margin, x + ahead + self.config.keep_margin);
         let keep = self.columns(keep_lo, keep_hi);
         let gone: Vec<CellId> = self.ready.keys().copied().filter(|c| !view.contains(&c.col)).collect();
         for cell in gone {
@@ -251,7 +278,12 @@ impl StreetWorld {
         let sender = self.sender.clone();
         let job_key = key.clone();
         self.pool.spawn(move || {
-            let result = generate_key(&job_key, &input, &template, &layout.data, &layout.config);
+            // A panic in generation is a bug, but it must reach the world as an error, not
+            // abort the process from a pool thread.
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                generate_key(&job_key, &input, &template, &layout.data, &layout.config)
+            }))
+            .unwrap_or_else(|_| Err(WorldError::Threads(format!("generating `{job_key}` panicked"))));
             // The receiver lives as long as the world; a world dropped mid-job drops the result.
             let _ = sender.send((job_key, result));
         });
@@ -268,8 +300,20 @@ impl StreetWorld {
                 .push(self.receiver.recv().map_err(|_| WorldError::Threads("the generation workers stopped".into()))?);
         }
         results.extend(self.receiver.try_iter());
+        // Every result is taken in, failed ones too (their cells are no longer pending), and
+        // the first failure is returned afterwards: nothing drained is dropped.
+        let mut first_error = None;
         for (key, result) in results {
-            let (patch, took) = result?;
+            let (patch, took) = match result {
+                Ok(done) => done,
+                Err(e) => {
+                    for plan in self.pending.remove(&key).unwrap_or_default() {
+                        self.pending_cells.remove(&plan.cell);
+                    }
+                    first_error.get_or_insert(e);
+                    continue;
+                }
+            };
             self.stats.generated += 1;
             self.stats.generation_ms.push(took.as_secs_f64() * 1e3);
             let patch = self.library.insert(key.clone(), Arc::new(patch))?;
@@ -278,7 +322,7 @@ impl StreetWorld {
                 self.ready.insert(plan.cell, Loaded { plan, patch: Arc::clone(&patch) });
             }
         }
-        Ok(())
+        first_error.map_or(Ok(()), Err)
     }
 
     /// Waits until every requested patch is at hand (for exports and tests).
