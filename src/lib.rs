@@ -8,6 +8,7 @@
 //! [`patch`]es → [`library`] → world → crowd → render. The core is pure: it knows nothing of
 //! graphics.
 
+pub mod crowd;
 pub mod export;
 pub mod geom;
 pub mod library;

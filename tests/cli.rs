@@ -278,3 +278,26 @@ fn world_report_writes_its_tables_and_plot() {
     assert!(md.contains("| variants per edge |") && md.contains("| view ahead (m) |"), "{md}");
     assert!(std::fs::metadata(dir.path().join("world.png")).unwrap().len() > 1000);
 }
+
+#[test]
+fn assets_report_builds_the_database_once_and_reports_table_7_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("assets.db");
+    let o = crowdpatch(&["report", "assets", "--db", db.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(r["representations"].as_array().unwrap().len(), 3, "{r}");
+    assert!(r["load_seconds"].as_f64().is_some(), "{r}");
+    let before = std::fs::metadata(&db).unwrap().modified().unwrap();
+    // The second run opens the cached file instead of building it again.
+    let o = crowdpatch(&["report", "assets", "--db", db.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::metadata(&db).unwrap().modified().unwrap(), before);
+    // A foreign file is reported, not overwritten.
+    let foreign = dir.path().join("foreign.db");
+    std::fs::write(&foreign, b"definitely not an asset database, not even SQLite").unwrap();
+    let o = crowdpatch(&["report", "assets", "--db", foreign.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("foreign.db"), "{}", text(&o));
+    assert_eq!(std::fs::read(&foreign).unwrap(), b"definitely not an asset database, not even SQLite");
+}

@@ -11,6 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crowdpatch::crowd::asset_db::{AssetDb, assets_markdown, assets_report};
 use crowdpatch::export::{export_document, patch_svg};
 use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, bake};
 use crowdpatch::patch::GenerationConfig;
@@ -197,6 +198,19 @@ enum ReportKind {
         /// Folder for accuracy.md and accuracy.png.
         #[arg(long, default_value = "report")]
         out: PathBuf,
+    },
+    /// The book's Table 7.1 measured on our virtual humans: storage per second of animation
+    /// and frequency per representation, triangles per LOD, the asset database's size and
+    /// load time. Builds the database on first use.
+    Assets {
+        /// The asset database (built here if missing, rebuilt if outdated or corrupt).
+        #[arg(long, default_value = "out/assets.db")]
+        db: PathBuf,
+        /// Write assets.md here too.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
     },
     /// Pattern variants against library reuse and generation time; view distance against
     /// the cost of a streaming step.
@@ -595,6 +609,39 @@ fn run() -> Result<ExitCode> {
             let doc = export_placed(&placed, sample_dt);
             write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;
             println!("exported {} patches and {} links to {}", doc.patches.len(), doc.links.len(), out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Report { what: ReportKind::Assets { db, out, json } } => {
+            if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            }
+            let built = AssetDb::open_or_build(&db)?;
+            // Reopened when just built, so the load time is always in the report.
+            let mut report = if built.build_seconds > 0.0 {
+                let build_seconds = built.build_seconds;
+                let origin = built.origin.clone();
+                drop(built);
+                let mut r = assets_report(&AssetDb::open(&db)?);
+                r.build_seconds = Some(build_seconds);
+                r.origin = origin;
+                r
+            } else {
+                assets_report(&built)
+            };
+            report.db_bytes = std::fs::metadata(&db).map(|m| m.len()).unwrap_or(report.db_bytes);
+            let md = assets_markdown(&report);
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                println!("{md}");
+            }
+            if let Some(dir) = out {
+                std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+                let text = format!(
+                    "# Virtual humans: the book's Table 7.1 on our data\n\nMeasured by `crowdpatch report assets` on this machine, release build.\n\n{md}\n"
+                );
+                write_atomic(&dir.join("assets.md"), text.as_bytes())?;
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Report { what: ReportKind::World { distance, out } } => {
