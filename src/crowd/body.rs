@@ -142,20 +142,24 @@ pub fn build_template(kind: HumanKind) -> HumanTemplate {
     let mut current = indices.clone();
     for &target in &LOD_TRIANGLES {
         // Each LOD simplifies the previous one: the chain nests and costs less to build. Edge
-        // collapses can pinch a thin part into a non-manifold edge; a slightly different target
-        // or source usually avoids it, so a few nearby targets are tried before keeping the last result.
+        // collapses can flatten a thin part into fins or press two sheets together into a
+        // non-manifold edge; both are repaired locally, and should that fail a few nearby targets
+        // (and the full-resolution source) are tried before keeping the last result.
         let mut best: Option<Vec<u32>> = None;
         for attempt in 0..4 {
             // The second attempt starts over from the full-resolution surface (costlier).
             let source = if attempt == 1 { &indices } else { &current };
-            let simplified = remove_fins(&meshopt::simplify_decoder(
-                source,
+            let simplified = repair_pinches(
+                &remove_fins(&meshopt::simplify_decoder(
+                    source,
+                    &positions,
+                    (target - attempt * 7) * 3,
+                    0.5,
+                    meshopt::SimplifyOptions::None,
+                    None,
+                )),
                 &positions,
-                (target - attempt * 7) * 3,
-                0.5,
-                meshopt::SimplifyOptions::None,
-                None,
-            ));
+            );
             let closed = is_closed(&simplified);
             if !simplified.is_empty() {
                 best = Some(simplified);
@@ -200,6 +204,72 @@ fn remove_fins(indices: &[u32]) -> Vec<u32> {
         let c = count.get_mut(&key(t)).map_or(0, |c| std::mem::replace(c, 0));
         if c % 2 == 1 {
             out.extend_from_slice(t);
+        }
+    }
+    out
+}
+
+/// Directed edges of `indices` that break closure: used more than once, or without a reverse.
+/// Sorted, so repairs that pick among them stay deterministic.
+fn bad_edges(indices: &[u32]) -> Vec<(u32, u32)> {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(indices.len());
+    for t in indices.chunks_exact(3) {
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+        }
+    }
+    let mut bad: Vec<(u32, u32)> =
+        directed.iter().filter(|&(&(a, b), &n)| n != 1 || directed.get(&(b, a)) != Some(&1)).map(|(&e, _)| e).collect();
+    bad.sort_unstable();
+    bad
+}
+
+/// Repairs pinches: where an edge collapse pressed two sheets of the surface together (the arm
+/// against the torso at the armpit of a coarse LOD), an edge has four triangles. Collapsing that
+/// edge into one of its ends removes them and leaves the sheets touching at a single vertex, so
+/// every edge is shared by two consistently oriented triangles again. A collapse is kept only if
+/// it flips no triangle and leaves fewer broken edges; a few rounds handle several pinches.
+fn repair_pinches(indices: &[u32], positions: &[[f32; 3]]) -> Vec<u32> {
+    let mut out = indices.to_vec();
+    let mut bad = bad_edges(&out);
+    for _ in 0..8 {
+        let Some(&(a, b)) = bad.first() else { break };
+        let normal = |t: &[u32]| {
+            let [p, q, r] = [t[0], t[1], t[2]].map(|i| Vec3::from(positions[i as usize]));
+            (q - p).cross(r - p)
+        };
+        let collapse = |from: u32, to: u32| -> Option<Vec<u32>> {
+            let mut next = Vec::with_capacity(out.len());
+            for t in out.chunks_exact(3) {
+                if !t.contains(&from) {
+                    next.extend_from_slice(t);
+                    continue;
+                }
+                if t.contains(&to) {
+                    continue;
+                }
+                let moved = t.iter().map(|&i| if i == from { to } else { i }).collect::<Vec<_>>();
+                if normal(&moved).dot(normal(t)) <= 0.0 {
+                    return None;
+                }
+                next.extend_from_slice(&moved);
+            }
+            Some(remove_fins(&next))
+        };
+        let repaired = [(b, a), (a, b)]
+            .into_iter()
+            .filter_map(|(from, to)| collapse(from, to))
+            .map(|next| {
+                let nb = bad_edges(&next);
+                (next, nb)
+            })
+            .find(|(_, nb)| nb.len() < bad.len());
+        match repaired {
+            Some((next, nb)) => {
+                out = next;
+                bad = nb;
+            }
+            None => break,
         }
     }
     out
@@ -1032,26 +1102,32 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lod0_is_closed_oriented_and_finite() {
+    fn every_lod_is_closed_oriented_and_finite() {
         for t in test_templates() {
-            let m = &t.lods[0];
-            assert_eq!(m.topology_error(), None, "{}", t.name);
-            for tri in m.indices.chunks_exact(3) {
-                let [a, b, c] = [tri[0], tri[1], tri[2]].map(|i| m.positions[i as usize]);
-                assert!((b - a).cross(c - a).length() > 1e-10, "{}: degenerate triangle", t.name);
+            assert_eq!(t.lods.len(), LOD_TRIANGLES.len(), "{}", t.name);
+            for (lod, (m, &target)) in t.lods.iter().zip(&LOD_TRIANGLES).enumerate() {
+                assert_eq!(m.topology_error(), None, "{} LOD {lod}", t.name);
+                let off = m.triangle_count().abs_diff(target);
+                assert!(off * 10 <= target, "{} LOD {lod}: {} triangles", t.name, m.triangle_count());
+                for tri in m.indices.chunks_exact(3) {
+                    let [a, b, c] = [tri[0], tri[1], tri[2]].map(|i| m.positions[i as usize]);
+                    assert!((b - a).cross(c - a).length() > 1e-10, "{} LOD {lod}: degenerate triangle", t.name);
+                }
+                let n = m.positions.len();
+                assert!(m.indices.iter().all(|&i| (i as usize) < n));
+                assert!(
+                    m.normals.len() == n
+                        && m.uvs.len() == n
+                        && m.joints.len() == n
+                        && m.weights.len() == n
+                        && m.regions.len() == n
+                );
+                assert!(m.positions.iter().chain(&m.normals).all(|v| v.is_finite()));
+                assert!(
+                    m.uvs.iter().all(|uv| uv.is_finite() && uv.cmpge(Vec2::ZERO).all() && uv.cmple(Vec2::ONE).all())
+                );
+                assert!(m.normals.iter().all(|v| (v.length() - 1.0).abs() < 1e-3));
             }
-            let n = m.positions.len();
-            assert!(m.indices.iter().all(|&i| (i as usize) < n));
-            assert!(
-                m.normals.len() == n
-                    && m.uvs.len() == n
-                    && m.joints.len() == n
-                    && m.weights.len() == n
-                    && m.regions.len() == n
-            );
-            assert!(m.positions.iter().chain(&m.normals).all(|v| v.is_finite()));
-            assert!(m.uvs.iter().all(|uv| uv.is_finite() && uv.cmpge(Vec2::ZERO).all() && uv.cmple(Vec2::ONE).all()));
-            assert!(m.normals.iter().all(|v| (v.length() - 1.0).abs() < 1e-3));
         }
     }
 
