@@ -50,7 +50,7 @@ pub const SCHEMA_VERSION: i32 = 1;
 
 /// Version of the generated content; bump whenever a generator (bodies, clips, kits, rigid
 /// or impostor baking, accessories) changes its output, so cached files are rebuilt.
-pub const CONTENT_VERSION: u32 = 1;
+pub const CONTENT_VERSION: u32 = 2;
 
 /// SQLite `application_id` of crowdpatch asset databases ("CPAS").
 pub const APPLICATION_ID: i32 = 0x4350_4153;

@@ -6,9 +6,12 @@
 //! Gait model (per gait cycle = two steps):
 //! * walk: cycle frequency `f = 0.80 · v^0.5 · √(L₀/L)` Hz (cadence grows as the square root
 //!   of speed, scaled for leg length `L` at equal Froude number, L₀ = 0.926 m), stride
-//!   `S = v / f`, stance fraction `β = 0.66 − 0.045 v` (double support shrinks with speed);
-//! * run: `f = 1.25 · v^0.15 · √(L₀/L)`, `S = v / f`, `β = 0.44 − 0.06 (v − 2.5)` (< 0.5: a
+//!   `S = v / f`, stance fraction `β = 0.67 − 0.06 v̂` (double support shrinks with speed);
+//! * run: `f = 1.25 · v^0.15 · √(L₀/L)`, `S = v / f`, `β = 0.44 − 0.06 (v̂ − 2.5)` (< 0.5: a
 //!   flight phase).
+//!
+//! `v̂ = v·√(L₀/L)` is the speed at the reference leg's Froude number; the foot rolls further
+//! (stronger heel strike, earlier heel-off, higher toe-off) as it grows.
 //!
 //! Feet: each stance rolls heel → flat → toes. The ground contact point (heel, then toes) is
 //! fixed in the world: in the clip's in-place frame it moves backwards at exactly `v`. The legs
@@ -30,8 +33,11 @@ pub const WALK_RANGE: (f32, f32) = (0.2, 2.6);
 pub const RUN_RANGE: (f32, f32) = (1.8, 7.0);
 /// Hip height of the reference (man) template the gait formulas were fitted for, m.
 const REFERENCE_LEG: f32 = 0.52 * 1.78;
-/// Legs never fully straighten: IK targets are kept within this fraction of the leg's length.
-const REACH: f32 = 0.985;
+/// Legs never fully straighten: IK targets are kept within this fraction of the leg's length
+/// (walks; runs keep a little more knee bend, which also keeps the keyframe interpolation of
+/// the fast-swinging stance leg from dipping the foot into the ground).
+const REACH: f32 = 0.99;
+const RUN_REACH: f32 = 0.985;
 
 /// Walk speeds of the library: every 0.1 m/s from 0.5 to 2.0.
 #[must_use]
@@ -73,7 +79,13 @@ fn clamp_speed(v: f32, range: (f32, f32)) -> f32 {
 pub fn walk_gait(p: &Proportions, speed: f32) -> Gait {
     let v = clamp_speed(speed, WALK_RANGE);
     let frequency = 0.80 * v.powf(0.5) * leg_scale(p);
-    Gait { speed: v, frequency, stride: v / frequency, stance: (0.66 - 0.045 * v).clamp(0.55, 0.7), running: false }
+    Gait {
+        speed: v,
+        frequency,
+        stride: v / frequency,
+        stance: (0.67 - 0.06 * v * leg_scale(p)).clamp(0.53, 0.7),
+        running: false,
+    }
 }
 
 /// The running gait at `speed` (clamped to [`RUN_RANGE`]).
@@ -85,7 +97,7 @@ pub fn run_gait(p: &Proportions, speed: f32) -> Gait {
         speed: v,
         frequency,
         stride: v / frequency,
-        stance: (0.44 - 0.06 * (v - 2.5)).clamp(0.28, 0.46),
+        stance: (0.44 - 0.06 * (v * leg_scale(p) - 2.5)).clamp(0.28, 0.46),
         running: true,
     }
 }
@@ -253,6 +265,10 @@ struct FootPlan {
     heel_off: f32,
     /// Ankle lift at mid-swing, m.
     lift: f32,
+    /// Fraction of the leg's length a stance leg may extend to.
+    reach: f32,
+    /// Fraction of the swing over which the lifted foot stops holding the pelvis down.
+    release: f32,
 }
 
 impl FootPlan {
@@ -296,13 +312,13 @@ impl FootPlan {
         let pitch = a.pitch + (b.pitch - a.pitch) * smooth((s - LIFT_OFF) / (0.7 - LIFT_OFF));
         let foot = rx(pitch);
         let toes = Quat::IDENTITY.slerp(foot, smooth(s / 0.3));
-        FootState { ankle: Vec3::new(x, y, z), pitch, toes, support: 1.0 - smooth(s / 0.3) }
+        FootState { ankle: Vec3::new(x, y, z), pitch, toes, support: 1.0 - smooth(s / self.release.max(1e-3)) }
     }
 }
 
 /// Hip height allowing the leg rooted at `hip_xz` to reach `ankle` with its knee still bent.
-fn reachable_hip_y(leg: &Leg, hip: Vec3, ankle: Vec3) -> f32 {
-    let reach = REACH * (leg.u1.length() + leg.u2.length());
+fn reachable_hip_y(leg: &Leg, reach: f32, hip: Vec3, ankle: Vec3) -> f32 {
+    let reach = reach * (leg.u1.length() + leg.u2.length());
     let dxz = Vec3::new(hip.x - ankle.x, 0.0, hip.z - ankle.z).length();
     if dxz >= reach { ankle.y + 0.1 * reach } else { ankle.y + (reach * reach - dxz * dxz).sqrt() }
 }
@@ -390,38 +406,47 @@ pub fn cycle(skeleton: &Skeleton, gait: Gait) -> Clip {
     let Some(rig) = Rig::new(skeleton) else { return bind_clip(&name, skeleton, gait.speed) };
     let v = gait.speed;
     let run = gait.running;
+    // Speed at the equivalent Froude number for the reference leg: the foot roll follows it.
+    let hip_h = (rig.pelvis_bind.y + rig.legs[0].hip.y).max(0.1);
+    let vn = v * (REFERENCE_LEG / hip_h).sqrt();
     let plan = if run {
         FootPlan {
             gait,
-            heel_strike: 4f32.to_radians(),
-            toe_off: 55f32.to_radians(),
+            heel_strike: 12f32.to_radians(),
+            toe_off: (55.0 + 5.0 * (vn - 2.5)).min(68.0).to_radians(),
             flat_from: 0.1,
             heel_off: 0.35,
             lift: 0.16 + 0.04 * (v - 2.5),
+            reach: RUN_REACH,
+            release: 0.04,
         }
     } else {
         FootPlan {
             gait,
-            heel_strike: (6.0 + 6.0 * v).to_radians(),
-            toe_off: (35.0 + 12.0 * v).to_radians(),
+            heel_strike: (6.0 + 8.0 * vn).min(24.0).to_radians(),
+            toe_off: (40.0 + 15.0 * vn).min(72.0).to_radians(),
             flat_from: 0.15,
-            heel_off: 0.5,
+            heel_off: (0.55 - 0.1 * vn).clamp(0.35, 0.5),
             lift: 0.035 + 0.02 * v,
+            reach: REACH,
+            release: 0.12,
         }
     };
     let h = rig.height;
     let leg_len = rig.legs[0].u1.length() + rig.legs[0].u2.length();
     // Desired pelvis height (before the reach constraint lowers it): a walk keeps the knees
-    // slightly bent; a run is lowest at mid-stance and highest in flight.
+    // slightly bent; a run is lowest at mid-stance (11.5 % of the leg down) and highest in
+    // flight, bobbing a little less at high speed (the landing dips deeper there).
+    let bob = (0.085 - 0.01 * (vn - 2.5)).clamp(0.06, 0.085);
     let base_y = |phase: f32| -> f32 {
         if run {
-            -0.06 * leg_len - 0.035 * leg_len * (2.0 * TAU * (phase - 0.5 * gait.stance)).cos()
+            -(0.115 - bob) * leg_len - bob * leg_len * (2.0 * TAU * (phase - 0.5 * gait.stance)).cos()
         } else {
             -0.015 * leg_len
         }
     };
     let sway = if run { 0.008 } else { (0.035 - 0.012 * v).clamp(0.01, 0.03) };
-    let yaw_amp = if run { 7f32 } else { 3.0 + 2.5 * v }.to_radians();
+    let yaw_amp = if run { 7f32 } else { (3.0 + 3.0 * v).min(9.0) }.to_radians();
     let list_amp = if run { 3f32 } else { 2.0 + 1.0 * v }.to_radians();
     let lean = if run { 8.0 + 2.0 * (v - 2.5) } else { 1.5 + 1.5 * v }.to_radians();
     let foot_x: [f32; 2] = [rig.legs[0].hip.x * 0.85, rig.legs[1].hip.x * 0.85];
@@ -437,7 +462,7 @@ pub fn cycle(skeleton: &Skeleton, gait: Gait) -> Clip {
                 let phase = gait.stance * i as f32 / 24.0;
                 let foot = plan.stance(leg, phase, c, foot_x[0]);
                 let hip = rig.pelvis_bind + Vec3::new(0.0, base_y(phase), 0.0) + leg.hip;
-                worst = worst.max(hip.y - reachable_hip_y(leg, hip, foot.ankle));
+                worst = worst.max(hip.y - reachable_hip_y(leg, plan.reach, hip, foot.ankle));
             }
             scores.push((c, worst));
         }
@@ -462,11 +487,12 @@ pub fn cycle(skeleton: &Skeleton, gait: Gait) -> Clip {
             let feet = feet_at(phase);
             rig.legs.iter().zip(&feet).fold(0.0_f32, |d, (leg, f)| {
                 let hip = p + r * leg.hip;
-                d.max(f.support * (hip.y - reachable_hip_y(leg, hip, f.ankle)))
+                d.max(f.support * (hip.y - reachable_hip_y(leg, plan.reach, hip, f.ankle)))
             })
         })
         .collect();
-    let drops = smooth_upper(&drops, samples / 24 + 1);
+    // Runs smooth less, so that the landing's dip does not flatten the flight.
+    let drops = smooth_upper(&drops, if run { 1 } else { samples / 24 + 1 });
     // Sampled at twice the keyframe rate; the max of the two neighbours never undershoots.
     let drop_at = |phase: f32| -> f32 {
         let i = ((phase.rem_euclid(1.0) * samples as f32).floor() as usize).min(samples - 1);
@@ -794,6 +820,28 @@ mod tests {
     }
 
     #[test]
+    fn pelvis_stays_natural_at_every_speed() {
+        // Walking moves the pelvis ~4–5 cm up and down; running lowers it a few cm and bobs it
+        // ~6–10 cm (less for a smaller body: the lower bound scales with the leg). The child
+        // walking at 1.9–2.0 m/s (Froude number ~0.65, near its walk–run transition) keeps a
+        // slightly deeper dip.
+        for kind in HumanKind::ALL {
+            let p = Proportions::of(kind);
+            let s = Skeleton::human(&p);
+            let (walk_low, walk_bob) = if kind == HumanKind::Child { (-0.07, 0.06) } else { (-0.06, 0.05) };
+            for v in walk_speeds() {
+                let (lo, bob, _) = pelvis_and_slide(&s, &walk(&s, &p, v));
+                assert!(lo >= walk_low && bob <= walk_bob, "walk {v} {kind:?}: lowest {lo} bob {bob}");
+            }
+            let min_bob = 0.055 * p.leg_fraction * p.height / REFERENCE_LEG;
+            for v in run_speeds() {
+                let (lo, bob, _) = pelvis_and_slide(&s, &run(&s, &p, v));
+                assert!(lo >= -0.10 && (min_bob..=0.10).contains(&bob), "run {v} {kind:?}: lowest {lo} bob {bob}");
+            }
+        }
+    }
+
+    #[test]
     fn stride_and_frequency_grow_with_speed() {
         for kind in HumanKind::ALL {
             let p = Proportions::of(kind);
@@ -948,36 +996,39 @@ mod tests {
         assert!(walk(&empty, &p, 1.0).keyframes.len() >= 2);
     }
 
+    /// Lowest root offset, bob (max − min root height) and worst foot slide of a clip.
+    fn pelvis_and_slide(s: &Skeleton, clip: &Clip) -> (f32, f32, f32) {
+        let rig = Rig::new(s).unwrap();
+        let ys: Vec<f32> = clip.keyframes.iter().map(|k| k.root.y).collect();
+        let (lo, hi) = (ys.iter().copied().fold(f32::MAX, f32::min), ys.iter().copied().fold(f32::MIN, f32::max));
+        let slide = rig.legs.iter().map(|leg| foot_slide(s, clip, leg).0).fold(0.0, f32::max);
+        (lo, hi - lo, slide)
+    }
+
     #[test]
     fn print_gait_table() {
-        // Documentation aid (run with --nocapture): stride, frequency, keyframes, pelvis bob,
-        // and the worst foot slide over the three templates.
+        // Documentation aid (run with --nocapture): stride, frequency, stance and keyframes of
+        // the man's gait, then the lowest root offset, the pelvis bob and the worst foot slide
+        // of each template (man, woman, child).
         let speeds = walk_speeds().into_iter().map(|v| (v, false)).chain(run_speeds().into_iter().map(|v| (v, true)));
         for (v, running) in speeds {
-            let mut slide = 0.0_f32;
+            let p = Proportions::of(HumanKind::Man);
+            let g = if running { run_gait(&p, v) } else { walk_gait(&p, v) };
+            let mut line = format!(
+                "{v:5.2} m/s stride {:.3} m freq {:.3} Hz stance {:.3} keys {}",
+                g.stride,
+                g.frequency,
+                g.stance,
+                cycle(&Skeleton::human(&p), g).keyframes.len()
+            );
             for kind in HumanKind::ALL {
                 let p = Proportions::of(kind);
                 let s = Skeleton::human(&p);
                 let clip = if running { run(&s, &p, v) } else { walk(&s, &p, v) };
-                let rig = Rig::new(&s).unwrap();
-                slide = slide.max(foot_slide(&s, &clip, &rig.legs[0]).0.max(foot_slide(&s, &clip, &rig.legs[1]).0));
+                let (lo, bob, slide) = pelvis_and_slide(&s, &clip);
+                line += &format!(" | {kind:?} lowest {lo:.3} bob {bob:.3} slide {slide:.4}");
             }
-            let p = Proportions::of(HumanKind::Man);
-            let s = Skeleton::human(&p);
-            let clip = if running { run(&s, &p, v) } else { walk(&s, &p, v) };
-            let g = if running { run_gait(&p, v) } else { walk_gait(&p, v) };
-            let ys: Vec<f32> = clip.keyframes.iter().map(|k| k.root.y).collect();
-            let (lo, hi) = (ys.iter().copied().fold(f32::MAX, f32::min), ys.iter().copied().fold(f32::MIN, f32::max));
-            println!(
-                "{v:5.2} m/s stride {:.3} m freq {:.3} Hz stance {:.3} keyframes {} bob {:.3} lowest {:.3} slide {:.4}",
-                g.stride,
-                g.frequency,
-                g.stance,
-                clip.keyframes.len(),
-                hi - lo,
-                lo,
-                slide
-            );
+            println!("{line}");
         }
     }
 }
