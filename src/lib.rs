@@ -14,6 +14,8 @@ pub mod geom;
 pub mod library;
 pub mod limits;
 pub mod patch;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod pattern;
 pub mod report;
 pub mod seed;

@@ -180,6 +180,32 @@ enum Command {
         #[arg(long, default_value_t = 0.05)]
         sample_dt: f64,
     },
+    /// Render a scene file headless into a PNG (the three-LOD renderer with shadows; needs a
+    /// GPU adapter — Mesa's lavapipe will do).
+    #[cfg(feature = "render")]
+    Render {
+        /// Scene file (RON), e.g. templates/scenes/three_lods.ron.
+        #[arg(long)]
+        scene: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1280)]
+        width: u32,
+        #[arg(long, default_value_t = 720)]
+        height: u32,
+        /// Animation clock, seconds (default: the scene's).
+        #[arg(long)]
+        time: Option<f64>,
+        /// Colour humans by LOD (book Fig. 7.5: deformable blue, rigid red, impostor green).
+        #[arg(long)]
+        lod_debug: bool,
+        /// Skin deformable meshes in a compute pre-pass instead of the vertex shader.
+        #[arg(long)]
+        compute_skinning: bool,
+        /// The asset database (built on first use).
+        #[arg(long, default_value = "out/assets.db")]
+        db: PathBuf,
+    },
     /// Measure accuracy against time.
     Report {
         #[command(subcommand)]
@@ -611,6 +637,41 @@ fn run() -> Result<ExitCode> {
             println!("exported {} patches and {} links to {}", doc.patches.len(), doc.links.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }
+        #[cfg(feature = "render")]
+        Command::Render { scene, out, width, height, time, lod_debug, compute_skinning, db } => {
+            use crowdpatch::render::headless::{Headless, PreparedScene};
+            if !(16..=8192).contains(&width) || !(16..=8192).contains(&height) {
+                anyhow::bail!("--width and --height must lie in 16..=8192 (got {width} × {height})");
+            }
+            let desc = crowdpatch::render::SceneDesc::load(&scene)?;
+            let assets = open_assets(&db)?;
+            let prepared = PreparedScene::new(&desc, &assets, time);
+            let mut settings = prepared.settings.clone();
+            settings.lod_debug |= lod_debug;
+            let skinning = if compute_skinning {
+                crowdpatch::render::Skinning::ComputePrepass
+            } else {
+                crowdpatch::render::Skinning::VertexShader
+            };
+            let mut h = Headless::new(&assets, &prepared.kits_in_use(), None, skinning, (width, height))?;
+            let (img, stats) = h.shot(&assets, &prepared, &settings)?;
+            let mut png = Vec::new();
+            img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).context("encoding the PNG")?;
+            write_atomic(&out, &png)?;
+            let l = stats.per_level;
+            println!(
+                "rendered {} humans on {} — deformable {}/{}/{}/{}, rigid {}, impostor {} — {} draw calls (+{} shadow), {} cells visible, {} culled -> {}",
+                l.iter().sum::<u32>(),
+                h.ctx.adapter_summary(),
+                l[0], l[1], l[2], l[3], l[4], l[5],
+                stats.draw_calls,
+                stats.shadow_draw_calls,
+                stats.visible_cells,
+                stats.culled_cells,
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Report { what: ReportKind::Assets { db, out, json } } => {
             if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -686,6 +747,18 @@ fn run() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// Opens (or builds, with a note) the asset database.
+#[cfg(feature = "render")]
+fn open_assets(db: &Path) -> anyhow::Result<crowdpatch::crowd::asset_db::Assets> {
+    if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    if !db.exists() {
+        eprintln!("building the asset database {} (first use, about a minute)…", db.display());
+    }
+    Ok(AssetDb::open_or_build(db)?.assets)
 }
 
 fn main() -> ExitCode {

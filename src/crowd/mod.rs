@@ -5,15 +5,19 @@
 //! Layering: `skeleton` → `body` (+ `appearance`, `accessory`) and `animation` →
 //! `locomotion` (clips) → `skinning` (CPU reference, rigid keyframes) → `impostor` (views and
 //! keyframes to bake) → `motion_kit` (the 4-D table) → `asset_db` (SQLite, Table 7.1 report).
-//! `preview` draws a template on the CPU, to look at.
+//! `preview` draws a template on the CPU, to look at. The per-frame pipeline's pure stages:
+//! `frustum` → `lod` (LOD selector, sorted slots) → `animator` (palettes, keyframes).
 
 pub mod accessory;
 pub mod animation;
+pub mod animator;
 pub mod appearance;
 pub mod asset_db;
 pub mod body;
+pub mod frustum;
 pub mod impostor;
 pub mod locomotion;
+pub mod lod;
 pub mod motion_kit;
 pub mod preview;
 pub mod skeleton;

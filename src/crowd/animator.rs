@@ -1,0 +1,224 @@
+//! The animator (book 7.3.2, Algorithms 7.2–7.4): walks the LOD selector's slots and fills,
+//! per representation, what the renderer uploads:
+//!
+//! * deformable humans: their skinning palette (quaternion + translation per joint, the book's
+//!   two vec4) appended to one joint array, full detail (face, fingers) only at mesh LOD 0;
+//! * rigid humans: the pre-deformed keyframe to show;
+//! * impostors: the atlas layer of their keyframe, and within each template × appearance slot
+//!   they are re-sorted by animation → keyframe (the book's special impostor list).
+//!
+//! The output is one [`Instance`] per drawn human, in slot order, so every slot group maps to
+//! one contiguous instance range and one draw call. Pure and allocation-free once warm.
+
+use super::animation::{AnimationCache, Detail, PoseOutput, evaluate};
+use super::asset_db::TemplateAssets;
+use super::lod::{Body, Representation, SlotGroup, Slots};
+use super::motion_kit::MotionKitTable;
+
+/// What the GPU gets per drawn human (32 bytes, `#[repr(C)]`, matches the shaders' vertex
+/// instance layout).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Instance {
+    pub position: [f32; 3],
+    pub heading: f32,
+    /// Deformable: first joint in the joint array. Rigid: the keyframe's first vertex in the
+    /// rigid frame buffer. Impostor: atlas layer.
+    pub data: u32,
+    /// Appearance set, global index ([`AnimationTable::appearance_base`] + the template's own).
+    pub appearance: u32,
+    /// [`Representation::level`], for the debug colouring.
+    pub level: u32,
+    pub template: u32,
+}
+
+/// One joint of a palette as the shaders read it: unit quaternion (x, y, z, w) and translation.
+pub type GpuJoint = [f32; 8];
+
+/// Where the uploaded animations sit: per template, the first rigid vertex and impostor layer
+/// of each animation (`None`: not uploaded — the scene never asked for it).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AnimationTable {
+    /// First vertex of each rigid animation's first keyframe in the rigid frame buffer.
+    pub rigid_base: Vec<Vec<Option<u32>>>,
+    /// Vertices per rigid keyframe, per template.
+    pub rigid_vertices: Vec<u32>,
+    pub impostor_base: Vec<Vec<Option<u32>>>,
+    /// First global appearance index of each template.
+    pub appearance_base: Vec<u32>,
+}
+
+/// Reused buffers of the animator.
+#[derive(Debug, Default)]
+pub struct Animator {
+    caches: Vec<AnimationCache>,
+    pose: PoseOutput,
+    pub joints: Vec<GpuJoint>,
+    pub instances: Vec<Instance>,
+    /// Counters of the last frame: palettes evaluated, rigid and impostor keyframes picked.
+    pub palettes: u32,
+    pub rigid: u32,
+    pub impostors: u32,
+    sort_keys: Vec<(u64, Instance)>,
+}
+
+impl Animator {
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Animates every human of `slots` at its body's time. Humans whose template, kit or
+    /// animation is missing are drawn in the bind posture / first uploaded keyframe rather
+    /// than dropped, so a bad kit id is visible but never a panic.
+    pub fn animate(
+        &mut self,
+        slots: &Slots,
+        bodies: &[Body],
+        templates: &[TemplateAssets],
+        kits: &MotionKitTable,
+        table: &AnimationTable,
+    ) {
+        if self.caches.len() != templates.len() {
+            self.caches = templates.iter().map(|t| AnimationCache::new(&t.template.skeleton)).collect();
+        }
+        self.joints.clear();
+        self.instances.clear();
+        self.palettes = 0;
+        self.rigid = 0;
+        self.impostors = 0;
+        for group in &slots.groups {
+            let range = group.start as usize..(group.start + group.len) as usize;
+            let Some(t) = templates.get(usize::from(group.template)) else {
+                // Unknown template: emit bind instances so the ranges still line up.
+                for &i in &slots.order[range] {
+                    self.instances.push(base_instance(&bodies[i as usize], group, 0));
+                }
+                continue;
+            };
+            let appearance_base = table.appearance_base.get(usize::from(group.template)).copied().unwrap_or(0);
+            match group.representation {
+                Representation::Deformable(lod) => {
+                    let detail = if lod == 0 { Detail::Full } else { Detail::Body };
+                    let cache = &mut self.caches[usize::from(group.template)];
+                    for &i in &slots.order[range] {
+                        let b = &bodies[i as usize];
+                        let base = self.joints.len() as u32;
+                        let clip = kits.get(b.kit).and_then(|k| t.skeletal.get(k.skeletal as usize));
+                        match clip {
+                            Some(clip) => {
+                                evaluate(&t.template.skeleton, clip, b.time, detail, cache, &mut self.pose);
+                                self.joints.extend(self.pose.palette.iter().map(|j| {
+                                    let (q, p) = (j.rotation, j.translation);
+                                    [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
+                                }));
+                            }
+                            None => self.joints.extend(
+                                std::iter::repeat_n([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], t.template.skeleton.len()),
+                            ),
+                        }
+                        self.palettes += 1;
+                        let mut inst = base_instance(b, group, base);
+                        inst.appearance += appearance_base;
+                        self.instances.push(inst);
+                    }
+                }
+                Representation::Rigid => {
+                    let bases = table.rigid_base.get(usize::from(group.template));
+                    let verts = table.rigid_vertices.get(usize::from(group.template)).copied().unwrap_or(0);
+                    for &i in &slots.order[range] {
+                        let b = &bodies[i as usize];
+                        let kit = kits.get(b.kit);
+                        let anim = kit.map_or(0, |k| k.rigid as usize);
+                        let base = bases.and_then(|v| v.get(anim).copied().flatten());
+                        let frame = match (base, t.rigid.get(anim)) {
+                            (Some(base), Some(r)) => base + verts * keyframe_slot(phase(b, kit, t), r.frames.len(), true),
+                            _ => first_uploaded(bases),
+                        };
+                        self.rigid += 1;
+                        let mut inst = base_instance(b, group, frame);
+                        inst.appearance += appearance_base;
+                        self.instances.push(inst);
+                    }
+                }
+                Representation::Impostor => {
+                    let bases = table.impostor_base.get(usize::from(group.template));
+                    self.sort_keys.clear();
+                    for &i in &slots.order[range] {
+                        let b = &bodies[i as usize];
+                        let kit = kits.get(b.kit);
+                        let anim = kit.map_or(0, |k| k.impostor as usize);
+                        let base = bases.and_then(|v| v.get(anim).copied().flatten());
+                        let layer = match (base, t.impostor.get(anim)) {
+                            (Some(base), Some(a)) => {
+                                base + keyframe_slot(phase(b, kit, t), a.keyframes.len(), false)
+                            }
+                            _ => first_uploaded(bases),
+                        };
+                        self.impostors += 1;
+                        let mut inst = base_instance(b, group, layer);
+                        inst.appearance += appearance_base;
+                        // Layers are allocated animation by animation, keyframe by keyframe, so
+                        // sorting by layer is the book's [appearance][animation][keyframe] order.
+                        self.sort_keys.push((u64::from(layer) << 32 | u64::from(i), inst));
+                    }
+                    self.sort_keys.sort_unstable_by_key(|&(k, _)| k);
+                    self.instances.extend(self.sort_keys.iter().map(|&(_, inst)| inst));
+                }
+            }
+        }
+    }
+}
+
+fn base_instance(b: &Body, group: &SlotGroup, data: u32) -> Instance {
+    Instance {
+        position: b.position.to_array(),
+        heading: b.heading,
+        data,
+        appearance: u32::from(group.appearance),
+        level: u32::from(group.representation.level()),
+        template: u32::from(group.template),
+    }
+}
+
+fn first_uploaded(bases: Option<&Vec<Option<u32>>>) -> u32 {
+    bases.and_then(|v| v.iter().flatten().next().copied()).unwrap_or(0)
+}
+
+/// The body's phase in [0, 1) of its kit's skeletal clip (rigid and impostor animations are
+/// played in phase with it: they may come from the nearest speed, with another duration).
+fn phase(b: &Body, kit: Option<&super::motion_kit::MotionKit>, t: &TemplateAssets) -> f32 {
+    let span = kit.and_then(|k| t.skeletal.get(k.skeletal as usize)).map_or(1.0, |c| c.span());
+    if span > 1e-6 && b.time.is_finite() { (b.time / span).rem_euclid(1.0) } else { 0.0 }
+}
+
+/// The nearest of `count` keyframes evenly spread over the cycle; `closing`: the last one
+/// repeats the first (rigid frames of a looping clip), so only `count − 1` are distinct.
+fn keyframe_slot(phase: f32, count: usize, closing: bool) -> u32 {
+    let distinct = if closing && count > 1 { count - 1 } else { count };
+    if distinct == 0 {
+        return 0;
+    }
+    ((phase * distinct as f32).round() as usize % distinct) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keyframes_are_the_nearest_in_the_cycle() {
+        assert_eq!(keyframe_slot(0.0, 21, true), 0);
+        assert_eq!(keyframe_slot(0.999, 21, true), 0, "wraps to the first, not the closing copy");
+        assert_eq!(keyframe_slot(0.5, 21, true), 10);
+        assert_eq!(keyframe_slot(0.26, 10, false), 3);
+        assert_eq!(keyframe_slot(0.3, 0, false), 0);
+        assert_eq!(keyframe_slot(0.3, 1, true), 0);
+    }
+
+    #[test]
+    fn instance_layout_is_32_bytes() {
+        assert_eq!(std::mem::size_of::<Instance>(), 32);
+        assert_eq!(std::mem::size_of::<GpuJoint>(), 32);
+    }
+}

@@ -1,0 +1,117 @@
+//! One-shot headless rendering of a scene: what `crowdpatch render`, the GPU tests and the
+//! render report share.
+
+use glam::Vec3;
+
+use super::context::{RenderContext, RenderError};
+use super::humans::CrowdAssetsGpu;
+use super::renderer::{Camera, CrowdRenderer, FrameSettings, FrameStats, Skinning};
+use super::scene::SceneDesc;
+use super::statics::Statics;
+use super::target::OffscreenTarget;
+use crate::crowd::asset_db::Assets;
+use crate::crowd::impostor::ViewLayout;
+use crate::crowd::lod::{Body, Cell};
+
+/// A scene made ready to render: bodies, cells, statics and the frame settings.
+#[derive(Clone, Debug)]
+pub struct PreparedScene {
+    pub bodies: Vec<Body>,
+    pub cells: Vec<Cell>,
+    pub statics: Statics,
+    pub settings: FrameSettings,
+}
+
+impl PreparedScene {
+    /// `time` overrides the scene's clock (seconds) when given.
+    #[must_use]
+    pub fn new(scene: &SceneDesc, assets: &Assets, time: Option<f64>) -> Self {
+        let mut scene = scene.clone();
+        if let Some(t) = time {
+            scene.time = t;
+        }
+        let appearances = assets.templates.iter().map(|t| t.template.appearances.len()).min().unwrap_or(1);
+        let (bodies, cells) = scene.crowd(&assets.kits, assets.templates.len(), appearances);
+        let camera = Camera {
+            eye: Vec3::from(scene.camera.eye),
+            target: Vec3::from(scene.camera.target),
+            fov_y: scene.camera.fov_y_deg.to_radians(),
+            near: 0.1,
+            far: scene.lod.impostor.clamp(50.0, 5000.0) + 20.0,
+        };
+        let settings = FrameSettings {
+            camera,
+            lighting: scene.lighting.clone(),
+            shadows: scene.shadows.clone(),
+            lod: scene.lod.clone(),
+            lod_debug: scene.lod_debug,
+            impostor_shadows: true,
+            statics: true,
+            clear: [0.55, 0.68, 0.85],
+            gpu_timing: false,
+        };
+        Self { bodies, cells, statics: scene.statics(), settings }
+    }
+
+    /// The distinct motion kits the bodies play (what the GPU upload is limited to).
+    #[must_use]
+    pub fn kits_in_use(&self) -> Vec<u32> {
+        let mut k: Vec<u32> = self.bodies.iter().map(|b| b.kit).collect();
+        k.sort_unstable();
+        k.dedup();
+        k
+    }
+}
+
+/// A renderer with its target, for repeated frames of one size.
+pub struct Headless {
+    pub ctx: RenderContext,
+    pub renderer: CrowdRenderer,
+    pub target: OffscreenTarget,
+}
+
+impl Headless {
+    /// Uploads the assets of `kits_in_use` and makes a `width` × `height` target.
+    pub fn new(
+        assets: &Assets,
+        kits_in_use: &[u32],
+        layout: Option<ViewLayout>,
+        skinning: Skinning,
+        (width, height): (u32, u32),
+    ) -> Result<Self, RenderError> {
+        let ctx = RenderContext::headless()?;
+        let gpu = CrowdAssetsGpu::new(&ctx, &assets.templates, &assets.kits, kits_in_use, layout);
+        let renderer = CrowdRenderer::new(&ctx, gpu, skinning);
+        let target = OffscreenTarget::new(&ctx, width.max(1), height.max(1));
+        Ok(Self { ctx, renderer, target })
+    }
+
+    /// Renders one frame and waits for it.
+    pub fn frame(&mut self, assets: &Assets, scene: &PreparedScene, settings: &FrameSettings) -> Result<FrameStats, RenderError> {
+        let stats = self.renderer.render(
+            &self.ctx,
+            &self.target.colour_view,
+            &self.target.depth_view,
+            (self.target.width, self.target.height),
+            &assets.templates,
+            &assets.kits,
+            &scene.bodies,
+            &scene.cells,
+            &scene.statics,
+            settings,
+        )?;
+        self.ctx.wait()?;
+        Ok(stats)
+    }
+
+    /// Renders one frame and reads it back.
+    pub fn shot(
+        &mut self,
+        assets: &Assets,
+        scene: &PreparedScene,
+        settings: &FrameSettings,
+    ) -> Result<(image::RgbaImage, FrameStats), RenderError> {
+        let stats = self.frame(assets, scene, settings)?;
+        Ok((self.target.read(&self.ctx)?, stats))
+    }
+}

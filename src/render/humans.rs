@@ -1,0 +1,526 @@
+//! The human templates on the GPU (book Fig. 7.3, shared resources): deformable mesh LODs with
+//! skin weights, the rigid LOD's texture coordinates and indices with every pre-deformed
+//! keyframe in one storage buffer, appearance sets, segmentation maps, and the impostor atlases
+//! baked on the GPU. Only the animations of the motion kits a scene uses are uploaded and baked.
+
+use std::time::Instant;
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat4, Vec3, Vec4};
+
+use super::context::RenderContext;
+use super::gpu::{self, DEPTH_FORMAT, buffer_init};
+use crate::crowd::animation::{AnimationCache, Detail, PoseOutput, evaluate};
+use crate::crowd::animator::AnimationTable;
+use crate::crowd::appearance::{AppearanceSet, Pattern};
+use crate::crowd::asset_db::TemplateAssets;
+use crate::crowd::impostor::ViewLayout;
+use crate::crowd::motion_kit::MotionKitTable;
+use crate::crowd::skinning::skin_linear;
+
+/// Impostor atlas texel format: RGBA8, alpha = coverage (normals in RGB, UVs in RG).
+pub const ATLAS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(crate) struct MeshVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+    pub joints: [u16; 4],
+    pub weights: [f32; 4],
+}
+
+pub(crate) const MESH_ATTRIBUTES: [wgpu::VertexAttribute; 5] =
+    wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Uint16x4, 4 => Float32x4];
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct AppearanceGpu {
+    colours: [[f32; 4]; 5],
+    pattern: [f32; 4],
+    pattern_colour: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct TemplateInfoGpu {
+    impostor: [f32; 4],
+    counts: [u32; 4],
+}
+
+/// One mesh LOD on the GPU.
+pub struct MeshGpu {
+    pub vertices: wgpu::Buffer,
+    pub indices: wgpu::Buffer,
+    pub index_count: u32,
+    pub vertex_count: u32,
+    /// Texture coordinates alone (compute pre-pass draws read positions from storage).
+    pub uvs: wgpu::Buffer,
+    /// The vertices as the compute pre-pass reads them (position, normal, joints, weights).
+    pub storage: wgpu::Buffer,
+}
+
+/// One template's GPU data.
+pub struct TemplateGpu {
+    pub lods: Vec<MeshGpu>,
+    /// The rigid LOD's UVs and indices (shared by all its keyframes).
+    pub rigid_uvs: wgpu::Buffer,
+    pub rigid_indices: wgpu::Buffer,
+    pub rigid_index_count: u32,
+    pub rigid_vertex_count: u32,
+    pub joints: u32,
+    /// Impostor quad: centre height, half width, half height (metres).
+    pub impostor_extent: [f32; 3],
+}
+
+/// Sizes and times of the upload, for the report.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UploadStats {
+    pub rigid_animations: u32,
+    pub rigid_frames: u32,
+    pub rigid_bytes: u64,
+    pub impostor_animations: u32,
+    pub impostor_keyframes: u32,
+    pub atlas_width: u32,
+    pub atlas_height: u32,
+    /// Both atlases of every keyframe, bytes on the GPU (RGBA8 each).
+    pub atlas_bytes: u64,
+    pub bake_seconds: f64,
+}
+
+/// Everything human the renderer draws with.
+pub struct CrowdAssetsGpu {
+    pub templates: Vec<TemplateGpu>,
+    pub table: AnimationTable,
+    pub appearances: wgpu::Buffer,
+    pub appearance_count: u32,
+    pub template_info: wgpu::Buffer,
+    pub segmentation: wgpu::TextureView,
+    /// All rigid keyframes of all templates: per vertex (position, 1), (normal, 0).
+    pub rigid_frames: wgpu::Buffer,
+    pub normal_atlas: wgpu::TextureView,
+    pub uv_atlas: wgpu::TextureView,
+    pub layout: ViewLayout,
+    pub stats: UploadStats,
+}
+
+fn appearance_gpu(a: &AppearanceSet) -> AppearanceGpu {
+    let c = |x: [f32; 3]| [x[0], x[1], x[2], 1.0];
+    let (pattern, colour) = match a.pattern {
+        Pattern::Plain => ([0.0; 4], [0.0; 4]),
+        Pattern::Stripes { region, period, colour } => ([1.0, f32::from(region), period, 0.0], c(colour)),
+        Pattern::Checks { region, period, colour } => ([2.0, f32::from(region), period, 0.0], c(colour)),
+    };
+    AppearanceGpu { colours: a.colours.map(c), pattern, pattern_colour: colour }
+}
+
+impl CrowdAssetsGpu {
+    /// Uploads `templates` and bakes the impostors of the kits in `kits_in_use` (every kit when
+    /// empty). `layout` overrides the impostor view layout (smaller atlases for tests).
+    pub fn new(
+        ctx: &RenderContext,
+        templates: &[TemplateAssets],
+        kits: &MotionKitTable,
+        kits_in_use: &[u32],
+        layout: Option<ViewLayout>,
+    ) -> Self {
+        let device = &ctx.device;
+        let all: Vec<u32> = kits.kits().iter().map(|k| k.id).collect();
+        let in_use = if kits_in_use.is_empty() { &all[..] } else { kits_in_use };
+        let layout = layout
+            .or_else(|| templates.iter().find_map(|t| t.impostor.first().map(|a| a.layout.clone())))
+            .unwrap_or_default();
+        let mut stats = UploadStats::default();
+        let mut table = AnimationTable::default();
+
+        // Appearances and template infos.
+        let mut appearance_data = Vec::new();
+        for t in templates {
+            table.appearance_base.push(appearance_data.len() as u32);
+            appearance_data.extend(t.template.appearances.iter().map(appearance_gpu));
+        }
+        let appearance_count = appearance_data.len() as u32;
+        let appearances = buffer_init(
+            device,
+            "appearances",
+            bytemuck::cast_slice(&appearance_data),
+            wgpu::BufferUsages::STORAGE,
+        );
+
+        // Meshes and rigid frames.
+        let mut gpu_templates = Vec::new();
+        let mut rigid_data: Vec<[f32; 4]> = Vec::new();
+        for t in templates {
+            let lods = t.template.lods.iter().map(|m| upload_mesh(device, m)).collect::<Vec<_>>();
+            let rigid_lod = crate::crowd::asset_db::rigid_lod(&t.template);
+            let rl = &t.template.lods[rigid_lod];
+            let rigid_uvs = buffer_init(device, "rigid uvs", bytemuck::cast_slice(&rl.uvs), wgpu::BufferUsages::VERTEX);
+            let rigid_indices =
+                buffer_init(device, "rigid indices", bytemuck::cast_slice(&rl.indices), wgpu::BufferUsages::INDEX);
+            let mut bases = vec![None; t.rigid.len()];
+            for &kit in in_use {
+                let Some(k) = kits.get(kit) else { continue };
+                let a = k.rigid as usize;
+                if a >= t.rigid.len() || bases[a].is_some() {
+                    continue;
+                }
+                bases[a] = Some((rigid_data.len() / 2) as u32);
+                for (p, n) in &t.rigid[a].frames {
+                    for (p, n) in p.iter().zip(n) {
+                        rigid_data.push([p.x, p.y, p.z, 1.0]);
+                        rigid_data.push([n.x, n.y, n.z, 0.0]);
+                    }
+                    stats.rigid_frames += 1;
+                }
+                stats.rigid_animations += 1;
+            }
+            table.rigid_base.push(bases);
+            table.rigid_vertices.push(rl.positions.len() as u32);
+            let (lo, hi) = t.template.lods[0].bounds();
+            let height = (hi.y - lo.y).max(0.1);
+            let half_h = 0.56 * height;
+            let half_w = half_h * layout.cell_width.max(1) as f32 / layout.cell_height.max(1) as f32;
+            gpu_templates.push(TemplateGpu {
+                lods,
+                rigid_uvs,
+                rigid_indices,
+                rigid_index_count: rl.indices.len() as u32,
+                rigid_vertex_count: rl.positions.len() as u32,
+                joints: t.template.skeleton.len() as u32,
+                impostor_extent: [lo.y + 0.5 * height, half_w, half_h],
+            });
+        }
+        stats.rigid_bytes = (rigid_data.len() * 16) as u64;
+        let rigid_frames =
+            buffer_init(device, "rigid frames", bytemuck::cast_slice(&rigid_data), wgpu::BufferUsages::STORAGE);
+        let infos: Vec<TemplateInfoGpu> = gpu_templates
+            .iter()
+            .map(|t| TemplateInfoGpu {
+                impostor: [t.impostor_extent[0], t.impostor_extent[1], t.impostor_extent[2], 0.0],
+                counts: [t.joints, t.rigid_vertex_count, 0, 0],
+            })
+            .collect();
+        let template_info =
+            buffer_init(device, "template infos", bytemuck::cast_slice(&infos), wgpu::BufferUsages::STORAGE);
+        let segmentation = upload_segmentation(ctx, templates);
+
+        // Impostors: allocate layers animation by animation, then bake.
+        let mut jobs = Vec::new(); // (template, animation, keyframe index in the skeletal clip)
+        for (ti, t) in templates.iter().enumerate() {
+            let mut bases = vec![None; t.impostor.len()];
+            for &kit in in_use {
+                let Some(k) = kits.get(kit) else { continue };
+                let a = k.impostor as usize;
+                if a >= t.impostor.len() || bases[a].is_some() {
+                    continue;
+                }
+                bases[a] = Some(jobs.len() as u32);
+                jobs.extend(t.impostor[a].keyframes.iter().map(|&kf| (ti, a, kf)));
+                stats.impostor_animations += 1;
+            }
+            table.impostor_base.push(bases);
+        }
+        let (aw, ah) = layout.atlas_size();
+        stats.impostor_keyframes = jobs.len() as u32;
+        stats.atlas_width = aw;
+        stats.atlas_height = ah;
+        stats.atlas_bytes = 2 * 4 * u64::from(aw) * u64::from(ah) * jobs.len().max(1) as u64;
+        let started = Instant::now();
+        let (normal_atlas, uv_atlas) = bake_impostors(ctx, templates, &gpu_templates, &layout, &jobs);
+        stats.bake_seconds = started.elapsed().as_secs_f64();
+
+        Self {
+            templates: gpu_templates,
+            table,
+            appearances,
+            appearance_count,
+            template_info,
+            segmentation,
+            rigid_frames,
+            normal_atlas,
+            uv_atlas,
+            layout,
+            stats,
+        }
+    }
+}
+
+fn upload_mesh(device: &wgpu::Device, m: &crate::crowd::BodyMesh) -> MeshGpu {
+    let verts: Vec<MeshVertex> = (0..m.positions.len())
+        .map(|i| MeshVertex {
+            position: m.positions[i].to_array(),
+            normal: m.normals[i].to_array(),
+            uv: m.uvs[i].to_array(),
+            joints: m.joints[i],
+            weights: m.weights[i],
+        })
+        .collect();
+    let storage: Vec<[f32; 16]> = (0..m.positions.len())
+        .map(|i| {
+            let (p, n, j, w) = (m.positions[i], m.normals[i], m.joints[i], m.weights[i]);
+            let j = j.map(|x| f32::from_bits(u32::from(x)));
+            [p.x, p.y, p.z, 1.0, n.x, n.y, n.z, 0.0, j[0], j[1], j[2], j[3], w[0], w[1], w[2], w[3]]
+        })
+        .collect();
+    MeshGpu {
+        vertices: buffer_init(device, "mesh vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX),
+        indices: buffer_init(device, "mesh indices", bytemuck::cast_slice(&m.indices), wgpu::BufferUsages::INDEX),
+        index_count: m.indices.len() as u32,
+        vertex_count: m.positions.len() as u32,
+        uvs: buffer_init(device, "mesh uvs", bytemuck::cast_slice(&m.uvs), wgpu::BufferUsages::VERTEX),
+        storage: buffer_init(device, "mesh storage", bytemuck::cast_slice(&storage), wgpu::BufferUsages::STORAGE),
+    }
+}
+
+fn upload_segmentation(ctx: &RenderContext, templates: &[TemplateAssets]) -> wgpu::TextureView {
+    let (w, h) = templates.first().map_or((1, 1), |t| (t.template.segmentation.width, t.template.segmentation.height));
+    let layers = templates.len().max(1) as u32;
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("segmentation"),
+        size: wgpu::Extent3d { width: w.max(1), height: h.max(1), depth_or_array_layers: layers },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::R8Uint,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (i, t) in templates.iter().enumerate() {
+        let s = &t.template.segmentation;
+        // Templates share the map size (the body generator's); another size is resampled nearest.
+        let labels: Vec<u8> = (0..w * h)
+            .map(|k| {
+                let (x, y) = (k % w, k / w);
+                let sx = (x * s.width.max(1) / w.max(1)).min(s.width.saturating_sub(1));
+                let sy = (y * s.height.max(1) / h.max(1)).min(s.height.saturating_sub(1));
+                s.labels.get((sy * s.width + sx) as usize).copied().unwrap_or(0)
+            })
+            .collect();
+        ctx.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d { x: 0, y: 0, z: i as u32 },
+                aspect: wgpu::TextureAspect::All,
+            },
+            &labels,
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w), rows_per_image: Some(h) },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+    }
+    texture.create_view(&wgpu::TextureViewDescriptor {
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    })
+}
+
+/// The orthographic matrix of one impostor view: the quad the runtime draws is the plane
+/// perpendicular to `d` through the centre, `half_w` × `half_h`; depth spans ±3 m.
+pub(crate) fn bake_view_matrix(d: Vec3, centre: Vec3, half_w: f32, half_h: f32) -> Mat4 {
+    let right = Vec3::Y.cross(d).try_normalize().unwrap_or(Vec3::X);
+    let up = d.cross(right);
+    let depth = 3.0;
+    // Rows: x = right·(p − c)/w, y = up·(p − c)/h, z = 0.5 − d·(p − c)/(2·depth), w = 1.
+    let row = |v: Vec3, s: f32, o: f32| Vec4::new(v.x * s, v.y * s, v.z * s, o - v.dot(centre) * s);
+    Mat4::from_cols_array_2d(&[
+        row(right, 1.0 / half_w, 0.0).to_array(),
+        row(up, 1.0 / half_h, 0.0).to_array(),
+        row(-d, 0.5 / depth, 0.5).to_array(),
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+    .transpose()
+}
+
+/// Bakes every job (template, impostor animation, skeletal keyframe) into one layer of the
+/// normal and the UV atlas array, all views of the layout per layer.
+fn bake_impostors(
+    ctx: &RenderContext,
+    templates: &[TemplateAssets],
+    gpu: &[TemplateGpu],
+    layout: &ViewLayout,
+    jobs: &[(usize, usize, u32)],
+) -> (wgpu::TextureView, wgpu::TextureView) {
+    let device = &ctx.device;
+    let (aw, ah) = layout.atlas_size();
+    let layers = jobs.len().max(1) as u32;
+    let atlas = |label| {
+        device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d { width: aw.max(1), height: ah.max(1), depth_or_array_layers: layers },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: ATLAS_FORMAT,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+    };
+    let (normal_tex, uv_tex) = (atlas("impostor normal atlas"), atlas("impostor uv atlas"));
+    let array_view = |t: &wgpu::Texture| {
+        t.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        })
+    };
+    if jobs.is_empty() || aw == 0 || ah == 0 {
+        return (array_view(&normal_tex), array_view(&uv_tex));
+    }
+    let module = gpu::shader(device, "impostor bake", &[include_str!("shaders/bake.wgsl")]);
+    let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("bake"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }],
+    });
+    let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("bake"),
+        bind_group_layouts: &[Some(&bgl)],
+        immediate_size: 0,
+    });
+    let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
+    let target = Some(wgpu::ColorTargetState {
+        format: ATLAS_FORMAT,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    });
+    let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("bake"),
+        layout: Some(&pl),
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: 32,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &attrs,
+            })],
+        },
+        primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), ..Default::default() },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some("fs_main"),
+            compilation_options: Default::default(),
+            targets: &[target.clone(), target],
+        }),
+        multiview_mask: None,
+        cache: None,
+    });
+    let depth = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("bake depth"),
+        size: wgpu::Extent3d { width: aw, height: ah, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: DEPTH_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        view_formats: &[],
+    });
+    let depth_view = depth.create_view(&Default::default());
+
+    // View matrices per template (extents differ).
+    let elevations = layout.elevations_deg.len() as u32;
+    let view_buffers: Vec<wgpu::BindGroup> = gpu
+        .iter()
+        .map(|t| {
+            let centre = Vec3::new(0.0, t.impostor_extent[0], 0.0);
+            let m: Vec<[f32; 16]> = (0..elevations)
+                .flat_map(|e| (0..layout.azimuths).map(move |a| (a, e)))
+                .map(|(a, e)| {
+                    bake_view_matrix(layout.view_direction(a, e), centre, t.impostor_extent[1], t.impostor_extent[2])
+                        .to_cols_array()
+                })
+                .collect();
+            let buf = buffer_init(device, "bake views", bytemuck::cast_slice(&m), wgpu::BufferUsages::STORAGE);
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("bake views"),
+                layout: &bgl,
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: buf.as_entire_binding() }],
+            })
+        })
+        .collect();
+
+    let mut caches: Vec<AnimationCache> = templates.iter().map(|t| AnimationCache::new(&t.template.skeleton)).collect();
+    let mut pose = PoseOutput::default();
+    let (mut p, mut n) = (Vec::new(), Vec::new());
+    for (layer, &(ti, anim, kf)) in jobs.iter().enumerate() {
+        let t = &templates[ti];
+        let mesh = &t.template.lods[0];
+        let name = &t.impostor[anim].clip_name;
+        if let Some(clip) = t.skeletal.iter().find(|c| &c.name == name) {
+            let time = if clip.frequency > 0.0 { kf as f32 / clip.frequency } else { 0.0 };
+            evaluate(&t.template.skeleton, clip, time, Detail::Body, &mut caches[ti], &mut pose);
+            skin_linear(&mesh.positions, &mesh.normals, &mesh.joints, &mesh.weights, &pose.palette, &mut p, &mut n);
+        } else {
+            p.clone_from(&mesh.positions);
+            n.clone_from(&mesh.normals);
+        }
+        let verts: Vec<[f32; 8]> = (0..p.len())
+            .map(|i| [p[i].x, p[i].y, p[i].z, n[i].x, n[i].y, n[i].z, mesh.uvs[i].x, mesh.uvs[i].y])
+            .collect();
+        let vb = buffer_init(device, "bake vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX);
+        let layer_view = |tex: &wgpu::Texture| {
+            tex.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2),
+                base_array_layer: layer as u32,
+                array_layer_count: Some(1),
+                ..Default::default()
+            })
+        };
+        let (nv, uvv) = (layer_view(&normal_tex), layer_view(&uv_tex));
+        let mut enc = device.create_command_encoder(&Default::default());
+        {
+            let clear = |view| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                })
+            };
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("impostor bake"),
+                color_attachments: &[clear(&nv), clear(&uvv)],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &view_buffers[ti], &[]);
+            pass.set_vertex_buffer(0, vb.slice(..));
+            pass.set_index_buffer(gpu[ti].lods[0].indices.slice(..), wgpu::IndexFormat::Uint32);
+            for e in 0..elevations {
+                for a in 0..layout.azimuths {
+                    let (x, y, w, h) = layout.cell_rect(a, e);
+                    pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
+                    pass.set_scissor_rect(x, y, w, h);
+                    let view = e * layout.azimuths + a;
+                    pass.draw_indexed(0..gpu[ti].lods[0].index_count, 0, view..view + 1);
+                }
+            }
+        }
+        ctx.queue.submit([enc.finish()]);
+    }
+    (array_view(&normal_tex), array_view(&uv_tex))
+}

@@ -1,0 +1,343 @@
+//! Scene files (RON, `templates/scenes/`): camera, sun, shadows, LOD thresholds, grounds,
+//! static objects and crowds. A scene turns into what one frame draws: bodies binned into
+//! 8 m cells (the patches the LOD selector culls), and static instances.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::statics::{Material, Statics};
+use crate::crowd::lod::{Body, Cell, LodConfig};
+use crate::crowd::motion_kit::{Action, ArmAction, KitQuery, MotionKitTable, SubAction};
+
+/// Why a scene file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{}: cannot read the scene: {source}", .path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}:{line}:{column}: {message} (see templates/scenes/ for working scenes)", .path.display())]
+    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    #[error("{}: {why}", .path.display())]
+    Invalid { path: PathBuf, why: String },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CameraDesc {
+    pub eye: [f32; 3],
+    pub target: [f32; 3],
+    #[serde(default = "default_fov")]
+    pub fov_y_deg: f32,
+}
+
+fn default_fov() -> f32 {
+    55.0
+}
+
+/// The sun (casts the shadows) and the two fill lights of the book's three-light setup.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LightingDesc {
+    pub to_sun: [f32; 3],
+    pub sun: [f32; 3],
+    pub fill0_dir: [f32; 3],
+    pub fill0: [f32; 3],
+    pub fill1_dir: [f32; 3],
+    pub fill1: [f32; 3],
+    pub ambient: [f32; 3],
+}
+
+impl Default for LightingDesc {
+    fn default() -> Self {
+        Self {
+            to_sun: [0.45, 0.8, 0.35],
+            sun: [1.0, 0.95, 0.85],
+            fill0_dir: [-0.6, 0.4, -0.5],
+            fill0: [0.22, 0.25, 0.32],
+            fill1_dir: [0.2, 0.3, -0.9],
+            fill1: [0.1, 0.1, 0.1],
+            ambient: [0.16, 0.17, 0.2],
+        }
+    }
+}
+
+/// Shadow-map quality.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ShadowDesc {
+    pub enabled: bool,
+    /// Shadow-map side, texels.
+    pub size: u32,
+    /// PCF samples (1 = a single hardware-compared tap; up to 16 rotated Poisson taps).
+    pub samples: u32,
+    /// PCF radius, texels.
+    pub radius: f32,
+}
+
+impl Default for ShadowDesc {
+    fn default() -> Self {
+        Self { enabled: true, size: 2048, samples: 8, radius: 1.5 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroundDesc {
+    pub min: [f32; 2],
+    pub max: [f32; 2],
+    pub material: Material,
+    pub colour: [f32; 3],
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ObjectDesc {
+    Block { min: [f32; 2], max: [f32; 2], height: f32, colour: [f32; 3] },
+    Bench { at: [f32; 3], heading: f32 },
+    Lamp { at: [f32; 3] },
+    Tree { at: [f32; 3], height: f32 },
+}
+
+/// A random crowd in a rectangle: templates and appearance sets drawn uniformly, a motion kit
+/// of `action` (nearest `speed` when given), headings along ±`heading` or random.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdDesc {
+    pub count: u32,
+    pub min: [f32; 2],
+    pub max: [f32; 2],
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default = "default_action")]
+    pub action: Action,
+    #[serde(default)]
+    pub speed: Option<f32>,
+    /// `Some(h)`: half face `h`, half `h + π` (two-way street); `None`: random.
+    #[serde(default)]
+    pub heading: Option<f32>,
+}
+
+fn default_action() -> Action {
+    Action::Walk
+}
+
+/// One placed human.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HumanDesc {
+    pub at: [f32; 3],
+    #[serde(default)]
+    pub heading: f32,
+    #[serde(default)]
+    pub template: u16,
+    #[serde(default)]
+    pub appearance: u16,
+    /// Motion kit id (default: the first walk kit).
+    #[serde(default)]
+    pub kit: Option<u32>,
+    #[serde(default)]
+    pub time: f32,
+}
+
+/// A scene file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneDesc {
+    pub camera: CameraDesc,
+    /// Seconds (animation clock).
+    #[serde(default)]
+    pub time: f64,
+    #[serde(default)]
+    pub lighting: LightingDesc,
+    #[serde(default)]
+    pub shadows: ShadowDesc,
+    #[serde(default)]
+    pub lod: LodConfig,
+    #[serde(default)]
+    pub lod_debug: bool,
+    #[serde(default)]
+    pub grounds: Vec<GroundDesc>,
+    #[serde(default)]
+    pub objects: Vec<ObjectDesc>,
+    #[serde(default)]
+    pub crowds: Vec<CrowdDesc>,
+    #[serde(default)]
+    pub humans: Vec<HumanDesc>,
+}
+
+/// Cell side for binning scene bodies (the street's patch size).
+pub const CELL_SIZE: f32 = 8.0;
+
+impl SceneDesc {
+    /// Reads and checks a scene file.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_owned(), source })?;
+        Self::parse(path, &text)
+    }
+
+    /// Parses and checks scene text (`path` names it in errors).
+    pub fn parse(path: &Path, text: &str) -> Result<Self, SceneError> {
+        let scene: SceneDesc = ron::from_str(text).map_err(|e| SceneError::Syntax {
+            path: path.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        let invalid = |why: String| SceneError::Invalid { path: path.to_owned(), why };
+        scene.lod.validate().map_err(|e| invalid(format!("lod: {e}")))?;
+        let eye = Vec3::from(scene.camera.eye);
+        let target = Vec3::from(scene.camera.target);
+        if !(eye.is_finite() && target.is_finite() && (target - eye).length() > 1e-4) {
+            return Err(invalid("camera: eye and target must be finite and apart".into()));
+        }
+        if !(scene.camera.fov_y_deg > 1.0 && scene.camera.fov_y_deg < 170.0) {
+            return Err(invalid(format!("camera: fov_y_deg = {} must lie in (1, 170)", scene.camera.fov_y_deg)));
+        }
+        if !(64..=8192).contains(&scene.shadows.size) || !(1..=16).contains(&scene.shadows.samples) {
+            return Err(invalid("shadows: size must lie in 64..=8192 and samples in 1..=16".into()));
+        }
+        if !scene.time.is_finite() {
+            return Err(invalid("time must be finite".into()));
+        }
+        let total: u64 = scene.crowds.iter().map(|c| u64::from(c.count)).sum::<u64>() + scene.humans.len() as u64;
+        if total > 1_000_000 {
+            return Err(invalid(format!("{total} humans: at most 1,000,000")));
+        }
+        Ok(scene)
+    }
+
+    /// The static instances of the grounds and objects.
+    #[must_use]
+    pub fn statics(&self) -> Statics {
+        let mut s = Statics::default();
+        for g in &self.grounds {
+            s.ground(g.min, g.max, g.colour, g.material);
+        }
+        for o in &self.objects {
+            match *o {
+                ObjectDesc::Block { min, max, height, colour } => s.block(min, max, height, colour),
+                ObjectDesc::Bench { at, heading } => s.bench(Vec3::from(at), heading),
+                ObjectDesc::Lamp { at } => s.lamp(Vec3::from(at)),
+                ObjectDesc::Tree { at, height } => s.tree(Vec3::from(at), height),
+            }
+        }
+        s
+    }
+
+    /// The bodies at the scene time, sorted into [`CELL_SIZE`] cells. Deterministic in the
+    /// seeds. `templates` and `appearances` bound the random draws (≥ 1).
+    #[must_use]
+    pub fn crowd(&self, kits: &MotionKitTable, templates: usize, appearances: usize) -> (Vec<Body>, Vec<Cell>) {
+        let (templates, appearances) = (templates.max(1) as u16, appearances.max(1) as u16);
+        let walk = kits.lookup(Action::Walk, SubAction::None, ArmAction::None, ArmAction::None).first().copied();
+        let mut bodies = Vec::new();
+        for h in &self.humans {
+            bodies.push(Body {
+                position: Vec3::from(h.at),
+                heading: h.heading,
+                template: h.template.min(templates - 1),
+                appearance: h.appearance.min(appearances - 1),
+                kit: h.kit.or(walk).unwrap_or(0),
+                time: h.time + self.time as f32,
+            });
+        }
+        for c in &self.crowds {
+            let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+            let query = KitQuery {
+                action: c.action,
+                subaction: SubAction::None,
+                left: ArmAction::None,
+                right: ArmAction::None,
+                speed: c.speed,
+            };
+            let (lo, hi) = (
+                [c.min[0].min(c.max[0]), c.min[1].min(c.max[1])],
+                [c.min[0].max(c.max[0]), c.min[1].max(c.max[1])],
+            );
+            for i in 0..c.count {
+                let x = lo[0] + (hi[0] - lo[0]) * rng.random::<f32>();
+                let z = lo[1] + (hi[1] - lo[1]) * rng.random::<f32>();
+                let heading = match c.heading {
+                    Some(h) => h + if i % 2 == 0 { 0.0 } else { std::f32::consts::PI },
+                    None => rng.random::<f32>() * std::f32::consts::TAU,
+                };
+                let kit = kits.choose(query, &mut rng).or_else(|| kits.choose_any(&mut rng)).map_or(0, |k| k.id);
+                bodies.push(Body {
+                    position: Vec3::new(x, 0.0, z),
+                    heading,
+                    template: rng.random_range(0..templates),
+                    appearance: rng.random_range(0..appearances),
+                    kit,
+                    time: self.time as f32 + 10.0 * rng.random::<f32>(),
+                });
+            }
+        }
+        bin_cells(bodies)
+    }
+}
+
+/// Sorts bodies by their [`CELL_SIZE`] cell (stable) and returns the cells.
+#[must_use]
+pub fn bin_cells(mut bodies: Vec<Body>) -> (Vec<Body>, Vec<Cell>) {
+    let key = |b: &Body| {
+        let cx = (b.position.x / CELL_SIZE).floor();
+        let cz = (b.position.z / CELL_SIZE).floor();
+        if cx.is_finite() && cz.is_finite() { (cx as i64, cz as i64) } else { (i64::MAX, i64::MAX) }
+    };
+    bodies.sort_by_key(key);
+    let mut cells = Vec::new();
+    let mut start = 0usize;
+    while start < bodies.len() {
+        let k = key(&bodies[start]);
+        let end = start + bodies[start..].iter().take_while(|b| key(b) == k).count();
+        let centre = if k.0 == i64::MAX {
+            Vec3::splat(f32::NAN)
+        } else {
+            Vec3::new((k.0 as f32 + 0.5) * CELL_SIZE, 1.0, (k.1 as f32 + 0.5) * CELL_SIZE)
+        };
+        // Radius: the cell's half diagonal plus a human's reach and height.
+        cells.push(Cell { centre, radius: CELL_SIZE * std::f32::consts::FRAC_1_SQRT_2 + 1.5, bodies: start as u32..end as u32 });
+        start = end;
+    }
+    (bodies, cells)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_scenes_parse() {
+        for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes")).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "ron") {
+                SceneDesc::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            }
+        }
+    }
+
+    #[test]
+    fn syntax_errors_name_the_line_and_column() {
+        let e = SceneDesc::parse(Path::new("bad.ron"), "SceneDesc(\n  camera: (eye: [0, 1], ),\n)").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("bad.ron:2:"), "{msg}");
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_what_to_fix() {
+        let text = "(camera: (eye: (0, 1, 0), target: (0, 1, 0)))";
+        assert!(SceneDesc::parse(Path::new("s.ron"), text).unwrap_err().to_string().contains("apart"));
+        let text = "(camera: (eye: (0, 1, 5), target: (0, 1, 0)), shadows: (size: 3))";
+        assert!(SceneDesc::parse(Path::new("s.ron"), text).unwrap_err().to_string().contains("shadows"));
+    }
+
+    #[test]
+    fn binning_keeps_every_body_once_and_cells_contiguous() {
+        let bodies: Vec<Body> =
+            (0..200).map(|i| Body { position: Vec3::new((i * 37 % 50) as f32 - 25.0, 0.0, -(i as f32) * 0.7), ..Body::default() }).collect();
+        let (sorted, cells) = bin_cells(bodies);
+        assert_eq!(cells.iter().map(|c| c.bodies.len()).sum::<usize>(), 200);
+        for c in &cells {
+            for b in &sorted[c.bodies.start as usize..c.bodies.end as usize] {
+                assert!((b.position - c.centre).length() <= c.radius, "body {} outside its cell", b.position);
+            }
+        }
+    }
+}
