@@ -11,6 +11,11 @@ log() { printf '\n==> %s\n' "$*"; }
 need=()
 command -v cc >/dev/null 2>&1 || need+=(build-essential)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+# The renderer's GPU tests run on Mesa's software Vulkan driver (lavapipe); its libraries are
+# loaded at run time, so list them explicitly.
+for pkg in mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri; do
+  dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
+done
 if [ ${#need[@]} -gt 0 ]; then
   log "installing ${need[*]}"
   if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi
@@ -19,6 +24,9 @@ if [ ${#need[@]} -gt 0 ]; then
 fi
 command -v cargo >/dev/null 2>&1 || { echo "cargo is not installed: install Rust 1.95 (rustup) first" >&2; exit 1; }
 export CARGO_TERM_COLOR=never
+# Mesa warns without a runtime dir.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-crowdpatch}"
+mkdir -p -m700 "$XDG_RUNTIME_DIR"
 
 # --- style ------------------------------------------------------------------------------
 if cargo fmt --version >/dev/null 2>&1; then
@@ -38,9 +46,14 @@ fi
 # Unit, integration and property tests of the core (1,000 property cases by default).
 log "cargo test --no-default-features"
 cargo test --no-default-features
-# The default features (render) must still build and test.
-log "cargo test (default features)"
-cargo test --lib --bins
+# The default features (render): clippy, unit tests, and the GPU tests on lavapipe (they fail,
+# never skip, without an adapter).
+if cargo clippy --version >/dev/null 2>&1; then
+  log "cargo clippy (render, all targets)"
+  cargo clippy --all-targets -- -D warnings
+fi
+log "cargo test (default features: renderer, GPU tests)"
+cargo test --lib --bins --test render
 # Benchmarks compile and run once each.
 log "cargo test --benches"
 cargo test --no-default-features --bench generation --bench world

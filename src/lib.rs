@@ -14,9 +14,9 @@ pub mod geom;
 pub mod library;
 pub mod limits;
 pub mod patch;
+pub mod pattern;
 #[cfg(feature = "render")]
 pub mod render;
-pub mod pattern;
 pub mod report;
 pub mod seed;
 pub mod stats;

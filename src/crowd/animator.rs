@@ -113,9 +113,10 @@ impl Animator {
                                     [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
                                 }));
                             }
-                            None => self.joints.extend(
-                                std::iter::repeat_n([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], t.template.skeleton.len()),
-                            ),
+                            None => self.joints.extend(std::iter::repeat_n(
+                                [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+                                t.template.skeleton.len(),
+                            )),
                         }
                         self.palettes += 1;
                         let mut inst = base_instance(b, group, base);
@@ -132,7 +133,9 @@ impl Animator {
                         let anim = kit.map_or(0, |k| k.rigid as usize);
                         let base = bases.and_then(|v| v.get(anim).copied().flatten());
                         let frame = match (base, t.rigid.get(anim)) {
-                            (Some(base), Some(r)) => base + verts * keyframe_slot(phase(b, kit, t), r.frames.len(), true),
+                            (Some(base), Some(r)) => {
+                                base + verts * keyframe_slot(phase(b, kit, t), r.frames.len(), true)
+                            }
                             _ => first_uploaded(bases),
                         };
                         self.rigid += 1;
@@ -150,9 +153,7 @@ impl Animator {
                         let anim = kit.map_or(0, |k| k.impostor as usize);
                         let base = bases.and_then(|v| v.get(anim).copied().flatten());
                         let layer = match (base, t.impostor.get(anim)) {
-                            (Some(base), Some(a)) => {
-                                base + keyframe_slot(phase(b, kit, t), a.keyframes.len(), false)
-                            }
+                            (Some(base), Some(a)) => base + keyframe_slot(phase(b, kit, t), a.keyframes.len(), false),
                             _ => first_uploaded(bases),
                         };
                         self.impostors += 1;

@@ -87,7 +87,12 @@ impl Headless {
     }
 
     /// Renders one frame and waits for it.
-    pub fn frame(&mut self, assets: &Assets, scene: &PreparedScene, settings: &FrameSettings) -> Result<FrameStats, RenderError> {
+    pub fn frame(
+        &mut self,
+        assets: &Assets,
+        scene: &PreparedScene,
+        settings: &FrameSettings,
+    ) -> Result<FrameStats, RenderError> {
         let stats = self.renderer.render(
             &self.ctx,
             &self.target.colour_view,

@@ -141,12 +141,8 @@ impl CrowdAssetsGpu {
             appearance_data.extend(t.template.appearances.iter().map(appearance_gpu));
         }
         let appearance_count = appearance_data.len() as u32;
-        let appearances = buffer_init(
-            device,
-            "appearances",
-            bytemuck::cast_slice(&appearance_data),
-            wgpu::BufferUsages::STORAGE,
-        );
+        let appearances =
+            buffer_init(device, "appearances", bytemuck::cast_slice(&appearance_data), wgpu::BufferUsages::STORAGE);
 
         // Meshes and rigid frames.
         let mut gpu_templates = Vec::new();
@@ -386,11 +382,7 @@ fn bake_impostors(
         immediate_size: 0,
     });
     let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
-    let target = Some(wgpu::ColorTargetState {
-        format: ATLAS_FORMAT,
-        blend: None,
-        write_mask: wgpu::ColorWrites::ALL,
-    });
+    let target = Some(wgpu::ColorTargetState { format: ATLAS_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL });
     let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some("bake"),
         layout: Some(&pl),
@@ -491,7 +483,10 @@ fn bake_impostors(
                     view,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })
             };
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {

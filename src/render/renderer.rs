@@ -134,6 +134,9 @@ struct SkinJob {
     pad: u32,
 }
 
+/// Jobs per 256 bytes, the storage-buffer offset alignment WebGPU guarantees.
+const JOBS_PER_ALIGNMENT: usize = 16;
+
 struct PassPipelines {
     main: wgpu::RenderPipeline,
     shadow: wgpu::RenderPipeline,
@@ -182,6 +185,8 @@ struct ComputeSkinning {
     jobs: GrowBuffer,
     output: GrowBuffer,
     job_data: Vec<SkinJob>,
+    /// First job of each deformable group.
+    group_jobs: Vec<u32>,
     /// Per deformable group: output group bind data is the shared output buffer.
     output_group: Option<wgpu::BindGroup>,
 }
@@ -206,7 +211,11 @@ fn storage_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGrou
     }
 }
 
-fn texture_entry(binding: u32, sample_type: wgpu::TextureSampleType, dim: wgpu::TextureViewDimension) -> wgpu::BindGroupLayoutEntry {
+fn texture_entry(
+    binding: u32,
+    sample_type: wgpu::TextureSampleType,
+    dim: wgpu::TextureViewDimension,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::FRAGMENT,
@@ -243,14 +252,19 @@ fn pipeline(
     topology: wgpu::PrimitiveTopology,
     shadow: bool,
 ) -> wgpu::RenderPipeline {
-    let targets = [Some(wgpu::ColorTargetState { format: COLOUR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
+    let targets =
+        [Some(wgpu::ColorTargetState { format: COLOUR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL })];
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
         layout: Some(layout),
         vertex: wgpu::VertexState { module, entry_point: Some(vs), compilation_options: Default::default(), buffers },
         primitive: wgpu::PrimitiveState {
             topology,
-            cull_mode: if shadow || topology == wgpu::PrimitiveTopology::TriangleStrip { None } else { Some(wgpu::Face::Back) },
+            cull_mode: if shadow || topology == wgpu::PrimitiveTopology::TriangleStrip {
+                None
+            } else {
+                Some(wgpu::Face::Back)
+            },
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {
@@ -313,8 +327,16 @@ impl CrowdRenderer {
         let atlas_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("impostor atlases"),
             entries: &[
-                texture_entry(0, wgpu::TextureSampleType::Float { filterable: false }, wgpu::TextureViewDimension::D2Array),
-                texture_entry(1, wgpu::TextureSampleType::Float { filterable: false }, wgpu::TextureViewDimension::D2Array),
+                texture_entry(
+                    0,
+                    wgpu::TextureSampleType::Float { filterable: false },
+                    wgpu::TextureViewDimension::D2Array,
+                ),
+                texture_entry(
+                    1,
+                    wgpu::TextureSampleType::Float { filterable: false },
+                    wgpu::TextureViewDimension::D2Array,
+                ),
             ],
         });
         let layout_with = |second: Option<&wgpu::BindGroupLayout>| {
@@ -333,17 +355,27 @@ impl CrowdRenderer {
         let static_pl = layout_with(None);
 
         let tri = wgpu::PrimitiveTopology::TriangleList;
-        let mesh_layout =
-            wgpu::VertexBufferLayout { array_stride: 56, step_mode: wgpu::VertexStepMode::Vertex, attributes: &MESH_ATTRIBUTES };
+        let mesh_layout = wgpu::VertexBufferLayout {
+            array_stride: 56,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &MESH_ATTRIBUTES,
+        };
         let uv_attr = wgpu::vertex_attr_array![2 => Float32x2];
-        let uv_layout = wgpu::VertexBufferLayout { array_stride: 8, step_mode: wgpu::VertexStepMode::Vertex, attributes: &uv_attr };
+        let uv_layout =
+            wgpu::VertexBufferLayout { array_stride: 8, step_mode: wgpu::VertexStepMode::Vertex, attributes: &uv_attr };
         let static_attr = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let static_layout =
-            wgpu::VertexBufferLayout { array_stride: 24, step_mode: wgpu::VertexStepMode::Vertex, attributes: &static_attr };
+        let static_layout = wgpu::VertexBufferLayout {
+            array_stride: 24,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &static_attr,
+        };
         let static_inst_attr =
             wgpu::vertex_attr_array![8 => Float32x4, 9 => Float32x4, 10 => Float32x4, 11 => Float32x4, 12 => Float32x4];
-        let static_inst_layout =
-            wgpu::VertexBufferLayout { array_stride: 80, step_mode: wgpu::VertexStepMode::Instance, attributes: &static_inst_attr };
+        let static_inst_layout = wgpu::VertexBufferLayout {
+            array_stride: 80,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &static_inst_attr,
+        };
 
         let module = |label, parts: &[&str]| gpu::shader(device, label, parts);
         let m_def = module(
@@ -353,11 +385,17 @@ impl CrowdRenderer {
         let m_rig = module("rigid", &[gpu::COMMON_WGSL, gpu::HUMAN_FRAGMENT_WGSL, include_str!("shaders/rigid.wgsl")]);
         let m_imp = module("impostor", &[gpu::COMMON_WGSL, include_str!("shaders/impostor.wgsl")]);
         let m_sta = module("static", &[gpu::COMMON_WGSL, include_str!("shaders/static.wgsl")]);
-        let pair = |label: &str, m: &wgpu::ShaderModule, pl, buffers: &[Option<wgpu::VertexBufferLayout<'_>>], topo, shadow_fs| PassPipelines {
+        let pair = |label: &str,
+                    m: &wgpu::ShaderModule,
+                    pl,
+                    buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
+                    topo,
+                    shadow_fs| PassPipelines {
             main: pipeline(device, label, m, pl, "vs_main", Some("fs_main"), buffers, topo, false),
             shadow: pipeline(device, label, m, pl, "vs_shadow", shadow_fs, buffers, topo, true),
         };
-        let deformable = pair("deformable", &m_def, &storage_pl, &[Some(mesh_layout), Some(instance_layout())], tri, None);
+        let deformable =
+            pair("deformable", &m_def, &storage_pl, &[Some(mesh_layout), Some(instance_layout())], tri, None);
         let rigid = pair("rigid", &m_rig, &storage_pl, &[Some(uv_layout), Some(instance_layout())], tri, None);
         let impostor = pair(
             "impostor",
@@ -408,8 +446,18 @@ impl CrowdRenderer {
             .map(|&s| {
                 let (v, i) = unit_mesh(s);
                 StaticMesh {
-                    vertices: gpu::buffer_init(device, "static vertices", bytemuck::cast_slice(&v), wgpu::BufferUsages::VERTEX),
-                    indices: gpu::buffer_init(device, "static indices", bytemuck::cast_slice(&i), wgpu::BufferUsages::INDEX),
+                    vertices: gpu::buffer_init(
+                        device,
+                        "static vertices",
+                        bytemuck::cast_slice(&v),
+                        wgpu::BufferUsages::VERTEX,
+                    ),
+                    indices: gpu::buffer_init(
+                        device,
+                        "static indices",
+                        bytemuck::cast_slice(&i),
+                        wgpu::BufferUsages::INDEX,
+                    ),
                     index_count: i.len() as u32,
                     instances: GrowBuffer::new(device, "static instances", wgpu::BufferUsages::VERTEX, 4096),
                     count: 0,
@@ -513,9 +561,15 @@ impl CrowdRenderer {
         let compute_mode = self.skinning == Skinning::ComputePrepass && self.animator.palettes > 0;
         if compute_mode {
             self.compute.job_data.clear();
+            self.compute.group_jobs.clear();
             let mut out_base = 0u32;
             for g in &self.slots.groups {
                 if let Representation::Deformable(lod) = g.representation {
+                    // Each group's jobs start at a 256-byte boundary (storage offset alignment).
+                    while !self.compute.job_data.len().is_multiple_of(JOBS_PER_ALIGNMENT) {
+                        self.compute.job_data.push(SkinJob::zeroed());
+                    }
+                    self.compute.group_jobs.push(self.compute.job_data.len() as u32);
                     let t = &self.assets.templates[usize::from(g.template)];
                     let mesh = &t.lods[usize::from(lod).min(t.lods.len() - 1)];
                     for inst in &mut self.animator.instances[g.start as usize..(g.start + g.len) as usize] {
@@ -542,7 +596,10 @@ impl CrowdRenderer {
         }
         if self.frame_main.is_none() {
             let (s, v) = self.shadow_map.as_ref().expect("made above");
-            self.frame_main = Some((*s, frame_group(device, &self.frame_layout, &self.frame_uniform, v, &self.comparison, &self.assets)));
+            self.frame_main = Some((
+                *s,
+                frame_group(device, &self.frame_layout, &self.frame_uniform, v, &self.comparison, &self.assets),
+            ));
         }
         let u = frame_uniform(settings, view_proj, light_box, shadow_size, &self.assets.layout);
         ctx.queue.write_buffer(&self.frame_uniform, 0, bytemuck::bytes_of(&u));
@@ -578,8 +635,13 @@ impl CrowdRenderer {
             });
             pass.set_pipeline(&self.compute.pipeline);
             // One dispatch per group (each group has one mesh); jobs are contiguous per group.
-            let mut job = 0u32;
-            for g in &self.slots.groups {
+            for (g, &job) in self
+                .slots
+                .groups
+                .iter()
+                .filter(|g| matches!(g.representation, Representation::Deformable(_)))
+                .zip(&self.compute.group_jobs)
+            {
                 let Representation::Deformable(lod) = g.representation else { continue };
                 let t = &self.assets.templates[usize::from(g.template)];
                 let mesh = &t.lods[usize::from(lod).min(t.lods.len() - 1)];
@@ -603,7 +665,6 @@ impl CrowdRenderer {
                 pass.set_bind_group(0, &bg, &[]);
                 pass.dispatch_workgroups(max_vertices.div_ceil(64).max(1), g.len, 1);
                 stats.compute_dispatches += 1;
-                job += g.len;
             }
             recorded[0] = true;
         }
@@ -634,7 +695,8 @@ impl CrowdRenderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.frame_shadow, &[]);
-            let draws = self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, true, settings);
+            let draws =
+                self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, true, settings);
             stats.shadow_draw_calls = draws;
             recorded[1] = true;
         }
@@ -663,7 +725,8 @@ impl CrowdRenderer {
             });
             let (_, main_group) = self.frame_main.as_ref().expect("made above");
             pass.set_bind_group(0, main_group, &[]);
-            stats.draw_calls = self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, false, settings);
+            stats.draw_calls =
+                self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, false, settings);
             recorded[2] = true;
         }
         if let Some(t) = timing {
@@ -674,8 +737,10 @@ impl CrowdRenderer {
         stats.cpu_record = t2.elapsed().as_secs_f64();
         if let Some(t) = timing {
             let bytes = map_read(ctx, &t.read)?;
-            let ts: Vec<u64> = bytes.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
-            let ms = |i: usize| recorded[i].then(|| ts[2 * i + 1].saturating_sub(ts[2 * i]) as f64 * t.period_ns * 1e-6);
+            let ts: Vec<u64> =
+                bytes.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
+            let ms =
+                |i: usize| recorded[i].then(|| ts[2 * i + 1].saturating_sub(ts[2 * i]) as f64 * t.period_ns * 1e-6);
             stats.gpu = Some(PassTimes { skinning: ms(0), shadow: ms(1), main: ms(2) });
         }
         Ok(stats)
@@ -767,7 +832,8 @@ impl CrowdRenderer {
 
 impl ComputeSkinning {
     fn new(device: &wgpu::Device) -> Self {
-        let module = gpu::shader(device, "compute skinning", &[gpu::SKIN_WGSL, include_str!("shaders/skin_compute.wgsl")]);
+        let module =
+            gpu::shader(device, "compute skinning", &[gpu::SKIN_WGSL, include_str!("shaders/skin_compute.wgsl")]);
         let cs = wgpu::ShaderStages::COMPUTE;
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("compute skinning"),
@@ -811,6 +877,7 @@ impl ComputeSkinning {
                 1 << 20,
             ),
             job_data: Vec::new(),
+            group_jobs: Vec::new(),
             output_group: None,
         }
     }
@@ -848,7 +915,13 @@ impl CrowdRenderer {
             mapped_at_creation: false,
         });
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(&self.compute.output.buffer, 0, &read, 0, bytes.min(self.compute.output.buffer.size()));
+        enc.copy_buffer_to_buffer(
+            &self.compute.output.buffer,
+            0,
+            &read,
+            0,
+            bytes.min(self.compute.output.buffer.size()),
+        );
         ctx.queue.submit([enc.finish()]);
         let data = map_read(ctx, &read)?;
         Ok(bytemuck::cast_slice::<u8, [f32; 8]>(&data[..bytes as usize]).to_vec())
@@ -863,7 +936,12 @@ impl Timing {
             count: 6,
         });
         let buffer = |usage| {
-            ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some("timestamps"), size: 48, usage, mapped_at_creation: false })
+            ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("timestamps"),
+                size: 48,
+                usage,
+                mapped_at_creation: false,
+            })
         };
         Self {
             queries,

@@ -247,10 +247,8 @@ impl SceneDesc {
                 right: ArmAction::None,
                 speed: c.speed,
             };
-            let (lo, hi) = (
-                [c.min[0].min(c.max[0]), c.min[1].min(c.max[1])],
-                [c.min[0].max(c.max[0]), c.min[1].max(c.max[1])],
-            );
+            let (lo, hi) =
+                ([c.min[0].min(c.max[0]), c.min[1].min(c.max[1])], [c.min[0].max(c.max[0]), c.min[1].max(c.max[1])]);
             for i in 0..c.count {
                 let x = lo[0] + (hi[0] - lo[0]) * rng.random::<f32>();
                 let z = lo[1] + (hi[1] - lo[1]) * rng.random::<f32>();
@@ -293,7 +291,11 @@ pub fn bin_cells(mut bodies: Vec<Body>) -> (Vec<Body>, Vec<Cell>) {
             Vec3::new((k.0 as f32 + 0.5) * CELL_SIZE, 1.0, (k.1 as f32 + 0.5) * CELL_SIZE)
         };
         // Radius: the cell's half diagonal plus a human's reach and height.
-        cells.push(Cell { centre, radius: CELL_SIZE * std::f32::consts::FRAC_1_SQRT_2 + 1.5, bodies: start as u32..end as u32 });
+        cells.push(Cell {
+            centre,
+            radius: CELL_SIZE * std::f32::consts::FRAC_1_SQRT_2 + 1.5,
+            bodies: start as u32..end as u32,
+        });
         start = end;
     }
     (bodies, cells)
@@ -330,8 +332,12 @@ mod tests {
 
     #[test]
     fn binning_keeps_every_body_once_and_cells_contiguous() {
-        let bodies: Vec<Body> =
-            (0..200).map(|i| Body { position: Vec3::new((i * 37 % 50) as f32 - 25.0, 0.0, -(i as f32) * 0.7), ..Body::default() }).collect();
+        let bodies: Vec<Body> = (0..200)
+            .map(|i| Body {
+                position: Vec3::new((i * 37 % 50) as f32 - 25.0, 0.0, -(i as f32) * 0.7),
+                ..Body::default()
+            })
+            .collect();
         let (sorted, cells) = bin_cells(bodies);
         assert_eq!(cells.iter().map(|c| c.bodies.len()).sum::<usize>(), 200);
         for c in &cells {

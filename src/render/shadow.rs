@@ -23,7 +23,12 @@ pub const CROWD_HEIGHT: f32 = 2.0;
 /// `caster_reach` extends it towards the sun so taller static casters (buildings) between the
 /// sun and the crowd still cast. Returns `None` with no finite point or a zero sun direction.
 #[must_use]
-pub fn fit_light_box(feet: impl IntoIterator<Item = Vec3>, to_sun: Vec3, margin: f32, caster_reach: f32) -> Option<LightBox> {
+pub fn fit_light_box(
+    feet: impl IntoIterator<Item = Vec3>,
+    to_sun: Vec3,
+    margin: f32,
+    caster_reach: f32,
+) -> Option<LightBox> {
     let lz = (-to_sun).try_normalize()?;
     // Step 1: world AABB of the visible crowd, CROWD_HEIGHT tall.
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));

@@ -70,14 +70,22 @@ impl Statics {
     pub fn ground(&mut self, min: [f32; 2], max: [f32; 2], colour: [f32; 3], material: Material) {
         let size = Vec3::new((max[0] - min[0]).abs(), 0.02, (max[1] - min[1]).abs());
         let centre = Vec3::new(0.5 * (min[0] + max[0]), -0.01, 0.5 * (min[1] + max[1]));
-        self.boxes.push(StaticInstance::new(Mat4::from_scale_rotation_translation(size, Quat::IDENTITY, centre), colour, material));
+        self.boxes.push(StaticInstance::new(
+            Mat4::from_scale_rotation_translation(size, Quat::IDENTITY, centre),
+            colour,
+            material,
+        ));
     }
 
     /// An axis-aligned block standing on the ground.
     pub fn block(&mut self, min: [f32; 2], max: [f32; 2], height: f32, colour: [f32; 3]) {
         let size = Vec3::new((max[0] - min[0]).abs(), height, (max[1] - min[1]).abs());
         let centre = Vec3::new(0.5 * (min[0] + max[0]), 0.5 * height, 0.5 * (min[1] + max[1]));
-        self.boxes.push(StaticInstance::new(Mat4::from_scale_rotation_translation(size, Quat::IDENTITY, centre), colour, Material::Plain));
+        self.boxes.push(StaticInstance::new(
+            Mat4::from_scale_rotation_translation(size, Quat::IDENTITY, centre),
+            colour,
+            Material::Plain,
+        ));
     }
 
     /// A bench: seat and back, 1.6 m long, facing `heading`.
@@ -85,10 +93,22 @@ impl Statics {
         let r = Quat::from_rotation_y(heading);
         let wood = [0.45, 0.3, 0.18];
         let part = |size: Vec3, offset: Vec3| Mat4::from_scale_rotation_translation(size, r, at + r * offset);
-        self.boxes.push(StaticInstance::new(part(Vec3::new(1.6, 0.06, 0.45), Vec3::new(0.0, 0.45, 0.0)), wood, Material::Plain));
-        self.boxes.push(StaticInstance::new(part(Vec3::new(1.6, 0.4, 0.06), Vec3::new(0.0, 0.7, -0.22)), wood, Material::Plain));
+        self.boxes.push(StaticInstance::new(
+            part(Vec3::new(1.6, 0.06, 0.45), Vec3::new(0.0, 0.45, 0.0)),
+            wood,
+            Material::Plain,
+        ));
+        self.boxes.push(StaticInstance::new(
+            part(Vec3::new(1.6, 0.4, 0.06), Vec3::new(0.0, 0.7, -0.22)),
+            wood,
+            Material::Plain,
+        ));
         for x in [-0.7, 0.7] {
-            self.boxes.push(StaticInstance::new(part(Vec3::new(0.06, 0.45, 0.4), Vec3::new(x, 0.225, 0.0)), [0.2; 3], Material::Plain));
+            self.boxes.push(StaticInstance::new(
+                part(Vec3::new(0.06, 0.45, 0.4), Vec3::new(x, 0.225, 0.0)),
+                [0.2; 3],
+                Material::Plain,
+            ));
         }
     }
 
@@ -105,7 +125,8 @@ impl Statics {
         let h = height.max(1.0);
         let trunk = Mat4::from_scale_rotation_translation(Vec3::new(0.25, 0.55 * h, 0.25), Quat::IDENTITY, at);
         self.cylinders.push(StaticInstance::new(trunk, [0.35, 0.25, 0.15], Material::Plain));
-        let crown = Mat4::from_scale_rotation_translation(Vec3::splat(0.6 * h), Quat::IDENTITY, at + Vec3::Y * 0.68 * h);
+        let crown =
+            Mat4::from_scale_rotation_translation(Vec3::splat(0.6 * h), Quat::IDENTITY, at + Vec3::Y * 0.68 * h);
         self.spheres.push(StaticInstance::new(crown, [0.2, 0.45, 0.18], Material::Plain));
     }
 }

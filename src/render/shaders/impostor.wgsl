@@ -79,16 +79,16 @@ fn vs_shadow(@builtin(vertex_index) vi: u32, inst: Instance) -> ImpostorVarying 
     return impostor_vertex(vi, inst, frame.sun_dir.xyz, frame.light_view_proj);
 }
 
-fn atlas_texel(v: ImpostorVarying) -> vec2<i32> {
+fn atlas_position(v: ImpostorVarying) -> vec2<f32> {
     let size = vec2<f32>(textureDimensions(normal_atlas).xy);
     let cell = size / vec2<f32>(frame.params.y, frame.params.z);
-    let p = (vec2<f32>(v.view) + clamp(v.cell_uv, vec2<f32>(0.0), vec2<f32>(0.9999))) * cell;
-    return vec2<i32>(floor(p));
+    return (vec2<f32>(v.view) + clamp(v.cell_uv, vec2<f32>(0.0), vec2<f32>(0.9999))) * cell;
 }
 
 @fragment
 fn fs_main(v: ImpostorVarying) -> @location(0) vec4<f32> {
-    let texel = atlas_texel(v);
+    // Nearest texel: filtering would blend normals and UVs across the silhouette's edge.
+    let texel = vec2<i32>(floor(atlas_position(v)));
     let nrm = textureLoad(normal_atlas, texel, i32(v.ids.w), 0);
     if nrm.a < 0.5 {
         discard;
@@ -102,7 +102,7 @@ fn fs_main(v: ImpostorVarying) -> @location(0) vec4<f32> {
 
 @fragment
 fn fs_shadow(v: ImpostorVarying) {
-    if textureLoad(normal_atlas, atlas_texel(v), i32(v.ids.w), 0).a < 0.5 {
+    if textureLoad(normal_atlas, vec2<i32>(floor(atlas_position(v))), i32(v.ids.w), 0).a < 0.5 {
         discard;
     }
 }

@@ -1,0 +1,307 @@
+//! GPU tests of the renderer on the real wgpu stack (lavapipe in CI). They fail — never skip —
+//! when no adapter exists: `scripts/test.sh` installs Mesa's Vulkan driver.
+#![cfg(feature = "render")]
+
+use std::f32::consts::FRAC_PI_4;
+use std::path::Path;
+use std::sync::OnceLock;
+
+use glam::Vec3;
+
+use crowdpatch::crowd::animation::{AnimationCache, Detail, PoseOutput, evaluate};
+use crowdpatch::crowd::asset_db::{AssetDb, Assets};
+use crowdpatch::crowd::impostor::ViewLayout;
+use crowdpatch::crowd::lod::{Body, LodConfig};
+use crowdpatch::crowd::motion_kit::{Action, ArmAction, SubAction};
+use crowdpatch::crowd::skinning::skin_linear;
+use crowdpatch::render::headless::{Headless, PreparedScene};
+use crowdpatch::render::metrics::{iou, mask_not, psnr};
+use crowdpatch::render::scene::bin_cells;
+use crowdpatch::render::statics::{Material, Statics};
+use crowdpatch::render::{Camera, FrameSettings, RenderContext, SceneDesc, Skinning};
+
+fn assets() -> &'static Assets {
+    static ASSETS: OnceLock<Assets> = OnceLock::new();
+    ASSETS.get_or_init(|| {
+        let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("render-tests-assets.db");
+        AssetDb::open_or_build(&path).expect("asset database").assets
+    })
+}
+
+/// A plain walk whose rigid and impostor animations are of its own speed (the kits link the
+/// nearest ones, which for most speeds are another clip), so all representations share a pose.
+fn walk_kit(a: &Assets) -> u32 {
+    let t = &a.templates[0];
+    let kits = a.kits.lookup(Action::Walk, SubAction::None, ArmAction::None, ArmAction::None);
+    *kits
+        .iter()
+        .find(|&&k| {
+            let kit = a.kits.get(k).unwrap();
+            let name = &t.skeletal[kit.skeletal as usize].name;
+            &t.rigid[kit.rigid as usize].clip_name == name && &t.impostor[kit.impostor as usize].clip_name == name
+        })
+        .expect("a walk with all three representations")
+}
+
+/// A scene with no statics and no shadows, one human per body given.
+fn bare(bodies: Vec<Body>, eye: Vec3, target: Vec3, lod: LodConfig) -> PreparedScene {
+    let (bodies, cells) = bin_cells(bodies);
+    let settings = FrameSettings {
+        camera: Camera { eye, target, fov_y: 55f32.to_radians(), near: 0.1, far: 500.0 },
+        lighting: Default::default(),
+        shadows: crowdpatch::render::scene::ShadowDesc { enabled: false, size: 512, samples: 4, radius: 1.5 },
+        lod,
+        lod_debug: false,
+        impostor_shadows: true,
+        statics: false,
+        clear: [0.0, 0.0, 0.0],
+        gpu_timing: false,
+    };
+    PreparedScene { bodies, cells, statics: Statics::default(), settings }
+}
+
+fn all_deformable() -> LodConfig {
+    LodConfig {
+        deformable: vec![f32::INFINITY],
+        rigid: f32::INFINITY,
+        impostor: f32::INFINITY,
+        hysteresis: 0.0,
+        ..LodConfig::default()
+    }
+}
+fn all_rigid() -> LodConfig {
+    LodConfig {
+        deformable: vec![],
+        rigid: f32::INFINITY,
+        impostor: f32::INFINITY,
+        hysteresis: 0.0,
+        ..LodConfig::default()
+    }
+}
+fn all_impostor() -> LodConfig {
+    LodConfig { deformable: vec![], rigid: 0.0, impostor: f32::INFINITY, hysteresis: 0.0, ..LodConfig::default() }
+}
+
+/// The default impostor layout at half resolution: same views, smaller cells (fast bakes).
+fn small_layout() -> ViewLayout {
+    ViewLayout { cell_width: 32, cell_height: 64, ..ViewLayout::default() }
+}
+
+#[test]
+fn an_adapter_exists() {
+    let ctx =
+        RenderContext::headless().expect("a GPU adapter (lavapipe in CI) must exist: install mesa-vulkan-drivers");
+    eprintln!("adapter: {}", ctx.adapter_summary());
+}
+
+/// Headings on baked impostor views (multiples of 22.5°), each with an impostor keyframe
+/// index: at those phases the rigid and impostor keyframes hold the skeletal pose exactly, so
+/// all three representations show the same pose from the same view.
+const HEADINGS: [(f32, usize); 4] = [(0.0, 0), (FRAC_PI_4, 3), (3.0 * FRAC_PI_4, 5), (5.0 * FRAC_PI_4, 1)];
+
+/// The rigid → impostor switch distance of the shipped three-LOD scene.
+const SWITCH_DISTANCE: f32 = 25.0;
+
+#[test]
+fn representations_cover_the_same_silhouette() {
+    let a = assets();
+    let kit = walk_kit(a);
+    // The resolution the report measures at (640 × 360).
+    let mut h = Headless::new(a, &[kit], None, Skinning::VertexShader, (640, 360)).unwrap();
+    let mut worst = (1.0f64, 1.0f64);
+    for template in 0..a.templates.len() as u16 {
+        for (heading, slot) in HEADINGS {
+            let t = &a.templates[usize::from(template)];
+            let k = a.kits.get(kit).unwrap();
+            let span = t.skeletal[k.skeletal as usize].span();
+            let slots = t.impostor[k.impostor as usize].keyframes.len();
+            let time = span * (slot % slots) as f32 / slots as f32;
+            let body = Body { position: Vec3::ZERO, heading, template, appearance: 1, kit, time };
+            let mask = |dist: f32, lod: LodConfig, h: &mut Headless| {
+                let eye = Vec3::new(0.0, 1.6, dist);
+                let scene = bare(vec![body], eye, Vec3::new(0.0, 0.9, 0.0), lod.clone());
+                let (img, _) = h.shot(a, &scene, &scene.settings).unwrap();
+                if std::env::var_os("DUMP").is_some() {
+                    img.save(format!(
+                        "/tmp/sil_{template}_{heading}_{dist}_{}_{}.png",
+                        lod.deformable.len(),
+                        lod.rigid
+                    ))
+                    .unwrap();
+                }
+                mask_not(&img, [0, 0, 0], 0)
+            };
+            // Close: deformable (finest LOD) against rigid.
+            let (d, r) = (mask(4.0, all_deformable(), &mut h), mask(4.0, all_rigid(), &mut h));
+            let i = iou(&d, &r);
+            assert!(i >= 0.9, "template {template} heading {heading}: deformable vs rigid IoU {i:.3}");
+            // At the shipped scene's rigid → impostor switch distance.
+            let far = std::env::var("FAR").ok().and_then(|s| s.parse().ok()).unwrap_or(SWITCH_DISTANCE);
+            let (r, m) = (mask(far, all_rigid(), &mut h), mask(far, all_impostor(), &mut h));
+            assert!(r.iter().filter(|&&x| x).count() > 20, "the human is visible at {far} m");
+            let j = iou(&r, &m);
+            worst = (worst.0.min(i), worst.1.min(j));
+            let i = j;
+            assert!(i >= 0.8, "template {template} heading {heading}: impostor vs rigid IoU {i:.3} at {far} m");
+        }
+    }
+    eprintln!("worst IoU: deformable/rigid {:.3}, impostor/rigid {:.3}", worst.0, worst.1);
+}
+
+#[test]
+fn gpu_skinning_matches_the_cpu_reference() {
+    let a = assets();
+    let kit = walk_kit(a);
+    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::ComputePrepass, (64, 64)).unwrap();
+    for (template, time) in [(0u16, 0.37f32), (1, 0.81), (2, 0.05)] {
+        let body = Body { position: Vec3::ZERO, heading: 0.0, template, appearance: 0, kit, time };
+        let scene = bare(vec![body], Vec3::new(0.0, 1.6, 3.0), Vec3::new(0.0, 0.9, 0.0), all_deformable());
+        h.frame(a, &scene, &scene.settings).unwrap();
+        let t = &a.templates[usize::from(template)];
+        let mesh = &t.template.lods[0];
+        let gpu = h.renderer.read_skinned(&h.ctx, mesh.positions.len() as u32).unwrap();
+        let clip = &t.skeletal[a.kits.get(kit).unwrap().skeletal as usize];
+        let (mut cache, mut pose) = (AnimationCache::new(&t.template.skeleton), PoseOutput::default());
+        evaluate(&t.template.skeleton, clip, time, Detail::Full, &mut cache, &mut pose);
+        let (mut p, mut n) = (Vec::new(), Vec::new());
+        skin_linear(&mesh.positions, &mesh.normals, &mesh.joints, &mesh.weights, &pose.palette, &mut p, &mut n);
+        let mut worst = 0.0f32;
+        for (i, g) in gpu.iter().enumerate() {
+            let gp = Vec3::new(g[0], g[1], g[2]);
+            let gn = Vec3::new(g[4], g[5], g[6]);
+            assert!(gp.is_finite() && gn.is_finite(), "vertex {i} is not finite");
+            worst = worst.max((gp - p[i]).abs().max_element()).max((gn - n[i]).abs().max_element());
+        }
+        assert!(worst <= 1e-4, "template {template}: GPU skinning differs from the CPU by {worst:e}");
+    }
+}
+
+#[test]
+fn compute_and_vertex_shader_skinning_draw_the_same_image() {
+    let a = assets();
+    let kit = walk_kit(a);
+    let bodies: Vec<Body> = (0..12)
+        .map(|i| Body {
+            position: Vec3::new((i % 4) as f32 - 1.5, 0.0, -((i / 4) as f32) * 1.5),
+            heading: i as f32,
+            template: (i % 3) as u16,
+            appearance: i as u16 % 5,
+            kit,
+            time: 0.1 * i as f32,
+        })
+        .collect();
+    let scene = bare(bodies, Vec3::new(0.0, 1.7, 5.0), Vec3::new(0.0, 0.9, -1.0), all_deformable());
+    let shot = |s| {
+        let mut h = Headless::new(a, &[kit], Some(small_layout()), s, (200, 150)).unwrap();
+        h.shot(a, &scene, &scene.settings).unwrap().0
+    };
+    let p = psnr(&shot(Skinning::VertexShader), &shot(Skinning::ComputePrepass));
+    assert!(p >= 40.0, "PSNR between the two skinning paths: {p:.1} dB");
+}
+
+#[test]
+fn shadows_darken_the_ground_under_a_human_and_nowhere_far_from_one() {
+    let a = assets();
+    let kit = walk_kit(a);
+    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (200, 200)).unwrap();
+    let human = Vec3::new(2.0, 0.0, -1.0);
+    let body = Body { position: human, heading: 0.5, template: 0, appearance: 0, kit, time: 0.3 };
+    let mut scene = bare(vec![body], Vec3::new(0.0, 12.0, 0.01), Vec3::ZERO, LodConfig::default());
+    scene.statics.ground([-20.0, -20.0], [20.0, 20.0], [0.6, 0.6, 0.6], Material::Plain);
+    scene.settings.statics = true;
+    scene.settings.lighting.to_sun = [0.5, 0.8, 0.3];
+    let (lit, _) = h.shot(a, &scene, &scene.settings).unwrap();
+    scene.settings.shadows.enabled = true;
+    let (shadowed, stats) = h.shot(a, &scene, &scene.settings).unwrap();
+    assert!(stats.shadow_draw_calls > 0);
+    // Project the human and a point 3 m away to measure distances on screen.
+    let vp = scene.settings.camera.view_proj(1.0);
+    let px = |p: Vec3| {
+        let c = vp * p.extend(1.0);
+        Vec3::new((c.x / c.w * 0.5 + 0.5) * 200.0, (0.5 - c.y / c.w * 0.5) * 200.0, 0.0)
+    };
+    let centre = px(human);
+    let reach = (px(human + Vec3::new(3.0, 0.0, 0.0)) - centre).length();
+    let (mut darker, mut far_darker) = (0, 0);
+    for (x, y, p) in shadowed.enumerate_pixels() {
+        let q = lit.get_pixel(x, y);
+        if i32::from(q[1]) - i32::from(p[1]) > 20 {
+            darker += 1;
+            if (Vec3::new(x as f32, y as f32, 0.0) - centre).length() > reach {
+                far_darker += 1;
+            }
+        }
+    }
+    assert!(darker > 30, "the human's shadow darkens {darker} pixels");
+    assert_eq!(far_darker, 0, "{far_darker} pixels darkened more than 3 m from the only human");
+}
+
+#[test]
+fn the_fitted_light_box_contains_every_drawn_human_and_draws_grow_with_groups() {
+    let a = assets();
+    let desc =
+        SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
+    let scene = PreparedScene::new(&desc, a, None);
+    let mut h =
+        Headless::new(a, &scene.kits_in_use(), Some(small_layout()), Skinning::VertexShader, (160, 90)).unwrap();
+    let stats = h.frame(a, &scene, &scene.settings).unwrap();
+    let lb = stats.light_box.expect("shadows are on");
+    let drawn: u32 = stats.per_level.iter().sum();
+    assert!(drawn > 100);
+    for &i in &h.renderer.slots.order {
+        let b = scene.bodies[i as usize].position;
+        for p in [b, b + Vec3::Y * 1.9] {
+            let c = lb.view_proj * p.extend(1.0);
+            let n = c.truncate() / c.w;
+            assert!(
+                n.x.abs() <= 1.0 && n.y.abs() <= 1.0 && (0.0..=1.0).contains(&n.z),
+                "human at {b} outside the light box"
+            );
+        }
+    }
+    // Every level is in use in the shipped scene: deformable, rigid and impostor.
+    assert!(
+        stats.per_level[..4].iter().sum::<u32>() > 0 && stats.per_level[4] > 0 && stats.per_level[5] > 0,
+        "{:?}",
+        stats.per_level
+    );
+    // One draw per slot group plus one per static shape.
+    assert_eq!(stats.draw_calls, stats.groups + 3);
+
+    // Ten times the humans in the same groups: the same number of draws.
+    let kit = walk_kit(a);
+    let crowd = |n: usize| {
+        let bodies = (0..n)
+            .map(|i| Body {
+                position: Vec3::new((i % 20) as f32 - 10.0, 0.0, -5.0 - (i / 20) as f32),
+                kit,
+                ..Body::default()
+            })
+            .collect();
+        bare(bodies, Vec3::new(0.0, 1.7, 5.0), Vec3::new(0.0, 1.0, -10.0), all_rigid())
+    };
+    let (small, big) = (crowd(40), crowd(400));
+    let s = h.frame(a, &small, &small.settings).unwrap();
+    let b = h.frame(a, &big, &big.settings).unwrap();
+    assert_eq!((s.draw_calls, b.draw_calls), (1, 1), "one template × rigid × one appearance");
+    assert!(b.per_level[4] > 5 * s.per_level[4]);
+}
+
+/// The shipped scene against its reference image (lavapipe renders are deterministic; the
+/// tolerance absorbs driver-version differences). `UPDATE_REFERENCE=1` rewrites it.
+#[test]
+fn the_three_lod_scene_matches_its_reference_image() {
+    let a = assets();
+    let desc =
+        SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
+    let scene = PreparedScene::new(&desc, a, None);
+    let mut h = Headless::new(a, &scene.kits_in_use(), None, Skinning::VertexShader, (320, 180)).unwrap();
+    let (img, _) = h.shot(a, &scene, &scene.settings).unwrap();
+    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference/three_lods_320x180.png"));
+    if std::env::var_os("UPDATE_REFERENCE").is_some() {
+        img.save(path).unwrap();
+    }
+    let reference = image::open(path).expect("reference image (UPDATE_REFERENCE=1 writes it)").to_rgba8();
+    let p = psnr(&img, &reference);
+    assert!(p >= 30.0, "PSNR against the reference: {p:.1} dB");
+}
