@@ -215,6 +215,31 @@ enum Command {
 
 #[derive(Subcommand)]
 enum ReportKind {
+    /// Rendering accuracy against time on this machine's GPU: all deformable / rigid /
+    /// impostor and the LOD mix over a sweep of distances for 200, 2,000, 20,000 humans (GPU
+    /// timestamps, PSNR and silhouette IoU against all-deformable), shadow-map size × PCF
+    /// samples, and Table 7.1's "max displayable at 30 Hz".
+    #[cfg(feature = "render")]
+    Render {
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        #[arg(long, default_value_t = 360)]
+        height: u32,
+        /// Crowd sizes, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "200,2000,20000")]
+        counts: Vec<u32>,
+        /// Timed frames per configuration.
+        #[arg(long, default_value_t = 2)]
+        frames: u32,
+        /// Skin in a compute pre-pass instead of the vertex shader.
+        #[arg(long)]
+        compute_skinning: bool,
+        #[arg(long, default_value = "out/assets.db")]
+        db: PathBuf,
+        /// Folder for render.md, render.json and render.png.
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+    },
     /// Sweep the phase-grid step and the iteration cap of collision avoidance.
     Accuracy {
         #[arg(long, default_value = "street")]
@@ -675,6 +700,37 @@ fn run() -> Result<ExitCode> {
                 stats.culled_cells,
                 out.display()
             );
+            Ok(ExitCode::SUCCESS)
+        }
+        #[cfg(feature = "render")]
+        Command::Report { what: ReportKind::Render { width, height, counts, frames, compute_skinning, db, out } } => {
+            use crowdpatch::render::report::{RenderReportOptions, render_markdown, render_panels, run_render_report};
+            if counts.is_empty() || counts.iter().any(|&c| c == 0 || c > 1_000_000) {
+                anyhow::bail!("--counts must be 1..=1000000 each, e.g. --counts 200,2000,20000");
+            }
+            let assets = open_assets(&db)?;
+            let opts = RenderReportOptions {
+                width,
+                height,
+                counts,
+                frames: frames.max(1),
+                skinning: if compute_skinning {
+                    crowdpatch::render::Skinning::ComputePrepass
+                } else {
+                    crowdpatch::render::Skinning::VertexShader
+                },
+                ..RenderReportOptions::default()
+            };
+            let started = std::time::Instant::now();
+            let report = run_render_report(&assets, &opts, |what| {
+                eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
+            })?;
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let md = render_markdown(&report);
+            write_atomic(&out.join("render.md"), md.as_bytes())?;
+            write_atomic(&out.join("render.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+            crowdpatch::report::plot_panels(&render_panels(&report), &out.join("render.png"))?;
+            println!("{md}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Report { what: ReportKind::Assets { db, out, json } } => {

@@ -59,7 +59,10 @@ pub struct Animator {
     pub palettes: u32,
     pub rigid: u32,
     pub impostors: u32,
-    sort_keys: Vec<(u64, Instance)>,
+    /// Impostor counting sort: instances of the current group with their layer, and a count
+    /// per layer.
+    impostor_scratch: Vec<Instance>,
+    layer_counts: Vec<u32>,
 }
 
 impl Animator {
@@ -146,7 +149,7 @@ impl Animator {
                 }
                 Representation::Impostor => {
                     let bases = table.impostor_base.get(usize::from(group.template));
-                    self.sort_keys.clear();
+                    self.impostor_scratch.clear();
                     for &i in &slots.order[range] {
                         let b = &bodies[i as usize];
                         let kit = kits.get(b.kit);
@@ -159,15 +162,38 @@ impl Animator {
                         self.impostors += 1;
                         let mut inst = base_instance(b, group, layer);
                         inst.appearance += appearance_base;
-                        // Layers are allocated animation by animation, keyframe by keyframe, so
-                        // sorting by layer is the book's [appearance][animation][keyframe] order.
-                        self.sort_keys.push((u64::from(layer) << 32 | u64::from(i), inst));
+                        self.impostor_scratch.push(inst);
                     }
-                    self.sort_keys.sort_unstable_by_key(|&(k, _)| k);
-                    self.instances.extend(self.sort_keys.iter().map(|&(_, inst)| inst));
+                    // Layers are allocated animation by animation, keyframe by keyframe, so a
+                    // stable counting sort by layer gives the book's [animation][keyframe]
+                    // order within this template × appearance slot.
+                    counting_sort_by_layer(&self.impostor_scratch, &mut self.layer_counts, &mut self.instances);
                 }
             }
         }
+    }
+}
+
+/// Appends `items` to `out` sorted by `data` (the atlas layer), stable, in O(n + layers).
+fn counting_sort_by_layer(items: &[Instance], counts: &mut Vec<u32>, out: &mut Vec<Instance>) {
+    let Some(max) = items.iter().map(|i| i.data).max() else { return };
+    let layers = max as usize + 1;
+    if counts.len() < layers + 1 {
+        counts.resize(layers + 1, 0);
+    }
+    counts[..=layers].iter_mut().for_each(|c| *c = 0);
+    for i in items {
+        counts[i.data as usize + 1] += 1;
+    }
+    for k in 0..layers {
+        counts[k + 1] += counts[k];
+    }
+    let base = out.len();
+    out.resize(base + items.len(), Instance::default());
+    for i in items {
+        let slot = &mut counts[i.data as usize];
+        out[base + *slot as usize] = *i;
+        *slot += 1;
     }
 }
 
@@ -215,6 +241,21 @@ mod tests {
         assert_eq!(keyframe_slot(0.26, 10, false), 3);
         assert_eq!(keyframe_slot(0.3, 0, false), 0);
         assert_eq!(keyframe_slot(0.3, 1, true), 0);
+    }
+
+    #[test]
+    fn impostors_are_sorted_by_layer_stably() {
+        let items: Vec<Instance> = [5u32, 1, 5, 0, 1]
+            .iter()
+            .enumerate()
+            .map(|(k, &l)| Instance { data: l, level: k as u32, ..Instance::default() })
+            .collect();
+        let (mut counts, mut out) = (Vec::new(), vec![Instance::default()]);
+        counting_sort_by_layer(&items, &mut counts, &mut out);
+        let got: Vec<(u32, u32)> = out[1..].iter().map(|i| (i.data, i.level)).collect();
+        assert_eq!(got, vec![(0, 3), (1, 1), (1, 4), (5, 0), (5, 2)]);
+        counting_sort_by_layer(&[], &mut counts, &mut out);
+        assert_eq!(out.len(), 6);
     }
 
     #[test]

@@ -72,8 +72,9 @@ pub struct LodConfig {
     /// Half-width of the dead band around each threshold, metres: a human keeps its level
     /// until its score leaves the band, so one walking along a threshold does not flicker.
     pub hysteresis: f32,
-    /// Score = distance · (1 + eccentricity · e), e ∈ [0, 1] the angle off the view axis over
-    /// the half field of view: people at the edge of the screen get coarser sooner.
+    /// Score = distance · (1 + eccentricity · e), e ∈ [0, 1] the eccentricity from the middle of
+    /// the screen (book 7.3.2): max(|x|, |y|) in normalised device coordinates, 1 at the
+    /// screen's edge and beyond or behind: people at the edge of the screen get coarser sooner.
     pub eccentricity: f32,
     /// LOS thresholds (score, metres) of visible patches; invisible patches get the lowest LOS.
     pub los: Vec<f32>,
@@ -155,10 +156,6 @@ impl LodConfig {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
     pub eye: Vec3,
-    /// Unit view direction.
-    pub forward: Vec3,
-    /// Half of the larger (horizontal or vertical) field of view, radians.
-    pub half_fov: f32,
     pub view_proj: Mat4,
 }
 
@@ -274,7 +271,6 @@ impl LodSelector {
         let uppers = config.uppers();
         let h = config.hysteresis.max(0.0);
         let frustum = Frustum::from_view_proj(view.view_proj);
-        let inv_half_fov = if view.half_fov > 1e-6 { 1.0 / view.half_fov } else { 0.0 };
         let los_lowest = config.los.len().min(u8::MAX as usize) as u8;
 
         slots.cells_by_los.clear();
@@ -292,11 +288,11 @@ impl LodSelector {
                 continue;
             }
             slots.visible_cells += 1;
-            let cell_score = score(cell.centre, view, inv_half_fov, config.eccentricity);
+            let cell_score = score(cell.centre, view, config.eccentricity);
             let los = config.los.iter().position(|&t| cell_score < t).unwrap_or(config.los.len()) as u8;
             slots.cells_by_los.push((ci as u32, los.min(los_lowest)));
             for i in range {
-                let s = score(bodies[i].position, view, inv_half_fov, config.eccentricity);
+                let s = score(bodies[i].position, view, config.eccentricity);
                 let finer = level_of(&uppers, s - h);
                 let coarser = level_of(&uppers, s + h);
                 let prev = self.previous[i];
@@ -362,15 +358,47 @@ impl LodSelector {
     }
 }
 
+/// Sorts bodies by their `cell_size` square cell on the ground (stable) and returns the cells,
+/// each a bounding sphere of its square plus a human's reach. Bodies with a non-finite position
+/// go last, in one cell centred at NaN (never visible).
+#[must_use]
+pub fn bin_cells(mut bodies: Vec<Body>, cell_size: f32) -> (Vec<Body>, Vec<Cell>) {
+    let size = if cell_size.is_finite() && cell_size > 0.0 { cell_size } else { 8.0 };
+    let key = |b: &Body| {
+        let cx = (b.position.x / size).floor();
+        let cz = (b.position.z / size).floor();
+        if cx.is_finite() && cz.is_finite() { (cx as i64, cz as i64) } else { (i64::MAX, i64::MAX) }
+    };
+    bodies.sort_by_key(key);
+    let mut cells = Vec::new();
+    let mut start = 0usize;
+    while start < bodies.len() {
+        let k = key(&bodies[start]);
+        let end = start + bodies[start..].iter().take_while(|b| key(b) == k).count();
+        let centre = if k.0 == i64::MAX {
+            Vec3::splat(f32::NAN)
+        } else {
+            Vec3::new((k.0 as f32 + 0.5) * size, 1.0, (k.1 as f32 + 0.5) * size)
+        };
+        let radius = size * std::f32::consts::FRAC_1_SQRT_2 + 1.5;
+        cells.push(Cell { centre, radius, bodies: start as u32..end as u32 });
+        start = end;
+    }
+    (bodies, cells)
+}
+
 /// Distance scaled by eccentricity. NaN positions score +∞ (not drawn).
-fn score(p: Vec3, view: &View, inv_half_fov: f32, eccentricity: f32) -> f32 {
-    let d = p - view.eye;
-    let dist = d.length();
+fn score(p: Vec3, view: &View, eccentricity: f32) -> f32 {
+    let dist = (p - view.eye).length();
     if !dist.is_finite() {
         return f32::INFINITY;
     }
-    let e = if dist > 1e-6 { (d.dot(view.forward) / dist).clamp(-1.0, 1.0).acos() * inv_half_fov } else { 0.0 };
-    dist * (1.0 + eccentricity * e.min(1.0))
+    if eccentricity == 0.0 {
+        return dist;
+    }
+    let c = view.view_proj * p.extend(1.0);
+    let e = if c.w > 1e-6 { (c.x.abs().max(c.y.abs()) / c.w).min(1.0) } else { 1.0 };
+    dist * (1.0 + eccentricity * e)
 }
 
 /// The first level whose upper score is above `s` (`HIDDEN` beyond all).
@@ -386,7 +414,7 @@ mod tests {
     fn view_from(eye: Vec3, target: Vec3) -> View {
         let proj = perspective(60f32.to_radians(), 16.0 / 9.0, 0.1, 1000.0);
         let v = look_at_mat4(eye, target, Vec3::Y);
-        View { eye, forward: (target - eye).normalize(), half_fov: 50f32.to_radians(), view_proj: proj * v }
+        View { eye, view_proj: proj * v }
     }
 
     /// A line of bodies along −Z, one cell each, templates and appearances cycling.

@@ -12,6 +12,7 @@ pub mod headless;
 pub mod humans;
 pub mod metrics;
 pub mod renderer;
+pub mod report;
 pub mod scene;
 pub mod shadow;
 pub mod statics;

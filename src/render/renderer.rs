@@ -518,13 +518,11 @@ impl CrowdRenderer {
         let mut stats = FrameStats::default();
         let aspect = width as f32 / height.max(1) as f32;
         let view_proj = settings.camera.view_proj(aspect);
-        let forward = (settings.camera.target - settings.camera.eye).normalize_or(Vec3::NEG_Z);
-        let half_fov = (0.5 * settings.camera.fov_y).tan().hypot((0.5 * settings.camera.fov_y).tan() * aspect).atan();
 
         // Stage 1: LOD selection.
         let t0 = Instant::now();
         let appearances = templates.iter().map(|t| t.template.appearances.len()).max().unwrap_or(1);
-        let view = View { eye: settings.camera.eye, forward, half_fov, view_proj };
+        let view = View { eye: settings.camera.eye, view_proj };
         self.selector.select(&settings.lod, &view, cells, bodies, templates.len(), appearances, &mut self.slots);
         stats.per_level = self.slots.per_level;
         stats.visible_cells = self.slots.visible_cells;

@@ -271,34 +271,10 @@ impl SceneDesc {
     }
 }
 
-/// Sorts bodies by their [`CELL_SIZE`] cell (stable) and returns the cells.
+/// Sorts bodies into [`CELL_SIZE`] cells ([`crate::crowd::lod::bin_cells`]).
 #[must_use]
-pub fn bin_cells(mut bodies: Vec<Body>) -> (Vec<Body>, Vec<Cell>) {
-    let key = |b: &Body| {
-        let cx = (b.position.x / CELL_SIZE).floor();
-        let cz = (b.position.z / CELL_SIZE).floor();
-        if cx.is_finite() && cz.is_finite() { (cx as i64, cz as i64) } else { (i64::MAX, i64::MAX) }
-    };
-    bodies.sort_by_key(key);
-    let mut cells = Vec::new();
-    let mut start = 0usize;
-    while start < bodies.len() {
-        let k = key(&bodies[start]);
-        let end = start + bodies[start..].iter().take_while(|b| key(b) == k).count();
-        let centre = if k.0 == i64::MAX {
-            Vec3::splat(f32::NAN)
-        } else {
-            Vec3::new((k.0 as f32 + 0.5) * CELL_SIZE, 1.0, (k.1 as f32 + 0.5) * CELL_SIZE)
-        };
-        // Radius: the cell's half diagonal plus a human's reach and height.
-        cells.push(Cell {
-            centre,
-            radius: CELL_SIZE * std::f32::consts::FRAC_1_SQRT_2 + 1.5,
-            bodies: start as u32..end as u32,
-        });
-        start = end;
-    }
-    (bodies, cells)
+pub fn bin_cells(bodies: Vec<Body>) -> (Vec<Body>, Vec<Cell>) {
+    crate::crowd::lod::bin_cells(bodies, CELL_SIZE)
 }
 
 #[cfg(test)]

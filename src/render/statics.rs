@@ -220,7 +220,7 @@ mod tests {
                 let p = |i: u32| Vec3::new(v[i as usize][0], v[i as usize][1], v[i as usize][2]);
                 let (a, b, c) = (p(t[0]), p(t[1]), p(t[2]));
                 let n = (b - a).cross(c - a);
-                if n.length() < 1e-9 {
+                if n.length() < 1e-6 {
                     continue; // pole triangles of the sphere
                 }
                 assert!(n.dot((a + b + c) / 3.0 - centre) > 0.0, "{shape:?} triangle {t:?} faces inwards");

@@ -12,3 +12,4 @@ pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 pub use world::{VariantRow, ViewRow, WorldReportOptions, run_world_report, world_markdown, world_panels};
 
 pub use crate::stats::quantile;
+pub(crate) use accuracy::markdown_table;

@@ -1,0 +1,542 @@
+//! `crowdpatch report render`: what rendering accuracy costs in time, measured on this
+//! machine's GPU. For 200, 2,000 and 20,000 humans: all deformable (the reference), all rigid,
+//! all impostor, and the LOD mix over a sweep of LOD distances — GPU time per frame (timestamp
+//! queries), CPU time per stage, PSNR and silhouette IoU against the all-deformable render of
+//! the same frame; then shadow-map size × PCF samples against shadow error and time; and the
+//! book's Table 7.1 column "max displayable at 30 Hz" per representation, from the measured
+//! cost per human.
+
+use serde::Serialize;
+
+use super::context::RenderError;
+use super::headless::{Headless, PreparedScene};
+use super::metrics::{iou, mask_not, psnr};
+use super::renderer::{FrameSettings, FrameStats, PassTimes, Skinning};
+use super::scene::{CameraDesc, CrowdDesc, GroundDesc, SceneDesc, ShadowDesc};
+use super::statics::Material;
+use crate::crowd::asset_db::Assets;
+use crate::crowd::lod::{LEVELS, LodConfig};
+use crate::crowd::motion_kit::{Action, ArmAction, SubAction};
+use crate::report::{Panel, Series, markdown_table};
+use crate::stats::quantile;
+
+/// What to measure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderReportOptions {
+    pub width: u32,
+    pub height: u32,
+    pub counts: Vec<u32>,
+    /// Timed frames per configuration (after one warm-up frame).
+    pub frames: u32,
+    /// Multipliers of the default LOD distances for the mix sweep.
+    pub sweep: Vec<f32>,
+    pub shadow_sizes: Vec<u32>,
+    pub shadow_samples: Vec<u32>,
+    /// Humans in the shadow-quality scene.
+    pub shadow_humans: u32,
+    pub skinning: Skinning,
+}
+
+impl Default for RenderReportOptions {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 360,
+            counts: vec![200, 2_000, 20_000],
+            frames: 2,
+            sweep: vec![0.25, 0.5, 1.0, 2.0, 4.0],
+            shadow_sizes: vec![512, 1024, 2048, 4096],
+            shadow_samples: vec![1, 4, 8, 16],
+            shadow_humans: 2_000,
+            skinning: Skinning::VertexShader,
+        }
+    }
+}
+
+/// One measured configuration.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RenderRow {
+    pub humans: u32,
+    /// `deformable`, `rigid`, `impostor` or `mix ×s`.
+    pub mode: String,
+    /// LOD distance multiplier of a mix (`None` for the single-representation modes).
+    pub scale: Option<f32>,
+    pub per_level: [u32; LEVELS],
+    pub draw_calls: u32,
+    /// Median GPU milliseconds per frame (all passes), and per pass.
+    pub gpu_ms: f64,
+    pub gpu_shadow_ms: f64,
+    pub gpu_main_ms: f64,
+    pub gpu_skinning_ms: f64,
+    /// Median CPU milliseconds: LOD selection, animation, upload + recording.
+    pub cpu_select_ms: f64,
+    pub cpu_animate_ms: f64,
+    pub cpu_record_ms: f64,
+    /// Against the all-deformable render of the same frame.
+    pub psnr_db: f64,
+    pub silhouette_iou: f64,
+}
+
+/// One shadow-quality configuration.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ShadowRow {
+    pub size: u32,
+    pub samples: u32,
+    pub gpu_shadow_ms: f64,
+    pub gpu_main_ms: f64,
+    /// Against the largest map with the most samples (∞ for that one).
+    pub psnr_db: f64,
+}
+
+/// The book's Table 7.1 "max displayable at 30 Hz", measured.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Displayable {
+    pub representation: String,
+    /// GPU milliseconds per human (slope between the smallest and largest count).
+    pub ms_per_human: f64,
+    /// Fixed cost per frame (intercept), ms.
+    pub fixed_ms: f64,
+    pub max_at_30hz: f64,
+    /// The same without the fixed cost: 33.3 ms over the cost per human.
+    pub max_at_30hz_marginal: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RenderReport {
+    pub adapter: String,
+    pub width: u32,
+    pub height: u32,
+    pub rows: Vec<RenderRow>,
+    pub shadows: Vec<ShadowRow>,
+    pub displayable: Vec<Displayable>,
+    pub atlas: (u32, u32),
+    pub impostor_keyframes: u32,
+    pub atlas_mb: f64,
+    pub bake_seconds: f64,
+    pub timestamps: bool,
+}
+
+/// The measuring scene: a crowd of `n` walkers at 0.5 per m² on asphalt, seen from 3 m.
+fn crowd_scene(n: u32) -> SceneDesc {
+    let area = n as f32 / 0.5;
+    let width = (area / 4.0).sqrt().clamp(8.0, 100.0);
+    let depth = area / width;
+    SceneDesc {
+        camera: CameraDesc { eye: [0.0, 3.0, 5.0], target: [0.0, 0.0, -40.0], fov_y_deg: 55.0 },
+        time: 1.0,
+        lighting: Default::default(),
+        shadows: ShadowDesc::default(),
+        lod: LodConfig::default(),
+        lod_debug: false,
+        grounds: vec![GroundDesc {
+            min: [-0.5 * width - 10.0, -depth - 10.0],
+            max: [0.5 * width + 10.0, 10.0],
+            material: Material::Asphalt,
+            colour: [0.32, 0.32, 0.34],
+        }],
+        objects: vec![],
+        crowds: vec![CrowdDesc {
+            count: n,
+            min: [-0.5 * width, -depth],
+            max: [0.5 * width, 0.0],
+            seed: 7,
+            action: Action::Walk,
+            speed: None,
+            heading: None,
+        }],
+        humans: vec![],
+    }
+}
+
+fn scaled(s: f32) -> LodConfig {
+    let d = LodConfig::default();
+    LodConfig { deformable: d.deformable.iter().map(|x| x * s).collect(), rigid: d.rigid * s, ..d }
+}
+
+fn modes(sweep: &[f32]) -> Vec<(String, Option<f32>, LodConfig)> {
+    let inf = f32::INFINITY;
+    let mut m = vec![
+        (
+            "deformable".to_string(),
+            None,
+            LodConfig { deformable: vec![inf], rigid: inf, impostor: inf, ..LodConfig::default() },
+        ),
+        (
+            "rigid".to_string(),
+            None,
+            LodConfig { deformable: vec![], rigid: inf, impostor: inf, ..LodConfig::default() },
+        ),
+        (
+            "impostor".to_string(),
+            None,
+            LodConfig { deformable: vec![], rigid: 0.0, impostor: inf, ..LodConfig::default() },
+        ),
+    ];
+    for &s in sweep {
+        m.push((format!("mix ×{s}"), Some(s), LodConfig { impostor: inf, ..scaled(s) }));
+    }
+    m
+}
+
+struct Measured {
+    stats: FrameStats,
+    gpu: PassTimes,
+    gpu_ms: f64,
+    cpu: [f64; 3],
+    image: image::RgbaImage,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    quantile(v, 0.5)
+}
+
+/// One warm-up frame (hysteresis settles, shaders and buffers are ready), `frames` timed
+/// ones, then the read-back image.
+fn measure(
+    h: &mut Headless,
+    assets: &Assets,
+    scene: &PreparedScene,
+    settings: &FrameSettings,
+    frames: u32,
+) -> Result<Measured, RenderError> {
+    h.renderer.reset_lod();
+    h.frame(assets, scene, settings)?;
+    let (mut gpu, mut sel, mut ani, mut rec) = (vec![], vec![], vec![], vec![]);
+    let (mut shadow, mut main, mut skin) = (vec![], vec![], vec![]);
+    let mut last = None;
+    for _ in 0..frames.max(1) {
+        let s = h.frame(assets, scene, settings)?;
+        let g = s.gpu.unwrap_or_default();
+        gpu.push(g.total());
+        shadow.push(g.shadow.unwrap_or(0.0));
+        main.push(g.main.unwrap_or(0.0));
+        skin.push(g.skinning.unwrap_or(0.0));
+        sel.push(s.cpu_select * 1e3);
+        ani.push(s.cpu_animate * 1e3);
+        rec.push(s.cpu_record * 1e3);
+        last = Some(s);
+    }
+    let image = h.target.read(&h.ctx)?;
+    let gpu_times = PassTimes {
+        skinning: Some(median(&mut skin)),
+        shadow: Some(median(&mut shadow)),
+        main: Some(median(&mut main)),
+    };
+    Ok(Measured {
+        stats: last.expect("at least one frame"),
+        gpu: gpu_times,
+        gpu_ms: median(&mut gpu),
+        cpu: [median(&mut sel), median(&mut ani), median(&mut rec)],
+        image,
+    })
+}
+
+/// Silhouette mask of the humans alone (no ground, no shadows, black background).
+fn silhouette(
+    h: &mut Headless,
+    assets: &Assets,
+    scene: &PreparedScene,
+    settings: &FrameSettings,
+) -> Result<Vec<bool>, RenderError> {
+    let mut s = settings.clone();
+    s.statics = false;
+    s.shadows.enabled = false;
+    s.clear = [0.0; 3];
+    s.gpu_timing = false;
+    h.renderer.reset_lod();
+    let (img, _) = h.shot(assets, scene, &s)?;
+    Ok(mask_not(&img, [0, 0, 0], 0))
+}
+
+/// Runs every measurement. `progress` is told what is being measured.
+pub fn run_render_report(
+    assets: &Assets,
+    opts: &RenderReportOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<RenderReport, RenderError> {
+    let walk = assets.kits.lookup(Action::Walk, SubAction::None, ArmAction::None, ArmAction::None).to_vec();
+    progress("uploading the templates and baking the impostors");
+    let mut h = Headless::new(assets, &walk, None, opts.skinning, (opts.width, opts.height))?;
+    let upload = h.renderer.assets.stats.clone();
+    let mut rows = Vec::new();
+    for &n in &opts.counts {
+        let desc = crowd_scene(n);
+        let scene = PreparedScene::new(&desc, assets, None);
+        let mut reference: Option<(image::RgbaImage, Vec<bool>)> = None;
+        for (mode, scale, lod) in modes(&opts.sweep) {
+            progress(&format!("{n} humans, {mode}"));
+            let mut settings = scene.settings.clone();
+            settings.lod = lod;
+            settings.gpu_timing = true;
+            let m = measure(&mut h, assets, &scene, &settings, opts.frames)?;
+            let mask = silhouette(&mut h, assets, &scene, &settings)?;
+            let (p, i) = match &reference {
+                None => {
+                    reference = Some((m.image.clone(), mask));
+                    (f64::INFINITY, 1.0)
+                }
+                Some((img, rmask)) => (psnr(img, &m.image), iou(rmask, &mask)),
+            };
+            rows.push(RenderRow {
+                humans: n,
+                mode,
+                scale,
+                per_level: m.stats.per_level,
+                draw_calls: m.stats.draw_calls + m.stats.shadow_draw_calls,
+                gpu_ms: m.gpu_ms,
+                gpu_shadow_ms: m.gpu.shadow.unwrap_or(0.0),
+                gpu_main_ms: m.gpu.main.unwrap_or(0.0),
+                gpu_skinning_ms: m.gpu.skinning.unwrap_or(0.0),
+                cpu_select_ms: m.cpu[0],
+                cpu_animate_ms: m.cpu[1],
+                cpu_record_ms: m.cpu[2],
+                psnr_db: p,
+                silhouette_iou: i,
+            });
+        }
+    }
+
+    // Shadow quality: the LOD mix at the default distances; reference = largest × most samples.
+    let desc = crowd_scene(opts.shadow_humans);
+    let scene = PreparedScene::new(&desc, assets, None);
+    let max_size = opts.shadow_sizes.iter().copied().max().unwrap_or(2048);
+    let max_samples = opts.shadow_samples.iter().copied().max().unwrap_or(16);
+    let mut configs: Vec<(u32, u32)> =
+        opts.shadow_sizes.iter().flat_map(|&s| opts.shadow_samples.iter().map(move |&k| (s, k))).collect();
+    configs.sort_by_key(|&(s, k)| std::cmp::Reverse((s == max_size && k == max_samples, s, k)));
+    let mut shadows = Vec::new();
+    let mut reference: Option<image::RgbaImage> = None;
+    for (size, samples) in configs {
+        progress(&format!("shadows {size}² × {samples} samples"));
+        let mut settings = scene.settings.clone();
+        settings.gpu_timing = true;
+        settings.shadows = ShadowDesc { enabled: true, size, samples, radius: 1.5 };
+        let m = measure(&mut h, assets, &scene, &settings, opts.frames)?;
+        let p = match &reference {
+            None => {
+                reference = Some(m.image.clone());
+                f64::INFINITY
+            }
+            Some(r) => psnr(r, &m.image),
+        };
+        shadows.push(ShadowRow {
+            size,
+            samples,
+            gpu_shadow_ms: m.gpu.shadow.unwrap_or(0.0),
+            gpu_main_ms: m.gpu.main.unwrap_or(0.0),
+            psnr_db: p,
+        });
+    }
+    shadows.sort_by_key(|r| (r.size, r.samples));
+
+    let displayable = ["deformable", "rigid", "impostor"]
+        .iter()
+        .filter_map(|&rep| {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| r.mode == rep)
+                .map(|r| (f64::from(r.per_level.iter().sum::<u32>()), r.gpu_ms))
+                .collect();
+            let (lo, hi) = (pts.first()?, pts.last()?);
+            let slope = if hi.0 > lo.0 { (hi.1 - lo.1) / (hi.0 - lo.0) } else { 0.0 };
+            let fixed = (lo.1 - slope * lo.0).max(0.0);
+            let budget = 1000.0 / 30.0;
+            let (max, marginal) = if slope > 0.0 {
+                (((budget - fixed) / slope).max(0.0), budget / slope)
+            } else {
+                (f64::INFINITY, f64::INFINITY)
+            };
+            Some(Displayable {
+                representation: rep.to_string(),
+                ms_per_human: slope,
+                fixed_ms: fixed,
+                max_at_30hz: max,
+                max_at_30hz_marginal: marginal,
+            })
+        })
+        .collect();
+    Ok(RenderReport {
+        adapter: h.ctx.adapter_summary(),
+        width: opts.width,
+        height: opts.height,
+        rows,
+        shadows,
+        displayable,
+        atlas: (upload.atlas_width, upload.atlas_height),
+        impostor_keyframes: upload.impostor_keyframes,
+        atlas_mb: upload.atlas_bytes as f64 / 1e6,
+        bake_seconds: upload.bake_seconds,
+        timestamps: h.ctx.timestamps,
+    })
+}
+
+fn f(x: f64, digits: usize) -> String {
+    if x.is_infinite() { "ref".into() } else { format!("{x:.digits$}") }
+}
+
+/// The report as markdown.
+#[must_use]
+pub fn render_markdown(r: &RenderReport) -> String {
+    let mut s = format!(
+        "# Rendering: accuracy against time\n\nMeasured by `crowdpatch report render` on **{}** at {} × {} \
+         (GPU times from timestamp queries: {}). Medians of the timed frames. PSNR and silhouette IoU \
+         are against the all-deformable render (finest mesh LOD for everyone) of the same frame; \
+         \"mix ×s\" multiplies the default LOD distances (deformable 6/10/15/20 m, rigid 40 m) by s, \
+         impostors beyond.\n\n",
+        r.adapter,
+        r.width,
+        r.height,
+        if r.timestamps { "yes" } else { "no — the adapter has none; GPU columns are 0" }
+    );
+    s.push_str(&markdown_table(
+        &[
+            "humans",
+            "mode",
+            "deformable",
+            "rigid",
+            "impostor",
+            "draws",
+            "GPU ms",
+            "speed-up",
+            "shadow ms",
+            "main ms",
+            "CPU select ms",
+            "CPU animate ms",
+            "CPU record ms",
+            "PSNR dB",
+            "silhouette IoU",
+        ],
+        2,
+        r.rows.iter().map(|row| {
+            let base =
+                r.rows.iter().find(|b| b.humans == row.humans && b.mode == "deformable").map_or(0.0, |b| b.gpu_ms);
+            let l = row.per_level;
+            vec![
+                row.humans.to_string(),
+                row.mode.clone(),
+                (l[0] + l[1] + l[2] + l[3]).to_string(),
+                l[4].to_string(),
+                l[5].to_string(),
+                row.draw_calls.to_string(),
+                f(row.gpu_ms, 1),
+                if row.gpu_ms > 0.0 { format!("{:.1}×", base / row.gpu_ms) } else { "–".into() },
+                f(row.gpu_shadow_ms, 1),
+                f(row.gpu_main_ms, 1),
+                f(row.cpu_select_ms, 2),
+                f(row.cpu_animate_ms, 2),
+                f(row.cpu_record_ms, 2),
+                f(row.psnr_db, 1),
+                f(row.silhouette_iou, 3),
+            ]
+        }),
+    ));
+    s.push_str("\n## The book's Table 7.1, \"max displayable at 30 Hz\", measured\n\nGPU cost per human from the all-X rows (slope between the smallest and the largest crowd), the fixed cost per frame, and the crowd that fits 33.3 ms — with the fixed cost (ground, shadow map clear and fill at this resolution) and without it, the book's sense of the column.\n\n");
+    s.push_str(&markdown_table(
+        &["representation", "ms per human", "fixed ms", "max at 30 Hz", "max at 30 Hz without the fixed cost"],
+        1,
+        r.displayable.iter().map(|d| {
+            vec![
+                d.representation.clone(),
+                format!("{:.5}", d.ms_per_human),
+                f(d.fixed_ms, 1),
+                format!("{:.0}", d.max_at_30hz),
+                format!("{:.0}", d.max_at_30hz_marginal),
+            ]
+        }),
+    ));
+    s.push_str(&format!(
+        "\n## Shadow quality\n\nThe LOD mix at the default distances; PSNR against the {}² map with {} samples.\n\n",
+        r.shadows.iter().map(|x| x.size).max().unwrap_or(0),
+        r.shadows.iter().map(|x| x.samples).max().unwrap_or(0)
+    ));
+    s.push_str(&markdown_table(
+        &["shadow map", "PCF samples", "shadow pass ms", "main pass ms", "PSNR dB"],
+        0,
+        r.shadows.iter().map(|x| {
+            vec![
+                format!("{}²", x.size),
+                x.samples.to_string(),
+                f(x.gpu_shadow_ms, 1),
+                f(x.gpu_main_ms, 1),
+                f(x.psnr_db, 1),
+            ]
+        }),
+    ));
+    s.push_str(&format!(
+        "\n## Impostor atlases\n\n{} keyframes baked (the plain walks in use), each a {} × {} normal map and a {} × {} UV map (RGBA8): {:.1} MB on the GPU, baked in {:.2} s.\n",
+        r.impostor_keyframes, r.atlas.0, r.atlas.1, r.atlas.0, r.atlas.1, r.atlas_mb, r.bake_seconds
+    ));
+    s
+}
+
+/// The plots: GPU time against crowd size per mode; PSNR against GPU time for the sweep; shadow
+/// error against shadow time.
+#[must_use]
+pub fn render_panels(r: &RenderReport) -> Vec<Panel> {
+    let mut by_mode: Vec<Series> = Vec::new();
+    for mode in ["deformable", "rigid", "impostor", "mix ×1"] {
+        let points = r.rows.iter().filter(|x| x.mode == mode).map(|x| (f64::from(x.humans), x.gpu_ms)).collect();
+        by_mode.push(Series { label: mode.into(), points });
+    }
+    let mut counts: Vec<u32> = r.rows.iter().map(|x| x.humans).collect();
+    counts.dedup();
+    let sweep = counts
+        .iter()
+        .map(|&n| Series {
+            label: format!("{n} humans"),
+            points: r
+                .rows
+                .iter()
+                .filter(|x| x.humans == n && x.scale.is_some())
+                .map(|x| (x.gpu_ms, x.psnr_db.min(99.0)))
+                .collect(),
+        })
+        .collect();
+    let mut samples: Vec<u32> = r.shadows.iter().map(|x| x.samples).collect();
+    samples.sort_unstable();
+    samples.dedup();
+    let shadows = samples
+        .iter()
+        .map(|&k| Series {
+            label: format!("{k} PCF samples"),
+            points: r
+                .shadows
+                .iter()
+                .filter(|x| x.samples == k && x.psnr_db.is_finite())
+                .map(|x| (f64::from(x.size), x.psnr_db))
+                .collect(),
+        })
+        .collect();
+    vec![
+        Panel { title: "GPU ms per frame vs humans".into(), x_label: "humans".into(), log_x: true, series: by_mode },
+        Panel {
+            title: "LOD sweep: PSNR dB vs GPU ms".into(),
+            x_label: "GPU ms per frame".into(),
+            log_x: false,
+            series: sweep,
+        },
+        Panel {
+            title: "Shadows: PSNR dB vs map size".into(),
+            x_label: "shadow map side".into(),
+            log_x: true,
+            series: shadows,
+        },
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_measuring_crowd_keeps_its_density() {
+        for n in [200, 2_000, 20_000] {
+            let s = crowd_scene(n);
+            let c = &s.crowds[0];
+            let area = (c.max[0] - c.min[0]) * (c.max[1] - c.min[1]);
+            assert!((f64::from(n) / f64::from(area) - 0.5).abs() < 1e-3, "{n}: {area} m²");
+        }
+        assert_eq!(modes(&[1.0]).len(), 4);
+    }
+}
