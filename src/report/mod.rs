@@ -12,4 +12,5 @@ pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 pub use world::{VariantRow, ViewRow, WorldReportOptions, run_world_report, world_markdown, world_panels};
 
 pub use crate::stats::quantile;
+#[cfg(feature = "render")]
 pub(crate) use accuracy::markdown_table;
