@@ -305,3 +305,84 @@ fn the_three_lod_scene_matches_its_reference_image() {
     let p = psnr(&img, &reference);
     assert!(p >= 30.0, "PSNR against the reference: {p:.1} dB");
 }
+
+/// The book's Fig. 7.5 debug colouring: each representation tints its humans (deformable blue,
+/// rigid red, impostor green); off, the same humans keep their own colours.
+#[test]
+fn lod_debug_colouring_tints_each_representation() {
+    let a = assets();
+    let kit = walk_kit(a);
+    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (160, 160)).unwrap();
+    let body = Body { position: Vec3::ZERO, heading: 0.3, template: 0, appearance: 2, kit, time: 0.0 };
+    let mean = |lod: LodConfig, debug: bool, h: &mut Headless| {
+        let mut scene = bare(vec![body], Vec3::new(0.0, 1.2, 3.0), Vec3::new(0.0, 0.9, 0.0), lod);
+        scene.settings.lod_debug = debug;
+        let (img, _) = h.shot(a, &scene, &scene.settings).unwrap();
+        let px: Vec<_> = img.pixels().filter(|p| p[0] > 0 || p[1] > 0 || p[2] > 0).collect();
+        assert!(px.len() > 100, "the human is drawn");
+        let m = |c: usize| px.iter().map(|p| f64::from(p[c])).sum::<f64>() / px.len() as f64;
+        [m(0), m(1), m(2)]
+    };
+    let dominant = |c: [f64; 3]| (0..3).max_by(|&i, &j| c[i].total_cmp(&c[j])).unwrap();
+    assert_eq!(dominant(mean(all_deformable(), true, &mut h)), 2, "deformable: blue");
+    assert_eq!(dominant(mean(all_rigid(), true, &mut h)), 0, "rigid: red");
+    assert_eq!(dominant(mean(all_impostor(), true, &mut h)), 1, "impostor: green");
+    let plain = mean(all_rigid(), false, &mut h);
+    let tinted = mean(all_rigid(), true, &mut h);
+    assert!((plain[0] - tinted[0]).abs() + (plain[1] - tinted[1]).abs() > 10.0, "the tint changes the colours");
+}
+
+fn crowdpatch(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_crowdpatch")).args(args).output().expect("the binary runs")
+}
+
+#[test]
+fn the_render_command_writes_a_png_and_refuses_bad_scenes_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = Path::new(env!("CARGO_TARGET_TMPDIR")).join("render-tests-assets.db");
+    assets(); // built once, shared with the other tests
+    let out = dir.path().join("shot.png");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron");
+    let args = [
+        "render",
+        "--scene",
+        scene,
+        "--out",
+        out.to_str().unwrap(),
+        "--width",
+        "96",
+        "--height",
+        "54",
+        "--db",
+        db.to_str().unwrap(),
+    ];
+    let o = crowdpatch(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("draw calls"), "{stdout}");
+    let img = image::open(&out).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), (96, 54));
+    let first = *img.get_pixel(0, 0);
+    assert!(img.pixels().filter(|p| **p != first).count() > 1000, "not a blank image");
+
+    let bad = dir.path().join("bad.ron");
+    std::fs::write(&bad, "(\n  camera: (eye: (0, 1, 5), target: (0, 1, 0)),\n  lod: (rigid: \"far\"),\n)").unwrap();
+    let bad_out = dir.path().join("bad.png");
+    let o = crowdpatch(&[
+        "render",
+        "--scene",
+        bad.to_str().unwrap(),
+        "--out",
+        bad_out.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("bad.ron:3:"), "names the file, line and column: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!bad_out.exists(), "nothing written");
+    let o = crowdpatch(&["render", "--scene", "/nonexistent/scene.ron", "--out", bad_out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/scene.ron"));
+}

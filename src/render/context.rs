@@ -92,6 +92,19 @@ impl RenderContext {
         format!("{} ({:?}, {:?})", i.name, i.backend, i.device_type)
     }
 
+    /// Runs `f` with wgpu's validation and out-of-memory errors captured: they come back as
+    /// [`RenderError::Gpu`] instead of wgpu's default panic.
+    pub fn checked<T>(&self, f: impl FnOnce() -> Result<T, RenderError>) -> Result<T, RenderError> {
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let out = f();
+        let errors = [pollster::block_on(validation.pop()), pollster::block_on(oom.pop())];
+        match errors.into_iter().flatten().next() {
+            Some(e) => Err(RenderError::Gpu(e.to_string())),
+            None => out,
+        }
+    }
+
     /// Blocks until the GPU has finished all submitted work.
     pub fn wait(&self) -> Result<(), RenderError> {
         self.device.poll(wgpu::PollType::wait_indefinitely()).map(|_| ()).map_err(|e| RenderError::Gpu(e.to_string()))

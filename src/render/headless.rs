@@ -80,9 +80,12 @@ impl Headless {
         (width, height): (u32, u32),
     ) -> Result<Self, RenderError> {
         let ctx = RenderContext::headless()?;
-        let gpu = CrowdAssetsGpu::new(&ctx, &assets.templates, &assets.kits, kits_in_use, layout);
-        let renderer = CrowdRenderer::new(&ctx, gpu, skinning);
-        let target = OffscreenTarget::new(&ctx, width.max(1), height.max(1));
+        let (renderer, target) = ctx.checked(|| {
+            let gpu = CrowdAssetsGpu::new(&ctx, &assets.templates, &assets.kits, kits_in_use, layout);
+            let renderer = CrowdRenderer::new(&ctx, gpu, skinning);
+            let target = OffscreenTarget::new(&ctx, width.max(1), height.max(1));
+            Ok((renderer, target))
+        })?;
         Ok(Self { ctx, renderer, target })
     }
 
@@ -93,19 +96,22 @@ impl Headless {
         scene: &PreparedScene,
         settings: &FrameSettings,
     ) -> Result<FrameStats, RenderError> {
-        let stats = self.renderer.render(
-            &self.ctx,
-            &self.target.colour_view,
-            &self.target.depth_view,
-            (self.target.width, self.target.height),
-            &assets.templates,
-            &assets.kits,
-            &scene.bodies,
-            &scene.cells,
-            &scene.statics,
-            settings,
-        )?;
-        self.ctx.wait()?;
+        let Self { ctx, renderer, target } = self;
+        let stats = ctx.checked(|| {
+            renderer.render(
+                ctx,
+                &target.colour_view,
+                &target.depth_view,
+                (target.width, target.height),
+                &assets.templates,
+                &assets.kits,
+                &scene.bodies,
+                &scene.cells,
+                &scene.statics,
+                settings,
+            )
+        })?;
+        ctx.wait()?;
         Ok(stats)
     }
 

@@ -114,6 +114,19 @@ pub struct RenderReport {
     pub atlas_mb: f64,
     pub bake_seconds: f64,
     pub timestamps: bool,
+    pub skinning: Vec<SkinningRow>,
+}
+
+/// Vertex-shader skinning against the compute pre-pass, same frame.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SkinningRow {
+    pub humans: u32,
+    pub mode: String,
+    pub deformable: u32,
+    pub vertex_shader_ms: f64,
+    /// Compute pass + shadow + main.
+    pub compute_ms: f64,
+    pub compute_pass_ms: f64,
 }
 
 /// The measuring scene: a crowd of `n` walkers at 0.5 per m² on asphalt, seen from 3 m.
@@ -330,6 +343,39 @@ pub fn run_render_report(
     }
     shadows.sort_by_key(|r| (r.size, r.samples));
 
+    // Skinning: the same frames with the other skinning path.
+    let other = match opts.skinning {
+        Skinning::VertexShader => Skinning::ComputePrepass,
+        Skinning::ComputePrepass => Skinning::VertexShader,
+    };
+    progress("skinning: the other path");
+    let mut h2 = Headless::new(assets, &walk, None, other, (opts.width, opts.height))?;
+    let mut skinning = Vec::new();
+    let largest = opts.counts.iter().copied().max().unwrap_or(0);
+    let small = opts.counts.iter().copied().filter(|&c| c < largest).max().unwrap_or(largest);
+    for (n, mode, scale) in
+        [(small, "deformable", None), (largest, "mix ×1", Some(1.0f32)), (largest, "mix ×2", Some(2.0))]
+    {
+        let scene = PreparedScene::new(&crowd_scene(n), assets, None);
+        let lod =
+            modes(&opts.sweep).into_iter().find(|m| m.0 == mode).map_or_else(|| scaled(scale.unwrap_or(1.0)), |m| m.2);
+        let mut settings = scene.settings.clone();
+        settings.lod = lod;
+        settings.gpu_timing = true;
+        progress(&format!("skinning: {n} humans, {mode}"));
+        let a = measure(&mut h, assets, &scene, &settings, opts.frames)?;
+        let b = measure(&mut h2, assets, &scene, &settings, opts.frames)?;
+        let (vs, cs) = if opts.skinning == Skinning::VertexShader { (&a, &b) } else { (&b, &a) };
+        skinning.push(SkinningRow {
+            humans: n,
+            mode: mode.to_string(),
+            deformable: a.stats.per_level[..4].iter().sum(),
+            vertex_shader_ms: vs.gpu_ms,
+            compute_ms: cs.gpu_ms,
+            compute_pass_ms: cs.gpu.skinning.unwrap_or(0.0),
+        });
+    }
+
     let displayable = ["deformable", "rigid", "impostor"]
         .iter()
         .filter_map(|&rep| {
@@ -368,6 +414,7 @@ pub fn run_render_report(
         atlas_mb: upload.atlas_bytes as f64 / 1e6,
         bake_seconds: upload.bake_seconds,
         timestamps: h.ctx.timestamps,
+        skinning,
     })
 }
 
@@ -460,6 +507,28 @@ pub fn render_markdown(r: &RenderReport) -> String {
                 f(x.gpu_shadow_ms, 1),
                 f(x.gpu_main_ms, 1),
                 f(x.psnr_db, 1),
+            ]
+        }),
+    ));
+    s.push_str("\n## Skinning: vertex shader or compute pre-pass\n\nThe same frame with deformable meshes skinned in the vertex shader of every pass (shadow and main) or once in a compute pass whose output both passes draw.\n\n");
+    s.push_str(&markdown_table(
+        &[
+            "humans",
+            "mode",
+            "deformable",
+            "vertex shader GPU ms",
+            "compute pre-pass GPU ms",
+            "of which compute pass ms",
+        ],
+        2,
+        r.skinning.iter().map(|x| {
+            vec![
+                x.humans.to_string(),
+                x.mode.clone(),
+                x.deformable.to_string(),
+                f(x.vertex_shader_ms, 1),
+                f(x.compute_ms, 1),
+                f(x.compute_pass_ms, 1),
             ]
         }),
     ));
