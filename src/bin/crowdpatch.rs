@@ -239,6 +239,9 @@ enum ReportKind {
         /// Folder for render.md, render.json and render.png.
         #[arg(long, default_value = "report")]
         out: PathBuf,
+        /// Also save every measured frame as a PNG in this folder.
+        #[arg(long)]
+        images: Option<PathBuf>,
     },
     /// Sweep the phase-grid step and the iteration cap of collision avoidance.
     Accuracy {
@@ -680,6 +683,11 @@ fn run() -> Result<ExitCode> {
             };
             let mut h = Headless::new(&assets, &prepared.kits_in_use(), None, skinning, (width, height))?;
             let (img, stats) = h.shot(&assets, &prepared, &settings)?;
+            if stats.compute_fallback {
+                eprintln!(
+                    "note: the skinned vertices of this frame exceed the GPU's buffer limit; the vertex shader skinned them"
+                );
+            }
             let mut png = Vec::new();
             img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).context("encoding the PNG")?;
             write_atomic(&out, &png)?;
@@ -703,7 +711,9 @@ fn run() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         #[cfg(feature = "render")]
-        Command::Report { what: ReportKind::Render { width, height, counts, frames, compute_skinning, db, out } } => {
+        Command::Report {
+            what: ReportKind::Render { width, height, counts, frames, compute_skinning, db, out, images },
+        } => {
             use crowdpatch::render::report::{RenderReportOptions, render_markdown, render_panels, run_render_report};
             if counts.is_empty() || counts.iter().any(|&c| c == 0 || c > 1_000_000) {
                 anyhow::bail!("--counts must be 1..=1000000 each, e.g. --counts 200,2000,20000");
@@ -719,6 +729,7 @@ fn run() -> Result<ExitCode> {
                 } else {
                     crowdpatch::render::Skinning::VertexShader
                 },
+                images,
                 ..RenderReportOptions::default()
             };
             let started = std::time::Instant::now();

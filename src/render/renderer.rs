@@ -94,6 +94,9 @@ pub struct FrameStats {
     pub draw_calls: u32,
     pub shadow_draw_calls: u32,
     pub compute_dispatches: u32,
+    /// Compute skinning was asked for but this frame's vertices exceed the device's buffer
+    /// limit, so the vertex shader skinned them.
+    pub compute_fallback: bool,
     pub per_level: [u32; LEVELS],
     pub visible_cells: u32,
     pub culled_cells: u32,
@@ -187,8 +190,10 @@ struct ComputeSkinning {
     job_data: Vec<SkinJob>,
     /// First job of each deformable group.
     group_jobs: Vec<u32>,
-    /// Per deformable group: output group bind data is the shared output buffer.
-    output_group: Option<wgpu::BindGroup>,
+    /// Per deformable group: its (offset, size) in the output, and the draw passes' bind group
+    /// of that region.
+    regions: Vec<(u64, u64)>,
+    draw_groups: Vec<wgpu::BindGroup>,
 }
 
 struct Timing {
@@ -556,11 +561,35 @@ impl CrowdRenderer {
         stats.light_box = light_box;
 
         // Compute pre-pass jobs (rewrites the deformable instances to point at their output).
-        let compute_mode = self.skinning == Skinning::ComputePrepass && self.animator.palettes > 0;
+        let mut compute_mode = self.skinning == Skinning::ComputePrepass && self.animator.palettes > 0;
+        if compute_mode {
+            // The pre-pass stores every skinned vertex: beyond the device's buffer limit the
+            // frame falls back to vertex-shader skinning (and says so in its stats).
+            let needed: u64 = self
+                .slots
+                .groups
+                .iter()
+                .filter_map(|g| match g.representation {
+                    Representation::Deformable(lod) => {
+                        let t = &self.assets.templates[usize::from(g.template)];
+                        let v = t.lods[usize::from(lod).min(t.lods.len() - 1)].vertex_count;
+                        Some((u64::from(v) * u64::from(g.len) * 32).next_multiple_of(256))
+                    }
+                    _ => None,
+                })
+                .sum();
+            if needed > device.limits().max_buffer_size {
+                compute_mode = false;
+                stats.compute_fallback = true;
+            }
+        }
         if compute_mode {
             self.compute.job_data.clear();
             self.compute.group_jobs.clear();
-            let mut out_base = 0u32;
+            self.compute.regions.clear();
+            // Each group writes its own region of the output, bound alone (a whole crowd's
+            // vertices may exceed the storage binding limit; one group does not).
+            let mut region_start = 0u64;
             for g in &self.slots.groups {
                 if let Representation::Deformable(lod) = g.representation {
                     // Each group's jobs start at a 256-byte boundary (storage offset alignment).
@@ -570,6 +599,7 @@ impl CrowdRenderer {
                     self.compute.group_jobs.push(self.compute.job_data.len() as u32);
                     let t = &self.assets.templates[usize::from(g.template)];
                     let mesh = &t.lods[usize::from(lod).min(t.lods.len() - 1)];
+                    let mut out_base = 0u32;
                     for inst in &mut self.animator.instances[g.start as usize..(g.start + g.len) as usize] {
                         self.compute.job_data.push(SkinJob {
                             palette_base: inst.data,
@@ -580,10 +610,12 @@ impl CrowdRenderer {
                         inst.data = out_base;
                         out_base += mesh.vertex_count;
                     }
+                    let bytes = (u64::from(out_base) * 32).max(32);
+                    self.compute.regions.push((region_start, bytes));
+                    region_start = (region_start + bytes).next_multiple_of(256);
                 }
             }
-            let out_bytes = u64::from(out_base) * 32;
-            self.compute.ensure_output(device, out_bytes, &self.storage_layout);
+            self.compute.ensure_output(device, region_start, &self.storage_layout);
         }
 
         // Upload.
@@ -633,12 +665,13 @@ impl CrowdRenderer {
             });
             pass.set_pipeline(&self.compute.pipeline);
             // One dispatch per group (each group has one mesh); jobs are contiguous per group.
-            for (g, &job) in self
+            for ((g, &job), &region) in self
                 .slots
                 .groups
                 .iter()
                 .filter(|g| matches!(g.representation, Representation::Deformable(_)))
                 .zip(&self.compute.group_jobs)
+                .zip(&self.compute.regions)
             {
                 let Representation::Deformable(lod) = g.representation else { continue };
                 let t = &self.assets.templates[usize::from(g.template)];
@@ -657,7 +690,7 @@ impl CrowdRenderer {
                                 size: None,
                             }),
                         },
-                        wgpu::BindGroupEntry { binding: 3, resource: self.compute.output.buffer.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 3, resource: self.compute.region(region) },
                     ],
                 });
                 pass.set_bind_group(0, &bg, &[]);
@@ -669,11 +702,7 @@ impl CrowdRenderer {
 
         let groups = self.slots.groups.clone();
         let instance_slice = self.instances.buffer.slice(..);
-        let deformable_group = if compute_mode {
-            self.compute.output_group.as_ref().expect("made with the output")
-        } else {
-            &self.palette_group
-        };
+        let deformable_group = &self.palette_group;
         if let Some(_lb) = light_box {
             let (_, shadow_view) = self.shadow_map.as_ref().expect("made above");
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -773,6 +802,7 @@ impl CrowdRenderer {
             }
         }
         let mut current: Option<u8> = None;
+        let mut deformable_index = 0;
         for g in groups {
             let range = g.start..g.start + g.len;
             let t = &self.assets.templates[usize::from(g.template)];
@@ -782,9 +812,11 @@ impl CrowdRenderer {
                     if compute_mode {
                         if current != Some(1) {
                             pass.set_pipeline(pick(&self.rigid));
-                            pass.set_bind_group(1, deformable_group, &[]);
                             current = Some(1);
                         }
+                        // This group's region of the skinned output.
+                        pass.set_bind_group(1, &self.compute.draw_groups[deformable_index], &[]);
+                        deformable_index += 1;
                         pass.set_vertex_buffer(0, mesh.uvs.slice(..));
                     } else {
                         if current != Some(0) {
@@ -876,28 +908,39 @@ impl ComputeSkinning {
             ),
             job_data: Vec::new(),
             group_jobs: Vec::new(),
-            output_group: None,
+            regions: Vec::new(),
+            draw_groups: Vec::new(),
         }
     }
 
-    /// Grows the output to `bytes` and (re)makes the bind group the draw passes read it by.
+    /// Grows the output to `bytes` and makes one draw bind group per group region.
     fn ensure_output(&mut self, device: &wgpu::Device, bytes: u64, storage_layout: &wgpu::BindGroupLayout) {
-        let grown = bytes > self.output.buffer.size();
-        if grown {
+        if bytes > self.output.buffer.size() {
+            let limit = device.limits().max_buffer_size;
             self.output.buffer = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("skinned vertices"),
-                size: bytes.next_power_of_two(),
+                size: bytes.checked_next_power_of_two().filter(|&b| b <= limit).unwrap_or(bytes),
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
         }
-        if grown || self.output_group.is_none() {
-            self.output_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+        self.draw_groups.clear();
+        for &region in &self.regions {
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("skinned vertices"),
                 layout: storage_layout,
-                entries: &[wgpu::BindGroupEntry { binding: 0, resource: self.output.buffer.as_entire_binding() }],
-            }));
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: self.region(region) }],
+            });
+            self.draw_groups.push(group);
         }
+    }
+
+    fn region(&self, (offset, size): (u64, u64)) -> wgpu::BindingResource<'_> {
+        wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: &self.output.buffer,
+            offset,
+            size: std::num::NonZeroU64::new(size),
+        })
     }
 }
 

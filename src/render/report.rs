@@ -35,6 +35,8 @@ pub struct RenderReportOptions {
     /// Humans in the shadow-quality scene.
     pub shadow_humans: u32,
     pub skinning: Skinning,
+    /// Where to save every measured frame as PNG (`None`: not saved).
+    pub images: Option<std::path::PathBuf>,
 }
 
 impl Default for RenderReportOptions {
@@ -49,8 +51,24 @@ impl Default for RenderReportOptions {
             shadow_samples: vec![1, 4, 8, 16],
             shadow_humans: 2_000,
             skinning: Skinning::VertexShader,
+            images: None,
         }
     }
+}
+
+/// Saves a measured frame under `dir` as `{humans}_{mode}.png` (mode letters and digits only).
+fn save_image(
+    dir: Option<&std::path::Path>,
+    humans: u32,
+    mode: &str,
+    img: &image::RgbaImage,
+) -> Result<(), RenderError> {
+    let Some(dir) = dir else { return Ok(()) };
+    let name: String = mode.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' { c } else { '_' }).collect();
+    let path = dir.join(format!("{humans}_{name}.png"));
+    std::fs::create_dir_all(dir)
+        .and_then(|()| img.save(&path).map_err(std::io::Error::other))
+        .map_err(|e| RenderError::Scene(format!("{}: cannot write the frame: {e}", path.display())))
 }
 
 /// One measured configuration.
@@ -283,6 +301,7 @@ pub fn run_render_report(
             settings.lod = lod;
             settings.gpu_timing = true;
             let m = measure(&mut h, assets, &scene, &settings, opts.frames)?;
+            save_image(opts.images.as_deref(), n, &mode, &m.image)?;
             let mask = silhouette(&mut h, assets, &scene, &settings)?;
             let (p, i) = match &reference {
                 None => {
