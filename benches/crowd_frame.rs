@@ -82,6 +82,7 @@ fn crowd_frame(c: &mut Criterion) {
             appearance: rng.random_range(0..10),
             kit: walks[rng.random_range(0..walks.len())],
             time: rng.random_range(0.0..10.0),
+            accessories: if rng.random::<f32>() < 0.3 { 0b001 } else { 0 },
         })
         .collect();
     let (bodies, cells) = bin_cells(bodies, 8.0);

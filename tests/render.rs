@@ -116,7 +116,7 @@ fn representations_cover_the_same_silhouette() {
             let span = t.skeletal[k.skeletal as usize].span();
             let slots = t.impostor[k.impostor as usize].keyframes.len();
             let time = span * (slot % slots) as f32 / slots as f32;
-            let body = Body { position: Vec3::ZERO, heading, template, appearance: 1, kit, time };
+            let body = Body { position: Vec3::ZERO, heading, template, appearance: 1, kit, time, accessories: 0 };
             let mask = |dist: f32, lod: LodConfig, h: &mut Headless| {
                 let eye = Vec3::new(0.0, 1.6, dist);
                 let scene = bare(vec![body], eye, Vec3::new(0.0, 0.9, 0.0), lod.clone());
@@ -154,7 +154,7 @@ fn gpu_skinning_matches_the_cpu_reference() {
     let kit = walk_kit(a);
     let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::ComputePrepass, (64, 64)).unwrap();
     for (template, time) in [(0u16, 0.37f32), (1, 0.81), (2, 0.05)] {
-        let body = Body { position: Vec3::ZERO, heading: 0.0, template, appearance: 0, kit, time };
+        let body = Body { position: Vec3::ZERO, heading: 0.0, template, appearance: 0, kit, time, accessories: 0 };
         let scene = bare(vec![body], Vec3::new(0.0, 1.6, 3.0), Vec3::new(0.0, 0.9, 0.0), all_deformable());
         h.frame(a, &scene, &scene.settings).unwrap();
         let t = &a.templates[usize::from(template)];
@@ -188,6 +188,7 @@ fn compute_and_vertex_shader_skinning_draw_the_same_image() {
             appearance: i as u16 % 5,
             kit,
             time: 0.1 * i as f32,
+            accessories: (i % 8) as u8,
         })
         .collect();
     let scene = bare(bodies, Vec3::new(0.0, 1.7, 5.0), Vec3::new(0.0, 0.9, -1.0), all_deformable());
@@ -205,7 +206,7 @@ fn shadows_darken_the_ground_under_a_human_and_nowhere_far_from_one() {
     let kit = walk_kit(a);
     let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (200, 200)).unwrap();
     let human = Vec3::new(2.0, 0.0, -1.0);
-    let body = Body { position: human, heading: 0.5, template: 0, appearance: 0, kit, time: 0.3 };
+    let body = Body { position: human, heading: 0.5, template: 0, appearance: 0, kit, time: 0.3, accessories: 0 };
     let mut scene = bare(vec![body], Vec3::new(0.0, 12.0, 0.01), Vec3::ZERO, LodConfig::default());
     scene.statics.ground([-20.0, -20.0], [20.0, 20.0], [0.6, 0.6, 0.6], Material::Plain);
     scene.settings.statics = true;
@@ -265,8 +266,9 @@ fn the_fitted_light_box_contains_every_drawn_human_and_draws_grow_with_groups() 
         "{:?}",
         stats.per_level
     );
-    // One draw per slot group plus one per static shape.
-    assert_eq!(stats.draw_calls, stats.groups + 3);
+    // One draw per slot group, per static shape and per accessory group.
+    assert!(stats.accessory_groups > 0, "the scene's walkers wear accessories");
+    assert_eq!(stats.draw_calls, stats.groups + 3 + stats.accessory_groups);
 
     // Ten times the humans in the same groups: the same number of draws.
     let kit = walk_kit(a);
@@ -313,7 +315,7 @@ fn lod_debug_colouring_tints_each_representation() {
     let a = assets();
     let kit = walk_kit(a);
     let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (160, 160)).unwrap();
-    let body = Body { position: Vec3::ZERO, heading: 0.3, template: 0, appearance: 2, kit, time: 0.0 };
+    let body = Body { position: Vec3::ZERO, heading: 0.3, template: 0, appearance: 2, kit, time: 0.0, accessories: 0 };
     let mean = |lod: LodConfig, debug: bool, h: &mut Headless| {
         let mut scene = bare(vec![body], Vec3::new(0.0, 1.2, 3.0), Vec3::new(0.0, 0.9, 0.0), lod);
         scene.settings.lod_debug = debug;
@@ -385,4 +387,47 @@ fn the_render_command_writes_a_png_and_refuses_bad_scenes_clearly() {
     let o = crowdpatch(&["render", "--scene", "/nonexistent/scene.ron", "--out", bad_out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/scene.ron"));
+}
+
+/// Accessories (hat, glasses, backpack) follow their wearer's head and chest on deformable and
+/// rigid meshes: one draw per template × mount worn, and they change the image only near the
+/// wearer's head and back.
+#[test]
+fn accessories_are_drawn_on_their_wearers() {
+    let a = assets();
+    let kit = walk_kit(a);
+    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (200, 200)).unwrap();
+    for lod in [all_deformable(), all_rigid()] {
+        let shot = |mask: u8, h: &mut Headless| {
+            let body = Body {
+                position: Vec3::ZERO,
+                heading: 2.5,
+                template: 0,
+                appearance: 3,
+                kit,
+                time: 0.2,
+                accessories: mask,
+            };
+            let scene = bare(vec![body], Vec3::new(0.0, 1.5, 3.0), Vec3::new(0.0, 1.0, 0.0), lod.clone());
+            h.shot(a, &scene, &scene.settings).unwrap()
+        };
+        let (plain, s0) = shot(0, &mut h);
+        let (dressed, s1) = shot(0b111, &mut h);
+        assert_eq!((s0.accessories, s1.accessories), (0, 3));
+        assert_eq!(s1.draw_calls, s0.draw_calls + 3, "one draw per mount worn");
+        let changed = plain.pixels().zip(dressed.pixels()).filter(|(p, q)| p != q).count();
+        assert!(changed > 50, "accessories change {changed} pixels");
+        // Nothing changes below the hips (the hat, glasses and backpack sit above them).
+        let vp = bare(vec![], Vec3::new(0.0, 1.5, 3.0), Vec3::new(0.0, 1.0, 0.0), all_rigid())
+            .settings
+            .camera
+            .view_proj(1.0);
+        let hip = vp * Vec3::new(0.0, 0.7, 0.0).extend(1.0);
+        let hip_row = ((0.5 - hip.y / hip.w * 0.5) * 200.0) as u32;
+        let below = (hip_row..200)
+            .flat_map(|y| (0..200).map(move |x| (x, y)))
+            .filter(|&(x, y)| plain.get_pixel(x, y) != dressed.get_pixel(x, y))
+            .count();
+        assert_eq!(below, 0, "{below} pixels changed below the hips");
+    }
 }

@@ -46,7 +46,25 @@ pub struct AnimationTable {
     pub impostor_base: Vec<Vec<Option<u32>>>,
     /// First global appearance index of each template.
     pub appearance_base: Vec<u32>,
+    /// Per template, per rigid animation: the skeletal clip it was baked from (the accessories
+    /// of a rigid human follow that clip's pose at the shown keyframe).
+    pub rigid_source: Vec<Vec<Option<u32>>>,
+    /// Accessory mounts per template that the renderer has meshes for (bits beyond are ignored).
+    pub accessory_mounts: Vec<u8>,
 }
+
+/// Accessories of one template and mount, worn by `len` humans: a range of
+/// [`Animator::accessory_instances`] whose `data` is the wearer's palette.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AccessoryGroup {
+    pub template: u16,
+    pub mount: u8,
+    pub start: u32,
+    pub len: u32,
+}
+
+/// Mounts a template may have (bits of [`crate::crowd::lod::Body::accessories`]).
+pub const MAX_MOUNTS: usize = 8;
 
 /// Reused buffers of the animator.
 #[derive(Debug, Default)]
@@ -55,6 +73,11 @@ pub struct Animator {
     pose: PoseOutput,
     pub joints: Vec<GpuJoint>,
     pub instances: Vec<Instance>,
+    /// Accessory instances grouped by (template, mount), and the groups.
+    pub accessory_instances: Vec<Instance>,
+    pub accessory_groups: Vec<AccessoryGroup>,
+    accessory_scratch: Vec<(u32, Instance)>,
+    accessory_counts: Vec<u32>,
     /// Counters of the last frame: palettes evaluated, rigid and impostor keyframes picked.
     pub palettes: u32,
     pub rigid: u32,
@@ -87,6 +110,7 @@ impl Animator {
         }
         self.joints.clear();
         self.instances.clear();
+        self.accessory_scratch.clear();
         self.palettes = 0;
         self.rigid = 0;
         self.impostors = 0;
@@ -125,6 +149,7 @@ impl Animator {
                         let mut inst = base_instance(b, group, base);
                         inst.appearance += appearance_base;
                         self.instances.push(inst);
+                        push_accessories(&mut self.accessory_scratch, table, group.template, b, inst);
                     }
                 }
                 Representation::Rigid => {
@@ -145,6 +170,34 @@ impl Animator {
                         let mut inst = base_instance(b, group, frame);
                         inst.appearance += appearance_base;
                         self.instances.push(inst);
+                        if worn(table, group.template, b) != 0 {
+                            // The wearer's pose at the shown keyframe, from the rigid animation's
+                            // source clip, so the accessory sits where the baked mesh is.
+                            let source = table
+                                .rigid_source
+                                .get(usize::from(group.template))
+                                .and_then(|v| v.get(anim).copied().flatten())
+                                .and_then(|c| t.skeletal.get(c as usize));
+                            if let (Some(clip), Some(r)) = (source, t.rigid.get(anim)) {
+                                let k = keyframe_slot(phase(b, kit, t), r.frames.len(), true);
+                                let time = if r.frequency > 0.0 { k as f32 / r.frequency } else { 0.0 };
+                                let cache = &mut self.caches[usize::from(group.template)];
+                                evaluate(&t.template.skeleton, clip, time, Detail::Body, cache, &mut self.pose);
+                                let palette_base = self.joints.len() as u32;
+                                self.joints.extend(self.pose.palette.iter().map(|j| {
+                                    let (q, p) = (j.rotation, j.translation);
+                                    [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
+                                }));
+                                self.palettes += 1;
+                                push_accessories(
+                                    &mut self.accessory_scratch,
+                                    table,
+                                    group.template,
+                                    b,
+                                    Instance { data: palette_base, ..inst },
+                                );
+                            }
+                        }
                     }
                 }
                 Representation::Impostor => {
@@ -170,6 +223,60 @@ impl Animator {
                     counting_sort_by_layer(&self.impostor_scratch, &mut self.layer_counts, &mut self.instances);
                 }
             }
+        }
+        self.sort_accessories(templates.len());
+    }
+
+    /// Counting sort of the accessory instances by (template, mount) into groups.
+    fn sort_accessories(&mut self, templates: usize) {
+        let keys = templates.max(1) * MAX_MOUNTS;
+        self.accessory_counts.clear();
+        self.accessory_counts.resize(keys + 1, 0);
+        for &(k, _) in &self.accessory_scratch {
+            self.accessory_counts[k as usize + 1] += 1;
+        }
+        self.accessory_groups.clear();
+        for k in 0..keys {
+            let (start, len) = (self.accessory_counts[k], self.accessory_counts[k + 1]);
+            if len > 0 {
+                self.accessory_groups.push(AccessoryGroup {
+                    template: (k / MAX_MOUNTS) as u16,
+                    mount: (k % MAX_MOUNTS) as u8,
+                    start,
+                    len,
+                });
+            }
+            self.accessory_counts[k + 1] += start;
+        }
+        self.accessory_instances.clear();
+        self.accessory_instances.resize(self.accessory_scratch.len(), Instance::default());
+        for &(k, inst) in &self.accessory_scratch {
+            let slot = &mut self.accessory_counts[k as usize];
+            self.accessory_instances[*slot as usize] = inst;
+            *slot += 1;
+        }
+    }
+}
+
+/// The accessory bits of `b` its template has meshes for.
+fn worn(table: &AnimationTable, template: u16, b: &Body) -> u8 {
+    let mounts = table.accessory_mounts.get(usize::from(template)).copied().unwrap_or(0).min(MAX_MOUNTS as u8);
+    let mask = if mounts >= 8 { u8::MAX } else { (1u8 << mounts) - 1 };
+    b.accessories & mask
+}
+
+/// Queues one accessory instance per worn mount (`inst.data` = the wearer's palette).
+fn push_accessories(
+    scratch: &mut Vec<(u32, Instance)>,
+    table: &AnimationTable,
+    template: u16,
+    b: &Body,
+    inst: Instance,
+) {
+    let worn = worn(table, template, b);
+    for m in 0..MAX_MOUNTS {
+        if worn & (1 << m) != 0 {
+            scratch.push((u32::from(template) * MAX_MOUNTS as u32 + m as u32, inst));
         }
     }
 }

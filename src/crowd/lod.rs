@@ -173,6 +173,10 @@ pub struct Body {
     pub kit: u32,
     /// Seconds into the animation.
     pub time: f32,
+    /// Bit i: wears the template's i-th accessory mount (hat, glasses, backpack). Drawn on
+    /// deformable and rigid meshes; impostors do not carry them.
+    #[serde(default)]
+    pub accessories: u8,
 }
 
 /// A patch as the selector sees it: a bounding sphere and its bodies (a contiguous range of

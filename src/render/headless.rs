@@ -81,7 +81,8 @@ impl Headless {
     ) -> Result<Self, RenderError> {
         let ctx = RenderContext::headless()?;
         let (renderer, target) = ctx.checked(|| {
-            let gpu = CrowdAssetsGpu::new(&ctx, &assets.templates, &assets.kits, kits_in_use, layout);
+            let gpu =
+                CrowdAssetsGpu::new(&ctx, &assets.templates, &assets.accessories, &assets.kits, kits_in_use, layout);
             let renderer = CrowdRenderer::new(&ctx, gpu, skinning);
             let target = OffscreenTarget::new(&ctx, width.max(1), height.max(1));
             Ok((renderer, target))

@@ -10,8 +10,9 @@ use glam::{Mat4, Vec3, Vec4};
 
 use super::context::RenderContext;
 use super::gpu::{self, DEPTH_FORMAT, buffer_init};
+use crate::crowd::accessory::Accessory;
 use crate::crowd::animation::{AnimationCache, Detail, PoseOutput, evaluate};
-use crate::crowd::animator::AnimationTable;
+use crate::crowd::animator::{AnimationTable, MAX_MOUNTS};
 use crate::crowd::appearance::{AppearanceSet, Pattern};
 use crate::crowd::asset_db::TemplateAssets;
 use crate::crowd::impostor::ViewLayout;
@@ -47,6 +48,8 @@ struct AppearanceGpu {
 struct TemplateInfoGpu {
     impostor: [f32; 4],
     counts: [u32; 4],
+    /// Colour of each accessory mount (UV x = −1 − mount marks accessory vertices).
+    accessory_colours: [[f32; 4]; MAX_MOUNTS],
 }
 
 /// One mesh LOD on the GPU.
@@ -72,6 +75,10 @@ pub struct TemplateGpu {
     pub joints: u32,
     /// Impostor quad: centre height, half width, half height (metres).
     pub impostor_extent: [f32; 3],
+    /// One mesh per accessory mount, in the bind pose's model space, bound rigidly (weight 1)
+    /// to its joint, so the deformable pipeline draws it with the wearer's palette.
+    pub accessories: Vec<MeshGpu>,
+    pub accessory_colours: Vec<[f32; 3]>,
 }
 
 /// Sizes and times of the upload, for the report.
@@ -121,6 +128,7 @@ impl CrowdAssetsGpu {
     pub fn new(
         ctx: &RenderContext,
         templates: &[TemplateAssets],
+        accessories: &[Accessory],
         kits: &MotionKitTable,
         kits_in_use: &[u32],
         layout: Option<ViewLayout>,
@@ -173,6 +181,14 @@ impl CrowdAssetsGpu {
             }
             table.rigid_base.push(bases);
             table.rigid_vertices.push(rl.positions.len() as u32);
+            table.rigid_source.push(
+                t.rigid
+                    .iter()
+                    .map(|r| t.skeletal.iter().position(|c| c.name == r.clip_name).map(|i| i as u32))
+                    .collect(),
+            );
+            let (accessories, accessory_colours) = accessory_meshes(device, t, accessories);
+            table.accessory_mounts.push(accessories.len() as u8);
             let (lo, hi) = t.template.lods[0].bounds();
             let height = (hi.y - lo.y).max(0.1);
             let half_h = 0.56 * height;
@@ -185,6 +201,8 @@ impl CrowdAssetsGpu {
                 rigid_vertex_count: rl.positions.len() as u32,
                 joints: t.template.skeleton.len() as u32,
                 impostor_extent: [lo.y + 0.5 * height, half_w, half_h],
+                accessories,
+                accessory_colours,
             });
         }
         stats.rigid_bytes = (rigid_data.len() * 16) as u64;
@@ -192,9 +210,16 @@ impl CrowdAssetsGpu {
             buffer_init(device, "rigid frames", bytemuck::cast_slice(&rigid_data), wgpu::BufferUsages::STORAGE);
         let infos: Vec<TemplateInfoGpu> = gpu_templates
             .iter()
-            .map(|t| TemplateInfoGpu {
-                impostor: [t.impostor_extent[0], t.impostor_extent[1], t.impostor_extent[2], 0.0],
-                counts: [t.joints, t.rigid_vertex_count, 0, 0],
+            .map(|t| {
+                let mut accessory_colours = [[0.0; 4]; MAX_MOUNTS];
+                for (slot, c) in accessory_colours.iter_mut().zip(&t.accessory_colours) {
+                    *slot = [c[0], c[1], c[2], 1.0];
+                }
+                TemplateInfoGpu {
+                    impostor: [t.impostor_extent[0], t.impostor_extent[1], t.impostor_extent[2], 0.0],
+                    counts: [t.joints, t.rigid_vertex_count, 0, 0],
+                    accessory_colours,
+                }
             })
             .collect();
         let template_info =
@@ -240,6 +265,36 @@ impl CrowdAssetsGpu {
             stats,
         }
     }
+}
+
+/// The accessory meshes of a template's mounts (at most [`MAX_MOUNTS`]; a mount naming an
+/// unknown accessory gets an empty mesh, so mount indices stay those of the template).
+fn accessory_meshes(device: &wgpu::Device, t: &TemplateAssets, library: &[Accessory]) -> (Vec<MeshGpu>, Vec<[f32; 3]>) {
+    let bind = t.template.skeleton.bind_world();
+    let (mut meshes, mut colours) = (Vec::new(), Vec::new());
+    for (k, mount) in t.template.accessories.iter().take(MAX_MOUNTS).enumerate() {
+        let Some(a) = library.iter().find(|a| a.name == mount.accessory) else {
+            meshes.push(upload_mesh(device, &crate::crowd::BodyMesh::default()));
+            colours.push([0.5; 3]);
+            continue;
+        };
+        let model = mount.model_matrix(&bind);
+        let normal_matrix = model.inverse().transpose();
+        let (p, n, i) = &a.mesh;
+        let count = p.len();
+        let mesh = crate::crowd::BodyMesh {
+            positions: p.iter().map(|&v| model.transform_point3(v)).collect(),
+            normals: n.iter().map(|&v| normal_matrix.transform_vector3(v).normalize_or(Vec3::Y)).collect(),
+            uvs: vec![glam::Vec2::new(-1.0 - k as f32, 0.0); count],
+            joints: vec![[mount.joint; 4]; count],
+            weights: vec![[1.0, 0.0, 0.0, 0.0]; count],
+            regions: vec![0; count],
+            indices: i.clone(),
+        };
+        meshes.push(upload_mesh(device, &mesh));
+        colours.push(a.colour);
+    }
+    (meshes, colours)
 }
 
 fn upload_mesh(device: &wgpu::Device, m: &crate::crowd::BodyMesh) -> MeshGpu {

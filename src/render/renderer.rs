@@ -102,6 +102,10 @@ pub struct FrameStats {
     pub culled_cells: u32,
     pub groups: u32,
     pub palettes: u32,
+    /// Accessory instances drawn (hats, glasses, backpacks on deformable and rigid humans).
+    pub accessories: u32,
+    /// Their groups (template × mount worn): one draw each per pass.
+    pub accessory_groups: u32,
     pub light_box: Option<LightBox>,
     /// CPU seconds: LOD selection, animation, upload + recording.
     pub cpu_select: f64,
@@ -170,6 +174,8 @@ pub struct CrowdRenderer {
     comparison: wgpu::Sampler,
     shadow_map: Option<(u32, wgpu::TextureView)>,
     instances: GrowBuffer,
+    /// Staging of the instance buffer: humans then accessories.
+    upload: Vec<crate::crowd::animator::Instance>,
     palette: GrowBuffer,
     palette_group: wgpu::BindGroup,
     rigid_group: wgpu::BindGroup,
@@ -486,6 +492,7 @@ impl CrowdRenderer {
             comparison,
             shadow_map: None,
             instances,
+            upload: Vec::new(),
             palette,
             palette_group,
             rigid_group,
@@ -633,7 +640,14 @@ impl CrowdRenderer {
         }
         let u = frame_uniform(settings, view_proj, light_box, shadow_size, &self.assets.layout);
         ctx.queue.write_buffer(&self.frame_uniform, 0, bytemuck::bytes_of(&u));
-        self.instances.write(device, &ctx.queue, bytemuck::cast_slice(&self.animator.instances));
+        // Humans, then their accessories, in one instance buffer.
+        let accessory_base = self.animator.instances.len() as u32;
+        self.upload.clear();
+        self.upload.extend_from_slice(&self.animator.instances);
+        self.upload.extend_from_slice(&self.animator.accessory_instances);
+        self.instances.write(device, &ctx.queue, bytemuck::cast_slice(&self.upload));
+        stats.accessories = self.animator.accessory_instances.len() as u32;
+        stats.accessory_groups = self.animator.accessory_groups.len() as u32;
         if self.palette.write(device, &ctx.queue, bytemuck::cast_slice(&self.animator.joints)) {
             self.palette_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("palette"),
@@ -753,7 +767,8 @@ impl CrowdRenderer {
             let (_, main_group) = self.frame_main.as_ref().expect("made above");
             pass.set_bind_group(0, main_group, &[]);
             stats.draw_calls =
-                self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, false, settings);
+                self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, false, settings)
+                    + self.draw_accessories(&mut pass, instance_slice, accessory_base, false);
             recorded[2] = true;
         }
         if let Some(t) = timing {
@@ -771,6 +786,43 @@ impl CrowdRenderer {
             stats.gpu = Some(PassTimes { skinning: ms(0), shadow: ms(1), main: ms(2) });
         }
         Ok(stats)
+    }
+
+    /// Records the accessory draws of one pass (deformable pipeline, the wearers' palettes): one
+    /// per template × mount worn; returns how many.
+    fn draw_accessories<'p>(
+        &'p self,
+        pass: &mut wgpu::RenderPass<'p>,
+        instances: wgpu::BufferSlice<'p>,
+        base: u32,
+        shadow: bool,
+    ) -> u32 {
+        let groups = &self.animator.accessory_groups;
+        if groups.is_empty() {
+            return 0;
+        }
+        pass.set_pipeline(if shadow { &self.deformable.shadow } else { &self.deformable.main });
+        pass.set_bind_group(1, &self.palette_group, &[]);
+        pass.set_vertex_buffer(1, instances);
+        let mut draws = 0;
+        for g in groups {
+            let Some(mesh) = self
+                .assets
+                .templates
+                .get(usize::from(g.template))
+                .and_then(|t| t.accessories.get(usize::from(g.mount)))
+            else {
+                continue;
+            };
+            if mesh.index_count == 0 {
+                continue;
+            }
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, base + g.start..base + g.start + g.len);
+            draws += 1;
+        }
+        draws
     }
 
     /// Records the draws of one pass; returns how many.

@@ -174,6 +174,7 @@ fn crowd_scene(n: u32) -> SceneDesc {
             action: Action::Walk,
             speed: None,
             heading: None,
+            accessories: 0.0,
         }],
         humans: vec![],
     }
@@ -558,13 +559,20 @@ pub fn render_markdown(r: &RenderReport) -> String {
     s
 }
 
-/// The plots: GPU time against crowd size per mode; PSNR against GPU time for the sweep; shadow
+/// The plots: speed-up over all-deformable against crowd size per mode; PSNR against GPU time for the sweep; shadow
 /// error against shadow time.
 #[must_use]
 pub fn render_panels(r: &RenderReport) -> Vec<Panel> {
+    // Speed-up over all-deformable (a linear axis of GPU ms would show only the reference).
+    let reference = |n: u32| r.rows.iter().find(|x| x.humans == n && x.mode == "deformable").map_or(0.0, |x| x.gpu_ms);
     let mut by_mode: Vec<Series> = Vec::new();
-    for mode in ["deformable", "rigid", "impostor", "mix ×1"] {
-        let points = r.rows.iter().filter(|x| x.mode == mode).map(|x| (f64::from(x.humans), x.gpu_ms)).collect();
+    for mode in ["rigid", "impostor", "mix ×1", "mix ×2"] {
+        let points = r
+            .rows
+            .iter()
+            .filter(|x| x.mode == mode && x.gpu_ms > 0.0)
+            .map(|x| (f64::from(x.humans), reference(x.humans) / x.gpu_ms))
+            .collect();
         by_mode.push(Series { label: mode.into(), points });
     }
     let mut counts: Vec<u32> = r.rows.iter().map(|x| x.humans).collect();
@@ -597,7 +605,12 @@ pub fn render_panels(r: &RenderReport) -> Vec<Panel> {
         })
         .collect();
     vec![
-        Panel { title: "GPU ms per frame vs humans".into(), x_label: "humans".into(), log_x: true, series: by_mode },
+        Panel {
+            title: "Speed-up over all-deformable vs humans".into(),
+            x_label: "humans".into(),
+            log_x: true,
+            series: by_mode,
+        },
         Panel {
             title: "LOD sweep: PSNR dB vs GPU ms".into(),
             x_label: "GPU ms per frame".into(),

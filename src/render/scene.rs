@@ -114,6 +114,10 @@ pub struct CrowdDesc {
     /// `Some(h)`: half face `h`, half `h + π` (two-way street); `None`: random.
     #[serde(default)]
     pub heading: Option<f32>,
+    /// Probability that a walker wears each of its template's accessories (hat, glasses,
+    /// backpack), drawn independently.
+    #[serde(default)]
+    pub accessories: f32,
 }
 
 fn default_action() -> Action {
@@ -135,6 +139,9 @@ pub struct HumanDesc {
     pub kit: Option<u32>,
     #[serde(default)]
     pub time: f32,
+    /// Bit i: wears the template's i-th accessory (0 hat, 1 glasses, 2 backpack).
+    #[serde(default)]
+    pub accessories: u8,
 }
 
 /// A scene file.
@@ -236,6 +243,7 @@ impl SceneDesc {
                 appearance: h.appearance.min(appearances - 1),
                 kit: h.kit.or(walk).unwrap_or(0),
                 time: h.time + self.time as f32,
+                accessories: h.accessories,
             });
         }
         for c in &self.crowds {
@@ -257,6 +265,13 @@ impl SceneDesc {
                     None => rng.random::<f32>() * std::f32::consts::TAU,
                 };
                 let kit = kits.choose(query, &mut rng).or_else(|| kits.choose_any(&mut rng)).map_or(0, |k| k.id);
+                let p = c.accessories.clamp(0.0, 1.0);
+                // No draws at p = 0, so a crowd without accessories is the same crowd as before.
+                let accessories = if p > 0.0 {
+                    (0..3).fold(0u8, |m, i| if rng.random::<f32>() < p { m | 1 << i } else { m })
+                } else {
+                    0
+                };
                 bodies.push(Body {
                     position: Vec3::new(x, 0.0, z),
                     heading,
@@ -264,6 +279,7 @@ impl SceneDesc {
                     appearance: rng.random_range(0..appearances),
                     kit,
                     time: self.time as f32 + 10.0 * rng.random::<f32>(),
+                    accessories,
                 });
             }
         }

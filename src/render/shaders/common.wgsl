@@ -26,6 +26,7 @@ struct Appearance {
 struct TemplateInfo {
     impostor: vec4<f32>,       // x centre height, y half width, z half height
     counts: vec4<u32>,         // x joints, y rigid vertices
+    accessory_colours: array<vec4<f32>, 8>,
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -109,6 +110,10 @@ fn lighting(world: vec3<f32>, n: vec3<f32>, frag: vec2<f32>) -> vec3<f32> {
 // Colour of a human's surface at body UV `uv`: region from the template's segmentation map,
 // colour and pattern from the appearance set (the same rule as `AppearanceSet::texel`).
 fn human_albedo(tmpl: u32, appearance: u32, uv: vec2<f32>) -> vec3<f32> {
+    // Accessory vertices carry u = −1 − mount: their own colour, not the body's map.
+    if uv.x < 0.0 {
+        return templates[tmpl].accessory_colours[min(u32(-uv.x - 0.5), 7u)].xyz;
+    }
     let size = vec2<i32>(textureDimensions(segmentation).xy);
     let texel = clamp(vec2<i32>(floor(uv * vec2<f32>(size))), vec2<i32>(0), size - 1);
     let region = textureLoad(segmentation, texel, i32(tmpl), 0).r;
