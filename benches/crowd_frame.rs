@@ -44,6 +44,10 @@ fn table(a: &Assets) -> AnimationTable {
                 })
                 .collect(),
         );
+        t.rigid_source.push(
+            tp.rigid.iter().map(|r| tp.skeletal.iter().position(|c| c.name == r.clip_name).map(|i| i as u32)).collect(),
+        );
+        t.accessory_mounts.push(tp.template.accessories.len() as u8);
         t.impostor_base.push(
             tp.impostor
                 .iter()

@@ -78,6 +78,8 @@ pub struct Animator {
     pub accessory_groups: Vec<AccessoryGroup>,
     accessory_scratch: Vec<(u32, Instance)>,
     accessory_counts: Vec<u32>,
+    /// Palettes of rigid keyframes evaluated this frame (cleared, capacity kept).
+    keyframe_palettes: std::collections::HashMap<u32, u32>,
     /// Counters of the last frame: palettes evaluated, rigid and impostor keyframes picked.
     pub palettes: u32,
     pub rigid: u32,
@@ -111,6 +113,7 @@ impl Animator {
         self.joints.clear();
         self.instances.clear();
         self.accessory_scratch.clear();
+        self.keyframe_palettes.clear();
         self.palettes = 0;
         self.rigid = 0;
         self.impostors = 0;
@@ -179,16 +182,25 @@ impl Animator {
                                 .and_then(|v| v.get(anim).copied().flatten())
                                 .and_then(|c| t.skeletal.get(c as usize));
                             if let (Some(clip), Some(r)) = (source, t.rigid.get(anim)) {
-                                let k = keyframe_slot(phase(b, kit, t), r.frames.len(), true);
-                                let time = if r.frequency > 0.0 { k as f32 / r.frequency } else { 0.0 };
-                                let cache = &mut self.caches[usize::from(group.template)];
-                                evaluate(&t.template.skeleton, clip, time, Detail::Body, cache, &mut self.pose);
-                                let palette_base = self.joints.len() as u32;
-                                self.joints.extend(self.pose.palette.iter().map(|j| {
-                                    let (q, p) = (j.rotation, j.translation);
-                                    [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
-                                }));
-                                self.palettes += 1;
+                                // Rigid wearers showing the same keyframe share one palette
+                                // (`frame` identifies template, animation and keyframe).
+                                let palette_base = match self.keyframe_palettes.get(&frame) {
+                                    Some(&base) => base,
+                                    None => {
+                                        let k = keyframe_slot(phase(b, kit, t), r.frames.len(), true);
+                                        let time = if r.frequency > 0.0 { k as f32 / r.frequency } else { 0.0 };
+                                        let cache = &mut self.caches[usize::from(group.template)];
+                                        evaluate(&t.template.skeleton, clip, time, Detail::Body, cache, &mut self.pose);
+                                        let base = self.joints.len() as u32;
+                                        self.joints.extend(self.pose.palette.iter().map(|j| {
+                                            let (q, p) = (j.rotation, j.translation);
+                                            [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
+                                        }));
+                                        self.palettes += 1;
+                                        self.keyframe_palettes.insert(frame, base);
+                                        base
+                                    }
+                                };
                                 push_accessories(
                                     &mut self.accessory_scratch,
                                     table,
