@@ -714,11 +714,14 @@ fn run() -> Result<ExitCode> {
         Command::Report {
             what: ReportKind::Render { width, height, counts, frames, compute_skinning, db, out, images },
         } => {
-            use crowdpatch::render::report::{RenderReportOptions, render_markdown, render_panels, run_render_report};
+            use crowdpatch::render::report::{
+                RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report,
+            };
             if counts.is_empty() || counts.iter().any(|&c| c == 0 || c > 1_000_000) {
                 anyhow::bail!("--counts must be 1..=1000000 each, e.g. --counts 200,2000,20000");
             }
             let assets = open_assets(&db)?;
+            let storage = assets_report(&AssetDb::open(&db)?).representations;
             let opts = RenderReportOptions {
                 width,
                 height,
@@ -733,9 +736,10 @@ fn run() -> Result<ExitCode> {
                 ..RenderReportOptions::default()
             };
             let started = std::time::Instant::now();
-            let report = run_render_report(&assets, &opts, |what| {
+            let mut report = run_render_report(&assets, &opts, |what| {
                 eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
             })?;
+            attach_storage(&mut report, &storage);
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let md = render_markdown(&report);
             write_atomic(&out.join("render.md"), md.as_bytes())?;

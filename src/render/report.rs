@@ -117,6 +117,22 @@ pub struct Displayable {
     pub max_at_30hz: f64,
     /// The same without the fixed cost: 33.3 ms over the cost per human.
     pub max_at_30hz_marginal: f64,
+    /// The book's other Table 7.1 columns, from the asset database's report (when attached).
+    pub frequency_hz: Option<f64>,
+    pub mb_per_s: Option<f64>,
+    pub location: Option<String>,
+}
+
+/// Fills the other Table 7.1 columns (animation frequency, storage per second of animation,
+/// memory location) from the asset database's measured storage.
+pub fn attach_storage(report: &mut RenderReport, storage: &[crate::crowd::asset_db::RepresentationStorage]) {
+    for d in &mut report.displayable {
+        if let Some(s) = storage.iter().find(|s| s.representation.starts_with(d.representation.as_str())) {
+            d.frequency_hz = Some(s.frequency_hz);
+            d.mb_per_s = Some(s.memory_mb_per_s);
+            d.location = Some(s.location.clone());
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -419,6 +435,9 @@ pub fn run_render_report(
                 fixed_ms: fixed,
                 max_at_30hz: max,
                 max_at_30hz_marginal: marginal,
+                frequency_hz: None,
+                mb_per_s: None,
+                location: None,
             })
         })
         .collect();
@@ -498,9 +517,18 @@ pub fn render_markdown(r: &RenderReport) -> String {
             ]
         }),
     ));
-    s.push_str("\n## The book's Table 7.1, \"max displayable at 30 Hz\", measured\n\nGPU cost per human from the all-X rows (slope between the smallest and the largest crowd), the fixed cost per frame, and the crowd that fits 33.3 ms — with the fixed cost (ground, shadow map clear and fill at this resolution) and without it, the book's sense of the column.\n\n");
+    s.push_str("\n## The book's Table 7.1, \"max displayable at 30 Hz\", measured\n\nGPU cost per human from the all-X rows (slope between the smallest and the largest crowd), the fixed cost per frame, and the crowd that fits 33.3 ms — with the fixed cost (ground, shadow map clear and fill at this resolution) and without it, the book's sense of the column. The last three columns are the book's others, measured on the asset database (`report assets`).\n\n");
     s.push_str(&markdown_table(
-        &["representation", "ms per human", "fixed ms", "max at 30 Hz", "max at 30 Hz without the fixed cost"],
+        &[
+            "representation",
+            "ms per human",
+            "fixed ms",
+            "max at 30 Hz",
+            "max at 30 Hz without the fixed cost",
+            "animation Hz",
+            "animation MB/s",
+            "memory",
+        ],
         1,
         r.displayable.iter().map(|d| {
             vec![
@@ -509,6 +537,9 @@ pub fn render_markdown(r: &RenderReport) -> String {
                 f(d.fixed_ms, 1),
                 format!("{:.0}", d.max_at_30hz),
                 format!("{:.0}", d.max_at_30hz_marginal),
+                d.frequency_hz.map_or("–".into(), |x| format!("{x:.0}")),
+                d.mb_per_s.map_or("–".into(), |x| format!("{x:.3}")),
+                d.location.clone().unwrap_or_else(|| "–".into()),
             ]
         }),
     ));
