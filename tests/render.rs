@@ -431,3 +431,65 @@ fn accessories_are_drawn_on_their_wearers() {
         assert_eq!(below, 0, "{below} pixels changed below the hips");
     }
 }
+
+/// Counts this thread's heap allocations (tests run on several threads; each counts its own).
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator; the counter is a const-initialised thread local
+// without a destructor, so touching it never allocates or re-enters the allocator.
+unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(std::cell::Cell::get)
+}
+
+/// The LOD selector and the animator (palettes, keyframes, the impostor and accessory sorts)
+/// reuse their buffers: once warm, a frame of the same crowd allocates nothing.
+#[test]
+fn the_cpu_stages_do_not_allocate_once_warm() {
+    use crowdpatch::crowd::animator::Animator;
+    use crowdpatch::crowd::lod::{LodSelector, Slots, View};
+    let a = assets();
+    let desc =
+        SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
+    let scene = PreparedScene::new(&desc, a, None);
+    let h = Headless::new(a, &scene.kits_in_use(), Some(small_layout()), Skinning::VertexShader, (16, 16)).unwrap();
+    let table = &h.renderer.assets.table;
+    let view = View { eye: scene.settings.camera.eye, view_proj: scene.settings.camera.view_proj(16.0 / 9.0) };
+    let frames: Vec<Vec<Body>> =
+        (0..20).map(|k| scene.bodies.iter().map(|b| Body { time: b.time + 0.1 * k as f32, ..*b }).collect()).collect();
+    let (mut sel, mut slots, mut anim) = (LodSelector::new(), Slots::default(), Animator::new());
+    let mut warm_up = 0;
+    for (k, bodies) in frames.iter().enumerate() {
+        let before = allocations();
+        sel.select(&scene.settings.lod, &view, &scene.cells, bodies, a.templates.len(), 10, &mut slots);
+        anim.animate(&slots, bodies, &a.templates, &a.kits, table);
+        let n = allocations() - before;
+        if k < 3 {
+            warm_up += n;
+        } else {
+            assert_eq!(n, 0, "frame {k} allocated {n} times");
+        }
+    }
+    assert!(warm_up > 0, "the counter counts (the first frames fill the buffers)");
+    assert!(!anim.accessory_instances.is_empty() && anim.palettes > 0 && anim.impostors > 0);
+}

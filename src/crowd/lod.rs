@@ -534,11 +534,20 @@ mod tests {
         let view = view_from(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0));
         let (mut sel, mut slots) = (LodSelector::new(), Slots::default());
         sel.select(&LodConfig::default(), &view, &cells, &bodies, 3, 4, &mut slots);
-        let caps = (slots.order.capacity(), slots.groups.capacity(), sel.counts.capacity(), sel.level.capacity());
+        // Capacities and addresses: a reallocation moves the buffer.
+        let state = |sel: &LodSelector, slots: &Slots| {
+            (
+                (slots.order.capacity(), slots.order.as_ptr() as usize),
+                (slots.groups.capacity(), slots.groups.as_ptr() as usize),
+                (sel.counts.capacity(), sel.counts.as_ptr() as usize),
+                (sel.level.capacity(), sel.level.as_ptr() as usize),
+            )
+        };
+        let caps = state(&sel, &slots);
         for _ in 0..5 {
             sel.select(&LodConfig::default(), &view, &cells, &bodies, 3, 4, &mut slots);
         }
-        let after = (slots.order.capacity(), slots.groups.capacity(), sel.counts.capacity(), sel.level.capacity());
+        let after = state(&sel, &slots);
         assert_eq!(caps, after);
     }
 
