@@ -138,10 +138,7 @@ impl Animator {
                         match clip {
                             Some(clip) => {
                                 evaluate(&t.template.skeleton, clip, b.time, detail, cache, &mut self.pose);
-                                self.joints.extend(self.pose.palette.iter().map(|j| {
-                                    let (q, p) = (j.rotation, j.translation);
-                                    [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
-                                }));
+                                push_palette(&mut self.joints, &self.pose);
                             }
                             None => self.joints.extend(std::iter::repeat_n(
                                 [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
@@ -192,10 +189,7 @@ impl Animator {
                                         let cache = &mut self.caches[usize::from(group.template)];
                                         evaluate(&t.template.skeleton, clip, time, Detail::Body, cache, &mut self.pose);
                                         let base = self.joints.len() as u32;
-                                        self.joints.extend(self.pose.palette.iter().map(|j| {
-                                            let (q, p) = (j.rotation, j.translation);
-                                            [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
-                                        }));
+                                        push_palette(&mut self.joints, &self.pose);
                                         self.palettes += 1;
                                         self.keyframe_palettes.insert(frame, base);
                                         base
@@ -291,6 +285,14 @@ fn push_accessories(
             scratch.push((u32::from(template) * MAX_MOUNTS as u32 + m as u32, inst));
         }
     }
+}
+
+/// Appends a pose's skinning palette as the GPU reads it (quaternion, translation).
+fn push_palette(joints: &mut Vec<GpuJoint>, pose: &PoseOutput) {
+    joints.extend(pose.palette.iter().map(|j| {
+        let (q, p) = (j.rotation, j.translation);
+        [q.x, q.y, q.z, q.w, p.x, p.y, p.z, 0.0]
+    }));
 }
 
 /// Appends `items` to `out` sorted by `data` (the atlas layer), stable, in O(n + layers).

@@ -714,7 +714,6 @@ impl CrowdRenderer {
             recorded[0] = true;
         }
 
-        let groups = self.slots.groups.clone();
         let instance_slice = self.instances.buffer.slice(..);
         let deformable_group = &self.palette_group;
         if let Some(_lb) = light_box {
@@ -736,8 +735,7 @@ impl CrowdRenderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.frame_shadow, &[]);
-            let draws =
-                self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, true, settings);
+            let draws = self.draw_all(&mut pass, instance_slice, deformable_group, compute_mode, true, settings);
             stats.shadow_draw_calls = draws;
             recorded[1] = true;
         }
@@ -767,7 +765,7 @@ impl CrowdRenderer {
             let (_, main_group) = self.frame_main.as_ref().expect("made above");
             pass.set_bind_group(0, main_group, &[]);
             stats.draw_calls =
-                self.draw_all(&mut pass, &groups, instance_slice, deformable_group, compute_mode, false, settings)
+                self.draw_all(&mut pass, instance_slice, deformable_group, compute_mode, false, settings)
                     + self.draw_accessories(&mut pass, instance_slice, accessory_base, false);
             recorded[2] = true;
         }
@@ -830,7 +828,6 @@ impl CrowdRenderer {
     fn draw_all<'p>(
         &'p self,
         pass: &mut wgpu::RenderPass<'p>,
-        groups: &[crate::crowd::lod::SlotGroup],
         instances: wgpu::BufferSlice<'p>,
         deformable_group: &'p wgpu::BindGroup,
         compute_mode: bool,
@@ -855,7 +852,7 @@ impl CrowdRenderer {
         }
         let mut current: Option<u8> = None;
         let mut deformable_index = 0;
-        for g in groups {
+        for g in &self.slots.groups {
             let range = g.start..g.start + g.len;
             let t = &self.assets.templates[usize::from(g.template)];
             match g.representation {
