@@ -8,6 +8,8 @@
 //! [`patch`]es → [`library`] → world → crowd → render. The core is pure: it knows nothing of
 //! graphics.
 
+#[cfg(feature = "render")]
+pub mod app;
 pub mod crowd;
 pub mod export;
 pub mod geom;

@@ -54,10 +54,12 @@ fn bare(bodies: Vec<Body>, eye: Vec3, target: Vec3, lod: LodConfig) -> PreparedS
         lod_debug: false,
         impostor_shadows: true,
         statics: false,
+        accessories: true,
+        ground_detail: true,
         clear: [0.0, 0.0, 0.0],
         gpu_timing: false,
     };
-    PreparedScene { bodies, cells, statics: Statics::default(), settings }
+    PreparedScene { bodies, cells, statics: Statics::default(), overlay: Default::default(), settings }
 }
 
 fn all_deformable() -> LodConfig {

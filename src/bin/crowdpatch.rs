@@ -33,8 +33,50 @@ struct Cli {
     /// Read patterns/ and templates/ from this folder instead of the embedded defaults.
     #[arg(long, global = true)]
     data: Option<PathBuf>,
+    #[cfg(feature = "window")]
+    #[command(flatten)]
+    window: WindowArgs,
+    /// No command: open the endless street in a window (as `crowdpatch street`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+}
+
+/// Options of the window (with no command, or `street` without `--headless`).
+#[cfg(feature = "window")]
+#[derive(clap::Args, Clone, Debug)]
+struct WindowArgs {
+    /// Window size in pixels.
+    #[arg(long, global = true, default_value_t = 1280)]
+    width: u32,
+    #[arg(long, global = true, default_value_t = 720)]
+    height: u32,
+    /// Render this many frames, then write `--screenshot`.
+    #[arg(long, global = true)]
+    screenshot_after: Option<u32>,
+    /// Where `--screenshot-after` writes its PNG.
+    #[arg(long, global = true, default_value = "screenshot.png")]
+    screenshot: PathBuf,
+    /// Close the window after the screenshot (or at the end of `--script`).
+    #[arg(long, global = true)]
+    exit: bool,
+    /// A fly-through (RON, see templates/scripts/) instead of the keyboard and mouse.
+    #[arg(long, global = true)]
+    script: Option<PathBuf>,
+    /// Where the viewer's settings persist (default: ~/.config/crowdpatch/viewer.ron).
+    #[arg(long, global = true)]
+    settings: Option<PathBuf>,
+    /// Neither read nor write the settings file (a run from the defaults).
+    #[arg(long, global = true)]
+    no_settings: bool,
+    /// Force the LOD debug colouring (book Fig. 7.5).
+    #[arg(long, global = true)]
+    lod_debug_colours: bool,
+    /// Write every frame interval (ms) as JSON here when the window closes.
+    #[arg(long, global = true)]
+    frames_json: Option<PathBuf>,
+    /// The asset database (built on first use).
+    #[arg(long, global = true, default_value = "out/assets.db")]
+    assets: PathBuf,
 }
 
 #[derive(Subcommand)]
@@ -424,7 +466,15 @@ fn print_headless(r: &HeadlessReport) {
 fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     let data = load_data(cli.data.as_deref())?;
-    match cli.command {
+    #[cfg(feature = "window")]
+    let window = cli.window.clone();
+    let Some(command) = cli.command else {
+        #[cfg(feature = "window")]
+        return open_street_window(&window, data, None, 1, 0);
+        #[cfg(not(feature = "window"))]
+        bail!("this build has no window (feature `window`); see `crowdpatch --help` for the headless commands");
+    };
+    match command {
         Command::Demo { out, count } => {
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let mut failed = 0;
@@ -532,7 +582,10 @@ fn run() -> Result<ExitCode> {
         }
         Command::Street { headless, duration, camera_speed, seed, view_distance, threads, recipe, fast, json } => {
             if !headless {
-                bail!("the street window comes with the renderer; run `crowdpatch street --headless` for now");
+                #[cfg(feature = "window")]
+                return open_street_window(&window, data, recipe.as_deref(), seed, threads);
+                #[cfg(not(feature = "window"))]
+                bail!("this build has no window (feature `window`); run `crowdpatch street --headless`");
             }
             if !(duration.is_finite() && (0.0..=1e7).contains(&duration)) {
                 bail!("--duration {duration} must be between 0 and 10⁷ simulated seconds");
@@ -835,6 +888,82 @@ fn open_assets(db: &Path) -> anyhow::Result<crowdpatch::crowd::asset_db::Assets>
         eprintln!("building the asset database {} (first use, about a minute)…", db.display());
     }
     Ok(AssetDb::open_or_build(db)?.assets)
+}
+
+/// Opens the endless street in a window (the assets are built on first use).
+#[cfg(feature = "window")]
+fn open_street_window(
+    args: &WindowArgs,
+    data: DataSet,
+    recipe: Option<&Path>,
+    seed: u64,
+    threads: usize,
+) -> Result<ExitCode> {
+    use crowdpatch::app::script::FlyScript;
+    use crowdpatch::app::settings::ViewerSettings;
+    use crowdpatch::app::street_scene::StreetScene;
+    use crowdpatch::app::viewer::{self, ViewerError, ViewerOptions};
+    use crowdpatch::world::PatchLibrary;
+
+    // No display: say so before spending a minute on the assets.
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        return Err(ViewerError::NoDisplay("DISPLAY is not set".into()).into());
+    }
+    if !(16..=8192).contains(&args.width) || !(16..=8192).contains(&args.height) {
+        bail!("--width and --height must lie in 16..=8192 pixels");
+    }
+    let script = args.script.as_deref().map(FlyScript::load).transpose()?;
+    let assets = open_assets(&args.assets)?;
+    let layout = street_layout(data, recipe, seed)?;
+    let config = StreetConfig { view_ahead: 160.0, threads, wait_for_view: false, ..StreetConfig::default() };
+    let spinner = ProgressBar::new_spinner().with_message("generating the first view of the street…");
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let scene = StreetScene::new(layout, Arc::new(PatchLibrary::new()), config, 0.0, &assets)?;
+    spinner.finish_and_clear();
+    let settings_path =
+        if args.no_settings { None } else { Some(args.settings.clone().unwrap_or_else(ViewerSettings::default_path)) };
+    let options = ViewerOptions {
+        width: args.width,
+        height: args.height,
+        settings_path,
+        script,
+        screenshot_after: args.screenshot_after,
+        screenshot: args.screenshot.clone(),
+        exit: args.exit,
+        lod_debug: args.lod_debug_colours,
+        start_time: 0.0,
+        title: "crowdpatch — the endless street".into(),
+    };
+    let report = viewer::run(options, &assets, scene)?;
+    let mut sorted = report.frame_ms.clone();
+    sorted.sort_by(f64::total_cmp);
+    let q = |p: f64| crowdpatch::stats::quantile_sorted(&sorted, p);
+    let l = &report.last.per_level;
+    println!(
+        "{} frames at {}×{} on {}: median {:.1} ms ({:.1} fps), p99 {:.1} ms, worst {:.1} ms; {} late street steps",
+        report.frames,
+        report.size.0,
+        report.size.1,
+        report.adapter,
+        q(0.5),
+        if q(0.5) > 0.0 { 1e3 / q(0.5) } else { 0.0 },
+        q(0.99),
+        sorted.last().copied().unwrap_or(0.0),
+        report.late_steps
+    );
+    println!(
+        "last frame: {} humans drawn (deformable {}, rigid {}, impostor {}), {} patches visible, {} draw calls",
+        l.iter().sum::<u32>(),
+        l[..4].iter().sum::<u32>(),
+        l[4],
+        l[5],
+        report.last.visible_cells,
+        report.last.draw_calls + report.last.shadow_draw_calls
+    );
+    if let Some(path) = &args.frames_json {
+        write_atomic(path, serde_json::to_string(&report.frame_ms)?.as_bytes())?;
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn main() -> ExitCode {

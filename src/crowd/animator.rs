@@ -67,8 +67,10 @@ pub struct AccessoryGroup {
 pub const MAX_MOUNTS: usize = 8;
 
 /// Reused buffers of the animator.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Animator {
+    /// Queue the humans' accessories (off: the accessory stage does no work).
+    pub accessories: bool,
     caches: Vec<AnimationCache>,
     pose: PoseOutput,
     pub joints: Vec<GpuJoint>,
@@ -90,10 +92,32 @@ pub struct Animator {
     layer_counts: Vec<u32>,
 }
 
+impl Default for Animator {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Animator {
     #[must_use]
     pub fn new() -> Self {
-        Self::default()
+        Self {
+            accessories: true,
+            caches: Vec::new(),
+            pose: PoseOutput::default(),
+            joints: Vec::new(),
+            instances: Vec::new(),
+            accessory_instances: Vec::new(),
+            accessory_groups: Vec::new(),
+            accessory_scratch: Vec::new(),
+            accessory_counts: Vec::new(),
+            keyframe_palettes: std::collections::HashMap::new(),
+            palettes: 0,
+            rigid: 0,
+            impostors: 0,
+            impostor_scratch: Vec::new(),
+            layer_counts: Vec::new(),
+        }
     }
 
     /// Animates every human of `slots` at its body's time. Humans whose template, kit or
@@ -149,7 +173,9 @@ impl Animator {
                         let mut inst = base_instance(b, group, base);
                         inst.appearance += appearance_base;
                         self.instances.push(inst);
-                        push_accessories(&mut self.accessory_scratch, table, group.template, b, inst);
+                        if self.accessories {
+                            push_accessories(&mut self.accessory_scratch, table, group.template, b, inst);
+                        }
                     }
                 }
                 Representation::Rigid => {
@@ -170,7 +196,7 @@ impl Animator {
                         let mut inst = base_instance(b, group, frame);
                         inst.appearance += appearance_base;
                         self.instances.push(inst);
-                        if worn(table, group.template, b) != 0 {
+                        if self.accessories && worn(table, group.template, b) != 0 {
                             // The wearer's pose at the shown keyframe, from the rigid animation's
                             // source clip, so the accessory sits where the baked mesh is.
                             let source = table

@@ -13,6 +13,7 @@ pub mod animation;
 pub mod animator;
 pub mod appearance;
 pub mod asset_db;
+pub mod bodies;
 pub mod body;
 pub mod frustum;
 pub mod impostor;

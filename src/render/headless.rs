@@ -5,7 +5,8 @@ use glam::Vec3;
 
 use super::context::{RenderContext, RenderError};
 use super::humans::CrowdAssetsGpu;
-use super::renderer::{Camera, CrowdRenderer, FrameSettings, FrameStats, Skinning};
+use super::overlay::Overlay;
+use super::renderer::{Camera, CrowdRenderer, FrameInput, FrameSettings, FrameStats, Skinning};
 use super::scene::SceneDesc;
 use super::statics::Statics;
 use super::target::OffscreenTarget;
@@ -19,6 +20,7 @@ pub struct PreparedScene {
     pub bodies: Vec<Body>,
     pub cells: Vec<Cell>,
     pub statics: Statics,
+    pub overlay: Overlay,
     pub settings: FrameSettings,
 }
 
@@ -47,10 +49,12 @@ impl PreparedScene {
             lod_debug: scene.lod_debug,
             impostor_shadows: true,
             statics: true,
+            accessories: true,
+            ground_detail: true,
             clear: [0.55, 0.68, 0.85],
             gpu_timing: false,
         };
-        Self { bodies, cells, statics: scene.statics(), settings }
+        Self { bodies, cells, statics: scene.statics(), overlay: Overlay::default(), settings }
     }
 
     /// The distinct motion kits the bodies play (what the GPU upload is limited to).
@@ -99,16 +103,20 @@ impl Headless {
     ) -> Result<FrameStats, RenderError> {
         let Self { ctx, renderer, target } = self;
         let stats = ctx.checked(|| {
+            let input = FrameInput {
+                templates: &assets.templates,
+                kits: &assets.kits,
+                bodies: &scene.bodies,
+                cells: &scene.cells,
+                statics: &scene.statics,
+                overlay: &scene.overlay,
+            };
             renderer.render(
                 ctx,
                 &target.colour_view,
                 &target.depth_view,
                 (target.width, target.height),
-                &assets.templates,
-                &assets.kits,
-                &scene.bodies,
-                &scene.cells,
-                &scene.statics,
+                &input,
                 settings,
             )
         })?;

@@ -7,10 +7,13 @@
 //! accuracy against time. The pure stages (LOD selection, animation) live in `crowd`.
 
 pub mod context;
+pub mod effects;
 pub mod gpu;
 pub mod headless;
 pub mod humans;
 pub mod metrics;
+pub mod overlay;
+pub mod present;
 pub mod renderer;
 pub mod report;
 pub mod scene;
@@ -20,6 +23,6 @@ pub mod target;
 
 pub use context::{RenderContext, RenderError};
 pub use humans::CrowdAssetsGpu;
-pub use renderer::{Camera, CrowdRenderer, FrameSettings, FrameStats, Skinning};
+pub use renderer::{Camera, CrowdRenderer, FrameInput, FrameSettings, FrameStats, Skinning, Uploads};
 pub use scene::SceneDesc;
 pub use target::OffscreenTarget;

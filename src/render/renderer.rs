@@ -16,6 +16,7 @@ use glam::{Mat4, Vec3};
 use super::context::{RenderContext, RenderError};
 use super::gpu::{self, COLOUR_FORMAT, DEPTH_FORMAT, GrowBuffer, instance_layout};
 use super::humans::{CrowdAssetsGpu, MESH_ATTRIBUTES};
+use super::overlay::{LineVertex, Overlay};
 use super::scene::{LightingDesc, ShadowDesc};
 use super::shadow::{LightBox, fit_light_box};
 use super::statics::{SHAPES, Statics, unit_mesh};
@@ -67,6 +68,10 @@ pub struct FrameSettings {
     pub impostor_shadows: bool,
     /// Draw the ground and static objects.
     pub statics: bool,
+    /// Draw the humans' accessories (off: the accessory stage does no work).
+    pub accessories: bool,
+    /// Procedural ground materials (off: every ground is drawn plain).
+    pub ground_detail: bool,
     /// Background colour (linear RGB).
     pub clear: [f64; 3],
     /// Measure the passes with GPU timestamps (when the adapter has them).
@@ -107,11 +112,39 @@ pub struct FrameStats {
     /// Their groups (template × mount worn): one draw each per pass.
     pub accessory_groups: u32,
     pub light_box: Option<LightBox>,
+    /// Overlay line segments drawn.
+    pub overlay_lines: u32,
+    /// Ground and object instances drawn with a procedural material.
+    pub procedural_grounds: u32,
+    /// Bytes written to each per-frame GPU buffer this frame.
+    pub uploads: Uploads,
     /// CPU seconds: LOD selection, animation, upload + recording.
     pub cpu_select: f64,
     pub cpu_animate: f64,
     pub cpu_record: f64,
     pub gpu: Option<PassTimes>,
+}
+
+/// Bytes a frame wrote to each of its buffers (0: that stage filled nothing).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Uploads {
+    pub instances: u64,
+    pub accessories: u64,
+    pub palettes: u64,
+    pub statics: u64,
+    pub overlay: u64,
+    pub skin_jobs: u64,
+}
+
+/// What one frame draws.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameInput<'a> {
+    pub templates: &'a [TemplateAssets],
+    pub kits: &'a MotionKitTable,
+    pub bodies: &'a [Body],
+    pub cells: &'a [Cell],
+    pub statics: &'a Statics,
+    pub overlay: &'a Overlay,
 }
 
 #[repr(C)]
@@ -166,6 +199,8 @@ pub struct CrowdRenderer {
     rigid: PassPipelines,
     impostor: PassPipelines,
     statics: PassPipelines,
+    overlay: wgpu::RenderPipeline,
+    overlay_lines: GrowBuffer,
     frame_layout: wgpu::BindGroupLayout,
     storage_layout: wgpu::BindGroupLayout,
     frame_uniform: wgpu::Buffer,
@@ -417,6 +452,25 @@ impl CrowdRenderer {
             Some("fs_shadow"),
         );
         let statics = pair("static", &m_sta, &static_pl, &[Some(static_layout), Some(static_inst_layout)], tri, None);
+        let m_ovl = module("overlay", &[gpu::COMMON_WGSL, include_str!("shaders/overlay.wgsl")]);
+        let line_attr = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4];
+        let line_layout = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<LineVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &line_attr,
+        };
+        let overlay = pipeline(
+            device,
+            "overlay",
+            &m_ovl,
+            &static_pl,
+            "vs_main",
+            Some("fs_main"),
+            &[Some(line_layout)],
+            wgpu::PrimitiveTopology::LineList,
+            false,
+        );
+        let overlay_lines = GrowBuffer::new(device, "overlay lines", wgpu::BufferUsages::VERTEX, 4096);
 
         let frame_uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame uniform"),
@@ -484,6 +538,8 @@ impl CrowdRenderer {
             rigid,
             impostor,
             statics,
+            overlay,
+            overlay_lines,
             frame_layout,
             storage_layout,
             frame_uniform,
@@ -519,13 +575,10 @@ impl CrowdRenderer {
         colour: &wgpu::TextureView,
         depth: &wgpu::TextureView,
         (width, height): (u32, u32),
-        templates: &[TemplateAssets],
-        kits: &MotionKitTable,
-        bodies: &[Body],
-        cells: &[Cell],
-        statics: &Statics,
+        input: &FrameInput<'_>,
         settings: &FrameSettings,
     ) -> Result<FrameStats, RenderError> {
+        let FrameInput { templates, kits, bodies, cells, statics, overlay } = *input;
         let device = &ctx.device;
         let mut stats = FrameStats::default();
         let aspect = width as f32 / height.max(1) as f32;
@@ -544,6 +597,7 @@ impl CrowdRenderer {
         stats.cpu_select = (t1 - t0).as_secs_f64();
 
         // Stage 2: animation.
+        self.animator.accessories = settings.accessories;
         self.animator.animate(&self.slots, bodies, templates, kits, &self.assets.table);
         stats.palettes = self.animator.palettes;
         let t2 = Instant::now();
@@ -646,8 +700,12 @@ impl CrowdRenderer {
         self.upload.extend_from_slice(&self.animator.instances);
         self.upload.extend_from_slice(&self.animator.accessory_instances);
         self.instances.write(device, &ctx.queue, bytemuck::cast_slice(&self.upload));
+        let instance_bytes = std::mem::size_of::<crate::crowd::animator::Instance>() as u64;
+        stats.uploads.instances = self.animator.instances.len() as u64 * instance_bytes;
+        stats.uploads.accessories = self.animator.accessory_instances.len() as u64 * instance_bytes;
         stats.accessories = self.animator.accessory_instances.len() as u32;
         stats.accessory_groups = self.animator.accessory_groups.len() as u32;
+        stats.uploads.palettes = std::mem::size_of_val(self.animator.joints.as_slice()) as u64;
         if self.palette.write(device, &ctx.queue, bytemuck::cast_slice(&self.animator.joints)) {
             self.palette_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("palette"),
@@ -655,12 +713,17 @@ impl CrowdRenderer {
                 entries: &[wgpu::BindGroupEntry { binding: 0, resource: self.palette.buffer.as_entire_binding() }],
             });
         }
-        if settings.statics {
-            for (mesh, &shape) in self.static_meshes.iter_mut().zip(&SHAPES) {
-                mesh.instances.write(device, &ctx.queue, bytemuck::cast_slice(statics.of(shape)));
-                mesh.count = statics.of(shape).len() as u32;
+        for (mesh, &shape) in self.static_meshes.iter_mut().zip(&SHAPES) {
+            let instances = if settings.statics { statics.of(shape) } else { &[] };
+            mesh.instances.write(device, &ctx.queue, bytemuck::cast_slice(instances));
+            mesh.count = instances.len() as u32;
+            stats.uploads.statics += std::mem::size_of_val(instances) as u64;
+            if settings.ground_detail {
+                stats.procedural_grounds += instances.iter().filter(|i| i.colour[3] > 0.5).count() as u32;
             }
         }
+        self.overlay_lines.write(device, &ctx.queue, bytemuck::cast_slice(&overlay.vertices));
+        stats.uploads.overlay = std::mem::size_of_val(overlay.vertices.as_slice()) as u64;
 
         // Record.
         let timing = settings.gpu_timing.then_some(self.timing.as_ref()).flatten();
@@ -668,6 +731,7 @@ impl CrowdRenderer {
         let mut recorded = [false; 3];
         if compute_mode {
             self.compute.jobs.write(device, &ctx.queue, bytemuck::cast_slice(&self.compute.job_data));
+            stats.uploads.skin_jobs = std::mem::size_of_val(self.compute.job_data.as_slice()) as u64;
             let max_vertices = self.compute.job_data.iter().map(|j| j.vertex_count).max().unwrap_or(0);
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("skinning"),
@@ -767,6 +831,14 @@ impl CrowdRenderer {
             stats.draw_calls =
                 self.draw_all(&mut pass, instance_slice, deformable_group, compute_mode, false, settings)
                     + self.draw_accessories(&mut pass, instance_slice, accessory_base, false);
+            let lines = (overlay.vertices.len() / 2) as u32;
+            if lines > 0 {
+                pass.set_pipeline(&self.overlay);
+                pass.set_vertex_buffer(0, self.overlay_lines.buffer.slice(..));
+                pass.draw(0..2 * lines, 0..1);
+                stats.draw_calls += 1;
+                stats.overlay_lines = lines;
+            }
             recorded[2] = true;
         }
         if let Some(t) = timing {
@@ -1103,6 +1175,6 @@ fn frame_uniform(
             s.shadows.radius.max(0.0),
         ],
         elevations,
-        shadow_bias: [0.0015, 0.0005, 0.0, 0.0],
+        shadow_bias: [0.0015, 0.0005, if s.ground_detail { 1.0 } else { 0.0 }, 0.0],
     }
 }

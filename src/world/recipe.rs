@@ -67,6 +67,58 @@ pub struct StreetRecipe {
     pub edges: Vec<EdgeRule>,
     /// Pattern on a template's face on the band's two long sides.
     pub outer: Vec<(String, String)>,
+    /// How walkers vary their motion along the street (the book's behaviour stage).
+    #[serde(default)]
+    pub behaviour: BehaviourRecipe,
+}
+
+/// The behaviours a walker's arms may show while it walks (the walk cycle itself follows the
+/// trajectory's speed): the vocabulary recipes may name, mapped to motion kits by the crowd.
+pub const BEHAVIOURS: [&str; 4] = ["free", "pockets", "phone", "phone_pocket"];
+
+/// The behaviour stage: at a hand-off (and only there) a walker draws a new behaviour with
+/// probability `change`, from `weights`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct BehaviourRecipe {
+    /// Probability, per hand-off, that the walker draws its behaviour anew.
+    pub change: f32,
+    /// (behaviour of [`BEHAVIOURS`], weight): how often each is drawn.
+    pub weights: Vec<(String, f32)>,
+}
+
+impl Default for BehaviourRecipe {
+    fn default() -> Self {
+        Self {
+            change: 0.2,
+            weights: vec![
+                ("free".into(), 0.6),
+                ("pockets".into(), 0.15),
+                ("phone".into(), 0.15),
+                ("phone_pocket".into(), 0.1),
+            ],
+        }
+    }
+}
+
+impl BehaviourRecipe {
+    fn validate(&self) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.change) {
+            return Err(format!("behaviour.change = {} must be a probability in [0, 1]", self.change));
+        }
+        for (name, weight) in &self.weights {
+            if !BEHAVIOURS.contains(&name.as_str()) {
+                return Err(format!("behaviour `{name}` is unknown; use one of {BEHAVIOURS:?}"));
+            }
+            if !(weight.is_finite() && *weight >= 0.0) {
+                return Err(format!("behaviour `{name}`: weight {weight} must be ≥ 0"));
+            }
+        }
+        if self.weights.iter().map(|w| w.1).sum::<f32>() <= 0.0 {
+            return Err("behaviour.weights must name at least one behaviour with a positive weight".into());
+        }
+        Ok(())
+    }
 }
 
 impl StreetRecipe {
@@ -127,6 +179,7 @@ impl StreetRecipe {
     /// is two-way balanced (the Σ in = Σ out argument), and every pair of templates that can
     /// meet has an edge rule.
     fn validate(&self, data: &DataSet) -> Result<(), String> {
+        self.behaviour.validate()?;
         if !(self.cell_size.is_finite() && self.cell_size >= 2.0) {
             return Err(format!("cell_size {} must be at least 2 m", self.cell_size));
         }

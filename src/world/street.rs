@@ -38,11 +38,23 @@ pub struct StreetConfig {
     pub keep_margin: f64,
     /// Worker threads generating misses (0: one per core).
     pub threads: usize,
+    /// A patch entering the view that is not generated yet: `true` waits for it (the
+    /// population is then a function of the camera's path alone: headless runs and tests);
+    /// `false` never blocks — the cell joins the view in the first step its patch is ready,
+    /// so a window's frame never stalls on generation (counted in `late_steps`).
+    pub wait_for_view: bool,
 }
 
 impl Default for StreetConfig {
     fn default() -> Self {
-        Self { view_ahead: 320.0, view_behind: 40.0, lead_time: 4.0, keep_margin: 16.0, threads: 0 }
+        Self {
+            view_ahead: 320.0,
+            view_behind: 40.0,
+            lead_time: 4.0,
+            keep_margin: 16.0,
+            threads: 0,
+            wait_for_view: true,
+        }
     }
 }
 
@@ -73,6 +85,9 @@ pub struct StreetStats {
     pub misses: u64,
     /// Steps in which a patch entering the view was not ready and the step waited.
     pub not_ready_steps: u64,
+    /// Steps (with `wait_for_view: false`) in which a cell of the view was left out because
+    /// its patch was still being generated.
+    pub late_steps: u64,
     /// Generation times of the misses, ms.
     #[serde(skip)]
     pub generation_ms: Vec<f64>,
@@ -167,6 +182,15 @@ impl StreetWorld {
         self.ready.iter().map(|(c, l)| (*c, &l.plan, &l.patch))
     }
 
+    /// Changes the view distance ahead (the next update loads or evicts accordingly).
+    pub fn set_view_ahead(&mut self, metres: f64) -> Result<(), WorldError> {
+        if !(metres.is_finite() && (0.0..=1e6).contains(&metres)) {
+            return Err(WorldError::Recipe(format!("view distance {metres} m must lie in [0, 10⁶]")));
+        }
+        self.config.view_ahead = metres;
+        Ok(())
+    }
+
     /// Generation jobs under way.
     #[must_use]
     pub fn pending(&self) -> usize {
@@ -210,10 +234,15 @@ impl StreetWorld {
         // The view: load what is ready; wait for what is not.
         let view = self.view_columns(x, speed);
         let mut waited = false;
+        let mut late = false;
         for col in view.clone() {
             for row in 0..rows {
                 let cell = CellId { col, row };
                 if self.population.contains(cell.key()) {
+                    continue;
+                }
+                if !self.config.wait_for_view && !first && !self.ready.contains_key(&cell) {
+                    late = true;
                     continue;
                 }
                 while !self.ready.contains_key(&cell) {
@@ -233,6 +262,9 @@ impl StreetWorld {
         }
         if waited && !first {
             self.stats.not_ready_steps += 1;
+        }
+        if late {
+            self.stats.late_steps += 1;
         }
         // Evict what fell out of the view (from the population) and far behind (from memory).
         let (keep_lo, keep_hi) = (x - behind - self.config.keep_margin, x + ahead + self.config.keep_margin);

@@ -14,7 +14,7 @@ struct Frame {
     ambient: vec4<f32>,      // w: one shadow-map texel in light uv
     params: vec4<f32>,       // x: LOD debug colouring, y: impostor azimuths, z: elevations, w: PCF radius (texels)
     elevations: vec4<f32>,   // impostor view elevations, radians
-    shadow_bias: vec4<f32>,  // x: constant, y: slope
+    shadow_bias: vec4<f32>,  // x: constant, y: slope, z: 1 = procedural ground detail
 };
 
 struct Appearance {

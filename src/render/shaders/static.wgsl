@@ -77,7 +77,9 @@ fn ground_albedo(material: u32, base: vec3<f32>, p: vec2<f32>) -> vec3<f32> {
 
 @fragment
 fn fs_main(v: StaticVarying) -> @location(0) vec4<f32> {
-    let albedo = ground_albedo(u32(v.colour.w), v.colour.xyz, v.world.xz);
+    // Ground detail off (frame.shadow_bias.z = 0): every material is drawn plain.
+    let material = select(0u, u32(v.colour.w), frame.shadow_bias.z > 0.5);
+    let albedo = ground_albedo(material, v.colour.xyz, v.world.xz);
     let n = normalize(v.normal);
     return vec4<f32>(albedo * lighting(v.world, n, v.clip.xy), 1.0);
 }

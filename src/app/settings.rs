@@ -1,0 +1,144 @@
+//! The viewer's settings, kept between runs in a RON file (`~/.config/crowdpatch/viewer.ron`
+//! unless `--settings` says otherwise). A file that does not parse is reported with its line
+//! and column and left untouched (defaults are used); saving writes a temporary file and
+//! renames it over the old one, so a crash never leaves half a file.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::camera::CameraMode;
+use crate::crowd::lod::LodConfig;
+use crate::render::effects::Effects;
+
+/// Everything the panels change.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ViewerSettings {
+    pub effects: Effects,
+    pub lod: LodConfig,
+    /// Metres of street shown ahead of the camera.
+    pub view_distance: f64,
+    /// Walkers kept per patch trajectory, 0..1 (street density: a fraction of the walkers
+    /// shown, chosen by id so the same people stay).
+    pub density: f32,
+    pub time_scale: f64,
+    pub paused: bool,
+    pub camera_mode: CameraMode,
+    pub fly_speed: f64,
+    pub mouse_sensitivity: f32,
+}
+
+impl Default for ViewerSettings {
+    fn default() -> Self {
+        Self {
+            effects: Effects {
+                shadows: crate::render::scene::ShadowDesc { size: 1024, samples: 4, ..Default::default() },
+                ..Effects::default()
+            },
+            lod: LodConfig::default(),
+            view_distance: 160.0,
+            density: 1.0,
+            time_scale: 1.0,
+            paused: false,
+            camera_mode: CameraMode::AutoWalk,
+            fly_speed: 12.0,
+            mouse_sensitivity: 0.003,
+        }
+    }
+}
+
+/// Why settings could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum SettingsError {
+    #[error("{}: {source}", .path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}:{line}:{column}: {message} (fix it or delete the file to start from the defaults)", .path.display())]
+    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    #[error("{}: {why}", .path.display())]
+    Invalid { path: PathBuf, why: String },
+}
+
+impl ViewerSettings {
+    /// The default place: `$XDG_CONFIG_HOME/crowdpatch/viewer.ron`, else `~/.config/…`, else
+    /// `out/viewer.ron`.
+    #[must_use]
+    pub fn default_path() -> PathBuf {
+        let base = std::env::var_os("XDG_CONFIG_HOME")
+            .map(PathBuf::from)
+            .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")));
+        base.map_or_else(|| PathBuf::from("out/viewer.ron"), |b| b.join("crowdpatch").join("viewer.ron"))
+    }
+
+    /// Reads `path`; `Ok(None)` when there is no file yet.
+    pub fn load(path: &Path) -> Result<Option<Self>, SettingsError> {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(SettingsError::Io { path: path.to_owned(), source }),
+        };
+        let s: Self = ron::from_str(&text).map_err(|e| SettingsError::Syntax {
+            path: path.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        s.validate().map_err(|why| SettingsError::Invalid { path: path.to_owned(), why })?;
+        Ok(Some(s))
+    }
+
+    /// Values a hand-edited file may get wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        self.effects.validate()?;
+        self.lod.validate().map_err(|e| format!("lod: {e}"))?;
+        if !(self.view_distance.is_finite() && (16.0..=4000.0).contains(&self.view_distance)) {
+            return Err(format!("view_distance = {} must lie in [16, 4000] m", self.view_distance));
+        }
+        if !(0.0..=1.0).contains(&self.density) {
+            return Err(format!("density = {} must lie in [0, 1]", self.density));
+        }
+        if !(self.time_scale.is_finite() && (0.0..=100.0).contains(&self.time_scale)) {
+            return Err(format!("time_scale = {} must lie in [0, 100]", self.time_scale));
+        }
+        if !(self.fly_speed.is_finite() && self.fly_speed >= 0.0) || !self.mouse_sensitivity.is_finite() {
+            return Err("fly_speed and mouse_sensitivity must be finite and ≥ 0".into());
+        }
+        Ok(())
+    }
+
+    /// Writes `path` atomically (temporary file in the same folder, then a rename).
+    pub fn save(&self, path: &Path) -> Result<(), SettingsError> {
+        let io = |source| SettingsError::Io { path: path.to_owned(), source };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let text = ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+            .map_err(|e| SettingsError::Invalid { path: path.to_owned(), why: e.to_string() })?;
+        let tmp = path.with_extension("ron.tmp");
+        std::fs::write(&tmp, text).map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_round_trip_and_bad_files_name_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sub/viewer.ron");
+        assert!(ViewerSettings::load(&path).unwrap().is_none());
+        let mut s = ViewerSettings::default();
+        s.effects.shadows.enabled = false;
+        s.view_distance = 300.0;
+        s.save(&path).unwrap();
+        assert_eq!(ViewerSettings::load(&path).unwrap(), Some(s));
+        assert!(!path.with_extension("ron.tmp").exists());
+        std::fs::write(&path, "(view_distance: 300.0,\n  density: oops)").unwrap();
+        let e = ViewerSettings::load(&path).unwrap_err().to_string();
+        assert!(e.contains("viewer.ron:2:"), "{e}");
+        std::fs::write(&path, "(density: 7.0)").unwrap();
+        assert!(ViewerSettings::load(&path).unwrap_err().to_string().contains("density"));
+    }
+}

@@ -1,0 +1,264 @@
+//! The endless street as one frame sees it: the streamed world, its walkers turned into bodies
+//! and cells, the patches' ground and objects, and the debug overlay — each built only when
+//! the scene's effects ask for it. Shared by the window, the headless measurements and the
+//! effects test, so all three draw the same thing.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{DVec2, DVec3, Vec2, Vec3};
+
+use crate::crowd::asset_db::Assets;
+use crate::crowd::bodies::{BodiesError, BodyOptions, CrowdBodies, PatchRef, to_render};
+use crate::patch::{Patch, Shape};
+use crate::render::effects::Effects;
+use crate::render::overlay::Overlay;
+use crate::render::renderer::FrameInput;
+use crate::render::statics::{Material, Statics};
+use crate::seed::mix;
+use crate::world::{PatchLibrary, StreetConfig, StreetLayout, StreetWorld, WalkerView, WorldError};
+
+/// Why a street scene could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneBuildError {
+    #[error(transparent)]
+    World(#[from] WorldError),
+    #[error(transparent)]
+    Bodies(#[from] BodiesError),
+}
+
+/// CPU milliseconds of the scene's stages in the last step (0: the stage did not run).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SceneTimings {
+    /// Streaming and walker hand-offs (`StreetWorld::update`).
+    pub simulation: f64,
+    /// Walker positions and body entities.
+    pub bodies: f64,
+    /// Ground and objects (rebuilt only when the set of patches changes).
+    pub statics: f64,
+    pub overlay: f64,
+}
+
+/// What the scene holds this step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SceneCounts {
+    pub patches: u32,
+    pub walkers: u32,
+    pub endogenous: u32,
+    /// Times the statics were rebuilt so far.
+    pub statics_builds: u64,
+}
+
+/// Settings of one step that are not effects.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOptions {
+    /// Fraction of walkers shown (by id).
+    pub density: f32,
+}
+
+/// The street, ready to be drawn.
+pub struct StreetScene {
+    pub world: StreetWorld,
+    pub crowd: CrowdBodies,
+    pub statics: Statics,
+    pub overlay: Overlay,
+    /// Render-frame origin in the world plane: positions handed on are relative to it.
+    pub origin: DVec2,
+    walkers: Vec<WalkerView>,
+    statics_key: Option<u64>,
+    pub timings: SceneTimings,
+    pub counts: SceneCounts,
+}
+
+/// Render origins snap to this grid (m), so f32 positions stay small and only jump rarely.
+const ORIGIN_GRID: f64 = 256.0;
+
+impl StreetScene {
+    pub fn new(
+        layout: Arc<StreetLayout>,
+        library: Arc<PatchLibrary>,
+        config: StreetConfig,
+        time: f64,
+        assets: &Assets,
+    ) -> Result<Self, SceneBuildError> {
+        let crowd = CrowdBodies::new(&layout.recipe.behaviour, &assets.kits)?;
+        let world = StreetWorld::new(layout, library, config, time)?;
+        Ok(Self {
+            world,
+            crowd,
+            statics: Statics::default(),
+            overlay: Overlay::default(),
+            origin: DVec2::ZERO,
+            walkers: Vec::new(),
+            statics_key: None,
+            timings: SceneTimings::default(),
+            counts: SceneCounts::default(),
+        })
+    }
+
+    /// The render-frame position of a world point (x east, y up, z = −north).
+    #[must_use]
+    pub fn to_frame(&self, p: DVec3) -> Vec3 {
+        Vec3::new((p.x - self.origin.x) as f32, p.y as f32, (p.z + self.origin.y) as f32)
+    }
+
+    /// Moves the camera to world `eye` (moving at `speed` m/s along the street) and the
+    /// world to absolute `time`, then rebuilds what `effects` asks for.
+    pub fn step(
+        &mut self,
+        eye: DVec3,
+        speed: f64,
+        time: f64,
+        effects: &Effects,
+        options: StepOptions,
+        assets: &Assets,
+    ) -> Result<(), WorldError> {
+        let t0 = Instant::now();
+        self.world.update(eye.x, speed, time)?;
+        let t1 = Instant::now();
+        self.origin = DVec2::new((eye.x / ORIGIN_GRID).floor() * ORIGIN_GRID, 0.0);
+        self.world.population().evaluate(&mut self.walkers);
+        let density = options.density.clamp(0.0, 1.0);
+        if density < 1.0 {
+            self.walkers.retain(|w| ((mix(w.id, 0xde75) >> 40) as f32 / (1u64 << 24) as f32) < density);
+        }
+        let population = self.world.population();
+        let patches = self
+            .world
+            .ready_cells()
+            .filter(|(cell, _, _)| population.contains(cell.key()))
+            .map(|(cell, plan, patch)| PatchRef { id: cell.key(), origin: plan.origin, patch });
+        let appearances = assets.templates.iter().map(|t| t.template.appearances.len()).min().unwrap_or(1);
+        let body_options = BodyOptions {
+            templates: assets.templates.len().min(usize::from(u16::MAX)) as u16,
+            appearances: appearances.min(usize::from(u16::MAX)) as u16,
+            accessories: effects.accessories,
+            endogenous: effects.endogenous,
+        };
+        self.crowd.update(&self.walkers, patches, self.origin, time, &body_options);
+        let t2 = Instant::now();
+        self.counts.patches = self.crowd.cells.len() as u32;
+        self.counts.walkers = self.walkers.len() as u32;
+        self.counts.endogenous =
+            self.crowd.bodies.len() as u32 - self.counts.walkers.min(self.crowd.bodies.len() as u32);
+
+        // Statics: only when the patches (or what is asked of them) change.
+        let mut key = mix(self.origin.x.to_bits(), u64::from(effects.objects) | u64::from(effects.ground_detail) << 1);
+        for (cell, _, _) in self.world.ready_cells().filter(|(c, _, _)| population.contains(c.key())) {
+            key = mix(key, cell.key());
+        }
+        if self.statics_key != Some(key) {
+            self.rebuild_statics(effects);
+            self.statics_key = Some(key);
+            self.counts.statics_builds += 1;
+        }
+        let t3 = Instant::now();
+        self.overlay.clear();
+        if effects.overlays.any() {
+            self.rebuild_overlay(effects);
+        }
+        let t4 = Instant::now();
+        let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+        self.timings = SceneTimings {
+            simulation: ms(t0, t1),
+            bodies: ms(t1, t2),
+            statics: ms(t2, t3),
+            overlay: if effects.overlays.any() { ms(t3, t4) } else { 0.0 },
+        };
+        Ok(())
+    }
+
+    /// The frame's input for the renderer.
+    #[must_use]
+    pub fn input<'a>(&'a self, assets: &'a Assets) -> FrameInput<'a> {
+        FrameInput {
+            templates: &assets.templates,
+            kits: &assets.kits,
+            bodies: &self.crowd.bodies,
+            cells: &self.crowd.cells,
+            statics: &self.statics,
+            overlay: &self.overlay,
+        }
+    }
+
+    fn loaded(&self) -> impl Iterator<Item = (u64, DVec2, &str, &Patch)> {
+        let population = self.world.population();
+        self.world
+            .ready_cells()
+            .filter(move |(c, _, _)| population.contains(c.key()))
+            .map(|(c, plan, patch)| (c.key(), plan.origin, plan.base.as_str(), patch.as_ref()))
+    }
+
+    fn rebuild_statics(&mut self, effects: &Effects) {
+        let mut s = Statics::default();
+        let origin = self.origin;
+        let frame = |p: Vec2, patch_origin: DVec2| to_render(patch_origin + p.as_dvec2(), origin);
+        for (id, patch_origin, base, patch) in self.loaded() {
+            let (lo, hi) = bounds(patch.polygon.vertices());
+            let (a, b) = (frame(lo, patch_origin), frame(hi, patch_origin));
+            let (material, colour) = match base {
+                "street" | "crossing" => (Material::Asphalt, [0.32, 0.32, 0.34]),
+                "pocket_park" => (Material::Grass, [0.3, 0.5, 0.22]),
+                "building" => (Material::Paving, [0.62, 0.6, 0.56]),
+                _ => (Material::Cobblestone, [0.55, 0.52, 0.48]),
+            };
+            let material = if effects.ground_detail { material } else { Material::Plain };
+            s.ground([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], colour, material);
+            if !effects.objects {
+                continue;
+            }
+            for (j, object) in patch.statics.iter().enumerate() {
+                let h = mix(mix(id, 0x57a7), j as u64);
+                let u = (h >> 40) as f32 / (1u64 << 24) as f32;
+                match &object.shape {
+                    Shape::Polygon(points) => {
+                        let (lo, hi) = bounds(points);
+                        let (a, b) = (frame(lo, patch_origin), frame(hi, patch_origin));
+                        let (height, colour) = match object.kind.as_str() {
+                            "building" => (7.0 + 14.0 * u, [0.55 + 0.3 * u, 0.5 + 0.2 * u, 0.45 + 0.1 * (1.0 - u)]),
+                            "hedge" => (1.1, [0.2, 0.4, 0.16]),
+                            _ => (1.0, [0.5, 0.5, 0.5]),
+                        };
+                        s.block([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], height, colour);
+                    }
+                    Shape::Circle { centre, radius } => {
+                        let at = frame(*centre, patch_origin);
+                        match object.kind.as_str() {
+                            "lamp" => s.lamp(at),
+                            "tree" => s.tree(at, 5.0 + 3.0 * u),
+                            "bench" => s.bench(at, u * std::f32::consts::TAU),
+                            _ => {
+                                let r = radius.clamp(0.1, 2.0);
+                                s.block([at.x - r, at.z - r], [at.x + r, at.z + r], 0.9, [0.25, 0.3, 0.25]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        self.statics = s;
+    }
+
+    fn rebuild_overlay(&mut self, effects: &Effects) {
+        let origin = self.origin;
+        let mut overlay = std::mem::take(&mut self.overlay);
+        for (id, patch_origin, _, patch) in self.loaded() {
+            let lift = |p: Vec2, y: f32| to_render(patch_origin + p.as_dvec2(), origin) + Vec3::Y * y;
+            if effects.overlays.patch_borders {
+                overlay.polyline(patch.polygon.vertices().iter().map(|&p| lift(p, 0.05)), [1.0, 0.85, 0.1, 1.0], true);
+            }
+            if effects.overlays.trajectories {
+                for (k, t) in patch.trajectories.iter().enumerate() {
+                    let h = mix(id, k as u64);
+                    let c = |s: u32| 0.3 + 0.7 * ((h >> s) & 0xff) as f32 / 255.0;
+                    overlay.polyline(t.points.iter().map(|&p| lift(p, 0.08)), [c(0), c(8), c(16), 1.0], false);
+                }
+            }
+        }
+        self.overlay = overlay;
+    }
+}
+
+fn bounds(points: &[Vec2]) -> (Vec2, Vec2) {
+    points.iter().fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+}

@@ -1,0 +1,152 @@
+//! Scene effects on demand: what a scene calls for (shadows and their quality, which LOD
+//! tiers, endogenous people, accessories, static objects, overlays, ground detail). Every
+//! stage and pass nothing asks for is skipped entirely — no pass recorded, no buffer filled —
+//! and [`crate::render::FrameStats`] counts each stage's work so tests can prove it.
+
+use serde::{Deserialize, Serialize};
+
+use super::scene::ShadowDesc;
+use crate::crowd::lod::LodConfig;
+
+/// Which representations may be used. A tier turned off hands its humans to the next coarser
+/// tier that is on (deformable → rigid → impostor); with impostors off, humans beyond the
+/// last mesh tier are not drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Tiers {
+    pub deformable: bool,
+    pub rigid: bool,
+    pub impostor: bool,
+}
+
+impl Default for Tiers {
+    fn default() -> Self {
+        Self { deformable: true, rigid: true, impostor: true }
+    }
+}
+
+impl Tiers {
+    /// `lod` with the tiers that are off removed (see [`LodConfig`]'s threshold rules).
+    #[must_use]
+    pub fn apply(&self, lod: &LodConfig) -> LodConfig {
+        let mut out = lod.clone();
+        let last_deformable = lod.deformable.last().copied().unwrap_or(0.0);
+        if !self.deformable {
+            out.deformable.clear();
+        }
+        let mesh_end = if self.rigid {
+            lod.rigid.max(last_deformable)
+        } else {
+            // Rigid ends where the deformable tier ends: nobody is rigid.
+            out.rigid = if self.deformable { last_deformable } else { 0.0 };
+            out.rigid
+        };
+        if !self.impostor {
+            out.impostor = mesh_end;
+        }
+        out
+    }
+}
+
+/// Debug overlays (book Fig. 7.10, right).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Overlays {
+    pub patch_borders: bool,
+    pub trajectories: bool,
+}
+
+impl Overlays {
+    #[must_use]
+    pub fn any(&self) -> bool {
+        self.patch_borders || self.trajectories
+    }
+}
+
+/// The effects a scene calls for (the `effects` of a street scene file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Effects {
+    /// The sun's shadow map; `enabled: false` records no shadow pass.
+    pub shadows: ShadowDesc,
+    pub tiers: Tiers,
+    /// The patches' endogenous people (idle, talking, seated).
+    pub endogenous: bool,
+    /// Probability a walker wears each accessory mount; 0 (or `accessories_on: false`) skips
+    /// the accessory stage.
+    pub accessories: f32,
+    /// Static objects: buildings, benches, lamps, trees, bins.
+    pub objects: bool,
+    pub overlays: Overlays,
+    /// Procedural ground materials (cobblestone, asphalt, grass, paving); off: plain colours.
+    pub ground_detail: bool,
+    /// The LOD debug colouring (book Fig. 7.5).
+    pub lod_debug: bool,
+}
+
+impl Default for Effects {
+    fn default() -> Self {
+        Self {
+            shadows: ShadowDesc::default(),
+            tiers: Tiers::default(),
+            endogenous: true,
+            accessories: 0.3,
+            objects: true,
+            overlays: Overlays::default(),
+            ground_detail: true,
+            lod_debug: false,
+        }
+    }
+}
+
+impl Effects {
+    /// Everything off: the cheapest frame (what a test varies one effect against).
+    #[must_use]
+    pub fn none() -> Self {
+        Self {
+            shadows: ShadowDesc { enabled: false, ..ShadowDesc::default() },
+            tiers: Tiers::default(),
+            endogenous: false,
+            accessories: 0.0,
+            objects: false,
+            overlays: Overlays::default(),
+            ground_detail: false,
+            lod_debug: false,
+        }
+    }
+
+    /// Checks the values a file may get wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.accessories) {
+            return Err(format!("effects.accessories = {} must be a probability in [0, 1]", self.accessories));
+        }
+        if !(64..=8192).contains(&self.shadows.size) || !(1..=16).contains(&self.shadows.samples) {
+            return Err("effects.shadows: size must lie in 64..=8192 and samples in 1..=16".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiers_off_hand_their_humans_on() {
+        let lod = LodConfig::default();
+        let all = Tiers::default().apply(&lod);
+        assert_eq!(all, lod);
+        let no_def = Tiers { deformable: false, ..Tiers::default() }.apply(&lod);
+        assert!(no_def.deformable.is_empty());
+        assert_eq!(no_def.rigid, lod.rigid);
+        let no_rigid = Tiers { rigid: false, ..Tiers::default() }.apply(&lod);
+        assert_eq!(no_rigid.rigid, 20.0, "rigid ends where deformable does");
+        let no_imp = Tiers { impostor: false, ..Tiers::default() }.apply(&lod);
+        assert_eq!(no_imp.impostor, lod.rigid);
+        let only_imp = Tiers { deformable: false, rigid: false, impostor: true }.apply(&lod);
+        assert_eq!((only_imp.deformable.len(), only_imp.rigid), (0, 0.0));
+        for t in [no_def, no_rigid, no_imp, only_imp] {
+            t.validate().unwrap();
+        }
+    }
+}
