@@ -106,13 +106,14 @@ fn crowd_frame(c: &mut Criterion) {
     };
     frame(&mut st);
     eprintln!(
-        "100k humans: {} drawn — deformable {:?}, rigid {}, impostor {}; {} groups, {} palettes",
+        "100k humans: {} drawn — deformable {:?}, rigid {}, impostor {}; {} groups, {} palettes + {} rigid-keyframe palettes",
         st.slots.order.len(),
         &st.slots.per_level[..4],
         st.slots.per_level[4],
         st.slots.per_level[5],
         st.slots.groups.len(),
-        st.animator.palettes
+        st.animator.palettes,
+        st.animator.accessory_palettes
     );
     let mut g = c.benchmark_group("crowd_frame");
     g.throughput(Throughput::Elements(n as u64));

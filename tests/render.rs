@@ -493,5 +493,247 @@ fn the_cpu_stages_do_not_allocate_once_warm() {
         }
     }
     assert!(warm_up > 0, "the counter counts (the first frames fill the buffers)");
-    assert!(!anim.accessory_instances.is_empty() && anim.palettes > 0 && anim.impostors > 0);
+    assert!(
+        !anim.accessory_instances.is_empty() && (anim.palettes + anim.accessory_palettes) > 0 && anim.impostors > 0
+    );
+}
+
+/// Pixels that are not the (black) clear colour.
+fn coverage(img: &image::RgbaImage) -> Vec<bool> {
+    img.pixels().map(|p| p.0[..3] != [0, 0, 0]).collect()
+}
+
+/// The street frame of the effects test: its bodies, cells, statics and overlay for `effects`.
+struct StreetFrame {
+    scene: PreparedScene,
+    endogenous_kits: Vec<u32>,
+}
+
+fn street_frame(
+    street: &mut crowdpatch::app::street_scene::StreetScene,
+    effects: &crowdpatch::render::effects::Effects,
+    eye: glam::DVec3,
+    target: glam::DVec3,
+) -> StreetFrame {
+    use crowdpatch::app::street_scene::StepOptions;
+    let a = assets();
+    street.step(eye, 0.0, 37.0, effects, StepOptions { density: 1.0 }, a).expect("street step");
+    let settings = FrameSettings {
+        camera: Camera {
+            eye: street.to_frame(eye),
+            target: street.to_frame(target),
+            fov_y: 60f32.to_radians(),
+            near: 0.1,
+            far: 200.0,
+        },
+        lighting: Default::default(),
+        shadows: effects.shadows.clone(),
+        lod: effects.tiers.apply(&LodConfig { hysteresis: 0.0, ..LodConfig::default() }),
+        lod_debug: false,
+        impostor_shadows: true,
+        statics: true,
+        accessories: effects.accessories > 0.0,
+        ground_detail: effects.ground_detail,
+        clear: [0.0, 0.0, 0.0],
+        gpu_timing: true,
+    };
+    let mut kits = street.crowd.kits_in_use();
+    kits.retain(|&k| a.kits.get(k).is_some_and(|k| k.action != Action::Walk));
+    StreetFrame {
+        scene: PreparedScene {
+            bodies: street.crowd.bodies.clone(),
+            cells: street.crowd.cells.clone(),
+            statics: street.statics.clone(),
+            overlay: street.overlay.clone(),
+            settings,
+        },
+        endogenous_kits: kits,
+    }
+}
+
+/// Every effect a street scene may call for, turned off one at a time against a frame with
+/// all of them on: its stage does no work (no pass, no draw, no buffer filled — the counters
+/// say so) and no pixel changes outside what that effect draws (the coverage of its own
+/// things rendered alone, or, for shadows, pixels only brighten when they go).
+#[test]
+fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() {
+    use crowdpatch::app::street_scene::StreetScene;
+    use crowdpatch::patch::GenerationConfig;
+    use crowdpatch::render::effects::{Effects, Overlays, Tiers};
+    use crowdpatch::render::scene::ShadowDesc;
+    use crowdpatch::template::DataSet;
+    use crowdpatch::world::{PatchLibrary, StreetConfig, StreetLayout, StreetRecipe};
+    use std::sync::Arc;
+
+    let a = assets();
+    let data = Arc::new(DataSet::embedded().unwrap());
+    let recipe = StreetRecipe::endless_street(&data).unwrap();
+    let layout = Arc::new(StreetLayout::new(recipe, data, 7, GenerationConfig::default()).unwrap());
+    let config = StreetConfig { view_ahead: 90.0, view_behind: 4.0, threads: 2, ..StreetConfig::default() };
+    let mut street = StreetScene::new(layout, Arc::new(PatchLibrary::new()), config, 37.0, a).unwrap();
+    let kits = street.crowd.kits_in_use();
+    let mut gpu = Headless::new(a, &kits, Some(small_layout()), Skinning::VertexShader, (400, 225)).unwrap();
+    let (eye, target) = (glam::DVec3::new(2.0, 4.0, -15.0), glam::DVec3::new(30.0, 0.0, -13.0));
+
+    let all = Effects {
+        shadows: ShadowDesc { enabled: true, size: 512, samples: 4, radius: 1.5 },
+        tiers: Tiers::default(),
+        endogenous: true,
+        accessories: 0.5,
+        objects: true,
+        overlays: Overlays { patch_borders: true, trajectories: true },
+        ground_detail: true,
+        lod_debug: false,
+    };
+    let mut render = |gpu: &mut Headless, f: &PreparedScene| {
+        gpu.renderer.reset_lod();
+        gpu.shot(a, f, &f.settings).unwrap()
+    };
+    let alone = |gpu: &mut Headless, base: &PreparedScene, bodies: Vec<Body>, statics: Statics, lines: bool| {
+        let (bodies, cells) = bin_cells(bodies);
+        let overlay = if lines { base.overlay.clone() } else { Default::default() };
+        let mut settings = base.settings.clone();
+        settings.shadows.enabled = false;
+        let f = PreparedScene { bodies, cells, statics, overlay, settings };
+        gpu.renderer.reset_lod();
+        coverage(&gpu.shot(a, &f, &f.settings).unwrap().0)
+    };
+    let changed = |x: &image::RgbaImage, y: &image::RgbaImage| -> Vec<bool> {
+        x.pixels().zip(y.pixels()).map(|(p, q)| p != q).collect()
+    };
+    let outside = |diff: &[bool], mask: &[bool]| diff.iter().zip(mask).filter(|(d, m)| **d && !**m).count();
+    let count = |v: &[bool]| v.iter().filter(|b| **b).count();
+    let split_statics = |s: &Statics| {
+        // Grounds are the 2 cm boxes sunk under y = 0; everything else is an object.
+        let ground = |i: &&crowdpatch::render::statics::StaticInstance| i.model[13] < 0.0;
+        let grounds = Statics { boxes: s.boxes.iter().filter(ground).copied().collect(), ..Statics::default() };
+        let objects = Statics {
+            boxes: s.boxes.iter().filter(|i| !ground(i)).copied().collect(),
+            spheres: s.spheres.clone(),
+            cylinders: s.cylinders.clone(),
+        };
+        (grounds, objects)
+    };
+
+    // Shadows (with everything else on).
+    let full = street_frame(&mut street, &all, eye, target);
+    let (full_img, full_stats) = render(&mut gpu, &full.scene);
+    assert!(full_stats.shadow_draw_calls > 0 && full_stats.gpu.and_then(|g| g.shadow).is_some());
+    let off = street_frame(
+        &mut street,
+        &Effects { shadows: ShadowDesc { enabled: false, ..all.shadows.clone() }, ..all.clone() },
+        eye,
+        target,
+    );
+    let (off_img, off_stats) = render(&mut gpu, &off.scene);
+    assert_eq!(off_stats.shadow_draw_calls, 0);
+    assert!(off_stats.light_box.is_none());
+    assert_eq!(off_stats.gpu.map(|g| g.shadow), Some(None), "no shadow pass recorded");
+    let darker = full_img.pixels().zip(off_img.pixels()).filter(|(f, o)| (0..3).any(|c| f.0[c] < o.0[c])).count();
+    let brighter = full_img.pixels().zip(off_img.pixels()).filter(|(f, o)| (0..3).any(|c| f.0[c] > o.0[c])).count();
+    assert!(darker > 500, "shadows darken {darker} pixels");
+    assert_eq!(brighter, 0, "turning shadows off only brightens");
+
+    // The other effects, compared without shadows so each one's own pixels stay put.
+    let base = Effects { shadows: ShadowDesc { enabled: false, ..all.shadows.clone() }, ..all.clone() };
+    let full = street_frame(&mut street, &base, eye, target);
+    let (full_img, full_stats) = render(&mut gpu, &full.scene);
+    let levels = full_stats.per_level;
+    assert!(levels[..4].iter().sum::<u32>() > 0 && levels[4] > 0 && levels[5] > 0, "all tiers in view: {levels:?}");
+    assert!(full_stats.accessories > 0 && full_stats.overlay_lines > 0 && full_stats.procedural_grounds > 0);
+    let (grounds, objects) = split_statics(&full.scene.statics);
+    assert!(!objects.is_empty());
+    let level_of = |gpu: &Headless| {
+        let mut level = vec![u8::MAX; full.scene.bodies.len()];
+        for g in &gpu.renderer.slots.groups {
+            for &i in &gpu.renderer.slots.order[g.start as usize..(g.start + g.len) as usize] {
+                level[i as usize] = g.representation.level();
+            }
+        }
+        level
+    };
+    gpu.renderer.reset_lod();
+    let _ = gpu.frame(a, &full.scene, &full.scene.settings).unwrap();
+    let level = level_of(&gpu);
+
+    let cases: [(&str, Effects); 8] = [
+        ("deformable tier", Effects { tiers: Tiers { deformable: false, ..Tiers::default() }, ..base.clone() }),
+        ("rigid tier", Effects { tiers: Tiers { rigid: false, ..Tiers::default() }, ..base.clone() }),
+        ("impostor tier", Effects { tiers: Tiers { impostor: false, ..Tiers::default() }, ..base.clone() }),
+        ("endogenous people", Effects { endogenous: false, ..base.clone() }),
+        ("accessories", Effects { accessories: 0.0, ..base.clone() }),
+        ("static objects", Effects { objects: false, ..base.clone() }),
+        ("overlays", Effects { overlays: Overlays::default(), ..base.clone() }),
+        ("ground detail", Effects { ground_detail: false, ..base.clone() }),
+    ];
+    for (name, effects) in cases {
+        let off = street_frame(&mut street, &effects, eye, target);
+        let (off_img, s) = render(&mut gpu, &off.scene);
+        let pick = |keep: &dyn Fn(usize, &Body) -> bool| -> Vec<Body> {
+            full.scene.bodies.iter().enumerate().filter(|(i, b)| keep(*i, b)).map(|(_, b)| *b).collect()
+        };
+        // The stage's counters, then the mask of what the effect draws.
+        let mask: Vec<bool> = match name {
+            "deformable tier" | "rigid tier" | "impostor tier" => {
+                let tier: &[u8] = match name {
+                    "deformable tier" => &[0, 1, 2, 3],
+                    "rigid tier" => &[4],
+                    _ => &[5],
+                };
+                let levels = &s.per_level;
+                assert_eq!(tier.iter().map(|&l| levels[usize::from(l)]).sum::<u32>(), 0, "{name}: {levels:?}");
+                if name == "deformable tier" {
+                    assert_eq!(s.palettes, 0, "no deformable palette evaluated");
+                }
+                let humans = pick(&|i, _| tier.contains(&level[i]));
+                let m1 = alone(&mut gpu, &full.scene, humans.clone(), Statics::default(), false);
+                // The same humans as the frame without the tier draws them (coarser, or not).
+                let m2 = alone(&mut gpu, &off.scene, humans, Statics::default(), false);
+                m1.iter().zip(&m2).map(|(a, b)| *a || *b).collect()
+            }
+            "endogenous people" => {
+                assert_eq!(street.counts.endogenous, 0);
+                assert!(
+                    off.scene.bodies.iter().all(|b| !full.endogenous_kits.contains(&b.kit)),
+                    "no endogenous body built"
+                );
+                let people = pick(&|_, b| full.endogenous_kits.contains(&b.kit));
+                let (n_off, n_full) = (off.scene.bodies.len(), full.scene.bodies.len());
+                assert!(!people.is_empty() && n_off + people.len() == n_full, "{n_off} + {} ≠ {n_full}", people.len());
+                alone(&mut gpu, &full.scene, people, Statics::default(), false)
+            }
+            "accessories" => {
+                assert_eq!(
+                    (s.accessories, s.accessory_groups, s.uploads.accessories, s.accessory_palettes),
+                    (0, 0, 0, 0)
+                );
+                assert!(off.scene.bodies.iter().all(|b| b.accessories == 0), "nobody was given one");
+                let wearers = pick(&|_, b| b.accessories != 0);
+                alone(&mut gpu, &full.scene, wearers, Statics::default(), false)
+            }
+            "static objects" => {
+                let (_, off_objects) = split_statics(&off.scene.statics);
+                assert!(off_objects.is_empty(), "no object built");
+                assert_eq!(
+                    s.uploads.statics,
+                    (grounds.boxes.len() * std::mem::size_of::<crowdpatch::render::statics::StaticInstance>()) as u64
+                );
+                alone(&mut gpu, &full.scene, Vec::new(), objects.clone(), false)
+            }
+            "overlays" => {
+                assert_eq!((s.overlay_lines, s.uploads.overlay), (0, 0));
+                assert_eq!(street.timings.overlay, 0.0);
+                alone(&mut gpu, &full.scene, Vec::new(), Statics::default(), true)
+            }
+            _ => {
+                assert_eq!(s.procedural_grounds, 0);
+                alone(&mut gpu, &full.scene, Vec::new(), grounds.clone(), false)
+            }
+        };
+        let diff = changed(&full_img, &off_img);
+        assert!(count(&diff) > 20, "{name}: turning it off changes {} pixels", count(&diff));
+        assert_eq!(outside(&diff, &mask), 0, "{name}: pixels changed outside what it draws");
+        // What is left is the same frame: same draws but the effect's own.
+        assert!(s.draw_calls <= full_stats.draw_calls, "{name}");
+    }
 }

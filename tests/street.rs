@@ -268,3 +268,75 @@ fn loading_a_neighbour_at_a_hand_over_instant_loses_no_walker() {
     }
     assert!(checked > 1000, "{checked}");
 }
+
+/// The behaviour stage (book's last pipeline stage): a walker's behaviour (what its arms do)
+/// changes only at a hand-off, with the recipe's probability; its walk clip always follows
+/// its trajectory's speed.
+#[test]
+fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
+    use std::collections::HashMap;
+
+    use crowdpatch::crowd::bodies::{BodyOptions, CrowdBodies, PatchRef};
+    use crowdpatch::crowd::motion_kit::{Action, Catalogue, MotionKitTable};
+    use crowdpatch::world::{BehaviourRecipe, WalkerView};
+    use glam::DVec2;
+
+    let kits = MotionKitTable::build(&Catalogue::default_set(|_, _| 1.0)).unwrap();
+    let run = |change: f32| {
+        let l = layout(5);
+        let mut w = world(&l, 2, 64.0);
+        let recipe = BehaviourRecipe { change, ..BehaviourRecipe::default() };
+        let mut crowd = CrowdBodies::new(&recipe, &kits).unwrap();
+        let options = BodyOptions { templates: 3, appearances: 4, accessories: 0.0, endogenous: false };
+        let mut views: Vec<WalkerView> = Vec::new();
+        // id → (trajectory instance, arms) last seen.
+        let mut last: HashMap<u64, ((u64, u32, i64), (u8, u8))> = HashMap::new();
+        let (mut changes, mut handoffs, mut off_handoff) = (0u32, 0u32, 0u32);
+        for step in 0..400 {
+            let t = step as f64 * 0.1;
+            w.update(1.4 * t, 1.4, t).unwrap();
+            w.population().evaluate(&mut views);
+            let pop = w.population();
+            let patches = w.ready_cells().filter(|(c, _, _)| pop.contains(c.key())).map(|(c, plan, patch)| PatchRef {
+                id: c.key(),
+                origin: plan.origin,
+                patch,
+            });
+            crowd.update(&views, patches, DVec2::ZERO, t, &options);
+            let by_id: HashMap<u64, &WalkerView> = views.iter().map(|v| (v.id, v)).collect();
+            for (body, id) in crowd.bodies.iter().zip(&crowd.ids) {
+                let v = by_id[id];
+                let kit = kits.get(body.kit).unwrap();
+                assert_eq!(kit.action, Action::Walk);
+                // The walk clip of the nearest speed (the catalogue's walks are 0.1 m/s apart).
+                let speed = v.velocity.length().clamp(0.5, 2.0);
+                assert!((kit.speed - speed).abs() <= 0.05 + 1e-4, "kit {} m/s for a walker at {speed}", kit.speed);
+                let arms = (kit.left as u8, kit.right as u8);
+                let segment = (v.patch, v.trajectory, v.lap);
+                if let Some((seg, before)) = last.insert(*id, (segment, arms)) {
+                    if seg != segment {
+                        handoffs += 1;
+                    }
+                    if before != arms {
+                        changes += 1;
+                        if seg == segment {
+                            off_handoff += 1;
+                        }
+                    }
+                }
+            }
+            last.retain(|id, _| by_id.contains_key(id));
+        }
+        (changes, handoffs, off_handoff, crowd.stats())
+    };
+    let (changes, handoffs, off, stats) = run(0.3);
+    assert_eq!(off, 0, "no behaviour changes between hand-offs");
+    assert!(handoffs > 300, "{handoffs} hand-offs seen");
+    // A redraw with probability 0.3 changes the behaviour when it draws another one:
+    // 0.3 · (1 − Σ wᵢ²) = 0.3 · 0.585 ≈ 0.18 of the hand-offs.
+    let rate = f64::from(changes) / f64::from(handoffs);
+    assert!((0.10..=0.26).contains(&rate), "{changes} changes in {handoffs} hand-offs ({rate:.3})");
+    assert!(stats.changes > 0 && stats.handoffs >= u64::from(handoffs));
+    let (changes, handoffs, _, _) = run(0.0);
+    assert_eq!(changes, 0, "probability 0: nobody ever changes ({handoffs} hand-offs)");
+}

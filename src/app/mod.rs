@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod script;
 pub mod settings;
+pub mod street_report;
 pub mod street_scene;
 #[cfg(feature = "window")]
 pub mod ui;

@@ -154,6 +154,9 @@ pub fn run(options: ViewerOptions, assets: &Assets, scene: StreetScene) -> Resul
     if let Some(e) = viewer.error.take() {
         return Err(e);
     }
+    // Whatever ended the run, the settings persist.
+    viewer.ui.settings_dirty = true;
+    viewer.save_settings_if_due();
     viewer.report.late_steps = viewer.scene.world.stats().late_steps;
     Ok(viewer.report)
 }
@@ -367,6 +370,16 @@ impl Viewer<'_> {
         if changed {
             self.ui.settings_dirty = true;
         }
+        let mut full = full;
+        // Textures egui sent must be taken in (and the delta emptied) whatever happens next.
+        let mut textures = std::mem::take(&mut full.textures_delta);
+        for (id, deltas) in textures.set.drain() {
+            for d in &deltas {
+                gfx.egui_renderer.update_texture(&gfx.ctx.device, &gfx.ctx.queue, id, d);
+            }
+        }
+        let freed: Vec<egui::TextureId> = textures.free.drain().collect();
+        textures.clear();
         gfx.egui_state.handle_platform_output(&gfx.window, full.platform_output);
         let ppp = full.pixels_per_point;
         let paint = egui_ctx.tessellate(full.shapes, ppp);
@@ -374,18 +387,14 @@ impl Viewer<'_> {
 
         let surface_texture = match gfx.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
-            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
-                gfx.surface.configure(&gfx.ctx.device, &gfx.config);
-                // The textures egui sent must still be taken in.
-                apply_textures(gfx, &full.textures_delta);
-                return Ok(());
-            }
-            _ => {
-                apply_textures(gfx, &full.textures_delta);
+            other => {
+                if matches!(other, wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost) {
+                    gfx.surface.configure(&gfx.ctx.device, &gfx.config);
+                }
+                freed.iter().for_each(|id| gfx.egui_renderer.free_texture(id));
                 return Ok(());
             }
         };
-        apply_textures(gfx, &full.textures_delta);
         let srgb = surface_texture
             .texture
             .create_view(&wgpu::TextureViewDescriptor { format: Some(gfx.srgb_view), ..Default::default() });
@@ -414,9 +423,7 @@ impl Viewer<'_> {
         gfx.ctx.queue.submit(extra.into_iter().chain([encoder.finish()]));
         gfx.window.pre_present_notify();
         gfx.ctx.queue.present(surface_texture);
-        for id in &full.textures_delta.free {
-            gfx.egui_renderer.free_texture(id);
-        }
+        freed.iter().for_each(|id| gfx.egui_renderer.free_texture(id));
         self.report.last = stats;
         self.save_settings_if_due();
         Ok(())
@@ -434,16 +441,6 @@ impl Viewer<'_> {
                     self.ui.settings_dirty = false;
                 }
             }
-        }
-    }
-}
-
-/// Takes in the textures egui sent this frame (they must be applied even when the frame is
-/// not presented).
-fn apply_textures(gfx: &mut Gfx, delta: &egui::TexturesDelta) {
-    for (id, deltas) in &delta.set {
-        for d in deltas {
-            gfx.egui_renderer.update_texture(&gfx.ctx.device, &gfx.ctx.queue, *id, d);
         }
     }
 }

@@ -248,10 +248,11 @@ enum Command {
         #[arg(long, default_value = "out/assets.db")]
         db: PathBuf,
     },
-    /// Measure accuracy against time.
+    /// Measure accuracy against time. With no kind: every measurement (accuracy, world,
+    /// assets, render, street), then `report/index.md` joining their tables and plots.
     Report {
         #[command(subcommand)]
-        what: ReportKind,
+        what: Option<ReportKind>,
     },
 }
 
@@ -307,6 +308,26 @@ enum ReportKind {
         out: Option<PathBuf>,
         #[arg(long)]
         json: bool,
+    },
+    /// The endless street as the window draws it: fps of the book's scene (≈ 500 visible
+    /// patches, 750 walkers) at 1280×720 and 640×360, headless and in the window under Xvfb,
+    /// and frame pacing over a scripted 2-minute fly-through at 30 m/s.
+    #[cfg(feature = "render")]
+    Street {
+        #[arg(long, default_value = "out/assets.db")]
+        db: PathBuf,
+        /// Folder for street.md and street.json.
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        /// Seconds of the fly-through.
+        #[arg(long, default_value_t = 120.0)]
+        fly_seconds: f64,
+        /// Measured headless frames per size.
+        #[arg(long, default_value_t = 20)]
+        frames: u32,
+        /// Skip the runs of the real window under xvfb-run.
+        #[arg(long)]
+        no_window: bool,
     },
     /// Pattern variants against library reuse and generation time; view distance against
     /// the cost of a streaming step.
@@ -765,117 +786,260 @@ fn run() -> Result<ExitCode> {
         }
         #[cfg(feature = "render")]
         Command::Report {
-            what: ReportKind::Render { width, height, counts, frames, compute_skinning, db, out, images },
-        } => {
-            use crowdpatch::render::report::{
-                RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report,
-            };
-            if counts.is_empty() || counts.iter().any(|&c| c == 0 || c > 1_000_000) {
-                anyhow::bail!("--counts must be 1..=1000000 each, e.g. --counts 200,2000,20000");
-            }
-            let assets = open_assets(&db)?;
-            let storage = assets_report(&AssetDb::open(&db)?).representations;
-            let opts = RenderReportOptions {
-                width,
-                height,
-                counts,
-                frames: frames.max(1),
-                skinning: if compute_skinning {
-                    crowdpatch::render::Skinning::ComputePrepass
-                } else {
-                    crowdpatch::render::Skinning::VertexShader
-                },
-                images,
-                ..RenderReportOptions::default()
-            };
-            let started = std::time::Instant::now();
-            let mut report = run_render_report(&assets, &opts, |what| {
-                eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
-            })?;
-            attach_storage(&mut report, &storage);
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            let md = render_markdown(&report);
-            write_atomic(&out.join("render.md"), md.as_bytes())?;
-            write_atomic(&out.join("render.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
-            crowdpatch::report::plot_panels(&render_panels(&report), &out.join("render.png"))?;
-            println!("{md}");
-            Ok(ExitCode::SUCCESS)
+            what: Some(ReportKind::Render { width, height, counts, frames, compute_skinning, db, out, images }),
+        } => report_render(width, height, counts, frames, compute_skinning, db, out, images),
+        Command::Report { what: Some(ReportKind::Assets { db, out, json }) } => report_assets(db, out, json),
+        Command::Report { what: Some(ReportKind::World { distance, out }) } => report_world(&data, distance, out),
+        Command::Report { what: Some(ReportKind::Accuracy { template, patches, out }) } => {
+            report_accuracy(&data, template, patches, out)
         }
-        Command::Report { what: ReportKind::Assets { db, out, json } } => {
-            if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            }
-            let built = AssetDb::open_or_build(&db)?;
-            // Reopened when just built, so the load time is always in the report.
-            let mut report = if built.build_seconds > 0.0 {
-                let build_seconds = built.build_seconds;
-                let origin = built.origin.clone();
-                drop(built);
-                let mut r = assets_report(&AssetDb::open(&db)?);
-                r.build_seconds = Some(build_seconds);
-                r.origin = origin;
-                r
-            } else {
-                assets_report(&built)
-            };
-            report.db_bytes = std::fs::metadata(&db).map(|m| m.len()).unwrap_or(report.db_bytes);
-            let md = assets_markdown(&report);
-            if json {
-                println!("{}", serde_json::to_string(&report)?);
-            } else {
-                println!("{md}");
-            }
-            if let Some(dir) = out {
-                std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-                let text = format!(
-                    "# Virtual humans: the book's Table 7.1 on our data\n\nMeasured by `crowdpatch report assets` on this machine, release build.\n\n{md}\n"
-                );
-                write_atomic(&dir.join("assets.md"), text.as_bytes())?;
-            }
-            Ok(ExitCode::SUCCESS)
+        #[cfg(feature = "render")]
+        Command::Report { what: Some(ReportKind::Street { db, out, fly_seconds, frames, no_window }) } => {
+            report_street(data, db, out, fly_seconds, frames, no_window)
         }
-        Command::Report { what: ReportKind::World { distance, out } } => {
-            if !(distance.is_finite() && (100.0..=1e6).contains(&distance)) {
-                bail!("--distance {distance} must be between 100 m and 1000 km");
-            }
-            let opts = WorldReportOptions { distance, ..WorldReportOptions::default() };
-            eprintln!("flying {distance:.0} m for each of {} variant counts…", opts.variants.len());
-            let (variants, views) = run_world_report(&data, &opts)?;
-            let md = world_markdown(&variants, &views, &opts);
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            let png = out.join("world.png");
-            plot_panels(&world_panels(&variants, &views), &png)?;
-            let text = format!(
-                "# Worlds: what variety and view distance cost\n\nMeasured by `crowdpatch report world` on this machine, release build.\n\n{md}\n![world](world.png)\n"
-            );
-            write_atomic(&out.join("world.md"), text.as_bytes())?;
-            println!("{md}");
-            println!("wrote {} and {}", out.join("world.md").display(), png.display());
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::Report { what: ReportKind::Accuracy { template, patches, out } } => {
-            let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
-            eprintln!("measuring {} configurations × {} patches…", opts.steps.len() * opts.caps.len(), opts.patches);
-            let rows = run_accuracy(&data, &opts).map_err(anyhow::Error::msg)?;
-            let mut md = accuracy_markdown(&rows, &opts);
-            let mut crowd = Vec::new();
-            for t in ["street", "street_dense", "crossing", "building", "plaza"] {
-                crowd.push(crowd_statistics(&data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg)?);
-            }
-            md.push('\n');
-            md.push_str(&crowd_markdown(&crowd));
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            let png = out.join("accuracy.png");
-            plot_accuracy(&rows, &png)?;
-            let text = format!(
-                "# Accuracy against time\n\nMeasured by `crowdpatch report accuracy` on this machine, release build, one thread.\n\n{md}\n![accuracy](accuracy.png)\n"
-            );
-            write_atomic(&out.join("accuracy.md"), text.as_bytes())?;
-            println!("{md}");
-            println!("wrote {} and {}", out.join("accuracy.md").display(), png.display());
-            Ok(ExitCode::SUCCESS)
+        Command::Report { what: None } => report_all(data),
+    }
+}
+
+#[cfg(feature = "render")]
+#[allow(clippy::too_many_arguments)]
+fn report_render(
+    width: u32,
+    height: u32,
+    counts: Vec<u32>,
+    frames: u32,
+    compute_skinning: bool,
+    db: PathBuf,
+    out: PathBuf,
+    images: Option<PathBuf>,
+) -> Result<ExitCode> {
+    use crowdpatch::render::report::{
+        RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report,
+    };
+    if counts.is_empty() || counts.iter().any(|&c| c == 0 || c > 1_000_000) {
+        anyhow::bail!("--counts must be 1..=1000000 each, e.g. --counts 200,2000,20000");
+    }
+    let assets = open_assets(&db)?;
+    let storage = assets_report(&AssetDb::open(&db)?).representations;
+    let opts = RenderReportOptions {
+        width,
+        height,
+        counts,
+        frames: frames.max(1),
+        skinning: if compute_skinning {
+            crowdpatch::render::Skinning::ComputePrepass
+        } else {
+            crowdpatch::render::Skinning::VertexShader
+        },
+        images,
+        ..RenderReportOptions::default()
+    };
+    let started = std::time::Instant::now();
+    let mut report = run_render_report(&assets, &opts, |what| {
+        eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
+    })?;
+    attach_storage(&mut report, &storage);
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let md = render_markdown(&report);
+    write_atomic(&out.join("render.md"), md.as_bytes())?;
+    write_atomic(&out.join("render.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    crowdpatch::report::plot_panels(&render_panels(&report), &out.join("render.png"))?;
+    println!("{md}");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report_assets(db: PathBuf, out: Option<PathBuf>, json: bool) -> Result<ExitCode> {
+    if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let built = AssetDb::open_or_build(&db)?;
+    // Reopened when just built, so the load time is always in the report.
+    let mut report = if built.build_seconds > 0.0 {
+        let build_seconds = built.build_seconds;
+        let origin = built.origin.clone();
+        drop(built);
+        let mut r = assets_report(&AssetDb::open(&db)?);
+        r.build_seconds = Some(build_seconds);
+        r.origin = origin;
+        r
+    } else {
+        assets_report(&built)
+    };
+    report.db_bytes = std::fs::metadata(&db).map(|m| m.len()).unwrap_or(report.db_bytes);
+    let md = assets_markdown(&report);
+    if json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!("{md}");
+    }
+    if let Some(dir) = out {
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let text = format!(
+            "# Virtual humans: the book's Table 7.1 on our data\n\nMeasured by `crowdpatch report assets` on this machine, release build.\n\n{md}\n"
+        );
+        write_atomic(&dir.join("assets.md"), text.as_bytes())?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report_world(data: &DataSet, distance: f64, out: PathBuf) -> Result<ExitCode> {
+    if !(distance.is_finite() && (100.0..=1e6).contains(&distance)) {
+        bail!("--distance {distance} must be between 100 m and 1000 km");
+    }
+    let opts = WorldReportOptions { distance, ..WorldReportOptions::default() };
+    eprintln!("flying {distance:.0} m for each of {} variant counts…", opts.variants.len());
+    let (variants, views) = run_world_report(&data, &opts)?;
+    let md = world_markdown(&variants, &views, &opts);
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let png = out.join("world.png");
+    plot_panels(&world_panels(&variants, &views), &png)?;
+    let text = format!(
+        "# Worlds: what variety and view distance cost\n\nMeasured by `crowdpatch report world` on this machine, release build.\n\n{md}\n![world](world.png)\n"
+    );
+    write_atomic(&out.join("world.md"), text.as_bytes())?;
+    println!("{md}");
+    println!("wrote {} and {}", out.join("world.md").display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report_accuracy(data: &DataSet, template: String, patches: usize, out: PathBuf) -> Result<ExitCode> {
+    let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
+    eprintln!("measuring {} configurations × {} patches…", opts.steps.len() * opts.caps.len(), opts.patches);
+    let rows = run_accuracy(&data, &opts).map_err(anyhow::Error::msg)?;
+    let mut md = accuracy_markdown(&rows, &opts);
+    let mut crowd = Vec::new();
+    for t in ["street", "street_dense", "crossing", "building", "plaza"] {
+        crowd.push(crowd_statistics(&data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg)?);
+    }
+    md.push('\n');
+    md.push_str(&crowd_markdown(&crowd));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let png = out.join("accuracy.png");
+    plot_accuracy(&rows, &png)?;
+    let text = format!(
+        "# Accuracy against time\n\nMeasured by `crowdpatch report accuracy` on this machine, release build, one thread.\n\n{md}\n![accuracy](accuracy.png)\n"
+    );
+    write_atomic(&out.join("accuracy.md"), text.as_bytes())?;
+    println!("{md}");
+    println!("wrote {} and {}", out.join("accuracy.md").display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report street`: the window's scene measured (see `crowdpatch::app::street_report`).
+#[cfg(feature = "render")]
+fn report_street(
+    data: DataSet,
+    db: PathBuf,
+    out: PathBuf,
+    fly_seconds: f64,
+    frames: u32,
+    no_window: bool,
+) -> Result<ExitCode> {
+    use crowdpatch::app::street_report::{StreetReportOptions, run_street_report, street_markdown};
+    if !(fly_seconds.is_finite() && (1.0..=3600.0).contains(&fly_seconds)) {
+        bail!("--fly-seconds {fly_seconds} must lie in [1, 3600]");
+    }
+    let assets = open_assets(&db)?;
+    let layout = street_layout(data, None, 1)?;
+    let window = if no_window { None } else { Some(std::env::current_exe().context("locating this executable")?) };
+    let opts = StreetReportOptions { fly_seconds, frames: frames.max(1), window, db, ..StreetReportOptions::default() };
+    let started = Instant::now();
+    let report = run_street_report(&layout, &assets, &opts, |what| {
+        eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
+    })
+    .map_err(anyhow::Error::msg)?;
+    let md = street_markdown(&report, &opts);
+    let text = format!(
+        "# The endless street: frame rate and frame pacing\n\nMeasured by `crowdpatch report street` on this machine, release build.\n\n{md}"
+    );
+    write_atomic(&out.join("street.md"), text.as_bytes())?;
+    write_atomic(&out.join("street.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    println!("{md}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report` alone: every measurement with its defaults, then `report/index.md`.
+fn report_all(data: DataSet) -> Result<ExitCode> {
+    let out = PathBuf::from("report");
+    let started = Instant::now();
+    let step = |what: &str| eprintln!("== [{:6.0} s] {what}", started.elapsed().as_secs_f64());
+    step("accuracy: avoidance phase step (trajectory sampling) × iteration cap");
+    report_accuracy(&data, "street".into(), 40, out.clone())?;
+    step("world: pattern variants and view distance");
+    report_world(&data, 3000.0, out.clone())?;
+    #[cfg(feature = "render")]
+    {
+        let db = PathBuf::from("out/assets.db");
+        step("assets: Table 7.1");
+        report_assets(db.clone(), Some(out.clone()), false)?;
+        step("render: LOD distances, representations, shadow quality, skinning");
+        report_render(640, 360, vec![200, 2000, 20000], 2, false, db.clone(), out.clone(), None)?;
+        step("street: the book's scene and frame pacing");
+        report_street(data, db, out.clone(), 120.0, 20, false)?;
+    }
+    let sections: &[(&str, &str, Option<&str>)] = &[
+        (
+            "accuracy.md",
+            "Crowd patches: collision avoidance step and iterations (the trajectories' sampling), against generation time",
+            Some("accuracy.png"),
+        ),
+        ("world.md", "Worlds: pattern variety and view distance, against streaming cost", Some("world.png")),
+        ("assets.md", "Virtual humans: Table 7.1 on our data", None),
+        (
+            "render.md",
+            "Rendering: LOD distances, representations, shadow quality and skinning, against frame time",
+            Some("render.png"),
+        ),
+        ("street.md", "The endless street: frame rate and frame pacing", None),
+    ];
+    let mut index = String::from(
+        "# crowdpatch — every accuracy-against-time measurement\n\n\
+         Written by `crowdpatch report` on this machine (release build); each section below is also a file of its \
+         own, written by `crowdpatch report <kind>`. Timings are what this run measured; compare ratios within one \
+         table, not across machines or runs (the software GPU shares the CPU's two cores). How to read each table \
+         is said in the README (\"Reading the reports\").\n\n",
+    );
+    for (file, title, _) in sections {
+        if out.join(file).exists() {
+            index.push_str(&format!("* [{title}](#{})  ([{file}]({file}))\n", anchor(title)));
         }
     }
+    for (file, title, png) in sections {
+        let Ok(text) = std::fs::read_to_string(out.join(file)) else { continue };
+        // Each file's own title gives way to the section's; its headings move one level down.
+        let body: String = text
+            .lines()
+            .skip_while(|l| !l.starts_with("# "))
+            .skip(1)
+            .map(|l| if l.starts_with('#') { format!("#{l}\n") } else { format!("{l}\n") })
+            .collect();
+        index.push_str(&format!("\n## {title}\n{body}"));
+        if let Some(png) = png
+            && !body.contains(png)
+        {
+            index.push_str(&format!("\n![{file}]({png})\n"));
+        }
+    }
+    write_atomic(&out.join("index.md"), index.as_bytes())?;
+    println!("wrote {} ({:.0} s)", out.join("index.md").display(), started.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A GitHub-style heading anchor.
+fn anchor(title: &str) -> String {
+    title
+        .to_lowercase()
+        .chars()
+        .filter_map(|c| {
+            if c.is_alphanumeric() || c == '-' {
+                Some(c)
+            } else if c == ' ' {
+                Some('-')
+            } else {
+                None
+            }
+        })
+        .collect()
 }
 
 /// Opens (or builds, with a note) the asset database.
@@ -952,13 +1116,14 @@ fn open_street_window(
         report.late_steps
     );
     println!(
-        "last frame: {} humans drawn (deformable {}, rigid {}, impostor {}), {} patches visible, {} draw calls",
+        "last frame: {} humans drawn (deformable {}, rigid {}, impostor {}), {} patches visible, {} draw calls + {} shadow draws",
         l.iter().sum::<u32>(),
         l[..4].iter().sum::<u32>(),
         l[4],
         l[5],
         report.last.visible_cells,
-        report.last.draw_calls + report.last.shadow_draw_calls
+        report.last.draw_calls,
+        report.last.shadow_draw_calls
     );
     if let Some(path) = &args.frames_json {
         write_atomic(path, serde_json::to_string(&report.frame_ms)?.as_bytes())?;

@@ -82,8 +82,10 @@ pub struct Animator {
     accessory_counts: Vec<u32>,
     /// Palettes of rigid keyframes evaluated this frame (cleared, capacity kept).
     keyframe_palettes: std::collections::HashMap<u32, u32>,
-    /// Counters of the last frame: palettes evaluated, rigid and impostor keyframes picked.
+    /// Counters of the last frame: deformable palettes evaluated, palettes of rigid keyframes
+    /// evaluated for their wearers' accessories, rigid and impostor keyframes picked.
     pub palettes: u32,
+    pub accessory_palettes: u32,
     pub rigid: u32,
     pub impostors: u32,
     /// Impostor counting sort: instances of the current group with their layer, and a count
@@ -113,6 +115,7 @@ impl Animator {
             accessory_counts: Vec::new(),
             keyframe_palettes: std::collections::HashMap::new(),
             palettes: 0,
+            accessory_palettes: 0,
             rigid: 0,
             impostors: 0,
             impostor_scratch: Vec::new(),
@@ -139,6 +142,7 @@ impl Animator {
         self.accessory_scratch.clear();
         self.keyframe_palettes.clear();
         self.palettes = 0;
+        self.accessory_palettes = 0;
         self.rigid = 0;
         self.impostors = 0;
         for group in &slots.groups {
@@ -216,7 +220,7 @@ impl Animator {
                                         evaluate(&t.template.skeleton, clip, time, Detail::Body, cache, &mut self.pose);
                                         let base = self.joints.len() as u32;
                                         push_palette(&mut self.joints, &self.pose);
-                                        self.palettes += 1;
+                                        self.accessory_palettes += 1;
                                         self.keyframe_palettes.insert(frame, base);
                                         base
                                     }

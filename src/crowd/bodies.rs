@@ -47,7 +47,7 @@ pub struct BodyOptions {
 /// Why a behaviour recipe cannot be played with a motion-kit table.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum BodiesError {
-    #[error("behaviour `{0}` has no walking kit in the motion-kit table; rebuild the asset database")]
+    #[error("`{0}` has no motion kit in the motion-kit table; rebuild the asset database")]
     NoKit(String),
 }
 
@@ -109,13 +109,15 @@ pub struct CrowdBodies {
     /// Cumulative weights of the recipe's behaviours, in [`BEHAVIOURS`] order.
     cumulative: Vec<(f32, u8)>,
     walks: Vec<WalkKits>,
-    stand_idle: u32,
+    stand_idle: Vec<u32>,
     stand_talk: u32,
     sit: u32,
     assigned: HashMap<u64, Assigned>,
     frame: u32,
     stats: BehaviourStats,
     pub bodies: Vec<Body>,
+    /// Per body: the walker's id (endogenous people: an id hashed from patch and object).
+    pub ids: Vec<u64>,
     pub cells: Vec<Cell>,
     order: Vec<u32>,
 }
@@ -173,20 +175,27 @@ impl CrowdBodies {
         } else {
             cumulative = vec![(1.0, 0)];
         }
-        let still = |sub: SubAction, action: Action| {
-            kits.lookup(action, sub, ArmAction::None, ArmAction::None).first().copied().unwrap_or(walks[0].nearest(0.0))
+        // Endogenous people stand idle (hands free, in the pockets, on the phone), talk or sit.
+        let still = |action: Action, sub: SubAction, left: ArmAction, right: ArmAction, name: &str| {
+            kits.lookup(action, sub, left, right).first().copied().ok_or_else(|| BodiesError::NoKit(name.to_string()))
         };
+        let stand_idle = vec![
+            still(Action::Stand, SubAction::Idle, ArmAction::None, ArmAction::None, "stand idle")?,
+            still(Action::Stand, SubAction::Idle, ArmAction::Pocket, ArmAction::Pocket, "stand idle, pockets")?,
+            still(Action::Stand, SubAction::Idle, ArmAction::None, ArmAction::Phone, "stand idle, phone")?,
+        ];
         Ok(Self {
             recipe: recipe.clone(),
             cumulative,
-            stand_idle: still(SubAction::Idle, Action::Stand),
-            stand_talk: still(SubAction::Talk, Action::Stand),
-            sit: still(SubAction::None, Action::Sit),
+            stand_idle,
+            stand_talk: still(Action::Stand, SubAction::Talk, ArmAction::None, ArmAction::None, "stand talking")?,
+            sit: still(Action::Sit, SubAction::Idle, ArmAction::None, ArmAction::None, "sit")?,
             walks,
             assigned: HashMap::new(),
             frame: 0,
             stats: BehaviourStats::default(),
             bodies: Vec::new(),
+            ids: Vec::new(),
             cells: Vec::new(),
             order: Vec::new(),
         })
@@ -201,7 +210,8 @@ impl CrowdBodies {
             .iter()
             .flat_map(|&(_, b)| self.walks[usize::from(b)].speeds.iter().map(|&(_, id)| id))
             .chain(self.walks[0].speeds.iter().map(|&(_, id)| id))
-            .chain([self.stand_idle, self.stand_talk, self.sit])
+            .chain(self.stand_idle.iter().copied())
+            .chain([self.stand_talk, self.sit])
             .collect();
         used.sort_unstable();
         used.dedup();
@@ -280,6 +290,7 @@ impl CrowdBodies {
         let appearances = options.appearances.max(1);
         let accessories = options.accessories.clamp(0.0, 1.0);
         self.bodies.clear();
+        self.ids.clear();
         self.cells.clear();
         for (i, p) in patches.iter().enumerate() {
             let start = self.bodies.len() as u32;
@@ -299,6 +310,7 @@ impl CrowdBodies {
                     appearances,
                     accessories,
                 ));
+                self.ids.push(w.id);
             }
             if options.endogenous {
                 self.push_endogenous(p, origin, time, clock, templates, appearances);
@@ -356,13 +368,19 @@ impl CrowdBodies {
                             0.0,
                         );
                         self.bodies.push(body);
+                        self.ids.push(mix(id, m));
                     }
                 }
                 kind => {
-                    let kit = if kind == "seated_person" { self.sit } else { self.stand_idle };
+                    let kit = if kind == "seated_person" {
+                        self.sit
+                    } else {
+                        self.stand_idle[(mix(id, 5) % self.stand_idle.len() as u64) as usize]
+                    };
                     let heading = unit(mix(id, 3)) * std::f32::consts::TAU;
                     let body = looks(id, to_render(centre, origin), heading, kit, clock, templates, appearances, 0.0);
                     self.bodies.push(body);
+                    self.ids.push(id);
                 }
             }
         }

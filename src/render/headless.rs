@@ -94,29 +94,34 @@ impl Headless {
         Ok(Self { ctx, renderer, target })
     }
 
-    /// Renders one frame and waits for it.
+    /// Renders one frame of a prepared scene and waits for it.
     pub fn frame(
         &mut self,
         assets: &Assets,
         scene: &PreparedScene,
         settings: &FrameSettings,
     ) -> Result<FrameStats, RenderError> {
+        let input = FrameInput {
+            templates: &assets.templates,
+            kits: &assets.kits,
+            bodies: &scene.bodies,
+            cells: &scene.cells,
+            statics: &scene.statics,
+            overlay: &scene.overlay,
+        };
+        self.frame_input(&input, settings)
+    }
+
+    /// Renders one frame of `input` and waits for it.
+    pub fn frame_input(&mut self, input: &FrameInput<'_>, settings: &FrameSettings) -> Result<FrameStats, RenderError> {
         let Self { ctx, renderer, target } = self;
         let stats = ctx.checked(|| {
-            let input = FrameInput {
-                templates: &assets.templates,
-                kits: &assets.kits,
-                bodies: &scene.bodies,
-                cells: &scene.cells,
-                statics: &scene.statics,
-                overlay: &scene.overlay,
-            };
             renderer.render(
                 ctx,
                 &target.colour_view,
                 &target.depth_view,
                 (target.width, target.height),
-                &input,
+                input,
                 settings,
             )
         })?;

@@ -106,7 +106,9 @@ pub struct FrameStats {
     pub visible_cells: u32,
     pub culled_cells: u32,
     pub groups: u32,
+    /// Deformable humans' palettes, and rigid keyframes' palettes evaluated for accessories.
     pub palettes: u32,
+    pub accessory_palettes: u32,
     /// Accessory instances drawn (hats, glasses, backpacks on deformable and rigid humans).
     pub accessories: u32,
     /// Their groups (template × mount worn): one draw each per pass.
@@ -600,6 +602,7 @@ impl CrowdRenderer {
         self.animator.accessories = settings.accessories;
         self.animator.animate(&self.slots, bodies, templates, kits, &self.assets.table);
         stats.palettes = self.animator.palettes;
+        stats.accessory_palettes = self.animator.accessory_palettes;
         let t2 = Instant::now();
         stats.cpu_animate = (t2 - t1).as_secs_f64();
 

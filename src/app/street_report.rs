@@ -1,0 +1,496 @@
+//! `crowdpatch report street`: the endless street as the window draws it, measured — frame
+//! rates for the book's scene (about 500 visible patches and 750 visible walkers) at
+//! 1280 × 720 and 640 × 360, headless and in the real window under Xvfb; and frame pacing
+//! over a scripted two-minute fly-through at 30 m/s, with generation on worker threads that
+//! never blocks a frame, next to a world that waits for its patches.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::DVec3;
+use serde::Serialize;
+
+use super::script::FlyScript;
+use super::settings::ViewerSettings;
+use super::street_scene::{StepOptions, StreetScene};
+use crate::crowd::asset_db::Assets;
+use crate::crowd::impostor::ViewLayout;
+use crate::render::effects::Effects;
+use crate::render::headless::Headless;
+use crate::render::renderer::{Camera, FrameSettings, Skinning};
+use crate::stats::quantile_sorted;
+use crate::world::{PatchLibrary, StreetConfig, StreetLayout};
+
+/// What the street report measures.
+#[derive(Clone, Debug)]
+pub struct StreetReportOptions {
+    pub sizes: Vec<(u32, u32)>,
+    /// View distance of the book's scene, metres, and the walkers it shows.
+    pub book_view: f64,
+    pub book_walkers: u32,
+    /// Measured headless frames per size (after warm-up).
+    pub frames: u32,
+    /// The fly-through: seconds and speed.
+    pub fly_seconds: f64,
+    pub fly_speed: f64,
+    /// Run the window under `xvfb-run` (this executable) too.
+    pub window: Option<PathBuf>,
+    /// The asset database the window opens.
+    pub db: PathBuf,
+    pub impostor_layout: ViewLayout,
+}
+
+impl Default for StreetReportOptions {
+    fn default() -> Self {
+        Self {
+            sizes: vec![(1280, 720), (640, 360)],
+            book_view: 1000.0,
+            book_walkers: 750,
+            frames: 20,
+            fly_seconds: 120.0,
+            fly_speed: 30.0,
+            window: None,
+            db: PathBuf::from("out/assets.db"),
+            impostor_layout: ViewLayout { cell_width: 32, cell_height: 64, ..ViewLayout::default() },
+        }
+    }
+}
+
+/// Milliseconds per stage, medians over the measured frames.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct StageTimes {
+    pub simulation: f64,
+    pub bodies: f64,
+    pub select: f64,
+    pub animate: f64,
+    pub record: f64,
+    pub gpu_shadow: f64,
+    pub gpu_main: f64,
+}
+
+/// One headless measurement of the book's scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct BookFrame {
+    pub size: (u32, u32),
+    pub patches_visible: u32,
+    pub patches_loaded: u32,
+    pub humans_drawn: u32,
+    pub per_level: [u32; 6],
+    pub median_ms: f64,
+    pub p90_ms: f64,
+    pub fps: f64,
+    pub stages: StageTimes,
+}
+
+/// Frame intervals of a run.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Pacing {
+    pub what: String,
+    pub frames: usize,
+    pub median_ms: f64,
+    pub p99_ms: f64,
+    pub worst_ms: f64,
+    /// Frames longer than twice the median.
+    pub hitches: usize,
+    /// World steps that waited for a patch (blocking) or left one out for a later frame.
+    pub waited_steps: u64,
+    pub late_steps: u64,
+    /// The worst world step (streaming + hand-offs), ms.
+    pub worst_simulation_ms: f64,
+    pub median_simulation_ms: f64,
+    pub generated: u64,
+}
+
+/// A run of the real window under Xvfb.
+#[derive(Clone, Debug, Serialize)]
+pub struct WindowRun {
+    pub size: (u32, u32),
+    pub pacing: Pacing,
+    pub summary: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StreetReport {
+    pub adapter: String,
+    pub density: f32,
+    pub book: Vec<BookFrame>,
+    pub pacing: Vec<Pacing>,
+    pub window: Vec<WindowRun>,
+    /// Why the window was not measured, when it was not.
+    pub window_note: Option<String>,
+}
+
+fn pacing_of(what: &str, mut ms: Vec<f64>) -> Pacing {
+    ms.sort_by(f64::total_cmp);
+    let median = quantile_sorted(&ms, 0.5);
+    Pacing {
+        what: what.into(),
+        frames: ms.len(),
+        median_ms: median,
+        p99_ms: quantile_sorted(&ms, 0.99),
+        worst_ms: ms.last().copied().unwrap_or(0.0),
+        hitches: ms.iter().filter(|&&m| m > 2.0 * median).count(),
+        ..Pacing::default()
+    }
+}
+
+/// The effects of the measured scenes: the viewer's defaults.
+fn effects() -> Effects {
+    ViewerSettings::default().effects
+}
+
+fn frame_settings(scene: &StreetScene, eye: DVec3, target: DVec3, view: f64, effects: &Effects) -> FrameSettings {
+    let s = ViewerSettings::default();
+    FrameSettings {
+        camera: Camera {
+            eye: scene.to_frame(eye),
+            target: scene.to_frame(target),
+            fov_y: 60f32.to_radians(),
+            near: 0.1,
+            far: (view as f32 + 60.0).max(100.0),
+        },
+        lighting: Default::default(),
+        shadows: effects.shadows.clone(),
+        lod: effects.tiers.apply(&s.lod),
+        lod_debug: false,
+        impostor_shadows: true,
+        statics: true,
+        accessories: effects.accessories > 0.0,
+        ground_detail: effects.ground_detail,
+        clear: [0.55, 0.68, 0.85],
+        gpu_timing: true,
+    }
+}
+
+fn scene(layout: &Arc<StreetLayout>, assets: &Assets, view: f64, wait: bool) -> Result<StreetScene, String> {
+    let config = StreetConfig { view_ahead: view, threads: 0, wait_for_view: wait, ..StreetConfig::default() };
+    StreetScene::new(Arc::clone(layout), Arc::new(PatchLibrary::new()), config, 0.0, assets).map_err(|e| e.to_string())
+}
+
+/// One frame: step the world, render, wait for the GPU. Returns the wall time, ms.
+#[allow(clippy::too_many_arguments)]
+fn frame(
+    street: &mut StreetScene,
+    gpu: &mut Headless,
+    assets: &Assets,
+    (eye, target): (DVec3, DVec3),
+    speed: f64,
+    time: f64,
+    density: f32,
+    view: f64,
+) -> Result<(f64, crate::render::FrameStats), String> {
+    let started = Instant::now();
+    let fx = effects();
+    street.step(eye, speed, time, &fx, StepOptions { density }, assets).map_err(|e| e.to_string())?;
+    let settings = frame_settings(street, eye, target, view, &fx);
+    let stats = gpu.frame_input(&street.input(assets), &settings).map_err(|e| e.to_string())?;
+    Ok((started.elapsed().as_secs_f64() * 1e3, stats))
+}
+
+/// Runs every street measurement; `progress` hears what is being measured.
+pub fn run_street_report(
+    layout: &Arc<StreetLayout>,
+    assets: &Assets,
+    opts: &StreetReportOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<StreetReport, String> {
+    let walk = |t: f64| (DVec3::new(1.4 * t, 1.7, -6.0), DVec3::new(1.4 * t + 30.0, 1.2, -8.0));
+    // Density that shows the book's 750 walkers in its view.
+    progress("the book's scene: counting walkers at the book's view distance");
+    let mut probe = scene(layout, assets, opts.book_view, true)?;
+    probe.step(walk(0.0).0, 1.4, 0.0, &effects(), StepOptions { density: 1.0 }, assets).map_err(|e| e.to_string())?;
+    let all = probe.counts.walkers.max(1);
+    let density = (opts.book_walkers as f32 / all as f32).min(1.0);
+    let kits = probe.crowd.kits_in_use();
+    drop(probe);
+    let mut adapter = String::new();
+    let mut book = Vec::new();
+    for &(w, h) in &opts.sizes {
+        progress(&format!("the book's scene at {w}×{h}"));
+        let mut gpu = Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (w, h))
+            .map_err(|e| e.to_string())?;
+        adapter = gpu.ctx.adapter_summary();
+        let mut street = scene(layout, assets, opts.book_view, true)?;
+        let mut samples = Vec::new();
+        let warm = 3;
+        for i in 0..warm + opts.frames {
+            let t = f64::from(i) / 30.0;
+            let (ms, stats) = frame(&mut street, &mut gpu, assets, walk(t), 1.4, t, density, opts.book_view)?;
+            if i >= warm {
+                samples.push((ms, stats, street.timings, street.counts));
+            }
+        }
+        let med = |f: &dyn Fn(
+            &(f64, crate::render::FrameStats, super::street_scene::SceneTimings, super::street_scene::SceneCounts),
+        ) -> f64| {
+            let mut v: Vec<f64> = samples.iter().map(f).collect();
+            v.sort_by(f64::total_cmp);
+            quantile_sorted(&v, 0.5)
+        };
+        let last = &samples[samples.len() - 1];
+        let median = med(&|s| s.0);
+        book.push(BookFrame {
+            size: (w, h),
+            patches_visible: last.1.visible_cells,
+            patches_loaded: last.3.patches,
+            humans_drawn: last.1.per_level.iter().sum(),
+            per_level: last.1.per_level,
+            median_ms: median,
+            p90_ms: {
+                let mut v: Vec<f64> = samples.iter().map(|s| s.0).collect();
+                v.sort_by(f64::total_cmp);
+                quantile_sorted(&v, 0.9)
+            },
+            fps: if median > 0.0 { 1e3 / median } else { 0.0 },
+            stages: StageTimes {
+                simulation: med(&|s| s.2.simulation),
+                bodies: med(&|s| s.2.bodies),
+                select: med(&|s| s.1.cpu_select * 1e3),
+                animate: med(&|s| s.1.cpu_animate * 1e3),
+                record: med(&|s| s.1.cpu_record * 1e3),
+                gpu_shadow: med(&|s| s.1.gpu.and_then(|g| g.shadow).unwrap_or(0.0)),
+                gpu_main: med(&|s| s.1.gpu.and_then(|g| g.main).unwrap_or(0.0)),
+            },
+        });
+    }
+
+    // Frame pacing, headless, real time: a world that waits for its patches against one
+    // that never blocks.
+    let (pw, ph) = opts.sizes.last().copied().unwrap_or((640, 360));
+    let fly = FlyScript::along_street(opts.fly_seconds, opts.fly_speed, 20.0, None);
+    let mut pacing = Vec::new();
+    for wait in [true, false] {
+        let what = if wait { "headless, world waits for patches" } else { "headless, generation never blocks" };
+        progress(&format!("{what}: {:.0} s fly-through at {} m/s, {pw}×{ph}", opts.fly_seconds, opts.fly_speed));
+        let mut gpu =
+            Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
+                .map_err(|e| e.to_string())?;
+        let view = ViewerSettings::default().view_distance;
+        let mut street = scene(layout, assets, view, wait)?;
+        let started = Instant::now();
+        let mut t = 0.0;
+        let mut last = Instant::now();
+        let (mut ms, mut sim) = (Vec::new(), Vec::new());
+        let mut prev_x = 0.0;
+        while t < opts.fly_seconds {
+            let now = Instant::now();
+            let dt = (now - last).as_secs_f64();
+            last = now;
+            if !ms.is_empty() || t > 0.0 {
+                ms.push(dt * 1e3);
+            }
+            t = started.elapsed().as_secs_f64();
+            let (eye, target) = fly.at(t);
+            let speed = if dt > 0.0 { (eye.x - prev_x) / dt } else { opts.fly_speed };
+            prev_x = eye.x;
+            frame(&mut street, &mut gpu, assets, (eye, target), speed, t, 1.0, view)?;
+            sim.push(street.timings.simulation);
+        }
+        let mut p = pacing_of(what, ms);
+        sim.sort_by(f64::total_cmp);
+        p.worst_simulation_ms = sim.last().copied().unwrap_or(0.0);
+        p.median_simulation_ms = quantile_sorted(&sim, 0.5);
+        let s = street.world.stats();
+        p.waited_steps = s.not_ready_steps;
+        p.late_steps = s.late_steps;
+        p.generated = s.generated;
+        pacing.push(p);
+    }
+
+    // The real window under Xvfb.
+    let mut window = Vec::new();
+    let mut window_note = None;
+    match &opts.window {
+        None => window_note = Some("not asked for".into()),
+        Some(exe) if which("xvfb-run").is_none() => {
+            window_note = Some(format!("`xvfb-run` not found; {} not run in a window", exe.display()));
+        }
+        Some(exe) => {
+            let dir = std::env::temp_dir().join(format!("crowdpatch-street-report-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+            for &(w, h) in &opts.sizes {
+                progress(&format!("the window at {w}×{h}, the book's scene, 20 s walking"));
+                let settings = ViewerSettings { view_distance: opts.book_view, density, ..ViewerSettings::default() };
+                let script = FlyScript {
+                    keys: vec![
+                        super::script::ScriptKey { t: 0.0, eye: walk(0.0).0.into(), target: walk(0.0).1.into() },
+                        super::script::ScriptKey { t: 20.0, eye: walk(20.0).0.into(), target: walk(20.0).1.into() },
+                    ],
+                    fixed_step: None,
+                    exit_at_end: true,
+                };
+                let run = window_run(
+                    exe,
+                    &dir,
+                    (w, h),
+                    &settings,
+                    &script,
+                    &opts.db,
+                    &format!("window, book's scene, {w}×{h}"),
+                )?;
+                window.push(run);
+            }
+            progress(&format!(
+                "the window at {pw}×{ph}: {:.0} s fly-through at {} m/s",
+                opts.fly_seconds, opts.fly_speed
+            ));
+            let run =
+                window_run(exe, &dir, (pw, ph), &ViewerSettings::default(), &fly, &opts.db, "window, fly-through")?;
+            window.push(run);
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+    Ok(StreetReport { adapter, density, book, pacing, window, window_note })
+}
+
+fn which(program: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH")?.to_str()?.split(':').map(|d| Path::new(d).join(program)).find(|p| p.is_file())
+}
+
+fn window_run(
+    exe: &Path,
+    dir: &Path,
+    (w, h): (u32, u32),
+    settings: &ViewerSettings,
+    script: &FlyScript,
+    db: &Path,
+    what: &str,
+) -> Result<WindowRun, String> {
+    let settings_path = dir.join("viewer.ron");
+    settings.save(&settings_path).map_err(|e| e.to_string())?;
+    let script_path = dir.join("script.ron");
+    let text = ron::ser::to_string_pretty(script, Default::default()).map_err(|e| e.to_string())?;
+    std::fs::write(&script_path, text).map_err(|e| e.to_string())?;
+    let frames_path = dir.join("frames.json");
+    let out = std::process::Command::new("xvfb-run")
+        .args(["-a", "-s", &format!("-screen 0 {w}x{h}x24")])
+        .arg(exe)
+        .args(["--width", &w.to_string(), "--height", &h.to_string()])
+        .arg("--settings")
+        .arg(&settings_path)
+        .arg("--script")
+        .arg(&script_path)
+        .arg("--frames-json")
+        .arg(&frames_path)
+        .arg("--assets")
+        .arg(db)
+        .output()
+        .map_err(|e| format!("running the window: {e}"))?;
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    if !out.status.success() {
+        return Err(format!("the window failed ({}): {}{}", out.status, stdout, String::from_utf8_lossy(&out.stderr)));
+    }
+    let ms: Vec<f64> = serde_json::from_str(&std::fs::read_to_string(&frames_path).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
+    let mut pacing = pacing_of(what, ms);
+    pacing.late_steps = stdout
+        .split(" late street steps")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    Ok(WindowRun { size: (w, h), pacing, summary: stdout.trim().replace('\n', "; ") })
+}
+
+/// The report as Markdown.
+#[must_use]
+pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
+    use std::fmt::Write;
+    let mut md = String::new();
+    let _ = writeln!(md, "Adapter: {}.\n", r.adapter);
+    let _ = writeln!(
+        md,
+        "## The book's endless street: ~500 visible patches, ~750 visible walkers\n\n\
+         View {:.0} m ahead; {:.0} % of the walkers shown (by id) so that about {} are in view. \
+         Viewer defaults otherwise (shadows 1024² × 4 PCF, LOD 6/10/15/20 m, rigid 40 m, impostors \
+         32 × 64 texels per view). Headless: the window's frame without the window (world step, \
+         renderer, GPU wait), median of {} frames walking at 1.4 m/s.\n",
+        opts.book_view,
+        r.density * 100.0,
+        opts.book_walkers,
+        opts.frames
+    );
+    md.push_str("| size | patches visible (loaded) | humans drawn (def / rigid / imp) | median ms | p90 ms | fps | simulation | bodies | LOD select | animate | record | GPU shadow | GPU main |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for b in &r.book {
+        let l = &b.per_level;
+        let _ = writeln!(
+            md,
+            "| {}×{} | {} ({}) | {} ({} / {} / {}) | {:.1} | {:.1} | **{:.2}** | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} |",
+            b.size.0,
+            b.size.1,
+            b.patches_visible,
+            b.patches_loaded,
+            b.humans_drawn,
+            l[..4].iter().sum::<u32>(),
+            l[4],
+            l[5],
+            b.median_ms,
+            b.p90_ms,
+            b.fps,
+            b.stages.simulation,
+            b.stages.bodies,
+            b.stages.select,
+            b.stages.animate,
+            b.stages.record,
+            b.stages.gpu_shadow,
+            b.stages.gpu_main
+        );
+    }
+    md.push_str("\n## Frame pacing: a scripted fly-through\n\n");
+    let _ = writeln!(
+        md,
+        "{:.0} s along the street at {} m/s, 20 m up, real time. \"Hitches\": frames longer than twice the median. \
+         \"Waited\": world steps that blocked on a patch still being generated; \"late\": steps that left a cell \
+         out for a later frame instead (generation never blocks).\n",
+        opts.fly_seconds, opts.fly_speed
+    );
+    md.push_str("| run | frames | median ms | p99 ms | worst ms | worst / median | hitches | waited steps | late steps | world step median / worst ms | patches generated |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for p in r.pacing.iter().chain(r.window.iter().map(|w| &w.pacing)) {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} |",
+            p.what,
+            p.frames,
+            p.median_ms,
+            p.p99_ms,
+            p.worst_ms,
+            if p.median_ms > 0.0 { p.worst_ms / p.median_ms } else { 0.0 },
+            p.hitches,
+            p.waited_steps,
+            p.late_steps,
+            if p.median_simulation_ms > 0.0 || p.worst_simulation_ms > 0.0 {
+                format!("{:.2} / {:.2}", p.median_simulation_ms, p.worst_simulation_ms)
+            } else {
+                "—".into()
+            },
+            if p.generated > 0 { p.generated.to_string() } else { "—".into() }
+        );
+    }
+    if !r.window.is_empty() {
+        md.push_str("\n## The window (winit + egui, under Xvfb)\n\n| run | size | frames | median ms | fps | p99 ms | worst ms |\n|---|---|---|---|---|---|---|\n");
+        for w in &r.window {
+            let p = &w.pacing;
+            let _ = writeln!(
+                md,
+                "| {} | {}×{} | {} | {:.1} | **{:.2}** | {:.1} | {:.1} |",
+                p.what,
+                w.size.0,
+                w.size.1,
+                p.frames,
+                p.median_ms,
+                if p.median_ms > 0.0 { 1e3 / p.median_ms } else { 0.0 },
+                p.p99_ms,
+                p.worst_ms
+            );
+        }
+        md.push('\n');
+        for w in &r.window {
+            let _ = writeln!(md, "* {}: `{}`", w.pacing.what, w.summary);
+        }
+    }
+    if let Some(note) = &r.window_note {
+        let _ = writeln!(md, "\nWindow: {note}.");
+    }
+    md
+}

@@ -1,0 +1,87 @@
+//! The window under Xvfb (CI installs `xvfb`): it opens, walks the street, writes its
+//! screenshot, follows a script to its end and exits cleanly; settings persist; without a
+//! display it says so in one line. These tests fail — never skip — without `xvfb-run`.
+#![cfg(feature = "window")]
+
+use std::path::Path;
+use std::process::Command;
+
+fn assets_db() -> std::path::PathBuf {
+    // Shared with tests/render.rs (built there first when both run).
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("render-tests-assets.db")
+}
+
+#[test]
+fn the_window_walks_the_street_screenshots_follows_a_script_and_exits_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("shot.png");
+    let settings = dir.path().join("viewer.ron");
+    // Settings from an earlier run: shadows off, a shorter view.
+    std::fs::write(&settings, "(effects: (shadows: (enabled: false)), view_distance: 96.0)").unwrap();
+    let script = dir.path().join("fly.ron");
+    std::fs::write(
+        &script,
+        "(keys: [(t: 0.0, eye: (0.0, 6.0, -16.0), target: (30.0, 0.0, -14.0)), \
+          (t: 0.25, eye: (2.0, 6.0, -16.0), target: (32.0, 0.0, -14.0))], fixed_step: Some(0.05))",
+    )
+    .unwrap();
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 640x360x24"])
+        .arg(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(["--width", "640", "--height", "360", "--screenshot-after", "3", "--lod-debug-colours"])
+        .arg("--screenshot")
+        .arg(&shot)
+        .arg("--settings")
+        .arg(&settings)
+        .arg("--script")
+        .arg(&script)
+        .arg("--assets")
+        .arg(assets_db())
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}\nstdout: {stdout}\nstderr: {stderr}", out.status);
+    // The script (0.25 s at 0.05 s a frame) ended the run by itself.
+    let frames: u32 = stdout.split_whitespace().next().and_then(|w| w.parse().ok()).expect("frame count");
+    assert!((5..=7).contains(&frames), "{frames} frames\n{stdout}");
+    assert!(stdout.contains(" 0 shadow draws"), "the saved settings (shadows off) were used:\n{stdout}");
+    let drawn: u32 = stdout
+        .split("last frame: ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|w| w.parse().ok())
+        .expect("humans drawn");
+    assert!(drawn > 50, "{drawn} humans drawn\n{stdout}");
+
+    let img = image::open(&shot).expect("the screenshot is a PNG").to_rgba8();
+    assert_eq!(img.dimensions(), (640, 360));
+    // The crowd is in it: the debug colouring paints rigid humans red and deformable ones
+    // blue, colours nothing else in the street has.
+    let red = img.pixels().filter(|p| p.0[0] as i32 > p.0[1] as i32 + 70 && p.0[0] as i32 > p.0[2] as i32 + 70).count();
+    let blue =
+        img.pixels().filter(|p| p.0[2] as i32 > p.0[0] as i32 + 70 && p.0[2] as i32 > p.0[1] as i32 + 40).count();
+    assert!(red > 40 && blue > 40, "red (rigid) {red} px, blue (deformable) {blue} px");
+    let distinct: std::collections::HashSet<[u8; 4]> = img.pixels().map(|p| p.0).collect();
+    assert!(distinct.len() > 500, "{} colours: not a blank frame", distinct.len());
+
+    // The settings were written back, whole, and still say what they said.
+    let text = std::fs::read_to_string(&settings).unwrap();
+    assert!(text.contains("view_distance: 96.0"), "{text}");
+    assert!(!settings.with_extension("ron.tmp").exists());
+}
+
+#[test]
+fn without_a_display_the_window_says_so_in_one_line() {
+    let out = Command::new(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(["--no-settings"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("no display") && stderr.contains("--headless"), "{stderr}");
+}
