@@ -11,9 +11,10 @@ log() { printf '\n==> %s\n' "$*"; }
 need=()
 command -v cc >/dev/null 2>&1 || need+=(build-essential)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
-# The renderer's GPU tests run on Mesa's software Vulkan driver (lavapipe); its libraries are
-# loaded at run time, so list them explicitly.
-for pkg in mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri; do
+# The renderer's GPU tests run on Mesa's software Vulkan driver (lavapipe), the window's under
+# Xvfb; their libraries are loaded at run time, so list them explicitly.
+for pkg in mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri \
+  xvfb xauth libx11-6 libx11-xcb1 libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then
@@ -46,14 +47,14 @@ fi
 # Unit, integration and property tests of the core (1,000 property cases by default).
 log "cargo test --no-default-features"
 cargo test --no-default-features
-# The default features (render): clippy, unit tests, and the GPU tests on lavapipe (they fail,
-# never skip, without an adapter).
+# The default features (render, window): clippy, unit tests, the GPU tests on lavapipe and the
+# window under Xvfb (they fail, never skip, without an adapter or xvfb-run).
 if cargo clippy --version >/dev/null 2>&1; then
   log "cargo clippy (render, all targets)"
   cargo clippy --all-targets -- -D warnings
 fi
-log "cargo test (default features: renderer, GPU tests)"
-cargo test --lib --bins --test render
+log "cargo test (default features: renderer and window, GPU tests)"
+cargo test --lib --bins --test render --test window
 # Benchmarks compile and run once each.
 log "cargo test --benches"
 cargo test --no-default-features --bench generation --bench world

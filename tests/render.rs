@@ -585,7 +585,7 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
         ground_detail: true,
         lod_debug: false,
     };
-    let mut render = |gpu: &mut Headless, f: &PreparedScene| {
+    let render = |gpu: &mut Headless, f: &PreparedScene| {
         gpu.renderer.reset_lod();
         gpu.shot(a, f, &f.settings).unwrap()
     };

@@ -290,7 +290,8 @@ fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
         let options = BodyOptions { templates: 3, appearances: 4, accessories: 0.0, endogenous: false };
         let mut views: Vec<WalkerView> = Vec::new();
         // id → (trajectory instance, arms) last seen.
-        let mut last: HashMap<u64, ((u64, u32, i64), (u8, u8))> = HashMap::new();
+        type Seen = ((u64, u32, i64), (u8, u8));
+        let mut last: HashMap<u64, Seen> = HashMap::new();
         let (mut changes, mut handoffs, mut off_handoff) = (0u32, 0u32, 0u32);
         for step in 0..400 {
             let t = step as f64 * 0.1;
@@ -335,6 +336,7 @@ fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
     // A redraw with probability 0.3 changes the behaviour when it draws another one:
     // 0.3 · (1 − Σ wᵢ²) = 0.3 · 0.585 ≈ 0.18 of the hand-offs.
     let rate = f64::from(changes) / f64::from(handoffs);
+    eprintln!("behaviour: {changes} changes in {handoffs} hand-offs ({rate:.3}); expected ≈ 0.176");
     assert!((0.10..=0.26).contains(&rate), "{changes} changes in {handoffs} hand-offs ({rate:.3})");
     assert!(stats.changes > 0 && stats.handoffs >= u64::from(handoffs));
     let (changes, handoffs, _, _) = run(0.0);

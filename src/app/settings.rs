@@ -100,7 +100,7 @@ impl ViewerSettings {
         if !(self.time_scale.is_finite() && (0.0..=100.0).contains(&self.time_scale)) {
             return Err(format!("time_scale = {} must lie in [0, 100]", self.time_scale));
         }
-        if !(self.fly_speed.is_finite() && self.fly_speed >= 0.0) || !self.mouse_sensitivity.is_finite() {
+        if !(self.fly_speed.is_finite() && self.fly_speed >= 0.0 && self.mouse_sensitivity.is_finite()) {
             return Err("fly_speed and mouse_sensitivity must be finite and ≥ 0".into());
         }
         Ok(())

@@ -188,6 +188,14 @@ fn frame(
     Ok((started.elapsed().as_secs_f64() * 1e3, stats))
 }
 
+/// One measured frame.
+struct Sample {
+    ms: f64,
+    stats: crate::render::FrameStats,
+    timings: super::street_scene::SceneTimings,
+    counts: super::street_scene::SceneCounts,
+}
+
 /// Runs every street measurement; `progress` hears what is being measured.
 pub fn run_street_report(
     layout: &Arc<StreetLayout>,
@@ -218,39 +226,34 @@ pub fn run_street_report(
             let t = f64::from(i) / 30.0;
             let (ms, stats) = frame(&mut street, &mut gpu, assets, walk(t), 1.4, t, density, opts.book_view)?;
             if i >= warm {
-                samples.push((ms, stats, street.timings, street.counts));
+                samples.push(Sample { ms, stats, timings: street.timings, counts: street.counts });
             }
         }
-        let med = |f: &dyn Fn(
-            &(f64, crate::render::FrameStats, super::street_scene::SceneTimings, super::street_scene::SceneCounts),
-        ) -> f64| {
+        let quantile = |f: &dyn Fn(&Sample) -> f64, q: f64| {
             let mut v: Vec<f64> = samples.iter().map(f).collect();
             v.sort_by(f64::total_cmp);
-            quantile_sorted(&v, 0.5)
+            quantile_sorted(&v, q)
         };
+        let med = |f: &dyn Fn(&Sample) -> f64| quantile(f, 0.5);
         let last = &samples[samples.len() - 1];
-        let median = med(&|s| s.0);
+        let median = med(&|s| s.ms);
         book.push(BookFrame {
             size: (w, h),
-            patches_visible: last.1.visible_cells,
-            patches_loaded: last.3.patches,
-            humans_drawn: last.1.per_level.iter().sum(),
-            per_level: last.1.per_level,
+            patches_visible: last.stats.visible_cells,
+            patches_loaded: last.counts.patches,
+            humans_drawn: last.stats.per_level.iter().sum(),
+            per_level: last.stats.per_level,
             median_ms: median,
-            p90_ms: {
-                let mut v: Vec<f64> = samples.iter().map(|s| s.0).collect();
-                v.sort_by(f64::total_cmp);
-                quantile_sorted(&v, 0.9)
-            },
+            p90_ms: quantile(&|s| s.ms, 0.9),
             fps: if median > 0.0 { 1e3 / median } else { 0.0 },
             stages: StageTimes {
-                simulation: med(&|s| s.2.simulation),
-                bodies: med(&|s| s.2.bodies),
-                select: med(&|s| s.1.cpu_select * 1e3),
-                animate: med(&|s| s.1.cpu_animate * 1e3),
-                record: med(&|s| s.1.cpu_record * 1e3),
-                gpu_shadow: med(&|s| s.1.gpu.and_then(|g| g.shadow).unwrap_or(0.0)),
-                gpu_main: med(&|s| s.1.gpu.and_then(|g| g.main).unwrap_or(0.0)),
+                simulation: med(&|s| s.timings.simulation),
+                bodies: med(&|s| s.timings.bodies),
+                select: med(&|s| s.stats.cpu_select * 1e3),
+                animate: med(&|s| s.stats.cpu_animate * 1e3),
+                record: med(&|s| s.stats.cpu_record * 1e3),
+                gpu_shadow: med(&|s| s.stats.gpu.and_then(|g| g.shadow).unwrap_or(0.0)),
+                gpu_main: med(&|s| s.stats.gpu.and_then(|g| g.main).unwrap_or(0.0)),
             },
         });
     }

@@ -888,7 +888,7 @@ fn report_world(data: &DataSet, distance: f64, out: PathBuf) -> Result<ExitCode>
     }
     let opts = WorldReportOptions { distance, ..WorldReportOptions::default() };
     eprintln!("flying {distance:.0} m for each of {} variant counts…", opts.variants.len());
-    let (variants, views) = run_world_report(&data, &opts)?;
+    let (variants, views) = run_world_report(data, &opts)?;
     let md = world_markdown(&variants, &views, &opts);
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let png = out.join("world.png");
@@ -905,11 +905,11 @@ fn report_world(data: &DataSet, distance: f64, out: PathBuf) -> Result<ExitCode>
 fn report_accuracy(data: &DataSet, template: String, patches: usize, out: PathBuf) -> Result<ExitCode> {
     let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
     eprintln!("measuring {} configurations × {} patches…", opts.steps.len() * opts.caps.len(), opts.patches);
-    let rows = run_accuracy(&data, &opts).map_err(anyhow::Error::msg)?;
+    let rows = run_accuracy(data, &opts).map_err(anyhow::Error::msg)?;
     let mut md = accuracy_markdown(&rows, &opts);
     let mut crowd = Vec::new();
     for t in ["street", "street_dense", "crossing", "building", "plaza"] {
-        crowd.push(crowd_statistics(&data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg)?);
+        crowd.push(crowd_statistics(data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg)?);
     }
     md.push('\n');
     md.push_str(&crowd_markdown(&crowd));
