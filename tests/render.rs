@@ -510,12 +510,12 @@ struct StreetFrame {
 }
 
 fn street_frame(
-    street: &mut crowdpatch::app::street_scene::StreetScene,
+    street: &mut crowdpatch::app::world_scene::WorldScene,
     effects: &crowdpatch::render::effects::Effects,
     eye: glam::DVec3,
     target: glam::DVec3,
 ) -> StreetFrame {
-    use crowdpatch::app::street_scene::StepOptions;
+    use crowdpatch::app::world_scene::StepOptions;
     let a = assets();
     street.step(eye, 0.0, 37.0, effects, StepOptions { density: 1.0 }, a).expect("street step");
     let settings = FrameSettings {
@@ -557,7 +557,7 @@ fn street_frame(
 /// things rendered alone, or, for shadows, pixels only brighten when they go).
 #[test]
 fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() {
-    use crowdpatch::app::street_scene::StreetScene;
+    use crowdpatch::app::world_scene::WorldScene;
     use crowdpatch::patch::GenerationConfig;
     use crowdpatch::render::effects::{Effects, Overlays, Tiers};
     use crowdpatch::render::scene::ShadowDesc;
@@ -570,7 +570,7 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
     let recipe = StreetRecipe::endless_street(&data).unwrap();
     let layout = Arc::new(StreetLayout::new(recipe, data, 7, GenerationConfig::default()).unwrap());
     let config = StreetConfig { view_ahead: 90.0, view_behind: 4.0, threads: 2, ..StreetConfig::default() };
-    let mut street = StreetScene::new(layout, Arc::new(PatchLibrary::new()), config, 37.0, a).unwrap();
+    let mut street = WorldScene::street(layout, Arc::new(PatchLibrary::new()), config, 37.0, a).unwrap();
     let kits = street.crowd.kits_in_use();
     let mut gpu = Headless::new(a, &kits, Some(small_layout()), Skinning::VertexShader, (400, 225)).unwrap();
     let (eye, target) = (glam::DVec3::new(2.0, 4.0, -15.0), glam::DVec3::new(30.0, 0.0, -13.0));

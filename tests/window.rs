@@ -11,6 +11,16 @@ fn assets_db() -> std::path::PathBuf {
     Path::new(env!("CARGO_TARGET_TMPDIR")).join("render-tests-assets.db")
 }
 
+/// The "last frame: N humans drawn" the window prints at exit.
+fn humans_drawn(stdout: &str) -> u32 {
+    stdout
+        .split("last frame: ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("no humans-drawn count in {stdout}"))
+}
+
 #[test]
 fn the_window_walks_the_street_screenshots_follows_a_script_and_exits_cleanly() {
     let dir = tempfile::tempdir().unwrap();
@@ -47,12 +57,7 @@ fn the_window_walks_the_street_screenshots_follows_a_script_and_exits_cleanly() 
     let frames: u32 = stdout.split_whitespace().next().and_then(|w| w.parse().ok()).expect("frame count");
     assert!((5..=7).contains(&frames), "{frames} frames\n{stdout}");
     assert!(stdout.contains(" 0 shadow draws"), "the saved settings (shadows off) were used:\n{stdout}");
-    let drawn: u32 = stdout
-        .split("last frame: ")
-        .nth(1)
-        .and_then(|s| s.split_whitespace().next())
-        .and_then(|w| w.parse().ok())
-        .expect("humans drawn");
+    let drawn = humans_drawn(&stdout);
     assert!(drawn > 50, "{drawn} humans drawn\n{stdout}");
 
     let img = image::open(&shot).expect("the screenshot is a PNG").to_rgba8();
@@ -84,4 +89,30 @@ fn without_a_display_the_window_says_so_in_one_line() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("no display") && stderr.contains("--headless"), "{stderr}");
+}
+
+#[test]
+fn a_city_from_a_map_opens_in_the_window_the_same_way() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("city.png");
+    let map = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/blocks.geojson");
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 480x270x24"])
+        .arg(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(["city", "--map", map, "--width", "480", "--height", "270", "--no-settings"])
+        .args(["--screenshot-after", "2", "--exit", "--screenshot"])
+        .arg(&shot)
+        .arg("--assets")
+        .arg(assets_db())
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "stdout: {stdout}\nstderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("cells") && stdout.contains("buildings"), "{stdout}");
+    let drawn = humans_drawn(&stdout);
+    assert!(drawn > 10, "{drawn} humans drawn in the city\n{stdout}");
+    let img = image::open(&shot).expect("a PNG").to_rgba8();
+    let distinct: std::collections::HashSet<[u8; 4]> = img.pixels().map(|p| p.0).collect();
+    assert!(distinct.len() > 300, "{} colours", distinct.len());
 }

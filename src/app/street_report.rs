@@ -13,9 +13,10 @@ use serde::Serialize;
 
 use super::script::FlyScript;
 use super::settings::ViewerSettings;
-use super::street_scene::{StepOptions, StreetScene};
+use super::world_scene::{StepOptions, WorldScene};
 use crate::crowd::asset_db::Assets;
 use crate::crowd::impostor::ViewLayout;
+use crate::crowd::lod::LodConfig;
 use crate::render::effects::Effects;
 use crate::render::headless::Headless;
 use crate::render::renderer::{Camera, FrameSettings, Skinning};
@@ -140,7 +141,7 @@ fn effects() -> Effects {
     ViewerSettings::default().effects
 }
 
-fn frame_settings(scene: &StreetScene, eye: DVec3, target: DVec3, view: f64, effects: &Effects) -> FrameSettings {
+fn frame_settings(scene: &WorldScene, eye: DVec3, target: DVec3, view: f64, effects: &Effects) -> FrameSettings {
     let s = ViewerSettings::default();
     FrameSettings {
         camera: Camera {
@@ -152,7 +153,8 @@ fn frame_settings(scene: &StreetScene, eye: DVec3, target: DVec3, view: f64, eff
         },
         lighting: Default::default(),
         shadows: effects.shadows.clone(),
-        lod: effects.tiers.apply(&s.lod),
+        // Impostors reach the end of the view (the viewer's default stops them at 400 m).
+        lod: effects.tiers.apply(&LodConfig { impostor: s.lod.impostor.max(view as f32), ..s.lod }),
         lod_debug: false,
         impostor_shadows: true,
         statics: true,
@@ -163,15 +165,16 @@ fn frame_settings(scene: &StreetScene, eye: DVec3, target: DVec3, view: f64, eff
     }
 }
 
-fn scene(layout: &Arc<StreetLayout>, assets: &Assets, view: f64, wait: bool) -> Result<StreetScene, String> {
+fn scene(layout: &Arc<StreetLayout>, assets: &Assets, view: f64, wait: bool) -> Result<WorldScene, String> {
     let config = StreetConfig { view_ahead: view, threads: 0, wait_for_view: wait, ..StreetConfig::default() };
-    StreetScene::new(Arc::clone(layout), Arc::new(PatchLibrary::new()), config, 0.0, assets).map_err(|e| e.to_string())
+    WorldScene::street(Arc::clone(layout), Arc::new(PatchLibrary::new()), config, 0.0, assets)
+        .map_err(|e| e.to_string())
 }
 
 /// One frame: step the world, render, wait for the GPU. Returns the wall time, ms.
 #[allow(clippy::too_many_arguments)]
 fn frame(
-    street: &mut StreetScene,
+    street: &mut WorldScene,
     gpu: &mut Headless,
     assets: &Assets,
     (eye, target): (DVec3, DVec3),
@@ -188,12 +191,15 @@ fn frame(
     Ok((started.elapsed().as_secs_f64() * 1e3, stats))
 }
 
+/// Frames at the start of a run left out of its pacing (first view, pipeline compilation).
+const WARM_UP: usize = 3;
+
 /// One measured frame.
 struct Sample {
     ms: f64,
     stats: crate::render::FrameStats,
-    timings: super::street_scene::SceneTimings,
-    counts: super::street_scene::SceneCounts,
+    timings: super::world_scene::SceneTimings,
+    counts: super::world_scene::SceneCounts,
 }
 
 /// Runs every street measurement; `progress` hears what is being measured.
@@ -204,14 +210,18 @@ pub fn run_street_report(
     mut progress: impl FnMut(&str),
 ) -> Result<StreetReport, String> {
     let walk = |t: f64| (DVec3::new(1.4 * t, 1.7, -6.0), DVec3::new(1.4 * t + 30.0, 1.2, -8.0));
-    // Density that shows the book's 750 walkers in its view.
-    progress("the book's scene: counting walkers at the book's view distance");
+    // The density that shows the book's 750 walkers in view: one frame with everybody,
+    // counting the humans drawn (in the frustum, within the impostors' reach).
+    progress("the book's scene: counting the walkers in view");
     let mut probe = scene(layout, assets, opts.book_view, true)?;
-    probe.step(walk(0.0).0, 1.4, 0.0, &effects(), StepOptions { density: 1.0 }, assets).map_err(|e| e.to_string())?;
-    let all = probe.counts.walkers.max(1);
-    let density = (opts.book_walkers as f32 / all as f32).min(1.0);
     let kits = probe.crowd.kits_in_use();
-    drop(probe);
+    let (pw0, ph0) = opts.sizes.first().copied().unwrap_or((640, 360));
+    let mut gpu = Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw0, ph0))
+        .map_err(|e| e.to_string())?;
+    let (_, all) = frame(&mut probe, &mut gpu, assets, walk(0.0), 1.4, 0.0, 1.0, opts.book_view)?;
+    let in_view = all.per_level.iter().sum::<u32>().max(1);
+    let density = (opts.book_walkers as f32 / in_view as f32).min(1.0);
+    drop((probe, gpu));
     let mut adapter = String::new();
     let mut book = Vec::new();
     for &(w, h) in &opts.sizes {
@@ -290,11 +300,14 @@ pub fn run_street_report(
             frame(&mut street, &mut gpu, assets, (eye, target), speed, t, 1.0, view)?;
             sim.push(street.timings.simulation);
         }
+        // The first frames load the first view and compile the pipelines: a loading screen,
+        // not pacing.
+        let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
         let mut p = pacing_of(what, ms);
         sim.sort_by(f64::total_cmp);
         p.worst_simulation_ms = sim.last().copied().unwrap_or(0.0);
         p.median_simulation_ms = quantile_sorted(&sim, 0.5);
-        let s = street.world.stats();
+        let s = street.street_world().map(|w| w.stats().clone()).unwrap_or_default();
         p.waited_steps = s.not_ready_steps;
         p.late_steps = s.late_steps;
         p.generated = s.generated;
@@ -314,7 +327,9 @@ pub fn run_street_report(
             std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
             for &(w, h) in &opts.sizes {
                 progress(&format!("the window at {w}×{h}, the book's scene, 20 s walking"));
-                let settings = ViewerSettings { view_distance: opts.book_view, density, ..ViewerSettings::default() };
+                let d = ViewerSettings::default();
+                let lod = LodConfig { impostor: opts.book_view as f32, ..d.lod.clone() };
+                let settings = ViewerSettings { view_distance: opts.book_view, density, lod, ..d };
                 let script = FlyScript {
                     keys: vec![
                         super::script::ScriptKey { t: 0.0, eye: walk(0.0).0.into(), target: walk(0.0).1.into() },
@@ -384,8 +399,9 @@ fn window_run(
     if !out.status.success() {
         return Err(format!("the window failed ({}): {}{}", out.status, stdout, String::from_utf8_lossy(&out.stderr)));
     }
-    let ms: Vec<f64> = serde_json::from_str(&std::fs::read_to_string(&frames_path).map_err(|e| e.to_string())?)
+    let mut ms: Vec<f64> = serde_json::from_str(&std::fs::read_to_string(&frames_path).map_err(|e| e.to_string())?)
         .map_err(|e| e.to_string())?;
+    let ms = ms.split_off(WARM_UP.min(ms.len()));
     let mut pacing = pacing_of(what, ms);
     pacing.late_steps = stdout
         .split(" late street steps")
@@ -443,7 +459,8 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
     md.push_str("\n## Frame pacing: a scripted fly-through\n\n");
     let _ = writeln!(
         md,
-        "{:.0} s along the street at {} m/s, 20 m up, real time. \"Hitches\": frames longer than twice the median. \
+        "{:.0} s along the street at {} m/s, 20 m up, real time, the first {WARM_UP} frames (first view, pipeline \
+         compilation) left out. \"Hitches\": frames longer than twice the median. \
          \"Waited\": world steps that blocked on a patch still being generated; \"late\": steps that left a cell \
          out for a later frame instead (generation never blocks).\n",
         opts.fly_seconds, opts.fly_speed

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use super::camera::CameraMode;
 use super::settings::ViewerSettings;
-use super::street_scene::{SceneTimings, StreetScene};
+use super::world_scene::{SceneTimings, WorldScene};
 use crate::crowd::lod::LEVELS;
 use crate::render::renderer::{FrameStats, PassTimes};
 use crate::stats::quantile_sorted;
@@ -50,13 +50,13 @@ impl Default for UiState {
 const HISTORY: usize = 240;
 
 impl UiState {
-    pub fn push(&mut self, record: FrameRecord, scene: &StreetScene) {
+    pub fn push(&mut self, record: FrameRecord, scene: &WorldScene) {
         if self.history.len() == HISTORY {
             self.history.pop_front();
         }
         self.history.push_back(record);
         let now = Instant::now();
-        self.generated.push_back((now, scene.world.stats().generated));
+        self.generated.push_back((now, scene.street_world().map_or(0, |w| w.stats().generated)));
         while self.generated.front().is_some_and(|(t, _)| (now - *t).as_secs_f64() > 1.0) {
             self.generated.pop_front();
         }
@@ -92,7 +92,7 @@ pub fn panels(
     settings: &mut ViewerSettings,
     mode: &mut CameraMode,
     stats: &FrameStats,
-    scene: &StreetScene,
+    scene: &WorldScene,
 ) -> bool {
     let mut changed = false;
     egui::Panel::left("stats").resizable(true).default_size(270.0).show(root, |ui| {
@@ -132,7 +132,6 @@ pub fn panels(
             ui.checkbox(&mut state.gpu_timing, "GPU pass timings (waits for the GPU)");
             ui.separator();
             ui.heading("World");
-            let w = scene.world.stats();
             egui::Grid::new("world").num_columns(2).striped(true).show(ui, |ui| {
                 let row = |ui: &mut egui::Ui, k: &str, v: String| {
                     ui.label(k);
@@ -140,16 +139,19 @@ pub fn panels(
                     ui.end_row();
                 };
                 row(ui, "patches visible", format!("{}", stats.visible_cells));
-                row(
-                    ui,
-                    "patches loaded",
-                    format!("{} ({} in memory)", scene.counts.patches, scene.world.ready_cells().count()),
-                );
-                row(ui, "generated this second", format!("{}", state.generated_last_second()));
-                row(ui, "library hits / misses", format!("{} / {}", w.hits, w.misses));
-                row(ui, "library size", format!("{}", scene.world.library().len()));
-                row(ui, "generation queue", format!("{}", scene.world.pending()));
-                row(ui, "late steps (not stalled)", format!("{}", w.late_steps));
+                match scene.street_world() {
+                    Some(world) => {
+                        let w = world.stats();
+                        let loaded = format!("{} ({} in memory)", scene.counts.patches, world.ready_cells().count());
+                        row(ui, "patches loaded", loaded);
+                        row(ui, "generated this second", format!("{}", state.generated_last_second()));
+                        row(ui, "library hits / misses", format!("{} / {}", w.hits, w.misses));
+                        row(ui, "library size", format!("{}", world.library().len()));
+                        row(ui, "generation queue", format!("{}", world.pending()));
+                        row(ui, "late steps (not stalled)", format!("{}", w.late_steps));
+                    }
+                    None => row(ui, "patches loaded", format!("{} (the whole city)", scene.counts.patches)),
+                }
                 row(ui, "walkers", format!("{} + {} endogenous", scene.counts.walkers, scene.counts.endogenous));
                 let names = ["deformable 0", "deformable 1", "deformable 2", "deformable 3", "rigid", "impostor"];
                 for (name, n) in names.iter().zip(stats.per_level.iter()).take(LEVELS) {

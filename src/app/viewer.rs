@@ -16,8 +16,8 @@ use winit::window::{Window, WindowId};
 use super::camera::{CameraInput, CameraMode, CameraRig};
 use super::script::FlyScript;
 use super::settings::{SettingsError, ViewerSettings};
-use super::street_scene::StreetScene;
 use super::ui::{self, FrameRecord, UiState};
+use super::world_scene::WorldScene;
 use crate::crowd::asset_db::Assets;
 use crate::render::context::{RenderContext, RenderError};
 use crate::render::humans::CrowdAssetsGpu;
@@ -61,6 +61,10 @@ pub struct ViewerOptions {
     /// Absolute world time at start, seconds.
     pub start_time: f64,
     pub title: String,
+    /// Where the camera starts (default: auto-walking the street, or the saved mode).
+    pub start: Option<CameraRig>,
+    /// The scene's effects, replacing the saved ones.
+    pub effects: Option<crate::render::effects::Effects>,
 }
 
 /// What a run did (printed by the binary).
@@ -93,7 +97,7 @@ struct Gfx {
 struct Viewer<'a> {
     options: ViewerOptions,
     assets: &'a Assets,
-    scene: StreetScene,
+    scene: WorldScene,
     settings: ViewerSettings,
     rig: CameraRig,
     gfx: Option<Gfx>,
@@ -111,7 +115,7 @@ struct Viewer<'a> {
 }
 
 /// Opens the window and runs until it is closed (or the script / screenshot ends it).
-pub fn run(options: ViewerOptions, assets: &Assets, scene: StreetScene) -> Result<ViewerReport, ViewerError> {
+pub fn run(options: ViewerOptions, assets: &Assets, scene: WorldScene) -> Result<ViewerReport, ViewerError> {
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()));
     }
@@ -127,9 +131,19 @@ pub fn run(options: ViewerOptions, assets: &Assets, scene: StreetScene) -> Resul
         },
         None => ViewerSettings::default(),
     };
+    let mut settings = settings;
+    if let Some(effects) = &options.effects {
+        settings.effects = effects.clone();
+    }
     let event_loop = EventLoop::new().map_err(|e| ViewerError::NoDisplay(e.to_string()))?;
-    let mut rig = CameraRig { fly_speed: settings.fly_speed, ..CameraRig::default() };
-    rig.set_mode(settings.camera_mode);
+    let rig = match options.start.clone() {
+        Some(rig) => rig,
+        None => {
+            let mut rig = CameraRig { fly_speed: settings.fly_speed, ..CameraRig::default() };
+            rig.set_mode(settings.camera_mode);
+            rig
+        }
+    };
     let time = options.start_time;
     let mut viewer = Viewer {
         options,
@@ -157,7 +171,7 @@ pub fn run(options: ViewerOptions, assets: &Assets, scene: StreetScene) -> Resul
     // Whatever ended the run, the settings persist.
     viewer.ui.settings_dirty = true;
     viewer.save_settings_if_due();
-    viewer.report.late_steps = viewer.scene.world.stats().late_steps;
+    viewer.report.late_steps = viewer.scene.street_world().map_or(0, |w| w.stats().late_steps);
     Ok(viewer.report)
 }
 
@@ -281,9 +295,9 @@ impl Viewer<'_> {
         }
 
         // World → crowd → statics / overlay.
-        self.scene.world.set_view_ahead(self.settings.view_distance)?;
+        self.scene.set_view_distance(self.settings.view_distance)?;
         let effects = self.settings.effects.clone();
-        let step = super::street_scene::StepOptions { density: self.settings.density };
+        let step = super::world_scene::StepOptions { density: self.settings.density };
         self.scene.step(eye, speed, self.time, &effects, step, self.assets)?;
 
         let Some(gfx) = self.gfx.as_mut() else { return Ok(()) };

@@ -71,6 +71,10 @@ struct WindowArgs {
     /// Force the LOD debug colouring (book Fig. 7.5).
     #[arg(long, global = true)]
     lod_debug_colours: bool,
+    /// The effects the scene calls for (RON, e.g. templates/effects/street.ron); they replace
+    /// the saved ones for this run.
+    #[arg(long, global = true)]
+    effects: Option<PathBuf>,
     /// Write every frame interval (ms) as JSON here when the window closes.
     #[arg(long, global = true)]
     frames_json: Option<PathBuf>,
@@ -178,9 +182,9 @@ enum Command {
         /// Building footprints: RFC 7946 GeoJSON, Polygon and MultiPolygon, WGS84 lon/lat.
         #[arg(long)]
         map: PathBuf,
-        /// The city file to write (replaced atomically).
+        /// The city file to write (replaced atomically). Without it the city opens in a window.
         #[arg(long)]
-        out: PathBuf,
+        out: Option<PathBuf>,
         /// The city's boundary polygon (GeoJSON); default: the buildings' bounding box plus
         /// `--margin`.
         #[arg(long)]
@@ -637,6 +641,19 @@ fn run() -> Result<ExitCode> {
             if !(margin.is_finite() && (0.0..=10_000.0).contains(&margin)) {
                 bail!("--margin {margin} must be between 0 and 10000 m");
             }
+            let Some(out) = out else {
+                #[cfg(feature = "window")]
+                return open_city_window(
+                    &window,
+                    data,
+                    &map,
+                    &MapOptions { metres, margin, ..MapOptions::default() },
+                    boundary.as_deref(),
+                    seed,
+                );
+                #[cfg(not(feature = "window"))]
+                bail!("this build has no window (feature `window`); give --out city.db to build the city file");
+            };
             let svg = svg.unwrap_or_else(|| out.with_extension("svg"));
             let same = |a: &Path, b: &Path| {
                 a == b || (a.canonicalize().ok().is_some_and(|x| b.canonicalize().ok() == Some(x)))
@@ -1054,6 +1071,19 @@ fn open_assets(db: &Path) -> anyhow::Result<crowdpatch::crowd::asset_db::Assets>
     Ok(AssetDb::open_or_build(db)?.assets)
 }
 
+/// Says so when there is no display, before a minute goes on the assets.
+#[cfg(feature = "window")]
+fn check_window(args: &WindowArgs) -> Result<()> {
+    use crowdpatch::app::viewer::ViewerError;
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        return Err(ViewerError::NoDisplay("DISPLAY is not set".into()).into());
+    }
+    if !(16..=8192).contains(&args.width) || !(16..=8192).contains(&args.height) {
+        bail!("--width and --height must lie in 16..=8192 pixels");
+    }
+    Ok(())
+}
+
 /// Opens the endless street in a window (the assets are built on first use).
 #[cfg(feature = "window")]
 fn open_street_window(
@@ -1063,26 +1093,76 @@ fn open_street_window(
     seed: u64,
     threads: usize,
 ) -> Result<ExitCode> {
-    use crowdpatch::app::script::FlyScript;
-    use crowdpatch::app::settings::ViewerSettings;
-    use crowdpatch::app::street_scene::StreetScene;
-    use crowdpatch::app::viewer::{self, ViewerError, ViewerOptions};
+    use crowdpatch::app::world_scene::WorldScene;
     use crowdpatch::world::PatchLibrary;
 
-    // No display: say so before spending a minute on the assets.
-    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
-        return Err(ViewerError::NoDisplay("DISPLAY is not set".into()).into());
-    }
-    if !(16..=8192).contains(&args.width) || !(16..=8192).contains(&args.height) {
-        bail!("--width and --height must lie in 16..=8192 pixels");
-    }
-    let script = args.script.as_deref().map(FlyScript::load).transpose()?;
+    check_window(args)?;
     let assets = open_assets(&args.assets)?;
     let layout = street_layout(data, recipe, seed)?;
     let config = StreetConfig { view_ahead: 160.0, threads, wait_for_view: false, ..StreetConfig::default() };
-    let spinner = ProgressBar::new_spinner().with_message("generating the first view of the street…");
+    let scene = WorldScene::street(layout, Arc::new(PatchLibrary::new()), config, 0.0, &assets)?;
+    run_window(args, &assets, scene, "crowdpatch — the endless street", None)
+}
+
+/// Opens a city built from a map in a window: every cell's patch, the map's buildings, a
+/// camera flying over the middle.
+#[cfg(feature = "window")]
+fn open_city_window(
+    args: &WindowArgs,
+    data: DataSet,
+    map: &Path,
+    opts: &MapOptions,
+    boundary: Option<&Path>,
+    seed: u64,
+) -> Result<ExitCode> {
+    use crowdpatch::app::camera::{CameraMode, CameraRig};
+    use crowdpatch::app::world_scene::WorldScene;
+
+    check_window(args)?;
+    let assets = open_assets(&args.assets)?;
+    let city_map = read_map(map, boundary, opts)?;
+    let cells = partition(&city_map)?;
+    let city_opts = CityOptions { seed, ..CityOptions::default() };
+    let city = build_city(&cells, &data, &city_opts)?;
+    let behaviour = StreetRecipe::endless_street(&data)?.behaviour;
+    let (lo, hi) =
+        city_map.boundary.iter().fold((glam::DVec2::MAX, glam::DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let centre = (lo + hi) * 0.5;
+    let size = (hi - lo).max_element().max(20.0);
+    let start = CameraRig {
+        mode: CameraMode::Fly,
+        position: glam::DVec3::new(centre.x - 0.6 * size, 0.45 * size, -centre.y),
+        yaw: 0.0,
+        pitch: -0.55,
+        ..CameraRig::default()
+    };
+    println!("{}: {} cells, {} buildings", map.display(), city.patches.len(), city_map.buildings.len());
+    let scene = WorldScene::city(city.patches, city_map.buildings, city_opts.period, 0.0, &behaviour, &assets)?;
+    run_window(args, &assets, scene, &format!("crowdpatch — {}", map.display()), Some(start))
+}
+
+/// Runs the window on `scene` and prints what it measured.
+#[cfg(feature = "window")]
+fn run_window(
+    args: &WindowArgs,
+    assets: &crowdpatch::crowd::asset_db::Assets,
+    mut scene: crowdpatch::app::world_scene::WorldScene,
+    title: &str,
+    start: Option<crowdpatch::app::camera::CameraRig>,
+) -> Result<ExitCode> {
+    use crowdpatch::app::camera::CameraRig;
+    use crowdpatch::app::script::FlyScript;
+    use crowdpatch::app::settings::ViewerSettings;
+    use crowdpatch::app::viewer::{self, ViewerOptions};
+    use crowdpatch::app::world_scene::StepOptions;
+
+    let script = args.script.as_deref().map(FlyScript::load).transpose()?;
+    // The first view (patches generated on the workers) behind a progress line.
+    let spinner = ProgressBar::new_spinner().with_message("generating the first view…");
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-    let scene = StreetScene::new(layout, Arc::new(PatchLibrary::new()), config, 0.0, &assets)?;
+    let eye = start.as_ref().map_or(CameraRig::default().position, |r| r.position);
+    let first = ViewerSettings::default();
+    scene.step(eye, 0.0, 0.0, &first.effects, StepOptions { density: 1.0 }, assets)?;
     spinner.finish_and_clear();
     let settings_path =
         if args.no_settings { None } else { Some(args.settings.clone().unwrap_or_else(ViewerSettings::default_path)) };
@@ -1096,9 +1176,11 @@ fn open_street_window(
         exit: args.exit,
         lod_debug: args.lod_debug_colours,
         start_time: 0.0,
-        title: "crowdpatch — the endless street".into(),
+        title: title.into(),
+        start,
+        effects: args.effects.as_deref().map(crowdpatch::render::effects::Effects::load).transpose()?,
     };
-    let report = viewer::run(options, &assets, scene)?;
+    let report = viewer::run(options, assets, scene)?;
     let mut sorted = report.frame_ms.clone();
     sorted.sort_by(f64::total_cmp);
     let q = |p: f64| crowdpatch::stats::quantile_sorted(&sorted, p);

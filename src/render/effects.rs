@@ -3,6 +3,8 @@
 //! stage and pass nothing asks for is skipped entirely — no pass recorded, no buffer filled —
 //! and [`crate::render::FrameStats`] counts each stage's work so tests can prove it.
 
+use std::path::{Path, PathBuf};
+
 use serde::{Deserialize, Serialize};
 
 use super::scene::ShadowDesc;
@@ -99,7 +101,37 @@ impl Default for Effects {
     }
 }
 
+/// Why an effects file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum EffectsError {
+    #[error("{}: cannot read the effects: {source}", .path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}:{line}:{column}: {message} (see templates/effects/street.ron)", .path.display())]
+    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    #[error("{}: {why}", .path.display())]
+    Invalid { path: PathBuf, why: String },
+}
+
 impl Effects {
+    /// Reads the effects a scene calls for from a RON file (fields left out keep their
+    /// defaults).
+    pub fn load(path: &Path) -> Result<Self, EffectsError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| EffectsError::Io { path: path.to_owned(), source })?;
+        Self::parse(path, &text)
+    }
+
+    pub fn parse(path: &Path, text: &str) -> Result<Self, EffectsError> {
+        let e: Self = ron::from_str(text).map_err(|e| EffectsError::Syntax {
+            path: path.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        e.validate().map_err(|why| EffectsError::Invalid { path: path.to_owned(), why })?;
+        Ok(e)
+    }
+
     /// Everything off: the cheapest frame (what a test varies one effect against).
     #[must_use]
     pub fn none() -> Self {
@@ -130,6 +162,17 @@ impl Effects {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn effects_files_parse_and_bad_ones_name_line_and_column() {
+        let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/templates/effects/street.ron");
+        let e = Effects::load(Path::new(shipped)).unwrap();
+        assert!(e.shadows.enabled && e.tiers == Tiers::default());
+        let bad = Effects::parse(Path::new("fx.ron"), "(\n  shadows: (size: 1024),\n  tiers: oops)").unwrap_err();
+        assert!(bad.to_string().starts_with("fx.ron:3:"), "{bad}");
+        let bad = Effects::parse(Path::new("fx.ron"), "(accessories: 2.0)").unwrap_err();
+        assert!(bad.to_string().contains("accessories"), "{bad}");
+    }
 
     #[test]
     fn tiers_off_hand_their_humans_on() {

@@ -1,7 +1,8 @@
-//! The endless street as one frame sees it: the streamed world, its walkers turned into bodies
-//! and cells, the patches' ground and objects, and the debug overlay — each built only when
-//! the scene's effects ask for it. Shared by the window, the headless measurements and the
-//! effects test, so all three draw the same thing.
+//! A world as one frame sees it — the endless street streamed around the camera, or a city
+//! with every patch loaded — its walkers turned into bodies and cells, the patches' ground and
+//! objects, and the debug overlay, each built only when the scene's effects ask for it. Shared
+//! by the window, the headless measurements and the effects test, so all three draw the same
+//! thing.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -16,7 +17,7 @@ use crate::render::overlay::Overlay;
 use crate::render::renderer::FrameInput;
 use crate::render::statics::{Material, Statics};
 use crate::seed::mix;
-use crate::world::{PatchLibrary, StreetConfig, StreetLayout, StreetWorld, WalkerView, WorldError};
+use crate::world::{PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetWorld, WalkerView, WorldError};
 
 /// Why a street scene could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -56,9 +57,25 @@ pub struct StepOptions {
     pub density: f32,
 }
 
-/// The street, ready to be drawn.
-pub struct StreetScene {
-    pub world: StreetWorld,
+/// A city: every patch placed and loaded at once (the top-down world), with the map's
+/// building footprints.
+pub struct CityWorld {
+    pub population: Population,
+    pub placed: Vec<Placed>,
+    /// Counter-clockwise footprints, world metres.
+    pub buildings: Vec<Vec<DVec2>>,
+}
+
+/// Where the walkers come from.
+pub enum Source {
+    /// The endless street, streamed around the camera.
+    Street(Box<StreetWorld>),
+    City(Box<CityWorld>),
+}
+
+/// A world, ready to be drawn.
+pub struct WorldScene {
+    pub source: Source,
     pub crowd: CrowdBodies,
     pub statics: Statics,
     pub overlay: Overlay,
@@ -73,8 +90,9 @@ pub struct StreetScene {
 /// Render origins snap to this grid (m), so f32 positions stay small and only jump rarely.
 const ORIGIN_GRID: f64 = 256.0;
 
-impl StreetScene {
-    pub fn new(
+impl WorldScene {
+    /// The endless street of `layout`.
+    pub fn street(
         layout: Arc<StreetLayout>,
         library: Arc<PatchLibrary>,
         config: StreetConfig,
@@ -83,8 +101,36 @@ impl StreetScene {
     ) -> Result<Self, SceneBuildError> {
         let crowd = CrowdBodies::new(&layout.recipe.behaviour, &assets.kits)?;
         let world = StreetWorld::new(layout, library, config, time)?;
-        Ok(Self {
-            world,
+        Ok(Self::with(Source::Street(Box::new(world)), crowd))
+    }
+
+    /// A city of `placed` patches (period `period`), with its buildings; walkers behave as the
+    /// shipped street recipe says.
+    pub fn city(
+        placed: Vec<Placed>,
+        buildings: Vec<Vec<DVec2>>,
+        period: f64,
+        time: f64,
+        behaviour: &crate::world::BehaviourRecipe,
+        assets: &Assets,
+    ) -> Result<Self, SceneBuildError> {
+        if !(period.is_finite() && period > 0.0 && time.is_finite()) {
+            return Err(WorldError::Recipe(format!(
+                "city period {period} s and time {time} s must be finite, period > 0"
+            ))
+            .into());
+        }
+        let crowd = CrowdBodies::new(behaviour, &assets.kits)?;
+        let mut population = Population::new(period, time);
+        for p in &placed {
+            population.load(p.clone());
+        }
+        Ok(Self::with(Source::City(Box::new(CityWorld { population, placed, buildings })), crowd))
+    }
+
+    fn with(source: Source, crowd: CrowdBodies) -> Self {
+        Self {
+            source,
             crowd,
             statics: Statics::default(),
             overlay: Overlay::default(),
@@ -93,7 +139,29 @@ impl StreetScene {
             statics_key: None,
             timings: SceneTimings::default(),
             counts: SceneCounts::default(),
-        })
+        }
+    }
+
+    /// The streamed street, when this is one.
+    #[must_use]
+    pub fn street_world(&self) -> Option<&StreetWorld> {
+        match &self.source {
+            Source::Street(w) => Some(w),
+            Source::City(_) => None,
+        }
+    }
+
+    #[must_use]
+    pub fn population(&self) -> &Population {
+        population_of(&self.source)
+    }
+
+    /// Sets the street's view distance (a city shows everything).
+    pub fn set_view_distance(&mut self, metres: f64) -> Result<(), WorldError> {
+        match &mut self.source {
+            Source::Street(w) => w.set_view_ahead(metres),
+            Source::City(_) => Ok(()),
+        }
     }
 
     /// The render-frame position of a world point (x east, y up, z = −north).
@@ -114,20 +182,25 @@ impl StreetScene {
         assets: &Assets,
     ) -> Result<(), WorldError> {
         let t0 = Instant::now();
-        self.world.update(eye.x, speed, time)?;
+        match &mut self.source {
+            Source::Street(w) => w.update(eye.x, speed, time)?,
+            Source::City(c) => {
+                if !time.is_finite() {
+                    return Err(WorldError::Recipe(format!("time {time} s must be finite")));
+                }
+                c.population.advance(time);
+            }
+        }
         let t1 = Instant::now();
-        self.origin = DVec2::new((eye.x / ORIGIN_GRID).floor() * ORIGIN_GRID, 0.0);
-        self.world.population().evaluate(&mut self.walkers);
+        let snap = |v: f64| if v.is_finite() { (v / ORIGIN_GRID).floor() * ORIGIN_GRID } else { 0.0 };
+        self.origin = DVec2::new(snap(eye.x), snap(-eye.z));
+        population_of(&self.source).evaluate(&mut self.walkers);
         let density = options.density.clamp(0.0, 1.0);
         if density < 1.0 {
             self.walkers.retain(|w| ((mix(w.id, 0xde75) >> 40) as f32 / (1u64 << 24) as f32) < density);
         }
-        let population = self.world.population();
-        let patches = self
-            .world
-            .ready_cells()
-            .filter(|(cell, _, _)| population.contains(cell.key()))
-            .map(|(cell, plan, patch)| PatchRef { id: cell.key(), origin: plan.origin, patch });
+        let in_population = loaded(&self.source);
+        let patches = in_population.iter().map(|&(id, origin, _, patch)| PatchRef { id, origin, patch });
         let appearances = assets.templates.iter().map(|t| t.template.appearances.len()).min().unwrap_or(1);
         let body_options = BodyOptions {
             templates: assets.templates.len().min(usize::from(u16::MAX)) as u16,
@@ -136,6 +209,7 @@ impl StreetScene {
             endogenous: effects.endogenous,
         };
         self.crowd.update(&self.walkers, patches, self.origin, time, &body_options);
+        drop(in_population);
         let t2 = Instant::now();
         self.counts.patches = self.crowd.cells.len() as u32;
         self.counts.walkers = self.walkers.len() as u32;
@@ -143,9 +217,12 @@ impl StreetScene {
             self.crowd.bodies.len() as u32 - self.counts.walkers.min(self.crowd.bodies.len() as u32);
 
         // Statics: only when the patches (or what is asked of them) change.
-        let mut key = mix(self.origin.x.to_bits(), u64::from(effects.objects) | u64::from(effects.ground_detail) << 1);
-        for (cell, _, _) in self.world.ready_cells().filter(|(c, _, _)| population.contains(c.key())) {
-            key = mix(key, cell.key());
+        let mut key = mix(
+            mix(self.origin.x.to_bits(), self.origin.y.to_bits()),
+            u64::from(effects.objects) | u64::from(effects.ground_detail) << 1,
+        );
+        for (id, ..) in loaded(&self.source) {
+            key = mix(key, id);
         }
         if self.statics_key != Some(key) {
             self.rebuild_statics(effects);
@@ -181,19 +258,36 @@ impl StreetScene {
         }
     }
 
-    fn loaded(&self) -> impl Iterator<Item = (u64, DVec2, &str, &Patch)> {
-        let population = self.world.population();
-        self.world
-            .ready_cells()
-            .filter(move |(c, _, _)| population.contains(c.key()))
-            .map(|(c, plan, patch)| (c.key(), plan.origin, plan.base.as_str(), patch.as_ref()))
-    }
-
     fn rebuild_statics(&mut self, effects: &Effects) {
         let mut s = Statics::default();
         let origin = self.origin;
         let frame = |p: Vec2, patch_origin: DVec2| to_render(patch_origin + p.as_dvec2(), origin);
-        for (id, patch_origin, base, patch) in self.loaded() {
+        if let Source::City(c) = &self.source {
+            // One ground under the whole city, the buildings from the map's footprints.
+            let (lo, hi) = c
+                .placed
+                .iter()
+                .flat_map(|p| p.patch.polygon.vertices().iter().map(move |v| p.origin + v.as_dvec2()))
+                .chain(c.buildings.iter().flatten().copied())
+                .fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(p), hi.max(p)));
+            if lo.x <= hi.x {
+                let (a, b) = (to_render(lo, origin), to_render(hi, origin));
+                let material = if effects.ground_detail { Material::Cobblestone } else { Material::Plain };
+                s.ground([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], [0.55, 0.52, 0.48], material);
+            }
+            if effects.objects {
+                for (i, footprint) in c.buildings.iter().enumerate() {
+                    let (lo, hi) =
+                        footprint.iter().fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+                    let (a, b) = (to_render(lo, origin), to_render(hi, origin));
+                    let u = (mix(i as u64, 0xb1d9) >> 40) as f32 / (1u64 << 24) as f32;
+                    let colour = [0.55 + 0.3 * u, 0.5 + 0.2 * u, 0.45 + 0.1 * (1.0 - u)];
+                    s.block([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], 8.0 + 12.0 * u, colour);
+                }
+            }
+        }
+        let street = matches!(self.source, Source::Street(_));
+        for (id, patch_origin, base, patch) in loaded(&self.source) {
             let (lo, hi) = bounds(patch.polygon.vertices());
             let (a, b) = (frame(lo, patch_origin), frame(hi, patch_origin));
             let (material, colour) = match base {
@@ -203,7 +297,9 @@ impl StreetScene {
                 _ => (Material::Cobblestone, [0.55, 0.52, 0.48]),
             };
             let material = if effects.ground_detail { material } else { Material::Plain };
-            s.ground([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], colour, material);
+            if street {
+                s.ground([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], colour, material);
+            }
             if !effects.objects {
                 continue;
             }
@@ -242,7 +338,7 @@ impl StreetScene {
     fn rebuild_overlay(&mut self, effects: &Effects) {
         let origin = self.origin;
         let mut overlay = std::mem::take(&mut self.overlay);
-        for (id, patch_origin, _, patch) in self.loaded() {
+        for (id, patch_origin, _, patch) in loaded(&self.source) {
             let lift = |p: Vec2, y: f32| to_render(patch_origin + p.as_dvec2(), origin) + Vec3::Y * y;
             if effects.overlays.patch_borders {
                 overlay.polyline(patch.polygon.vertices().iter().map(|&p| lift(p, 0.05)), [1.0, 0.85, 0.1, 1.0], true);
@@ -256,6 +352,29 @@ impl StreetScene {
             }
         }
         self.overlay = overlay;
+    }
+}
+
+fn population_of(source: &Source) -> &Population {
+    match source {
+        Source::Street(w) => w.population(),
+        Source::City(c) => &c.population,
+    }
+}
+
+/// The patches in the population: (id, origin, template name, patch).
+fn loaded(source: &Source) -> Vec<(u64, DVec2, &str, &Patch)> {
+    match source {
+        Source::Street(w) => {
+            let population = w.population();
+            w.ready_cells()
+                .filter(|(c, _, _)| population.contains(c.key()))
+                .map(|(c, plan, patch)| (c.key(), plan.origin, plan.base.as_str(), patch.as_ref()))
+                .collect()
+        }
+        Source::City(c) => {
+            c.placed.iter().map(|p| (p.id, p.origin, p.patch.template.as_str(), p.patch.as_ref())).collect()
+        }
     }
 }
 
