@@ -631,6 +631,7 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
     assert_eq!(off_stats.gpu.map(|g| g.shadow), Some(None), "no shadow pass recorded");
     let darker = full_img.pixels().zip(off_img.pixels()).filter(|(f, o)| (0..3).any(|c| f.0[c] < o.0[c])).count();
     let brighter = full_img.pixels().zip(off_img.pixels()).filter(|(f, o)| (0..3).any(|c| f.0[c] > o.0[c])).count();
+    eprintln!("shadows off: {darker} pixels brighter, none darker; shadow draws {} → 0", full_stats.shadow_draw_calls);
     assert!(darker > 500, "shadows darken {darker} pixels");
     assert_eq!(brighter, 0, "turning shadows off only brightens");
 
@@ -731,6 +732,14 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
             }
         };
         let diff = changed(&full_img, &off_img);
+        eprintln!(
+            "{name} off: {} pixels changed, all inside its own coverage of {} pixels; draws {} → {}, uploads {:?}",
+            count(&diff),
+            count(&mask),
+            full_stats.draw_calls,
+            s.draw_calls,
+            s.uploads
+        );
         assert!(count(&diff) > 20, "{name}: turning it off changes {} pixels", count(&diff));
         assert_eq!(outside(&diff, &mask), 0, "{name}: pixels changed outside what it draws");
         // What is left is the same frame: same draws but the effect's own.

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::script::FlyScript;
 use super::settings::ViewerSettings;
@@ -35,6 +35,9 @@ pub struct StreetReportOptions {
     /// The fly-through: seconds and speed.
     pub fly_seconds: f64,
     pub fly_speed: f64,
+    /// The stress fly-through (generation falls behind): seconds and speed.
+    pub stress_seconds: f64,
+    pub stress_speed: f64,
     /// Run the window under `xvfb-run` (this executable) too.
     pub window: Option<PathBuf>,
     /// The asset database the window opens.
@@ -51,6 +54,8 @@ impl Default for StreetReportOptions {
             frames: 20,
             fly_seconds: 120.0,
             fly_speed: 30.0,
+            stress_seconds: 30.0,
+            stress_speed: 150.0,
             window: None,
             db: PathBuf::from("out/assets.db"),
             impostor_layout: ViewLayout { cell_width: 32, cell_height: 64, ..ViewLayout::default() },
@@ -59,7 +64,7 @@ impl Default for StreetReportOptions {
 }
 
 /// Milliseconds per stage, medians over the measured frames.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct StageTimes {
     pub simulation: f64,
     pub bodies: f64,
@@ -71,7 +76,7 @@ pub struct StageTimes {
 }
 
 /// One headless measurement of the book's scene.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BookFrame {
     pub size: (u32, u32),
     pub patches_visible: u32,
@@ -85,7 +90,7 @@ pub struct BookFrame {
 }
 
 /// Frame intervals of a run.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Pacing {
     pub what: String,
     pub frames: usize,
@@ -104,17 +109,20 @@ pub struct Pacing {
 }
 
 /// A run of the real window under Xvfb.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct WindowRun {
     pub size: (u32, u32),
     pub pacing: Pacing,
     pub summary: String,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StreetReport {
     pub adapter: String,
     pub density: f32,
+    /// Walkers in view at full density, and endogenous people in view (not thinned).
+    pub walkers_in_view: u32,
+    pub endogenous_in_view: u32,
     pub book: Vec<BookFrame>,
     pub pacing: Vec<Pacing>,
     pub window: Vec<WindowRun>,
@@ -166,7 +174,14 @@ fn frame_settings(scene: &WorldScene, eye: DVec3, target: DVec3, view: f64, effe
 }
 
 fn scene(layout: &Arc<StreetLayout>, assets: &Assets, view: f64, wait: bool) -> Result<WorldScene, String> {
-    let config = StreetConfig { view_ahead: view, threads: 0, wait_for_view: wait, ..StreetConfig::default() };
+    scene_with(
+        layout,
+        assets,
+        StreetConfig { view_ahead: view, threads: 0, wait_for_view: wait, ..StreetConfig::default() },
+    )
+}
+
+fn scene_with(layout: &Arc<StreetLayout>, assets: &Assets, config: StreetConfig) -> Result<WorldScene, String> {
     WorldScene::street(Arc::clone(layout), Arc::new(PatchLibrary::new()), config, 0.0, assets)
         .map_err(|e| e.to_string())
 }
@@ -218,9 +233,12 @@ pub fn run_street_report(
     let (pw0, ph0) = opts.sizes.first().copied().unwrap_or((640, 360));
     let mut gpu = Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw0, ph0))
         .map_err(|e| e.to_string())?;
+    // Walkers only (endogenous people are not the book's walkers): every walker, then none.
     let (_, all) = frame(&mut probe, &mut gpu, assets, walk(0.0), 1.4, 0.0, 1.0, opts.book_view)?;
-    let in_view = all.per_level.iter().sum::<u32>().max(1);
-    let density = (opts.book_walkers as f32 / in_view as f32).min(1.0);
+    let (_, endogenous) = frame(&mut probe, &mut gpu, assets, walk(0.0), 1.4, 0.0, 0.0, opts.book_view)?;
+    let endogenous_in_view = endogenous.per_level.iter().sum::<u32>();
+    let walkers_in_view = all.per_level.iter().sum::<u32>().saturating_sub(endogenous_in_view).max(1);
+    let density = (opts.book_walkers as f32 / walkers_in_view as f32).min(1.0);
     drop((probe, gpu));
     let mut adapter = String::new();
     let mut book = Vec::new();
@@ -273,45 +291,63 @@ pub fn run_street_report(
     let (pw, ph) = opts.sizes.last().copied().unwrap_or((640, 360));
     let fly = FlyScript::along_street(opts.fly_seconds, opts.fly_speed, 20.0, None);
     let mut pacing = Vec::new();
-    for wait in [true, false] {
-        let what = if wait { "headless, world waits for patches" } else { "headless, generation never blocks" };
-        progress(&format!("{what}: {:.0} s fly-through at {} m/s, {pw}×{ph}", opts.fly_seconds, opts.fly_speed));
-        let mut gpu =
-            Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
-                .map_err(|e| e.to_string())?;
-        let view = ViewerSettings::default().view_distance;
-        let mut street = scene(layout, assets, view, wait)?;
-        let started = Instant::now();
-        let mut t = 0.0;
-        let mut last = Instant::now();
-        let (mut ms, mut sim) = (Vec::new(), Vec::new());
-        let mut prev_x = 0.0;
-        while t < opts.fly_seconds {
-            let now = Instant::now();
-            let dt = (now - last).as_secs_f64();
-            last = now;
-            if !ms.is_empty() || t > 0.0 {
-                ms.push(dt * 1e3);
+    // The asked-for fly-through, then a stress run where generation falls behind (prefetch
+    // cut to a quarter second of travel, one worker thread), where the two worlds differ: one
+    // waits, the other leaves cells for later.
+    let runs = [(opts.fly_seconds, opts.fly_speed, false), (opts.stress_seconds, opts.stress_speed, true)];
+    for (seconds, speed, stress) in runs {
+        for wait in [true, false] {
+            let what = format!(
+                "headless, {speed} m/s{}, {}",
+                if stress { ", stress (prefetch 0.25 s, 1 worker)" } else { "" },
+                if wait { "world waits for patches" } else { "generation never blocks" }
+            );
+            progress(&format!("{what}: {seconds:.0} s fly-through, {pw}×{ph}"));
+            let fly = FlyScript::along_street(seconds, speed, 20.0, None);
+            let mut gpu =
+                Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
+                    .map_err(|e| e.to_string())?;
+            let view = ViewerSettings::default().view_distance;
+            let config = StreetConfig {
+                view_ahead: view,
+                threads: if stress { 1 } else { 0 },
+                lead_time: if stress { 0.25 } else { StreetConfig::default().lead_time },
+                wait_for_view: wait,
+                ..StreetConfig::default()
+            };
+            let mut street = scene_with(layout, assets, config)?;
+            let started = Instant::now();
+            let mut t = 0.0;
+            let mut last = Instant::now();
+            let (mut ms, mut sim) = (Vec::new(), Vec::new());
+            let mut prev_x = 0.0;
+            while t < seconds {
+                let now = Instant::now();
+                let dt = (now - last).as_secs_f64();
+                last = now;
+                if !ms.is_empty() || t > 0.0 {
+                    ms.push(dt * 1e3);
+                }
+                t = started.elapsed().as_secs_f64();
+                let (eye, target) = fly.at(t);
+                let v = if dt > 0.0 { (eye.x - prev_x) / dt } else { speed };
+                prev_x = eye.x;
+                frame(&mut street, &mut gpu, assets, (eye, target), v, t, 1.0, view)?;
+                sim.push(street.timings.simulation);
             }
-            t = started.elapsed().as_secs_f64();
-            let (eye, target) = fly.at(t);
-            let speed = if dt > 0.0 { (eye.x - prev_x) / dt } else { opts.fly_speed };
-            prev_x = eye.x;
-            frame(&mut street, &mut gpu, assets, (eye, target), speed, t, 1.0, view)?;
-            sim.push(street.timings.simulation);
+            // The first frames load the first view and compile the pipelines: a loading
+            // screen, not pacing.
+            let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
+            let mut p = pacing_of(&what, ms);
+            sim.sort_by(f64::total_cmp);
+            p.worst_simulation_ms = sim.last().copied().unwrap_or(0.0);
+            p.median_simulation_ms = quantile_sorted(&sim, 0.5);
+            let s = street.street_world().map(|w| w.stats().clone()).unwrap_or_default();
+            p.waited_steps = s.not_ready_steps;
+            p.late_steps = s.late_steps;
+            p.generated = s.generated;
+            pacing.push(p);
         }
-        // The first frames load the first view and compile the pipelines: a loading screen,
-        // not pacing.
-        let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
-        let mut p = pacing_of(what, ms);
-        sim.sort_by(f64::total_cmp);
-        p.worst_simulation_ms = sim.last().copied().unwrap_or(0.0);
-        p.median_simulation_ms = quantile_sorted(&sim, 0.5);
-        let s = street.street_world().map(|w| w.stats().clone()).unwrap_or_default();
-        p.waited_steps = s.not_ready_steps;
-        p.late_steps = s.late_steps;
-        p.generated = s.generated;
-        pacing.push(p);
     }
 
     // The real window under Xvfb.
@@ -359,7 +395,7 @@ pub fn run_street_report(
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
-    Ok(StreetReport { adapter, density, book, pacing, window, window_note })
+    Ok(StreetReport { adapter, density, walkers_in_view, endogenous_in_view, book, pacing, window, window_note })
 }
 
 fn which(program: &str) -> Option<PathBuf> {
@@ -421,16 +457,19 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
     let _ = writeln!(
         md,
         "## The book's endless street: ~500 visible patches, ~750 visible walkers\n\n\
-         View {:.0} m ahead; {:.0} % of the walkers shown (by id) so that about {} are in view. \
+         View {:.0} m ahead; {:.0} % of the walkers shown (by id) so that about {} of the {} in view are \
+         drawn, plus the {} endogenous people (idle, talking, seated) in view. \
          Viewer defaults otherwise (shadows 1024² × 4 PCF, LOD 6/10/15/20 m, rigid 40 m, impostors \
          32 × 64 texels per view). Headless: the window's frame without the window (world step, \
          renderer, GPU wait), median of {} frames walking at 1.4 m/s.\n",
         opts.book_view,
         r.density * 100.0,
         opts.book_walkers,
+        r.walkers_in_view,
+        r.endogenous_in_view,
         opts.frames
     );
-    md.push_str("| size | patches visible (loaded) | humans drawn (def / rigid / imp) | median ms | p90 ms | fps | simulation | bodies | LOD select | animate | record | GPU shadow | GPU main |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| size | patches visible (loaded) | humans drawn: walkers + endogenous (def / rigid / imp) | median ms | p90 ms | fps | simulation | bodies | LOD select | animate | record | GPU shadow | GPU main |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for b in &r.book {
         let l = &b.per_level;
         let _ = writeln!(
@@ -459,11 +498,12 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
     md.push_str("\n## Frame pacing: a scripted fly-through\n\n");
     let _ = writeln!(
         md,
-        "{:.0} s along the street at {} m/s, 20 m up, real time, the first {WARM_UP} frames (first view, pipeline \
+        "{:.0} s along the street at {} m/s (and a stress run: {:.0} s at {} m/s with the prefetch cut to 0.25 s of travel and \
+         one worker, to try to make generation fall behind), 20 m up, real time, the first {WARM_UP} frames (first view, pipeline \
          compilation) left out. \"Hitches\": frames longer than twice the median. \
          \"Waited\": world steps that blocked on a patch still being generated; \"late\": steps that left a cell \
          out for a later frame instead (generation never blocks).\n",
-        opts.fly_seconds, opts.fly_speed
+        opts.fly_seconds, opts.fly_speed, opts.stress_seconds, opts.stress_speed
     );
     md.push_str("| run | frames | median ms | p99 ms | worst ms | worst / median | hitches | waited steps | late steps | world step median / worst ms | patches generated |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for p in r.pacing.iter().chain(r.window.iter().map(|w| &w.pacing)) {

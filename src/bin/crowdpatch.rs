@@ -332,6 +332,14 @@ enum ReportKind {
         /// Skip the runs of the real window under xvfb-run.
         #[arg(long)]
         no_window: bool,
+        /// Measure nothing: write street.md again from the measurements in OUT/street.json.
+        #[arg(long)]
+        from_json: bool,
+    },
+    /// Join the reports already in OUT into OUT/index.md (what `report` does last).
+    Index {
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
     },
     /// Pattern variants against library reuse and generation time; view distance against
     /// the cost of a streaming step.
@@ -811,10 +819,17 @@ fn run() -> Result<ExitCode> {
             report_accuracy(&data, template, patches, out)
         }
         #[cfg(feature = "render")]
-        Command::Report { what: Some(ReportKind::Street { db, out, fly_seconds, frames, no_window }) } => {
+        Command::Report { what: Some(ReportKind::Street { from_json: true, out, fly_seconds, frames, .. }) } => {
+            street_markdown_file(&out, fly_seconds, frames)
+        }
+        Command::Report { what: Some(ReportKind::Street { db, out, fly_seconds, frames, no_window, .. }) } => {
             report_street(data, db, out, fly_seconds, frames, no_window)
         }
         Command::Report { what: None } => report_all(data),
+        Command::Report { what: Some(ReportKind::Index { out }) } => {
+            write_report_index(&out)?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
@@ -965,12 +980,27 @@ fn report_street(
         eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
     })
     .map_err(anyhow::Error::msg)?;
-    let md = street_markdown(&report, &opts);
+    write_atomic(&out.join("street.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    write_street_markdown(&out, &street_markdown(&report, &opts))
+}
+
+/// `report street --from-json`: street.md again from street.json (no measurement).
+#[cfg(feature = "render")]
+fn street_markdown_file(out: &Path, fly_seconds: f64, frames: u32) -> Result<ExitCode> {
+    use crowdpatch::app::street_report::{StreetReport, StreetReportOptions, street_markdown};
+    let json = out.join("street.json");
+    let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+    let report: StreetReport = serde_json::from_str(&text).with_context(|| format!("parsing {}", json.display()))?;
+    let opts = StreetReportOptions { fly_seconds, frames, ..StreetReportOptions::default() };
+    write_street_markdown(out, &street_markdown(&report, &opts))
+}
+
+#[cfg(feature = "render")]
+fn write_street_markdown(out: &Path, md: &str) -> Result<ExitCode> {
     let text = format!(
         "# The endless street: frame rate and frame pacing\n\nMeasured by `crowdpatch report street` on this machine, release build.\n\n{md}"
     );
     write_atomic(&out.join("street.md"), text.as_bytes())?;
-    write_atomic(&out.join("street.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     println!("{md}");
     Ok(ExitCode::SUCCESS)
 }
@@ -994,6 +1024,13 @@ fn report_all(data: DataSet) -> Result<ExitCode> {
         step("street: the book's scene and frame pacing");
         report_street(data, db, out.clone(), 120.0, 20, false)?;
     }
+    write_report_index(&out)?;
+    println!("({:.0} s)", started.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Joins the reports in `out` (whichever exist) into `out/index.md`.
+fn write_report_index(out: &Path) -> Result<()> {
     let sections: &[(&str, &str, Option<&str>)] = &[
         (
             "accuracy.md",
@@ -1038,8 +1075,8 @@ fn report_all(data: DataSet) -> Result<ExitCode> {
         }
     }
     write_atomic(&out.join("index.md"), index.as_bytes())?;
-    println!("wrote {} ({:.0} s)", out.join("index.md").display(), started.elapsed().as_secs_f64());
-    Ok(ExitCode::SUCCESS)
+    println!("wrote {}", out.join("index.md").display());
+    Ok(())
 }
 
 /// A GitHub-style heading anchor.
