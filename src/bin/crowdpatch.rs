@@ -822,6 +822,7 @@ fn run() -> Result<ExitCode> {
         Command::Report { what: Some(ReportKind::Street { from_json: true, out, fly_seconds, frames, .. }) } => {
             street_markdown_file(&out, fly_seconds, frames)
         }
+        #[cfg(feature = "render")]
         Command::Report { what: Some(ReportKind::Street { db, out, fly_seconds, frames, no_window, .. }) } => {
             report_street(data, db, out, fly_seconds, frames, no_window)
         }
