@@ -19,8 +19,8 @@ pub struct ViewerSettings {
     pub lod: LodConfig,
     /// Metres of street shown ahead of the camera.
     pub view_distance: f64,
-    /// Walkers kept per patch trajectory, 0..1 (street density: a fraction of the walkers
-    /// shown, chosen by id so the same people stay).
+    /// Street density, 0..1: the fraction of walkers shown, chosen by id so the same people
+    /// stay (the world still simulates all of them; endogenous people are not thinned).
     pub density: f32,
     pub time_scale: f64,
     pub paused: bool,
