@@ -116,3 +116,28 @@ fn a_city_from_a_map_opens_in_the_window_the_same_way() {
     let distinct: std::collections::HashSet<[u8; 4]> = img.pixels().map(|p| p.0).collect();
     assert!(distinct.len() > 300, "{} colours", distinct.len());
 }
+
+#[test]
+fn a_broken_settings_file_is_reported_with_its_line_and_left_as_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let settings = dir.path().join("viewer.ron");
+    let broken = "(view_distance: 96.0,\n  density: oops)";
+    std::fs::write(&settings, broken).unwrap();
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 320x180x24"])
+        .arg(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(["--width", "320", "--height", "180", "--screenshot-after", "1", "--exit"])
+        .arg("--screenshot")
+        .arg(dir.path().join("s.png"))
+        .arg("--settings")
+        .arg(&settings)
+        .arg("--assets")
+        .arg(assets_db())
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("viewer.ron:2:") && stderr.contains("leaving the file as it is"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&settings).unwrap(), broken, "the broken file was not overwritten");
+}

@@ -115,23 +115,23 @@ struct Viewer<'a> {
 }
 
 /// Opens the window and runs until it is closed (or the script / screenshot ends it).
-pub fn run(options: ViewerOptions, assets: &Assets, scene: WorldScene) -> Result<ViewerReport, ViewerError> {
+pub fn run(mut options: ViewerOptions, assets: &Assets, scene: WorldScene) -> Result<ViewerReport, ViewerError> {
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()));
     }
-    let settings = match &options.settings_path {
-        Some(path) => match ViewerSettings::load(path) {
-            Ok(s) => s.unwrap_or_default(),
-            Err(e) => {
-                // A broken file is reported and kept as it is; the run uses the defaults and
-                // does not overwrite it.
-                eprintln!("warning: {e}; using the default settings");
-                ViewerSettings::default()
-            }
-        },
-        None => ViewerSettings::default(),
+    let loaded = options.settings_path.as_deref().map(ViewerSettings::load).transpose();
+    let mut settings = match loaded {
+        Ok(s) => s.flatten().unwrap_or_default(),
+        Err(e) => {
+            // A broken file is reported and kept as it is: the run uses the defaults and saves
+            // nothing over it.
+            eprintln!(
+                "warning: {e}; using the default settings, and leaving the file as it is (nothing is saved this run)"
+            );
+            options.settings_path = None;
+            ViewerSettings::default()
+        }
     };
-    let mut settings = settings;
     if let Some(effects) = &options.effects {
         settings.effects = effects.clone();
     }
