@@ -11,6 +11,19 @@ fn assets_db() -> std::path::PathBuf {
     Path::new(env!("CARGO_TARGET_TMPDIR")).join("render-tests-assets.db")
 }
 
+/// `crowdpatch` in a `width` × `height` window under a fresh Xvfb display, with the shared
+/// asset database.
+fn in_xvfb(width: u32, height: u32) -> Command {
+    let mut c = Command::new("xvfb-run");
+    c.args(["-a", "-s", &format!("-screen 0 {width}x{height}x24")])
+        .arg(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(["--width", &width.to_string(), "--height", &height.to_string()])
+        .arg("--assets")
+        .arg(assets_db())
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir());
+    c
+}
+
 /// The "last frame: N humans drawn" the window prints at exit.
 fn humans_drawn(stdout: &str) -> u32 {
     stdout
@@ -35,19 +48,14 @@ fn the_window_walks_the_street_screenshots_follows_a_script_and_exits_cleanly() 
           (t: 0.25, eye: (2.0, 6.0, -16.0), target: (32.0, 0.0, -14.0))], fixed_step: Some(0.05))",
     )
     .unwrap();
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 640x360x24"])
-        .arg(env!("CARGO_BIN_EXE_crowdpatch"))
-        .args(["--width", "640", "--height", "360", "--screenshot-after", "3", "--lod-debug-colours"])
+    let out = in_xvfb(640, 360)
+        .args(["--screenshot-after", "3", "--lod-debug-colours"])
         .arg("--screenshot")
         .arg(&shot)
         .arg("--settings")
         .arg(&settings)
         .arg("--script")
         .arg(&script)
-        .arg("--assets")
-        .arg(assets_db())
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .output()
         .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -96,15 +104,10 @@ fn a_city_from_a_map_opens_in_the_window_the_same_way() {
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("city.png");
     let map = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/blocks.geojson");
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 480x270x24"])
-        .arg(env!("CARGO_BIN_EXE_crowdpatch"))
-        .args(["city", "--map", map, "--width", "480", "--height", "270", "--no-settings"])
+    let out = in_xvfb(480, 270)
+        .args(["city", "--map", map, "--no-settings"])
         .args(["--screenshot-after", "2", "--exit", "--screenshot"])
         .arg(&shot)
-        .arg("--assets")
-        .arg(assets_db())
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .output()
         .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -123,17 +126,12 @@ fn a_broken_settings_file_is_reported_with_its_line_and_left_as_it_is() {
     let settings = dir.path().join("viewer.ron");
     let broken = "(view_distance: 96.0,\n  density: oops)";
     std::fs::write(&settings, broken).unwrap();
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 320x180x24"])
-        .arg(env!("CARGO_BIN_EXE_crowdpatch"))
-        .args(["--width", "320", "--height", "180", "--screenshot-after", "1", "--exit"])
+    let out = in_xvfb(320, 180)
+        .args(["--screenshot-after", "1", "--exit"])
         .arg("--screenshot")
         .arg(dir.path().join("s.png"))
         .arg("--settings")
         .arg(&settings)
-        .arg("--assets")
-        .arg(assets_db())
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .output()
         .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
     let stderr = String::from_utf8_lossy(&out.stderr);
