@@ -26,3 +26,18 @@ impl Default for WalkerLimits {
 /// How long before and after a border crossing a walker is held on the edge normal, s.
 /// Patterns keep their points apart over this horizon; patches pin the crossing this long.
 pub const CROSSING_HORIZON: f64 = 1.0;
+
+/// Shortest period π a library or a world may have, seconds: a crossing is held on the edge
+/// normal [`CROSSING_HORIZON`] before and after it, so shorter periods leave walkers no
+/// time to cross a patch (every draw is rejected).
+pub const PERIOD_MIN: f64 = 2.0;
+/// Longest period π, seconds (the book's is 10 s): beyond about half a minute the walkers of
+/// an 8 m patch must dawdle below the slowest walking speed and most draws are rejected.
+pub const PERIOD_MAX: f64 = 60.0;
+/// Phase-grid steps h the command line accepts, seconds: the grid has at most
+/// `PERIOD_MAX / STEP_MIN` steps, and the rounded step plus the crossing hold stays within
+/// [`CROSSING_HORIZON`] for every period in range.
+pub const STEP_MIN: f64 = 0.01;
+pub const STEP_MAX: f64 = 0.5;
+/// Most worker threads any command starts.
+pub const MAX_THREADS: usize = 256;

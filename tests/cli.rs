@@ -301,3 +301,109 @@ fn assets_report_builds_the_database_once_and_reports_table_7_1() {
     assert!(text(&o).contains("foreign.db"), "{}", text(&o));
     assert_eq!(std::fs::read(&foreign).unwrap(), b"definitely not an asset database, not even SQLite");
 }
+
+/// Exit 2 at once, nothing written, and an error naming `flag` and `range`.
+fn refused(args: &[&str], flag: &str, range: &str) -> String {
+    let started = std::time::Instant::now();
+    let o = crowdpatch(args);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+    assert!(started.elapsed().as_secs() < 30, "{args:?} took {:?}", started.elapsed());
+    assert_eq!(t.lines().count(), 1, "one line: {t}");
+    assert!(t.starts_with("error:") && t.contains(flag) && t.contains(range), "{args:?}: {t}");
+    assert!(!t.contains("panicked"), "{t}");
+    t
+}
+
+#[test]
+fn out_of_range_flags_exit_2_at_once_naming_the_flag_and_writing_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lib.db");
+    let out = db.to_str().unwrap();
+    // A period of a nanosecond was accepted and ran for ever.
+    let bake = |extra: &[&'static str]| {
+        let mut args = vec!["bake", "--template", "street", "--count", "2", "--out", out];
+        args.extend_from_slice(extra);
+        args
+    };
+    refused(&bake(&["--period", "1e-9"]), "--period", "[2, 60] s");
+    refused(&bake(&["--period", "NaN"]), "--period", "[2, 60] s");
+    refused(&bake(&["--period", "inf"]), "--period", "[2, 60] s");
+    refused(&bake(&["--period", "ten"]), "--period", "[2, 60] s");
+    refused(&bake(&["--step", "0"]), "--step", "[0.01, 0.5] s");
+    refused(&bake(&["--step", "-0.1"]), "--step", "[0.01, 0.5] s");
+    refused(&bake(&["--threads", "100000"]), "--threads", "0..=256");
+    refused(&["bake", "--template", "street", "--count", "0", "--out", out], "--count", "1..=1000000");
+    assert!(!db.exists(), "nothing may be written");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "not even a temporary file");
+
+    let json = dir.path().join("w.json");
+    let json = json.to_str().unwrap();
+    refused(&["street", "--headless", "--duration", "NaN"], "--duration", "[0, 86400] s");
+    refused(&["street", "--headless", "--camera-speed", "-1e9"], "--camera-speed", "[-1000, 1000] m/s");
+    refused(&["street", "--headless", "--view-distance", "-5"], "--view-distance", "[8, 10000] m");
+    refused(&["street", "--headless", "--threads", "100000"], "--threads", "0..=256");
+    refused(
+        &["export-world", "--street", "--from", "0", "--to", "inf", "--out", json],
+        "--to",
+        "[-1000000, 1000000] m",
+    );
+    refused(&["export-world", "--street", "--from", "5", "--to", "-5", "--out", json], "--from 5 --to -5", "20000 m");
+    refused(&["export", out, "--out", json, "--sample-dt", "0"], "--sample-dt", "[0.001, 60] s");
+    refused(&["city", "--map", "maps/blocks.geojson", "--margin", "-1"], "--margin", "[0, 10000] m");
+    refused(&["report", "world", "--distance", "1e300", "--out", out], "--distance", "[100, 1000000] m");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing may be written");
+    // A negative camera speed is a speed westward, not a flag.
+    let o = crowdpatch(&["street", "--headless", "--duration", "0.5", "--camera-speed", "-1.5", "--fast", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn a_data_file_field_out_of_range_names_the_file_and_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for sub in ["patterns", "templates"] {
+        std::fs::create_dir(dir.path().join(sub)).unwrap();
+        for e in std::fs::read_dir(root.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "ron") {
+                std::fs::copy(&p, dir.path().join(sub).join(p.file_name().unwrap())).unwrap();
+            }
+        }
+    }
+    let data = dir.path().to_str().unwrap();
+    let db = dir.path().join("lib.db");
+    let bake = ["--data", data, "bake", "--template", "street", "--count", "1", "--out", db.to_str().unwrap()];
+    // The copy as shipped bakes.
+    let o = crowdpatch(&bake);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::remove_file(&db).unwrap();
+    // A crossing speed of 90 m/s.
+    let pattern = dir.path().join("patterns/street_random.ron");
+    let shipped = std::fs::read_to_string(&pattern).unwrap();
+    std::fs::write(&pattern, shipped.replace("speed: (1.1, 1.5)", "speed: (1.1, 90.0)")).unwrap();
+    let o = crowdpatch(&bake);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("street_random.ron") && t.contains("`speed`") && t.contains("≤ 5"), "{t}");
+    assert_eq!(t.lines().count(), 1, "one line: {t}");
+    assert!(!db.exists());
+    std::fs::write(&pattern, &shipped).unwrap();
+    // A talking group on a circle of a kilometre.
+    let catalogue = dir.path().join("templates/catalogue.ron");
+    let text_of = std::fs::read_to_string(&catalogue).unwrap();
+    std::fs::write(&catalogue, text_of.replace("circle: 0.45", "circle: 1000.0")).unwrap();
+    let o = crowdpatch(&bake);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("catalogue.ron") && t.contains("`circle`") && t.contains("(0, 20] m"), "{t}");
+    assert!(!db.exists());
+    std::fs::write(&catalogue, &text_of).unwrap();
+    // A world recipe with a period out of range.
+    let recipe = dir.path().join("world.ron");
+    std::fs::write(&recipe, crowdpatch::world::ENDLESS_STREET.1.replace("period: 10.0,", "period: 1e-9,")).unwrap();
+    let o = crowdpatch(&["street", "--headless", "--duration", "1", "--recipe", recipe.to_str().unwrap()]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("world.ron") && t.contains("`period`") && t.contains("[2, 60] s"), "{t}");
+}

@@ -177,3 +177,36 @@ fn adversarial_crossings_verify_or_fail_typed() {
         Some((PatchInput { polygon: sq, faces, portals: vec![], seed }, template_with_objects(statics, 1)))
     });
 }
+
+/// How many random inputs of the `street` template (the endless street's patch, default
+/// settings) generate a patch: a solver that gave up on most inputs would leave the property
+/// tests above (which only ask for a typed error) and the worlds with little to show. 200
+/// seeds; every generated patch must verify. Measured: 197 of 200 (98.5 %; the 3 others
+/// `Unresolved`), with the solver being reworked at the time; the floor is 90 % so that a
+/// better solver passes and a clearly worse one does not.
+#[test]
+fn most_random_street_inputs_generate() {
+    let data = data();
+    let template = data.template("street").unwrap();
+    let config = GenerationConfig::default();
+    let (mut drawn, mut made) = (0usize, 0usize);
+    let mut errors: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
+    for seed in 0..200 {
+        let Ok(input) = crowdpatch::library::random_input(template, &data, 1, seed, PERIOD, &config) else { continue };
+        drawn += 1;
+        match generate(&input, template, &data, &config) {
+            Ok(patch) => {
+                let report = verify(&patch);
+                assert!(report.is_ok(), "seed {seed}: {:?}", report.violations.first());
+                made += 1;
+            }
+            Err(e) => {
+                let kind = format!("{e:?}");
+                *errors.entry(kind.split([' ', '{', '(']).next().unwrap_or_default().to_owned()).or_default() += 1;
+            }
+        }
+    }
+    eprintln!("street: {made} of {drawn} random inputs generate; errors {errors:?}");
+    assert!(drawn >= 190, "only {drawn} of 200 seeds drew an input");
+    assert!(made * 100 >= drawn * 90, "only {made} of {drawn} random street inputs generate");
+}

@@ -100,8 +100,15 @@ impl ViewerSettings {
         if !(self.time_scale.is_finite() && (0.0..=100.0).contains(&self.time_scale)) {
             return Err(format!("time_scale = {} must lie in [0, 100]", self.time_scale));
         }
-        if !(self.fly_speed.is_finite() && self.fly_speed >= 0.0 && self.mouse_sensitivity.is_finite()) {
-            return Err("fly_speed and mouse_sensitivity must be finite and ≥ 0".into());
+        let max_fly = super::camera::MAX_FLY_SPEED;
+        if !(self.fly_speed.is_finite() && (0.0..=max_fly).contains(&self.fly_speed)) {
+            return Err(format!("fly_speed = {} must lie in [0, {max_fly}] m/s", self.fly_speed));
+        }
+        if !(self.mouse_sensitivity.is_finite() && self.mouse_sensitivity.abs() <= 0.1) {
+            return Err(format!(
+                "mouse_sensitivity = {} must lie in [-0.1, 0.1] radians per pixel (negative: inverted)",
+                self.mouse_sensitivity
+            ));
         }
         Ok(())
     }

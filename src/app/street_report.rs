@@ -20,6 +20,7 @@ use crate::crowd::lod::LodConfig;
 use crate::render::effects::Effects;
 use crate::render::headless::Headless;
 use crate::render::renderer::{Camera, FrameSettings, Skinning};
+use crate::render::report::{MEDIAN_MIN_FRAMES, Statistic};
 use crate::stats::quantile_sorted;
 use crate::world::{PatchLibrary, StreetConfig, StreetLayout};
 
@@ -63,7 +64,8 @@ impl Default for StreetReportOptions {
     }
 }
 
-/// Milliseconds per stage, medians over the measured frames.
+/// Milliseconds per stage over the measured frames (the report's [`Statistic`]); a GPU pass
+/// no frame timed (no timestamps) is `None` (null), never 0.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct StageTimes {
     pub simulation: f64,
@@ -71,9 +73,14 @@ pub struct StageTimes {
     pub select: f64,
     pub animate: f64,
     pub record: f64,
-    pub gpu_shadow: f64,
-    pub gpu_main: f64,
+    #[serde(default)]
+    pub gpu_shadow: Option<f64>,
+    #[serde(default)]
+    pub gpu_main: Option<f64>,
 }
+
+/// Fewest frames whose 90th percentile the report gives (with fewer it is the slowest one).
+pub const P90_MIN_FRAMES: usize = 10;
 
 /// One headless measurement of the book's scene.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -83,29 +90,64 @@ pub struct BookFrame {
     pub patches_loaded: u32,
     pub humans_drawn: u32,
     pub per_level: [u32; 6],
+    /// The frame time: the median of at least 5 frames, else their mean (see [`Statistic`]).
     pub median_ms: f64,
-    pub p90_ms: f64,
-    pub fps: f64,
+    /// `None` with fewer than [`P90_MIN_FRAMES`] frames.
+    #[serde(default)]
+    pub p90_ms: Option<f64>,
+    /// `None` for a frame time of 0.
+    #[serde(default)]
+    pub fps: Option<f64>,
     pub stages: StageTimes,
 }
 
-/// Frame intervals of a run.
+/// Frame intervals of a run. `None` (null in JSON, "—" in the tables): not measured — the
+/// window's runs do not see the world's counters, and a median needs at least
+/// [`MEDIAN_MIN_FRAMES`] frames.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Pacing {
     pub what: String,
     pub frames: usize,
-    pub median_ms: f64,
-    pub p99_ms: f64,
-    pub worst_ms: f64,
+    pub median_ms: Option<f64>,
+    pub p99_ms: Option<f64>,
+    pub worst_ms: Option<f64>,
     /// Frames longer than twice the median.
-    pub hitches: usize,
+    pub hitches: Option<usize>,
     /// World steps that waited for a patch (blocking) or left one out for a later frame.
-    pub waited_steps: u64,
-    pub late_steps: u64,
+    pub waited_steps: Option<u64>,
+    pub late_steps: Option<u64>,
     /// The worst world step (streaming + hand-offs), ms.
-    pub worst_simulation_ms: f64,
-    pub median_simulation_ms: f64,
-    pub generated: u64,
+    pub worst_simulation_ms: Option<f64>,
+    pub median_simulation_ms: Option<f64>,
+    pub generated: Option<u64>,
+}
+
+/// The window's summary line did not say what `report street` reads from it.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum WindowLineError {
+    #[error(
+        "the window's output has no late-step count: expected a line ending in `…; N late street steps` (N a whole number, or — when not measured), got `{output}`"
+    )]
+    NoLateSteps { output: String },
+    #[error("the window's late-step count `{found}` is not a whole number (expected `…; N late street steps`)")]
+    BadLateSteps { found: String },
+}
+
+/// The late street steps the window printed (`…; N late street steps`): `Some(N)`, or `None`
+/// where it printed "—" (not measured). Anything else is an error, never 0.
+pub fn parse_late_steps(output: &str) -> Result<Option<u64>, WindowLineError> {
+    let marker = " late street steps";
+    let line = output.lines().find(|l| l.trim_end().ends_with(marker.trim_start()) && l.contains(marker));
+    let Some(line) = line else {
+        return Err(WindowLineError::NoLateSteps { output: output.trim().chars().take(300).collect() });
+    };
+    let before = &line[..line.rfind(marker).unwrap_or(0)];
+    let found = before.rsplit([' ', ';']).next().unwrap_or("").trim();
+    if found == "—" {
+        return Ok(None);
+    }
+    found.parse().map(Some).map_err(|_| WindowLineError::BadLateSteps { found: found.to_string() })
 }
 
 /// A run of the real window under Xvfb.
@@ -128,18 +170,25 @@ pub struct StreetReport {
     pub window: Vec<WindowRun>,
     /// Why the window was not measured, when it was not.
     pub window_note: Option<String>,
+    /// Measured headless frames per size of the book's scene (`None` in files written before
+    /// it was recorded: the command line's `--frames` is assumed).
+    #[serde(default)]
+    pub frames: Option<u32>,
 }
 
+/// The pacing of frame intervals `ms`: a median, p99 and hitches from
+/// [`MEDIAN_MIN_FRAMES`] frames on, the worst from one; `None` below.
 fn pacing_of(what: &str, mut ms: Vec<f64>) -> Pacing {
     ms.sort_by(f64::total_cmp);
-    let median = quantile_sorted(&ms, 0.5);
+    let enough = ms.len() >= MEDIAN_MIN_FRAMES;
+    let median = enough.then(|| quantile_sorted(&ms, 0.5));
     Pacing {
         what: what.into(),
         frames: ms.len(),
         median_ms: median,
-        p99_ms: quantile_sorted(&ms, 0.99),
-        worst_ms: ms.last().copied().unwrap_or(0.0),
-        hitches: ms.iter().filter(|&&m| m > 2.0 * median).count(),
+        p99_ms: enough.then(|| quantile_sorted(&ms, 0.99)),
+        worst_ms: ms.last().copied(),
+        hitches: median.map(|m| ms.iter().filter(|&&x| x > 2.0 * m).count()),
         ..Pacing::default()
     }
 }
@@ -227,6 +276,9 @@ pub fn run_street_report(
     let walk = |t: f64| (DVec3::new(1.4 * t, 1.7, -6.0), DVec3::new(1.4 * t + 30.0, 1.2, -8.0));
     // The density that shows the book's 750 walkers in view: one frame with everybody,
     // counting the humans drawn (in the frustum, within the impostors' reach).
+    if opts.frames == 0 {
+        return Err("no frame to measure: ask for at least one (--frames)".into());
+    }
     progress("the book's scene: counting the walkers in view");
     let mut probe = scene(layout, assets, opts.book_view, true)?;
     let kits = probe.crowd.kits_in_use();
@@ -237,8 +289,8 @@ pub fn run_street_report(
     let (_, all) = frame(&mut probe, &mut gpu, assets, walk(0.0), 1.4, 0.0, 1.0, opts.book_view)?;
     let (_, endogenous) = frame(&mut probe, &mut gpu, assets, walk(0.0), 1.4, 0.0, 0.0, opts.book_view)?;
     let endogenous_in_view = endogenous.per_level.iter().sum::<u32>();
-    let walkers_in_view = all.per_level.iter().sum::<u32>().saturating_sub(endogenous_in_view).max(1);
-    let density = (opts.book_walkers as f32 / walkers_in_view as f32).min(1.0);
+    let walkers_in_view = all.per_level.iter().sum::<u32>().saturating_sub(endogenous_in_view);
+    let density = (opts.book_walkers as f32 / walkers_in_view.max(1) as f32).min(1.0);
     drop((probe, gpu));
     let mut adapter = String::new();
     let mut book = Vec::new();
@@ -257,31 +309,38 @@ pub fn run_street_report(
                 samples.push(Sample { ms, stats, timings: street.timings, counts: street.counts });
             }
         }
-        let quantile = |f: &dyn Fn(&Sample) -> f64, q: f64| {
-            let mut v: Vec<f64> = samples.iter().map(f).collect();
-            v.sort_by(f64::total_cmp);
-            quantile_sorted(&v, q)
+        // The median of 5 frames or more, else the mean; a GPU pass over the frames that
+        // timed it (none: not measured).
+        let central = |f: &dyn Fn(&Sample) -> Option<f64>| {
+            Statistic::central(&samples.iter().filter_map(f).collect::<Vec<f64>>())
         };
-        let med = |f: &dyn Fn(&Sample) -> f64| quantile(f, 0.5);
-        let last = &samples[samples.len() - 1];
-        let median = med(&|s| s.ms);
+        let cpu = |f: &dyn Fn(&Sample) -> f64| central(&|s| Some(f(s))).unwrap_or_default();
+        let Some(last) = samples.last() else {
+            return Err("no frame was measured".into());
+        };
+        let frame_ms = cpu(&|s| s.ms);
+        let p90 = (samples.len() >= P90_MIN_FRAMES).then(|| {
+            let mut v: Vec<f64> = samples.iter().map(|s| s.ms).collect();
+            v.sort_by(f64::total_cmp);
+            quantile_sorted(&v, 0.9)
+        });
         book.push(BookFrame {
             size: (w, h),
             patches_visible: last.stats.visible_cells,
             patches_loaded: last.counts.patches,
             humans_drawn: last.stats.per_level.iter().sum(),
             per_level: last.stats.per_level,
-            median_ms: median,
-            p90_ms: quantile(&|s| s.ms, 0.9),
-            fps: if median > 0.0 { 1e3 / median } else { 0.0 },
+            median_ms: frame_ms,
+            p90_ms: p90,
+            fps: (frame_ms > 0.0).then(|| 1e3 / frame_ms),
             stages: StageTimes {
-                simulation: med(&|s| s.timings.simulation),
-                bodies: med(&|s| s.timings.bodies),
-                select: med(&|s| s.stats.cpu_select * 1e3),
-                animate: med(&|s| s.stats.cpu_animate * 1e3),
-                record: med(&|s| s.stats.cpu_record * 1e3),
-                gpu_shadow: med(&|s| s.stats.gpu.and_then(|g| g.shadow).unwrap_or(0.0)),
-                gpu_main: med(&|s| s.stats.gpu.and_then(|g| g.main).unwrap_or(0.0)),
+                simulation: cpu(&|s| s.timings.simulation),
+                bodies: cpu(&|s| s.timings.bodies),
+                select: cpu(&|s| s.stats.cpu_select * 1e3),
+                animate: cpu(&|s| s.stats.cpu_animate * 1e3),
+                record: cpu(&|s| s.stats.cpu_record * 1e3),
+                gpu_shadow: central(&|s| s.stats.gpu.and_then(|g| g.shadow)),
+                gpu_main: central(&|s| s.stats.gpu.and_then(|g| g.main)),
             },
         });
     }
@@ -340,12 +399,13 @@ pub fn run_street_report(
             let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
             let mut p = pacing_of(&what, ms);
             sim.sort_by(f64::total_cmp);
-            p.worst_simulation_ms = sim.last().copied().unwrap_or(0.0);
-            p.median_simulation_ms = quantile_sorted(&sim, 0.5);
-            let s = street.street_world().map(|w| w.stats().clone()).unwrap_or_default();
-            p.waited_steps = s.not_ready_steps;
-            p.late_steps = s.late_steps;
-            p.generated = s.generated;
+            p.worst_simulation_ms = sim.last().copied();
+            p.median_simulation_ms = (sim.len() >= MEDIAN_MIN_FRAMES).then(|| quantile_sorted(&sim, 0.5));
+            // The world's counters; a scene without a street world has none to give.
+            let s = street.street_world().map(|w| w.stats().clone());
+            p.waited_steps = s.as_ref().map(|s| s.not_ready_steps);
+            p.late_steps = s.as_ref().map(|s| s.late_steps);
+            p.generated = s.as_ref().map(|s| s.generated);
             pacing.push(p);
         }
     }
@@ -395,7 +455,17 @@ pub fn run_street_report(
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
-    Ok(StreetReport { adapter, density, walkers_in_view, endogenous_in_view, book, pacing, window, window_note })
+    Ok(StreetReport {
+        adapter,
+        density,
+        walkers_in_view,
+        endogenous_in_view,
+        book,
+        pacing,
+        window,
+        window_note,
+        frames: Some(opts.frames),
+    })
 }
 
 fn which(program: &str) -> Option<PathBuf> {
@@ -439,12 +509,9 @@ fn window_run(
         .map_err(|e| e.to_string())?;
     let ms = ms.split_off(WARM_UP.min(ms.len()));
     let mut pacing = pacing_of(what, ms);
-    pacing.late_steps = stdout
-        .split(" late street steps")
-        .next()
-        .and_then(|s| s.rsplit(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or(0);
+    // The window counts late steps and prints them; it never sees the waits, the world
+    // step's time or the generation counters (left `None`).
+    pacing.late_steps = parse_late_steps(&stdout).map_err(|e| e.to_string())?;
     Ok(WindowRun { size: (w, h), pacing, summary: stdout.trim().replace('\n', "; ") })
 }
 
@@ -452,6 +519,10 @@ fn window_run(
 #[must_use]
 pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
     use std::fmt::Write;
+    let dash = |x: Option<String>| x.unwrap_or_else(|| "—".into());
+    let ms = |x: Option<f64>, digits: usize| dash(x.map(|x| format!("{x:.digits$}")));
+    let count = |x: Option<u64>| dash(x.map(|x| x.to_string()));
+    let frames = r.frames.unwrap_or(opts.frames) as usize;
     let mut md = String::new();
     let _ = writeln!(md, "Adapter: {}.\n", r.adapter);
     let _ = writeln!(
@@ -461,20 +532,27 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
          drawn, plus the {} endogenous people (idle, talking, seated) in view. \
          Viewer defaults otherwise (shadows 1024² × 4 PCF, LOD 6/10/15/20 m, rigid 40 m, impostors \
          32 × 64 texels per view). Headless: the window's frame without the window (world step, \
-         renderer, GPU wait), median of {} frames walking at 1.4 m/s.\n",
+         renderer, GPU wait), {} walking at 1.4 m/s (p90 from {P90_MIN_FRAMES} frames on; \"—\": not measured).\n",
         opts.book_view,
         r.density * 100.0,
         opts.book_walkers,
         r.walkers_in_view,
         r.endogenous_in_view,
-        opts.frames
+        Statistic::describe(frames).replace("timed frame", "frame")
     );
-    md.push_str("| size | patches visible (loaded) | humans drawn: walkers + endogenous (def / rigid / imp) | median ms | p90 ms | fps | simulation | bodies | LOD select | animate | record | GPU shadow | GPU main |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let central = match Statistic::for_frames(frames) {
+        Statistic::Median => "median ms",
+        Statistic::Mean => "mean ms",
+    };
+    let _ = writeln!(
+        md,
+        "| size | patches visible (loaded) | humans drawn: walkers + endogenous (def / rigid / imp) | {central} | p90 ms | fps | simulation | bodies | LOD select | animate | record | GPU shadow | GPU main |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for b in &r.book {
         let l = &b.per_level;
         let _ = writeln!(
             md,
-            "| {}×{} | {} ({}) | {} ({} / {} / {}) | {:.1} | {:.1} | **{:.2}** | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} |",
+            "| {}×{} | {} ({}) | {} ({} / {} / {}) | {:.1} | {} | **{}** | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |",
             b.size.0,
             b.size.1,
             b.patches_visible,
@@ -484,15 +562,15 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
             l[4],
             l[5],
             b.median_ms,
-            b.p90_ms,
-            b.fps,
+            ms(b.p90_ms, 1),
+            ms(b.fps, 2),
             b.stages.simulation,
             b.stages.bodies,
             b.stages.select,
             b.stages.animate,
             b.stages.record,
-            b.stages.gpu_shadow,
-            b.stages.gpu_main
+            ms(b.stages.gpu_shadow, 1),
+            ms(b.stages.gpu_main, 1)
         );
     }
     md.push_str("\n## Frame pacing: a scripted fly-through\n\n");
@@ -502,29 +580,28 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
          one worker, to try to make generation fall behind), 20 m up, real time, the first {WARM_UP} frames (first view, pipeline \
          compilation) left out. \"Hitches\": frames longer than twice the median. \
          \"Waited\": world steps that blocked on a patch still being generated; \"late\": steps that left a cell \
-         out for a later frame instead (generation never blocks).\n",
+         out for a later frame instead (generation never blocks). \"—\": not measured (the window's runs see \
+         neither the waits nor the world step's time nor the generation counters; a median needs \
+         {MEDIAN_MIN_FRAMES} frames).\n",
         opts.fly_seconds, opts.fly_speed, opts.stress_seconds, opts.stress_speed
     );
     md.push_str("| run | frames | median ms | p99 ms | worst ms | worst / median | hitches | waited steps | late steps | world step median / worst ms | patches generated |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for p in r.pacing.iter().chain(r.window.iter().map(|w| &w.pacing)) {
         let _ = writeln!(
             md,
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} |",
             p.what,
             p.frames,
-            p.median_ms,
-            p.p99_ms,
-            p.worst_ms,
-            if p.median_ms > 0.0 { p.worst_ms / p.median_ms } else { 0.0 },
-            p.hitches,
-            p.waited_steps,
-            p.late_steps,
-            if p.median_simulation_ms > 0.0 || p.worst_simulation_ms > 0.0 {
-                format!("{:.2} / {:.2}", p.median_simulation_ms, p.worst_simulation_ms)
-            } else {
-                "—".into()
-            },
-            if p.generated > 0 { p.generated.to_string() } else { "—".into() }
+            ms(p.median_ms, 1),
+            ms(p.p99_ms, 1),
+            ms(p.worst_ms, 1),
+            ms(p.worst_ms.zip(p.median_ms.filter(|&m| m > 0.0)).map(|(w, m)| w / m), 2),
+            dash(p.hitches.map(|h| h.to_string())),
+            count(p.waited_steps),
+            count(p.late_steps),
+            ms(p.median_simulation_ms, 2),
+            ms(p.worst_simulation_ms, 2),
+            count(p.generated)
         );
     }
     if !r.window.is_empty() {
@@ -533,15 +610,15 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
             let p = &w.pacing;
             let _ = writeln!(
                 md,
-                "| {} | {}×{} | {} | {:.1} | **{:.2}** | {:.1} | {:.1} |",
+                "| {} | {}×{} | {} | {} | **{}** | {} | {} |",
                 p.what,
                 w.size.0,
                 w.size.1,
                 p.frames,
-                p.median_ms,
-                if p.median_ms > 0.0 { 1e3 / p.median_ms } else { 0.0 },
-                p.p99_ms,
-                p.worst_ms
+                ms(p.median_ms, 1),
+                ms(p.median_ms.filter(|&m| m > 0.0).map(|m| 1e3 / m), 2),
+                ms(p.p99_ms, 1),
+                ms(p.worst_ms, 1)
             );
         }
         md.push('\n');
@@ -553,4 +630,70 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
         let _ = writeln!(md, "\nWindow: {note}.");
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_window_line_is_read_or_refused_never_zero() {
+        let out = "20 frames at 640×360 on llvmpipe: median 12.0 ms (83.3 fps), p99 20.0 ms, worst 21.0 ms; 7 late street steps\nlast frame: 3 humans drawn";
+        assert_eq!(parse_late_steps(out), Ok(Some(7)));
+        let out = "0 frames at 640×360 on x: median — ms (— fps), p99 — ms, worst — ms; — late street steps";
+        assert_eq!(parse_late_steps(out), Ok(None));
+        assert!(matches!(parse_late_steps("the window said nothing useful"), Err(WindowLineError::NoLateSteps { .. })));
+        let e = parse_late_steps("…; many late street steps").unwrap_err();
+        assert_eq!(e, WindowLineError::BadLateSteps { found: "many".into() });
+        assert!(e.to_string().contains("expected `…; N late street steps`"), "{e}");
+    }
+
+    #[test]
+    fn unmeasured_numbers_print_a_dash() {
+        let window = WindowRun {
+            size: (640, 360),
+            pacing: Pacing { late_steps: Some(2), ..pacing_of("window, fly-through", vec![10.0; 8]) },
+            summary: String::new(),
+        };
+        let book = BookFrame {
+            size: (640, 360),
+            patches_visible: 1,
+            patches_loaded: 1,
+            humans_drawn: 1,
+            per_level: [0, 0, 0, 0, 0, 1],
+            median_ms: 10.0,
+            p90_ms: None,
+            fps: Some(100.0),
+            stages: StageTimes::default(),
+        };
+        let r = StreetReport {
+            adapter: "test".into(),
+            density: 1.0,
+            walkers_in_view: 1,
+            endogenous_in_view: 0,
+            book: vec![book],
+            pacing: vec![pacing_of("headless, too short", vec![5.0, 6.0])],
+            window: vec![window],
+            window_note: None,
+            frames: Some(2),
+        };
+        let opts = StreetReportOptions::default();
+        let md = street_markdown(&r, &opts);
+        // Two frames: their mean, said so; no p90; no GPU times.
+        assert!(md.contains("**mean** of 2 frames"), "{md}");
+        assert!(md.contains("| 640×360 | 1 (1) | 1 (0 / 0 / 1) | 10.0 | — | **100.00** |"), "{md}");
+        assert!(md.contains("| 0.00 | — | — |"), "{md}");
+        // The window never measured waits, world steps or generation: dashes, not zeros.
+        assert!(md.contains("| window, fly-through | 8 | 10.0 | 10.0 | 10.0 | 1.00 | 0 | — | 2 | — / — | — |"), "{md}");
+        // Two frames have no median.
+        assert!(md.contains("| headless, too short | 2 | — | — | 6.0 | — | — |"), "{md}");
+        let json = serde_json::to_value(&r).unwrap();
+        assert!(json["window"][0]["pacing"]["waited_steps"].is_null());
+        assert!(json["book"][0]["stages"]["gpu_main"].is_null());
+        // A file written before these were optional still reads.
+        let old = r#"{"what":"x","frames":3,"median_ms":1.0,"p99_ms":2.0,"worst_ms":2.0,"hitches":0,
+            "waited_steps":0,"late_steps":0,"worst_simulation_ms":0.1,"median_simulation_ms":0.1,"generated":4}"#;
+        let p: Pacing = serde_json::from_str(old).unwrap();
+        assert_eq!(p.generated, Some(4));
+    }
 }

@@ -14,6 +14,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crowdpatch::crowd::asset_db::{AssetDb, assets_markdown, assets_report};
 use crowdpatch::export::{export_document, patch_svg};
 use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, bake};
+use crowdpatch::limits::{MAX_THREADS, PERIOD_MAX, PERIOD_MIN, STEP_MAX, STEP_MIN};
 use crowdpatch::patch::GenerationConfig;
 use crowdpatch::patch::verify;
 use crowdpatch::report::{
@@ -45,13 +46,13 @@ struct Cli {
 #[cfg(feature = "window")]
 #[derive(clap::Args, Clone, Debug)]
 struct WindowArgs {
-    /// Window size in pixels.
-    #[arg(long, global = true, default_value_t = 1280)]
+    /// Window size in pixels, 16..=8192.
+    #[arg(long, global = true, default_value_t = 1280, allow_negative_numbers = true, value_parser = pixels())]
     width: u32,
-    #[arg(long, global = true, default_value_t = 720)]
+    #[arg(long, global = true, default_value_t = 720, allow_negative_numbers = true, value_parser = pixels())]
     height: u32,
-    /// Render this many frames, then write `--screenshot`.
-    #[arg(long, global = true)]
+    /// Render this many frames (1..=1000000), then write `--screenshot`.
+    #[arg(long, global = true, allow_negative_numbers = true, value_parser = whole::<u32>(1, 1_000_000))]
     screenshot_after: Option<u32>,
     /// Where `--screenshot-after` writes its PNG.
     #[arg(long, global = true, default_value = "screenshot.png")]
@@ -90,28 +91,41 @@ enum Command {
         /// Folder for demo.db, the SVG drawings and the export.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
-        /// Patches per template.
-        #[arg(long, default_value_t = 8)]
+        /// Patches per template, 1..=1000.
+        #[arg(long, default_value_t = 8, allow_negative_numbers = true, value_parser = whole::<u64>(1, 1000))]
         count: u64,
     },
     /// Generate a patch library offline (parallel, deterministic, resumable).
     Bake {
         #[arg(long)]
         template: String,
-        #[arg(long)]
+        /// Patches in the library, 1..=1000000.
+        #[arg(long, allow_negative_numbers = true, value_parser = whole::<u64>(1, 1_000_000))]
         count: u64,
+        /// Any 64-bit seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
         #[arg(long)]
         out: PathBuf,
-        /// Period π in seconds.
-        #[arg(long, default_value_t = 10.0)]
+        /// Period π in seconds, 2..=60 (the book's is 10).
+        #[arg(
+            long,
+            default_value_t = 10.0,
+            allow_negative_numbers = true,
+            value_parser = f64_in("the period", PERIOD_MIN, PERIOD_MAX, "s")
+        )]
         period: f64,
-        /// Worker threads (0: one per core).
-        #[arg(long, default_value_t = 0)]
+        /// Worker threads, 0..=256 (0: one per core).
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
         threads: usize,
-        /// Phase-grid step of the collision avoidance, seconds.
-        #[arg(long, default_value_t = 0.1)]
+        /// Phase-grid step of the collision avoidance, seconds, 0.01..=0.5 (rounded so that it
+        /// divides the period).
+        #[arg(
+            long,
+            default_value_t = 0.1,
+            allow_negative_numbers = true,
+            value_parser = f64_in("the phase step", STEP_MIN, STEP_MAX, "s")
+        )]
         step: f64,
         /// Print the summary as one JSON object.
         #[arg(long)]
@@ -137,8 +151,8 @@ enum Command {
         library: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        /// Sampling step of trajectories, seconds.
-        #[arg(long, default_value_t = 0.05)]
+        /// Sampling step of trajectories, seconds, 0.001..=60.
+        #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = sample_dt())]
         sample_dt: f64,
         /// Export only these patch ids (default: all).
         #[arg(long)]
@@ -150,20 +164,36 @@ enum Command {
         /// Run without a window (the only mode until the renderer lands).
         #[arg(long)]
         headless: bool,
-        /// Simulated seconds.
-        #[arg(long, default_value_t = 60.0)]
+        /// Simulated seconds, 0..=86400.
+        #[arg(
+            long,
+            default_value_t = 60.0,
+            allow_negative_numbers = true,
+            value_parser = f64_in("the duration", 0.0, 86_400.0, "s")
+        )]
         duration: f64,
-        /// Camera speed along the street, m/s (1.5 walking, 30 flying; negative: westward).
-        #[arg(long, default_value_t = 1.5)]
+        /// Camera speed along the street, m/s, -1000..=1000 (1.5 walking, 30 flying; negative:
+        /// westward).
+        #[arg(
+            long,
+            default_value_t = 1.5,
+            allow_hyphen_values = true,
+            value_parser = f64_in("the camera speed", -1000.0, 1000.0, "m/s")
+        )]
         camera_speed: f64,
-        /// World seed.
+        /// World seed (any 64-bit number).
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Metres of street in view ahead of the camera.
-        #[arg(long, default_value_t = 320.0)]
+        /// Metres of street in view ahead of the camera, 8..=10000.
+        #[arg(
+            long,
+            default_value_t = 320.0,
+            allow_negative_numbers = true,
+            value_parser = f64_in("the view distance", 8.0, 10_000.0, "m")
+        )]
         view_distance: f64,
-        /// Worker threads generating patches (0: one per core).
-        #[arg(long, default_value_t = 0)]
+        /// Worker threads generating patches, 0..=256 (0: one per core).
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
         threads: usize,
         /// A world recipe (default: the shipped templates/worlds/endless_street.ron).
         #[arg(long)]
@@ -192,8 +222,13 @@ enum Command {
         /// Coordinates are already projected, in metres.
         #[arg(long)]
         metres: bool,
-        /// Margin around the buildings when no boundary is given, metres.
-        #[arg(long, default_value_t = 20.0)]
+        /// Margin around the buildings when no boundary is given, metres, 0..=10000.
+        #[arg(
+            long,
+            default_value_t = 20.0,
+            allow_negative_numbers = true,
+            value_parser = f64_in("the margin", 0.0, 10_000.0, "m")
+        )]
         margin: f64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -208,22 +243,26 @@ enum Command {
         /// Export a stretch of the endless street.
         #[arg(long, requires_all = ["from", "to"], conflicts_with = "city")]
         street: bool,
-        #[arg(long, allow_hyphen_values = true)]
+        /// West end of the stretch, metres, -1000000..=1000000.
+        #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
         from: Option<f64>,
-        #[arg(long, allow_hyphen_values = true)]
+        /// East end of the stretch, metres, -1000000..=1000000, at most 20000 m east of `--from`.
+        #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
         to: Option<f64>,
         /// Export a city built by `crowdpatch city`.
         #[arg(long)]
         city: Option<PathBuf>,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        #[arg(long, default_value_t = 0)]
+        /// Worker threads, 0..=256 (0: one per core).
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
         threads: usize,
         #[arg(long)]
         recipe: Option<PathBuf>,
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, default_value_t = 0.05)]
+        /// Sampling step of trajectories, seconds, 0.001..=60.
+        #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = sample_dt())]
         sample_dt: f64,
     },
     /// Render a scene file headless into a PNG (the three-LOD renderer with shadows; needs a
@@ -235,12 +274,13 @@ enum Command {
         scene: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, default_value_t = 1280)]
+        /// Image size in pixels, 16..=8192.
+        #[arg(long, default_value_t = 1280, allow_negative_numbers = true, value_parser = pixels())]
         width: u32,
-        #[arg(long, default_value_t = 720)]
+        #[arg(long, default_value_t = 720, allow_negative_numbers = true, value_parser = pixels())]
         height: u32,
-        /// Animation clock, seconds (default: the scene's).
-        #[arg(long)]
+        /// Animation clock, seconds, 0..=86400 (default: the scene's).
+        #[arg(long, allow_negative_numbers = true, value_parser = f64_in("the animation clock", 0.0, 86_400.0, "s"))]
         time: Option<f64>,
         /// Colour humans by LOD (book Fig. 7.5: deformable blue, rigid red, impostor green).
         #[arg(long)]
@@ -268,15 +308,23 @@ enum ReportKind {
     /// samples, and Table 7.1's "max displayable at 30 Hz".
     #[cfg(feature = "render")]
     Render {
-        #[arg(long, default_value_t = 640)]
+        /// Image size in pixels, 16..=8192.
+        #[arg(long, default_value_t = 640, allow_negative_numbers = true, value_parser = pixels())]
         width: u32,
-        #[arg(long, default_value_t = 360)]
+        #[arg(long, default_value_t = 360, allow_negative_numbers = true, value_parser = pixels())]
         height: u32,
-        /// Crowd sizes, comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "200,2000,20000")]
+        /// Crowd sizes, comma-separated, 1 to 16 of them, each 1..=1000000.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "200,2000,20000",
+            allow_negative_numbers = true,
+            value_parser = whole::<u32>(1, 1_000_000)
+        )]
         counts: Vec<u32>,
-        /// Timed frames per configuration.
-        #[arg(long, default_value_t = 2)]
+        /// Timed frames per configuration, 1..=1000. Times are medians from 5 frames on; with
+        /// fewer, the report gives (and says it gives) their mean.
+        #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = frames())]
         frames: u32,
         /// Skin in a compute pre-pass instead of the vertex shader.
         #[arg(long)]
@@ -294,11 +342,15 @@ enum ReportKind {
     Accuracy {
         #[arg(long, default_value = "street")]
         template: String,
-        #[arg(long, default_value_t = 40)]
+        /// Inputs drawn per row (and per template in the generation table), 1–1000.
+        #[arg(long, default_value_t = 40, allow_negative_numbers = true, value_parser = whole::<usize>(1, 1000))]
         patches: usize,
         /// Folder for accuracy.md and accuracy.png.
         #[arg(long, default_value = "report")]
         out: PathBuf,
+        /// Print the sweep's rows as one JSON object (`{"rows": [...]}`) instead of markdown.
+        #[arg(long)]
+        json: bool,
     },
     /// The book's Table 7.1 measured on our virtual humans: storage per second of animation
     /// and frequency per representation, triangles per LOD, the asset database's size and
@@ -323,11 +375,17 @@ enum ReportKind {
         /// Folder for street.md and street.json.
         #[arg(long, default_value = "report")]
         out: PathBuf,
-        /// Seconds of the fly-through.
-        #[arg(long, default_value_t = 120.0)]
+        /// Seconds of the fly-through, 1..=3600.
+        #[arg(
+            long,
+            default_value_t = 120.0,
+            allow_negative_numbers = true,
+            value_parser = f64_in("the fly-through", 1.0, 3600.0, "s")
+        )]
         fly_seconds: f64,
-        /// Measured headless frames per size.
-        #[arg(long, default_value_t = 20)]
+        /// Measured headless frames per size, 1..=1000 (medians from 5 frames on; with fewer,
+        /// their mean, and the report says so).
+        #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = frames())]
         frames: u32,
         /// Skip the runs of the real window under xvfb-run.
         #[arg(long)]
@@ -344,13 +402,73 @@ enum ReportKind {
     /// Pattern variants against library reuse and generation time; view distance against
     /// the cost of a streaming step.
     World {
-        /// Metres flown per variant count.
-        #[arg(long, default_value_t = 3000.0)]
+        /// Metres flown per variant count, 100..=1000000.
+        #[arg(
+            long,
+            default_value_t = 3000.0,
+            allow_negative_numbers = true,
+            value_parser = f64_in("the distance", 100.0, 1e6, "m")
+        )]
         distance: f64,
         /// Folder for world.md and world.png.
         #[arg(long, default_value = "report")]
         out: PathBuf,
     },
+}
+
+/// The value parser of every `f64` flag: a finite number in `lo..=hi` (NaN and ±∞ refused),
+/// with an error naming `what` the flag is, its range and its unit.
+fn f64_in(
+    what: &'static str,
+    lo: f64,
+    hi: f64,
+    unit: &'static str,
+) -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
+    move |text: &str| {
+        let range = format!("{what} must be a number in [{lo}, {hi}] {unit}");
+        match text.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() && (lo..=hi).contains(&x) => Ok(x),
+            Ok(_) => Err(format!("{text} is out of range: {range}")),
+            Err(_) => Err(format!("`{text}` is not a number: {range}")),
+        }
+    }
+}
+
+/// The value parser of every whole-number flag with a range: `lo..=hi` (a negative number
+/// gets the range in its error too, not "invalid digit").
+fn whole<T>(lo: i64, hi: i64) -> clap::builder::RangedI64ValueParser<T>
+where
+    T: TryFrom<i64> + Clone + Send + Sync + 'static,
+    <T as TryFrom<i64>>::Error: Send + Sync + 'static + std::error::Error + ToString,
+{
+    clap::builder::RangedI64ValueParser::<T>::new().range(lo..=hi)
+}
+
+/// Worker threads: 0 (one per core) to [`MAX_THREADS`].
+fn threads() -> clap::builder::RangedI64ValueParser<usize> {
+    whole(0, MAX_THREADS as i64)
+}
+
+/// Image and window sides, pixels.
+#[cfg(feature = "render")]
+fn pixels() -> clap::builder::RangedI64ValueParser<u32> {
+    whole(16, 8192)
+}
+
+/// Timed frames of the reports.
+#[cfg(feature = "render")]
+fn frames() -> clap::builder::RangedI64ValueParser<u32> {
+    whole(1, 1000)
+}
+
+/// Sampling steps of exported trajectories, seconds.
+fn sample_dt() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
+    f64_in("the sampling step", 0.001, 60.0, "s")
+}
+
+/// Positions along the endless street, metres.
+fn street_x() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
+    f64_in("a position along the street", -1e6, 1e6, "m")
 }
 
 fn load_data(dir: Option<&Path>) -> Result<DataSet> {
@@ -373,6 +491,12 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// A measured number, or "—" where there was nothing to measure (±∞ or NaN: no pair of
+/// walkers, no patch).
+fn measured(x: f64, digits: usize) -> String {
+    if x.is_finite() { format!("{x:.digits$}") } else { "—".into() }
+}
+
 fn print_summary(s: &BakeSummary, json: bool) -> Result<()> {
     if json {
         println!("{}", serde_json::to_string(s)?);
@@ -382,13 +506,22 @@ fn print_summary(s: &BakeSummary, json: bool) -> Result<()> {
         "baked {} `{}` patches this run ({} in the file, resumed from id {}) on {} threads in {:.2} s",
         s.generated_this_run, s.template, s.count, s.resumed_from, s.threads, s.total_seconds
     );
+    // Times of this run's ids only: a run that resumed a finished file timed none ("—").
+    let timed = s.generated_this_run + s.failed > 0;
+    let ms = |x: f64| if timed { format!("{x:.2}") } else { "—".into() };
     println!(
-        "generation time per patch: median {:.2} ms, p99 {:.2} ms, mean {:.2} ms, max {:.2} ms",
-        s.ms_median, s.ms_p99, s.ms_mean, s.ms_max
+        "generation time per patch: median {} ms, p99 {} ms, mean {} ms, max {} ms",
+        ms(s.ms_median),
+        ms(s.ms_p99),
+        ms(s.ms_mean),
+        ms(s.ms_max)
     );
     println!(
-        "walkers present per patch: {:.1} on average; rejected draws: {}; failed ids: {}; file: {} bytes",
-        s.walkers_present_mean, s.rejected_draws, s.failed, s.file_bytes
+        "walkers present per patch: {} on average; rejected draws: {}; failed ids: {}; file: {} bytes",
+        if s.count > 0 { format!("{:.1}", s.walkers_present_mean) } else { "—".into() },
+        s.rejected_draws,
+        s.failed,
+        s.file_bytes
     );
     for (kind, n) in &s.rejections {
         println!("  rejected {n} × {kind}");
@@ -449,9 +582,9 @@ fn run_verify(library: &Path, all: bool) -> Result<(u64, u64)> {
         })
         .with_context(|| format!("reading {}", library.display()))?;
     println!(
-        "{}: {total} patches verified, {bad} with violations; closest walkers {:.3} m apart",
+        "{}: {total} patches verified, {bad} with violations; closest walkers {} m apart",
         library.display(),
-        worst_gap
+        measured(worst_gap, 3)
     );
     Ok((total, bad))
 }
@@ -477,14 +610,18 @@ fn print_headless(r: &HeadlessReport) {
         "  patches: {} loaded, {} generated, {} evicted; at most {} in view, {} in memory",
         r.patches_loaded, r.patches_generated, r.patches_evicted, r.patches_in_view_max, r.patches_in_memory_max
     );
+    // No request: no hit rate; nothing generated: no generation time ("—", not 0).
+    let requests = r.library_hits + r.library_misses;
+    let generated = r.patches_generated > 0;
+    let gen_ms = |x: f64| if generated { format!("{x:.2}") } else { "—".into() };
     println!(
-        "  library: {} hits, {} misses (hit rate {:.1} %), {} patches held; generation p50 {:.2} ms, p99 {:.2} ms",
+        "  library: {} hits, {} misses (hit rate {} %), {} patches held; generation p50 {} ms, p99 {} ms",
         r.library_hits,
         r.library_misses,
-        100.0 * r.hit_rate,
+        if requests > 0 { format!("{:.1}", 100.0 * r.hit_rate) } else { "—".into() },
         r.library_patches,
-        r.generation_ms_p50,
-        r.generation_ms_p99
+        gen_ms(r.generation_ms_p50),
+        gen_ms(r.generation_ms_p99)
     );
     println!(
         "  walkers: {} alive (max {}), {} hand-offs, {} entered, {} left at the region's boundary",
@@ -497,7 +634,17 @@ fn print_headless(r: &HeadlessReport) {
 }
 
 fn run() -> Result<ExitCode> {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // A value out of range: one line naming the flag, the value and the range (clap
+        // would add a usage hint below it).
+        Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
+            let text = e.to_string();
+            eprintln!("{} (`--help` gives every range)", text.lines().next().unwrap_or("error: a value is invalid"));
+            return Ok(ExitCode::from(2));
+        }
+        Err(e) => e.exit(),
+    };
     let data = load_data(cli.data.as_deref())?;
     #[cfg(feature = "window")]
     let window = cli.window.clone();
@@ -530,9 +677,8 @@ fn run() -> Result<ExitCode> {
             Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
         Command::Bake { template, count, seed, out, period, threads, step, json } => {
-            if !(period.is_finite() && period > 0.0) {
-                bail!("--period {period} must be a positive number of seconds");
-            }
+            // --period and --step are in range (clap checked them); their grid is checked too,
+            // before any file is created.
             let mut opts = BakeOptions::new(&template, count, seed, period);
             opts.threads = threads;
             opts.config.step = step;
@@ -575,13 +721,16 @@ fn run() -> Result<ExitCode> {
                     if f.reversed { ", reversed" } else { "" }
                 );
             }
+            // A patch without walkers has no speeds to report ("—", not 0).
+            let walkers = !p.trajectories.is_empty();
+            let stat = |x: f64, digits: usize| if walkers { measured(x, digits) } else { "—".into() };
             println!(
-                "  verify: {} violations; closest walkers {:.3} m; speeds {:.2}–{:.2} m/s; max acceleration {:.2} m/s²",
+                "  verify: {} violations; closest walkers {} m; speeds {}–{} m/s; max acceleration {} m/s²",
                 report.violations.len(),
-                report.stats.min_walker_distance,
-                report.stats.min_speed,
-                report.stats.max_speed,
-                report.stats.max_acceleration
+                stat(report.stats.min_walker_distance, 3),
+                stat(report.stats.min_speed, 2),
+                stat(report.stats.max_speed, 2),
+                stat(report.stats.max_acceleration, 2)
             );
             if let Some(path) = svg {
                 write_atomic(&path, patch_svg(&p, &format!("{} patch {patch}", p.template)).as_bytes())?;
@@ -590,9 +739,6 @@ fn run() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Export { library, out, sample_dt, patch } => {
-            if !(sample_dt.is_finite() && (1e-3..=60.0).contains(&sample_dt)) {
-                bail!("--sample-dt {sample_dt} must be between 0.001 and 60 seconds");
-            }
             let store =
                 LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
             let ids = if patch.is_empty() { store.ids()? } else { patch };
@@ -620,15 +766,6 @@ fn run() -> Result<ExitCode> {
                 #[cfg(not(feature = "window"))]
                 bail!("this build has no window (feature `window`); run `crowdpatch street --headless`");
             }
-            if !(duration.is_finite() && (0.0..=1e7).contains(&duration)) {
-                bail!("--duration {duration} must be between 0 and 10⁷ simulated seconds");
-            }
-            if !(camera_speed.is_finite() && camera_speed.abs() <= 1000.0) {
-                bail!("--camera-speed {camera_speed} must be a finite speed up to 1000 m/s");
-            }
-            if !(view_distance.is_finite() && (8.0..=10_000.0).contains(&view_distance)) {
-                bail!("--view-distance {view_distance} must be between 8 and 10000 m");
-            }
             let layout = street_layout(data, recipe.as_deref(), seed)?;
             let street = StreetConfig { view_ahead: view_distance, threads, ..StreetConfig::default() };
             let opts =
@@ -646,9 +783,6 @@ fn run() -> Result<ExitCode> {
             Ok(if clean { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
         Command::City { map, out, boundary, metres, margin, seed, svg, json } => {
-            if !(margin.is_finite() && (0.0..=10_000.0).contains(&margin)) {
-                bail!("--margin {margin} must be between 0 and 10000 m");
-            }
             let Some(out) = out else {
                 #[cfg(feature = "window")]
                 return open_city_window(
@@ -744,12 +878,15 @@ fn run() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::ExportWorld { street, from, to, city, seed, threads, recipe, out, sample_dt } => {
-            if !(sample_dt.is_finite() && (1e-3..=60.0).contains(&sample_dt)) {
-                bail!("--sample-dt {sample_dt} must be between 0.001 and 60 seconds");
-            }
             let placed = match (street, city) {
                 (true, None) => {
                     let (from, to) = (from.unwrap_or(0.0), to.unwrap_or(0.0));
+                    let most = crowdpatch::world::MAX_STRETCH;
+                    if !(from < to && to - from <= most) {
+                        bail!(
+                            "--from {from} --to {to}: the stretch must run west to east (--from < --to) and be at most {most} m long; narrow it"
+                        );
+                    }
                     let layout = street_layout(data, recipe.as_deref(), seed)?;
                     street_stretch(layout, from, to, threads, CameraPath::Forward)?
                 }
@@ -767,9 +904,6 @@ fn run() -> Result<ExitCode> {
         #[cfg(feature = "render")]
         Command::Render { scene, out, width, height, time, lod_debug, compute_skinning, db } => {
             use crowdpatch::render::headless::{Headless, PreparedScene};
-            if !(16..=8192).contains(&width) || !(16..=8192).contains(&height) {
-                anyhow::bail!("--width and --height must lie in 16..=8192 (got {width} × {height})");
-            }
             let desc = crowdpatch::render::SceneDesc::load(&scene)?;
             let assets = open_assets(&db)?;
             let prepared = PreparedScene::new(&desc, &assets, time);
@@ -815,8 +949,8 @@ fn run() -> Result<ExitCode> {
         } => report_render(width, height, counts, frames, compute_skinning, db, out, images),
         Command::Report { what: Some(ReportKind::Assets { db, out, json }) } => report_assets(db, out, json),
         Command::Report { what: Some(ReportKind::World { distance, out }) } => report_world(&data, distance, out),
-        Command::Report { what: Some(ReportKind::Accuracy { template, patches, out }) } => {
-            report_accuracy(&data, template, patches, out)
+        Command::Report { what: Some(ReportKind::Accuracy { template, patches, out, json }) } => {
+            report_accuracy(&data, template, patches, out, json)
         }
         #[cfg(feature = "render")]
         Command::Report { what: Some(ReportKind::Street { from_json: true, out, fly_seconds, frames, .. }) } => {
@@ -849,8 +983,9 @@ fn report_render(
     use crowdpatch::render::report::{
         RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report,
     };
-    if counts.is_empty() || counts.iter().any(|&c| c == 0 || c > 1_000_000) {
-        anyhow::bail!("--counts must be 1..=1000000 each, e.g. --counts 200,2000,20000");
+    // Each count is in 1..=1000000 (clap checked them); how many there are is checked here.
+    if !(1..=16).contains(&counts.len()) {
+        anyhow::bail!("--counts: {} crowd sizes given; give 1 to 16, e.g. --counts 200,2000,20000", counts.len());
     }
     let assets = open_assets(&db)?;
     let storage = assets_report(&AssetDb::open(&db)?).representations;
@@ -858,7 +993,7 @@ fn report_render(
         width,
         height,
         counts,
-        frames: frames.max(1),
+        frames,
         skinning: if compute_skinning {
             crowdpatch::render::Skinning::ComputePrepass
         } else {
@@ -916,9 +1051,6 @@ fn report_assets(db: PathBuf, out: Option<PathBuf>, json: bool) -> Result<ExitCo
 }
 
 fn report_world(data: &DataSet, distance: f64, out: PathBuf) -> Result<ExitCode> {
-    if !(distance.is_finite() && (100.0..=1e6).contains(&distance)) {
-        bail!("--distance {distance} must be between 100 m and 1000 km");
-    }
     let opts = WorldReportOptions { distance, ..WorldReportOptions::default() };
     eprintln!("flying {distance:.0} m for each of {} variant counts…", opts.variants.len());
     let (variants, views) = run_world_report(data, &opts)?;
@@ -935,14 +1067,23 @@ fn report_world(data: &DataSet, distance: f64, out: PathBuf) -> Result<ExitCode>
     Ok(ExitCode::SUCCESS)
 }
 
-fn report_accuracy(data: &DataSet, template: String, patches: usize, out: PathBuf) -> Result<ExitCode> {
+fn report_accuracy(data: &DataSet, template: String, patches: usize, out: PathBuf, json: bool) -> Result<ExitCode> {
     let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
-    eprintln!("measuring {} configurations × {} patches…", opts.steps.len() * opts.caps.len(), opts.patches);
-    let rows = run_accuracy(data, &opts).map_err(anyhow::Error::msg)?;
-    let mut md = accuracy_markdown(&rows, &opts);
+    eprintln!(
+        "measuring {} configurations × {} inputs against a reference at h = {} s…",
+        opts.steps.len() * opts.caps.len(),
+        opts.patches,
+        opts.reference_step
+    );
+    let (rows, reference) = run_accuracy(data, &opts).map_err(anyhow::Error::msg)?;
+    let mut md = accuracy_markdown(&rows, &reference, &opts);
     let mut crowd = Vec::new();
     for t in ["street", "street_dense", "crossing", "building", "plaza"] {
         crowd.push(crowd_statistics(data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg)?);
+    }
+    if json {
+        let value = serde_json::json!({ "rows": rows, "templates": crowd });
+        println!("{}", serde_json::to_string_pretty(&value)?);
     }
     md.push('\n');
     md.push_str(&crowd_markdown(&crowd));
@@ -953,8 +1094,10 @@ fn report_accuracy(data: &DataSet, template: String, patches: usize, out: PathBu
         "# Accuracy against time\n\nMeasured by `crowdpatch report accuracy` on this machine, release build, one thread.\n\n{md}\n![accuracy](accuracy.png)\n"
     );
     write_atomic(&out.join("accuracy.md"), text.as_bytes())?;
-    println!("{md}");
-    println!("wrote {} and {}", out.join("accuracy.md").display(), png.display());
+    if !json {
+        println!("{md}");
+    }
+    eprintln!("wrote {} and {}", out.join("accuracy.md").display(), png.display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -969,13 +1112,10 @@ fn report_street(
     no_window: bool,
 ) -> Result<ExitCode> {
     use crowdpatch::app::street_report::{StreetReportOptions, run_street_report, street_markdown};
-    if !(fly_seconds.is_finite() && (1.0..=3600.0).contains(&fly_seconds)) {
-        bail!("--fly-seconds {fly_seconds} must lie in [1, 3600]");
-    }
     let assets = open_assets(&db)?;
     let layout = street_layout(data, None, 1)?;
     let window = if no_window { None } else { Some(std::env::current_exe().context("locating this executable")?) };
-    let opts = StreetReportOptions { fly_seconds, frames: frames.max(1), window, db, ..StreetReportOptions::default() };
+    let opts = StreetReportOptions { fly_seconds, frames, window, db, ..StreetReportOptions::default() };
     let started = Instant::now();
     let report = run_street_report(&layout, &assets, &opts, |what| {
         eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
@@ -1012,7 +1152,7 @@ fn report_all(data: DataSet) -> Result<ExitCode> {
     let started = Instant::now();
     let step = |what: &str| eprintln!("== [{:6.0} s] {what}", started.elapsed().as_secs_f64());
     step("accuracy: avoidance phase step (trajectory sampling) × iteration cap");
-    report_accuracy(&data, "street".into(), 40, out.clone())?;
+    report_accuracy(&data, "street".into(), 40, out.clone(), false)?;
     step("world: pattern variants and view distance");
     report_world(&data, 3000.0, out.clone())?;
     #[cfg(feature = "render")]
@@ -1111,13 +1251,11 @@ fn open_assets(db: &Path) -> anyhow::Result<crowdpatch::crowd::asset_db::Assets>
 
 /// Says so when there is no display, before a minute goes on the assets.
 #[cfg(feature = "window")]
-fn check_window(args: &WindowArgs) -> Result<()> {
+/// (--width and --height are in range: clap checked them.)
+fn check_window() -> Result<()> {
     use crowdpatch::app::viewer::ViewerError;
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()).into());
-    }
-    if !(16..=8192).contains(&args.width) || !(16..=8192).contains(&args.height) {
-        bail!("--width and --height must lie in 16..=8192 pixels");
     }
     Ok(())
 }
@@ -1134,7 +1272,7 @@ fn open_street_window(
     use crowdpatch::app::world_scene::WorldScene;
     use crowdpatch::world::PatchLibrary;
 
-    check_window(args)?;
+    check_window()?;
     let assets = open_assets(&args.assets)?;
     let layout = street_layout(data, recipe, seed)?;
     let config = StreetConfig { view_ahead: 160.0, threads, wait_for_view: false, ..StreetConfig::default() };
@@ -1156,7 +1294,7 @@ fn open_city_window(
     use crowdpatch::app::camera::{CameraMode, CameraRig};
     use crowdpatch::app::world_scene::WorldScene;
 
-    check_window(args)?;
+    check_window()?;
     let assets = open_assets(&args.assets)?;
     let city_map = read_map(map, boundary, opts)?;
     let cells = partition(&city_map)?;
@@ -1195,6 +1333,8 @@ fn run_window(
     use crowdpatch::app::world_scene::StepOptions;
 
     let script = args.script.as_deref().map(FlyScript::load).transpose()?;
+    // Only a street counts late steps; a city's window has none to report.
+    let is_street = scene.street_world().is_some();
     // The first view (patches generated on the workers) behind a progress line.
     let spinner = ProgressBar::new_spinner().with_message("generating the first view…");
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
@@ -1221,19 +1361,28 @@ fn run_window(
     let report = viewer::run(options, assets, scene)?;
     let mut sorted = report.frame_ms.clone();
     sorted.sort_by(f64::total_cmp);
-    let q = |p: f64| crowdpatch::stats::quantile_sorted(&sorted, p);
+    // What was not measured (no frame interval, no street) prints "—", never 0. `report
+    // street` reads this line: keep "N late street steps" (or "— late street steps") in it.
+    let ms = |p: f64| {
+        if sorted.is_empty() {
+            "—".to_string()
+        } else {
+            format!("{:.1}", crowdpatch::stats::quantile_sorted(&sorted, p))
+        }
+    };
+    let median = (!sorted.is_empty()).then(|| crowdpatch::stats::quantile_sorted(&sorted, 0.5));
+    let fps = median.filter(|&m| m > 0.0).map_or_else(|| "—".to_string(), |m| format!("{:.1}", 1e3 / m));
+    let late = if is_street { report.late_steps.to_string() } else { "—".to_string() };
     let l = &report.last.per_level;
     println!(
-        "{} frames at {}×{} on {}: median {:.1} ms ({:.1} fps), p99 {:.1} ms, worst {:.1} ms; {} late street steps",
+        "{} frames at {}×{} on {}: median {} ms ({fps} fps), p99 {} ms, worst {} ms; {late} late street steps",
         report.frames,
         report.size.0,
         report.size.1,
         report.adapter,
-        q(0.5),
-        if q(0.5) > 0.0 { 1e3 / q(0.5) } else { 0.0 },
-        q(0.99),
-        sorted.last().copied().unwrap_or(0.0),
-        report.late_steps
+        ms(0.5),
+        ms(0.99),
+        ms(1.0),
     );
     println!(
         "last frame: {} humans drawn (deformable {}, rigid {}, impostor {}), {} patches visible, {} draw calls + {} shadow draws",

@@ -198,10 +198,17 @@ fn generate_inner(
     for attempt in 0..config.attempts.max(1) {
         // Step 1: initialization — pairing across different faces.
         let prefs: Vec<f32> = ins.iter().map(|_| limits.v_pref + rng.random_range(-0.2..0.2f32)).collect();
+        // Scored on the held ends before they are rounded to the grid, so that the same
+        // input is paired the same way at every phase step.
         let cost = |i: usize, o: usize| match &plans[i][o] {
             Some(p) => {
-                let dv = p.chord_speed - prefs[i];
-                dv * dv + if p.chord_speed < limits.v_min { 4.0 } else { 0.0 }
+                let (ci, co) = (&ins[i], &outs[o]);
+                let a = ci.position + ci.velocity * ci.hold as f32;
+                let b = co.position - co.velocity * co.hold as f32;
+                let span = (p.t_end - co.hold - ci.t - ci.hold) as f32;
+                let chord_speed = if span > 1e-3 { a.distance(b) / span } else { p.chord_speed };
+                let dv = chord_speed - prefs[i];
+                dv * dv + if chord_speed < limits.v_min { 4.0 } else { 0.0 }
             }
             None => 1e6,
         };
@@ -252,15 +259,22 @@ fn generate_inner(
                 });
                 break;
             }
-            // Pin the held ends exactly, and add the virtual knots one step outside.
+            // Pin the held ends exactly: every grid sample of each hold on the crossing's
+            // line (from 10 ms after the crossing, so that the first segment is long enough
+            // to carry the crossing velocity in f32), plus a virtual particle one step
+            // outside. The whole hold is then in the solver's view: others dodge it.
             knots[0] = p.p_a;
             *knots.last_mut().expect("at least 4 knots") = p.p_b;
-            let h = grid.step() as f32;
-            let mut x = Vec::with_capacity(knots.len() + 2);
-            x.push(p.p_a - ci.velocity * h);
+            let g_in = grid.ceil_index(ci.t + 0.01).min(p.g_a);
+            let g_out = grid.floor_index(p.t_end - 0.01).max(p.g_b);
+            let on_line =
+                |c: &Crossing, t_cross: f64, g: i64| c.position + c.velocity * (grid.time(g) - t_cross) as f32;
+            let mut x = Vec::with_capacity(knots.len() + (p.g_a - g_in + g_out - p.g_b) as usize + 2);
+            x.extend((g_in - 1..p.g_a).map(|g| on_line(ci, ci.t, g)));
             x.extend(knots);
-            x.push(p.p_b + co.velocity * h);
-            chains.push((Chain::new(p.g_a - 1, x), ci.at, co.at, ci.t, p.t_end, ci.position, co.position));
+            x.extend((p.g_b + 1..=g_out + 1).map(|g| on_line(co, p.t_end, g)));
+            let pinned = [(p.g_a - g_in + 2) as usize, (g_out - p.g_b + 2) as usize];
+            chains.push((Chain::held(g_in - 1, x, pinned), ci.at, co.at, ci.t, p.t_end, ci.position, co.position));
         }
         if let Some(e) = failure {
             last_error = Some(e);

@@ -28,6 +28,16 @@ pub const FACE_SLACK: f64 = 0.5 * CLEARANCE_SLACK;
 /// walker is exempt from its own face's clearance for `(r + HOLD_DEPTH) / speed` after
 /// (before) its crossing, and that stretch of a neighbour's walker is this patch's ghost.
 pub const HOLD_DEPTH: f64 = 0.05;
+/// How far a walker may stray from its crossing's held line (position + velocity · (t −
+/// t_cross)) during the held stretch, metres. Positions are f32 (a few µm at 20 m) and the
+/// boundary velocity may be off by [`VELOCITY_TOLERANCE`], which over a hold of about 0.3 s
+/// is 0.3 mm; 1 mm admits both and is a tenth of [`CLEARANCE_SLACK`], so a neighbour's real
+/// walker is within 1 mm of the ghost this patch was checked against.
+pub const HELD_TOLERANCE: f64 = 1e-3;
+/// How much longer than its longest other step the step that closes an endogenous loop (last
+/// sample back to the first) may be: relative, and absolute in metres (f32 rounding).
+pub const LOOP_CLOSURE_RELATIVE: f64 = 0.01;
+pub const LOOP_CLOSURE_ABSOLUTE: f64 = 1e-4;
 
 /// Which end of a trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -126,6 +136,23 @@ pub enum Violation {
         object: usize,
         speed: f64,
     },
+    /// An endogenous loop does not close: the step from its last sample back to its first
+    /// (phase π to phase 0) is longer than any other step of the loop allows.
+    EndogenousOpen {
+        object: usize,
+        gap: f64,
+        allowed: f64,
+    },
+    /// A crossing on a polygon face is not held on the edge normal for `(r + HOLD_DEPTH) /
+    /// speed` after the input (before the output): at `time` the walker is `deviation` metres
+    /// from position + velocity · (t − t_cross). The neighbour patch relies on that stretch
+    /// (it is its ghost).
+    HeldCrossing {
+        trajectory: usize,
+        end: End,
+        time: f64,
+        deviation: f64,
+    },
     /// A walker comes closer than a body radius to a face of the polygon (the line through
     /// it) outside its own held crossings: the closest such moment on that face.
     FaceClearance {
@@ -205,6 +232,14 @@ impl fmt::Display for Violation {
             EndogenousSpeed { object, speed } => {
                 write!(f, "endogenous object {object} moves at {speed:.2} m/s (loop not closed?)")
             }
+            EndogenousOpen { object, gap, allowed } => write!(
+                f,
+                "endogenous object {object}: its loop jumps {gap:.4} m from its last sample back to its first (its steps allow {allowed:.4})"
+            ),
+            HeldCrossing { trajectory, end, time, deviation } => write!(
+                f,
+                "trajectory {trajectory}: {end:?} crossing not held on the edge normal, {deviation:.4} m off it at t = {time:.3} s"
+            ),
             FaceClearance { trajectory, face, time, distance, required } => write!(
                 f,
                 "trajectory {trajectory} is {distance:.3} m from face {face} at t = {time:.3} s, outside its held crossings (need {required:.3})"
@@ -367,6 +402,63 @@ fn held_for(r: f64, speed: f32) -> f64 {
     if speed > 0.0 { (r + HOLD_DEPTH) / speed } else { 0.0 }
 }
 
+/// Held crossings: at each end of trajectory `i` on a polygon face, the walker moves on the
+/// crossing's line, position + velocity · (t − t_cross), for [`held_for`] after its input
+/// (before its output), to within [`HELD_TOLERANCE`]. The boundary velocity alone only
+/// fixes the first (last) segment's direction: a knot inside the held stretch could still
+/// bend or end it, and the neighbour's ghost is that stretch. The deviation from a linear
+/// motion is linear on each segment, so its worst is at a knot inside the window or at the
+/// window's inner end: both are evaluated exactly (the end by interpolation). Crossings of
+/// portals have no neighbour patch and are not checked. `times` are increasing.
+fn held_crossings(patch: &Patch, i: usize, tr: &super::Trajectory, times: &[f64], v: &mut Vec<Violation>) {
+    let r = f64::from(patch.limits.radius);
+    let period = patch.grid.period;
+    let n = times.len();
+    for (end, io, t_cross) in [(End::Input, tr.input, tr.t_start), (End::Output, tr.output, tr.t_end)] {
+        let f = usize::from(io.face);
+        let Some((face, point)) = patch.io(io) else { continue };
+        if f >= patch.polygon.len() {
+            continue;
+        }
+        let c = crossing_geometry(patch, f, face, point);
+        // Capped so that damaged data (a crossing speed near 0) stays bounded.
+        let g = held_for(r, point.speed).min(MAX_PERIODS * period);
+        let (lo, hi, inner) = match end {
+            End::Input => {
+                let hi = (t_cross + g).min(tr.t_end);
+                (t_cross, hi, hi)
+            }
+            End::Output => {
+                let lo = (t_cross - g).max(tr.t_start);
+                (lo, t_cross, lo)
+            }
+        };
+        let expected = |t: f64| c.position + c.velocity * (t - t_cross);
+        let mut worst: Option<(f64, f64)> = None;
+        let mut note = |d: f64, t: f64| {
+            if worst.is_none_or(|(wd, _)| d > wd) {
+                worst = Some((d, t));
+            }
+        };
+        for (k, &t) in times.iter().enumerate() {
+            if (lo..=hi).contains(&t) {
+                note(tr.points[k].as_dvec2().distance(expected(t)), t);
+            }
+        }
+        // The window's inner end, on the segment that holds it.
+        let j = times.partition_point(|&x| x <= inner).clamp(1, n - 1);
+        let (t0, t1) = (times[j - 1], times[j]);
+        let (p0, p1) = (tr.points[j - 1].as_dvec2(), tr.points[j].as_dvec2());
+        let at = p0 + (p1 - p0) * ((inner - t0) / (t1 - t0)).clamp(0.0, 1.0);
+        note(at.distance(expected(inner)), inner);
+        if let Some((deviation, time)) = worst
+            && deviation > HELD_TOLERANCE
+        {
+            v.push(Violation::HeldCrossing { trajectory: i, end, time, deviation });
+        }
+    }
+}
+
 /// Every walker keeps `r − FACE_SLACK` from the line of every polygon face (signed: a walker
 /// outside is a negative distance), along every segment, except while held: on the face of
 /// its own input during the held stretch after `t_start` (on its output face during the one
@@ -506,6 +598,91 @@ fn ghost_clearance(patch: &Patch, motions: &[OwnedMotion], v: &mut Vec<Violation
     }
 }
 
+/// Whether an endogenous loop closes: the step from its last sample back to its first (the
+/// object at phase π continuing to phase 0) against the longest of its other steps, as
+/// (gap, allowed). The samples cover one period (`laps` laps) and the track closes by
+/// appending the first sample at π, so "open" in this data model means a seam that jumps:
+/// a step no other step of the loop comes near. Loops of fewer than 3 samples have no seam
+/// to tell apart (a standing object, or a back-and-forth pair).
+fn loop_closure(obj: &super::EndogenousObject) -> Option<(f64, f64)> {
+    let s = &obj.samples;
+    let n = s.len();
+    if n < 3 {
+        return None;
+    }
+    let longest = s.windows(2).map(|w| f64::from(w[0].distance(w[1]))).fold(0.0, f64::max);
+    let gap = f64::from(s[n - 1].distance(s[0]));
+    Some((gap, longest * (1.0 + LOOP_CLOSURE_RELATIVE) + LOOP_CLOSURE_ABSOLUTE))
+}
+
+/// Absolute times at which periodicity is checked: the start, inside the period, both sides
+/// of the wrap, and far from the origin (where a reduction to a phase loses digits).
+const PERIODICITY_TIMES: [f64; 7] = [0.0, 0.37, 1.0 - 1e-3, 1.0 - 1e-7, 1.0 + 1e-7, 1e6 + 0.05, 1e6 - 1e-4];
+
+/// Periodicity of what is played: at each sampled absolute time T (fractions of the period in
+/// [`PERIODICITY_TIMES`]) and at T + π, what `play` (the runtime's `walkers_at`, which
+/// reduces T to a phase) gives must be what the data give evaluated directly at patch time
+/// T − kπ for every whole k (no reduction): the same walkers, each within 0.1 mm. A walker
+/// within rounding of its own start or end at that instant may be on either side of it.
+fn periodicity(
+    patch: &Patch,
+    motions: &[OwnedMotion],
+    play: &dyn Fn(f64, &mut Vec<WalkerState>),
+    v: &mut Vec<Violation>,
+) {
+    let period = patch.grid.period;
+    let mut played: Vec<WalkerState> = Vec::new();
+    for &f in &PERIODICITY_TIMES {
+        for t in [f * period, f * period + period] {
+            play(t, &mut played);
+            // How far rounding of T − kπ (or of the phase) may move an instance in time.
+            let eps = 1e-9 + 8.0 * f64::EPSILON * t.abs();
+            let mut error: f64 = 0.0;
+            // Trajectories without a usable layout are reported as such, not here.
+            let mut used: Vec<bool> =
+                played.iter().map(|w| motions.get(w.trajectory as usize).is_none_or(|m| m.times.len() < 2)).collect();
+            for (i, m) in motions.iter().enumerate() {
+                let n = m.times.len();
+                if n < 2 {
+                    continue;
+                }
+                let (t0, t1) = (m.times[0], m.times[n - 1]);
+                let kmin = ((t - t1) / period).floor() as i64;
+                let kmax = ((t - t0) / period).ceil() as i64;
+                for k in kmin..=kmax {
+                    let s = t - k as f64 * period;
+                    let near_end = (s - t0).abs() <= eps || (s - t1).abs() <= eps;
+                    if !(t0..t1).contains(&s) && !near_end {
+                        continue;
+                    }
+                    let want = m.motion(0.0).at(s);
+                    let best = played
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, w)| !used[*j] && w.trajectory as usize == i)
+                        .map(|(j, w)| (j, w.position.as_dvec2().distance(want)))
+                        .min_by(|a, b| a.1.total_cmp(&b.1));
+                    match best {
+                        Some((j, d)) if d <= 1e-4 || !near_end => {
+                            used[j] = true;
+                            error = error.max(d);
+                        }
+                        _ if near_end => {}
+                        _ => error = f64::INFINITY,
+                    }
+                }
+            }
+            // Played walkers the data do not have.
+            if used.iter().any(|u| !u) {
+                error = f64::INFINITY;
+            }
+            if error > 1e-4 {
+                v.push(Violation::Periodicity { time: t, error });
+            }
+        }
+    }
+}
+
 /// Checks every condition of a finished patch. Never panics, whatever the data.
 #[must_use]
 pub fn verify(patch: &Patch) -> VerifyReport {
@@ -586,6 +763,7 @@ fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
         if tr.input.face == tr.output.face {
             v.push(Violation::SameFace { trajectory: i, face: tr.input.face });
         }
+        held_crossings(patch, i, tr, &times, &mut v);
         // Speeds, accelerations, inside the polygon.
         let mut prev_vel: Option<(DVec2, f64)> = None;
         for k in 0..tr.points.len() - 1 {
@@ -712,6 +890,11 @@ fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
         {
             v.push(Violation::EndogenousOutside { object: o, distance: -f64::from(d) });
         }
+        if let Some((gap, allowed)) = loop_closure(obj)
+            && gap > allowed
+        {
+            v.push(Violation::EndogenousOpen { object: o, gap, allowed });
+        }
         let track = OwnedMotion { times, points };
         let need = r + f64::from(obj.radius) - CLEARANCE_SLACK;
         for (i, m) in motions.iter().enumerate() {
@@ -737,22 +920,8 @@ fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
         }
     }
 
-    // Periodicity of what is played: the state at T equals the state at T + π, also at
-    // large absolute times, and walkers continue across the period's wrap.
-    let mut at_t: Vec<WalkerState> = Vec::new();
-    let mut at_t_pi: Vec<WalkerState> = Vec::new();
-    for &t in &[0.0, 0.37 * period, period - 1e-3, 1e6 * period + 0.5] {
-        patch.walkers_at(t, &mut at_t);
-        patch.walkers_at(t + period, &mut at_t_pi);
-        let error = if at_t.len() != at_t_pi.len() {
-            f64::INFINITY
-        } else {
-            at_t.iter().zip(&at_t_pi).map(|(a, b)| f64::from(a.position.distance(b.position))).fold(0.0, f64::max)
-        };
-        if error > 1e-4 {
-            v.push(Violation::Periodicity { time: t, error });
-        }
-    }
+    // Periodicity of what is played, against the data evaluated without reducing time.
+    periodicity(patch, &motions, &|t, out| patch.walkers_at(t, out), &mut v);
     stats.trajectories = patch.trajectories.len();
     stats.mean_present = patch.mean_walkers_present();
     if stats.min_walker_distance == f64::INFINITY {
@@ -790,6 +959,62 @@ mod tests {
                     assert!(full.violations.contains(first));
                 }
             }
+            checked += 1;
+        }
+        assert!(checked >= 3);
+    }
+
+    /// The periodicity check compares the runtime's evaluation with the data: a `walkers_at`
+    /// that forgets walkers on later laps (a lap cap), or one that drifts with the number of
+    /// whole periods (a lossy reduction to a phase), is reported. No damage to a patch's
+    /// public data can break periodicity (`walkers_at` plays the same data at every phase),
+    /// so this is where the check itself is guarded.
+    #[test]
+    fn periodicity_catches_a_broken_runtime_evaluation() {
+        let data = DataSet::embedded().unwrap();
+        let t = data.template("street").unwrap();
+        let config = GenerationConfig::default();
+        let mut checked = 0;
+        for seed in 0..12 {
+            let Ok(input) = random_input(t, &data, 1, seed, 10.0, &config) else { continue };
+            let Ok(patch) = generate(&input, t, &data, &config) else { continue };
+            let motions: Vec<OwnedMotion> = patch
+                .trajectories
+                .iter()
+                .map(|tr| OwnedMotion { times: tr.times(&patch.grid), points: tr.points.clone() })
+                .collect();
+            let found = |play: &dyn Fn(f64, &mut Vec<WalkerState>)| {
+                let mut v = Vec::new();
+                periodicity(&patch, &motions, play, &mut v);
+                assert!(v.iter().all(|x| matches!(x, Violation::Periodicity { .. })));
+                !v.is_empty()
+            };
+            assert!(!found(&|t, out| patch.walkers_at(t, out)), "a valid patch is periodic");
+            let period = patch.period();
+            let lap_cap = |t: f64, out: &mut Vec<WalkerState>| {
+                patch.walkers_at(t, out);
+                out.retain(|w| w.lap == 0);
+            };
+            let drift = |t: f64, out: &mut Vec<WalkerState>| {
+                patch.walkers_at(t, out);
+                let laps = (t / period).floor() as f32;
+                for w in out.iter_mut() {
+                    w.position.x += 1e-3 * laps;
+                }
+            };
+            let lost_at_wrap = |t: f64, out: &mut Vec<WalkerState>| {
+                patch.walkers_at(t, out);
+                if crate::time::phase(t, period) > period - 1e-3 {
+                    out.clear();
+                }
+            };
+            // Later laps exist whenever a walker crosses the wrap or stays longer than π.
+            let crosses_wrap = patch.trajectories.iter().any(|tr| tr.t_end > period);
+            if crosses_wrap {
+                assert!(found(&lap_cap), "a lap cap went unnoticed");
+            }
+            assert!(found(&drift), "a drift of 1 mm per period went unnoticed");
+            assert!(found(&lost_at_wrap), "walkers lost just before the wrap went unnoticed");
             checked += 1;
         }
         assert!(checked >= 3);

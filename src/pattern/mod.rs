@@ -9,4 +9,7 @@ mod spec;
 
 pub use io_point::{IoPoint, Side};
 pub use pattern::{Pattern, crossings_conflict};
-pub use spec::{Lane, PatternError, PatternKind, PatternSpec, Span, stable_hash};
+pub use spec::{
+    Lane, MAX_CROSSINGS, MAX_END_MARGIN, MAX_SPANS, PatternError, PatternKind, PatternSpec, SPEED_RANGE, Span,
+    stable_hash,
+};

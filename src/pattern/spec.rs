@@ -64,6 +64,15 @@ fn default_end_margin() -> f32 {
 /// Most crossings one pattern may hold per period.
 pub const MAX_CROSSINGS: u32 = 10_000;
 
+/// Crossing speeds a pattern may ask for, m/s (a range `(low, high)` inside it).
+pub const SPEED_RANGE: (f32, f32) = (0.1, 5.0);
+
+/// Longest end margin of a pattern, metres.
+pub const MAX_END_MARGIN: f32 = 50.0;
+
+/// Most time windows of a time distribution, and most lanes of a space distribution.
+pub const MAX_SPANS: usize = 100;
+
 fn default_speed() -> (f32, f32) {
     (1.1, 1.5)
 }
@@ -94,30 +103,51 @@ impl PatternSpec {
     pub fn validate(&self) -> Result<(), PatternError> {
         let bad = |what: String| Err(PatternError::Invalid { name: self.name.clone(), what });
         let (lo, hi) = self.speed;
-        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
-            return bad(format!("speed range {lo}..{hi} must be positive and increasing"));
+        let (min, max) = SPEED_RANGE;
+        if !(lo.is_finite() && hi.is_finite() && min <= lo && lo <= hi && hi <= max) {
+            return bad(format!(
+                "field `speed` = ({lo}, {hi}) is out of range: it must be (low, high) m/s with {min} ≤ low ≤ high ≤ {max}"
+            ));
         }
         let (l, r) = self.counts();
         if l + r > u64::from(MAX_CROSSINGS) {
-            return bad(format!("{} crossings per period is more than the {MAX_CROSSINGS} a pattern may hold", l + r));
+            return bad(format!(
+                "the counts of field `kind` make {} crossings per period: at most {MAX_CROSSINGS} (0..={MAX_CROSSINGS} in all)",
+                l + r
+            ));
         }
-        if !(self.end_margin.is_finite() && self.end_margin >= 0.0) {
-            return bad(format!("end margin {} must be a length ≥ 0", self.end_margin));
+        if !(self.end_margin.is_finite() && (0.0..=MAX_END_MARGIN).contains(&self.end_margin)) {
+            return bad(format!(
+                "field `end_margin` = {} is out of range: it must be a length in [0, {MAX_END_MARGIN}] m",
+                self.end_margin
+            ));
         }
         let span_ok =
             |s: &Span| s.from.is_finite() && s.to.is_finite() && 0.0 <= s.from && s.from < s.to && s.to <= 1.0;
         match &self.kind {
             PatternKind::Space { lanes } => {
-                if let Some(l) = lanes.iter().find(|l| !span_ok(&l.span)) {
-                    return bad(format!("lane span {}..{} must satisfy 0 ≤ from < to ≤ 1", l.span.from, l.span.to));
+                if lanes.len() > MAX_SPANS {
+                    return bad(format!("field `lanes`: {} lanes, at most {MAX_SPANS}", lanes.len()));
+                }
+                if let Some((i, l)) = lanes.iter().enumerate().find(|(_, l)| !span_ok(&l.span)) {
+                    return bad(format!(
+                        "field `lanes[{i}].span` = {}..{} is out of range: it must satisfy 0 ≤ from < to ≤ 1",
+                        l.span.from, l.span.to
+                    ));
                 }
             }
             PatternKind::Time { windows, .. } => {
-                if windows.is_empty() {
-                    return bad("a time distribution needs at least one window".into());
+                if windows.is_empty() || windows.len() > MAX_SPANS {
+                    return bad(format!(
+                        "field `windows`: {} windows; a time distribution needs 1 to {MAX_SPANS}",
+                        windows.len()
+                    ));
                 }
-                if let Some(w) = windows.iter().find(|w| !span_ok(w)) {
-                    return bad(format!("window {}..{} must satisfy 0 ≤ from < to ≤ 1", w.from, w.to));
+                if let Some((i, w)) = windows.iter().enumerate().find(|(_, w)| !span_ok(w)) {
+                    return bad(format!(
+                        "field `windows[{i}]` = {}..{} is out of range: it must satisfy 0 ≤ from < to ≤ 1",
+                        w.from, w.to
+                    ));
                 }
             }
             _ => {}

@@ -101,6 +101,9 @@ impl Default for Effects {
     }
 }
 
+/// Widest PCF radius of a shadow lookup, texels (effects and scene files).
+pub const MAX_PCF_RADIUS: f32 = 16.0;
+
 /// Why an effects file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum EffectsError {
@@ -154,6 +157,12 @@ impl Effects {
         }
         if !(64..=8192).contains(&self.shadows.size) || !(1..=16).contains(&self.shadows.samples) {
             return Err("effects.shadows: size must lie in 64..=8192 and samples in 1..=16".into());
+        }
+        if !(0.0..=MAX_PCF_RADIUS).contains(&self.shadows.radius) {
+            return Err(format!(
+                "effects.shadows.radius = {} is out of range: the PCF radius must lie in [0, {MAX_PCF_RADIUS}] texels",
+                self.shadows.radius
+            ));
         }
         Ok(())
     }

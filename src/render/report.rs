@@ -6,7 +6,7 @@
 //! book's Table 7.1 column "max displayable at 30 Hz" per representation, from the measured
 //! cost per human.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::context::RenderError;
 use super::headless::{Headless, PreparedScene};
@@ -56,6 +56,59 @@ impl Default for RenderReportOptions {
     }
 }
 
+/// Fewest timed frames whose median the reports give; with fewer, their mean.
+pub const MEDIAN_MIN_FRAMES: usize = 5;
+
+/// Which central value of timed frames a report gives: the median of at least
+/// [`MEDIAN_MIN_FRAMES`], else the mean (the "median" of two frames would be the slower one).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Statistic {
+    Median,
+    Mean,
+}
+
+impl Statistic {
+    /// The statistic for `n` timed frames.
+    #[must_use]
+    pub fn for_frames(n: usize) -> Self {
+        if n >= MEDIAN_MIN_FRAMES { Self::Median } else { Self::Mean }
+    }
+
+    /// The central value of `values` (the statistic for their number); `None` for none:
+    /// what was not measured is never 0.
+    #[must_use]
+    pub fn central(values: &[f64]) -> Option<f64> {
+        if values.is_empty() {
+            return None;
+        }
+        Some(match Self::for_frames(values.len()) {
+            Self::Median => {
+                let mut v = values.to_vec();
+                quantile(&mut v, 0.5)
+            }
+            Self::Mean => values.iter().sum::<f64>() / values.len() as f64,
+        })
+    }
+
+    /// "median of 20 timed frames", or "mean of 2 timed frames (a median needs at least 5)".
+    #[must_use]
+    pub fn describe(n: usize) -> String {
+        match Self::for_frames(n) {
+            Self::Median => format!("median of {n} timed frames"),
+            Self::Mean => format!(
+                "**mean** of {n} timed frame{} (fewer than {MEDIAN_MIN_FRAMES}: no median is given; ask for more with --frames)",
+                if n == 1 { "" } else { "s" }
+            ),
+        }
+    }
+}
+
+/// A measured number, or "—" for one that was not measured.
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map_or_else(|| "—".into(), |x| f(x, digits))
+}
+
 /// Saves a measured frame under `dir` as `{humans}_{mode}.png` (mode letters and digits only).
 fn save_image(
     dir: Option<&std::path::Path>,
@@ -81,12 +134,14 @@ pub struct RenderRow {
     pub scale: Option<f32>,
     pub per_level: [u32; LEVELS],
     pub draw_calls: u32,
-    /// Median GPU milliseconds per frame (all passes), and per pass.
-    pub gpu_ms: f64,
-    pub gpu_shadow_ms: f64,
-    pub gpu_main_ms: f64,
-    pub gpu_skinning_ms: f64,
-    /// Median CPU milliseconds: LOD selection, animation, upload + recording.
+    /// GPU milliseconds per frame (all passes recorded), and per pass: the report's
+    /// [`Statistic`] over the frames that measured them; `None` (null): not measured (no
+    /// timestamps, or the pass was not recorded).
+    pub gpu_ms: Option<f64>,
+    pub gpu_shadow_ms: Option<f64>,
+    pub gpu_main_ms: Option<f64>,
+    pub gpu_skinning_ms: Option<f64>,
+    /// CPU milliseconds (the same statistic): LOD selection, animation, upload + recording.
     pub cpu_select_ms: f64,
     pub cpu_animate_ms: f64,
     pub cpu_record_ms: f64,
@@ -100,8 +155,8 @@ pub struct RenderRow {
 pub struct ShadowRow {
     pub size: u32,
     pub samples: u32,
-    pub gpu_shadow_ms: f64,
-    pub gpu_main_ms: f64,
+    pub gpu_shadow_ms: Option<f64>,
+    pub gpu_main_ms: Option<f64>,
     /// Against the largest map with the most samples (∞ for that one).
     pub psnr_db: f64,
 }
@@ -110,13 +165,15 @@ pub struct ShadowRow {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Displayable {
     pub representation: String,
-    /// GPU milliseconds per human (slope between the smallest and largest count).
-    pub ms_per_human: f64,
+    /// GPU milliseconds per human (slope between the smallest and largest count); `None`
+    /// without GPU times or with one crowd size only.
+    pub ms_per_human: Option<f64>,
     /// Fixed cost per frame (intercept), ms.
-    pub fixed_ms: f64,
-    pub max_at_30hz: f64,
+    pub fixed_ms: Option<f64>,
+    /// Humans that fit 33.3 ms; `None` when the slope is not positive (not measurable).
+    pub max_at_30hz: Option<f64>,
     /// The same without the fixed cost: 33.3 ms over the cost per human.
-    pub max_at_30hz_marginal: f64,
+    pub max_at_30hz_marginal: Option<f64>,
     /// The book's other Table 7.1 columns, from the asset database's report (when attached).
     pub frequency_hz: Option<f64>,
     pub mb_per_s: Option<f64>,
@@ -140,6 +197,9 @@ pub struct RenderReport {
     pub adapter: String,
     pub width: u32,
     pub height: u32,
+    /// Timed frames per configuration, and the statistic their times are given as.
+    pub frames: u32,
+    pub statistic: Statistic,
     pub rows: Vec<RenderRow>,
     pub shadows: Vec<ShadowRow>,
     pub displayable: Vec<Displayable>,
@@ -157,10 +217,10 @@ pub struct SkinningRow {
     pub humans: u32,
     pub mode: String,
     pub deformable: u32,
-    pub vertex_shader_ms: f64,
+    pub vertex_shader_ms: Option<f64>,
     /// Compute pass + shadow + main.
-    pub compute_ms: f64,
-    pub compute_pass_ms: f64,
+    pub compute_ms: Option<f64>,
+    pub compute_pass_ms: Option<f64>,
 }
 
 /// The measuring scene: a crowd of `n` walkers at 0.5 per m² on asphalt, seen from 3 m.
@@ -228,15 +288,12 @@ fn modes(sweep: &[f32]) -> Vec<(String, Option<f32>, LodConfig)> {
 
 struct Measured {
     stats: FrameStats,
+    /// Per pass, over the frames that timed it (`None`: no frame did).
     gpu: PassTimes,
-    gpu_ms: f64,
+    /// All recorded passes, over the frames with GPU times.
+    gpu_ms: Option<f64>,
     cpu: [f64; 3],
     image: image::RgbaImage,
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    quantile(v, 0.5)
 }
 
 /// One warm-up frame (hysteresis settles, shaders and buffers are ready), `frames` timed
@@ -255,11 +312,17 @@ fn measure(
     let mut last = None;
     for _ in 0..frames.max(1) {
         let s = h.frame(assets, scene, settings)?;
-        let g = s.gpu.unwrap_or_default();
-        gpu.push(g.total());
-        shadow.push(g.shadow.unwrap_or(0.0));
-        main.push(g.main.unwrap_or(0.0));
-        skin.push(g.skinning.unwrap_or(0.0));
+        // A frame without GPU times (no timestamps) or a pass not recorded adds nothing: a
+        // missing timing is left out, never counted as 0 ms.
+        if let Some(g) = s.gpu {
+            let passes = [g.skinning, g.shadow, g.main];
+            if passes.iter().any(Option::is_some) {
+                gpu.push(passes.iter().flatten().sum());
+            }
+            shadow.extend(g.shadow);
+            main.extend(g.main);
+            skin.extend(g.skinning);
+        }
         sel.push(s.cpu_select * 1e3);
         ani.push(s.cpu_animate * 1e3);
         rec.push(s.cpu_record * 1e3);
@@ -267,15 +330,19 @@ fn measure(
     }
     let image = h.target.read(&h.ctx)?;
     let gpu_times = PassTimes {
-        skinning: Some(median(&mut skin)),
-        shadow: Some(median(&mut shadow)),
-        main: Some(median(&mut main)),
+        skinning: Statistic::central(&skin),
+        shadow: Statistic::central(&shadow),
+        main: Statistic::central(&main),
+    };
+    let cpu = |v: &[f64]| Statistic::central(v).unwrap_or_default();
+    let Some(stats) = last else {
+        return Err(RenderError::Scene("no frame was measured".into()));
     };
     Ok(Measured {
-        stats: last.expect("at least one frame"),
+        stats,
         gpu: gpu_times,
-        gpu_ms: median(&mut gpu),
-        cpu: [median(&mut sel), median(&mut ani), median(&mut rec)],
+        gpu_ms: Statistic::central(&gpu),
+        cpu: [cpu(&sel), cpu(&ani), cpu(&rec)],
         image,
     })
 }
@@ -334,9 +401,9 @@ pub fn run_render_report(
                 per_level: m.stats.per_level,
                 draw_calls: m.stats.draw_calls + m.stats.shadow_draw_calls,
                 gpu_ms: m.gpu_ms,
-                gpu_shadow_ms: m.gpu.shadow.unwrap_or(0.0),
-                gpu_main_ms: m.gpu.main.unwrap_or(0.0),
-                gpu_skinning_ms: m.gpu.skinning.unwrap_or(0.0),
+                gpu_shadow_ms: m.gpu.shadow,
+                gpu_main_ms: m.gpu.main,
+                gpu_skinning_ms: m.gpu.skinning,
                 cpu_select_ms: m.cpu[0],
                 cpu_animate_ms: m.cpu[1],
                 cpu_record_ms: m.cpu[2],
@@ -369,13 +436,7 @@ pub fn run_render_report(
             }
             Some(r) => psnr(r, &m.image),
         };
-        shadows.push(ShadowRow {
-            size,
-            samples,
-            gpu_shadow_ms: m.gpu.shadow.unwrap_or(0.0),
-            gpu_main_ms: m.gpu.main.unwrap_or(0.0),
-            psnr_db: p,
-        });
+        shadows.push(ShadowRow { size, samples, gpu_shadow_ms: m.gpu.shadow, gpu_main_ms: m.gpu.main, psnr_db: p });
     }
     shadows.sort_by_key(|r| (r.size, r.samples));
 
@@ -408,33 +469,39 @@ pub fn run_render_report(
             deformable: a.stats.per_level[..4].iter().sum(),
             vertex_shader_ms: vs.gpu_ms,
             compute_ms: cs.gpu_ms,
-            compute_pass_ms: cs.gpu.skinning.unwrap_or(0.0),
+            compute_pass_ms: cs.gpu.skinning,
         });
     }
 
     let displayable = ["deformable", "rigid", "impostor"]
         .iter()
         .filter_map(|&rep| {
+            // Only rows with GPU times; a slope needs two different crowd sizes.
             let pts: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| r.mode == rep)
-                .map(|r| (f64::from(r.per_level.iter().sum::<u32>()), r.gpu_ms))
+                .filter_map(|r| Some((f64::from(r.per_level.iter().sum::<u32>()), r.gpu_ms?)))
                 .collect();
-            let (lo, hi) = (pts.first()?, pts.last()?);
-            let slope = if hi.0 > lo.0 { (hi.1 - lo.1) / (hi.0 - lo.0) } else { 0.0 };
-            let fixed = (lo.1 - slope * lo.0).max(0.0);
-            let budget = 1000.0 / 30.0;
-            let (max, marginal) = if slope > 0.0 {
-                (((budget - fixed) / slope).max(0.0), budget / slope)
-            } else {
-                (f64::INFINITY, f64::INFINITY)
+            if !rows.iter().any(|r| r.mode == rep) {
+                return None;
+            }
+            let line = match (pts.first(), pts.last()) {
+                (Some(lo), Some(hi)) if hi.0 > lo.0 => {
+                    let slope = (hi.1 - lo.1) / (hi.0 - lo.0);
+                    Some((slope, (lo.1 - slope * lo.0).max(0.0)))
+                }
+                _ => None,
             };
+            let budget = 1000.0 / 30.0;
+            let fits = line
+                .filter(|&(slope, _)| slope > 0.0)
+                .map(|(slope, fixed)| (((budget - fixed) / slope).max(0.0), budget / slope));
             Some(Displayable {
                 representation: rep.to_string(),
-                ms_per_human: slope,
-                fixed_ms: fixed,
-                max_at_30hz: max,
-                max_at_30hz_marginal: marginal,
+                ms_per_human: line.map(|l| l.0),
+                fixed_ms: line.map(|l| l.1),
+                max_at_30hz: fits.map(|x| x.0),
+                max_at_30hz_marginal: fits.map(|x| x.1),
                 frequency_hz: None,
                 mb_per_s: None,
                 location: None,
@@ -445,6 +512,8 @@ pub fn run_render_report(
         adapter: h.ctx.adapter_summary(),
         width: opts.width,
         height: opts.height,
+        frames: opts.frames.max(1),
+        statistic: Statistic::for_frames(opts.frames.max(1) as usize),
         rows,
         shadows,
         displayable,
@@ -466,14 +535,16 @@ fn f(x: f64, digits: usize) -> String {
 pub fn render_markdown(r: &RenderReport) -> String {
     let mut s = format!(
         "# Rendering: accuracy against time\n\nMeasured by `crowdpatch report render` on **{}** at {} × {} \
-         (GPU times from timestamp queries: {}). Medians of the timed frames. PSNR and silhouette IoU \
-         are against the all-deformable render (finest mesh LOD for everyone) of the same frame; \
+         (GPU times from timestamp queries: {}). Every time is the {} per configuration, after one \
+         warm-up frame; \"—\" is a time not measured (a pass not recorded, or no GPU timestamps). PSNR and \
+         silhouette IoU are against the all-deformable render (finest mesh LOD for everyone) of the same frame; \
          \"mix ×s\" multiplies the default LOD distances (deformable 6/10/15/20 m, rigid 40 m) by s, \
          impostors beyond.\n\n",
         r.adapter,
         r.width,
         r.height,
-        if r.timestamps { "yes" } else { "no — the adapter has none; GPU columns are 0" }
+        if r.timestamps { "yes" } else { "no — the adapter has none; GPU columns are \"—\"" },
+        Statistic::describe(r.frames as usize)
     );
     s.push_str(&markdown_table(
         &[
@@ -495,8 +566,7 @@ pub fn render_markdown(r: &RenderReport) -> String {
         ],
         2,
         r.rows.iter().map(|row| {
-            let base =
-                r.rows.iter().find(|b| b.humans == row.humans && b.mode == "deformable").map_or(0.0, |b| b.gpu_ms);
+            let base = r.rows.iter().find(|b| b.humans == row.humans && b.mode == "deformable").and_then(|b| b.gpu_ms);
             let l = row.per_level;
             vec![
                 row.humans.to_string(),
@@ -505,10 +575,13 @@ pub fn render_markdown(r: &RenderReport) -> String {
                 l[4].to_string(),
                 l[5].to_string(),
                 row.draw_calls.to_string(),
-                f(row.gpu_ms, 1),
-                if row.gpu_ms > 0.0 { format!("{:.1}×", base / row.gpu_ms) } else { "–".into() },
-                f(row.gpu_shadow_ms, 1),
-                f(row.gpu_main_ms, 1),
+                opt(row.gpu_ms, 1),
+                match (base, row.gpu_ms) {
+                    (Some(b), Some(g)) if g > 0.0 => format!("{:.1}×", b / g),
+                    _ => "—".into(),
+                },
+                opt(row.gpu_shadow_ms, 1),
+                opt(row.gpu_main_ms, 1),
                 f(row.cpu_select_ms, 2),
                 f(row.cpu_animate_ms, 2),
                 f(row.cpu_record_ms, 2),
@@ -533,20 +606,21 @@ pub fn render_markdown(r: &RenderReport) -> String {
         r.displayable.iter().map(|d| {
             vec![
                 d.representation.clone(),
-                format!("{:.5}", d.ms_per_human),
-                f(d.fixed_ms, 1),
-                format!("{:.0}", d.max_at_30hz),
-                format!("{:.0}", d.max_at_30hz_marginal),
-                d.frequency_hz.map_or("–".into(), |x| format!("{x:.0}")),
-                d.mb_per_s.map_or("–".into(), |x| format!("{x:.3}")),
-                d.location.clone().unwrap_or_else(|| "–".into()),
+                opt(d.ms_per_human, 5),
+                opt(d.fixed_ms, 1),
+                opt(d.max_at_30hz, 0),
+                opt(d.max_at_30hz_marginal, 0),
+                opt(d.frequency_hz, 0),
+                opt(d.mb_per_s, 3),
+                d.location.clone().unwrap_or_else(|| "—".into()),
             ]
         }),
     ));
+    let most = |v: Option<u32>| v.map_or_else(|| "—".to_string(), |x| x.to_string());
     s.push_str(&format!(
         "\n## Shadow quality\n\nThe LOD mix at the default distances; PSNR against the {}² map with {} samples.\n\n",
-        r.shadows.iter().map(|x| x.size).max().unwrap_or(0),
-        r.shadows.iter().map(|x| x.samples).max().unwrap_or(0)
+        most(r.shadows.iter().map(|x| x.size).max()),
+        most(r.shadows.iter().map(|x| x.samples).max())
     ));
     s.push_str(&markdown_table(
         &["shadow map", "PCF samples", "shadow pass ms", "main pass ms", "PSNR dB"],
@@ -555,8 +629,8 @@ pub fn render_markdown(r: &RenderReport) -> String {
             vec![
                 format!("{}²", x.size),
                 x.samples.to_string(),
-                f(x.gpu_shadow_ms, 1),
-                f(x.gpu_main_ms, 1),
+                opt(x.gpu_shadow_ms, 1),
+                opt(x.gpu_main_ms, 1),
                 f(x.psnr_db, 1),
             ]
         }),
@@ -577,9 +651,9 @@ pub fn render_markdown(r: &RenderReport) -> String {
                 x.humans.to_string(),
                 x.mode.clone(),
                 x.deformable.to_string(),
-                f(x.vertex_shader_ms, 1),
-                f(x.compute_ms, 1),
-                f(x.compute_pass_ms, 1),
+                opt(x.vertex_shader_ms, 1),
+                opt(x.compute_ms, 1),
+                opt(x.compute_pass_ms, 1),
             ]
         }),
     ));
@@ -595,14 +669,15 @@ pub fn render_markdown(r: &RenderReport) -> String {
 #[must_use]
 pub fn render_panels(r: &RenderReport) -> Vec<Panel> {
     // Speed-up over all-deformable (a linear axis of GPU ms would show only the reference).
-    let reference = |n: u32| r.rows.iter().find(|x| x.humans == n && x.mode == "deformable").map_or(0.0, |x| x.gpu_ms);
+    // Rows without GPU times are left out of the plots (no point at 0).
+    let reference = |n: u32| r.rows.iter().find(|x| x.humans == n && x.mode == "deformable").and_then(|x| x.gpu_ms);
     let mut by_mode: Vec<Series> = Vec::new();
     for mode in ["rigid", "impostor", "mix ×1", "mix ×2"] {
         let points = r
             .rows
             .iter()
-            .filter(|x| x.mode == mode && x.gpu_ms > 0.0)
-            .map(|x| (f64::from(x.humans), reference(x.humans) / x.gpu_ms))
+            .filter(|x| x.mode == mode)
+            .filter_map(|x| Some((f64::from(x.humans), reference(x.humans)? / x.gpu_ms.filter(|&g| g > 0.0)?)))
             .collect();
         by_mode.push(Series { label: mode.into(), points });
     }
@@ -616,7 +691,7 @@ pub fn render_panels(r: &RenderReport) -> Vec<Panel> {
                 .rows
                 .iter()
                 .filter(|x| x.humans == n && x.scale.is_some())
-                .map(|x| (x.gpu_ms, x.psnr_db.min(99.0)))
+                .filter_map(|x| Some((x.gpu_ms?, x.psnr_db.min(99.0))))
                 .collect(),
         })
         .collect();
@@ -670,5 +745,75 @@ mod tests {
             assert!((f64::from(n) / f64::from(area) - 0.5).abs() < 1e-3, "{n}: {area} m²");
         }
         assert_eq!(modes(&[1.0]).len(), 4);
+    }
+
+    #[test]
+    fn few_frames_give_their_mean_and_none_give_nothing() {
+        assert_eq!(Statistic::central(&[]), None);
+        // Two frames: the mean, not the slower one.
+        assert_eq!(Statistic::central(&[1.0, 3.0]), Some(2.0));
+        assert_eq!(Statistic::for_frames(2), Statistic::Mean);
+        assert!(Statistic::describe(2).contains("**mean** of 2 timed frames"));
+        // Five or more: the median.
+        assert_eq!(Statistic::central(&[9.0, 1.0, 2.0, 3.0, 100.0]), Some(3.0));
+        assert!(Statistic::describe(20).starts_with("median of 20"));
+    }
+
+    fn row(mode: &str, humans: u32, gpu_ms: Option<f64>) -> RenderRow {
+        RenderRow {
+            humans,
+            mode: mode.into(),
+            scale: None,
+            per_level: [0, 0, 0, 0, 0, humans],
+            draw_calls: 1,
+            gpu_ms,
+            gpu_shadow_ms: None,
+            gpu_main_ms: gpu_ms,
+            gpu_skinning_ms: None,
+            cpu_select_ms: 0.1,
+            cpu_animate_ms: 0.1,
+            cpu_record_ms: 0.1,
+            psnr_db: f64::INFINITY,
+            silhouette_iou: 1.0,
+        }
+    }
+
+    #[test]
+    fn missing_gpu_times_print_a_dash_not_zero() {
+        let r = RenderReport {
+            adapter: "test".into(),
+            width: 64,
+            height: 36,
+            frames: 2,
+            statistic: Statistic::Mean,
+            rows: vec![row("deformable", 200, None), row("impostor", 200, Some(2.0))],
+            shadows: vec![ShadowRow { size: 512, samples: 1, gpu_shadow_ms: None, gpu_main_ms: None, psnr_db: 30.0 }],
+            displayable: vec![Displayable {
+                representation: "impostor".into(),
+                ms_per_human: None,
+                fixed_ms: None,
+                max_at_30hz: None,
+                max_at_30hz_marginal: None,
+                frequency_hz: None,
+                mb_per_s: None,
+                location: None,
+            }],
+            atlas: (1, 1),
+            impostor_keyframes: 1,
+            atlas_mb: 0.0,
+            bake_seconds: 0.0,
+            timestamps: false,
+            skinning: vec![],
+        };
+        let md = render_markdown(&r);
+        assert!(md.contains("**mean** of 2 timed frames"), "{md}");
+        assert!(md.contains("| 200 | deformable | 0 | 0 | 200 | 1 | — | — | — | — |"), "{md}");
+        assert!(md.contains("| 512² | 1 | — | — | 30.0 |"), "{md}");
+        assert!(!md.contains("| 0.0 |"), "{md}");
+        let json = serde_json::to_value(&r).unwrap();
+        assert!(json["rows"][0]["gpu_ms"].is_null());
+        assert_eq!(json["statistic"], "mean");
+        // No point at 0 in the plots.
+        assert!(render_panels(&r)[0].series.iter().all(|s| s.points.is_empty()));
     }
 }

@@ -169,6 +169,9 @@ pub struct SceneDesc {
     pub humans: Vec<HumanDesc>,
 }
 
+/// How far from the origin a scene's crowds and humans may stand, metres.
+pub const MAX_SCENE_EXTENT: f32 = 100_000.0;
+
 /// Cell side for binning scene bodies (the street's patch size).
 pub const CELL_SIZE: f32 = 8.0;
 
@@ -200,8 +203,43 @@ impl SceneDesc {
         if !(64..=8192).contains(&scene.shadows.size) || !(1..=16).contains(&scene.shadows.samples) {
             return Err(invalid("shadows: size must lie in 64..=8192 and samples in 1..=16".into()));
         }
-        if !scene.time.is_finite() {
-            return Err(invalid("time must be finite".into()));
+        let max_radius = super::effects::MAX_PCF_RADIUS;
+        if !(0.0..=max_radius).contains(&scene.shadows.radius) {
+            return Err(invalid(format!(
+                "shadows.radius = {} must lie in [0, {max_radius}] texels",
+                scene.shadows.radius
+            )));
+        }
+        if !(scene.time.is_finite() && (0.0..=86_400.0).contains(&scene.time)) {
+            return Err(invalid(format!("time = {} must lie in [0, 86400] s", scene.time)));
+        }
+        let on_ground = |p: [f32; 2]| p.iter().all(|c| c.is_finite() && c.abs() <= MAX_SCENE_EXTENT);
+        for (i, c) in scene.crowds.iter().enumerate() {
+            if !(on_ground(c.min) && on_ground(c.max) && c.min[0] <= c.max[0] && c.min[1] <= c.max[1]) {
+                return Err(invalid(format!(
+                    "crowds[{i}]: min and max must be finite, min ≤ max, within ±{MAX_SCENE_EXTENT} m"
+                )));
+            }
+            if !(0.0..=1.0).contains(&c.accessories) {
+                return Err(invalid(format!(
+                    "crowds[{i}].accessories = {} must be a probability in [0, 1]",
+                    c.accessories
+                )));
+            }
+            if c.speed.is_some_and(|v| !(v.is_finite() && (0.0..=10.0).contains(&v))) {
+                return Err(invalid(format!("crowds[{i}].speed must lie in [0, 10] m/s")));
+            }
+            if c.heading.is_some_and(|h| !h.is_finite()) {
+                return Err(invalid(format!("crowds[{i}].heading must be a finite angle (radians)")));
+            }
+        }
+        for (i, h) in scene.humans.iter().enumerate() {
+            let at_ok = h.at.iter().all(|c| c.is_finite() && c.abs() <= MAX_SCENE_EXTENT);
+            if !(at_ok && h.heading.is_finite() && h.time.is_finite()) {
+                return Err(invalid(format!(
+                    "humans[{i}]: at must lie within ±{MAX_SCENE_EXTENT} m, heading and time be finite"
+                )));
+            }
         }
         let total: u64 = scene.crowds.iter().map(|c| u64::from(c.count)).sum::<u64>() + scene.humans.len() as u64;
         if total > 1_000_000 {

@@ -6,7 +6,8 @@ mod plot;
 mod world;
 
 pub use accuracy::{
-    AccuracyOptions, AccuracyRow, CrowdStats, accuracy_markdown, crowd_markdown, crowd_statistics, run_accuracy,
+    ACCEL_WINDOW, AccuracyOptions, AccuracyRow, CrowdStats, Reference, accuracy_markdown, crowd_markdown,
+    crowd_statistics, max_acceleration_over, run_accuracy,
 };
 pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 pub use world::{VariantRow, ViewRow, WorldReportOptions, run_world_report, world_markdown, world_panels};

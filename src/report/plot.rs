@@ -96,35 +96,43 @@ pub fn plot_panels(panels: &[Panel], path: &Path) -> Result<(), PlotError> {
     Ok(())
 }
 
-/// Time per patch, patches valid after one attempt and deepest overlap against the phase
-/// grid's resolution (samples per second, 1/h), one line per iteration cap.
+/// The accuracy sweep in three charts, one line per iteration cap: the Pareto curve of error
+/// against the reference over time per patch, patches valid after one attempt and the
+/// largest acceleration against the phase grid's resolution (samples per second, 1/h).
+/// Rows with a value not measured are left out of that chart.
 pub fn plot_accuracy(rows: &[AccuracyRow], path: &Path) -> Result<(), PlotError> {
     let mut caps: Vec<u32> = rows.iter().map(|r| r.cap).collect();
     caps.sort_unstable();
     caps.dedup();
-    let series = |value: fn(&AccuracyRow) -> f64| -> Vec<Series> {
+    let series = |point: &dyn Fn(&AccuracyRow) -> Option<(f64, f64)>| -> Vec<Series> {
         caps.iter()
             .map(|cap| {
-                let mut points: Vec<(f64, f64)> =
-                    rows.iter().filter(|r| r.cap == *cap).map(|r| (1.0 / r.step, value(r))).collect();
+                let mut points: Vec<(f64, f64)> = rows.iter().filter(|r| r.cap == *cap).filter_map(point).collect();
                 points.sort_by(|a, b| a.0.total_cmp(&b.0));
                 Series { label: format!("cap {cap} iterations"), points }
             })
             .collect()
     };
-    let x_label = "phase samples per second (1/h)";
-    let panel = |title: &str, value: fn(&AccuracyRow) -> f64| Panel {
-        title: title.into(),
-        x_label: x_label.into(),
-        log_x: false,
-        series: series(value),
-    };
+    let per_h = "phase samples per second (1/h)";
     let panels = [
-        panel("generation time per patch, median (ms)", |r| r.ms_median),
-        panel("patches valid after one attempt (%)", |r| {
-            if r.patches > 0 { 100.0 * r.valid as f64 / r.patches as f64 } else { 0.0 }
-        }),
-        panel("deepest overlap left (cm)", |r| r.deepest_overlap * 100.0),
+        Panel {
+            title: "error vs reference (mean, cm) against ms/patch p50".into(),
+            x_label: "generation time per patch, median (ms)".into(),
+            log_x: true,
+            series: series(&|r| Some((r.ms_p50?, r.error_vs_reference_m? * 100.0))),
+        },
+        Panel {
+            title: "patches valid after one attempt (%)".into(),
+            x_label: per_h.into(),
+            log_x: false,
+            series: series(&|r| (r.inputs > 0).then(|| (1.0 / r.h, 100.0 * r.valid as f64 / r.inputs as f64))),
+        },
+        Panel {
+            title: format!("max acceleration, all patches (m/s², over {} s)", super::accuracy::ACCEL_WINDOW),
+            x_label: per_h.into(),
+            log_x: false,
+            series: series(&|r| Some((1.0 / r.h, r.max_accel?))),
+        },
     ];
     plot_panels(&panels, path)
 }

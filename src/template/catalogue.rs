@@ -54,40 +54,69 @@ pub struct Catalogue {
     pub endogenous: Vec<EndogenousDef>,
 }
 
+/// Largest radius of a person (endogenous objects), metres.
+pub const MAX_PERSON_RADIUS: f32 = 2.0;
+/// Largest static object: its circle's radius, or how far a polygon's vertex lies from its
+/// origin, metres.
+pub const MAX_OBJECT_SIZE: f32 = 50.0;
+
 impl Catalogue {
-    /// Checks every number of the catalogue; returns what is wrong.
+    /// Checks every number of the catalogue; returns what is wrong, naming the object, the
+    /// field and its range.
     pub fn validate(&self) -> Result<(), String> {
-        let pos = |x: f32| x.is_finite() && x > 0.0;
-        let range = |(a, b): (u32, u32), lo: u32, hi: u32| lo <= a && a <= b && b <= hi;
-        for d in &self.statics {
-            let ok = match &d.footprint {
-                Footprint::Circle { radius } => pos(*radius),
-                Footprint::Polygon(v) => v.len() >= 3 && v.iter().all(|p| p.is_finite()),
-            };
-            if !ok {
-                return Err(format!(
-                    "static object `{}`: a circle needs a radius > 0, a polygon 3 finite vertices",
-                    d.name
-                ));
+        // (value, lowest, highest, lowest allowed too): a range of reals, closed or half-open.
+        let real = |what: &str, x: f32, lo: f32, hi: f32, lo_in: bool| -> Result<(), String> {
+            let above = if lo_in { x >= lo } else { x > lo };
+            if x.is_finite() && above && x <= hi {
+                Ok(())
+            } else {
+                Err(format!("field `{what}` = {x} is out of range {}{lo}, {hi}] m", if lo_in { "[" } else { "(" }))
             }
+        };
+        let count = |what: &str, (a, b): (u32, u32), lo: u32, hi: u32| -> Result<(), String> {
+            if lo <= a && a <= b && b <= hi {
+                Ok(())
+            } else {
+                Err(format!(
+                    "field `{what}` = ({a}, {b}) is out of range: it must be (low, high) with {lo} ≤ low ≤ high ≤ {hi}"
+                ))
+            }
+        };
+        let r = MAX_PERSON_RADIUS;
+        for d in &self.statics {
+            let checked = match &d.footprint {
+                Footprint::Circle { radius } => real("footprint.radius", *radius, 0.0, MAX_OBJECT_SIZE, false),
+                Footprint::Polygon(v) if v.len() < 3 => {
+                    Err(format!("field `footprint`: a polygon of {} vertices; it needs at least 3", v.len()))
+                }
+                Footprint::Polygon(v) => v.iter().enumerate().try_for_each(|(i, p)| {
+                    if p.is_finite() && p.length() <= MAX_OBJECT_SIZE {
+                        Ok(())
+                    } else {
+                        Err(format!(
+                            "field `footprint[{i}]` = ({}, {}) is out of range: vertices lie within {MAX_OBJECT_SIZE} m of the origin",
+                            p.x, p.y
+                        ))
+                    }
+                }),
+            };
+            checked.map_err(|e| format!("static object `{}`: {e}", d.name))?;
         }
         for d in &self.endogenous {
-            let ok = match &d.behaviour {
-                EndogenousBehaviour::Idle { radius, sway } => pos(*radius) && sway.is_finite() && *sway >= 0.0,
-                EndogenousBehaviour::Talking { radius, members, circle } => {
-                    pos(*radius) && pos(*circle) && range(*members, 1, 12)
+            let checked = match &d.behaviour {
+                EndogenousBehaviour::Idle { radius, sway } => {
+                    real("radius", *radius, 0.0, r, false).and_then(|()| real("sway", *sway, 0.0, r, true))
                 }
-                EndogenousBehaviour::Seated { radius } => pos(*radius),
-                EndogenousBehaviour::Loop { radius, size, laps } => {
-                    pos(*radius) && pos(size.0) && size.1.is_finite() && size.0 <= size.1 && range(*laps, 1, 20)
-                }
+                EndogenousBehaviour::Talking { radius, members, circle } => real("radius", *radius, 0.0, r, false)
+                    .and_then(|()| real("circle", *circle, 0.0, 20.0, false))
+                    .and_then(|()| count("members", *members, 1, 12)),
+                EndogenousBehaviour::Seated { radius } => real("radius", *radius, 0.0, r, false),
+                EndogenousBehaviour::Loop { radius, size, laps } => real("radius", *radius, 0.0, r, false)
+                    .and_then(|()| real("size.0", size.0, 0.0, 100.0, false))
+                    .and_then(|()| real("size.1", size.1, size.0, 100.0, true))
+                    .and_then(|()| count("laps", *laps, 1, 20)),
             };
-            if !ok {
-                return Err(format!(
-                    "endogenous object `{}`: radii and sizes must be > 0, ranges (low, high) increasing, members 1–12, laps 1–20",
-                    d.name
-                ));
-            }
+            checked.map_err(|e| format!("endogenous object `{}`: {e}", d.name))?;
         }
         Ok(())
     }

@@ -17,6 +17,9 @@ pub enum LoadError {
     Invalid { path: PathBuf, message: String },
 }
 
+/// How far from its origin a template's polygon, fixed obstacles and portals may reach, metres.
+pub const MAX_TEMPLATE_COORDINATE: f32 = 1000.0;
+
 /// Everything a patch needs from data files: pattern specs, templates and the catalogue.
 #[derive(Clone, Debug, Default)]
 pub struct DataSet {
@@ -124,8 +127,26 @@ impl DataSet {
         Ok(set)
     }
 
-    /// Cross-file references of a template: patterns, kinds, objects, shape.
+    /// Cross-file references of a template: patterns, kinds, objects, shape; and the range of
+    /// every coordinate (within [`MAX_TEMPLATE_COORDINATE`] m of the origin).
     fn check_template(&self, t: &PatchTemplate) -> Result<(), String> {
+        let m = MAX_TEMPLATE_COORDINATE;
+        let within = |what: String, points: &[glam::Vec2]| -> Result<(), String> {
+            match points.iter().position(|p| !(p.is_finite() && p.x.abs() <= m && p.y.abs() <= m)) {
+                None => Ok(()),
+                Some(i) => Err(format!(
+                    "field `{what}[{i}]` = ({}, {}) is out of range: coordinates must be finite, in [-{m}, {m}] m",
+                    points[i].x, points[i].y
+                )),
+            }
+        };
+        within("polygon".into(), &t.polygon)?;
+        for (k, (kind, points)) in t.fixed.iter().enumerate() {
+            within(format!("fixed[{k}] (`{kind}`)"), points)?;
+        }
+        for (k, p) in t.portals.iter().enumerate() {
+            within(format!("portals[{k}].a, b"), &[p.a, p.b])?;
+        }
         crate::geom::ConvexPolygon::new(t.polygon.clone()).map_err(|e| format!("polygon: {e}"))?;
         if t.faces.len() != t.polygon.len() {
             return Err(format!("{} face rules for a polygon of {} faces", t.faces.len(), t.polygon.len()));
@@ -159,7 +180,7 @@ impl DataSet {
         for pick in t.statics.iter().chain(&t.endogenous) {
             if !(pick.count.0 <= pick.count.1 && pick.count.1 <= 100) {
                 return Err(format!(
-                    "`{}`: count range ({}, {}) must be increasing and at most 100",
+                    "`{}`: field `count` = ({}, {}) is out of range: it must be (low, high) with 0 ≤ low ≤ high ≤ 100",
                     pick.object, pick.count.0, pick.count.1
                 ));
             }

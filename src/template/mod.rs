@@ -8,6 +8,8 @@ mod dataset;
 #[allow(clippy::module_inception)]
 mod template;
 
-pub use catalogue::{Catalogue, EndogenousBehaviour, EndogenousDef, Footprint, StaticDef};
-pub use dataset::{DataSet, LoadError};
+pub use catalogue::{
+    Catalogue, EndogenousBehaviour, EndogenousDef, Footprint, MAX_OBJECT_SIZE, MAX_PERSON_RADIUS, StaticDef,
+};
+pub use dataset::{DataSet, LoadError, MAX_TEMPLATE_COORDINATE};
 pub use template::{FaceRule, KindTag, PatchTemplate, Pick, PortalSpec};

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::library::PATTERN_VARIANTS;
+use crate::limits::{PERIOD_MAX, PERIOD_MIN};
 use crate::template::{DataSet, LoadError};
 
 /// The recipe shipped with the project (`templates/worlds/endless_street.ron`).
@@ -72,6 +73,13 @@ pub struct StreetRecipe {
     pub behaviour: BehaviourRecipe,
 }
 
+/// Largest weight of a lot or a behaviour (weights are relative; this only keeps sums finite).
+pub const MAX_WEIGHT: f32 = 1000.0;
+/// Largest cell of a street, metres.
+pub const MAX_CELL_SIZE: f32 = 1000.0;
+/// Most columns in a recipe's repeating block.
+pub const MAX_BLOCK: usize = 1024;
+
 /// The behaviours a walker's arms may show while it walks (the walk cycle itself follows the
 /// trajectory's speed): the vocabulary recipes may name, mapped to motion kits by the crowd.
 pub const BEHAVIOURS: [&str; 4] = ["free", "pockets", "phone", "phone_pocket"];
@@ -104,14 +112,19 @@ impl Default for BehaviourRecipe {
 impl BehaviourRecipe {
     fn validate(&self) -> Result<(), String> {
         if !(0.0..=1.0).contains(&self.change) {
-            return Err(format!("behaviour.change = {} must be a probability in [0, 1]", self.change));
+            return Err(format!(
+                "field `behaviour.change` = {} is out of range: it must be a probability in [0, 1]",
+                self.change
+            ));
         }
         for (name, weight) in &self.weights {
             if !BEHAVIOURS.contains(&name.as_str()) {
                 return Err(format!("behaviour `{name}` is unknown; use one of {BEHAVIOURS:?}"));
             }
-            if !(weight.is_finite() && *weight >= 0.0) {
-                return Err(format!("behaviour `{name}`: weight {weight} must be ≥ 0"));
+            if !(weight.is_finite() && (0.0..=MAX_WEIGHT).contains(weight)) {
+                return Err(format!(
+                    "field `behaviour.weights` (`{name}`) = {weight} is out of range: a weight is in [0, {MAX_WEIGHT}]"
+                ));
             }
         }
         if self.weights.iter().map(|w| w.1).sum::<f32>() <= 0.0 {
@@ -180,21 +193,39 @@ impl StreetRecipe {
     /// meet has an edge rule.
     fn validate(&self, data: &DataSet) -> Result<(), String> {
         self.behaviour.validate()?;
-        if !(self.cell_size.is_finite() && self.cell_size >= 2.0) {
-            return Err(format!("cell_size {} must be at least 2 m", self.cell_size));
+        if !(self.cell_size.is_finite() && (2.0..=MAX_CELL_SIZE).contains(&self.cell_size)) {
+            return Err(format!(
+                "field `cell_size` = {} is out of range: it must be in [2, {MAX_CELL_SIZE}] m",
+                self.cell_size
+            ));
         }
-        if !(self.period.is_finite() && self.period > 0.0) {
-            return Err(format!("period {} must be positive", self.period));
+        if !(self.period.is_finite() && (PERIOD_MIN..=PERIOD_MAX).contains(&self.period)) {
+            return Err(format!(
+                "field `period` = {} is out of range: it must be in [{PERIOD_MIN}, {PERIOD_MAX}] s",
+                self.period
+            ));
         }
         if !(1..=PATTERN_VARIANTS).contains(&self.variants) {
-            return Err(format!("variants {} must be in 1..={PATTERN_VARIANTS}", self.variants));
+            return Err(format!(
+                "field `variants` = {} is out of range: it must be in 1..={PATTERN_VARIANTS}",
+                self.variants
+            ));
         }
-        if self.block.is_empty() || self.rows.is_empty() || self.rows.len() > 255 {
-            return Err("a recipe needs a non-empty block and 1 to 255 rows".into());
+        if !(1..=MAX_BLOCK).contains(&self.block.len()) {
+            return Err(format!("field `block`: {} columns; it needs 1 to {MAX_BLOCK}", self.block.len()));
+        }
+        if !(1..=255).contains(&self.rows.len()) {
+            return Err(format!("field `rows`: {} rows; it needs 1 to 255", self.rows.len()));
         }
         for (j, row) in self.rows.iter().enumerate() {
-            if row.lots.is_empty() || row.lots.iter().any(|(_, w)| !(w.is_finite() && *w > 0.0)) {
-                return Err(format!("row {j} (`{}`): lots need positive weights", row.name));
+            if row.lots.is_empty() {
+                return Err(format!("field `rows[{j}].lots` (`{}`): no lot; name at least one", row.name));
+            }
+            if let Some((t, w)) = row.lots.iter().find(|(_, w)| !(w.is_finite() && *w > 0.0 && *w <= MAX_WEIGHT)) {
+                return Err(format!(
+                    "field `rows[{j}].lots` (`{}`), lot `{t}`: weight {w} is out of range (0, {MAX_WEIGHT}]",
+                    row.name
+                ));
             }
             for kind in [ColumnKind::Cross, ColumnKind::Lot] {
                 for t in self.templates_of(j, kind) {
