@@ -31,7 +31,7 @@ use crate::time::PhaseGrid;
 /// Rounds without a 2 % fall of the remaining violation after which an attempt is given up.
 /// Measured on the street template at h = 0.1 s: 8 rounds gave 31/40 patches valid after one
 /// attempt, 20 rounds 34/40 (slow, not stalled, convergence in crowded patches).
-const STALL_ROUNDS: u32 = 20;
+pub const STALL_ROUNDS: u32 = 20;
 
 /// Pushes are spread over this many seconds of a walker's path on each side.
 const PUSH_WIDTH: f64 = 1.2;

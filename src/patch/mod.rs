@@ -19,6 +19,7 @@ mod trajectory;
 mod velocity;
 mod verify;
 
+pub use avoidance::STALL_ROUNDS;
 pub use config::GenerationConfig;
 pub use error::GenerateError;
 pub use generate::{PatchInput, generate, generate_unchecked};

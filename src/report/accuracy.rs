@@ -299,7 +299,7 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
     let d = GenerationConfig::default();
     let mut s = format!(
         "### Collision avoidance: phase step × iteration cap (template `{}`, {} inputs, one attempt each)\n\n\
-         Defaults: h = {} s, cap {} rounds; an attempt also ends after 8 rounds in which the violation left \
+         Defaults: h = {} s, cap {} rounds; an attempt also ends after {} rounds in which the violation left \
          (integrated over time) fell by less than 2 %; `generate` then tries up to {} pairings. \
          *valid*: patches that pass `verify()` after this one attempt, of the inputs asked for \
          (*not drawn*: inputs whose random draw failed, *errors*: typed errors before avoidance). \
@@ -312,6 +312,7 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
         opts.patches,
         d.step,
         d.max_iterations,
+        crate::patch::STALL_ROUNDS,
         d.attempts,
         ACCEL_WINDOW,
         reference.step,
