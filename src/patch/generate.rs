@@ -129,7 +129,16 @@ fn generate_inner(
         .map(|c| (c, true))
         .chain(outs.iter().map(|c| (c, false)))
         .map(|(c, is_in)| {
-            let h = (c.hold + grid.step() + 0.3) as f32;
+            // The hold as the grid rounds it (an output's end is congruent to its crossing
+            // time modulo the period, which the grid divides), and 0.3 s in which the walker
+            // is barely free yet (the bound hold + h rejected one more street input in 40 at
+            // h = 0.4 s and at 0.2 s, for crossings that never meet).
+            let rounded = if is_in {
+                grid.time(grid.ceil_index(c.t + c.hold)) - c.t
+            } else {
+                c.t - grid.time(grid.floor_index(c.t - c.hold))
+            };
+            let h = (rounded + 0.3) as f32;
             let id = (usize::from(c.at.face), usize::from(c.at.point));
             if is_in {
                 ([c.t, c.t + f64::from(h)], [c.position, c.position + c.velocity * h], id)
