@@ -25,4 +25,4 @@ pub use error::GenerateError;
 pub use generate::{PatchInput, generate, generate_unchecked};
 pub use patch::{EndogenousObject, Face, IoRef, Patch, Shape, StaticObject, WalkerState};
 pub use trajectory::Trajectory;
-pub use verify::{CLEARANCE_SLACK, VerifyReport, VerifyStats, Violation, verify};
+pub use verify::{CLEARANCE_SLACK, End, VerifyReport, VerifyStats, Violation, verify};

@@ -697,6 +697,12 @@ pub(crate) fn verify_first(patch: &Patch) -> VerifyReport {
 }
 
 fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
+    check_playing(patch, stop_at_first, &|t, out| patch.walkers_at(t, out))
+}
+
+/// The checks, with `play` standing for the runtime's evaluation (`Patch::walkers_at`) in
+/// the periodicity check: the tests hand it a broken one.
+fn check_playing(patch: &Patch, stop_at_first: bool, play: &dyn Fn(f64, &mut Vec<WalkerState>)) -> VerifyReport {
     let mut v = Vec::new();
     let mut stats = VerifyStats {
         min_walker_distance: f64::INFINITY,
@@ -921,7 +927,7 @@ fn check(patch: &Patch, stop_at_first: bool) -> VerifyReport {
     }
 
     // Periodicity of what is played, against the data evaluated without reducing time.
-    periodicity(patch, &motions, &|t, out| patch.walkers_at(t, out), &mut v);
+    periodicity(patch, &motions, play, &mut v);
     stats.trajectories = patch.trajectories.len();
     stats.mean_present = patch.mean_walkers_present();
     if stats.min_walker_distance == f64::INFINITY {
@@ -965,10 +971,11 @@ mod tests {
     }
 
     /// The periodicity check compares the runtime's evaluation with the data: a `walkers_at`
-    /// that forgets walkers on later laps (a lap cap), or one that drifts with the number of
-    /// whole periods (a lossy reduction to a phase), is reported. No damage to a patch's
-    /// public data can break periodicity (`walkers_at` plays the same data at every phase),
-    /// so this is where the check itself is guarded.
+    /// that forgets walkers on later laps (a lap cap), one that drifts with the number of
+    /// whole periods (a lossy reduction to a phase), or one that loses walkers just before
+    /// the wrap, is reported by the full check. No damage to a patch's public data can break
+    /// periodicity (`walkers_at` plays the same data at every phase), so this is where the
+    /// check itself is guarded.
     #[test]
     fn periodicity_catches_a_broken_runtime_evaluation() {
         let data = DataSet::embedded().unwrap();
@@ -978,16 +985,10 @@ mod tests {
         for seed in 0..12 {
             let Ok(input) = random_input(t, &data, 1, seed, 10.0, &config) else { continue };
             let Ok(patch) = generate(&input, t, &data, &config) else { continue };
-            let motions: Vec<OwnedMotion> = patch
-                .trajectories
-                .iter()
-                .map(|tr| OwnedMotion { times: tr.times(&patch.grid), points: tr.points.clone() })
-                .collect();
             let found = |play: &dyn Fn(f64, &mut Vec<WalkerState>)| {
-                let mut v = Vec::new();
-                periodicity(&patch, &motions, play, &mut v);
-                assert!(v.iter().all(|x| matches!(x, Violation::Periodicity { .. })));
-                !v.is_empty()
+                let report = check_playing(&patch, false, play);
+                assert!(report.violations.iter().all(|x| matches!(x, Violation::Periodicity { .. })));
+                !report.is_ok()
             };
             assert!(!found(&|t, out| patch.walkers_at(t, out)), "a valid patch is periodic");
             let period = patch.period();
