@@ -1,4 +1,17 @@
-//! Nearest-rank quantiles, the one definition every timing table uses.
+//! Nearest-rank quantiles, the one definition every timing table uses, and the one way a
+//! table prints a value that was not measured.
+
+/// What a report prints for a value it did not measure (`null` in JSON), never 0.
+pub const NOT_MEASURED: &str = "—";
+
+/// `x` with `digits` decimals, or [`NOT_MEASURED`] for `None` or a non-finite value.
+#[must_use]
+pub fn measured(x: Option<f64>, digits: usize) -> String {
+    match x {
+        Some(x) if x.is_finite() => format!("{x:.digits$}"),
+        _ => NOT_MEASURED.to_owned(),
+    }
+}
 
 /// Value at quantile `q` (0..1) of already sorted values: index `round((n − 1) · q)`; 0 for
 /// none (never NaN).
@@ -28,5 +41,8 @@ mod tests {
         assert_eq!(super::quantile(&mut [], 0.5), 0.0);
         let sorted: Vec<f64> = (1..=100).map(f64::from).collect();
         assert_eq!(super::quantile_sorted(&sorted, 0.99), 99.0);
+        assert_eq!(super::measured(Some(1.234), 2), "1.23");
+        assert_eq!(super::measured(None, 2), super::NOT_MEASURED);
+        assert_eq!(super::measured(Some(f64::NAN), 1), super::NOT_MEASURED);
     }
 }

@@ -407,3 +407,44 @@ fn a_data_file_field_out_of_range_names_the_file_and_the_field() {
     assert_eq!(o.status.code(), Some(2), "{t}");
     assert!(t.contains("world.ron") && t.contains("`period`") && t.contains("[2, 60] s"), "{t}");
 }
+
+/// `report accuracy --json` prints every row with the fields the issue names, every input
+/// asked for counted in every row, and writes its table and plot.
+#[test]
+fn accuracy_report_prints_every_row_as_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("report");
+    let o = crowdpatch(&["report", "accuracy", "--patches", "3", "--json", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
+    let rows = json["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 15, "5 steps × 3 caps");
+    let mut steps: Vec<f64> = rows.iter().map(|r| r["h"].as_f64().unwrap()).collect();
+    steps.dedup();
+    assert_eq!(steps, [0.4, 0.2, 0.1, 0.05, 0.025]);
+    for r in rows {
+        for key in [
+            "h",
+            "cap",
+            "ms_p50",
+            "ms_p99",
+            "inputs",
+            "valid",
+            "clearance_violations",
+            "deepest_overlap_m",
+            "max_accel",
+            "error_vs_reference_m",
+        ] {
+            assert!(r.get(key).is_some(), "row lacks {key}: {r}");
+        }
+        assert_eq!(r["inputs"], 3, "every input is counted: {r}");
+        let accounted = r["valid"].as_u64().unwrap() + r["errors"].as_u64().unwrap() + r["not_drawn"].as_u64().unwrap();
+        assert!(accounted <= 3, "{r}");
+        // A measured error is a distance; one not measured is null, never a made-up 0.
+        assert!(r["error_vs_reference_m"].is_null() || r["error_vs_reference_m"].as_f64().unwrap() >= 0.0);
+    }
+    assert_eq!(json["templates"].as_array().unwrap().len(), 5);
+    let md = std::fs::read_to_string(out.join("accuracy.md")).unwrap();
+    assert!(md.contains("error vs ref mean") && !md.contains("NaN"), "{md}");
+    assert!(out.join("accuracy.png").is_file());
+}

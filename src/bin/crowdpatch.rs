@@ -494,7 +494,7 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// A measured number, or "—" where there was nothing to measure (±∞ or NaN: no pair of
 /// walkers, no patch).
 fn measured(x: f64, digits: usize) -> String {
-    if x.is_finite() { format!("{x:.digits$}") } else { "—".into() }
+    crowdpatch::stats::measured(Some(x), digits)
 }
 
 fn print_summary(s: &BakeSummary, json: bool) -> Result<()> {

@@ -106,7 +106,7 @@ impl Statistic {
 
 /// A measured number, or "—" for one that was not measured.
 fn opt(x: Option<f64>, digits: usize) -> String {
-    x.map_or_else(|| "—".into(), |x| f(x, digits))
+    crate::stats::measured(x, digits)
 }
 
 /// Saves a measured frame under `dir` as `{humans}_{mode}.png` (mode letters and digits only).

@@ -290,7 +290,7 @@ pub(crate) fn markdown_table(header: &[&str], left: usize, rows: impl Iterator<I
 
 /// A measured value with `digits` decimals after scaling by `scale`, or "—" if not measured.
 fn cell(v: Option<f64>, scale: f64, digits: usize) -> String {
-    v.map_or_else(|| "—".to_owned(), |v| format!("{:.*}", digits, v * scale))
+    crate::stats::measured(v.map(|v| v * scale), digits)
 }
 
 /// The sweep as a markdown table.
