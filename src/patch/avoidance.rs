@@ -45,6 +45,15 @@ const FADE_TIME: f64 = 0.8;
 /// and flattens kinks of a few particles (0.4 s took half of every dodge away each time).
 const SMOOTHING_TIME: f64 = 0.2;
 
+/// A chain still too sharp after the smoothing of the round before is smoothed over
+/// 2^(1/4) times longer each further round, up to [`SMOOTHING_STEPS`] steps (0.28 s): a bend
+/// that the contacts keep re-making is then flattened instead of only damped by a few %.
+/// Measured on 400 street and 150 street_dense inputs, one attempt, against no growth:
+/// street unchanged within noise, dense at h = 0.05 s 55 → 69 of 150 and at 0.025 s
+/// 28 → 42; two steps more (0.4 s) took dodges away (street at 0.1 s 343 → 323 of 400).
+const SMOOTHING_GROWTH: f64 = 1.189_207_115; // 2^(1/4)
+const SMOOTHING_STEPS: u32 = 2;
+
 /// Over-relaxation of contact pushes (measured: 2.0 resolves crowded patches in fewer rounds
 /// than 1.0 or 1.5 at every step; the stall rule catches an oscillation).
 const OVER_RELAXATION: f32 = 2.0;
@@ -438,6 +447,11 @@ fn ghost_buckets(ghosts: &[Ghost], grid: &PhaseGrid) -> Vec<Vec<GhostStep>> {
     b
 }
 
+/// Weight of the global smoothing that spreads a turn over `time` seconds at step `h`.
+fn smoothing_weight(time: f64, h: f64) -> f32 {
+    ((time / h) as f32).max(1.0).powi(4)
+}
+
 /// Below this mobility a contact point is taken to move no more than this would (a push at
 /// a nearly pinned point would otherwise throw the rest of the chain far away).
 const MIN_MOBILITY: f32 = 0.25;
@@ -464,8 +478,6 @@ struct Solver<'e, 'a> {
     a_hard: f32,
     /// How a push is spread along a chain.
     window: PushWindow,
-    /// Weight of the global smoothing.
-    mu: f32,
     /// The ghosts present in each phase interval, prepared once.
     ghost_buckets: Vec<Vec<GhostStep>>,
     /// A face clearance counts as a violation below `r` by more than this (verify allows
@@ -475,6 +487,8 @@ struct Solver<'e, 'a> {
     omega: f32,
     /// Gauss–Seidel sweeps of the acceleration projection per round.
     sweeps: u32,
+    /// Set while [`Solver::clean`] checks the state: contacts are counted, not pushed.
+    dry: std::cell::Cell<bool>,
 }
 
 impl<'e, 'a> Solver<'e, 'a> {
@@ -496,11 +510,11 @@ impl<'e, 'a> Solver<'e, 'a> {
             a_aim: env.limits.a_max * 0.7 * hf * hf,
             a_hard: env.limits.a_max * 0.9 * hf * hf,
             window: PushWindow::new(PUSH_WIDTH, h),
-            mu: ((SMOOTHING_TIME / h) as f32).max(1.0).powi(4),
             ghost_buckets: ghost_buckets(&env.ghosts, &env.grid),
             face_slack: 0.0025,
             sweeps: ((ACCELERATION_SWEEPS * (0.1 / h).max(1.0)).ceil() as u32).clamp(1, 100),
             omega: OVER_RELAXATION,
+            dry: std::cell::Cell::new(false),
         }
     }
 
@@ -533,6 +547,9 @@ impl<'e, 'a> Solver<'e, 'a> {
     /// Pushes segment `k` of `ch` along `n` so that its point at `u` moves by `pen` (as far
     /// as its mobility allows): for an obstacle that does not move.
     fn push_off(&self, ch: &mut Chain, k: usize, u: f32, n: Vec2, pen: f32) {
+        if self.dry.get() {
+            return;
+        }
         let m = ch.mobility(k, u, &self.window);
         if m > 0.0 {
             ch.push_segment(k, u, n * (self.omega * pen / m.max(MIN_MOBILITY)), &self.window);
@@ -568,6 +585,9 @@ impl<'e, 'a> Solver<'e, 'a> {
                         continue;
                     }
                     self.note_contact(round, pen, self.slack);
+                    if self.dry.get() {
+                        continue;
+                    }
                     let lambda = self.omega * pen / (ma + mb).max(MIN_MOBILITY);
                     chains[ca].push_segment(ka, u, n * lambda, &self.window);
                     chains[cb].push_segment(kb, u, -n * lambda, &self.window);
@@ -651,6 +671,9 @@ impl<'e, 'a> Solver<'e, 'a> {
             return;
         }
         self.note_contact(round, target - dist, self.slack);
+        if self.dry.get() {
+            return;
+        }
         let out = if inside { (q - p).try_normalize() } else { (p - q).try_normalize() };
         let out = out.unwrap_or(Vec2::Y);
         let along = (ch.x[k + 1] - ch.x[k]).try_normalize().unwrap_or(Vec2::ZERO);
@@ -716,6 +739,9 @@ impl<'e, 'a> Solver<'e, 'a> {
                     round.contacts += 1;
                     round.excess += f64::from(over / 0.01) * self.h;
                 }
+                if self.dry.get() {
+                    continue;
+                }
                 let mut goal = ch.x[k];
                 self.env.polygon.project_inside(&mut goal, target);
                 let delta = goal - ch.x[k];
@@ -725,6 +751,38 @@ impl<'e, 'a> Solver<'e, 'a> {
                 }
             }
         }
+    }
+
+    /// Whether the chains as they stand break no hard limit: every speed, turn and contact
+    /// checked, nothing moved. A round's own count proves nothing about the state it leaves:
+    /// each contact is judged when its phase interval is reached, and a later push (whose
+    /// window spans 2·[`PUSH_WIDTH`] seconds, many intervals at a fine step) can undo what an
+    /// earlier one fixed — a round that "found none" left walkers 9 cm too close on street
+    /// inputs at h = 0.025 s.
+    fn clean(&self, chains: &mut [Chain]) -> bool {
+        for ch in chains.iter() {
+            if ch.speed_out_of(self.v_min_hard, self.v_max_hard) {
+                return false;
+            }
+            for k in 1..ch.x.len() - 1 {
+                if ch.w(k - 1) + ch.w(k) + ch.w(k + 1) > 0.0
+                    && (ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1]).length_squared() > self.a_hard * self.a_hard
+                {
+                    return false;
+                }
+            }
+        }
+        let mut round = Round::new(chains.len());
+        self.dry.set(true);
+        self.walkers(chains, &mut round, &mut Vec::new());
+        self.endogenous(chains, &mut round);
+        self.ghosts(chains, &mut round);
+        for ch in chains.iter_mut() {
+            self.statics(ch, &mut round);
+            self.inside(ch, &mut round);
+        }
+        self.dry.set(false);
+        round.contacts == 0
     }
 
     /// Acceleration: second differences bounded, a few Gauss–Seidel sweeps. Returns
@@ -774,8 +832,8 @@ impl<'e, 'a> Solver<'e, 'a> {
 }
 
 /// Runs at most `max_iterations` projection rounds; stops early (after at least three) when
-/// a round finds no violated hard limit, or when the violation left (integrated over time)
-/// has not fallen by 2 % in [`STALL_ROUNDS`] rounds.
+/// the state a round leaves breaks no hard limit ([`Solver::clean`]), or when the violation
+/// left (integrated over time) has not fallen by 2 % in [`STALL_ROUNDS`] rounds.
 pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32) {
     let h = env.grid.step();
     for ch in chains.iter_mut() {
@@ -784,6 +842,10 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
     let solver = Solver::new(chains, env);
     let mut starts = Vec::new();
     let (mut fewest, mut stalled) = (f64::INFINITY, 0u32);
+    // Consecutive rounds each chain has been too sharp, and the smoothing weights by that.
+    let mut rough_rounds = vec![0u32; chains.len()];
+    let weights: Vec<f32> =
+        (0..=SMOOTHING_STEPS).map(|s| smoothing_weight(SMOOTHING_TIME * SMOOTHING_GROWTH.powi(s as i32), h)).collect();
     for it in 0..max_iterations {
         let mut round = Round::new(chains.len());
         // Limits of each path first: speed (re-timing where a segment is out of range),
@@ -800,13 +862,13 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
         }
         // Turns still too sharp: smooth those chains globally (the local sweeps spread a
         // turn by one particle per sweep, which is less time the finer the step).
-        for (ch, rough) in chains.iter_mut().zip(&round.rough) {
+        for ((ch, rough), count) in chains.iter_mut().zip(&round.rough).zip(&mut rough_rounds) {
+            *count = if *rough { *count + 1 } else { 0 };
             if *rough {
-                ch.smooth_globally(solver.mu);
+                ch.smooth_globally(weights[(*count as usize - 1).min(SMOOTHING_STEPS as usize)]);
             }
         }
-        // Contacts last: a round that finds none has checked the state it leaves (what it
-        // still moves is within the margin), so it can end the attempt.
+        // Contacts last; the state they leave is checked whole before the attempt ends.
         solver.springs(chains);
         solver.walkers(chains, &mut round, &mut starts);
         solver.endogenous(chains, &mut round);
@@ -815,7 +877,7 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
             solver.statics(ch, &mut round);
             solver.inside(ch, &mut round);
         }
-        if round.contacts == 0 && round.sharp == 0 && it >= 2 {
+        if it >= 2 && solver.clean(chains) {
             break;
         }
         // No progress for a while: stop, the caller tries another pairing.
