@@ -15,7 +15,10 @@ pub struct GenerationConfig {
     pub clearance_margin: f32,
     /// Shortest time a crossing is held on the edge normal inside the patch, s. Default 0.2.
     pub crossing_hold: f64,
-    /// Attempts (new pairings) before giving up with a typed error. Default 4.
+    /// Attempts (new pairings) before giving up with a typed error. Default 8 (measured on
+    /// 200 inputs per template: with 4, 1.5 % of street, 2.5 % of street_dense and 4.5 % of
+    /// building draws failed every pairing; with 8, at most 1 % of any template, medians
+    /// unchanged, p99 up by about a third).
     pub attempts: u32,
     /// Stiffness of springs that pull each chain back toward its initial layout (0..1).
     /// Default 0: measured, they fight the (already smooth) pushes and slow convergence.
@@ -30,7 +33,7 @@ impl Default for GenerationConfig {
             max_iterations: 60,
             clearance_margin: 0.03,
             crossing_hold: 0.2,
-            attempts: 4,
+            attempts: 8,
             smoothing: 0.0,
         }
     }
