@@ -116,6 +116,18 @@ impl Chain {
         i >= self.pinned[0] && i + self.pinned[1] < self.x.len()
     }
 
+    /// The free particles, `lo..=hi` (empty when `hi < lo`).
+    fn free_range(&self) -> (usize, usize) {
+        (self.pinned[0], self.x.len() - 1 - self.pinned[1])
+    }
+
+    /// The free particles and the last pinned one at each end, whose segments a re-timing
+    /// may change.
+    fn movable_range(&self) -> (usize, usize) {
+        let (lo, hi) = self.free_range();
+        (lo - 1, hi + 1)
+    }
+
     /// Computes the push fade for a phase step of `h` seconds.
     fn prepare(&mut self, h: f64) {
         let n = self.x.len();
@@ -145,8 +157,9 @@ impl Chain {
             return;
         }
         let w = window.half;
-        let lo = k.saturating_sub(w).max(self.pinned[0]);
-        let hi = (k + w).min(n - 1 - self.pinned[1]);
+        let (first, last) = self.free_range();
+        let lo = k.saturating_sub(w).max(first);
+        let hi = (k + w).min(last);
         for i in lo..=hi {
             let weight = window.weights[i.abs_diff(k)] * self.fade[i];
             self.x[i] += delta * weight;
@@ -169,8 +182,7 @@ impl Chain {
 
     /// Whether a segment between free particles is shorter than `lo` or longer than `hi`.
     fn speed_out_of(&self, lo: f32, hi: f32) -> bool {
-        let n = self.x.len();
-        let (first, last) = (self.pinned[0] - 1, n - self.pinned[1]);
+        let (first, last) = self.movable_range();
         (first..last).any(|i| !(lo..=hi).contains(&self.x[i].distance(self.x[i + 1])))
     }
 
@@ -179,9 +191,7 @@ impl Chain {
     /// `width` segments. A local squeeze (a walker held back by another) becomes a smooth,
     /// slightly slower walk instead of a stop. Returns whether anything was out of range.
     fn retime(&mut self, lo: f32, hi: f32, width: usize) -> bool {
-        let n = self.x.len();
-        // Movable part: the free particles and the last pinned one at each end.
-        let (first, last) = (self.pinned[0] - 1, n - self.pinned[1]);
+        let (first, last) = self.movable_range();
         if last < first + 4 {
             return false;
         }
@@ -243,8 +253,7 @@ impl Chain {
     /// held. One banded (pentadiagonal) solve per axis; spreads every sharp turn
     /// over about `mu^(1/4)` particles, which local projections only do over many rounds.
     fn smooth_globally(&mut self, mu: f32) {
-        let n = self.x.len();
-        let (lo, hi) = (self.pinned[0], n - 1 - self.pinned[1]); // free particles lo..=hi
+        let (lo, hi) = self.free_range();
         if hi < lo + 2 {
             return;
         }
@@ -731,7 +740,8 @@ impl<'e, 'a> Solver<'e, 'a> {
     /// Pushed smoothly, like every push (a particle projected alone is a kink).
     fn inside(&self, ch: &mut Chain, round: &mut Round) {
         let target = self.r;
-        for k in ch.pinned[0]..ch.x.len().saturating_sub(ch.pinned[1]) {
+        let (lo, hi) = ch.free_range();
+        for k in lo..=hi {
             let d = self.env.polygon.inside_distance(ch.x[k]);
             if d < target {
                 let over = self.r - self.face_slack - d;
