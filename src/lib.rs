@@ -15,6 +15,7 @@ pub mod export;
 pub mod geom;
 pub mod library;
 pub mod limits;
+pub mod output;
 pub mod patch;
 pub mod pattern;
 #[cfg(feature = "render")]
@@ -23,5 +24,6 @@ pub mod report;
 pub mod seed;
 pub mod stats;
 pub mod template;
+pub mod text;
 pub mod time;
 pub mod world;

@@ -17,9 +17,15 @@ pub struct WalkerLimits {
     pub a_max: f32,
 }
 
+impl WalkerLimits {
+    /// The limits every command bakes with; a constant so that data files can be range-checked
+    /// against them at load (a pattern's crossing speeds, see `pattern::SPEED_RANGE`).
+    pub const DEFAULT: Self = Self { radius: 0.3, v_min: 0.5, v_max: 2.0, v_pref: 1.3, a_max: 4.0 };
+}
+
 impl Default for WalkerLimits {
     fn default() -> Self {
-        Self { radius: 0.3, v_min: 0.5, v_max: 2.0, v_pref: 1.3, a_max: 4.0 }
+        Self::DEFAULT
     }
 }
 

@@ -4,13 +4,8 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn crowdpatch(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdpatch")).args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+mod common;
+use common::cli::{copy_data, crowdpatch, text};
 
 fn bake(out: &Path, count: &str, threads: &str) -> Output {
     crowdpatch(&[
@@ -361,16 +356,7 @@ fn out_of_range_flags_exit_2_at_once_naming_the_flag_and_writing_nothing() {
 #[test]
 fn a_data_file_field_out_of_range_names_the_file_and_the_field() {
     let dir = tempfile::tempdir().unwrap();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for sub in ["patterns", "templates"] {
-        std::fs::create_dir(dir.path().join(sub)).unwrap();
-        for e in std::fs::read_dir(root.join(sub)).unwrap() {
-            let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "ron") {
-                std::fs::copy(&p, dir.path().join(sub).join(p.file_name().unwrap())).unwrap();
-            }
-        }
-    }
+    copy_data(dir.path());
     let data = dir.path().to_str().unwrap();
     let db = dir.path().join("lib.db");
     let bake = ["--data", data, "bake", "--template", "street", "--count", "1", "--out", db.to_str().unwrap()];
@@ -385,7 +371,7 @@ fn a_data_file_field_out_of_range_names_the_file_and_the_field() {
     let o = crowdpatch(&bake);
     let t = text(&o);
     assert_eq!(o.status.code(), Some(2), "{t}");
-    assert!(t.contains("street_random.ron") && t.contains("`speed`") && t.contains("≤ 5"), "{t}");
+    assert!(t.contains("street_random.ron") && t.contains("`speed`") && t.contains("≤ 2"), "{t}");
     assert_eq!(t.lines().count(), 1, "one line: {t}");
     assert!(!db.exists());
     std::fs::write(&pattern, &shipped).unwrap();

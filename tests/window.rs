@@ -82,7 +82,11 @@ fn the_window_walks_the_street_screenshots_follows_a_script_and_exits_cleanly() 
     // The settings were written back, whole, and still say what they said.
     let text = std::fs::read_to_string(&settings).unwrap();
     assert!(text.contains("view_distance: 96.0"), "{text}");
-    assert!(!settings.with_extension("ron.tmp").exists());
+    let dir = settings.parent().unwrap();
+    let temporaries = std::fs::read_dir(dir)
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".tmp~"));
+    assert_eq!(temporaries.count(), 0, "no temporary file is left beside the settings");
 }
 
 #[test]

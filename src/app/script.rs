@@ -9,6 +9,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ScriptKey {
     /// Seconds from the start.
     pub t: f64,
@@ -16,8 +17,10 @@ pub struct ScriptKey {
     pub target: [f64; 3],
 }
 
-/// A fly-through.
+/// A fly-through. Unknown fields are refused (here and in its keys), so a misspelt
+/// `fixed_step` is an error rather than a silent real-time run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FlyScript {
     pub keys: Vec<ScriptKey>,
     /// Simulated seconds per frame; `None`: real time.

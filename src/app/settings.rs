@@ -11,9 +11,10 @@ use super::camera::CameraMode;
 use crate::crowd::lod::LodConfig;
 use crate::render::effects::Effects;
 
-/// Everything the panels change.
+/// Everything the panels change. Unknown fields are refused, so a misspelt hand edit is
+/// reported rather than silently replaced by the default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ViewerSettings {
     pub effects: Effects,
     pub lod: LodConfig,
@@ -57,6 +58,8 @@ pub enum SettingsError {
     Syntax { path: PathBuf, line: usize, column: usize, message: String },
     #[error("{}: {why}", .path.display())]
     Invalid { path: PathBuf, why: String },
+    #[error(transparent)]
+    Write(#[from] crate::output::OutputError),
 }
 
 impl ViewerSettings {
@@ -115,15 +118,9 @@ impl ViewerSettings {
 
     /// Writes `path` atomically (temporary file in the same folder, then a rename).
     pub fn save(&self, path: &Path) -> Result<(), SettingsError> {
-        let io = |source| SettingsError::Io { path: path.to_owned(), source };
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(io)?;
-        }
         let text = ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
             .map_err(|e| SettingsError::Invalid { path: path.to_owned(), why: e.to_string() })?;
-        let tmp = path.with_extension("ron.tmp");
-        std::fs::write(&tmp, text).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        Ok(crate::output::write_atomic(path, text.as_bytes())?)
     }
 }
 
@@ -141,7 +138,13 @@ mod tests {
         s.view_distance = 300.0;
         s.save(&path).unwrap();
         assert_eq!(ViewerSettings::load(&path).unwrap(), Some(s));
-        assert!(!path.with_extension("ron.tmp").exists());
+        assert!(
+            std::fs::read_dir(path.parent().unwrap()).unwrap().all(|e| !e
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .ends_with(".tmp~"))
+        );
         std::fs::write(&path, "(view_distance: 300.0,\n  density: oops)").unwrap();
         let e = ViewerSettings::load(&path).unwrap_err().to_string();
         assert!(e.contains("viewer.ron:2:"), "{e}");

@@ -471,12 +471,11 @@ pub fn street_impostor_layout() -> crate::crowd::impostor::ViewLayout {
 /// Writes a PNG next to its final name, then renames it into place.
 pub fn save_png(image: &image::RgbaImage, path: &Path) -> Result<(), ViewerError> {
     let err = |source| ViewerError::Screenshot { path: path.to_owned(), source };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| err(image::ImageError::IoError(e)))?;
-    }
-    let tmp = path.with_extension("png.tmp");
-    image.save_with_format(&tmp, image::ImageFormat::Png).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(|e| err(image::ImageError::IoError(e)))
+    let io = |e: crate::output::OutputError| err(image::ImageError::IoError(std::io::Error::other(e.to_string())));
+    // Removed if the encoding fails before the rename.
+    let staged = crate::output::Staged::beside(path).map_err(io)?;
+    image.save_with_format(staged.path(), image::ImageFormat::Png).map_err(err)?;
+    staged.commit().map_err(io)
 }
 
 impl ApplicationHandler for Viewer<'_> {

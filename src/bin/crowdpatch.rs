@@ -1,7 +1,6 @@
 //! The crowdpatch command line: bake, verify, inspect and export patch libraries, and
 //! measure what accuracy costs.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -12,11 +11,11 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crowdpatch::crowd::asset_db::{AssetDb, assets_markdown, assets_report};
-use crowdpatch::export::{export_document, patch_svg};
+use crowdpatch::export::{ExportStream, patch_svg};
 use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, bake};
 use crowdpatch::limits::{MAX_THREADS, PERIOD_MAX, PERIOD_MIN, STEP_MAX, STEP_MIN};
+use crowdpatch::output::{FileKind, OutputFile};
 use crowdpatch::patch::GenerationConfig;
-use crowdpatch::patch::verify;
 use crowdpatch::report::{
     AccuracyOptions, WorldReportOptions, accuracy_markdown, crowd_markdown, crowd_statistics, plot_accuracy,
     plot_panels, run_accuracy, run_world_report, world_markdown, world_panels,
@@ -25,7 +24,7 @@ use crowdpatch::template::DataSet;
 use crowdpatch::world::city::{MapOptions, partition, read_map};
 use crowdpatch::world::{
     CameraPath, CityOptions, CityTimings, HeadlessOptions, HeadlessReport, StreetConfig, StreetLayout, StreetRecipe,
-    build_city, check_links, export_placed, open_city, run_headless, save_city, street_stretch, world_svg,
+    build_city_with_progress, check_links, open_city, run_headless, save_city, street_stretch, world_svg, write_placed,
 };
 
 #[derive(Parser)]
@@ -138,12 +137,17 @@ enum Command {
         #[arg(long)]
         all: bool,
     },
-    /// Describe one patch and draw it as SVG (like the book's Fig. 7.11).
+    /// Describe one patch and draw it as SVG (like the book's Fig. 7.11), or list the ids;
+    /// exits non-zero on a patch that is damaged or not fit to use.
     Inspect {
         library: PathBuf,
+        /// The patch to describe.
+        #[arg(long, required_unless_present = "list", conflicts_with = "list")]
+        patch: Option<u64>,
+        /// List every stored patch: id, template, walkers present and library key.
         #[arg(long)]
-        patch: u64,
-        #[arg(long)]
+        list: bool,
+        #[arg(long, requires = "patch")]
         svg: Option<PathBuf>,
     },
     /// Export patches as JSON (schema `crowdpatch-export` v1, see the README).
@@ -237,6 +241,10 @@ enum Command {
         svg: Option<PathBuf>,
         #[arg(long)]
         json: bool,
+        /// Replace `--out` or `--svg` even if it is a crowdpatch database of another kind (a
+        /// patch library, an asset database).
+        #[arg(long)]
+        force: bool,
     },
     /// Export a placed world (patches with origins, and their links) as JSON.
     ExportWorld {
@@ -478,17 +486,15 @@ fn load_data(dir: Option<&Path>) -> Result<DataSet> {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename, so a
-/// crash never leaves half a file where a good one was.
+/// Writes `bytes` to `path` atomically (see [`crowdpatch::output`]).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let tmp = path.with_extension("tmp~");
-    let mut f = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    f.write_all(bytes).and_then(|()| f.sync_all()).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+    Ok(crowdpatch::output::write_atomic(path, bytes)?)
+}
+
+/// Refuses, before any work, an output path that would lose data (see
+/// [`crowdpatch::output::check_output`]).
+fn check_output(path: &Path, writing: FileKind, inputs: &[&Path], force: bool) -> Result<()> {
+    Ok(crowdpatch::output::check_output(path, writing, inputs, force)?)
 }
 
 /// A measured number, or "—" where there was nothing to measure (±∞ or NaN: no pair of
@@ -529,14 +535,47 @@ fn print_summary(s: &BakeSummary, json: bool) -> Result<()> {
     Ok(())
 }
 
-fn run_bake(data: &DataSet, opts: &BakeOptions, out: &Path, quiet: bool) -> Result<BakeSummary> {
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(opts.count) };
+/// The one progress bar of every long command: on stderr (indicatif draws nothing when stderr
+/// is not a terminal), counting `unit`s.
+fn progress(len: u64, message: &str, unit: &str, hidden: bool) -> ProgressBar {
+    if hidden {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
     bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} patches, {per_sec}, eta {eta}")
-            .expect("a valid progress template")
+        ProgressStyle::with_template(&format!("{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{per_sec}}, eta {{eta}}"))
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
-    bar.set_message(format!("baking {}", opts.template));
+    bar.set_message(message.to_owned());
+    bar
+}
+
+/// Generates a city's patches behind a progress bar of its cells.
+fn build_city_progress(
+    cells: &crowdpatch::world::city::Partition,
+    data: &DataSet,
+    opts: &CityOptions,
+    quiet: bool,
+) -> Result<crowdpatch::world::City> {
+    let bar = progress(cells.cells.len() as u64, "generating the city's patches", "cells", quiet);
+    let report = |done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let city = build_city_with_progress(cells, data, opts, &report)?;
+    bar.finish_and_clear();
+    Ok(city)
+}
+
+/// `ids` without repeats, in the order first given.
+fn once_each(ids: Vec<u64>) -> Vec<u64> {
+    let mut seen = std::collections::HashSet::new();
+    ids.into_iter().filter(|id| seen.insert(*id)).collect()
+}
+
+fn run_bake(data: &DataSet, opts: &BakeOptions, out: &Path, quiet: bool) -> Result<BakeSummary> {
+    let bar = progress(opts.count, &format!("baking {}", opts.template), "patches", quiet);
     let summary =
         bake(data, opts, out, &|done| bar.set_position(done)).with_context(|| format!("baking {}", out.display()))?;
     bar.finish_and_clear();
@@ -545,42 +584,43 @@ fn run_bake(data: &DataSet, opts: &BakeOptions, out: &Path, quiet: bool) -> Resu
 
 /// Verifies every patch of a library; returns (patches, patches with violations).
 fn run_verify(library: &Path, all: bool) -> Result<(u64, u64)> {
-    let store = LibraryStore::open_read_only(library).with_context(|| format!("opening {}", library.display()))?;
+    let store = LibraryStore::open_read_only(library)?;
+    if !store.has_checksums() {
+        println!(
+            "{}: schema version {} has no patch checksums: flipped bits that still decode cannot be detected; bake the library again to add them",
+            library.display(),
+            store.schema_version()
+        );
+    }
     let (mut total, mut bad) = (0u64, 0u64);
     let mut worst_gap = f64::INFINITY;
-    let meta = store.meta().clone();
-    let grid = crowdpatch::time::PhaseGrid::with_step(meta.period, meta.config.step);
+    let bar = progress(store.count()?, "verifying", "patches", false);
     store
         .for_each(|id, patch| {
             total += 1;
+            bar.inc(1);
             match patch {
                 Ok(p) => {
-                    // A patch is checked against the library's settings, not only its own.
-                    if p.template != meta.template || p.grid != grid || p.limits != meta.config.limits {
+                    // The library's one fitness check (its settings, then verify()), the same
+                    // that export applies.
+                    let check = store.check(&p);
+                    worst_gap = worst_gap.min(check.stats.min_walker_distance);
+                    if !check.is_fit() {
                         bad += 1;
-                        println!(
-                            "patch {id}: template `{}`, grid {:?}, limits {:?} differ from the library's (`{}`, {grid:?}, {:?})",
-                            p.template, p.grid, p.limits, meta.template, meta.config.limits
-                        );
-                        return;
-                    }
-                    let report = verify(&p);
-                    worst_gap = worst_gap.min(report.stats.min_walker_distance);
-                    if !report.is_ok() {
-                        bad += 1;
-                        let shown = if all { report.violations.len() } else { 1 };
-                        for v in report.violations.iter().take(shown) {
-                            println!("patch {id}: {v}");
+                        let shown = if all { check.problems.len() } else { 1 };
+                        for v in check.problems.iter().take(shown) {
+                            bar.suspend(|| println!("patch {id}: {v}"));
                         }
                     }
                 }
                 Err(e) => {
                     bad += 1;
-                    println!("patch {id}: {e}");
+                    bar.suspend(|| println!("patch {id}: {e}"));
                 }
             }
         })
         .with_context(|| format!("reading {}", library.display()))?;
+    bar.finish_and_clear();
     println!(
         "{}: {total} patches verified, {bad} with violations; closest walkers {} m apart",
         library.display(),
@@ -699,11 +739,27 @@ fn run() -> Result<ExitCode> {
             let (_, bad) = run_verify(&library, all)?;
             Ok(if bad == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
-        Command::Inspect { library, patch, svg } => {
-            let store =
-                LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
-            let p = store.get(patch).with_context(|| format!("reading patch {patch} of {}", library.display()))?;
-            let report = verify(&p);
+        Command::Inspect { library, patch, list, svg } => {
+            if let Some(path) = &svg {
+                check_output(path, FileKind::Other, &[library.as_path()], false)?;
+            }
+            let store = LibraryStore::open_read_only(&library)?;
+            if list {
+                // The rows' columns only: listing reads no blob (verify checks them).
+                let entries = store.list()?;
+                for e in &entries {
+                    println!(
+                        "patch {}: template `{}`, {:.1} walkers present, key {}",
+                        e.id, e.template, e.walkers, e.key
+                    );
+                }
+                println!("{}: {} patches", library.display(), entries.len());
+                return Ok(ExitCode::SUCCESS);
+            }
+            let Some(patch) = patch else { bail!("give --patch ID or --list") };
+            let p = store.get(patch)?;
+            // The library's one fitness check, as verify and export apply it.
+            let report = store.check(&p);
             println!(
                 "patch {patch}: template `{}`, {} faces, {} static and {} endogenous objects, {} trajectories, {:.1} walkers present",
                 p.template,
@@ -725,38 +781,44 @@ fn run() -> Result<ExitCode> {
             let walkers = !p.trajectories.is_empty();
             let stat = |x: f64, digits: usize| if walkers { measured(x, digits) } else { "—".into() };
             println!(
-                "  verify: {} violations; closest walkers {} m; speeds {}–{} m/s; max acceleration {} m/s²",
-                report.violations.len(),
+                "  verify: {} problems; closest walkers {} m; speeds {}–{} m/s; max acceleration {} m/s²",
+                report.problems.len(),
                 stat(report.stats.min_walker_distance, 3),
                 stat(report.stats.min_speed, 2),
                 stat(report.stats.max_speed, 2),
                 stat(report.stats.max_acceleration, 2)
             );
+            for v in &report.problems {
+                println!("  patch {patch}: {v}");
+            }
             if let Some(path) = svg {
                 write_atomic(&path, patch_svg(&p, &format!("{} patch {patch}", p.template)).as_bytes())?;
                 println!("drew {}", path.display());
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(if report.is_fit() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
         Command::Export { library, out, sample_dt, patch } => {
-            let store =
-                LibraryStore::open_read_only(&library).with_context(|| format!("opening {}", library.display()))?;
-            let ids = if patch.is_empty() { store.ids()? } else { patch };
-            let mut patches = Vec::with_capacity(ids.len());
-            for id in ids {
-                let p = store.get(id).with_context(|| format!("reading patch {id} of {}", library.display()))?;
-                if let Some(v) = verify(&p).violations.first() {
-                    bail!(
-                        "patch {id} of {} fails verification ({v}); run `crowdpatch verify` on it",
-                        library.display()
-                    );
-                }
-                patches.push((id, p));
-            }
+            check_output(&out, FileKind::Other, &[library.as_path()], false)?;
+            let store = LibraryStore::open_read_only(&library)?;
+            let ids = if patch.is_empty() { store.ids()? } else { once_each(patch) };
             let meta = store.meta();
-            let doc = export_document(meta.period, &meta.config.limits, &patches, sample_dt);
-            write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;
-            println!("exported {} patches to {}", patches.len(), out.display());
+            // Streamed: one patch in memory at a time; the file is moved into place only when
+            // whole, so a refused patch half-way leaves nothing behind.
+            let bar = progress(ids.len() as u64, "exporting", "patches", false);
+            let writing = || format!("writing {}", out.display());
+            let mut file = OutputFile::create(&out)?;
+            let mut doc = ExportStream::begin(&mut file, meta.period, &meta.config.limits).with_context(writing)?;
+            for &id in &ids {
+                // The same check as `crowdpatch verify` (checksum, library settings, verify()):
+                // the error names the file, the patch and what to do.
+                let patch = store.get_fit(id)?;
+                doc.patch(id, &patch, [0.0, 0.0], sample_dt).with_context(writing)?;
+                bar.inc(1);
+            }
+            doc.finish(&[]).with_context(writing)?;
+            file.commit()?;
+            bar.finish_and_clear();
+            println!("exported {} patches to {}", ids.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Street { headless, duration, camera_speed, seed, view_distance, threads, recipe, fast, json } => {
@@ -776,13 +838,13 @@ fn run() -> Result<ExitCode> {
             } else {
                 print_headless(&r);
             }
-            let clean = r.walkers_lost == 0
-                && r.walkers_duplicated == 0
-                && r.broken_links == 0
-                && (fast || r.not_ready_steps == 0);
-            Ok(if clean { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+            let problems = r.problems();
+            for p in &problems {
+                eprintln!("error: {p}");
+            }
+            Ok(if problems.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
-        Command::City { map, out, boundary, metres, margin, seed, svg, json } => {
+        Command::City { map, out, boundary, metres, margin, seed, svg, json, force } => {
             let Some(out) = out else {
                 #[cfg(feature = "window")]
                 return open_city_window(
@@ -797,24 +859,21 @@ fn run() -> Result<ExitCode> {
                 bail!("this build has no window (feature `window`); give --out city.db to build the city file");
             };
             let svg = svg.unwrap_or_else(|| out.with_extension("svg"));
-            let same = |a: &Path, b: &Path| {
-                a == b || (a.canonicalize().ok().is_some_and(|x| b.canonicalize().ok() == Some(x)))
-            };
-            if same(&out, &map) || same(&svg, &out) || same(&svg, &map) {
-                bail!(
-                    "--out, --svg and --map must be three different files (got {}, {}, {})",
-                    out.display(),
-                    svg.display(),
-                    map.display()
-                );
+            // Before any work: neither output may replace an input, each other, or a database
+            // of another kind.
+            let inputs: Vec<&Path> = std::iter::once(map.as_path()).chain(boundary.as_deref()).collect();
+            check_output(&out, FileKind::City, &inputs, force)?;
+            if svg == out {
+                bail!("--svg and --out are the same file ({}); give two different paths", out.display());
             }
+            check_output(&svg, FileKind::Other, &[inputs.as_slice(), &[out.as_path()]].concat(), force)?;
             let t0 = Instant::now();
             let opts = MapOptions { metres, margin, ..MapOptions::default() };
             let city_map = read_map(&map, boundary.as_deref(), &opts)?;
             let t1 = Instant::now();
             let cells = partition(&city_map)?;
             let t2 = Instant::now();
-            let city = build_city(&cells, &data, &CityOptions { seed, ..CityOptions::default() })?;
+            let city = build_city_progress(&cells, &data, &CityOptions { seed, ..CityOptions::default() }, json)?;
             let t3 = Instant::now();
             let meta = [
                 ("map", map.display().to_string()),
@@ -878,6 +937,11 @@ fn run() -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::ExportWorld { street, from, to, city, seed, threads, recipe, out, sample_dt } => {
+            let inputs: Vec<&Path> = city.iter().map(PathBuf::as_path).chain(recipe.as_deref()).collect();
+            check_output(&out, FileKind::Other, &inputs, false)?;
+            // A 20 km stretch takes seconds: say what is going on.
+            let spinner = ProgressBar::new_spinner().with_message("generating the stretch and writing the export…");
+            spinner.enable_steady_tick(std::time::Duration::from_millis(120));
             let placed = match (street, city) {
                 (true, None) => {
                     let (from, to) = (from.unwrap_or(0.0), to.unwrap_or(0.0));
@@ -890,20 +954,25 @@ fn run() -> Result<ExitCode> {
                     let layout = street_layout(data, recipe.as_deref(), seed)?;
                     street_stretch(layout, from, to, threads, CameraPath::Forward)?
                 }
-                (false, Some(db)) => open_city(&db).with_context(|| format!("opening the city {}", db.display()))?,
+                (false, Some(db)) => open_city(&db)?,
                 _ => bail!("say what to export: `--street --from X0 --to X1` or `--city city.db`"),
             };
             if placed.is_empty() {
                 bail!("nothing to export: the stretch or city holds no patch");
             }
-            let doc = export_placed(&placed, sample_dt);
-            write_atomic(&out, serde_json::to_string(&doc)?.as_bytes())?;
-            println!("exported {} patches and {} links to {}", doc.patches.len(), doc.links.len(), out.display());
+            // Streamed: one patch's samples in memory at a time, the file moved into place
+            // only when whole.
+            let mut file = OutputFile::create(&out)?;
+            write_placed(&placed, sample_dt, &mut file).with_context(|| format!("writing {}", out.display()))?;
+            file.commit()?;
+            spinner.finish_and_clear();
+            println!("exported {} patches to {}", placed.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }
         #[cfg(feature = "render")]
         Command::Render { scene, out, width, height, time, lod_debug, compute_skinning, db } => {
             use crowdpatch::render::headless::{Headless, PreparedScene};
+            check_output(&out, FileKind::Other, &[scene.as_path(), db.as_path()], false)?;
             let desc = crowdpatch::render::SceneDesc::load(&scene)?;
             let assets = open_assets(&db)?;
             let prepared = PreparedScene::new(&desc, &assets, time);
@@ -1249,13 +1318,21 @@ fn open_assets(db: &Path) -> anyhow::Result<crowdpatch::crowd::asset_db::Assets>
     Ok(AssetDb::open_or_build(db)?.assets)
 }
 
-/// Says so when there is no display, before a minute goes on the assets.
-#[cfg(feature = "window")]
+/// Says so when there is no display, or when an output path of the window (screenshot,
+/// frame times) would lose data, before a minute goes on the assets.
 /// (--width and --height are in range: clap checked them.)
-fn check_window() -> Result<()> {
+#[cfg(feature = "window")]
+fn check_window(args: &WindowArgs) -> Result<()> {
     use crowdpatch::app::viewer::ViewerError;
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()).into());
+    }
+    let inputs: Vec<&Path> = [args.assets.as_path()].into_iter().chain(args.script.as_deref()).collect();
+    if args.screenshot_after.is_some() {
+        check_output(&args.screenshot, FileKind::Other, &inputs, false)?;
+    }
+    if let Some(path) = &args.frames_json {
+        check_output(path, FileKind::Other, &inputs, false)?;
     }
     Ok(())
 }
@@ -1272,7 +1349,7 @@ fn open_street_window(
     use crowdpatch::app::world_scene::WorldScene;
     use crowdpatch::world::PatchLibrary;
 
-    check_window()?;
+    check_window(args)?;
     let assets = open_assets(&args.assets)?;
     let layout = street_layout(data, recipe, seed)?;
     let config = StreetConfig { view_ahead: 160.0, threads, wait_for_view: false, ..StreetConfig::default() };
@@ -1294,12 +1371,12 @@ fn open_city_window(
     use crowdpatch::app::camera::{CameraMode, CameraRig};
     use crowdpatch::app::world_scene::WorldScene;
 
-    check_window()?;
+    check_window(args)?;
     let assets = open_assets(&args.assets)?;
     let city_map = read_map(map, boundary, opts)?;
     let cells = partition(&city_map)?;
     let city_opts = CityOptions { seed, ..CityOptions::default() };
-    let city = build_city(&cells, &data, &city_opts)?;
+    let city = build_city_progress(&cells, &data, &city_opts, false)?;
     let behaviour = StreetRecipe::endless_street(&data)?.behaviour;
     let (lo, hi) =
         city_map.boundary.iter().fold((glam::DVec2::MAX, glam::DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
@@ -1400,11 +1477,30 @@ fn run_window(
     Ok(ExitCode::SUCCESS)
 }
 
+/// The error and its causes on one line, each said once: a typed error usually quotes its
+/// source already (and its path), and anyhow would print it again.
+fn error_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    // One line, whatever a file put into a name (`"a\nb"`) or a library quoted: control
+    // characters are shown escaped.
+    crowdpatch::text::one_line(&line)
+}
+
 fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_line(&e));
             ExitCode::from(2)
         }
     }

@@ -19,6 +19,11 @@
 //!   joint, m00 … m33)`: the meshes and, per template, the joint and offset matrix
 //!   (column-major, `mRC` = row R, column C).
 //!
+//! Every table's last column, `crc`, is the CRC-32 of the row's other columns
+//! ([`row_checksum`]; since schema 2): every asset, and every number about it, is checked on
+//! open, so flipped bits that still decode are noticed (the file is then rebuilt like any
+//! damaged one). A schema-1 file is outdated and rebuilt: it is a cache, nothing is lost.
+//!
 //! The file is built in one transaction into a temporary file beside it and renamed into
 //! place, so a reader never sees half a database. Nothing run-dependent is written: two builds
 //! are byte-identical. Opening validates before reading and decodes everything before
@@ -44,9 +49,10 @@ use super::motion_kit::{
 };
 use super::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
 use super::skinning::{RigidAnimation, SkinnedMesh, rigid_keyframes};
+use crate::output::Staged;
 
-/// Version of the table layout.
-pub const SCHEMA_VERSION: i32 = 1;
+/// Version of the table layout (2: a `crc` column in every table).
+pub const SCHEMA_VERSION: i32 = 2;
 
 /// Version of the generated content; bump whenever a generator (bodies, clips, kits, rigid
 /// or impostor baking, accessories) changes its output, so cached files are rebuilt.
@@ -56,7 +62,7 @@ pub const CONTENT_VERSION: u32 = 2;
 pub const APPLICATION_ID: i32 = 0x4350_4153;
 
 const SCHEMA: &str = "
-    CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+    CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL, crc INTEGER NOT NULL DEFAULT 0);
     CREATE TABLE templates (
         id INTEGER PRIMARY KEY,
         kind TEXT NOT NULL,
@@ -68,7 +74,8 @@ const SCHEMA: &str = "
         girth REAL NOT NULL,
         leg_fraction REAL NOT NULL,
         segmentation BLOB NOT NULL,
-        appearances BLOB NOT NULL
+        appearances BLOB NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0
     );
     CREATE TABLE template_joints (
         template_id INTEGER NOT NULL REFERENCES templates (id),
@@ -77,6 +84,7 @@ const SCHEMA: &str = "
         parent INTEGER,
         tx REAL NOT NULL, ty REAL NOT NULL, tz REAL NOT NULL,
         rx REAL NOT NULL, ry REAL NOT NULL, rz REAL NOT NULL, rw REAL NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0,
         PRIMARY KEY (template_id, joint)
     );
     CREATE TABLE template_lods (
@@ -85,6 +93,7 @@ const SCHEMA: &str = "
         vertices INTEGER NOT NULL,
         triangles INTEGER NOT NULL,
         data BLOB NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0,
         PRIMARY KEY (template_id, lod)
     );
     CREATE TABLE motion_kits (
@@ -100,25 +109,32 @@ const SCHEMA: &str = "
         rigid INTEGER NOT NULL,
         impostor INTEGER NOT NULL,
         rigid_kit_id INTEGER NOT NULL,
-        impostor_kit_id INTEGER NOT NULL
+        impostor_kit_id INTEGER NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0
     );
     CREATE INDEX motion_kits_type ON motion_kits (action, subaction, left_arm, right_arm);
     CREATE TABLE skeletal_animations (
         id INTEGER PRIMARY KEY, motion_kit_id INTEGER NOT NULL, template_id INTEGER NOT NULL,
         list_index INTEGER NOT NULL, name TEXT NOT NULL, data BLOB NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0,
         UNIQUE (template_id, list_index)
     );
     CREATE TABLE rigid_animations (
         id INTEGER PRIMARY KEY, motion_kit_id INTEGER NOT NULL, template_id INTEGER NOT NULL,
         list_index INTEGER NOT NULL, name TEXT NOT NULL, data BLOB NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0,
         UNIQUE (template_id, list_index)
     );
     CREATE TABLE impostor_animations (
         id INTEGER PRIMARY KEY, motion_kit_id INTEGER NOT NULL, template_id INTEGER NOT NULL,
         list_index INTEGER NOT NULL, name TEXT NOT NULL, data BLOB NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0,
         UNIQUE (template_id, list_index)
     );
-    CREATE TABLE accessories (id INTEGER PRIMARY KEY, name TEXT NOT NULL, kind TEXT NOT NULL, data BLOB NOT NULL);
+    CREATE TABLE accessories (
+        id INTEGER PRIMARY KEY, name TEXT NOT NULL, kind TEXT NOT NULL, data BLOB NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0
+    );
     CREATE TABLE template_accessories (
         template_id INTEGER NOT NULL REFERENCES templates (id),
         accessory_id INTEGER NOT NULL REFERENCES accessories (id),
@@ -127,9 +143,96 @@ const SCHEMA: &str = "
         m01 REAL NOT NULL, m11 REAL NOT NULL, m21 REAL NOT NULL, m31 REAL NOT NULL,
         m02 REAL NOT NULL, m12 REAL NOT NULL, m22 REAL NOT NULL, m32 REAL NOT NULL,
         m03 REAL NOT NULL, m13 REAL NOT NULL, m23 REAL NOT NULL, m33 REAL NOT NULL,
+        crc INTEGER NOT NULL DEFAULT 0,
         PRIMARY KEY (template_id, accessory_id)
     );
 ";
+
+/// Every table, each with a `crc` column last.
+const TABLES: [&str; 10] = [
+    "meta",
+    "templates",
+    "template_joints",
+    "template_lods",
+    "motion_kits",
+    "skeletal_animations",
+    "rigid_animations",
+    "impostor_animations",
+    "accessories",
+    "template_accessories",
+];
+
+/// CRC-32 (IEEE) of one row's values, each as a type tag and its bytes (texts and blobs
+/// length-prefixed, numbers by bit pattern): any flipped bit in any column changes it.
+/// CRC-32 catches every burst of up to 32 flipped bits; damage, not tampering, is the threat.
+#[must_use]
+pub fn row_checksum<'a>(values: impl IntoIterator<Item = rusqlite::types::ValueRef<'a>>) -> u32 {
+    use rusqlite::types::ValueRef;
+    let mut h = crc32fast::Hasher::new();
+    for v in values {
+        match v {
+            ValueRef::Null => h.update(&[0]),
+            ValueRef::Integer(i) => {
+                h.update(&[1]);
+                h.update(&i.to_le_bytes());
+            }
+            ValueRef::Real(x) => {
+                h.update(&[2]);
+                h.update(&x.to_bits().to_le_bytes());
+            }
+            ValueRef::Text(b) | ValueRef::Blob(b) => {
+                h.update(&[if matches!(v, ValueRef::Text(_)) { 3 } else { 4 }]);
+                h.update(&(b.len() as u64).to_le_bytes());
+                h.update(b);
+            }
+        }
+    }
+    h.finalize()
+}
+
+/// For every row of `table`: its rowid, the checksum of its columns but the last (`crc`), and
+/// the stored `crc`.
+fn row_checksums(conn: &Connection, table: &str) -> rusqlite::Result<Vec<(i64, u32, i64)>> {
+    let mut stmt = conn.prepare(&format!("SELECT rowid, * FROM {table} ORDER BY rowid"))?;
+    let columns = stmt.column_count();
+    let mut rows = stmt.query([])?;
+    let mut out = Vec::new();
+    while let Some(row) = rows.next()? {
+        let values = (1..columns - 1).map(|i| row.get_ref(i)).collect::<rusqlite::Result<Vec<_>>>()?;
+        out.push((row.get(0)?, row_checksum(values), row.get(columns - 1)?));
+    }
+    Ok(out)
+}
+
+/// Fills every row's `crc` (the inserts leave it 0): done once, after every insert, so that
+/// the insert code stays about the assets and the sums cannot miss a column.
+fn write_checksums(tx: &rusqlite::Transaction<'_>) -> rusqlite::Result<()> {
+    for table in TABLES {
+        let sums = row_checksums(tx, table)?;
+        let mut update = tx.prepare(&format!("UPDATE {table} SET crc = ?1 WHERE rowid = ?2"))?;
+        for (rowid, crc, _) in sums {
+            update.execute(params![i64::from(crc), rowid])?;
+        }
+    }
+    Ok(())
+}
+
+/// The first row whose stored `crc` differs from its contents, as [`AssetDbError::Corrupt`].
+fn check_checksums(conn: &Connection, path: &Path) -> Result<(), AssetDbError> {
+    for table in TABLES {
+        let sums = row_checksums(conn, table)
+            .map_err(|e| AssetDbError::Corrupt { path: path.to_owned(), why: format!("table `{table}`: {e}") })?;
+        if let Some((rowid, computed, stored)) = sums.into_iter().find(|(_, c, s)| i64::from(*c) != *s) {
+            return Err(AssetDbError::Corrupt {
+                path: path.to_owned(),
+                why: format!(
+                    "table `{table}` row {rowid}: stored checksum {stored} does not match its contents ({computed})"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
 
 /// The three animation tables, in the order of [`AnimationKind`].
 const ANIMATION_TABLES: [&str; 3] = ["skeletal_animations", "rigid_animations", "impostor_animations"];
@@ -189,6 +292,8 @@ pub enum AssetDbError {
     Sql { path: PathBuf, source: rusqlite::Error },
     #[error("{}: the generated assets break a rule ({why}); this is a bug in the generators: report it", .path.display())]
     Invalid { path: PathBuf, why: String },
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
 }
 
 fn sql_error(path: &Path, source: rusqlite::Error) -> AssetDbError {
@@ -274,23 +379,11 @@ impl AssetDb {
 /// Writes `assets` to a temporary file beside `path` in one transaction, then renames it over
 /// `path` (atomic on one file system).
 pub fn write_atomic(path: &Path, assets: &Assets) -> Result<(), AssetDbError> {
-    let io = |source| AssetDbError::Io { path: path.to_owned(), source };
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let name = path.file_name().map_or_else(|| "assets".into(), |n| n.to_string_lossy().into_owned());
-    // Unique per process and per call: concurrent builders never share a temporary file.
-    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
-    let _ = std::fs::remove_file(&tmp);
-    let written = write_new(&tmp, assets).and_then(|()| {
-        std::fs::File::open(&tmp).and_then(|f| f.sync_all()).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
-    });
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    // Unique per process and per call (concurrent builders never share a temporary file), and
+    // removed if anything fails before the rename.
+    let staged = Staged::beside(path)?;
+    write_new(staged.path(), assets)?;
+    Ok(staged.commit()?)
 }
 
 fn blob<T: Serialize>(path: &Path, what: &str, value: &T) -> Result<Vec<u8>, AssetDbError> {
@@ -451,6 +544,7 @@ fn write_new(path: &Path, assets: &Assets) -> Result<(), AssetDbError> {
             }
         }
     }
+    write_checksums(&tx).map_err(err)?;
     tx.commit().map_err(err)?;
     conn.close().map_err(|(_, e)| err(e))?;
     Ok(())
@@ -620,6 +714,9 @@ fn read(path: &Path) -> Result<Assets, AssetDbError> {
     conn.execute_batch("BEGIN").map_err(err)?;
     let r = Reader { conn: &conn, path };
     let assets = read_all(&r)?;
+    // After decoding, so that damage a decoder names is reported as what it is; the sums then
+    // catch what still decodes.
+    check_checksums(&conn, path)?;
     conn.execute_batch("COMMIT").map_err(err)?;
     Ok(assets)
 }
@@ -1465,6 +1562,45 @@ mod tests {
             let db = AssetDb::open_or_build_with(&path, build_small).unwrap();
             assert!(matches!(db.origin, Origin::RebuiltCorrupt(_)), "{sql}: {:?}", db.origin);
             assert_eq!(std::fs::read(&path).unwrap(), good, "{sql}");
+        }
+    }
+
+    #[test]
+    fn a_flipped_bit_that_still_decodes_is_noticed_and_rebuilt() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("assets.db");
+        write(&path);
+        let good = std::fs::read(&path).unwrap();
+        // The lowest mantissa bit of a joint's bind translation, and of the first vertex x of a
+        // body mesh (after the positions' one-byte length varint): both still decode and
+        // keep every rule.
+        let flips: [fn(&Connection); 2] = [
+            |conn| {
+                let tx: f64 =
+                    conn.query_row("SELECT tx FROM template_joints WHERE rowid = 3", [], |r| r.get(0)).unwrap();
+                conn.execute("UPDATE template_joints SET tx = ?1 WHERE rowid = 3", [f64::from_bits(tx.to_bits() ^ 1)])
+                    .unwrap();
+            },
+            |conn| {
+                let mut data: Vec<u8> =
+                    conn.query_row("SELECT data FROM template_lods WHERE rowid = 1", [], |r| r.get(0)).unwrap();
+                let mut at = 0;
+                while data[at] & 0x80 != 0 {
+                    at += 1;
+                }
+                data[at + 1] ^= 1;
+                conn.execute("UPDATE template_lods SET data = ?1 WHERE rowid = 1", [data]).unwrap();
+            },
+        ];
+        for (i, flip) in flips.into_iter().enumerate() {
+            std::fs::write(&path, &good).unwrap();
+            flip(&Connection::open(&path).unwrap());
+            let err = AssetDb::open(&path).unwrap_err();
+            assert!(matches!(err, AssetDbError::Corrupt { .. }), "flip {i}: {err}");
+            assert!(err.to_string().contains("checksum") && err.to_string().contains("assets.db"), "flip {i}: {err}");
+            let db = AssetDb::open_or_build_with(&path, build_small).unwrap();
+            assert!(matches!(db.origin, Origin::RebuiltCorrupt(_)), "flip {i}: {:?}", db.origin);
+            assert_eq!(std::fs::read(&path).unwrap(), good);
         }
     }
 

@@ -64,7 +64,7 @@ impl Representation {
 /// not above the last deformable one skips the rigid tier (likewise impostors), so "all rigid"
 /// is `deformable: [], rigid: ∞`, and "all impostors" `deformable: [], rigid: 0, impostor: ∞`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct LodConfig {
     pub deformable: Vec<f32>,
     pub rigid: f32,

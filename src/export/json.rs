@@ -5,11 +5,19 @@
 //! on the phase grid (multiples of its step h), so when `sample_dt` divides h every knot is a
 //! sample and straight lines between samples are the motion exactly.
 
+use std::io::Write;
+
 use serde::Serialize;
 
 use crate::limits::WalkerLimits;
 use crate::patch::{Patch, Shape, Trajectory};
 
+/// The largest export document written, bytes (16 GiB). The document is streamed one patch at
+/// a time, so memory stays at one patch whatever its size; this bounds the disk it takes
+/// (`--sample-dt 0.001` makes about 4 MB per street patch).
+pub const MAX_EXPORT_BYTES: u64 = 16 << 30;
+
+/// An export held in memory whole; [`ExportStream`] writes the same text one patch at a time.
 #[derive(Serialize)]
 pub struct ExportDocument {
     pub format: &'static str,
@@ -228,9 +236,134 @@ pub fn export_world(
     }
 }
 
+/// Why a streamed export stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("writing the export: {0}")]
+    Io(#[from] std::io::Error),
+    #[error(
+        "the export would be larger than {} GiB (the limit, MAX_EXPORT_BYTES); raise --sample-dt or export fewer patches (--patch)",
+        MAX_EXPORT_BYTES >> 30
+    )]
+    TooLarge,
+}
+
+/// The fields of [`ExportDocument`] before its patches, in its order.
+#[derive(Serialize)]
+struct Header<'a> {
+    format: &'static str,
+    version: u32,
+    period: f64,
+    walker_radius: f32,
+    limits: &'a ExportLimits,
+}
+
+/// Writes an export document to `W` one patch at a time: the text is exactly
+/// `serde_json::to_string` of the [`ExportDocument`] with the same patches and links (tested),
+/// but only one patch is in memory at once, and the document stops at [`MAX_EXPORT_BYTES`].
+pub struct ExportStream<W: Write> {
+    out: W,
+    written: u64,
+    patches: usize,
+}
+
+impl<W: Write> ExportStream<W> {
+    /// Writes the header of a document of `period` and `limits` and opens its patch list.
+    pub fn begin(out: W, period: f64, limits: &WalkerLimits) -> Result<Self, ExportError> {
+        let header = Header {
+            format: "crowdpatch-export",
+            version: 1,
+            period,
+            walker_radius: limits.radius,
+            limits: &ExportLimits { v_min: limits.v_min, v_max: limits.v_max },
+        };
+        let mut text = serde_json::to_string(&header).map_err(std::io::Error::from)?;
+        // Reopen the object: its patches and links follow.
+        text.pop();
+        text.push_str(",\"patches\":[");
+        let mut stream = Self { out, written: 0, patches: 0 };
+        stream.put(text.as_bytes())?;
+        Ok(stream)
+    }
+
+    fn put(&mut self, bytes: &[u8]) -> Result<(), ExportError> {
+        self.written += bytes.len() as u64;
+        if self.written > MAX_EXPORT_BYTES {
+            return Err(ExportError::TooLarge);
+        }
+        self.out.write_all(bytes)?;
+        Ok(())
+    }
+
+    /// Appends patch `id` at world `origin`, sampled every `sample_dt` seconds (same
+    /// preconditions as [`export_document`]).
+    pub fn patch(&mut self, id: u64, patch: &Patch, origin: [f64; 2], sample_dt: f64) -> Result<(), ExportError> {
+        let text = serde_json::to_vec(&one_patch(id, patch, origin, sample_dt)).map_err(std::io::Error::from)?;
+        if self.patches > 0 {
+            self.put(b",")?;
+        }
+        self.put(&text)?;
+        self.patches += 1;
+        Ok(())
+    }
+
+    /// Closes the patch list, writes `links` and returns the writer (not flushed).
+    pub fn finish(mut self, links: &[ExportLink]) -> Result<W, ExportError> {
+        let links = serde_json::to_vec(links).map_err(std::io::Error::from)?;
+        self.put(b"],\"links\":")?;
+        self.put(&links)?;
+        self.put(b"}")?;
+        Ok(self.out)
+    }
+
+    /// Patches written so far.
+    #[must_use]
+    pub fn patches(&self) -> usize {
+        self.patches
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two real street patches, generated once.
+    fn two_patches() -> Vec<(u64, Patch)> {
+        let data = crate::template::DataSet::embedded().unwrap();
+        let config = crate::patch::GenerationConfig::default();
+        let template = &data.templates["street"];
+        (0..40u64)
+            .filter_map(|seed| {
+                let input = crate::library::random_input(template, &data, 3, seed, 10.0, &config).ok()?;
+                crate::patch::generate(&input, template, &data, &config).ok()
+            })
+            .take(2)
+            .enumerate()
+            .map(|(id, p)| (id as u64, p))
+            .collect()
+    }
+
+    #[test]
+    fn a_streamed_export_is_the_document_written_whole() {
+        let patches = two_patches();
+        let limits = WalkerLimits::default();
+        let links = vec![ExportLink { from: [0, 1], to: [1, 0] }];
+        let placed: Vec<_> = patches.iter().map(|(id, p)| (*id, p, [*id as f64 * 8.0, -2.5])).collect();
+        let whole = serde_json::to_string(&export_world(10.0, &limits, &placed, links.clone(), 0.05)).unwrap();
+        let mut stream = ExportStream::begin(Vec::new(), 10.0, &limits).unwrap();
+        for (id, p, origin) in &placed {
+            stream.patch(*id, p, *origin, 0.05).unwrap();
+        }
+        assert_eq!(stream.patches(), 2);
+        let text = String::from_utf8(stream.finish(&links).unwrap()).unwrap();
+        assert_eq!(text, whole);
+        // An empty document too.
+        let empty = ExportStream::begin(Vec::new(), 10.0, &limits).unwrap().finish(&[]).unwrap();
+        assert_eq!(
+            String::from_utf8(empty).unwrap(),
+            serde_json::to_string(&export_world(10.0, &limits, &[], vec![], 0.05)).unwrap()
+        );
+    }
 
     #[test]
     fn sample_times_cover_span_on_multiples() {

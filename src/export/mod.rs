@@ -4,5 +4,7 @@
 mod json;
 mod svg;
 
-pub use json::{ExportDocument, ExportLink, export_document, export_world};
+pub use json::{
+    ExportDocument, ExportError, ExportLink, ExportStream, MAX_EXPORT_BYTES, export_document, export_world,
+};
 pub use svg::patch_svg;

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::random_input;
-use super::store::{LibraryError, LibraryMeta, LibraryStore};
+use super::store::{LibraryError, LibraryMeta, LibraryStore, check_config, check_period};
 use crate::patch::{self, GenerationConfig, Patch};
 use crate::stats::quantile_sorted;
 use crate::template::{DataSet, PatchTemplate};
@@ -178,10 +178,9 @@ fn check_options<'a>(data: &'a DataSet, opts: &BakeOptions) -> Result<&'a PatchT
     if opts.count == 0 {
         return Err(BakeError::ZeroCount);
     }
-    if !(opts.period.is_finite() && opts.period > 0.0) {
-        return Err(BakeError::InvalidConfig(format!("period {} s must be a positive number of seconds", opts.period)));
-    }
-    opts.config.validate_for(opts.period).map_err(BakeError::InvalidConfig)?;
+    // The same checks as opening a library: nothing is baked that could not be opened again.
+    check_period(opts.period).map_err(|why| BakeError::InvalidConfig(format!("period {} s: {why}", opts.period)))?;
+    check_config(&opts.config, opts.period).map_err(BakeError::InvalidConfig)?;
     data.templates.get(&opts.template).ok_or_else(|| BakeError::UnknownTemplate {
         name: opts.template.clone(),
         known: data.templates.keys().cloned().collect(),

@@ -2,9 +2,14 @@
 //! in parallel and deterministically.
 
 mod bake;
+mod check;
 mod instantiate;
 mod store;
 
 pub use bake::{BakeError, BakeOptions, BakeSummary, DEFAULT_BATCH, MAX_DRAWS, bake, mix, variant_name};
+pub use check::{PatchCheck, Unfit, check_patch};
 pub use instantiate::{InstantiateError, PATTERN_VARIANTS, pattern, random_input, seed_of_world};
-pub use store::{APPLICATION_ID, LibraryError, LibraryMeta, LibraryStore, SCHEMA_VERSION, input_key, patch_key};
+pub use store::{
+    APPLICATION_ID, LibraryError, LibraryMeta, LibraryStore, PatchEntry, SCHEMA_VERSION, input_key, meta_checksum,
+    patch_key, row_checksum,
+};

@@ -2,14 +2,25 @@
 //!
 //! Layout (schema version [`SCHEMA_VERSION`]):
 //! * `PRAGMA application_id` = [`APPLICATION_ID`], `PRAGMA user_version` = schema version;
-//! * `meta(key, value)`: `template`, `seed`, `period` and `config` (JSON of the
-//!   [`GenerationConfig`]), all as text;
-//! * `patches(id, template, key, walkers, data)`: `data` is the postcard encoding of the whole
-//!   [`Patch`], `key` its [`patch_key`], `walkers` its mean number of walkers present.
+//! * `meta(key, value)`: `template`, `seed`, `period`, `config` (JSON of the
+//!   [`GenerationConfig`]) and `checksum` (CRC-32 of the other four rows, see [`meta_checksum`]),
+//!   all as text;
+//! * `patches(id, template, key, walkers, data, crc)`: `data` is the postcard encoding of the
+//!   whole [`Patch`], `key` its [`patch_key`], `walkers` its mean number of walkers present and
+//!   `crc` the CRC-32 of the row's other columns ([`row_checksum`]).
 //!
 //! Nothing run-dependent (time, host, thread count) is written, so the same inserts in the same
 //! transactions give byte-identical files. Opening validates the file before anything is read
-//! from it: a damaged, foreign or newer file is reported as such, never half-read.
+//! from it: a damaged, foreign or newer file is reported as such, never half-read, and every
+//! meta value is range-checked. Every read of a patch ([`LibraryStore::get`],
+//! [`LibraryStore::for_each`]) checks its checksum first, so flipped bits that still decode are
+//! reported as [`LibraryError::Checksum`], never handed on.
+//!
+//! Schema 1 (before checksums) is still read, unchecked: its patches are as trustworthy as
+//! they ever were, and refusing them would lose nothing but the user's time.
+//! [`LibraryStore::has_checksums`] says which kind is open (`crowdpatch verify` prints it), and
+//! adding patches to a schema-1 file is refused ([`LibraryError::Unchecked`]) so that no file
+//! mixes checked and unchecked rows.
 
 use std::collections::BTreeMap;
 use std::fs::OpenOptions;
@@ -17,17 +28,25 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::{Connection, ErrorCode, OpenFlags, params};
 
+use crate::limits::{PERIOD_MAX, PERIOD_MIN};
 use crate::patch::{GenerationConfig, Patch, PatchInput};
 use crate::pattern::Pattern;
 
-/// Version of the file layout this build writes and reads.
-pub const SCHEMA_VERSION: i32 = 1;
+/// Version of the file layout this build writes; it reads this and every older one.
+/// 2: per-patch and meta checksums. 1: no checksums (read unchecked).
+pub const SCHEMA_VERSION: i32 = 2;
+
+/// The first schema whose rows carry checksums.
+const CHECKED_SCHEMA: i32 = 2;
 
 /// SQLite `application_id` of crowdpatch libraries ("CPLB").
 pub const APPLICATION_ID: i32 = 0x4350_4C42;
 
-/// The meta keys every library holds.
+/// The meta keys every library holds (schema 2 adds [`META_CHECKSUM`]).
 const META_KEYS: [&str; 4] = ["template", "seed", "period", "config"];
+
+/// The meta key holding the checksum of the other meta rows (schema 2 on).
+const META_CHECKSUM: &str = "checksum";
 
 const SCHEMA: &str = "
     CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -36,10 +55,43 @@ const SCHEMA: &str = "
         template TEXT NOT NULL,
         key TEXT NOT NULL,
         walkers REAL NOT NULL,
-        data BLOB NOT NULL
+        data BLOB NOT NULL,
+        crc INTEGER NOT NULL
     );
     CREATE INDEX patches_key ON patches (key);
 ";
+
+/// CRC-32 (IEEE) of one patch row: its id, template, key, walkers (bit pattern) and blob, the
+/// texts length-prefixed so that no two rows hash the same bytes. CRC-32 rather than a 64-bit
+/// hash: it is made for damage, not adversaries — it catches every single and double bit
+/// error and every burst of up to 32 flipped bits, which no general-purpose hash guarantees,
+/// and misses other damage with odds of 2⁻³² — and `crc32fast` is already built (for PNG).
+#[must_use]
+pub fn row_checksum(id: i64, template: &str, key: &str, walkers: f64, data: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(&id.to_le_bytes());
+    for text in [template, key] {
+        h.update(&(text.len() as u64).to_le_bytes());
+        h.update(text.as_bytes());
+    }
+    h.update(&walkers.to_bits().to_le_bytes());
+    h.update(data);
+    h.finalize()
+}
+
+/// CRC-32 of the meta rows (key and value, length-prefixed, in the order given), stored as
+/// the decimal text of meta `checksum`.
+#[must_use]
+pub fn meta_checksum<'a>(rows: impl IntoIterator<Item = (&'a str, &'a str)>) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    for (key, value) in rows {
+        for text in [key, value] {
+            h.update(&(text.len() as u64).to_le_bytes());
+            h.update(text.as_bytes());
+        }
+    }
+    h.finalize()
+}
 
 /// What a library was baked from; the same for every patch in it.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,6 +124,8 @@ impl LibraryMeta {
 pub enum LibraryError {
     #[error("{}: cannot open the library file: {source}; check the path and its permissions", .path.display())]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: is a directory, not a library file; give the path of a file written by `crowdpatch bake` (or, to bake, a new file name inside the directory)", .path.display())]
+    Directory { path: PathBuf },
     #[error("{}: not a crowdpatch library ({why}); give the path of a file written by `crowdpatch bake`", .path.display())]
     NotALibrary { path: PathBuf, why: String },
     #[error("{}: written by a newer crowdpatch (schema version {found}, this build reads up to {supported}); upgrade crowdpatch to read it", .path.display())]
@@ -82,14 +136,29 @@ pub enum LibraryError {
     Decode { path: PathBuf, id: u64, why: String },
     #[error("{}: patch {id} cannot be encoded ({why}); this is a bug, please report it", .path.display())]
     Encode { path: PathBuf, id: u64, why: String },
-    #[error("{}: there is no patch {id}; list the ids the library holds with `ids()`", .path.display())]
+    #[error("{}: patch {id} is damaged: its stored checksum {stored} does not match its contents ({computed}); restore the file from a copy or bake it again", .path.display())]
+    Checksum { path: PathBuf, id: u64, stored: i64, computed: u32 },
+    #[error("{}: patch {id} is not fit to use: {first}{}; run `crowdpatch verify {} --all` to see every problem, and bake the library again", .path.display(), more_text(.more), .path.display())]
+    Unfit { path: PathBuf, id: u64, first: String, more: usize },
+    #[error("{}: there is no patch {id}; list the ids the library holds with `crowdpatch inspect {} --list`", .path.display(), .path.display())]
     Missing { path: PathBuf, id: u64 },
     #[error("{}: the file already exists; choose another path or delete the file first", .path.display())]
     Exists { path: PathBuf },
     #[error("{}: {what}; use the settings the library was baked with, or bake into a new file", .path.display())]
     Mismatch { path: PathBuf, what: String },
+    #[error("{}: schema version {found} has no patch checksums, so this build only reads it; bake into a new file to add patches (the old file stays readable)", .path.display())]
+    Unchecked { path: PathBuf, found: i32 },
     #[error("{}: SQLite error: {source}; check that the disk is not full and no other program is writing the file", .path.display())]
     Sql { path: PathBuf, source: rusqlite::Error },
+}
+
+/// ", and N more problems" after the first of an unfit patch.
+fn more_text(more: &usize) -> String {
+    match *more {
+        0 => String::new(),
+        1 => " (and 1 more problem)".into(),
+        n => format!(" (and {n} more problems)"),
+    }
 }
 
 /// Maps an SQLite error to the typed error it means: a file that is not a database, a damaged
@@ -135,12 +204,35 @@ pub struct LibraryStore {
     conn: Connection,
     path: PathBuf,
     meta: LibraryMeta,
+    /// The file's schema version (`PRAGMA user_version`).
+    schema: i32,
+}
+
+/// One stored patch as [`LibraryStore::list`] gives it: the row's columns, not the decoded
+/// blob.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PatchEntry {
+    pub id: u64,
+    pub template: String,
+    pub key: String,
+    /// Mean number of walkers present.
+    pub walkers: f64,
+}
+
+/// A directory at `path` is reported as one: SQLite would say "disk I/O error", which sends
+/// the user to check the disk.
+fn refuse_directory(path: &Path) -> Result<(), LibraryError> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => Err(LibraryError::Directory { path: path.to_owned() }),
+        _ => Ok(()),
+    }
 }
 
 impl LibraryStore {
     /// Creates a new, empty library at `path`. Fails with [`LibraryError::Exists`] if the file
     /// exists: a library is never overwritten.
     pub fn create(path: &Path, meta: &LibraryMeta) -> Result<Self, LibraryError> {
+        refuse_directory(path)?;
         // `create_new` is atomic: of two bakes racing for one path, one gets `Exists`.
         match OpenOptions::new().write(true).create_new(true).open(path) {
             Ok(_) => {}
@@ -168,11 +260,13 @@ impl LibraryStore {
         tx.pragma_update(None, "application_id", APPLICATION_ID).map_err(err)?;
         tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(err)?;
         tx.execute_batch(SCHEMA).map_err(err)?;
-        for (key, value) in meta.rows() {
+        let rows = meta.rows();
+        let checksum = meta_checksum(rows.iter().map(|(k, v)| (*k, v.as_str()))).to_string();
+        for (key, value) in rows.iter().map(|(k, v)| (*k, v.as_str())).chain([(META_CHECKSUM, checksum.as_str())]) {
             tx.execute("INSERT INTO meta (key, value) VALUES (?1, ?2)", params![key, value]).map_err(err)?;
         }
         tx.commit().map_err(err)?;
-        Ok(Self { conn, path: path.to_owned(), meta: meta.clone() })
+        Ok(Self { conn, path: path.to_owned(), meta: meta.clone(), schema: SCHEMA_VERSION })
     }
 
     /// Opens an existing library for reading and writing (never creates one).
@@ -187,18 +281,38 @@ impl LibraryStore {
 
     fn open_with(path: &Path, flags: OpenFlags) -> Result<Self, LibraryError> {
         // SQLite's own "unable to open" says less than the OS does about a missing file.
-        if let Err(source) = std::fs::metadata(path) {
-            return Err(LibraryError::Io { path: path.to_owned(), source });
+        match std::fs::metadata(path) {
+            Err(source) => return Err(LibraryError::Io { path: path.to_owned(), source }),
+            Ok(m) if m.is_dir() => return Err(LibraryError::Directory { path: path.to_owned() }),
+            Ok(_) => {}
         }
         let err = |e| sql_error(path, e);
         // No SQLITE_OPEN_CREATE: opening never makes a file.
         let conn = Connection::open_with_flags(path, flags | OpenFlags::SQLITE_OPEN_NO_MUTEX).map_err(err)?;
-        validate(&conn, path)?;
+        let schema = validate(&conn, path)?;
         if !flags.contains(OpenFlags::SQLITE_OPEN_READ_ONLY) {
             set_journal_mode(&conn).map_err(err)?;
         }
-        let meta = read_meta(&conn, path)?;
-        Ok(Self { conn, path: path.to_owned(), meta })
+        let meta = read_meta(&conn, path, schema >= CHECKED_SCHEMA)?;
+        Ok(Self { conn, path: path.to_owned(), meta, schema })
+    }
+
+    /// Whether the file's patches carry checksums (schema 2 on). A schema-1 library is read
+    /// unchecked: bit flips in its patches that still decode go unnoticed.
+    #[must_use]
+    pub fn has_checksums(&self) -> bool {
+        self.schema >= CHECKED_SCHEMA
+    }
+
+    /// The file's schema version.
+    #[must_use]
+    pub fn schema_version(&self) -> i32 {
+        self.schema
+    }
+
+    /// The `crc` column, or NULL in a schema-1 file.
+    fn crc_column(&self) -> &'static str {
+        if self.has_checksums() { "crc" } else { "NULL" }
     }
 
     /// An id or count read from SQLite (an i64); only a foreign writer stores a negative one.
@@ -271,33 +385,44 @@ impl LibraryStore {
         ids.into_iter().map(|id| self.to_id(id)).collect()
     }
 
-    /// Patch `id`, decoded.
+    /// Every stored patch's id, template, key and walkers, ascending by id: the row's columns
+    /// only (cheap, no blob is read), so a damaged blob shows only when the patch is read.
+    pub fn list(&self) -> Result<Vec<PatchEntry>, LibraryError> {
+        let err = |e| sql_error(&self.path, e);
+        let mut stmt = self.conn.prepare("SELECT id, template, key, walkers FROM patches ORDER BY id").map_err(err)?;
+        let rows = stmt
+            .query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))
+            .map_err(err)?
+            .collect::<Result<Vec<(i64, String, String, f64)>, _>>()
+            .map_err(err)?;
+        rows.into_iter()
+            .map(|(id, template, key, walkers)| Ok(PatchEntry { id: self.to_id(id)?, template, key, walkers }))
+            .collect()
+    }
+
+    /// Patch `id`, its checksum checked (schema 2 on), decoded.
     pub fn get(&self, id: u64) -> Result<Patch, LibraryError> {
         let missing = || LibraryError::Missing { path: self.path.clone(), id };
         let row_id = i64::try_from(id).map_err(|_| missing())?;
-        let (template, data) = self
-            .conn
-            .query_row("SELECT template, data FROM patches WHERE id = ?1", [row_id], |r| {
-                Ok((r.get::<_, String>(0)?, r.get::<_, Vec<u8>>(1)))
-            })
-            .map_err(|e| match e {
-                rusqlite::Error::QueryReturnedNoRows => missing(),
-                e => sql_error(&self.path, e),
-            })?;
-        decode(&self.path, id, &template, data)
+        let sql = format!("SELECT template, key, walkers, data, {} FROM patches WHERE id = ?1", self.crc_column());
+        let err = |e| sql_error(&self.path, e);
+        let mut stmt = self.conn.prepare_cached(&sql).map_err(err)?;
+        let mut rows = stmt.query([row_id]).map_err(err)?;
+        let row = rows.next().map_err(err)?.ok_or_else(missing)?;
+        decode_row(&self.path, row_id, row, 0)
     }
 
-    /// Calls `f` with every patch in id order, decoding one at a time (the library is never
-    /// held in memory whole). A patch that does not decode is passed as its error and the walk
-    /// goes on; an SQLite failure stops it.
+    /// Calls `f` with every patch in id order, checking and decoding one at a time (the
+    /// library is never held in memory whole). A patch that is damaged or does not decode is
+    /// passed as its error and the walk goes on; an SQLite failure stops it.
     pub fn for_each(&self, mut f: impl FnMut(u64, Result<Patch, LibraryError>)) -> Result<(), LibraryError> {
         let err = |e| sql_error(&self.path, e);
-        let mut stmt = self.conn.prepare("SELECT id, template, data FROM patches ORDER BY id").map_err(err)?;
+        let sql = format!("SELECT id, template, key, walkers, data, {} FROM patches ORDER BY id", self.crc_column());
+        let mut stmt = self.conn.prepare(&sql).map_err(err)?;
         let mut rows = stmt.query([]).map_err(err)?;
         while let Some(row) = rows.next().map_err(err)? {
-            let id = self.to_id(row.get(0).map_err(err)?)?;
-            let template: String = row.get(1).map_err(err)?;
-            f(id, decode(&self.path, id, &template, row.get(2)));
+            let row_id: i64 = row.get(0).map_err(err)?;
+            f(self.to_id(row_id)?, decode_row(&self.path, row_id, row, 1));
         }
         Ok(())
     }
@@ -305,14 +430,17 @@ impl LibraryStore {
     /// Inserts `patches` (id, patch) in ONE transaction: either all rows land or none do.
     /// Every patch must be of the library's template; an id already stored is an error.
     pub fn insert_batch(&mut self, patches: &[(u64, &Patch)]) -> Result<(), LibraryError> {
+        if !self.has_checksums() {
+            return Err(LibraryError::Unchecked { path: self.path.clone(), found: self.schema });
+        }
         let path = self.path.clone();
         let err = |e| sql_error(&path, e);
         let tx = self.conn.transaction().map_err(err)?;
         {
             let mut insert = tx
                 .prepare_cached(
-                    "INSERT INTO patches (id, template, key, walkers, data) \
-                     VALUES (?1, ?2, ?3, ?4, ?5)",
+                    "INSERT INTO patches (id, template, key, walkers, data, crc) \
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
                 )
                 .map_err(err)?;
             for &(id, patch) in patches {
@@ -329,9 +457,9 @@ impl LibraryStore {
                 let row_id =
                     i64::try_from(id).map_err(|_| encode_error("ids stop at 2^63 - 1 (SQLite integers)".into()))?;
                 let data = postcard::to_stdvec(patch).map_err(|e| encode_error(e.to_string()))?;
-                insert
-                    .execute(params![row_id, patch.template, patch_key(patch), patch.mean_walkers_present(), data])
-                    .map_err(err)?;
+                let (key, walkers) = (patch_key(patch), patch.mean_walkers_present());
+                let crc = row_checksum(row_id, &patch.template, &key, walkers, &data);
+                insert.execute(params![row_id, patch.template, key, walkers, data, i64::from(crc)]).map_err(err)?;
             }
         }
         // Dropping `tx` on an early return above rolls the whole batch back.
@@ -347,8 +475,8 @@ fn set_journal_mode(conn: &Connection) -> rusqlite::Result<()> {
 }
 
 /// Checks, before anything else is read, that the file is a crowdpatch library this build can
-/// read and that SQLite finds it intact.
-fn validate(conn: &Connection, path: &Path) -> Result<(), LibraryError> {
+/// read and that SQLite finds it intact; returns its schema version.
+fn validate(conn: &Connection, path: &Path) -> Result<i32, LibraryError> {
     let err = |e| sql_error(path, e);
     // The first read of the header: a file of random bytes fails here as NotADatabase.
     let app: i32 = conn.pragma_query_one(None, "application_id").map_err(err)?;
@@ -370,13 +498,18 @@ fn validate(conn: &Connection, path: &Path) -> Result<(), LibraryError> {
     }
     quick_check(conn, path)?;
     // Preparing a statement fails if a table or column is missing.
-    for sql in ["SELECT key, value FROM meta LIMIT 0", "SELECT id, template, key, walkers, data FROM patches LIMIT 0"] {
+    let patches = if version >= CHECKED_SCHEMA {
+        "SELECT id, template, key, walkers, data, crc FROM patches LIMIT 0"
+    } else {
+        "SELECT id, template, key, walkers, data FROM patches LIMIT 0"
+    };
+    for sql in ["SELECT key, value FROM meta LIMIT 0", patches] {
         conn.prepare(sql).map_err(|e| LibraryError::Corrupt {
             path: path.to_owned(),
             why: format!("missing table or column: {e}"),
         })?;
     }
-    Ok(())
+    Ok(version)
 }
 
 /// `PRAGMA quick_check`: one row "ok", or rows describing the damage.
@@ -391,11 +524,14 @@ fn quick_check(conn: &Connection, path: &Path) -> Result<(), LibraryError> {
         return Ok(());
     }
     problems.truncate(3);
+    // SQLite writes its findings over several lines; an error message is one.
+    let problems: Vec<String> = problems.iter().map(|p| p.split_whitespace().collect::<Vec<_>>().join(" ")).collect();
     Err(LibraryError::Corrupt { path: path.to_owned(), why: format!("SQLite quick_check: {}", problems.join("; ")) })
 }
 
-/// Reads and parses the meta rows; any missing or unparsable one means a damaged file.
-fn read_meta(conn: &Connection, path: &Path) -> Result<LibraryMeta, LibraryError> {
+/// Reads, parses and range-checks the meta rows, then (`checked`: schema 2 on) their
+/// checksum; any missing, unparsable or out-of-range one means a damaged file.
+fn read_meta(conn: &Connection, path: &Path, checked: bool) -> Result<LibraryMeta, LibraryError> {
     let err = |e| sql_error(path, e);
     let mut stmt = conn.prepare("SELECT key, value FROM meta").map_err(err)?;
     let rows: BTreeMap<String, String> =
@@ -404,27 +540,98 @@ fn read_meta(conn: &Connection, path: &Path) -> Result<LibraryMeta, LibraryError
     if let Some(missing) = META_KEYS.iter().find(|k| !rows.contains_key(**k)) {
         return Err(corrupt(format!("meta key `{missing}` is missing")));
     }
-    let bad =
-        |key: &str, e: &dyn std::fmt::Display| corrupt(format!("meta `{key}` = `{}` does not parse: {e}", rows[key]));
-    Ok(LibraryMeta {
+    let bad = |key: &str, e: &dyn std::fmt::Display| {
+        corrupt(format!("meta `{key}` = `{}` does not parse: {e}", crate::text::one_line(&rows[key])))
+    };
+    let meta = LibraryMeta {
         template: rows["template"].clone(),
         seed: rows["seed"].parse().map_err(|e| bad("seed", &e))?,
         period: rows["period"].parse().map_err(|e| bad("period", &e))?,
         config: serde_json::from_str(&rows["config"]).map_err(|e| bad("config", &e))?,
-    })
+    };
+    // Values that parse but could never have been baked: a library is refused here rather
+    // than exported or played with them.
+    let out_of_range = |key: &str, why: &str| {
+        corrupt(format!("meta `{key}` = `{}` is out of range: {why}", crate::text::one_line(&rows[key])))
+    };
+    if meta.template.is_empty() || meta.template.contains('|') || meta.template.chars().any(char::is_control) {
+        return Err(out_of_range("template", "a template name is not empty and holds no `|` and no control character"));
+    }
+    check_period(meta.period).map_err(|why| out_of_range("period", &why))?;
+    check_config(&meta.config, meta.period).map_err(|why| out_of_range("config", &why))?;
+    if checked {
+        let Some(stored) = rows.get(META_CHECKSUM) else {
+            return Err(corrupt(format!("meta key `{META_CHECKSUM}` is missing")));
+        };
+        let computed = meta_checksum(META_KEYS.iter().map(|k| (*k, rows[*k].as_str())));
+        if stored.parse::<u32>() != Ok(computed) {
+            return Err(corrupt(format!(
+                "meta `{META_CHECKSUM}` = `{stored}` does not match the meta rows ({computed}): a meta value was changed"
+            )));
+        }
+    }
+    Ok(meta)
 }
 
-/// Decodes one row's blob (`data` is the column read, which fails if it is not a blob);
-/// trailing bytes or a template that differs from the row's mean damage.
-fn decode(path: &Path, id: u64, template: &str, data: rusqlite::Result<Vec<u8>>) -> Result<Patch, LibraryError> {
+/// The period range every library is baked in: the command line's [`PERIOD_MIN`] to
+/// [`PERIOD_MAX`] seconds.
+pub(super) fn check_period(period: f64) -> Result<(), String> {
+    if period.is_finite() && (PERIOD_MIN..=PERIOD_MAX).contains(&period) {
+        Ok(())
+    } else {
+        Err(format!("the period must be in [{PERIOD_MIN}, {PERIOD_MAX}] s"))
+    }
+}
+
+/// Everything generation needs of `config` at `period`: [`GenerationConfig::validate_for`]
+/// (limits, step, hold, grid) plus what it leaves out — a preferred speed between the slowest
+/// and fastest, and at least one attempt and one iteration.
+pub(super) fn check_config(config: &GenerationConfig, period: f64) -> Result<(), String> {
+    config.validate_for(period)?;
+    let l = &config.limits;
+    if !(l.v_pref.is_finite() && l.v_min <= l.v_pref && l.v_pref <= l.v_max) {
+        return Err(format!("preferred speed {} m/s must be within [v_min {}, v_max {}]", l.v_pref, l.v_min, l.v_max));
+    }
+    if config.attempts == 0 || config.max_iterations == 0 {
+        return Err(format!(
+            "attempts {} and max_iterations {} must be at least 1",
+            config.attempts, config.max_iterations
+        ));
+    }
+    Ok(())
+}
+
+/// Checks and decodes one patch row whose columns from `first` on are template, key, walkers,
+/// data and crc (NULL in a schema-1 file). A column of the wrong type, a checksum that does
+/// not match (checked before decoding: damage is then told apart from an incompatible
+/// build), trailing bytes or a template that differs from the row's all mean damage.
+fn decode_row(path: &Path, row_id: i64, row: &rusqlite::Row<'_>, first: usize) -> Result<Patch, LibraryError> {
+    // Stored ids are never negative (`to_id` refused those before the row got here).
+    let id = row_id.unsigned_abs();
     let decode_error = |why: String| LibraryError::Decode { path: path.to_owned(), id, why };
-    let data = data.map_err(|e| decode_error(e.to_string()))?;
+    let column = |e: rusqlite::Error| decode_error(e.to_string());
+    let template: String = row.get(first).map_err(column)?;
+    let key: String = row.get(first + 1).map_err(column)?;
+    let walkers: f64 = row.get(first + 2).map_err(column)?;
+    let data: Vec<u8> = row.get(first + 3).map_err(column)?;
+    if let Some(stored) = row.get::<_, Option<i64>>(first + 4).map_err(column)? {
+        let computed = row_checksum(row_id, &template, &key, walkers, &data);
+        if stored != i64::from(computed) {
+            return Err(LibraryError::Checksum { path: path.to_owned(), id, stored, computed });
+        }
+    }
     let (patch, rest) = postcard::take_from_bytes::<Patch>(&data).map_err(|e| decode_error(e.to_string()))?;
     if !rest.is_empty() {
         return Err(decode_error(format!("{} bytes left over after the patch", rest.len())));
     }
     if patch.template != template {
         return Err(decode_error(format!("the blob holds template `{}`, the row says `{template}`", patch.template)));
+    }
+    // Worlds look patches up by key: one that disagrees with its blob would be played in the
+    // wrong place (the only check a schema-1 row gets beyond decoding).
+    let found = patch_key(&patch);
+    if found != key {
+        return Err(decode_error(format!("the blob's key is `{found}`, the row says `{key}`")));
     }
     Ok(patch)
 }
@@ -626,8 +833,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("lib");
         drop(library(&path));
+        // A blob with a checksum that matches it: what an incompatible build would leave.
         let conn = Connection::open(&path).unwrap();
-        conn.execute("UPDATE patches SET data = ?1 WHERE id = 1", [vec![0xffu8; 64]]).unwrap();
+        let (garbage, key) = (vec![0xffu8; 64], patch_key(&patches()[1]));
+        let crc = row_checksum(1, "street", &key, patches()[1].mean_walkers_present(), &garbage);
+        conn.execute("UPDATE patches SET data = ?1, crc = ?2 WHERE id = 1", params![garbage, i64::from(crc)]).unwrap();
         drop(conn);
         let store = LibraryStore::open(&path).unwrap();
         let err = store.get(1).unwrap_err();
@@ -637,5 +847,169 @@ mod tests {
         let mut results = Vec::new();
         store.for_each(|id, p| results.push((id, p.is_ok()))).unwrap();
         assert_eq!(results, vec![(0, true), (1, false), (2, true)]);
+    }
+
+    /// Flips bit `bit` of byte `at` of patch `id`'s stored blob, leaving its checksum alone.
+    fn flip_blob_bit(path: &Path, id: i64, at: usize, bit: u8) {
+        let conn = Connection::open(path).unwrap();
+        let mut data: Vec<u8> = conn.query_one("SELECT data FROM patches WHERE id = ?1", [id], |r| r.get(0)).unwrap();
+        data[at] ^= 1 << bit;
+        conn.execute("UPDATE patches SET data = ?1 WHERE id = ?2", params![data, id]).unwrap();
+    }
+
+    #[test]
+    fn a_flipped_bit_that_still_decodes_is_a_checksum_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        drop(library(&path));
+        // Byte 7 is the patch seed's first varint byte (after the length-prefixed
+        // "street"): its lowest bit changes the seed by one and the blob still decodes.
+        flip_blob_bit(&path, 1, 7, 0);
+        let conn = Connection::open(&path).unwrap();
+        let data: Vec<u8> = conn.query_one("SELECT data FROM patches WHERE id = 1", [], |r| r.get(0)).unwrap();
+        let flipped: Patch = postcard::from_bytes(&data).unwrap();
+        assert_ne!(flipped.seed, patches()[1].seed, "the flip lands in the seed");
+        drop(conn);
+
+        let store = LibraryStore::open_read_only(&path).unwrap();
+        assert!(store.has_checksums());
+        let err = store.get(1).unwrap_err();
+        assert!(matches!(err, LibraryError::Checksum { id: 1, .. }), "{err}");
+        let text = err.to_string();
+        assert!(text.contains("lib") && text.contains("patch 1") && text.contains("bake it again"), "{text}");
+        let mut results = Vec::new();
+        store.for_each(|id, p| results.push((id, p.map_err(|e| matches!(e, LibraryError::Checksum { .. }))))).unwrap();
+        assert_eq!(results[1], (1, Err(true)));
+        assert!(results[0].1.is_ok() && results[2].1.is_ok());
+    }
+
+    #[test]
+    fn every_column_is_covered_by_the_checksum() {
+        let p = &patches()[0];
+        let (key, walkers, data) = (patch_key(p), p.mean_walkers_present(), postcard::to_stdvec(p).unwrap());
+        let base = row_checksum(0, "street", &key, walkers, &data);
+        let mut flipped = data.clone();
+        flipped[data.len() / 2] ^= 0x10;
+        for other in [
+            row_checksum(1, "street", &key, walkers, &data),
+            row_checksum(0, "streeu", &key, walkers, &data),
+            row_checksum(0, "street", &key[1..], walkers, &data),
+            row_checksum(0, "street", &key, f64::from_bits(walkers.to_bits() ^ 1), &data),
+            row_checksum(0, "street", &key, walkers, &flipped),
+            // Length prefixes: moving a byte from one text to the next changes the sum.
+            row_checksum(0, "streetx", &key[1..], walkers, &data),
+        ] {
+            assert_ne!(base, other);
+        }
+    }
+
+    #[test]
+    fn a_changed_row_column_or_meta_value_is_noticed() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib");
+        drop(library(&path));
+        let conn = Connection::open(&path).unwrap();
+        conn.execute("UPDATE patches SET walkers = walkers + 1 WHERE id = 2", []).unwrap();
+        conn.execute("UPDATE meta SET value = '8' WHERE key = 'seed'", []).unwrap();
+        drop(conn);
+        let err = LibraryStore::open(&path).unwrap_err();
+        assert!(matches!(err, LibraryError::Corrupt { .. }) && err.to_string().contains("checksum"), "{err}");
+        let conn = Connection::open(&path).unwrap();
+        conn.execute("UPDATE meta SET value = '7' WHERE key = 'seed'", []).unwrap();
+        drop(conn);
+        let store = LibraryStore::open(&path).unwrap();
+        assert!(matches!(store.get(2), Err(LibraryError::Checksum { id: 2, .. })));
+    }
+
+    #[test]
+    fn schema_1_is_read_unchecked_and_never_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old");
+        drop(library(&path));
+        // What a schema-1 build wrote: no crc column, no meta checksum.
+        let conn = Connection::open(&path).unwrap();
+        conn.execute_batch(
+            "ALTER TABLE patches DROP COLUMN crc; DELETE FROM meta WHERE key = 'checksum'; PRAGMA user_version = 1;",
+        )
+        .unwrap();
+        drop(conn);
+        let mut store = LibraryStore::open(&path).unwrap();
+        assert!(!store.has_checksums());
+        assert_eq!(store.schema_version(), 1);
+        assert_eq!(store.meta(), &meta());
+        assert_eq!(&store.get(1).unwrap(), &patches()[1]);
+        let mut n = 0;
+        store.for_each(|_, p| n += usize::from(p.is_ok())).unwrap();
+        assert_eq!(n, 3);
+        let err = store.insert_batch(&[(3, &patches()[0])]).unwrap_err();
+        assert!(matches!(err, LibraryError::Unchecked { found: 1, .. }), "{err}");
+        assert!(err.to_string().contains("new file"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_meta_is_corrupt_naming_key_and_value() {
+        let bad_config = |f: fn(&mut GenerationConfig)| {
+            let mut c = GenerationConfig::default();
+            f(&mut c);
+            serde_json::to_string(&c).unwrap()
+        };
+        let cases = [
+            ("period", "-1".to_owned()),
+            ("period", "1000".to_owned()),
+            ("period", "inf".to_owned()),
+            ("template", String::new()),
+            ("config", bad_config(|c| c.step = 0.0)),
+            ("config", bad_config(|c| c.limits.v_max = 0.1)),
+            ("config", bad_config(|c| c.limits.v_pref = 9.0)),
+            ("config", bad_config(|c| c.attempts = 0)),
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        for (i, (key, value)) in cases.iter().enumerate() {
+            let path = dir.path().join(format!("lib{i}"));
+            drop(LibraryStore::create(&path, &meta()).unwrap());
+            let conn = Connection::open(&path).unwrap();
+            conn.execute("UPDATE meta SET value = ?1 WHERE key = ?2", params![value, key]).unwrap();
+            drop(conn);
+            let err = LibraryStore::open_read_only(&path).unwrap_err();
+            let text = err.to_string();
+            assert!(matches!(err, LibraryError::Corrupt { .. }), "{key} = {value}: {text}");
+            assert!(text.contains(&format!("meta `{key}` = `{value}`")), "{text}");
+        }
+    }
+
+    #[test]
+    fn a_directory_is_reported_as_one() {
+        let dir = tempfile::tempdir().unwrap();
+        for err in [
+            LibraryStore::open(dir.path()).unwrap_err(),
+            LibraryStore::open_read_only(dir.path()).unwrap_err(),
+            LibraryStore::create(dir.path(), &meta()).unwrap_err(),
+        ] {
+            assert!(matches!(err, LibraryError::Directory { .. }), "{err}");
+            assert!(err.to_string().contains("is a directory"), "{err}");
+        }
+    }
+
+    #[test]
+    fn missing_names_the_list_command() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = library(&dir.path().join("lib"));
+        let err = store.get(9).unwrap_err();
+        assert!(err.to_string().contains("crowdpatch inspect") && err.to_string().contains("--list"), "{err}");
+        let list = store.list().unwrap();
+        assert_eq!(list.iter().map(|e| e.id).collect::<Vec<_>>(), vec![0, 1, 2]);
+        assert_eq!(list[1].key, patch_key(&patches()[1]));
+    }
+
+    #[test]
+    fn fitness_checks_the_library_settings_and_verify() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = library(&dir.path().join("lib"));
+        assert!(store.check(&patches()[0]).is_fit());
+        assert!(store.get_fit(0).is_ok());
+        let mut other = patches()[0].clone();
+        other.limits.v_max += 0.5;
+        let check = store.check(&other);
+        assert!(matches!(check.problems.first(), Some(crate::library::Unfit::Limits { .. })), "{check:?}");
     }
 }

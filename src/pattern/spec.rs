@@ -5,9 +5,11 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::{IoPoint, Pattern, Side, crossings_conflict};
+use crate::limits::WalkerLimits;
 
 /// A sub-range given as fractions (0..1) of an edge's length or of the period.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Span {
     pub from: f32,
     pub to: f32,
@@ -19,6 +21,7 @@ impl Span {
 
 /// A lane of a space distribution: crossings only within `span`, all toward one side.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Lane {
     pub span: Span,
     pub toward: Side,
@@ -27,6 +30,7 @@ pub struct Lane {
 
 /// The pattern types of book 7.7.4.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum PatternKind {
     /// No crossings: façades and walls.
     Empty,
@@ -41,8 +45,10 @@ pub enum PatternKind {
     Random { per_side: u32 },
 }
 
-/// A pattern spec: one RON file in `patterns/`.
+/// A pattern spec: one RON file in `patterns/`. Unknown fields are refused (here and in the
+/// types it holds): a misspelt optional field would otherwise fall back to its default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PatternSpec {
     pub name: String,
     #[serde(default)]
@@ -64,8 +70,11 @@ fn default_end_margin() -> f32 {
 /// Most crossings one pattern may hold per period.
 pub const MAX_CROSSINGS: u32 = 10_000;
 
-/// Crossing speeds a pattern may ask for, m/s (a range `(low, high)` inside it).
-pub const SPEED_RANGE: (f32, f32) = (0.1, 5.0);
+/// Crossing speeds a pattern may ask for, m/s (a range `(low, high)` inside it): the walkers'
+/// `v_min` and `v_max`. A walker is held on the edge normal at its crossing speed, so a speed
+/// outside them can never be baked; refusing it at load names the file instead of failing
+/// every bake later.
+pub const SPEED_RANGE: (f32, f32) = (WalkerLimits::DEFAULT.v_min, WalkerLimits::DEFAULT.v_max);
 
 /// Longest end margin of a pattern, metres.
 pub const MAX_END_MARGIN: f32 = 50.0;
@@ -106,7 +115,7 @@ impl PatternSpec {
         let (min, max) = SPEED_RANGE;
         if !(lo.is_finite() && hi.is_finite() && min <= lo && lo <= hi && hi <= max) {
             return bad(format!(
-                "field `speed` = ({lo}, {hi}) is out of range: it must be (low, high) m/s with {min} ≤ low ≤ high ≤ {max}"
+                "field `speed` = ({lo}, {hi}) is out of range: it must be (low, high) m/s with {min} ≤ low ≤ high ≤ {max} (the walkers' v_min and v_max)"
             ));
         }
         let (l, r) = self.counts();

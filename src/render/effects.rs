@@ -14,7 +14,7 @@ use crate::crowd::lod::LodConfig;
 /// tier that is on (deformable → rigid → impostor); with impostors off, humans beyond the
 /// last mesh tier are not drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Tiers {
     pub deformable: bool,
     pub rigid: bool,
@@ -52,7 +52,7 @@ impl Tiers {
 
 /// Debug overlays (book Fig. 7.10, right).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Overlays {
     pub patch_borders: bool,
     pub trajectories: bool,
@@ -67,7 +67,7 @@ impl Overlays {
 
 /// The effects a scene calls for (the `effects` of a street scene file).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Effects {
     /// The sun's shadow map; `enabled: false` records no shadow pass.
     pub shadows: ShadowDesc,

@@ -25,6 +25,7 @@ pub enum SceneError {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CameraDesc {
     pub eye: [f32; 3],
     pub target: [f32; 3],
@@ -38,7 +39,7 @@ fn default_fov() -> f32 {
 
 /// The sun (casts the shadows) and the two fill lights of the book's three-light setup.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct LightingDesc {
     pub to_sun: [f32; 3],
     pub sun: [f32; 3],
@@ -65,7 +66,7 @@ impl Default for LightingDesc {
 
 /// Shadow-map quality.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ShadowDesc {
     pub enabled: bool,
     /// Shadow-map side, texels.
@@ -83,6 +84,7 @@ impl Default for ShadowDesc {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GroundDesc {
     pub min: [f32; 2],
     pub max: [f32; 2],
@@ -91,6 +93,7 @@ pub struct GroundDesc {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum ObjectDesc {
     Block { min: [f32; 2], max: [f32; 2], height: f32, colour: [f32; 3] },
     Bench { at: [f32; 3], heading: f32 },
@@ -101,6 +104,7 @@ pub enum ObjectDesc {
 /// A random crowd in a rectangle: templates and appearance sets drawn uniformly, a motion kit
 /// of `action` (nearest `speed` when given), headings along ±`heading` or random.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CrowdDesc {
     pub count: u32,
     pub min: [f32; 2],
@@ -126,6 +130,7 @@ fn default_action() -> Action {
 
 /// One placed human.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct HumanDesc {
     pub at: [f32; 3],
     #[serde(default)]
@@ -144,8 +149,10 @@ pub struct HumanDesc {
     pub accessories: u8,
 }
 
-/// A scene file.
+/// A scene file. Unknown fields are refused here and in the scene types it holds, so a
+/// misspelt optional field is an error rather than a silent default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SceneDesc {
     pub camera: CameraDesc,
     /// Seconds (animation clock).

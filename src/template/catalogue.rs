@@ -3,6 +3,7 @@ use serde::{Deserialize, Serialize};
 
 /// A static object's footprint in its own frame (rotated and moved when placed).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Footprint {
     Circle {
         radius: f32,
@@ -23,6 +24,7 @@ impl Footprint {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct StaticDef {
     pub name: String,
     pub footprint: Footprint,
@@ -30,6 +32,7 @@ pub struct StaticDef {
 
 /// How an endogenous object moves; every behaviour is closed in time by construction.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum EndogenousBehaviour {
     /// A person standing, swaying by `sway` metres around a point.
     Idle { radius: f32, sway: f32 },
@@ -42,13 +45,16 @@ pub enum EndogenousBehaviour {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EndogenousDef {
     pub name: String,
     pub behaviour: EndogenousBehaviour,
 }
 
-/// The object catalogue (`templates/catalogue.ron`).
+/// The object catalogue (`templates/catalogue.ron`). Unknown fields are refused here and in
+/// the types it holds, so a misspelt optional field is an error rather than a silent default.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Catalogue {
     pub statics: Vec<StaticDef>,
     pub endogenous: Vec<EndogenousDef>,

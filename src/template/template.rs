@@ -29,6 +29,7 @@ impl KindTag {
 
 /// Which patterns a face accepts: pattern kinds, and the specs a bake draws from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FaceRule {
     pub kinds: Vec<KindTag>,
     pub patterns: Vec<String>,
@@ -48,6 +49,7 @@ impl FaceRule {
 /// A door inside the patch: walkers come out of (and go into) the segment `a`–`b`, whose
 /// left side is the walkable one.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PortalSpec {
     pub a: Vec2,
     pub b: Vec2,
@@ -56,13 +58,16 @@ pub struct PortalSpec {
 
 /// How many of a catalogue object to draw: a count range, inclusive.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Pick {
     pub object: String,
     pub count: (u32, u32),
 }
 
-/// A patch template (`templates/NAME.ron`).
+/// A patch template (`templates/NAME.ron`). Unknown fields are refused here and in the types
+/// it holds, so a misspelt optional field is an error rather than a silent default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PatchTemplate {
     pub name: String,
     #[serde(default)]

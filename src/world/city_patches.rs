@@ -15,14 +15,15 @@
 //! are generated in parallel but collected in order.
 
 use std::collections::BTreeSet;
-use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use glam::DVec2;
 use rayon::prelude::*;
 
 use super::WorldError;
-use super::city::{CellEdge, Partition};
+use super::city::{CellEdge, CityError, MAX_CELLS, Partition};
 use super::library::generate_key;
 use super::population::Placed;
 use crate::geom::{ConvexPolygon, localize};
@@ -111,9 +112,44 @@ fn edge_id(cell: usize, edge: usize, across: &CellEdge) -> EdgeId {
 const DOOR_TAG: u64 = 0xd002;
 const VARIANT_TAG: u64 = 0x7a61;
 
-/// Builds a patch for every cell of `partition`.
+/// Builds a patch for every cell of `partition`; [`build_city_with_progress`] without the
+/// progress reports.
 pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> Result<City, WorldError> {
+    build_city_with_progress(partition, data, opts, &|_, _| {})
+}
+
+/// Builds a patch for every cell of `partition`, calling `progress(done, total)` as cells
+/// are generated (from the worker threads, so it must be `Sync`): `total` is the number of
+/// cells, `done` how many hold a patch. `done` never decreases — while a failed cell's
+/// neighbours are regenerated it pauses — and the last call is `(total, total)`, made once
+/// every cell holds its patch. Generation is the long stage of a city (≈ 12 ms a cell on 2 cores).
+///
+/// Refused before any patch is generated, with the message of a [`CityError`]: more than
+/// [`super::city::MAX_CELLS`] cells (a partition not made by [`super::city::partition`],
+/// which refuses them), no cell a walker fits in ([`CityError::NoFreeSpace`]), or a map
+/// whose buildings all lie outside its boundary ([`CityError::NoBuildingInside`]).
+pub fn build_city_with_progress(
+    partition: &Partition,
+    data: &DataSet,
+    opts: &CityOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<City, WorldError> {
     let started = Instant::now();
+    // Refused before any patch: a city too large (a partition not made by `partition`,
+    // which refuses it), one without free space, one whose buildings all fell outside its
+    // boundary (the free space is a valid plaza, but the map was surely not meant so).
+    let refused = if partition.cells.len() > MAX_CELLS {
+        Some(CityError::TooManyCells { cells: partition.cells.len(), limit: MAX_CELLS, free_area: partition.free_area })
+    } else if partition.cells.iter().all(|c| c.thin) {
+        Some(CityError::NoFreeSpace { free_area: partition.free_area })
+    } else if partition.stats.buildings == 0 && partition.stats.buildings_outside > 0 {
+        Some(CityError::NoBuildingInside { buildings: partition.stats.buildings_outside })
+    } else {
+        None
+    };
+    if let Some(e) = refused {
+        return Err(e.into());
+    }
     let template = data.template(&opts.template).map_err(WorldError::Recipe)?;
     let bare = PatchTemplate { statics: Vec::new(), endogenous: Vec::new(), ..template.clone() };
     let cells = &partition.cells;
@@ -136,9 +172,22 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
     let mut patches: Vec<Option<Arc<Patch>>> = vec![None; cells.len()];
     let mut todo: BTreeSet<usize> = (0..cells.len()).collect();
     let mut bare_cells = BTreeSet::new();
+    let total = cells.len();
+    // The most cells ever reported done. Reports are made under the lock, so that a thread
+    // never delivers an older count after a newer one.
+    let reported = Mutex::new(0usize);
+    let report = |done: usize| {
+        let mut last = reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if done > *last {
+            *last = done;
+            progress(done, total);
+        }
+    };
     while !todo.is_empty() {
         stats.rounds += 1;
         let list: Vec<usize> = todo.iter().copied().collect();
+        // Cells outside `todo` hold a patch; each success this round adds one.
+        let done_this_round = AtomicUsize::new(total - list.len());
         // Failures are judged against the edges as this round generated them: an edge another
         // cell emptied meanwhile already changed this cell's input.
         let round_emptied = emptied.clone();
@@ -151,7 +200,11 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
             .map(|(i, input)| {
                 let use_bare = cells[*i].thin || bare_cells.contains(i);
                 let t = if use_bare { &bare } else { template };
-                (*i, generate_key(&format!("city cell {i}"), input, t, data, &opts.config).map(|(p, _)| p))
+                let made = generate_key(&format!("city cell {i}"), input, t, data, &opts.config).map(|(p, _)| p);
+                if made.is_ok() {
+                    report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
+                }
+                (*i, made)
             })
             .collect();
         todo.clear();
@@ -254,6 +307,12 @@ pub fn build_city(partition: &Partition, data: &DataSet, opts: &CityOptions) -> 
     }
     stats.patches = placed.len();
     stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
+    // Every cell holds a patch now; the final report, whatever was reported before (an
+    // empty partition included).
+    let last = *reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if last < total || total == 0 {
+        progress(total, total);
+    }
     Ok(City { patches: placed, stats })
 }
 

@@ -2,6 +2,10 @@
 //! patch, its world origin and its neighbours (the links). Written to a temporary file in one
 //! transaction and renamed into place, so a crash never leaves half a city where a good one
 //! was; opening checks the file is a city of this schema before reading anything.
+//!
+//! Each cell row carries `crc`, the CRC-32 of its other columns ([`cell_checksum`]; schema 2
+//! on), checked on open before the patch is decoded: flipped bits that still decode are
+//! reported, never played. A schema-1 city (no checksums) is still read, unchecked.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -10,12 +14,13 @@ use glam::DVec2;
 use rusqlite::{Connection, OpenFlags, params};
 
 use super::population::Placed;
+use crate::output::{OutputError, Staged};
 use crate::patch::Patch;
 
 /// SQLite `application_id` of crowdpatch cities ("CPCY").
 pub const CITY_APPLICATION_ID: i32 = 0x4350_4359;
-/// Version of the city file layout.
-pub const CITY_SCHEMA_VERSION: i32 = 1;
+/// Version of the city file layout (2: per-cell checksums; 1 is still read, unchecked).
+pub const CITY_SCHEMA_VERSION: i32 = 2;
 
 const SCHEMA: &str = "
     CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -24,9 +29,25 @@ const SCHEMA: &str = "
         origin_x REAL NOT NULL,
         origin_y REAL NOT NULL,
         neighbours BLOB NOT NULL,
-        data BLOB NOT NULL
+        data BLOB NOT NULL,
+        crc INTEGER NOT NULL
     );
 ";
+
+/// CRC-32 (IEEE) of one cell row: id, origin (bit patterns), then the neighbour and patch
+/// blobs, each length-prefixed. CRC-32 catches every burst of up to 32 flipped bits.
+#[must_use]
+pub fn cell_checksum(id: i64, origin_x: f64, origin_y: f64, neighbours: &[u8], data: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(&id.to_le_bytes());
+    h.update(&origin_x.to_bits().to_le_bytes());
+    h.update(&origin_y.to_bits().to_le_bytes());
+    for blob in [neighbours, data] {
+        h.update(&(blob.len() as u64).to_le_bytes());
+        h.update(blob);
+    }
+    h.finalize()
+}
 
 /// Why a city file could not be written or read.
 #[derive(Debug, thiserror::Error)]
@@ -37,24 +58,22 @@ pub enum CityStoreError {
     Sql { path: PathBuf, source: rusqlite::Error },
     #[error("{path}: not a crowdpatch city (application id {found:#x}); build one with `crowdpatch city`")]
     Foreign { path: PathBuf, found: i32 },
-    #[error("{path}: city schema {found}, this build reads {CITY_SCHEMA_VERSION}; rebuild it with `crowdpatch city`")]
+    #[error(
+        "{path}: city schema {found}, this build reads 1 to {CITY_SCHEMA_VERSION}; rebuild it with `crowdpatch city`"
+    )]
     Version { path: PathBuf, found: i32 },
     #[error("{path}: corrupt: {why}; rebuild it with `crowdpatch city`")]
     Corrupt { path: PathBuf, why: String },
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// Writes `patches` (with `meta` key/value rows) to `path`, replacing it atomically.
 pub fn save_city(path: &Path, patches: &[Placed], meta: &[(&str, String)]) -> Result<(), CityStoreError> {
-    let mut name = path.file_name().map(std::ffi::OsString::from).unwrap_or_default();
-    name.push(".tmp~");
-    let tmp = path.with_file_name(name);
-    let _ = std::fs::remove_file(&tmp);
-    let written = write_to(&tmp, patches, meta);
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written?;
-    std::fs::rename(&tmp, path).map_err(|source| CityStoreError::Io { path: path.to_owned(), source })
+    // Dropped uncommitted on an error, the temporary file is removed.
+    let staged = Staged::beside(path)?;
+    write_to(staged.path(), patches, meta)?;
+    Ok(staged.commit()?)
 }
 
 fn write_to(tmp: &Path, patches: &[Placed], meta: &[(&str, String)]) -> Result<(), CityStoreError> {
@@ -74,9 +93,11 @@ fn write_to(tmp: &Path, patches: &[Placed], meta: &[(&str, String)]) -> Result<(
                 .map_err(|e| CityStoreError::Corrupt { path: tmp.clone(), why: e.to_string() })?;
             let data = postcard::to_stdvec(p.patch.as_ref())
                 .map_err(|e| CityStoreError::Corrupt { path: tmp.clone(), why: e.to_string() })?;
+            let id = p.id as i64;
+            let crc = cell_checksum(id, p.origin.x, p.origin.y, &neighbours, &data);
             tx.execute(
-                "INSERT INTO cells (id, origin_x, origin_y, neighbours, data) VALUES (?1, ?2, ?3, ?4, ?5)",
-                params![p.id as i64, p.origin.x, p.origin.y, neighbours, data],
+                "INSERT INTO cells (id, origin_x, origin_y, neighbours, data, crc) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![id, p.origin.x, p.origin.y, neighbours, data, i64::from(crc)],
             )
             .map_err(sql)?;
         }
@@ -97,7 +118,7 @@ pub fn open_city(path: &Path) -> Result<Vec<Placed>, CityStoreError> {
         return Err(CityStoreError::Foreign { path: path.to_owned(), found: app });
     }
     let version: i32 = conn.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(sql)?;
-    if version != CITY_SCHEMA_VERSION {
+    if !(1..=CITY_SCHEMA_VERSION).contains(&version) {
         return Err(CityStoreError::Version { path: path.to_owned(), found: version });
     }
     let check: String =
@@ -105,8 +126,9 @@ pub fn open_city(path: &Path) -> Result<Vec<Placed>, CityStoreError> {
     if check != "ok" {
         return Err(corrupt(check));
     }
+    let crc = if version >= 2 { "crc" } else { "NULL" };
     let mut stmt = conn
-        .prepare("SELECT id, origin_x, origin_y, neighbours, data FROM cells ORDER BY id")
+        .prepare(&format!("SELECT id, origin_x, origin_y, neighbours, data, {crc} FROM cells ORDER BY id"))
         .map_err(|e| corrupt(e.to_string()))?;
     let rows = stmt
         .query_map([], |r| {
@@ -116,12 +138,21 @@ pub fn open_city(path: &Path) -> Result<Vec<Placed>, CityStoreError> {
                 r.get::<_, f64>(2)?,
                 r.get::<_, Vec<u8>>(3)?,
                 r.get::<_, Vec<u8>>(4)?,
+                r.get::<_, Option<i64>>(5)?,
             ))
         })
         .map_err(|e| corrupt(e.to_string()))?;
     let mut out = Vec::new();
     for row in rows {
-        let (id, x, y, neighbours, data) = row.map_err(|e| corrupt(e.to_string()))?;
+        let (id, x, y, neighbours, data, stored) = row.map_err(|e| corrupt(e.to_string()))?;
+        if let Some(stored) = stored {
+            let computed = cell_checksum(id, x, y, &neighbours, &data);
+            if stored != i64::from(computed) {
+                return Err(corrupt(format!(
+                    "cell {id}: stored checksum {stored} does not match its contents ({computed})"
+                )));
+            }
+        }
         let neighbours: Vec<Option<(u64, u16)>> =
             postcard::from_bytes(&neighbours).map_err(|e| corrupt(format!("cell {id}: neighbours: {e}")))?;
         let patch: Patch = postcard::from_bytes(&data).map_err(|e| corrupt(format!("cell {id}: patch: {e}")))?;
@@ -165,5 +196,65 @@ mod tests {
         Connection::open(&other).unwrap().execute_batch("CREATE TABLE t (x)").unwrap();
         assert!(matches!(open_city(&other), Err(CityStoreError::Foreign { .. })));
         assert!(matches!(open_city(&dir.path().join("missing.db")), Err(CityStoreError::Io { .. })));
+    }
+
+    /// A city of two cells cut from one real patch (links are not needed to test the store).
+    fn city(path: &Path) -> Vec<Placed> {
+        let data = crate::template::DataSet::embedded().unwrap();
+        let template = &data.templates["street"];
+        let opts = crate::library::BakeOptions::new("street", 1, 3, 10.0);
+        let mut patch = None;
+        for seed in 0..8 {
+            let config = crate::patch::GenerationConfig::default();
+            let Ok(input) = crate::library::random_input(template, &data, opts.seed, seed, opts.period, &config) else {
+                continue;
+            };
+            if let Ok(p) = crate::patch::generate(&input, template, &data, &config) {
+                patch = Some(p);
+                break;
+            }
+        }
+        let patch = Arc::new(patch.expect("a street patch generates"));
+        let cells: Vec<Placed> = (0..2)
+            .map(|i| Placed {
+                id: i,
+                patch: Arc::clone(&patch),
+                origin: DVec2::new(10.0 * i as f64, 0.0),
+                neighbours: vec![None; patch.polygon.len()],
+            })
+            .collect();
+        save_city(path, &cells, &[("seed", "3".into())]).unwrap();
+        cells
+    }
+
+    #[test]
+    fn a_flipped_bit_in_a_cell_is_a_checksum_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("city.db");
+        let cells = city(&path);
+        assert_eq!(open_city(&path).unwrap().len(), cells.len());
+        // The lowest bit of the patch seed (after the length-prefixed template name): the blob
+        // still decodes and verifies.
+        let conn = Connection::open(&path).unwrap();
+        let mut data: Vec<u8> = conn.query_row("SELECT data FROM cells WHERE id = 1", [], |r| r.get(0)).unwrap();
+        data[1 + cells[1].patch.template.len()] ^= 1;
+        assert!(postcard::from_bytes::<Patch>(&data).is_ok());
+        conn.execute("UPDATE cells SET data = ?1 WHERE id = 1", [data]).unwrap();
+        drop(conn);
+        let err = open_city(&path).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, CityStoreError::Corrupt { .. }), "{text}");
+        assert!(text.contains("city.db") && text.contains("cell 1") && text.contains("checksum"), "{text}");
+    }
+
+    #[test]
+    fn schema_1_is_read_unchecked() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.db");
+        let cells = city(&path);
+        let conn = Connection::open(&path).unwrap();
+        conn.execute_batch("ALTER TABLE cells DROP COLUMN crc; PRAGMA user_version = 1;").unwrap();
+        drop(conn);
+        assert_eq!(open_city(&path).unwrap().len(), cells.len());
     }
 }

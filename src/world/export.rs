@@ -1,6 +1,7 @@
 //! World exports: placed patches with their origins and links, in the export schema.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::sync::Arc;
 
 use super::WorldError;
@@ -9,7 +10,7 @@ use super::library::PatchLibrary;
 use super::links::links;
 use super::population::Placed;
 use super::street::{StreetConfig, StreetWorld};
-use crate::export::{ExportDocument, ExportLink, export_world};
+use crate::export::{ExportDocument, ExportError, ExportLink, ExportStream, export_world};
 
 /// The export document of `placed` (in the given order; a patch's `id` is its index).
 ///
@@ -20,11 +21,30 @@ pub fn export_placed(placed: &[Placed], sample_dt: f64) -> ExportDocument {
     let first = &placed[0].patch;
     let patches: Vec<_> =
         placed.iter().enumerate().map(|(i, p)| (i as u64, p.patch.as_ref(), [p.origin.x, p.origin.y])).collect();
-    let links = links(placed)
+    export_world(first.period(), &first.limits, &patches, export_links(placed), sample_dt)
+}
+
+/// Writes the export document of `placed` to `out` one patch at a time: the same text as
+/// `serde_json::to_string(&export_placed(placed, sample_dt))`, with one patch's samples in
+/// memory at once.
+///
+/// # Panics
+/// If `placed` is empty, as [`export_placed`].
+pub fn write_placed<W: Write>(placed: &[Placed], sample_dt: f64, out: W) -> Result<W, ExportError> {
+    let first = &placed[0].patch;
+    let mut stream = ExportStream::begin(out, first.period(), &first.limits)?;
+    for (i, p) in placed.iter().enumerate() {
+        stream.patch(i as u64, &p.patch, [p.origin.x, p.origin.y], sample_dt)?;
+    }
+    stream.finish(&export_links(placed))
+}
+
+/// The links of `placed` in the export's terms (patch index, exogenous trajectory index).
+fn export_links(placed: &[Placed]) -> Vec<ExportLink> {
+    links(placed)
         .into_iter()
         .map(|l| ExportLink { from: [l.from.0, l.from.1 as usize], to: [l.to.0, l.to.1 as usize] })
-        .collect();
-    export_world(first.period(), &first.limits, &patches, links, sample_dt)
+        .collect()
 }
 
 /// Longest stretch of street one export holds, metres.

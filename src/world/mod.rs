@@ -18,9 +18,9 @@ mod run;
 mod street;
 mod svg;
 
-pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city};
+pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
-pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch};
+pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
 pub use layout::{CellId, CellPlan, StreetLayout};
 pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};
 pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};
@@ -46,4 +46,6 @@ pub enum WorldError {
     Threads(String),
     #[error("a lock was poisoned by a panicking worker")]
     Poisoned,
+    #[error(transparent)]
+    City(#[from] city::CityError),
 }

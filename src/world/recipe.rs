@@ -30,6 +30,7 @@ pub enum Axis {
 
 /// One row of cells along the street.
 #[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RowRecipe {
     pub name: String,
     /// The row's templates are turned half a turn (the south side faces north).
@@ -43,6 +44,7 @@ pub struct RowRecipe {
 
 /// The pattern on the edges between two templates (unordered) along one axis.
 #[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EdgeRule {
     pub axis: Axis,
     pub between: (String, String),
@@ -50,7 +52,10 @@ pub struct EdgeRule {
 }
 
 /// A world grown bottom-up: an infinite street of square cells (`templates/worlds/*.ron`).
+/// Unknown fields are refused here and in the types it holds, so a misspelt optional field is
+/// an error rather than a silent default.
 #[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct StreetRecipe {
     pub name: String,
     #[serde(default)]
@@ -87,7 +92,7 @@ pub const BEHAVIOURS: [&str; 4] = ["free", "pockets", "phone", "phone_pocket"];
 /// The behaviour stage: at a hand-off (and only there) a walker draws a new behaviour with
 /// probability `change`, from `weights`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct BehaviourRecipe {
     /// Probability, per hand-off, that the walker draws its behaviour anew.
     pub change: f32,

@@ -77,6 +77,33 @@ pub struct HeadlessReport {
     pub wall_seconds: f64,
 }
 
+impl HeadlessReport {
+    /// What makes this run a failure, one line each: every counter that must be zero and is
+    /// not, with its value and what to do. The not-ready count matters only when the run was
+    /// paced to real time (as fast as possible, the stream always waits).
+    #[must_use]
+    pub fn problems(&self) -> Vec<String> {
+        let mut problems = Vec::new();
+        for (what, n) in [
+            ("walkers lost", self.walkers_lost),
+            ("walkers duplicated", self.walkers_duplicated),
+            ("broken links", self.broken_links),
+        ] {
+            if n > 0 {
+                problems
+                    .push(format!("{what}: {n} (must be 0); this is a bug, please report it with the command line"));
+            }
+        }
+        if self.real_time && self.not_ready_steps > 0 {
+            problems.push(format!(
+                "{} of {} steps had a patch in view that was not generated in time (must be 0): the machine could not keep up in real time (is it busy?); give more workers (--threads), a shorter --view-distance or a slower --camera-speed, or run with --fast",
+                self.not_ready_steps, self.steps
+            ));
+        }
+        problems
+    }
+}
+
 /// Runs the street for `opts.duration` simulated seconds.
 pub fn run_headless(layout: Arc<StreetLayout>, opts: &HeadlessOptions) -> Result<HeadlessReport, WorldError> {
     if !(opts.duration.is_finite()
@@ -140,4 +167,27 @@ pub fn run_headless(layout: Arc<StreetLayout>, opts: &HeadlessOptions) -> Result
     r.warm_up_ms = s.warm_up_ms;
     r.wall_seconds = wall.elapsed().as_secs_f64();
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_nonzero_counter_is_named_with_its_value() {
+        let clean = HeadlessReport { real_time: true, steps: 600, ..HeadlessReport::default() };
+        assert!(clean.problems().is_empty());
+        let late = HeadlessReport { not_ready_steps: 7, ..clean.clone() };
+        let p = late.problems();
+        assert_eq!(p.len(), 1);
+        assert!(p[0].contains("7 of 600 steps") && p[0].contains("--threads") && p[0].contains("--view-distance"));
+        // As fast as possible, late steps are not a failure (the stream waited for them).
+        assert!(HeadlessReport { real_time: false, ..late.clone() }.problems().is_empty());
+        let broken = HeadlessReport { walkers_lost: 2, walkers_duplicated: 1, broken_links: 3, ..late };
+        let p = broken.problems();
+        assert_eq!(p.len(), 4);
+        for (needle, line) in ["walkers lost: 2", "walkers duplicated: 1", "broken links: 3"].iter().zip(&p) {
+            assert!(line.contains(needle), "{line}");
+        }
+    }
 }

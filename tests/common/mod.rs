@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests: hand-made patterns and patch inputs.
 #![allow(dead_code)]
 
+pub mod cli;
+
 use crowdpatch::geom::ConvexPolygon;
 use crowdpatch::patch::{GenerateError, GenerationConfig, Patch, PatchInput, generate, verify};
 use crowdpatch::pattern::{IoPoint, Pattern, Side};

@@ -30,10 +30,41 @@ pub enum CityError {
     Empty { path: String },
     #[error("invalid map options: {0}")]
     Options(String),
+    /// Coordinates are local metres (for lon/lat input, from the map's centre).
     #[error(
-        "the free space is degenerate near ({x:.3}, {y:.3}): {message}; try a coarser --snap or fix the footprints there"
+        "the free space is degenerate near ({x:.3}, {y:.3}) m (local metres; for lon/lat input, from the map's centre): {message}; fix the footprints there (join buildings that almost touch, or move them apart by a few centimetres) or leave that spot out of --boundary"
     )]
     Degenerate { x: f64, y: f64, message: String },
+    /// The region (boundary, or bounding box plus margin) exceeds
+    /// [`super::MAX_REGION_AREA`] or [`super::MAX_REGION_SIDE`].
+    #[error(
+        "the map's region is {width:.0} m × {height:.0} m ({area_km2:.3} km²), beyond the limit of {max_area_km2} km² and {max_side:.0} m a side (a city's every cell is a patch: this would take hours and gigabytes); {hint}",
+        area_km2 = .area / 1e6,
+        max_area_km2 = .max_area / 1e6
+    )]
+    RegionTooLarge { width: f64, height: f64, area: f64, max_area: f64, max_side: f64, hint: &'static str },
+    /// More ring vertices than [`super::MAX_VERTICES`].
+    #[error(
+        "{what} has {vertices} vertices, beyond the limit of {limit}; narrow --boundary, or simplify the footprints (or split the map into districts)"
+    )]
+    TooManyVertices { what: &'static str, vertices: usize, limit: usize },
+    /// More cells than [`super::MAX_CELLS`]: checked before the cells are labelled and
+    /// before any patch is generated.
+    #[error(
+        "the free space ({free_area:.0} m²) makes {cells} cells, beyond the limit of {limit} (every cell is a generated patch: about 12 ms and 20 kB each); narrow --boundary, lower --margin, or split the map into districts"
+    )]
+    TooManyCells { cells: usize, limit: usize, free_area: f64 },
+    /// The map had buildings but none lies inside the boundary (all were dropped as
+    /// outside): raised by `build_city`, since the free space itself is valid (a plaza).
+    #[error(
+        "the map has {buildings} building(s) but none lies inside the boundary, so the city would have no building; check that the boundary file is the right one and in the map's coordinates (--metres applies to both files), or leave --boundary out to use the buildings' bounding box"
+    )]
+    NoBuildingInside { buildings: usize },
+    /// The buildings cover the boundary: no cell a walker fits in (or none at all).
+    #[error(
+        "the buildings cover the whole boundary: {free_area:.2} m² of free space is left and no walker fits in it, so the city would be empty; widen --boundary (or raise --margin) to take in streets around the buildings"
+    )]
+    NoFreeSpace { free_area: f64 },
     #[error("the map cannot be partitioned: {0}; build it with read_map or parse_map")]
     InvalidMap(String),
     #[error("the triangulation failed: {0}")]

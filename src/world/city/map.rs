@@ -40,6 +40,7 @@ use glam::DVec2;
 use serde_json::Value;
 
 use super::error::CityError;
+use super::limits::{check_region, check_ring_vertices, check_vertices};
 
 /// Mean Earth radius (IUGG), metres.
 pub const EARTH_RADIUS: f64 = 6_371_008.8;
@@ -145,6 +146,11 @@ pub fn parse_map(
         None => None,
     };
 
+    // Before any polygon operation: the input's size bounds their cost.
+    let rings = || raw.iter().chain(raw_boundary.iter().flat_map(|(b, _)| b.iter())).map(|r| r.exterior.len());
+    check_vertices(rings().sum(), "the map (buildings and boundary)")?;
+    check_ring_vertices(rings().max().unwrap_or(0))?;
+
     // Projection: about the centre of everything that was read.
     let origin_lonlat = if opts.metres {
         None
@@ -199,6 +205,9 @@ pub fn parse_map(
             vec![lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)]
         }
     };
+    // The region bounds everything after this: the closing, the welding grid, the
+    // triangulation and the number of cells. Check it before any of them runs.
+    check_region(&boundary_ring)?;
     let boundary_poly = to_polygon(&boundary_ring);
 
     // Union: overlapping and touching buildings become one.
@@ -392,7 +401,11 @@ fn collect_geometry(
                 return Err(CityError::BadGeometry {
                     path: source.to_string(),
                     feature,
-                    message: format!("coordinate ({x}, {y}) is not a finite number below 10⁹ (metres or degrees)"),
+                    message: format!(
+                        "coordinate ({}, {}) is not a finite number below 10⁹ (metres or degrees)",
+                        crate::text::readable(x),
+                        crate::text::readable(y)
+                    ),
                 });
             }
             pts.push(DVec2::new(x, y));
@@ -521,11 +534,8 @@ pub(crate) fn weld(rings: &mut Vec<Vec<DVec2>>, tol: f64) -> usize {
             let n = ring.len();
             for i in 0..n {
                 let (a, b) = (ring[i], ring[(i + 1) % n]);
-                let (lo, hi) = (key(a.min(b) - tol, CELL), key(a.max(b) + tol, CELL));
-                for x in lo.0..=hi.0 {
-                    for y in lo.1..=hi.1 {
-                        grid.entry((x, y)).or_default().push((r, i));
-                    }
+                for k in cells_along(a, b, tol, CELL) {
+                    grid.entry(k).or_default().push((r, i));
                 }
             }
         }
@@ -585,6 +595,31 @@ pub(crate) fn weld(rings: &mut Vec<Vec<DVec2>>, tol: f64) -> usize {
     }
     rings.retain(|r| r.len() >= 3 && signed_area(r).abs() > 0.0);
     count
+}
+
+/// The `size` grid cells within `tol` of the segment `a`–`b`: per column, only the rows the
+/// segment crosses there. As many cells as the segment is long (not its bounding box: a
+/// long diagonal edge would fill a square of cells).
+fn cells_along(a: DVec2, b: DVec2, tol: f64, size: f64) -> Vec<(i64, i64)> {
+    let key = |v: f64| (v / size).floor() as i64;
+    let (x0, x1) = (key(a.x.min(b.x) - tol), key(a.x.max(b.x) + tol));
+    let d = b - a;
+    let mut out = Vec::new();
+    for x in x0..=x1 {
+        // The part of the segment over this column (widened by tol), as a range of t.
+        let (lo, hi) = (x as f64 * size - tol, (x + 1) as f64 * size + tol);
+        let (t0, t1) = if d.x == 0.0 {
+            (0.0, 1.0)
+        } else {
+            let (u, v) = ((lo - a.x) / d.x, (hi - a.x) / d.x);
+            (u.min(v).clamp(0.0, 1.0), u.max(v).clamp(0.0, 1.0))
+        };
+        let (y0, y1) = (a.y + d.y * t0, a.y + d.y * t1);
+        for y in key(y0.min(y1) - tol)..=key(y0.max(y1) + tol) {
+            out.push((x, y));
+        }
+    }
+    out
 }
 
 /// Rounds to the snap grid and cleans (see [`clean_ring`]); the ring may still cross itself.

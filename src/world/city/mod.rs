@@ -5,12 +5,15 @@
 //!
 //! `map` defines the treatment of every messy case of footprint data (snapping, holes,
 //! overlaps, narrow gaps, the boundary); `partition` triangulates the free space (spade CDT)
-//! and merges triangles into convex cells (Hertel–Mehlhorn).
+//! and merges triangles into convex cells (Hertel–Mehlhorn). `limits` bounds every size the
+//! input controls (region, vertices, cells), checked before the work it bounds.
 
 mod error;
+mod limits;
 mod map;
 mod partition;
 
 pub use error::CityError;
+pub use limits::{MAX_CELLS, MAX_REGION_AREA, MAX_REGION_SIDE, MAX_RING_VERTICES, MAX_VERTICES};
 pub use map::{CityMap, EARTH_RADIUS, MapOptions, MapStats, free_space, parse_map, project_lonlat, read_map};
 pub use partition::{Cell, CellEdge, MAX_CELL_DIAMETER, Partition, PartitionStats, THIN_WIDTH, partition};

@@ -1,5 +1,7 @@
 //! Partitioning a [`CityMap`]'s free space into convex cells.
 //!
+//! 0. **Limits** (`limits`): the region, the vertices and, after merging, the cells are
+//!    checked before the work they bound; no free space at all is an error.
 //! 1. **Free space** = boundary minus buildings, by geo's boolean operations (robust; its
 //!    area is [`Partition::free_area`], computed independently of the triangulation). Its
 //!    rings lose only vertices closer than 1 mm to a neighbour or within 0.1 mm of the line
@@ -31,11 +33,12 @@ use std::collections::{BTreeMap, VecDeque};
 use std::panic::AssertUnwindSafe;
 use std::time::{Duration, Instant};
 
-use geo::{Area, Contains, MultiPolygon};
+use geo::{Area, BoundingRect, Contains, Intersects, MultiPolygon, Polygon, Rect};
 use glam::DVec2;
 use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
 
 use super::error::CityError;
+use super::limits::{MAX_REGION_AREA, MAX_VERTICES, check_cells, check_region, check_vertices};
 use super::map::{CityMap, clean_ring, free_space, from_line_string, ring_distance, signed_area, weld};
 use crate::geom::{ConvexPolygon, localize};
 
@@ -115,6 +118,11 @@ pub struct PartitionStats {
     /// Thin triangles before merging, thin cells after.
     pub thin_triangles: usize,
     pub thin_cells: usize,
+    /// Buildings of the map, and buildings its reading dropped as outside the boundary
+    /// (`MapStats::outside_dropped`): a city with none of the first but some of the second
+    /// is refused by `build_city`.
+    pub buildings: usize,
+    pub buildings_outside: usize,
     /// Shortest cell edge (metres).
     pub min_edge: f64,
     pub time_free_space: Duration,
@@ -134,7 +142,11 @@ struct Tri {
 
 /// Partitions the free space of `map` into convex cells.
 pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
-    let mut stats = PartitionStats::default();
+    let mut stats = PartitionStats {
+        buildings: map.buildings.len(),
+        buildings_outside: map.stats.outside_dropped,
+        ..PartitionStats::default()
+    };
     // A hand-made map may hold anything: only finite rings reach the geometry.
     let finite = |r: &[DVec2]| r.len() >= 3 && r.iter().all(|p| p.is_finite() && p.abs().max_element() < 1e12);
     if !finite(&map.boundary) || !map.buildings.iter().all(|b| finite(b)) {
@@ -142,6 +154,9 @@ pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
             "it holds a ring with fewer than 3 vertices or a coordinate that is not finite (or beyond 10¹² m)".into(),
         ));
     }
+    // read_map checked these; a hand-made map is checked here, before any geometry.
+    check_region(&map.boundary)?;
+    check_vertices(map.boundary.len() + map.buildings.iter().map(Vec::len).sum::<usize>(), "the map")?;
 
     let t = Instant::now();
     let free = free_space(map);
@@ -157,12 +172,17 @@ pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
             }
         }
     }
+    // Nothing to triangulate: the buildings cover the boundary.
+    if rings.is_empty() || free_area <= 0.0 {
+        return Err(CityError::NoFreeSpace { free_area });
+    }
+    check_vertices(rings.iter().map(Vec::len).sum(), "the free space")?;
     stats.welded = weld(&mut rings, WELD);
     stats.rings = rings.len();
     stats.time_free_space = t.elapsed();
 
     let t = Instant::now();
-    let (pos, tris) = triangulate(&rings)?;
+    let (pos, tris) = triangulate(&rings, free_area)?;
     stats.vertices = pos.len();
     stats.triangles = tris.len();
     stats.time_triangulate = t.elapsed();
@@ -175,18 +195,24 @@ pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
     let t = Instant::now();
     let polys = merge(&pos, &tris, &free_tri, &mut stats);
     stats.time_merge = t.elapsed();
+    // Before labelling (a search over the buildings per edge) and before any patch.
+    check_cells(polys.len(), free_area)?;
 
     let t = Instant::now();
     let cells = label(map, &pos, polys, &mut stats)?;
     stats.cells = cells.len();
     stats.thin_cells = cells.iter().filter(|c| c.thin).count();
     stats.time_label = t.elapsed();
+    // Slivers only (or nothing): no walker fits anywhere, the city would be empty.
+    if cells.iter().all(|c| c.thin) {
+        return Err(CityError::NoFreeSpace { free_area });
+    }
     Ok(Partition { cells, free_area, stats })
 }
 
-/// The constrained Delaunay triangulation of the rings, as plain arrays. spade is guarded
-/// against panics: a panic inside it becomes a typed error.
-fn triangulate(rings: &[Vec<DVec2>]) -> Result<(Vec<DVec2>, Vec<Tri>), CityError> {
+/// The constrained Delaunay triangulation of the rings (enclosing `free_area` m²), as plain
+/// arrays. spade is guarded against panics: a panic inside it becomes a typed error.
+fn triangulate(rings: &[Vec<DVec2>], free_area: f64) -> Result<(Vec<DVec2>, Vec<Tri>), CityError> {
     let built = std::panic::catch_unwind(AssertUnwindSafe(|| {
         let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
         let mut handles = Vec::with_capacity(rings.len());
@@ -205,12 +231,13 @@ fn triangulate(rings: &[Vec<DVec2>]) -> Result<(Vec<DVec2>, Vec<Tri>), CityError
                 }
             }
         }
-        // Room for the refinement: a few Steiner points per REFINE_MAX_AREA of the map's box
-        // (spade's default, 10 × the input vertices, runs out on large open squares).
-        let (lo, hi) =
-            rings.iter().flatten().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-        let box_area = ((hi - lo).x * (hi - lo).y).max(0.0);
-        let budget = 10 * cdt.num_vertices() + (4.0 * box_area / REFINE_MAX_AREA).min(1e7) as usize;
+        // Room for the refinement: a few Steiner points per REFINE_MAX_AREA of free space
+        // (spade's default, 10 × the input vertices, runs out on large open squares; an open
+        // square takes ~1 vertex per 50 m², so 4 per 40 m² leaves room for streets). The free
+        // area is inside MAX_REGION_AREA and the per-vertex share at most MAX_VERTICES: that
+        // bounds the triangulation's memory whatever the input.
+        let per_area = (4.0 * free_area.min(MAX_REGION_AREA) / REFINE_MAX_AREA) as usize;
+        let budget = (10 * cdt.num_vertices()).min(MAX_VERTICES) + per_area;
         let params = RefinementParameters::<f64>::new()
             .with_max_additional_vertices(budget)
             .exclude_outer_faces(true)
@@ -248,6 +275,7 @@ fn triangulate(rings: &[Vec<DVec2>]) -> Result<(Vec<DVec2>, Vec<Tri>), CityError
 /// — is tested against the free space itself. (Parity of constraint crossings would be
 /// cheaper but breaks where welding made two rings share an edge.)
 fn classify(pos: &[DVec2], tris: &[Tri], free: &MultiPolygon) -> Vec<bool> {
+    let index = RingIndex::new(free);
     let mut region = vec![usize::MAX; tris.len()];
     let mut verdict = Vec::new();
     for start in 0..tris.len() {
@@ -277,9 +305,79 @@ fn classify(pos: &[DVec2], tris: &[Tri], free: &MultiPolygon) -> Vec<bool> {
         }
         let [a, b, c] = tris[fattest.1].v.map(|i| pos[i]);
         let m = (a + b + c) / 3.0;
-        verdict.push(free.contains(&geo::Point::new(m.x, m.y)));
+        verdict.push(index.contains(m));
     }
     region.into_iter().map(|r| verdict[r]).collect()
+}
+
+/// Point-in-free-space by a grid over the rings' bounding boxes: `MultiPolygon::contains`
+/// tests every hole (building) of the free space, so one test per region (a building is
+/// one) made classification quadratic in the buildings — 25 s for 73 000 buildings.
+/// Same answer as `free.contains(point)`: strictly inside an exterior, outside (not on)
+/// every hole of that polygon.
+struct RingIndex {
+    /// (polygon, is a hole, the ring as a hole-less polygon)
+    rings: Vec<(usize, bool, Polygon)>,
+    lo: DVec2,
+    size: f64,
+    dims: (usize, usize),
+    cells: Vec<Vec<usize>>,
+}
+
+impl RingIndex {
+    fn new(free: &MultiPolygon) -> Self {
+        let mut rings = Vec::new();
+        for (k, p) in free.0.iter().enumerate() {
+            rings.push((k, false, Polygon::new(p.exterior().clone(), vec![])));
+            rings.extend(p.interiors().iter().map(|h| (k, true, Polygon::new(h.clone(), vec![]))));
+        }
+        let boxes: Vec<Option<Rect>> = rings.iter().map(|(_, _, r)| r.bounding_rect()).collect();
+        let (mut lo, mut hi) = (DVec2::INFINITY, DVec2::NEG_INFINITY);
+        for b in boxes.iter().flatten() {
+            lo = lo.min(DVec2::new(b.min().x, b.min().y));
+            hi = hi.max(DVec2::new(b.max().x, b.max().y));
+        }
+        let extent = (hi - lo).max(DVec2::splat(1e-9));
+        // About one ring per cell; at most ~4 cells per ring (and a finite grid whatever
+        // the extent).
+        let n = rings.len().max(1) as f64;
+        let size = (extent.x * extent.y / n).sqrt().max(extent.max_element() / (2.0 * n.sqrt()).ceil()).max(1e-9);
+        let dims = (((extent.x / size).ceil() as usize).max(1), ((extent.y / size).ceil() as usize).max(1));
+        let mut index = Self { rings, lo, size, dims, cells: vec![Vec::new(); dims.0 * dims.1] };
+        for (r, b) in boxes.iter().enumerate() {
+            let Some(b) = b else { continue };
+            let (x0, y0) = index.cell(DVec2::new(b.min().x, b.min().y));
+            let (x1, y1) = index.cell(DVec2::new(b.max().x, b.max().y));
+            for x in x0..=x1 {
+                for y in y0..=y1 {
+                    index.cells[y * dims.0 + x].push(r);
+                }
+            }
+        }
+        index
+    }
+
+    /// The grid cell of `p`, clamped into the grid.
+    fn cell(&self, p: DVec2) -> (usize, usize) {
+        let c = ((p - self.lo) / self.size).floor();
+        let clamp = |v: f64, n: usize| if v.is_finite() && v > 0.0 { (v as usize).min(n - 1) } else { 0 };
+        (clamp(c.x, self.dims.0), clamp(c.y, self.dims.1))
+    }
+
+    fn contains(&self, p: DVec2) -> bool {
+        let point = geo::Point::new(p.x, p.y);
+        let (x, y) = self.cell(p);
+        let near = &self.cells[y * self.dims.0 + x];
+        near.iter().any(|&r| {
+            let (k, hole, ring) = &self.rings[r];
+            !hole
+                && ring.contains(&point)
+                && !near.iter().any(|&h| {
+                    let (kh, is_hole, hole_ring) = &self.rings[h];
+                    *is_hole && kh == k && hole_ring.intersects(&point)
+                })
+        })
+    }
 }
 
 /// Hertel–Mehlhorn merging of the free triangles; returns the cells as vertex-index cycles.

@@ -1,0 +1,178 @@
+//! Issue 14, "data lost" and "misleading or silent": every output path is checked before any
+//! work, nothing saved is replaced by a file of another kind, a failed write leaves nothing
+//! behind, and errors say what went wrong once.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+mod common;
+use common::cli::{copy_data, crowdpatch, s, text};
+
+/// A small street library, baked once for every test here (tests copy it).
+fn library() -> &'static Path {
+    static LIB: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    let (_, path) = LIB.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lib.db");
+        let o = crowdpatch(&["bake", "--template", "street", "--count", "4", "--seed", "5", "--out", s(&path)]);
+        assert!(o.status.success(), "{}", text(&o));
+        (dir, path)
+    });
+    path
+}
+
+/// A private copy of the library in `dir`, and its bytes.
+fn copy_library(dir: &Path) -> (PathBuf, Vec<u8>) {
+    let path = dir.join("mine.db");
+    std::fs::copy(library(), &path).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    (path, bytes)
+}
+
+/// Names in `dir` that look like temporary files.
+fn temporaries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect()
+}
+
+#[test]
+fn export_and_inspect_refuse_to_overwrite_their_own_library() {
+    let dir = tempfile::tempdir().unwrap();
+    let (lib, bytes) = copy_library(dir.path());
+    let o = crowdpatch(&["export", s(&lib), "--out", s(&lib)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("also an input"), "{}", text(&o));
+    // Through another name for the same file, too.
+    let again = dir.path().join(".").join("mine.db");
+    let o = crowdpatch(&["export", s(&lib), "--out", s(&again)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let o = crowdpatch(&["inspect", s(&lib), "--patch", "0", "--svg", s(&lib)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert_eq!(std::fs::read(&lib).unwrap(), bytes, "the library is untouched");
+    // An export may not replace a library of its own either.
+    let other = dir.path().join("other.db");
+    std::fs::copy(library(), &other).unwrap();
+    let o = crowdpatch(&["export", s(&lib), "--out", s(&other)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("patch library"), "{}", text(&o));
+    assert_eq!(std::fs::read(&other).unwrap(), bytes);
+}
+
+#[test]
+fn city_does_not_replace_a_patch_library_unless_forced() {
+    let dir = tempfile::tempdir().unwrap();
+    let (lib, bytes) = copy_library(dir.path());
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/blocks.geojson");
+    let o = crowdpatch(&["city", "--map", s(&map), "--out", s(&lib)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("patch library") && text(&o).contains("--force"), "{}", text(&o));
+    assert_eq!(std::fs::read(&lib).unwrap(), bytes);
+    assert!(!dir.path().join("mine.svg").exists(), "refused before any work");
+    let o = crowdpatch(&["city", "--map", s(&map), "--out", s(&lib), "--force"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_ne!(std::fs::read(&lib).unwrap(), bytes, "--force replaces it");
+    // --svg naming the map is refused too.
+    let out = dir.path().join("c.db");
+    let o = crowdpatch(&["city", "--map", s(&map), "--out", s(&out), "--svg", s(&map)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}
+
+#[cfg(unix)]
+#[test]
+fn links_devices_pipes_and_directories_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = library();
+    let target = dir.path().join("target.json");
+    std::fs::write(&target, b"kept").unwrap();
+    let link = dir.path().join("link.json");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let o = crowdpatch(&["export", s(lib), "--out", s(&link)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("symbolic link"), "{}", text(&o));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link is still a link");
+    assert_eq!(std::fs::read(&target).unwrap(), b"kept");
+
+    let fifo = dir.path().join("pipe");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let o = crowdpatch(&["export", s(lib), "--out", s(&fifo)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("not a regular file"), "{}", text(&o));
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "the pipe is still a pipe");
+
+    let sub = dir.path().join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    let o = crowdpatch(&["export", s(lib), "--out", s(&sub)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("is a directory"), "{}", text(&o));
+    assert!(temporaries(dir.path()).is_empty(), "{:?}", temporaries(dir.path()));
+    let o = crowdpatch(&["export-world", "--street", "--from", "0", "--to", "8", "--out", s(&sub)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(temporaries(dir.path()).is_empty(), "{:?}", temporaries(dir.path()));
+}
+
+/// A write that fails half-way (here: the file-size limit, as a full disk would) leaves the
+/// old file as it was and no temporary file behind.
+#[cfg(unix)]
+#[test]
+fn a_write_that_fails_half_way_leaves_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.json");
+    std::fs::write(&out, b"saved").unwrap();
+    // SIGXFSZ ignored, so the write past 64 KiB fails with EFBIG instead of killing us.
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 64; exec '{}' export '{}' --out '{}'",
+        env!("CARGO_BIN_EXE_crowdpatch"),
+        s(library()),
+        s(&out)
+    );
+    let o = Command::new("sh").arg("-c").arg(&script).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("out.json"), "{}", text(&o));
+    assert_eq!(std::fs::read(&out).unwrap(), b"saved");
+    assert!(temporaries(dir.path()).is_empty(), "{:?}", temporaries(dir.path()));
+}
+
+#[test]
+fn an_export_of_the_same_patch_twice_writes_it_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.json");
+    let o = crowdpatch(&["export", s(library()), "--out", s(&out), "--patch", "1", "--patch", "1", "--patch", "0"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let ids: Vec<u64> = doc["patches"].as_array().unwrap().iter().map(|p| p["id"].as_u64().unwrap()).collect();
+    assert_eq!(ids, [1, 0], "in the order asked, each once");
+}
+
+#[test]
+fn an_error_says_its_cause_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nothere.db");
+    let o = crowdpatch(&["verify", s(&missing)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    assert_eq!(err.matches("nothere.db").count(), 1, "{err}");
+}
+
+/// A name a data file gives with a line break in it (`"a\nb"`) still makes a one-line error.
+#[test]
+fn an_error_is_one_line_whatever_a_file_names() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_data(dir.path());
+    let template = dir.path().join("templates/crossing.ron");
+    let shipped = std::fs::read_to_string(&template).unwrap();
+    assert!(shipped.contains("\"street_sparse\""));
+    std::fs::write(&template, shipped.replacen("\"street_sparse\"", "\"a\\nb\"", 1)).unwrap();
+    let out = dir.path().join("lib.db");
+    let o = crowdpatch(&["--data", s(dir.path()), "bake", "--template", "crossing", "--count", "1", "--out", s(&out)]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("a\\nb"), "the name is shown escaped: {err}");
+}
