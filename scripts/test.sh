@@ -57,5 +57,5 @@ log "cargo test (default features: renderer and window, GPU tests)"
 cargo test --lib --bins --test render --test window
 # Benchmarks compile and run once each.
 log "cargo test --benches"
-cargo test --no-default-features --bench generation --bench world
+cargo test --no-default-features --bench generation --bench world --bench peer
 log "all checks passed"

@@ -176,3 +176,46 @@ fn an_error_is_one_line_whatever_a_file_names() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("a\\nb"), "the name is shown escaped: {err}");
 }
+
+/// The largest resident size a child process reaches, polled from /proc until it exits.
+#[cfg(target_os = "linux")]
+fn peak_rss_kib(mut child: std::process::Child) -> (std::process::ExitStatus, u64) {
+    let status_path = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&status_path) {
+            // VmHWM: the high-water mark of the resident set, kept by the kernel itself.
+            for line in text.lines().filter(|l| l.starts_with("VmHWM:") || l.starts_with("VmRSS:")) {
+                let kib: u64 = line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(0);
+                peak = peak.max(kib);
+            }
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            return (status, peak);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// `--sample-dt 0.001` makes a document many times the size of the library: it is streamed,
+/// so the process never holds it (it used to build it whole: a 2.7 GB document took 4 GB).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_fine_export_is_streamed_not_held_in_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = dir.path().join("lib.db");
+    let o = crowdpatch(&["bake", "--template", "street", "--count", "24", "--seed", "3", "--out", s(&lib)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("fine.json");
+    let child = Command::new(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(["export", s(&lib), "--out", s(&out), "--sample-dt", "0.001"])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let (status, peak_kib) = peak_rss_kib(child);
+    assert!(status.success());
+    let size_kib = std::fs::metadata(&out).unwrap().len() / 1024;
+    assert!(size_kib > 60_000, "the document is large: {size_kib} KiB");
+    assert!(peak_kib > 0, "the peak was read");
+    assert!(peak_kib < size_kib / 2, "peak resident {peak_kib} KiB for a {size_kib} KiB document");
+}

@@ -517,7 +517,7 @@ fn street_frame(
 ) -> StreetFrame {
     use crowdpatch::app::world_scene::StepOptions;
     let a = assets();
-    street.step(eye, 0.0, 37.0, effects, StepOptions { density: 1.0 }, a).expect("street step");
+    street.step(eye, 0.0, 37.0, effects, StepOptions { density: 1.0, view: None }, a).expect("street step");
     let settings = FrameSettings {
         camera: Camera {
             eye: street.to_frame(eye),

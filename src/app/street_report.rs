@@ -249,7 +249,7 @@ fn frame(
 ) -> Result<(f64, crate::render::FrameStats), String> {
     let started = Instant::now();
     let fx = effects();
-    street.step(eye, speed, time, &fx, StepOptions { density }, assets).map_err(|e| e.to_string())?;
+    street.step(eye, speed, time, &fx, StepOptions { density, view: None }, assets).map_err(|e| e.to_string())?;
     let settings = frame_settings(street, eye, target, view, &fx);
     let stats = gpu.frame_input(&street.input(assets), &settings).map_err(|e| e.to_string())?;
     Ok((started.elapsed().as_secs_f64() * 1e3, stats))

@@ -152,6 +152,11 @@ pub fn panels(
                     }
                     None => row(ui, "patches loaded", format!("{} (the whole city)", scene.counts.patches)),
                 }
+                row(
+                    ui,
+                    "walkers evaluated (LOS)",
+                    format!("{} of {}", scene.counts.walkers, scene.counts.walkers_existing),
+                );
                 row(ui, "walkers", format!("{} + {} endogenous", scene.counts.walkers, scene.counts.endogenous));
                 let names = ["deformable 0", "deformable 1", "deformable 2", "deformable 3", "rigid", "impostor"];
                 for (name, n) in names.iter().zip(stats.per_level.iter()).take(LEVELS) {

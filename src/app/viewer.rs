@@ -297,7 +297,20 @@ impl Viewer<'_> {
         // World → crowd → statics / overlay.
         self.scene.set_view_distance(self.settings.view_distance)?;
         let effects = self.settings.effects.clone();
-        let step = super::world_scene::StepOptions { density: self.settings.density };
+        // What this camera can see: the horizontal half-angle of a 60° vertical field at the
+        // window's aspect, out to the last LOD tier or the far plane, whichever is nearer.
+        let aspect = self.gfx.as_ref().map_or(16.0 / 9.0, |g| {
+            let size = g.window.inner_size();
+            f64::from(size.width.max(1)) / f64::from(size.height.max(1))
+        });
+        let view = super::world_scene::SimulationView {
+            eye,
+            forward: (target - eye).normalize_or_zero(),
+            half_angle: ((30f64).to_radians().tan() * aspect).atan(),
+            far: f64::from(self.settings.lod.impostor + self.settings.lod.hysteresis)
+                .min(self.settings.view_distance + 60.0),
+        };
+        let step = super::world_scene::StepOptions { density: self.settings.density, view: Some(view) };
         self.scene.step(eye, speed, self.time, &effects, step, self.assets)?;
 
         let Some(gfx) = self.gfx.as_mut() else { return Ok(()) };

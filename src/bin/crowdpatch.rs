@@ -24,7 +24,8 @@ use crowdpatch::template::DataSet;
 use crowdpatch::world::city::{MapOptions, partition, read_map};
 use crowdpatch::world::{
     CameraPath, CityOptions, CityTimings, HeadlessOptions, HeadlessReport, StreetConfig, StreetLayout, StreetRecipe,
-    build_city_with_progress, check_links, open_city, run_headless, save_city, street_stretch, world_svg, write_placed,
+    build_city_with_progress, check_links, open_city, run_headless_with_progress, save_city, street_stretch, world_svg,
+    write_placed,
 };
 
 #[derive(Parser)]
@@ -832,7 +833,12 @@ fn run() -> Result<ExitCode> {
             let street = StreetConfig { view_ahead: view_distance, threads, ..StreetConfig::default() };
             let opts =
                 HeadlessOptions { duration, camera_speed, street, real_time: !fast, ..HeadlessOptions::default() };
-            let r = run_headless(layout, &opts)?;
+            let bar = progress(0, "walking the street", "steps", json);
+            let r = run_headless_with_progress(layout, &opts, &|step, steps| {
+                bar.set_length(steps);
+                bar.set_position(step);
+            })?;
+            bar.finish_and_clear();
             if json {
                 println!("{}", serde_json::to_string(&r)?);
             } else {
@@ -1255,6 +1261,7 @@ fn write_report_index(out: &Path) -> Result<()> {
             Some("render.png"),
         ),
         ("street.md", "The endless street: frame rate and frame pacing", None),
+        ("runtime.md", "Runtime: the crowd-patch street against live ORCA", None),
     ];
     let mut index = String::from(
         "# crowdpatch — every accuracy-against-time measurement\n\n\
@@ -1417,7 +1424,7 @@ fn run_window(
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));
     let eye = start.as_ref().map_or(CameraRig::default().position, |r| r.position);
     let first = ViewerSettings::default();
-    scene.step(eye, 0.0, 0.0, &first.effects, StepOptions { density: 1.0 }, assets)?;
+    scene.step(eye, 0.0, 0.0, &first.effects, StepOptions { density: 1.0, view: None }, assets)?;
     spinner.finish_and_clear();
     let settings_path =
         if args.no_settings { None } else { Some(args.settings.clone().unwrap_or_else(ViewerSettings::default_path)) };

@@ -26,7 +26,7 @@ pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};
 pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};
 pub use population::{Audit, Placed, Population, PopulationStats, Walker, WalkerView};
 pub use recipe::{Axis, BEHAVIOURS, BehaviourRecipe, ColumnKind, ENDLESS_STREET, EdgeRule, RowRecipe, StreetRecipe};
-pub use run::{HeadlessOptions, HeadlessReport, run_headless};
+pub use run::{HeadlessOptions, HeadlessReport, run_headless, run_headless_with_progress};
 pub use street::{StreetConfig, StreetStats, StreetWorld};
 pub use svg::world_svg;
 

@@ -13,7 +13,8 @@
 //! representable and close), so a walker at T = 10⁹ s plays bit for bit what it plays at
 //! T = 0.
 
-use std::collections::HashMap;
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 
 use glam::{DVec2, Vec2};
@@ -95,14 +96,99 @@ struct Slot {
     placed: Placed,
     /// `input_of[face][point]`: the trajectory starting at that input (`u32::MAX`: none).
     input_of: Vec<Vec<u32>>,
-    /// Trajectories whose input lies on the region's boundary (new walkers start there).
-    sources: Vec<u32>,
+    /// Per trajectory: `Some(stamp)` when its input lies on the region's boundary (new
+    /// walkers start there), the stamp naming its entries in [`Population::starting`].
+    sources: Vec<Option<u64>>,
     /// Per trajectory: the phase of its input crossing, and its output crossing as (whole
     /// periods after the start's lap, phase). Spans are `lap·π + phase` on both sides of a
     /// link, from the one shared pattern time, so a hand-over instant is the same f64 in
     /// both patches whatever the period.
     starts: Vec<f64>,
     ends: Vec<(i64, f64)>,
+    /// The patch's trajectories laid out for evaluation, shared by every slot holding the
+    /// same patch (a street of 18,000 cells holds a few hundred distinct patches).
+    layout: Arc<Layout>,
+}
+
+/// A patch's trajectories laid out for evaluation: every knot's time and position side by
+/// side (a sample reads two neighbouring knots: one cache line), each trajectory a range of
+/// them (see [`Track`]).
+#[derive(Debug)]
+struct Layout {
+    tracks: Vec<Track>,
+    knots: Vec<Knot>,
+    /// 1 / the phase-grid step: a sample's segment is a multiplication away.
+    inv_step: f64,
+}
+
+/// A knot: its patch time and position.
+#[derive(Clone, Copy, Debug)]
+struct Knot {
+    t: f64,
+    p: Vec2,
+}
+
+/// Where one trajectory's knots lie in its slot's arrays, and its span.
+#[derive(Clone, Copy, Debug)]
+struct Track {
+    first: u32,
+    len: u32,
+    t_start: f64,
+    t_end: f64,
+    /// Time of knot 1 (the first on the phase grid).
+    grid_start: f64,
+}
+
+impl Layout {
+    /// Lays out `patch`'s trajectories for evaluation (knot times computed once, exactly as
+    /// [`crate::patch::Trajectory::knot_time`] gives them).
+    fn new(patch: &Patch) -> Self {
+        let total: usize = patch.trajectories.iter().map(|t| t.points.len()).sum();
+        let (mut tracks, mut knots) = (Vec::with_capacity(patch.trajectories.len()), Vec::with_capacity(total));
+        for tr in &patch.trajectories {
+            let first = knots.len() as u32;
+            knots.extend(tr.points.iter().enumerate().map(|(i, &p)| Knot { t: tr.knot_time(i, &patch.grid), p }));
+            tracks.push(Track {
+                first,
+                len: tr.points.len() as u32,
+                t_start: tr.t_start,
+                t_end: tr.t_end,
+                grid_start: patch.grid.time(tr.first_knot),
+            });
+        }
+        Self { tracks, knots, inv_step: 1.0 / patch.grid.step() }
+    }
+
+    /// Position and velocity of trajectory `k` at patch time `s`: the same segment and the
+    /// same arithmetic as [`crate::patch::Trajectory::sample`] (tested bit for bit), with the
+    /// segment found by one multiplication instead of a search.
+    #[inline]
+    fn sample(&self, k: u32, s: f64) -> (Vec2, Vec2) {
+        let t = self.tracks[k as usize];
+        let n = t.len as usize;
+        let knots = &self.knots[t.first as usize..][..n];
+        if n < 2 {
+            return (knots.first().map_or(Vec2::NAN, |k| k.p), Vec2::ZERO);
+        }
+        let s = s.clamp(t.t_start, t.t_end);
+        let last = n - 2;
+        let mut i = if s < t.grid_start { 0 } else { (((s - t.grid_start) * self.inv_step) as usize + 1).min(last) };
+        // The product can land one segment off either way; the stored times decide.
+        while i < last && knots[i + 1].t <= s {
+            i += 1;
+        }
+        while i > 0 && knots[i].t > s {
+            i -= 1;
+        }
+        let (Knot { t: t0, p: p0 }, Knot { t: t1, p: p1 }) = (knots[i], knots[i + 1]);
+        let dt = t1 - t0;
+        if dt <= 0.0 {
+            return (p1, Vec2::ZERO);
+        }
+        let v = (p1 - p0) / dt as f32;
+        let a = ((s - t0) / dt) as f32;
+        (p0 + (p1 - p0) * a, v)
+    }
 }
 
 impl Slot {
@@ -134,10 +220,84 @@ pub struct Population {
     time: f64,
     slots: Vec<Option<Slot>>,
     free: Vec<u32>,
+    /// Evaluation layouts by patch address (`Arc::as_ptr`), one per distinct loaded patch.
+    layouts: HashMap<usize, Arc<Layout>>,
     by_id: HashMap<u64, u32>,
     walkers: Vec<Walker>,
+    /// `ends[i]`: the absolute time walker `i`'s instance ends (beside `walkers`, same order).
+    ends: Vec<f64>,
+    /// When walkers' instances end, soonest first: a step touches the walkers whose instance
+    /// ends in it, not every walker. Entries are checked against `walkers`/`ends` when taken
+    /// (a walker that moved in the vector gets a new entry; an old one no longer matches).
+    due: BinaryHeap<Due>,
+    /// When boundary inputs next start a walker, soonest first: a step touches the sources
+    /// that start someone in it, not every source.
+    starting: BinaryHeap<Start>,
+    next_stamp: u64,
     next_id: u64,
     stats: PopulationStats,
+}
+
+/// An entry of [`Population::due`]: walker `id` at index `index` ends at `end`.
+#[derive(Clone, Copy, Debug)]
+struct Due {
+    end: f64,
+    index: u32,
+    id: u64,
+}
+
+impl PartialEq for Due {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Due {}
+
+impl PartialOrd for Due {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Due {
+    /// Reversed (the heap is a max-heap): the soonest end, then the smallest id, first.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.end.total_cmp(&self.end).then(other.id.cmp(&self.id)).then(other.index.cmp(&self.index))
+    }
+}
+
+/// An entry of [`Population::starting`]: lap `lap` of trajectory `k` of slot `slot` starts at
+/// `at`, if the source still has `stamp` (stamps are never reused, so an entry of a source
+/// that stopped being one, or of an evicted patch's slot, never matches).
+#[derive(Clone, Copy, Debug)]
+struct Start {
+    at: f64,
+    slot: u32,
+    k: u32,
+    lap: i64,
+    stamp: u64,
+}
+
+impl PartialEq for Start {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Start {}
+
+impl PartialOrd for Start {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Start {
+    /// Reversed (a max-heap): the soonest start, then slot and trajectory order, first.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.at.total_cmp(&self.at).then(other.slot.cmp(&self.slot)).then(other.k.cmp(&self.k))
+    }
 }
 
 /// Largest step [`Population::advance`] takes at once (a quarter period): a walker then
@@ -163,8 +323,13 @@ impl Population {
             time,
             slots: Vec::new(),
             free: Vec::new(),
+            layouts: HashMap::new(),
             by_id: HashMap::new(),
             walkers: Vec::new(),
+            ends: Vec::new(),
+            due: BinaryHeap::new(),
+            starting: BinaryHeap::new(),
+            next_stamp: 0,
             next_id: 0,
             stats: PopulationStats::default(),
         }
@@ -256,7 +421,11 @@ impl Population {
                 (((tr.t_end - tr.t_start - (phase - ts)) / period).round() as i64, phase)
             })
             .collect();
-        self.slots[s as usize] = Some(Slot { placed, input_of, sources: Vec::new(), starts, ends });
+        let n_tracks = patch.trajectories.len();
+        let layout = Arc::clone(
+            self.layouts.entry(Arc::as_ptr(&patch) as usize).or_insert_with(|| Arc::new(Layout::new(&patch))),
+        );
+        self.slots[s as usize] = Some(Slot { placed, input_of, sources: vec![None; n_tracks], starts, ends, layout });
         self.by_id.insert(id, s);
         let mut now = Vec::new();
         self.present(s, self.time, &mut now);
@@ -274,11 +443,28 @@ impl Population {
     pub fn evict(&mut self, id: u64) {
         let Some(s) = self.by_id.remove(&id) else { return };
         let before = self.walkers.len();
-        self.walkers.retain(|w| w.slot != s);
-        self.stats.evicted_with_patch += (before - self.walkers.len()) as u64;
+        let mut kept = 0;
+        for i in 0..before {
+            if self.walkers[i].slot != s {
+                self.walkers[kept] = self.walkers[i];
+                self.ends[kept] = self.ends[i];
+                kept += 1;
+            }
+        }
+        self.walkers.truncate(kept);
+        self.ends.truncate(kept);
+        self.stats.evicted_with_patch += (before - kept) as u64;
+        // Walkers moved in the vector: their entries are made anew.
+        self.rebuild_due();
         let slot = self.slots[s as usize].take();
         self.free.push(s);
         if let Some(slot) = slot {
+            // The last slot of this patch gone: so is its layout (the map and this slot held
+            // it). While a slot holds the layout it holds the patch, so its address is not
+            // reused for another patch.
+            if Arc::strong_count(&slot.layout) == 2 {
+                self.layouts.remove(&(Arc::as_ptr(&slot.placed.patch) as usize));
+            }
             for (n, _) in slot.placed.neighbours.iter().flatten() {
                 self.refresh_sources(*n);
             }
@@ -289,13 +475,12 @@ impl Population {
         let Some(&s) = self.by_id.get(&id) else { return };
         let Some(slot) = self.slots[s as usize].as_ref() else { return };
         let faces = slot.placed.patch.polygon.len();
-        let sources = slot
+        let is_source: Vec<bool> = slot
             .placed
             .patch
             .trajectories
             .iter()
-            .enumerate()
-            .filter(|(_, tr)| {
+            .map(|tr| {
                 let f = usize::from(tr.input.face);
                 f >= faces
                     || slot
@@ -306,16 +491,47 @@ impl Population {
                         .flatten()
                         .is_none_or(|(n, _)| !self.by_id.contains_key(&n))
             })
-            .map(|(k, _)| k as u32)
             .collect();
-        if let Some(slot) = self.slots[s as usize].as_mut() {
-            slot.sources = sources;
+        for (k, now) in is_source.into_iter().enumerate() {
+            let was = self.slot(s).sources[k].is_some();
+            if was == now {
+                continue;
+            }
+            // A new stamp either way: the entries of what it was no longer match.
+            let stamp = self.next_stamp;
+            self.next_stamp += 1;
+            if now {
+                self.schedule_start(s, k as u32, stamp, self.time);
+            }
+            if let Some(slot) = self.slots[s as usize].as_mut() {
+                slot.sources[k] = now.then_some(stamp);
+            }
         }
     }
 
+    /// Schedules the first lap of source `k` of slot `s` that starts after `after`.
+    fn schedule_start(&mut self, s: u32, k: u32, stamp: u64, after: f64) {
+        let slot = self.slot(s);
+        let lap = slot.last_lap_started(k, after, self.period) + 1;
+        let (at, _) = slot.span(k, lap, self.period);
+        self.starting.push(Start { at, slot: s, k, lap, stamp });
+    }
+
     fn spawn(&mut self, slot: u32, trajectory: u32, lap: i64) {
-        self.walkers.push(Walker { id: self.next_id, slot, trajectory, lap });
+        let w = Walker { id: self.next_id, slot, trajectory, lap };
+        let (_, end) = self.slot(slot).span(trajectory, lap, self.period);
+        self.due.push(Due { end, index: self.walkers.len() as u32, id: w.id });
+        self.walkers.push(w);
+        self.ends.push(end);
         self.next_id += 1;
+    }
+
+    /// Every walker's entry in `due`, made anew (after walkers moved in the vector).
+    fn rebuild_due(&mut self) {
+        let entries: Vec<Due> = (self.walkers.iter().zip(&self.ends).enumerate())
+            .map(|(i, (w, &end))| Due { end, index: i as u32, id: w.id })
+            .collect();
+        self.due = BinaryHeap::from(entries);
     }
 
     /// Advances to absolute time `t` (≥ the current time): walkers start at boundary inputs,
@@ -331,6 +547,9 @@ impl Population {
         if t - self.time > JUMP_PERIODS * self.period {
             self.stats.left += self.walkers.len() as u64;
             self.walkers.clear();
+            self.ends.clear();
+            self.due.clear();
+            self.starting.clear();
             self.time = t;
             let mut now = Vec::new();
             for s in 0..self.slots.len() as u32 {
@@ -339,6 +558,12 @@ impl Population {
                     for &(k, lap) in &now {
                         self.spawn(s, k, lap);
                         self.stats.entered += 1;
+                    }
+                    let sources: Vec<(u32, u64)> = (self.slot(s).sources.iter().enumerate())
+                        .filter_map(|(k, stamp)| stamp.map(|st| (k as u32, st)))
+                        .collect();
+                    for (k, stamp) in sources {
+                        self.schedule_start(s, k, stamp, t);
                     }
                 }
             }
@@ -354,32 +579,41 @@ impl Population {
     fn step(&mut self, t1: f64) {
         let t0 = self.time;
         // New walkers at boundary inputs whose instance starts in (t0, t1].
-        for s in 0..self.slots.len() as u32 {
-            let Some(slot) = self.slots[s as usize].as_ref() else { continue };
-            for i in 0..slot.sources.len() {
-                let slot = self.slot(s);
-                let k = slot.sources[i];
-                let lap = slot.last_lap_started(k, t1, self.period);
-                let (start, _) = slot.span(k, lap, self.period);
-                if start > t0 {
-                    self.spawn(s, k, lap);
-                    self.stats.entered += 1;
-                }
+        while let Some(&next) = self.starting.peek() {
+            if next.at > t1 {
+                break;
             }
+            self.starting.pop();
+            let live = self.slots[next.slot as usize]
+                .as_ref()
+                .is_some_and(|slot| slot.sources.get(next.k as usize) == Some(&Some(next.stamp)));
+            if !live {
+                continue; // the source stopped being one, or its patch went
+            }
+            if next.at > t0 {
+                self.spawn(next.slot, next.k, next.lap);
+                self.stats.entered += 1;
+            }
+            self.schedule_start(next.slot, next.k, next.stamp, next.at.max(t0));
         }
-        // Ends: hand over, or leave.
-        let mut i = 0;
-        while i < self.walkers.len() {
+        // Ends: hand over, or leave — only the walkers whose instance ends by t1.
+        while let Some(&next) = self.due.peek() {
+            if next.end > t1 {
+                break;
+            }
+            self.due.pop();
+            let i = next.index as usize;
+            if i >= self.walkers.len() || self.walkers[i].id != next.id || self.ends[i] != next.end {
+                continue; // an entry of a walker that moved or went on
+            }
             let mut w = self.walkers[i];
+            let mut end = next.end;
             let mut gone = false;
-            loop {
-                let (_, end) = self.slot(w.slot).span(w.trajectory, w.lap, self.period);
-                if end > t1 {
-                    break;
-                }
+            while end <= t1 {
                 match self.successor(&w) {
-                    Some(next) => {
-                        w = next;
+                    Some(n) => {
+                        w = n;
+                        end = self.slot(w.slot).span(w.trajectory, w.lap, self.period).1;
                         self.stats.handoffs += 1;
                     }
                     None => {
@@ -390,10 +624,15 @@ impl Population {
             }
             if gone {
                 self.walkers.swap_remove(i);
+                self.ends.swap_remove(i);
                 self.stats.left += 1;
+                if let Some(moved) = self.walkers.get(i) {
+                    self.due.push(Due { end: self.ends[i], index: i as u32, id: moved.id });
+                }
             } else {
                 self.walkers[i] = w;
-                i += 1;
+                self.ends[i] = end;
+                self.due.push(Due { end, index: i as u32, id: w.id });
             }
         }
         self.time = t1;
@@ -427,21 +666,50 @@ impl Population {
     pub fn evaluate(&self, out: &mut Vec<WalkerView>) {
         out.clear();
         out.reserve(self.walkers.len());
-        for w in &self.walkers {
-            let slot = self.slot(w.slot);
-            let patch = &slot.placed.patch;
-            // Exact: both terms are representable and close (see the module doc).
-            let s = self.time - w.lap as f64 * self.period;
-            let (local, velocity) = patch.trajectories[w.trajectory as usize].sample(s, &patch.grid);
-            out.push(WalkerView {
-                id: w.id,
-                patch: slot.placed.id,
-                trajectory: w.trajectory,
-                lap: w.lap,
-                local,
-                origin: slot.placed.origin,
-                velocity,
-            });
+        out.extend(self.walkers.iter().map(|w| self.view(w)));
+    }
+
+    /// The walkers of the patches `needed` says a view needs (the book's levels of
+    /// simulation: the rest are not evaluated at all), written into `out` (cleared first).
+    /// `needed` is asked once per loaded patch, not per walker. Skipping costs nothing later:
+    /// ids and hand-offs are kept by [`Population::advance`] whatever is evaluated, so a
+    /// walker skipped for a while reappears where its trajectory says. Returns how many
+    /// walkers exist (`out.len()` of them were evaluated).
+    /// `shown` is asked per walker id (a density setting): a walker it hides is not evaluated.
+    pub fn evaluate_needed(
+        &self,
+        mut needed: impl FnMut(&Placed) -> bool,
+        shown: impl Fn(u64) -> bool,
+        out: &mut Vec<WalkerView>,
+    ) -> usize {
+        out.clear();
+        let wanted: Vec<bool> = self.slots.iter().map(|s| s.as_ref().is_some_and(|s| needed(&s.placed))).collect();
+        out.extend(self.walkers.iter().filter(|w| wanted[w.slot as usize] && shown(w.id)).map(|w| self.view(w)));
+        self.walkers.len()
+    }
+
+    /// Every walker's state at the current time, on all cores (rayon), in the order of
+    /// [`Population::evaluate`]: the same values, bit for bit.
+    pub fn evaluate_parallel(&self, out: &mut Vec<WalkerView>) {
+        use rayon::prelude::*;
+        out.clear();
+        self.walkers.par_iter().with_min_len(4096).map(|w| self.view(w)).collect_into_vec(out);
+    }
+
+    #[inline]
+    fn view(&self, w: &Walker) -> WalkerView {
+        let slot = self.slot(w.slot);
+        // Exact: both terms are representable and close (see the module doc).
+        let s = self.time - w.lap as f64 * self.period;
+        let (local, velocity) = slot.layout.sample(w.trajectory, s);
+        WalkerView {
+            id: w.id,
+            patch: slot.placed.id,
+            trajectory: w.trajectory,
+            lap: w.lap,
+            local,
+            origin: slot.placed.origin,
+            velocity,
         }
     }
 
@@ -480,5 +748,126 @@ impl Population {
     #[must_use]
     pub fn next_id(&self) -> u64 {
         self.next_id
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::patch::{GenerationConfig, generate};
+    use crate::template::DataSet;
+
+    /// A few real street patches.
+    fn patches() -> Vec<Patch> {
+        let data = DataSet::embedded().unwrap();
+        let config = GenerationConfig::default();
+        let template = &data.templates["street"];
+        (0..30u64)
+            .filter_map(|seed| {
+                let input = crate::library::random_input(template, &data, 5, seed, 10.0, &config).ok()?;
+                generate(&input, template, &data, &config).ok()
+            })
+            .take(4)
+            .collect()
+    }
+
+    /// The slot's sampling (segment by multiplication) against the trajectory's own (segment
+    /// by the grid's floor index): the same bits at knots, between them, at and beyond ends.
+    #[test]
+    fn slot_sampling_is_the_trajectorys_bit_for_bit() {
+        let mut compared = 0;
+        for patch in patches() {
+            let layout = Layout::new(&patch);
+            for (k, tr) in patch.trajectories.iter().enumerate() {
+                let mut probes: Vec<f64> = tr.times(&patch.grid);
+                probes.extend(probes.clone().iter().map(|t| t + 1e-9));
+                probes.extend(probes.clone().iter().map(|t| t - 1e-12));
+                probes.extend((0..400).map(|j| tr.t_start - 0.5 + (tr.duration() + 1.0) * f64::from(j) / 399.0));
+                for s in probes {
+                    let (p, v) = layout.sample(k as u32, s);
+                    let (q, u) = tr.sample(s, &patch.grid);
+                    assert_eq!((p.to_array(), v.to_array()), (q.to_array(), u.to_array()), "trajectory {k} at {s}");
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 10_000, "{compared} samples compared");
+    }
+
+    /// Slots holding the same patch share one evaluation layout, dropped with the last.
+    #[test]
+    fn one_layout_per_distinct_patch() {
+        let patch = Arc::new(patches().remove(0));
+        let mut pop = Population::new(patch.period(), 0.0);
+        let place = |id| Placed {
+            id,
+            patch: Arc::clone(&patch),
+            origin: DVec2::new(id as f64 * 50.0, 0.0),
+            neighbours: vec![None; 4],
+        };
+        pop.load(place(1));
+        pop.load(place(2));
+        assert_eq!((pop.patches(), pop.layouts.len()), (2, 1));
+        pop.evict(1);
+        assert_eq!(pop.layouts.len(), 1, "still used by patch 2");
+        pop.evict(2);
+        assert_eq!(pop.layouts.len(), 0);
+    }
+
+    /// Due entries order by end time (soonest first), then id.
+    #[test]
+    fn the_soonest_end_comes_first() {
+        let mut heap = BinaryHeap::new();
+        for (end, id) in [(3.0, 1), (1.0, 9), (2.0, 4), (1.0, 2)] {
+            heap.push(Due { end, index: 0, id });
+        }
+        let order: Vec<(f64, u64)> = std::iter::from_fn(|| heap.pop()).map(|d| (d.end, d.id)).collect();
+        assert_eq!(order, [(1.0, 2), (1.0, 9), (2.0, 4), (3.0, 1)]);
+    }
+}
+
+#[cfg(test)]
+mod los_tests {
+    use super::*;
+    use crate::patch::GenerationConfig;
+    use crate::template::DataSet;
+    use crate::world::{PatchLibrary, StreetConfig, StreetLayout, StreetRecipe, StreetWorld};
+
+    fn street() -> StreetWorld {
+        let data = Arc::new(DataSet::embedded().unwrap());
+        let recipe = StreetRecipe::endless_street(&data).unwrap();
+        let layout = Arc::new(StreetLayout::new(recipe, data, 3, GenerationConfig::default()).unwrap());
+        let config = StreetConfig { view_ahead: 48.0, view_behind: 8.0, threads: 1, ..StreetConfig::default() };
+        StreetWorld::new(layout, Arc::new(PatchLibrary::new()), config, 0.0).unwrap()
+    }
+
+    /// Skipping patches and hidden walkers evaluates exactly the rest of what a full
+    /// evaluation gives (the oracle: evaluate everybody, then filter), and skipping for a
+    /// while changes nothing later: ids, patches and positions are those of a world that
+    /// evaluated everybody every step.
+    #[test]
+    fn walkers_skipped_for_a_while_reappear_where_their_trajectory_says() {
+        let (mut skipping, mut full) = (street(), street());
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let east = |p: &Placed| p.origin.x > 16.0;
+        let odd = |id: u64| id % 2 == 1;
+        for step in 0..600 {
+            let t = f64::from(step) / 60.0;
+            skipping.update(1.5 * t, 1.5, t).unwrap();
+            full.update(1.5 * t, 1.5, t).unwrap();
+            full.population().evaluate(&mut b);
+            if step < 540 {
+                let existing = skipping.population().evaluate_needed(east, odd, &mut a);
+                assert_eq!(existing, b.len());
+                let origins: HashMap<u64, DVec2> = b.iter().map(|v| (v.patch, v.origin)).collect();
+                let expected: Vec<&WalkerView> = b.iter().filter(|v| origins[&v.patch].x > 16.0 && odd(v.id)).collect();
+                assert_eq!(a.len(), expected.len(), "step {step}");
+                assert!(a.iter().zip(expected).all(|(x, y)| x == y), "step {step}");
+                assert!(a.len() < b.len() / 2 + 1, "something was skipped");
+            } else {
+                skipping.population().evaluate(&mut a);
+                assert_eq!(a, b, "step {step}: after skipping, the same walkers where they should be");
+            }
+        }
     }
 }

@@ -106,6 +106,15 @@ impl HeadlessReport {
 
 /// Runs the street for `opts.duration` simulated seconds.
 pub fn run_headless(layout: Arc<StreetLayout>, opts: &HeadlessOptions) -> Result<HeadlessReport, WorldError> {
+    run_headless_with_progress(layout, opts, &|_, _| {})
+}
+
+/// [`run_headless`], calling `progress(step, steps)` after every step.
+pub fn run_headless_with_progress(
+    layout: Arc<StreetLayout>,
+    opts: &HeadlessOptions,
+    progress: &dyn Fn(u64, u64),
+) -> Result<HeadlessReport, WorldError> {
     if !(opts.duration.is_finite()
         && opts.duration >= 0.0
         && opts.camera_speed.is_finite()
@@ -145,6 +154,7 @@ pub fn run_headless(layout: Arc<StreetLayout>, opts: &HeadlessOptions) -> Result
             r.walkers_lost += a.lost;
             r.walkers_duplicated += a.duplicated;
         }
+        progress(step, steps);
     }
     let s = world.stats();
     let p = world.population().stats();

@@ -118,7 +118,14 @@ pub struct StreetWorld {
     population: Population,
     stats: StreetStats,
     started: bool,
+    /// The bands (request, view, keep columns) of the last update, when it left every view
+    /// cell loaded: an update with the same bands and no new patch has nothing to request,
+    /// load or evict, and only advances the walkers (a frame's cost then follows the walkers
+    /// that change patch, not the cells in view).
+    steady: Option<Bands>,
 }
+
+type Bands = [std::ops::RangeInclusive<i64>; 3];
 
 impl StreetWorld {
     /// A street of `layout` starting at absolute time `time`, sharing `library`.
@@ -154,6 +161,7 @@ impl StreetWorld {
             population,
             stats: StreetStats::default(),
             started: false,
+            steady: None,
         })
     }
 
@@ -188,6 +196,7 @@ impl StreetWorld {
             return Err(WorldError::Recipe(format!("view distance {metres} m must lie in [0, 10⁶]")));
         }
         self.config.view_ahead = metres;
+        self.steady = None;
         Ok(())
     }
 
@@ -218,21 +227,28 @@ impl StreetWorld {
         check_clock(x, speed, time)?;
         let first = !self.started;
         let warm = Instant::now();
-        self.collect(false)?;
+        let collected = self.collect(false)?;
         let lead = speed.abs().max(1.5) * self.config.lead_time + self.layout.cell_size();
         let (behind, ahead) = if speed < 0.0 {
             (self.config.view_ahead + lead, self.config.view_behind)
         } else {
             (self.config.view_behind, self.config.view_ahead + lead)
         };
+        let (keep_lo, keep_hi) = (x - behind - self.config.keep_margin, x + ahead + self.config.keep_margin);
+        let bands: Bands =
+            [self.columns(x - behind, x + ahead), self.view_columns(x, speed), self.columns(keep_lo, keep_hi)];
+        if collected == 0 && self.steady.as_ref() == Some(&bands) {
+            self.population.advance(time);
+            return Ok(());
+        }
         let rows = self.layout.rows();
-        for col in self.columns(x - behind, x + ahead) {
+        for col in bands[0].clone() {
             for row in 0..rows {
                 self.request(CellId { col, row })?;
             }
         }
         // The view: load what is ready; wait for what is not.
-        let view = self.view_columns(x, speed);
+        let view = bands[1].clone();
         let mut waited = false;
         let mut late = false;
         for col in view.clone() {
@@ -267,8 +283,7 @@ impl StreetWorld {
             self.stats.late_steps += 1;
         }
         // Evict what fell out of the view (from the population) and far behind (from memory).
-        let (keep_lo, keep_hi) = (x - behind - self.config.keep_margin, x + ahead + self.config.keep_margin);
-        let keep = self.columns(keep_lo, keep_hi);
+        let keep = bands[2].clone();
         let gone: Vec<CellId> = self.ready.keys().copied().filter(|c| !view.contains(&c.col)).collect();
         for cell in gone {
             if self.population.contains(cell.key()) {
@@ -283,6 +298,7 @@ impl StreetWorld {
             self.stats.warm_up_ms = warm.elapsed().as_secs_f64() * 1e3;
             self.started = true;
         }
+        self.steady = (!late).then_some(bands);
         self.population.advance(time);
         Ok(())
     }
@@ -324,14 +340,15 @@ impl StreetWorld {
         Ok(())
     }
 
-    /// Takes finished generations (blocking for one when `wait`).
-    fn collect(&mut self, wait: bool) -> Result<(), WorldError> {
+    /// Takes finished generations (blocking for one when `wait`); returns how many it took.
+    fn collect(&mut self, wait: bool) -> Result<usize, WorldError> {
         let mut results = Vec::new();
         if wait {
             results
                 .push(self.receiver.recv().map_err(|_| WorldError::Threads("the generation workers stopped".into()))?);
         }
         results.extend(self.receiver.try_iter());
+        let taken = results.len();
         // Every result is taken in, failed ones too (their cells are no longer pending), and
         // the first failure is returned afterwards: nothing drained is dropped.
         let mut first_error = None;
@@ -354,7 +371,7 @@ impl StreetWorld {
                 self.ready.insert(plan.cell, Loaded { plan, patch: Arc::clone(&patch) });
             }
         }
-        first_error.map_or(Ok(()), Err)
+        first_error.map_or(Ok(taken), Err)
     }
 
     /// Waits until every requested patch is at hand (for exports and tests).
