@@ -41,7 +41,9 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use criterion::{BenchmarkGroup, Criterion, Throughput, measurement::WallTime};
 use crowdpatch::patch::{GenerationConfig, Patch};
 use crowdpatch::template::DataSet;
-use crowdpatch::world::{PatchLibrary, Placed, StreetConfig, StreetLayout, StreetRecipe, StreetWorld, WalkerView};
+use crowdpatch::world::{
+    PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetRecipe, StreetWorld, WalkerView,
+};
 use dodgy_2d::{Agent, AvoidanceOptions};
 use glam::{DVec2, Vec2};
 
@@ -85,7 +87,7 @@ fn warm_library(layout: &Arc<StreetLayout>) -> Arc<PatchLibrary> {
     library
 }
 
-/// Stages timed on the street, indexes into `Street::nanos` and `Street::walker_frames`.
+/// Stages timed on the street, indexes into `Row::ns`.
 const UPDATE: usize = 0;
 const EVALUATE: usize = 1;
 const FRAME: usize = 2;
@@ -150,9 +152,8 @@ struct Street {
     /// The middle of the street across (m): the LOS eye's y.
     middle: f64,
     /// Walker-frames per stage (the population changes as the camera walks).
-    walker_frames: [u64; STAGES],
-    nanos: [u128; STAGES],
-    /// Walker-frames `evaluate_needed` evaluated (of `walker_frames[NEEDED]` existing).
+    /// Walker-frames `evaluate_needed` evaluated, of `needed_existing` existing.
+    needed_existing: u64,
     needed_evaluated: u64,
 }
 
@@ -169,7 +170,7 @@ impl Street {
     }
 
     fn evaluate(&mut self) {
-        self.world.population().evaluate(&mut self.views);
+        self.world.evaluate(&mut self.views);
     }
 
     /// The camera at the band's west end (the view has nothing behind it).
@@ -181,14 +182,13 @@ impl Street {
     /// and LOS evaluates a subset of it.
     fn check_evaluations(&mut self) {
         self.evaluate();
-        let population = self.world.population();
-        population.evaluate_parallel(&mut self.scratch);
+        self.world.evaluate_parallel(&mut self.scratch);
         assert!(self.scratch == self.views, "evaluate_parallel differs from evaluate");
-        let existing = population.evaluate_needed(|_| true, |_| true, &mut self.scratch);
+        let existing = self.world.evaluate_needed(|_| true, |_| true, &mut self.scratch);
         assert_eq!(existing, self.views.len(), "evaluate_needed: existing walkers");
         assert!(self.scratch == self.views, "evaluate_needed (all needed) differs from evaluate");
         let los = self.los();
-        population.evaluate_needed(|p| los.needed(p), |_| true, &mut self.scratch);
+        self.world.evaluate_needed(|p| los.needed(p), |_| true, &mut self.scratch);
         let all: HashSet<u64> = self.views.iter().map(|v| v.id).collect();
         assert!(self.scratch.iter().all(|v| all.contains(&v.id)), "LOS evaluated a walker that does not exist");
     }
@@ -305,7 +305,6 @@ struct Orca {
     velocities: Vec<dodgy_2d::Vec2>,
     grid: Grid,
     frames: u64,
-    nanos: u128,
 }
 
 impl Orca {
@@ -324,7 +323,6 @@ impl Orca {
             velocities: Vec::with_capacity(walkers.len()),
             grid: Grid::default(),
             frames: 0,
-            nanos: 0,
         }
     }
 
@@ -436,7 +434,7 @@ struct Row {
     /// prefetched patch generated (untimed by criterion), and the patches generated then.
     load_s: f64,
     generated_load: u64,
-    /// The knots and tracks the loaded patches' trajectories make (16 B a knot, 32 B a track),
+    /// The segments and tracks the loaded patches' trajectories make (24 B a segment, 32 B a track),
     /// summed over loaded patches and over distinct ones, bytes, and the distinct patches:
     /// what one `evaluate` walks through, against the cache.
     knot_bytes: (usize, usize, usize),
@@ -445,7 +443,8 @@ struct Row {
 /// Knot and track bytes of the population's patches: (every loaded patch, distinct patches,
 /// distinct count).
 fn knot_bytes(world: &StreetWorld) -> (usize, usize, usize) {
-    let bytes = |p: &Patch| p.trajectories.iter().map(|t| 16 * t.points.len() + 32).sum::<usize>();
+    // A segment per pair of knots and the track's end sentinel: one per knot (at least 2).
+    let bytes = |p: &Patch| p.trajectories.iter().map(|t| 24 * t.points.len().max(2) + 32).sum::<usize>();
     let (mut all, mut distinct, mut seen) = (0, 0, HashSet::new());
     for (cell, _, patch) in world.ready_cells() {
         if world.population().contains(cell.key()) {
@@ -458,25 +457,36 @@ fn knot_bytes(world: &StreetWorld) -> (usize, usize, usize) {
     (all, distinct, seen.len())
 }
 
-fn per_walker(nanos: u128, walker_frames: u64) -> Option<f64> {
-    (walker_frames > 0).then(|| nanos as f64 / walker_frames as f64)
-}
-
 /// Millions of walker evaluations per second from ns per walker.
 fn rate(ns: Option<f64>) -> Option<f64> {
     ns.filter(|&v| v > 0.0).map(|v| 1e3 / v)
 }
 
-fn timed(group: &mut BenchmarkGroup<'_, WallTime>, name: &str, mut frame: impl FnMut() -> Duration) {
+/// Times `frame` (which returns its time and the walkers it handled) under criterion and
+/// returns the median over criterion's samples (warm-up included) of each sample's ns per
+/// walker-frame: a shared machine's bursts move a mean, not a median.
+fn timed(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    mut frame: impl FnMut() -> (Duration, u64),
+) -> Option<f64> {
+    let mut samples = Vec::new();
     group.bench_function(name, |b| {
         b.iter_custom(|iters| {
-            let mut total = Duration::ZERO;
+            let (mut total, mut walkers) = (Duration::ZERO, 0);
             for _ in 0..iters {
-                total += frame();
+                let (d, m) = frame();
+                total += d;
+                walkers += m;
+            }
+            if walkers > 0 {
+                samples.push(total.as_nanos() as f64 / walkers as f64);
             }
             total
         })
     });
+    samples.sort_by(f64::total_cmp);
+    samples.get(samples.len() / 2).copied()
 }
 
 /// Which band a case streams.
@@ -520,8 +530,7 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
         views: Vec::new(),
         scratch: Vec::new(),
         middle,
-        walker_frames: [0; STAGES],
-        nanos: [0; STAGES],
+        needed_existing: 0,
         needed_evaluated: 0,
     };
     let (x, t) = s.camera();
@@ -560,62 +569,52 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
     let name = if big { format!("peer_band_{view}m_{n}_walkers") } else { format!("peer_{view}m_{n}_walkers") };
     let mut group = c.benchmark_group(name);
     group.throughput(Throughput::Elements(n as u64));
-    timed(&mut group, "street_update", || {
+    let mut ns = [None; STAGES];
+    ns[UPDATE] = timed(&mut group, "street_update", || {
         let at = Instant::now();
         s.step();
-        let d = at.elapsed();
-        let m = s.world.population().walkers().len() as u64;
-        s.nanos[UPDATE] += d.as_nanos();
-        s.walker_frames[UPDATE] += m;
-        d
+        (at.elapsed(), s.world.population().walkers().len() as u64)
     });
-    timed(&mut group, "population_evaluate", || {
+    // Each evaluation stage steps the world first, untimed: evaluating a new time each frame
+    // is what a frame does (walkers whose segment ended fetch the next one).
+    ns[EVALUATE] = timed(&mut group, "population_evaluate", || {
+        s.step();
         let at = Instant::now();
         s.evaluate();
-        let d = at.elapsed();
-        s.nanos[EVALUATE] += d.as_nanos();
-        s.walker_frames[EVALUATE] += s.views.len() as u64;
-        d
+        (at.elapsed(), s.views.len() as u64)
     });
-    timed(&mut group, "population_evaluate_parallel", || {
+    ns[PARALLEL] = timed(&mut group, "population_evaluate_parallel", || {
+        s.step();
         let at = Instant::now();
-        s.world.population().evaluate_parallel(&mut s.scratch);
-        let d = at.elapsed();
-        s.nanos[PARALLEL] += d.as_nanos();
-        s.walker_frames[PARALLEL] += s.scratch.len() as u64;
-        d
+        s.world.evaluate_parallel(&mut s.scratch);
+        (at.elapsed(), s.scratch.len() as u64)
     });
-    timed(&mut group, "evaluate_needed_los", || {
+    ns[NEEDED] = timed(&mut group, "evaluate_needed_los", || {
+        s.step();
         let los = s.los();
         let at = Instant::now();
-        let existing = s.world.population().evaluate_needed(|p| los.needed(p), |_| true, &mut s.scratch);
+        let existing = s.world.evaluate_needed(|p| los.needed(p), |_| true, &mut s.scratch);
         let d = at.elapsed();
-        s.nanos[NEEDED] += d.as_nanos();
-        s.walker_frames[NEEDED] += existing as u64;
+        s.needed_existing += existing as u64;
         s.needed_evaluated += s.scratch.len() as u64;
-        d
+        (d, existing as u64)
     });
-    timed(&mut group, "crowdpatch_frame", || {
+    ns[FRAME] = timed(&mut group, "crowdpatch_frame", || {
         let at = Instant::now();
         s.step();
         s.evaluate();
-        let d = at.elapsed();
-        s.nanos[FRAME] += d.as_nanos();
-        s.walker_frames[FRAME] += s.views.len() as u64;
-        d
+        (at.elapsed(), s.views.len() as u64)
     });
     let mut orca = Orca::new(&start);
     orca.check_neighbours(300);
-    timed(&mut group, "orca_dodgy_2d", || {
+    let orca_ns = timed(&mut group, "orca_dodgy_2d", || {
         if orca.run == ORCA_RUN {
             orca.restart();
         }
         let at = Instant::now();
         orca.step();
-        let d = at.elapsed();
-        orca.nanos += d.as_nanos();
         orca.frames += 1;
-        d
+        (at.elapsed(), n as u64)
     });
     group.finish();
     assert_eq!(s.world.stats().generated, generated, "a patch was generated while measuring: warm the library further");
@@ -632,18 +631,14 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
     });
     s.evaluate();
     let street_points: Vec<[f32; 2]> = s.walkers().iter().map(|w| w.0).collect();
-    let mut ns = [None; STAGES];
-    for (k, v) in ns.iter_mut().enumerate() {
-        *v = per_walker(s.nanos[k], s.walker_frames[k]);
-    }
     Row {
         view,
         big,
         walkers: n,
         patches,
         ns,
-        orca: per_walker(orca.nanos, orca.frames * n as u64),
-        share: (s.walker_frames[NEEDED] > 0).then(|| s.needed_evaluated as f64 / s.walker_frames[NEEDED] as f64),
+        orca: orca_ns,
+        share: (s.needed_existing > 0).then(|| s.needed_evaluated as f64 / s.needed_existing as f64),
         overlaps_start,
         overlaps_street: overlaps(&street_points),
         overlaps_orca,
@@ -739,13 +734,15 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
         "Set-up: the shipped endless street (seed 1) streamed around a camera walking east at {SPEED} m/s, \
          frames of 1/60 s, nothing behind the camera, the patch library filled beforehand so no patch is \
          generated while measuring; crowdpatch total = `StreetWorld::update` + `Population::evaluate` on one \
-         core; LOS = `Population::evaluate_needed` for a camera {EYE_HEIGHT} m above the middle of the street \
+         core, timed together each frame (the update and evaluate columns are timed alone, each evaluation of a \
+         new frame: the world steps first, untimed); LOS = `Population::evaluate_needed` for a camera {EYE_HEIGHT} m above the middle of the street \
          at the band's west end looking east ({FOV_Y_DEG}° vertical field at 16:9, last LOD tier at {FAR} m), \
          per existing walker; ORCA = `dodgy_2d` on the same walkers, one core ({NEIGHBOURS} nearest within \
          {REACH} m from a {CELL} m grid rebuilt every frame, {HORIZON} s horizon, restarted from the street's \
          snapshot every {ORCA_RUN} frames); evaluations/s from `evaluate` (1 core) and `evaluate_parallel` \
-         (rayon, {cores} cores). Times are ns per walker per frame, from every frame criterion ran \
-         (warm-up included).\n"
+         (rayon, {cores} cores). Times are ns per walker per frame: the median over criterion's samples \
+         (warm-up included) of each sample's time over its walker-frames (a shared machine's bursts move a mean, \
+         not a median).\n"
     );
     let _ = writeln!(
         md,
@@ -809,15 +806,17 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
     let mb = |b: usize| b as f64 / (1 << 20) as f64;
     let _ = writeln!(
         md,
-        "\nTrajectory data (knots 16 B, tracks 32 B) if it were laid out per loaded patch / as `Population` holds \
-         it, once per distinct patch: {}.",
+        "\nTrajectory data (segments 24 B, tracks 32 B) if it were laid out per loaded patch / as `Population` \
+         holds it, once per distinct patch: {}. Per walker, `Population` holds {} B (`Population::BYTES_PER_WALKER`: \
+         the walker, its end time, its cursor with the segment it plays and the next).",
         rows.iter()
             .map(|r| {
                 let (all, distinct, n) = r.knot_bytes;
                 format!("{} {:.1} MB / {:.1} MB in {n}", label(r), mb(all), mb(distinct))
             })
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", "),
+        Population::BYTES_PER_WALKER
     );
     std::fs::write(dir.join("runtime.md"), md)?;
 

@@ -42,7 +42,7 @@ fn walkers(c: &mut Criterion) {
     let mut group = c.benchmark_group("walkers");
     group.throughput(Throughput::Elements(n as u64));
     let mut out = Vec::with_capacity(n);
-    group.bench_function(format!("population_evaluate_{n}"), |b| b.iter(|| w.population().evaluate(&mut out)));
+    group.bench_function(format!("population_evaluate_{n}"), |b| b.iter(|| w.evaluate(&mut out)));
     // Baseline: each patch's own evaluation (`Patch::walkers_at`), no ids, no world offsets.
     let patches: Vec<_> = w.ready_cells().map(|(_, _, p)| Arc::clone(p)).collect();
     let mut states: Vec<WalkerState> = Vec::new();

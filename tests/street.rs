@@ -60,7 +60,7 @@ fn walkers_keep_their_ids_through_hand_offs() {
         assert_eq!((a.lost, a.duplicated), (0, 0), "step {step}: {a:?}");
         // A walker's id always names the same person: it never jumps across the world.
         let mut views = Vec::new();
-        w.population().evaluate(&mut views);
+        w.evaluate(&mut views);
         for v in &views {
             if let Some(prev) = ids_seen.insert(v.id, v.world()) {
                 assert!(prev.distance(v.world()) < 2.0 * 2.0 * dt + 1e-3, "walker {} jumped", v.id);
@@ -84,7 +84,7 @@ fn population_trace(threads: usize, speed: f64, steps: u32) -> Vec<Vec<(u64, u64
     for step in 0..steps {
         let t = f64::from(step) * dt;
         w.update(speed * t, speed, t).unwrap();
-        w.population().evaluate(&mut views);
+        w.evaluate(&mut views);
         let mut now: Vec<_> = views.iter().map(|v| (v.id, v.patch, v.trajectory, v.lap)).collect();
         now.sort_unstable();
         trace.push(now);
@@ -296,7 +296,7 @@ fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
         for step in 0..400 {
             let t = step as f64 * 0.1;
             w.update(1.4 * t, 1.4, t).unwrap();
-            w.population().evaluate(&mut views);
+            w.evaluate(&mut views);
             let pop = w.population();
             let patches = w.ready_cells().filter(|(c, _, _)| pop.contains(c.key())).map(|(c, plan, patch)| PatchRef {
                 id: c.key(),

@@ -247,8 +247,10 @@ impl WorldScene {
                 v.may_see(centre, f64::from((hi - lo).length() * 0.5))
             })
         };
-        self.counts.walkers_existing =
-            population_of(&self.source).evaluate_needed(needed, shown, &mut self.walkers) as u32;
+        self.counts.walkers_existing = match &mut self.source {
+            Source::Street(w) => w.evaluate_needed(needed, shown, &mut self.walkers),
+            Source::City(c) => c.population.evaluate_needed(needed, shown, &mut self.walkers),
+        } as u32;
         let in_population = loaded(&self.source);
         let patches = in_population.iter().map(|&(id, origin, _, patch)| PatchRef { id, origin, patch });
         let appearances = assets.templates.iter().map(|t| t.template.appearances.len()).min().unwrap_or(1);

@@ -24,5 +24,6 @@ pub use config::GenerationConfig;
 pub use error::GenerateError;
 pub use generate::{PatchInput, generate, generate_unchecked};
 pub use patch::{EndogenousObject, Face, IoRef, Patch, Shape, StaticObject, WalkerState};
+pub(crate) use trajectory::Segment;
 pub use trajectory::Trajectory;
 pub use verify::{CLEARANCE_SLACK, End, VerifyReport, VerifyStats, Violation, verify};

@@ -41,7 +41,8 @@ impl Trajectory {
     }
 
     /// Position and velocity at patch time `s ∈ [t_start, t_end]` (clamped), by linear
-    /// interpolation between knots: the runtime's interpolation.
+    /// interpolation between knots: the runtime's interpolation (one segment, as the
+    /// world's population evaluates it).
     #[must_use]
     pub fn sample(&self, s: f64, grid: &PhaseGrid) -> (Vec2, Vec2) {
         let n = self.points.len();
@@ -56,15 +57,7 @@ impl Trajectory {
             let g = grid.floor_index(s) - self.first_knot + 1;
             (g.max(0) as usize).min(n - 2)
         };
-        let (t0, t1) = (self.knot_time(i, grid), self.knot_time(i + 1, grid));
-        let (p0, p1) = (self.points[i], self.points[i + 1]);
-        let dt = t1 - t0;
-        if dt <= 0.0 {
-            return (p1, Vec2::ZERO);
-        }
-        let v = (p1 - p0) / dt as f32;
-        let a = ((s - t0) / dt) as f32;
-        (p0 + (p1 - p0) * a, v)
+        Segment::new(self.knot_time(i, grid), self.knot_time(i + 1, grid), self.points[i], self.points[i + 1]).at(s)
     }
 
     /// Duration in seconds.
@@ -77,6 +70,42 @@ impl Trajectory {
     #[must_use]
     pub fn length(&self) -> f32 {
         self.points.windows(2).map(|w| w[0].distance(w[1])).sum()
+    }
+}
+
+/// One piece of a trajectory between two knots, as the runtime plays it: its start time and
+/// position and its constant velocity (computed once, so playing it is a multiply-add).
+/// [`Trajectory::sample`] and the world's population both play segments made by
+/// [`Segment::new`], so they give the same bits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Segment {
+    pub t0: f64,
+    pub p0: Vec2,
+    pub velocity: Vec2,
+}
+
+impl Segment {
+    /// The segment from knot `(t0, p0)` to knot `(t1, p1)`. A segment of no duration (two
+    /// knots at one time) stands still at `p1`.
+    #[inline]
+    #[must_use]
+    pub fn new(t0: f64, t1: f64, p0: Vec2, p1: Vec2) -> Self {
+        let dt = t1 - t0;
+        if dt > 0.0 { Self { t0, p0, velocity: (p1 - p0) / dt as f32 } } else { Self::still(t0, p1) }
+    }
+
+    /// Standing at `p` from `t0` on.
+    #[inline]
+    #[must_use]
+    pub fn still(t0: f64, p: Vec2) -> Self {
+        Self { t0, p0: p, velocity: Vec2::ZERO }
+    }
+
+    /// Position and velocity at time `s` (no clamping: the caller chose the segment).
+    #[inline]
+    #[must_use]
+    pub fn at(&self, s: f64) -> (Vec2, Vec2) {
+        (self.p0 + self.velocity * (s - self.t0) as f32, self.velocity)
     }
 }
 

@@ -20,6 +20,7 @@ use std::sync::Arc;
 use glam::{DVec2, Vec2};
 
 use crate::patch::Patch;
+use crate::patch::Segment;
 
 /// A patch placed in the world, ready to join the population.
 #[derive(Clone, Debug)]
@@ -105,89 +106,234 @@ struct Slot {
     /// both patches whatever the period.
     starts: Vec<f64>,
     ends: Vec<(i64, f64)>,
-    /// The patch's trajectories laid out for evaluation, shared by every slot holding the
-    /// same patch (a street of 18,000 cells holds a few hundred distinct patches).
-    layout: Arc<Layout>,
+    /// The patch's trajectories laid out for evaluation: an index into
+    /// [`Population::layouts`], shared by every slot holding the same patch (a street of
+    /// 18,000 cells holds a few hundred distinct patches).
+    layout: u32,
 }
 
-/// A patch's trajectories laid out for evaluation: every knot's time and position side by
-/// side (a sample reads two neighbouring knots: one cache line), each trajectory a range of
-/// them (see [`Track`]).
-#[derive(Debug)]
+/// A patch's trajectories laid out for evaluation: every segment's start time, position and
+/// velocity side by side (a sample reads one), each trajectory a range of them (see
+/// [`Track`]) followed by a sentinel that starts just after its end (never played).
+#[derive(Debug, Default)]
 struct Layout {
     tracks: Vec<Track>,
-    knots: Vec<Knot>,
+    segments: Vec<Segment>,
     /// 1 / the phase-grid step: a sample's segment is a multiplication away.
     inv_step: f64,
 }
 
-/// A knot: its patch time and position.
-#[derive(Clone, Copy, Debug)]
-struct Knot {
-    t: f64,
-    p: Vec2,
-}
-
-/// Where one trajectory's knots lie in its slot's arrays, and its span.
-#[derive(Clone, Copy, Debug)]
+/// Where one trajectory's segments lie in its layout, and its span.
+#[derive(Clone, Copy, Debug, Default)]
 struct Track {
-    first: u32,
-    len: u32,
     t_start: f64,
     t_end: f64,
-    /// Time of knot 1 (the first on the phase grid).
+    /// Time of knot 1 (the first on the phase grid): segment `i ≥ 1` starts `i − 1` steps
+    /// after it.
     grid_start: f64,
+    first: u32,
+    /// Index of the last segment (`len − 1`; a trajectory of fewer than two knots is one
+    /// standing segment).
+    last: u32,
 }
 
 impl Layout {
     /// Lays out `patch`'s trajectories for evaluation (knot times computed once, exactly as
-    /// [`crate::patch::Trajectory::knot_time`] gives them).
+    /// [`crate::patch::Trajectory::knot_time`] gives them; segments made as
+    /// [`crate::patch::Trajectory::sample`] makes them).
     fn new(patch: &Patch) -> Self {
-        let total: usize = patch.trajectories.iter().map(|t| t.points.len()).sum();
-        let (mut tracks, mut knots) = (Vec::with_capacity(patch.trajectories.len()), Vec::with_capacity(total));
+        let total: usize = patch.trajectories.iter().map(|t| t.points.len().max(2)).sum();
+        let (mut tracks, mut segments) = (Vec::with_capacity(patch.trajectories.len()), Vec::with_capacity(total));
         for tr in &patch.trajectories {
-            let first = knots.len() as u32;
-            knots.extend(tr.points.iter().enumerate().map(|(i, &p)| Knot { t: tr.knot_time(i, &patch.grid), p }));
+            let first = segments.len() as u32;
+            if tr.points.len() < 2 {
+                segments.push(Segment::still(tr.t_start, tr.points.first().copied().unwrap_or(Vec2::NAN)));
+            } else {
+                let times = tr.times(&patch.grid);
+                segments.extend(
+                    (times.windows(2).zip(tr.points.windows(2))).map(|(t, p)| Segment::new(t[0], t[1], p[0], p[1])),
+                );
+            }
+            let last = segments.len() as u32 - first - 1;
+            // The end's sentinel: a segment's play ends where the next one starts.
+            segments.push(Segment::still(tr.t_end.next_up(), Vec2::NAN));
             tracks.push(Track {
-                first,
-                len: tr.points.len() as u32,
                 t_start: tr.t_start,
                 t_end: tr.t_end,
                 grid_start: patch.grid.time(tr.first_knot),
+                first,
+                last,
             });
         }
-        Self { tracks, knots, inv_step: 1.0 / patch.grid.step() }
+        Self { tracks, segments, inv_step: 1.0 / patch.grid.step() }
     }
 
-    /// Position and velocity of trajectory `k` at patch time `s`: the same segment and the
-    /// same arithmetic as [`crate::patch::Trajectory::sample`] (tested bit for bit), with the
-    /// segment found by one multiplication instead of a search.
+    /// Position and velocity of `track` at patch time `s`: the segment
+    /// [`crate::patch::Trajectory::sample`] plays (tested bit for bit), found by one
+    /// multiplication instead of a search.
+    #[cfg(test)]
+    fn sample(&self, track: &Track, s: f64) -> (Vec2, Vec2) {
+        let (i, s) = self.locate(track, s);
+        self.segments[i].at(s)
+    }
+
+    /// The index (in `segments`) of the segment of `track` that plays patch time `s`, and
+    /// `s` clamped to the track's span.
     #[inline]
-    fn sample(&self, k: u32, s: f64) -> (Vec2, Vec2) {
-        let t = self.tracks[k as usize];
-        let n = t.len as usize;
-        let knots = &self.knots[t.first as usize..][..n];
-        if n < 2 {
-            return (knots.first().map_or(Vec2::NAN, |k| k.p), Vec2::ZERO);
-        }
-        let s = s.clamp(t.t_start, t.t_end);
-        let last = n - 2;
-        let mut i = if s < t.grid_start { 0 } else { (((s - t.grid_start) * self.inv_step) as usize + 1).min(last) };
+    fn locate(&self, track: &Track, s: f64) -> (usize, f64) {
+        let segments = &self.segments[track.first as usize..][..=track.last as usize];
+        let last = track.last as usize;
+        let s = s.clamp(track.t_start, track.t_end);
+        let mut i =
+            if s < track.grid_start { 0 } else { (((s - track.grid_start) * self.inv_step) as usize + 1).min(last) };
         // The product can land one segment off either way; the stored times decide.
-        while i < last && knots[i + 1].t <= s {
+        while i < last && segments[i + 1].t0 <= s {
             i += 1;
         }
-        while i > 0 && knots[i].t > s {
+        while i > 0 && segments[i].t0 > s {
             i -= 1;
         }
-        let (Knot { t: t0, p: p0 }, Knot { t: t1, p: p1 }) = (knots[i], knots[i + 1]);
-        let dt = t1 - t0;
-        if dt <= 0.0 {
-            return (p1, Vec2::ZERO);
+        (track.first as usize + i, s)
+    }
+}
+
+/// What evaluating one walker reads, beside `walkers` (same order). It holds the segment
+/// the walker plays and the one after it: a frame plays a held segment, so evaluation
+/// streams through `walkers` and `cursors` and reads no slot; the walkers whose segment
+/// ended (one in six at 60 frames/s and a 0.1 s step) move on to the held next one and
+/// fetch the one after it, which nothing in the frame waits for.
+#[derive(Clone, Copy, Debug)]
+struct Cursor {
+    /// `lap · π`: the instance's patch time is `T − base` (exact, see the module doc).
+    base: f64,
+    /// The segment played last and the next one (the track's end sentinel after its last);
+    /// `segment` plays every patch time in `[segment.t0, next.t0)` exactly as
+    /// [`Layout::locate`] would (those times need no clamping and select it), and `next`
+    /// every time in `[next.t0, after)` (`after` = −∞ for the sentinel).
+    segment: Segment,
+    next: Segment,
+    after: f64,
+    /// Its layout (in [`Population::layouts`]) and its slot.
+    layout: u32,
+    slot: u32,
+    /// Where `next` lies in the layout's `segments`, and the track's last segment there
+    /// (`u32::MAX`: nothing held yet).
+    index: u32,
+    last: u32,
+}
+
+impl Cursor {
+    /// A cursor for lap `base` of a walker in `slot` with `layout`, holding no segment yet.
+    fn new(base: f64, layout: u32, slot: u32) -> Self {
+        let none = Segment::still(f64::INFINITY, Vec2::NAN);
+        Self { base, segment: none, next: none, after: f64::NEG_INFINITY, layout, slot, index: u32::MAX, last: 0 }
+    }
+
+    /// Position and velocity of trajectory `k` at absolute time `time`: from the held
+    /// segment when it plays that time, else from the next, else located anew.
+    #[inline]
+    fn play(&mut self, layouts: &Layouts, k: u32, time: f64) -> (Vec2, Vec2) {
+        let s = time - self.base;
+        if s >= self.segment.t0 && s < self.next.t0 {
+            return self.segment.at(s);
         }
-        let v = (p1 - p0) / dt as f32;
-        let a = ((s - t0) / dt) as f32;
-        (p0 + (p1 - p0) * a, v)
+        self.relocate(layouts.get(self.layout), k, s)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn relocate(&mut self, layout: &Layout, k: u32, s: f64) -> (Vec2, Vec2) {
+        if s >= self.next.t0 && s < self.after {
+            // At frame rate the next segment is the one.
+            self.hold(layout, self.index as usize);
+            return self.segment.at(s);
+        }
+        let track = &layout.tracks[k as usize];
+        let (i, clamped) = layout.locate(track, s);
+        let played = layout.segments[i];
+        if s >= played.t0 && s < layout.segments[i + 1].t0 {
+            self.last = track.first + track.last;
+            self.hold(layout, i);
+        }
+        played.at(clamped)
+    }
+
+    /// Holds segment `i` of the layout and the one after it.
+    #[inline]
+    fn hold(&mut self, layout: &Layout, i: usize) {
+        let j = i + 1;
+        self.segment = layout.segments[i];
+        self.next = layout.segments[j];
+        self.after = if j as u32 <= self.last { layout.segments[j + 1].t0 } else { f64::NEG_INFINITY };
+        self.index = j as u32;
+    }
+}
+
+/// A slot's patch id and world origin: what every evaluated walker of it reports, kept
+/// dense beside `slots`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Place {
+    id: u64,
+    origin: DVec2,
+}
+
+/// The distinct patches' layouts, by index: what slots and cursors name.
+#[derive(Debug, Default)]
+struct Layouts {
+    /// Index by patch address (`Arc::as_ptr`); while a slot holds a layout it holds the
+    /// patch, so its address is not reused for another patch.
+    by_patch: HashMap<usize, u32>,
+    /// Per index: the layout and how many slots use it (a free index holds an empty layout).
+    table: Vec<(Arc<Layout>, u32)>,
+    free: Vec<u32>,
+}
+
+impl Layouts {
+    /// The index of `patch`'s layout, made on first use; counts one more user.
+    fn acquire(&mut self, patch: &Arc<Patch>) -> u32 {
+        let key = Arc::as_ptr(patch) as usize;
+        let i = match self.by_patch.get(&key) {
+            Some(&i) => i,
+            None => {
+                let layout = (Arc::new(Layout::new(patch)), 0);
+                let i = match self.free.pop() {
+                    Some(i) => {
+                        self.table[i as usize] = layout;
+                        i
+                    }
+                    None => {
+                        self.table.push(layout);
+                        (self.table.len() - 1) as u32
+                    }
+                };
+                self.by_patch.insert(key, i);
+                i
+            }
+        };
+        self.table[i as usize].1 += 1;
+        i
+    }
+
+    /// One user of layout `i` (of `patch`) fewer; the last one gone, so is the layout.
+    fn release(&mut self, i: u32, patch: &Arc<Patch>) {
+        let entry = &mut self.table[i as usize];
+        entry.1 -= 1;
+        if entry.1 == 0 {
+            *entry = (Arc::default(), 0);
+            self.free.push(i);
+            self.by_patch.remove(&(Arc::as_ptr(patch) as usize));
+        }
+    }
+
+    /// Distinct layouts held.
+    #[cfg(test)]
+    fn len(&self) -> usize {
+        self.by_patch.len()
+    }
+
+    #[inline]
+    fn get(&self, i: u32) -> &Layout {
+        &self.table[i as usize].0
     }
 }
 
@@ -220,12 +366,16 @@ pub struct Population {
     time: f64,
     slots: Vec<Option<Slot>>,
     free: Vec<u32>,
-    /// Evaluation layouts by patch address (`Arc::as_ptr`), one per distinct loaded patch.
-    layouts: HashMap<usize, Arc<Layout>>,
+    /// Per slot (dense, beside `slots`): its patch id and origin.
+    places: Vec<Place>,
+    /// Evaluation layouts, one per distinct loaded patch.
+    layouts: Layouts,
     by_id: HashMap<u64, u32>,
     walkers: Vec<Walker>,
     /// `ends[i]`: the absolute time walker `i`'s instance ends (beside `walkers`, same order).
     ends: Vec<f64>,
+    /// `cursors[i]`: what evaluating walker `i` reads (beside `walkers`, same order).
+    cursors: Vec<Cursor>,
     /// When walkers' instances end, soonest first: a step touches the walkers whose instance
     /// ends in it, not every walker. Entries are checked against `walkers`/`ends` when taken
     /// (a walker that moved in the vector gets a new entry; an old one no longer matches).
@@ -309,6 +459,11 @@ const MAX_STEP_FRACTION: f64 = 0.25;
 const JUMP_PERIODS: f64 = 8.0;
 
 impl Population {
+    /// Bytes the population holds per walker (the walker, its end time, its cursor), beside
+    /// the trajectory layouts it shares per distinct patch.
+    pub const BYTES_PER_WALKER: usize =
+        std::mem::size_of::<Walker>() + std::mem::size_of::<f64>() + std::mem::size_of::<Cursor>();
+
     /// An empty population of a world of `period`, at absolute time `time`.
     ///
     /// # Panics
@@ -323,10 +478,12 @@ impl Population {
             time,
             slots: Vec::new(),
             free: Vec::new(),
-            layouts: HashMap::new(),
+            places: Vec::new(),
+            layouts: Layouts::default(),
             by_id: HashMap::new(),
             walkers: Vec::new(),
             ends: Vec::new(),
+            cursors: Vec::new(),
             due: BinaryHeap::new(),
             starting: BinaryHeap::new(),
             next_stamp: 0,
@@ -406,9 +563,11 @@ impl Population {
             Some(s) => s,
             None => {
                 self.slots.push(None);
+                self.places.push(Place::default());
                 (self.slots.len() - 1) as u32
             }
         };
+        self.places[s as usize] = Place { id, origin: placed.origin };
         let period = self.period;
         let phase_of = |r: crate::patch::IoRef, fallback: f64| patch.io(r).map_or(fallback, |(_, p)| p.t);
         let starts: Vec<f64> = patch.trajectories.iter().map(|tr| phase_of(tr.input, tr.t_start)).collect();
@@ -422,9 +581,7 @@ impl Population {
             })
             .collect();
         let n_tracks = patch.trajectories.len();
-        let layout = Arc::clone(
-            self.layouts.entry(Arc::as_ptr(&patch) as usize).or_insert_with(|| Arc::new(Layout::new(&patch))),
-        );
+        let layout = self.layouts.acquire(&patch);
         self.slots[s as usize] = Some(Slot { placed, input_of, sources: vec![None; n_tracks], starts, ends, layout });
         self.by_id.insert(id, s);
         let mut now = Vec::new();
@@ -443,28 +600,23 @@ impl Population {
     pub fn evict(&mut self, id: u64) {
         let Some(s) = self.by_id.remove(&id) else { return };
         let before = self.walkers.len();
-        let mut kept = 0;
-        for i in 0..before {
-            if self.walkers[i].slot != s {
-                self.walkers[kept] = self.walkers[i];
-                self.ends[kept] = self.ends[i];
-                kept += 1;
+        // From the back, so the walker each removal moves into the gap was checked already;
+        // it gets a new `due` entry (its old one no longer matches).
+        for i in (0..before).rev() {
+            if self.walkers[i].slot == s {
+                self.walkers.swap_remove(i);
+                self.ends.swap_remove(i);
+                self.cursors.swap_remove(i);
+                if let Some(moved) = self.walkers.get(i) {
+                    self.due.push(Due { end: self.ends[i], index: i as u32, id: moved.id });
+                }
             }
         }
-        self.walkers.truncate(kept);
-        self.ends.truncate(kept);
-        self.stats.evicted_with_patch += (before - kept) as u64;
-        // Walkers moved in the vector: their entries are made anew.
-        self.rebuild_due();
+        self.stats.evicted_with_patch += (before - self.walkers.len()) as u64;
         let slot = self.slots[s as usize].take();
         self.free.push(s);
         if let Some(slot) = slot {
-            // The last slot of this patch gone: so is its layout (the map and this slot held
-            // it). While a slot holds the layout it holds the patch, so its address is not
-            // reused for another patch.
-            if Arc::strong_count(&slot.layout) == 2 {
-                self.layouts.remove(&(Arc::as_ptr(&slot.placed.patch) as usize));
-            }
+            self.layouts.release(slot.layout, &slot.placed.patch);
             for (n, _) in slot.placed.neighbours.iter().flatten() {
                 self.refresh_sources(*n);
             }
@@ -521,17 +673,15 @@ impl Population {
         let w = Walker { id: self.next_id, slot, trajectory, lap };
         let (_, end) = self.slot(slot).span(trajectory, lap, self.period);
         self.due.push(Due { end, index: self.walkers.len() as u32, id: w.id });
+        self.cursors.push(self.cursor(&w));
         self.walkers.push(w);
         self.ends.push(end);
         self.next_id += 1;
     }
 
-    /// Every walker's entry in `due`, made anew (after walkers moved in the vector).
-    fn rebuild_due(&mut self) {
-        let entries: Vec<Due> = (self.walkers.iter().zip(&self.ends).enumerate())
-            .map(|(i, (w, &end))| Due { end, index: i as u32, id: w.id })
-            .collect();
-        self.due = BinaryHeap::from(entries);
+    /// What evaluating `w` reads.
+    fn cursor(&self, w: &Walker) -> Cursor {
+        Cursor::new(w.lap as f64 * self.period, self.slot(w.slot).layout, w.slot)
     }
 
     /// Advances to absolute time `t` (≥ the current time): walkers start at boundary inputs,
@@ -548,6 +698,7 @@ impl Population {
             self.stats.left += self.walkers.len() as u64;
             self.walkers.clear();
             self.ends.clear();
+            self.cursors.clear();
             self.due.clear();
             self.starting.clear();
             self.time = t;
@@ -625,11 +776,13 @@ impl Population {
             if gone {
                 self.walkers.swap_remove(i);
                 self.ends.swap_remove(i);
+                self.cursors.swap_remove(i);
                 self.stats.left += 1;
                 if let Some(moved) = self.walkers.get(i) {
                     self.due.push(Due { end: self.ends[i], index: i as u32, id: moved.id });
                 }
             } else {
+                self.cursors[i] = self.cursor(&w);
                 self.walkers[i] = w;
                 self.ends[i] = end;
                 self.due.push(Due { end, index: i as u32, id: w.id });
@@ -663,10 +816,15 @@ impl Population {
     }
 
     /// Every walker's state at the current time, written into `out` (cleared first).
-    pub fn evaluate(&self, out: &mut Vec<WalkerView>) {
+    /// (`&mut`: each walker's cursor keeps the segment it plays, see [`Cursor`].)
+    pub fn evaluate(&mut self, out: &mut Vec<WalkerView>) {
         out.clear();
         out.reserve(self.walkers.len());
-        out.extend(self.walkers.iter().map(|w| self.view(w)));
+        let (time, layouts, places) = (self.time, &self.layouts, &self.places);
+        out.extend(
+            (self.walkers.iter().zip(&mut self.cursors))
+                .map(|(w, c)| view(w, c.play(layouts, w.trajectory, time), c, places)),
+        );
     }
 
     /// The walkers of the patches `needed` says a view needs (the book's levels of
@@ -677,40 +835,32 @@ impl Population {
     /// walkers exist (`out.len()` of them were evaluated).
     /// `shown` is asked per walker id (a density setting): a walker it hides is not evaluated.
     pub fn evaluate_needed(
-        &self,
+        &mut self,
         mut needed: impl FnMut(&Placed) -> bool,
         shown: impl Fn(u64) -> bool,
         out: &mut Vec<WalkerView>,
     ) -> usize {
         out.clear();
         let wanted: Vec<bool> = self.slots.iter().map(|s| s.as_ref().is_some_and(|s| needed(&s.placed))).collect();
-        out.extend(self.walkers.iter().filter(|w| wanted[w.slot as usize] && shown(w.id)).map(|w| self.view(w)));
+        let (time, layouts, places) = (self.time, &self.layouts, &self.places);
+        out.extend(
+            (self.walkers.iter().zip(&mut self.cursors))
+                .filter(|(w, c)| wanted[c.slot as usize] && shown(w.id))
+                .map(|(w, c)| view(w, c.play(layouts, w.trajectory, time), c, places)),
+        );
         self.walkers.len()
     }
 
     /// Every walker's state at the current time, on all cores (rayon), in the order of
     /// [`Population::evaluate`]: the same values, bit for bit.
-    pub fn evaluate_parallel(&self, out: &mut Vec<WalkerView>) {
+    pub fn evaluate_parallel(&mut self, out: &mut Vec<WalkerView>) {
         use rayon::prelude::*;
         out.clear();
-        self.walkers.par_iter().with_min_len(4096).map(|w| self.view(w)).collect_into_vec(out);
-    }
-
-    #[inline]
-    fn view(&self, w: &Walker) -> WalkerView {
-        let slot = self.slot(w.slot);
-        // Exact: both terms are representable and close (see the module doc).
-        let s = self.time - w.lap as f64 * self.period;
-        let (local, velocity) = slot.layout.sample(w.trajectory, s);
-        WalkerView {
-            id: w.id,
-            patch: slot.placed.id,
-            trajectory: w.trajectory,
-            lap: w.lap,
-            local,
-            origin: slot.placed.origin,
-            velocity,
-        }
+        let (time, layouts, places) = (self.time, &self.layouts, &self.places);
+        (self.walkers.par_iter().zip(&mut self.cursors))
+            .with_min_len(4096)
+            .map(|(w, c)| view(w, c.play(layouts, w.trajectory, time), c, places))
+            .collect_into_vec(out);
     }
 
     /// Recounts the walkers from the loaded patches alone and compares with the population:
@@ -751,6 +901,21 @@ impl Population {
     }
 }
 
+/// A walker's view from what its cursor played.
+#[inline]
+fn view(w: &Walker, (local, velocity): (Vec2, Vec2), c: &Cursor, places: &[Place]) -> WalkerView {
+    let place = places[c.slot as usize];
+    WalkerView {
+        id: w.id,
+        patch: place.id,
+        trajectory: w.trajectory,
+        lap: w.lap,
+        local,
+        origin: place.origin,
+        velocity,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -784,7 +949,7 @@ mod tests {
                 probes.extend(probes.clone().iter().map(|t| t - 1e-12));
                 probes.extend((0..400).map(|j| tr.t_start - 0.5 + (tr.duration() + 1.0) * f64::from(j) / 399.0));
                 for s in probes {
-                    let (p, v) = layout.sample(k as u32, s);
+                    let (p, v) = layout.sample(&layout.tracks[k], s);
                     let (q, u) = tr.sample(s, &patch.grid);
                     assert_eq!((p.to_array(), v.to_array()), (q.to_array(), u.to_array()), "trajectory {k} at {s}");
                     compared += 1;
@@ -841,6 +1006,42 @@ mod los_tests {
         StreetWorld::new(layout, Arc::new(PatchLibrary::new()), config, 0.0).unwrap()
     }
 
+    /// What evaluation plays (cursors kept beside the walkers through hand-offs, loads and
+    /// evictions, each holding the segment it played last) against the oracle: the walker's patch looked up by id, its trajectory
+    /// sampled by the grid's floor index at `T − lap·π`.
+    #[test]
+    fn every_walker_plays_its_own_trajectory() {
+        let mut world = street();
+        let mut views = Vec::new();
+        let mut checked = 0;
+        for step in 0..1200 {
+            let t = f64::from(step) / 30.0;
+            world.update(1.5 * t, 1.5, t).unwrap();
+            // Frames left out and frames evaluated twice: a held segment may be many
+            // segments old, or the one just played.
+            if step % 7 > 3 {
+                continue;
+            }
+            world.evaluate(&mut views);
+            if step % 7 == 0 {
+                world.evaluate(&mut views);
+            }
+            let pop = world.population();
+            assert_eq!(views.len(), pop.walkers().len());
+            for v in &views {
+                let slot = pop.slot(pop.by_id[&v.patch]);
+                let patch = &slot.placed.patch;
+                let s = pop.time() - v.lap as f64 * patch.period();
+                let (p, u) = patch.trajectories[v.trajectory as usize].sample(s, &patch.grid);
+                assert_eq!((v.local, v.velocity, v.origin), (p, u, slot.placed.origin), "step {step}, walker {}", v.id);
+                checked += 1;
+            }
+        }
+        let stats = world.population().stats();
+        assert!(stats.handoffs > 100 && stats.evicted_with_patch > 0, "{stats:?}");
+        assert!(checked > 10_000, "{checked} checked");
+    }
+
     /// Skipping patches and hidden walkers evaluates exactly the rest of what a full
     /// evaluation gives (the oracle: evaluate everybody, then filter), and skipping for a
     /// while changes nothing later: ids, patches and positions are those of a world that
@@ -855,9 +1056,9 @@ mod los_tests {
             let t = f64::from(step) / 60.0;
             skipping.update(1.5 * t, 1.5, t).unwrap();
             full.update(1.5 * t, 1.5, t).unwrap();
-            full.population().evaluate(&mut b);
+            full.evaluate(&mut b);
             if step < 540 {
-                let existing = skipping.population().evaluate_needed(east, odd, &mut a);
+                let existing = skipping.evaluate_needed(east, odd, &mut a);
                 assert_eq!(existing, b.len());
                 let origins: HashMap<u64, DVec2> = b.iter().map(|v| (v.patch, v.origin)).collect();
                 let expected: Vec<&WalkerView> = b.iter().filter(|v| origins[&v.patch].x > 16.0 && odd(v.id)).collect();
@@ -865,7 +1066,7 @@ mod los_tests {
                 assert!(a.iter().zip(expected).all(|(x, y)| x == y), "step {step}");
                 assert!(a.len() < b.len() / 2 + 1, "something was skipped");
             } else {
-                skipping.population().evaluate(&mut a);
+                skipping.evaluate(&mut a);
                 assert_eq!(a, b, "step {step}: after skipping, the same walkers where they should be");
             }
         }

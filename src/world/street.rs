@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use super::WorldError;
 use super::layout::{CellId, CellPlan, StreetLayout};
 use super::library::{PatchLibrary, generate_key};
-use super::population::{Placed, Population};
+use super::population::{Placed, Population, WalkerView};
 use crate::patch::Patch;
 
 /// How the street streams.
@@ -173,6 +173,26 @@ impl StreetWorld {
     #[must_use]
     pub fn population(&self) -> &Population {
         &self.population
+    }
+
+    /// Every walker's state now ([`Population::evaluate`]).
+    pub fn evaluate(&mut self, out: &mut Vec<WalkerView>) {
+        self.population.evaluate(out);
+    }
+
+    /// The walkers a view needs ([`Population::evaluate_needed`]); returns how many exist.
+    pub fn evaluate_needed(
+        &mut self,
+        needed: impl FnMut(&Placed) -> bool,
+        shown: impl Fn(u64) -> bool,
+        out: &mut Vec<WalkerView>,
+    ) -> usize {
+        self.population.evaluate_needed(needed, shown, out)
+    }
+
+    /// Every walker's state now, on all cores ([`Population::evaluate_parallel`]).
+    pub fn evaluate_parallel(&mut self, out: &mut Vec<WalkerView>) {
+        self.population.evaluate_parallel(out);
     }
 
     #[must_use]
