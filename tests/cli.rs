@@ -396,6 +396,37 @@ fn a_data_file_field_out_of_range_names_the_file_and_the_field() {
 
 /// `report accuracy --json` prints every row with the fields the issue names, every input
 /// asked for counted in every row, and writes its table and plot.
+/// `report realism`: the three sources measured (walkers seen, windows counted, speeds and
+/// nearest neighbours in a plausible range), the real pedestrians' figures beside them, the
+/// same rows as JSON, and its three files written.
+#[test]
+fn realism_report_measures_every_source_and_writes_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("report");
+    let args = ["report", "realism", "--seconds", "20", "--patches", "8", "--json", "--out", out.to_str().unwrap()];
+    let o = crowdpatch(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
+    let rows = json["rows"].as_array().expect("rows");
+    let sources: Vec<&str> = rows.iter().map(|r| r["source"].as_str().unwrap().split(':').next().unwrap()).collect();
+    assert_eq!(sources, ["library", "street", "city"]);
+    for r in rows {
+        assert!(r["walkers"].as_u64().unwrap() > 20, "{r}");
+        assert!(r["straightness_8s"]["count"].as_u64().unwrap() > 0, "{r}");
+        let s8 = r["straightness_8s"]["median"].as_f64().unwrap();
+        assert!((1.0..3.0).contains(&s8), "{r}");
+        let speed = r["speed"]["median"].as_f64().unwrap();
+        assert!((0.5..2.0).contains(&speed), "{r}");
+        // Two radii apart at the least (no overlaps), and nobody alone in a crowd.
+        let nn = r["nearest"]["p01"].as_f64().unwrap();
+        assert!((0.55..3.0).contains(&nn), "{r}");
+        assert!(r["group_share"].as_f64().is_some_and(|g| (0.0..=1.0).contains(&g)), "{r}");
+    }
+    let md = std::fs::read_to_string(out.join("realism.md")).unwrap();
+    assert!(md.contains("real pedestrians") && md.contains("1.01"), "{md}");
+    assert!(out.join("realism.png").exists() && out.join("realism.json").exists());
+}
+
 #[test]
 fn accuracy_report_prints_every_row_as_json() {
     let dir = tempfile::tempdir().unwrap();

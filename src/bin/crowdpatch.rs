@@ -347,6 +347,26 @@ enum ReportKind {
         #[arg(long)]
         images: Option<PathBuf>,
     },
+    /// Are the walkers believable? Path straightness (8 s and 30 s windows), speed, nearest
+    /// neighbours and groups of library patches, the street and a city, next to real
+    /// pedestrians' figures.
+    Realism {
+        /// Seconds each source is watched (after a 30 s warm-up), 10–3600.
+        #[arg(long, default_value_t = 180.0, allow_negative_numbers = true, value_parser = f64_in("the watch", 10.0, 3600.0, "s"))]
+        seconds: f64,
+        /// Street library patches generated for the library source, 1–1000.
+        #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = whole::<usize>(1, 1000))]
+        patches: usize,
+        /// The map the city source is built from (GeoJSON).
+        #[arg(long, default_value = "maps/blocks.geojson")]
+        map: PathBuf,
+        /// Folder for realism.md, realism.json and realism.png.
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        /// Print the rows as one JSON object (`{"rows": [...]}`) instead of markdown.
+        #[arg(long)]
+        json: bool,
+    },
     /// Sweep the phase-grid step and the iteration cap of collision avoidance.
     Accuracy {
         #[arg(long, default_value = "street")]
@@ -1024,6 +1044,9 @@ fn run() -> Result<ExitCode> {
         } => report_render(width, height, counts, frames, compute_skinning, db, out, images),
         Command::Report { what: Some(ReportKind::Assets { db, out, json }) } => report_assets(db, out, json),
         Command::Report { what: Some(ReportKind::World { distance, out }) } => report_world(&data, distance, out),
+        Command::Report { what: Some(ReportKind::Realism { seconds, patches, map, out, json }) } => {
+            report_realism(data, seconds, patches, &map, out, json)
+        }
         Command::Report { what: Some(ReportKind::Accuracy { template, patches, out, json }) } => {
             report_accuracy(&data, template, patches, out, json)
         }
@@ -1142,6 +1165,45 @@ fn report_world(data: &DataSet, distance: f64, out: PathBuf) -> Result<ExitCode>
     Ok(ExitCode::SUCCESS)
 }
 
+fn report_realism(
+    data: DataSet,
+    seconds: f64,
+    patches: usize,
+    map: &Path,
+    out: PathBuf,
+    json: bool,
+) -> Result<ExitCode> {
+    use crowdpatch::report::{RealismOptions, city_row, library_row, realism_markdown, realism_panels, street_row};
+    let opts = RealismOptions { seconds, patches, ..RealismOptions::default() };
+    let data = std::sync::Arc::new(data);
+    eprintln!("watching {patches} library patches, the street and a city for {seconds:.0} s each…");
+    let rows = vec![
+        library_row(&data, &opts).map_err(anyhow::Error::msg)?,
+        street_row(&data, &opts).map_err(anyhow::Error::msg)?,
+        city_row(&data, map, &opts)
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("the city of {}", map.display()))?,
+    ];
+    let md = realism_markdown(&rows, &opts);
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let png = out.join("realism.png");
+    plot_panels(&realism_panels(&rows), &png)?;
+    let text = format!(
+        "# Realism: the walkers against real pedestrians\n\nMeasured by `crowdpatch report realism` on this machine, release build.\n\n{md}\n![realism](realism.png)\n"
+    );
+    write_atomic(&out.join("realism.md"), text.as_bytes())?;
+    let value = serde_json::json!({ "rows": rows });
+    let json_text = serde_json::to_string_pretty(&value)? + "\n";
+    write_atomic(&out.join("realism.json"), json_text.as_bytes())?;
+    if json {
+        print!("{json_text}");
+    } else {
+        println!("{md}");
+    }
+    eprintln!("wrote {}, realism.json and {}", out.join("realism.md").display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
 fn report_accuracy(data: &DataSet, template: String, patches: usize, out: PathBuf, json: bool) -> Result<ExitCode> {
     let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
     eprintln!(
@@ -1230,6 +1292,16 @@ fn report_all(data: DataSet) -> Result<ExitCode> {
     report_accuracy(&data, "street".into(), 40, out.clone(), false)?;
     step("world: pattern variants and view distance");
     report_world(&data, 3000.0, out.clone())?;
+    step("realism: the walkers against real pedestrians");
+    let realism = crowdpatch::report::RealismOptions::default();
+    report_realism(
+        data.clone(),
+        realism.seconds,
+        realism.patches,
+        Path::new("maps/blocks.geojson"),
+        out.clone(),
+        false,
+    )?;
     #[cfg(feature = "render")]
     {
         let db = PathBuf::from("out/assets.db");
@@ -1262,6 +1334,7 @@ fn write_report_index(out: &Path) -> Result<()> {
         ),
         ("street.md", "The endless street: frame rate and frame pacing", None),
         ("runtime.md", "Runtime: the crowd-patch street against live ORCA", None),
+        ("realism.md", "Realism: the walkers against real pedestrians", Some("realism.png")),
     ];
     let mut index = String::from(
         "# crowdpatch — every accuracy-against-time measurement\n\n\

@@ -3,6 +3,7 @@
 
 mod accuracy;
 mod plot;
+mod realism;
 mod world;
 
 pub use accuracy::{
@@ -10,8 +11,10 @@ pub use accuracy::{
     crowd_statistics, max_acceleration_over, run_accuracy,
 };
 pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
+pub use realism::{
+    RealismOptions, RealismRow, Spread, city_row, library_row, realism_markdown, realism_panels, street_row,
+};
 pub use world::{VariantRow, ViewRow, WorldReportOptions, run_world_report, world_markdown, world_panels};
 
 pub use crate::stats::quantile;
-#[cfg(feature = "render")]
 pub(crate) use accuracy::markdown_table;
