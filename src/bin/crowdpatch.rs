@@ -302,7 +302,7 @@ enum Command {
         db: PathBuf,
     },
     /// Measure accuracy against time. With no kind: every measurement (accuracy, world,
-    /// assets, render, street), then `report/index.md` joining their tables and plots.
+    /// realism, assets, render, street), then `report/index.md` joining their tables and plots.
     Report {
         #[command(subcommand)]
         what: Option<ReportKind>,
