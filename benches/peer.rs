@@ -39,13 +39,13 @@ use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use criterion::{BenchmarkGroup, Criterion, Throughput, measurement::WallTime};
-use crowdpatch::patch::{GenerationConfig, Patch};
-use crowdpatch::template::DataSet;
-use crowdpatch::world::{
-    PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetRecipe, StreetWorld, WalkerView,
-};
+use crowdpatch::patch::Patch;
+use crowdpatch::world::{PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetWorld, WalkerView};
 use dodgy_2d::{Agent, AvoidanceOptions};
 use glam::{DVec2, Vec2};
+
+mod common;
+use common::{layout, warm_library};
 
 /// Frame length, s.
 const DT: f64 = 1.0 / 60.0;
@@ -67,25 +67,6 @@ const VIEWS: [f64; 2] = [320.0, 2000.0];
 /// run for minutes, walkers keeping their own preferred velocities leave the street and the
 /// opposing flows part, and avoidance gets cheaper than it is in a street.
 const ORCA_RUN: u64 = 600;
-
-fn layout() -> Arc<StreetLayout> {
-    let data = Arc::new(DataSet::embedded().expect("embedded data"));
-    let recipe = StreetRecipe::endless_street(&data).expect("shipped recipe");
-    Arc::new(StreetLayout::new(recipe, data, 1, GenerationConfig::default()).expect("layout"))
-}
-
-/// A library holding every key of a long stretch (the street's key set is finite), as
-/// `benches/world.rs` fills it.
-fn warm_library(layout: &Arc<StreetLayout>) -> Arc<PatchLibrary> {
-    let library = Arc::new(PatchLibrary::new());
-    let config = StreetConfig { view_ahead: 400.0, threads: 0, ..StreetConfig::default() };
-    let mut w = StreetWorld::new(Arc::clone(layout), Arc::clone(&library), config, 0.0).expect("world");
-    for k in 0..100 {
-        w.update(f64::from(k) * 200.0, 30.0, f64::from(k)).expect("update");
-    }
-    w.settle().expect("settle");
-    library
-}
 
 /// Stages timed on the street, indexes into `Row::ns`.
 const UPDATE: usize = 0;

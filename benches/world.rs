@@ -10,27 +10,12 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use crowdpatch::patch::{GenerationConfig, WalkerState};
+use crowdpatch::patch::WalkerState;
 use crowdpatch::template::DataSet;
-use crowdpatch::world::{PatchLibrary, StreetConfig, StreetLayout, StreetRecipe, StreetWorld};
+use crowdpatch::world::{StreetConfig, StreetWorld};
 
-fn layout() -> Arc<StreetLayout> {
-    let data = Arc::new(DataSet::embedded().expect("embedded data"));
-    let recipe = StreetRecipe::endless_street(&data).expect("shipped recipe");
-    Arc::new(StreetLayout::new(recipe, data, 1, GenerationConfig::default()).expect("layout"))
-}
-
-/// A library holding every key of a long stretch (the street's key set is finite).
-fn warm_library(layout: &Arc<StreetLayout>) -> Arc<PatchLibrary> {
-    let library = Arc::new(PatchLibrary::new());
-    let config = StreetConfig { view_ahead: 400.0, threads: 0, ..StreetConfig::default() };
-    let mut w = StreetWorld::new(Arc::clone(layout), Arc::clone(&library), config, 0.0).expect("world");
-    for k in 0..100 {
-        w.update(f64::from(k) * 200.0, 30.0, f64::from(k)).expect("update");
-    }
-    w.settle().expect("settle");
-    library
-}
+mod common;
+use common::{layout, warm_library};
 
 fn walkers(c: &mut Criterion) {
     let layout = layout();
