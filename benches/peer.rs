@@ -40,9 +40,11 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use criterion::{BenchmarkGroup, Criterion, Throughput, measurement::WallTime};
 use crowdpatch::patch::Patch;
-use crowdpatch::world::{PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetWorld, WalkerView};
+use crowdpatch::world::{
+    PatchLibrary, Placed, Population, SimulationView, StreetConfig, StreetLayout, StreetWorld, ViewCone, WalkerView,
+};
 use dodgy_2d::{Agent, AvoidanceOptions};
-use glam::{DVec2, Vec2};
+use glam::{DVec2, DVec3};
 
 mod common;
 use common::{layout, warm_library};
@@ -83,44 +85,27 @@ const FOV_Y_DEG: f64 = 60.0;
 const ASPECT: f64 = 16.0 / 9.0;
 const FAR: f64 = 400.0;
 
-/// `SimulationView::may_see` for a camera at `eye` (ground plane, height `EYE_HEIGHT`) looking
-/// horizontally east: its forward vector is (1, 0, 0), so the steep-look-down exemption never
-/// applies and the cone test always does.
+/// The window's LOS test (`SimulationView`) for a camera `EYE_HEIGHT` above `eye` looking
+/// horizontally east.
 #[derive(Clone, Copy)]
 struct Los {
-    eye: DVec2,
-    half_angle: f64,
+    cone: ViewCone,
 }
 
 impl Los {
     fn new(eye: DVec2) -> Self {
-        Self { eye, half_angle: ((FOV_Y_DEG / 2.0).to_radians().tan() * ASPECT).atan() }
+        let view = SimulationView {
+            eye: DVec3::new(eye.x, EYE_HEIGHT, -eye.y),
+            forward: DVec3::X,
+            half_angle: ((FOV_Y_DEG / 2.0).to_radians().tan() * ASPECT).atan(),
+            far: FAR,
+        };
+        Self { cone: view.cone() }
     }
 
-    fn may_see(&self, centre: DVec2, radius: f64) -> bool {
-        let d = centre - self.eye;
-        let distance = d.length();
-        if distance - radius > FAR {
-            return false;
-        }
-        if distance <= radius {
-            return true;
-        }
-        let cos = (d.x / distance).clamp(-1.0, 1.0);
-        let widen = (radius / distance).clamp(0.0, 1.0).asin();
-        cos.acos() - widen <= self.half_angle
-    }
-
-    /// The patch's bounding circle as the window takes it: the centre and half-diagonal of its
-    /// polygon's bounding box, placed at its origin.
     fn needed(&self, p: &Placed) -> bool {
-        let (lo, hi) = p
-            .patch
-            .polygon
-            .vertices()
-            .iter()
-            .fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
-        self.may_see(p.origin + ((lo + hi) * 0.5).as_dvec2(), f64::from((hi - lo).length() * 0.5))
+        let (centre, radius) = p.bounding_circle();
+        self.cone.may_see(centre, radius)
     }
 }
 

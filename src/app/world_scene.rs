@@ -17,6 +17,7 @@ use crate::render::overlay::Overlay;
 use crate::render::renderer::FrameInput;
 use crate::render::statics::{Material, Statics};
 use crate::seed::mix;
+pub use crate::world::SimulationView;
 use crate::world::{PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetWorld, WalkerView, WorldError};
 
 /// Why a street scene could not be made.
@@ -59,44 +60,6 @@ pub struct StepOptions {
     pub density: f32,
     /// What the camera can see; `None`: every walker is evaluated.
     pub view: Option<SimulationView>,
-}
-
-/// The part of the world a view needs simulated (the book's levels of simulation): patches
-/// beyond `far` or wholly outside the horizontal view cone are not evaluated. Conservative: a
-/// patch is skipped only when its bounding circle is outside, and the cone test is left out
-/// when the camera looks steeply down (its ground footprint is then not a cone).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SimulationView {
-    /// Camera position and view direction, world (x, y, z) with y up.
-    pub eye: DVec3,
-    pub forward: DVec3,
-    /// Half the horizontal field of view, radians.
-    pub half_angle: f64,
-    /// Farthest distance anything is drawn (the last LOD tier, or the far plane), metres.
-    pub far: f64,
-}
-
-impl SimulationView {
-    /// Whether a circle of `radius` around world point `centre` (ground plane) may be seen.
-    #[must_use]
-    pub fn may_see(&self, centre: DVec2, radius: f64) -> bool {
-        let eye = DVec2::new(self.eye.x, -self.eye.z);
-        let d = centre - eye;
-        let distance = d.length();
-        if distance - radius > self.far {
-            return false;
-        }
-        let flat = DVec2::new(self.forward.x, -self.forward.z);
-        let horizontal = flat.length();
-        // Looking down by more than 45°, or inside the circle: keep it.
-        if horizontal < self.forward.y.abs() || distance <= radius || horizontal <= 0.0 {
-            return true;
-        }
-        // Angle between the view direction and the centre, less the circle's angular radius.
-        let cos = (d.dot(flat) / (distance * horizontal)).clamp(-1.0, 1.0);
-        let widen = (radius / distance).clamp(0.0, 1.0).asin();
-        cos.acos() - widen <= self.half_angle
-    }
 }
 
 /// A city: every patch placed and loaded at once (the top-down world), with the map's
@@ -240,11 +203,11 @@ impl WorldScene {
         // tier, and walkers the density hides, cost nothing here.
         let density = options.density.clamp(0.0, 1.0);
         let shown = |id: u64| density >= 1.0 || ((mix(id, 0xde75) >> 40) as f32 / (1u64 << 24) as f32) < density;
+        let cone = options.view.map(|v| v.cone());
         let needed = |p: &Placed| {
-            options.view.is_none_or(|v| {
-                let (lo, hi) = bounds(p.patch.polygon.vertices());
-                let centre = p.origin + ((lo + hi) * 0.5).as_dvec2();
-                v.may_see(centre, f64::from((hi - lo).length() * 0.5))
+            cone.is_none_or(|c| {
+                let (centre, radius) = p.bounding_circle();
+                c.may_see(centre, radius)
             })
         };
         self.counts.walkers_existing = match &mut self.source {

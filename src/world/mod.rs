@@ -17,6 +17,7 @@ mod recipe;
 mod run;
 mod street;
 mod svg;
+mod view;
 
 pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
@@ -29,6 +30,7 @@ pub use recipe::{Axis, BEHAVIOURS, BehaviourRecipe, ColumnKind, ENDLESS_STREET, 
 pub use run::{HeadlessOptions, HeadlessReport, run_headless, run_headless_with_progress};
 pub use street::{StreetConfig, StreetStats, StreetWorld};
 pub use svg::world_svg;
+pub use view::{SimulationView, ViewCone};
 
 use crate::patch::GenerateError;
 use crate::pattern::PatternError;

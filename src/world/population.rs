@@ -34,6 +34,17 @@ pub struct Placed {
     pub neighbours: Vec<Option<(u64, u16)>>,
 }
 
+impl Placed {
+    /// A circle holding the patch, world coordinates: the centre and half-diagonal of its
+    /// polygon's bounding box (what a view test asks about).
+    #[must_use]
+    pub fn bounding_circle(&self) -> (DVec2, f64) {
+        let (lo, hi) = (self.patch.polygon.vertices().iter())
+            .fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+        (self.origin + ((lo + hi) * 0.5).as_dvec2(), f64::from((hi - lo).length() * 0.5))
+    }
+}
+
 /// One walker: a stable id and the trajectory instance it is walking now.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Walker {
