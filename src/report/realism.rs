@@ -107,14 +107,11 @@ pub struct RealismRow {
 #[derive(Default)]
 struct Watch {
     tracks: HashMap<u64, Vec<DVec2>>,
-    /// Per id: the sample index it was first seen at (ids are seen on consecutive samples).
-    first: HashMap<u64, usize>,
     nearest: Vec<f64>,
     /// Per pair walking together now: consecutive samples so far.
     together: HashMap<(u64, u64), usize>,
     grouped: std::collections::HashSet<u64>,
     samples: usize,
-    frame: usize,
 }
 
 impl Watch {
@@ -123,7 +120,6 @@ impl Watch {
         let mut points: Vec<(DVec2, Vec2, u64)> = views.iter().map(|v| (v.world(), v.velocity, v.id)).collect();
         for &(p, _, id) in &points {
             self.tracks.entry(id).or_default().push(p);
-            self.first.entry(id).or_insert(self.frame);
         }
         self.samples += points.len();
         // Nearest neighbours and close pairs by a sweep along x.
@@ -162,7 +158,6 @@ impl Watch {
             }
         }
         self.together = now;
-        self.frame += 1;
     }
 
     fn row(mut self, source: &str, dt: f64) -> RealismRow {

@@ -387,6 +387,8 @@ pub struct Population {
     ends: Vec<f64>,
     /// `cursors[i]`: what evaluating walker `i` reads (beside `walkers`, same order).
     cursors: Vec<Cursor>,
+    /// Per slot, whether the view asks for it ([`Population::evaluate_needed`]'s scratch).
+    wanted: Vec<bool>,
     /// When walkers' instances end, soonest first: a step touches the walkers whose instance
     /// ends in it, not every walker. Entries are checked against `walkers`/`ends` when taken
     /// (a walker that moved in the vector gets a new entry; an old one no longer matches).
@@ -495,6 +497,7 @@ impl Population {
             walkers: Vec::new(),
             ends: Vec::new(),
             cursors: Vec::new(),
+            wanted: Vec::new(),
             due: BinaryHeap::new(),
             starting: BinaryHeap::new(),
             next_stamp: 0,
@@ -852,13 +855,17 @@ impl Population {
         out: &mut Vec<WalkerView>,
     ) -> usize {
         out.clear();
-        let wanted: Vec<bool> = self.slots.iter().map(|s| s.as_ref().is_some_and(|s| needed(&s.placed))).collect();
+        // Reused each frame: a frame allocates nothing.
+        let mut wanted = std::mem::take(&mut self.wanted);
+        wanted.clear();
+        wanted.extend(self.slots.iter().map(|s| s.as_ref().is_some_and(|s| needed(&s.placed))));
         let (time, layouts, places) = (self.time, &self.layouts, &self.places);
         out.extend(
             (self.walkers.iter().zip(&mut self.cursors))
                 .filter(|(w, c)| wanted[c.slot as usize] && shown(w.id))
                 .map(|(w, c)| view(w, c.play(layouts, w.trajectory, time), c, places)),
         );
+        self.wanted = wanted;
         self.walkers.len()
     }
 
