@@ -77,7 +77,10 @@ const FRAME: usize = 2;
 const PARALLEL: usize = 3;
 /// `evaluate_needed` with the LOS predicate; its walker-frames count the *existing* walkers.
 const NEEDED: usize = 4;
-const STAGES: usize = 5;
+/// The memory floor: copying the frame's `WalkerView`s (what `evaluate` writes) into another
+/// vector, per walker. No evaluation of a frame's walkers can cost less than writing them.
+const COPY: usize = 5;
+const STAGES: usize = 6;
 
 /// The LOS camera: eye height (m), vertical field of view (degrees), aspect, last LOD tier (m).
 const EYE_HEIGHT: f64 = 1.7;
@@ -549,6 +552,13 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
         s.evaluate();
         (at.elapsed(), s.views.len() as u64)
     });
+    ns[COPY] = timed(&mut group, "copy_floor", || {
+        let at = Instant::now();
+        s.scratch.clear();
+        s.scratch.extend_from_slice(&s.views);
+        std::hint::black_box(&s.scratch);
+        (at.elapsed(), s.views.len() as u64)
+    });
     ns[PARALLEL] = timed(&mut group, "population_evaluate_parallel", || {
         s.step();
         let at = Instant::now();
@@ -659,7 +669,16 @@ fn fmt(x: Option<f64>, digits: usize) -> String {
 }
 
 fn ratio(r: &Row) -> Option<f64> {
-    match (r.orca, r.ns[FRAME]) {
+    orca_over(r, FRAME)
+}
+
+/// ORCA over the memory floor: the most any runtime writing these views could reach.
+fn floor_ratio(r: &Row) -> Option<f64> {
+    orca_over(r, COPY)
+}
+
+fn orca_over(r: &Row, stage: usize) -> Option<f64> {
+    match (r.orca, r.ns[stage]) {
         (Some(o), Some(t)) if t > 0.0 => Some(o / t),
         _ => None,
     }
@@ -708,27 +727,33 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
          snapshot every {ORCA_RUN} frames); evaluations/s from `evaluate` (1 core) and `evaluate_parallel` \
          (rayon, {cores} cores). Times are ns per walker per frame: the median over criterion's samples \
          (warm-up included) of each sample's time over its walker-frames (a shared machine's bursts move a mean, \
-         not a median).\n"
+         not a median). *Copy floor*: copying the frame's {view_bytes}-byte `WalkerView`s, what `evaluate` \
+         writes, into another vector: no evaluation can cost less, so ORCA / floor bounds the ratio any runtime \
+         with this output reaches on this machine.\n",
+        view_bytes = std::mem::size_of::<WalkerView>()
     );
     let _ = writeln!(
         md,
-        "| view | walkers | update ns | evaluate ns | crowdpatch total ns | LOS `evaluate_needed` ns | LOS share | \
-         ORCA ns | ORCA / crowdpatch | M evaluations/s, 1 core | M evaluations/s, {cores} cores |"
+        "| view | walkers | update ns | evaluate ns | copy floor ns | crowdpatch total ns | LOS `evaluate_needed` ns | \
+         LOS share | ORCA ns | ORCA / crowdpatch | ORCA / copy floor | M evaluations/s, 1 core | M evaluations/s, \
+         {cores} cores |"
     );
-    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             label(r),
             r.walkers,
             fmt(r.ns[UPDATE], 1),
             fmt(r.ns[EVALUATE], 1),
+            fmt(r.ns[COPY], 1),
             fmt(r.ns[FRAME], 1),
             fmt(r.ns[NEEDED], 1),
             r.share.map_or_else(|| "—".to_string(), |v| format!("{:.1} %", v * 100.0)),
             fmt(r.orca, 0),
             ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.0}×")),
+            floor_ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.0}×")),
             fmt(rate(r.ns[EVALUATE]), 0),
             fmt(rate(r.ns[PARALLEL]), 0),
         );
@@ -805,10 +830,12 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
                 "crowdpatch_total": r.ns[FRAME],
                 "evaluate_parallel": r.ns[PARALLEL],
                 "evaluate_needed_per_existing": r.ns[NEEDED],
+                "copy_floor": r.ns[COPY],
                 "orca": r.orca,
             },
             "los_share": r.share,
             "orca_over_crowdpatch": ratio(r),
+            "orca_over_copy_floor": floor_ratio(r),
             "m_evaluations_per_s": { "one_core": rate(r.ns[EVALUATE]), "all_cores": rate(r.ns[PARALLEL]) },
             "overlaps": { "start": r.overlaps_start, "street_end": r.overlaps_street, "orca": r.overlaps_orca },
             "orca_neighbours_mean": r.neighbours,
@@ -856,11 +883,12 @@ fn main() {
          dodgy_2d, {NEIGHBOURS} nearest within {REACH} m, {HORIZON} s horizon, {CELL} m grid; LOS per existing walker"
     );
     println!(
-        "{:>13} {:>7} {:>8} {:>8} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>5} {:>7} {:>7}   {:>22} {:>13}",
+        "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>5} {:>7} {:>7}   {:>22} {:>13}",
         "view",
         "walkers",
         "update",
         "evaluate",
+        "copy",
         "crowdpatch",
         "parallel",
         "LOS",
@@ -875,11 +903,12 @@ fn main() {
     );
     for r in &rows {
         println!(
-            "{:>13} {:>7} {:>8} {:>8} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>5.1} {:>7} {:>7}   {:>22} {:>13}",
+            "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>5.1} {:>7} {:>7}   {:>22} {:>13}",
             label(r),
             r.walkers,
             fmt(r.ns[UPDATE], 1),
             fmt(r.ns[EVALUATE], 1),
+            fmt(r.ns[COPY], 1),
             fmt(r.ns[FRAME], 1),
             fmt(r.ns[PARALLEL], 1),
             fmt(r.ns[NEEDED], 1),
@@ -899,7 +928,7 @@ fn main() {
         );
     }
     println!(
-        "ratio = ORCA / crowdpatch (update + evaluate); parallel = evaluate_parallel; LOS = evaluate_needed per \
+        "ratio = ORCA / crowdpatch (update + evaluate); copy = copying the frame's views (the memory floor); parallel = evaluate_parallel; LOS = evaluate_needed per \
          existing walker, share = evaluated / existing; nbrs = mean neighbours per ORCA walker; overlaps = pairs \
          closer than 2r − 1 cm in the street's first frame / its last frame / ORCA after {ORCA_RUN} frames from \
          the first (ORCA restarts from it every {ORCA_RUN} frames, untimed)"

@@ -23,9 +23,9 @@ use crowdpatch::report::{
 use crowdpatch::template::DataSet;
 use crowdpatch::world::city::{MapOptions, partition, read_map};
 use crowdpatch::world::{
-    CameraPath, CityOptions, CityTimings, HeadlessOptions, HeadlessReport, StreetConfig, StreetLayout, StreetRecipe,
-    build_city_with_progress, check_links, open_city, run_headless_with_progress, save_city, street_stretch, world_svg,
-    write_placed,
+    CameraPath, CityOptions, CityTimings, DURATION_RANGE, HeadlessOptions, HeadlessReport, Placed, RecordingFormat,
+    RecordingOptions, StreetConfig, StreetLayout, StreetRecipe, build_city_with_progress, check_links, gallery,
+    open_city, run_headless_with_progress, save_city, street_stretch, world_svg, write_placed, write_recording,
 };
 
 #[derive(Parser)]
@@ -162,6 +162,14 @@ enum Command {
         /// Export only these patch ids (default: all).
         #[arg(long)]
         patch: Vec<u64>,
+        /// What to write: `json`, the export schema; or a trajectory file, frame by frame every
+        /// `--sample-dt` seconds: `csv` (frame,id,x,y,vx,vy, the layout of the ETH/UCY
+        /// pedestrian recordings) or `jsonl` (one JSON object per frame).
+        #[arg(long, value_enum, default_value_t = ExportFormat::Json)]
+        format: ExportFormat,
+        /// Recorded time of a `csv` or `jsonl` file, seconds, 0..=3600 (default: one period).
+        #[arg(long, allow_negative_numbers = true, value_parser = seconds())]
+        seconds: Option<f64>,
     },
     /// Walk the endless street. `--headless` runs it without a window and reports the
     /// streaming and population counters.
@@ -273,6 +281,14 @@ enum Command {
         /// Sampling step of trajectories, seconds, 0.001..=60.
         #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = sample_dt())]
         sample_dt: f64,
+        /// What to write: `json`, the export schema; or a trajectory file, frame by frame every
+        /// `--sample-dt` seconds: `csv` (frame,id,x,y,vx,vy, the layout of the ETH/UCY
+        /// pedestrian recordings) or `jsonl` (one JSON object per frame).
+        #[arg(long, value_enum, default_value_t = ExportFormat::Json)]
+        format: ExportFormat,
+        /// Recorded time of a `csv` or `jsonl` file, seconds, 0..=3600 (default: one period).
+        #[arg(long, allow_negative_numbers = true, value_parser = seconds())]
+        seconds: Option<f64>,
     },
     /// Render a scene file headless into a PNG (the three-LOD renderer with shadows; needs a
     /// GPU adapter — Mesa's lavapipe will do).
@@ -493,6 +509,68 @@ fn frames() -> clap::builder::RangedI64ValueParser<u32> {
 /// Sampling steps of exported trajectories, seconds.
 fn sample_dt() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
     f64_in("the sampling step", 0.001, 60.0, "s")
+}
+
+/// Recorded time of a trajectory file, seconds.
+fn seconds() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
+    f64_in("the recorded time", DURATION_RANGE.0, DURATION_RANGE.1, "s")
+}
+
+/// What `export` and `export-world` write.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ExportFormat {
+    Json,
+    Csv,
+    Jsonl,
+}
+
+impl ExportFormat {
+    /// The trajectory-file format, `None` for the export schema.
+    fn recording(self) -> Option<RecordingFormat> {
+        match self {
+            Self::Json => None,
+            Self::Csv => Some(RecordingFormat::Csv),
+            Self::Jsonl => Some(RecordingFormat::Jsonl),
+        }
+    }
+}
+
+/// `--seconds` only means something for a trajectory file; a recording too long for its
+/// frame step is refused before any work.
+fn check_seconds(format: ExportFormat, seconds: Option<f64>, frame_dt: f64) -> Result<()> {
+    let Some(duration) = seconds else { return Ok(()) };
+    if format == ExportFormat::Json {
+        bail!("--seconds sets the recorded time of a trajectory file: add --format csv or --format jsonl");
+    }
+    RecordingOptions { frame_dt, duration, start: 0.0 }.frames()?;
+    Ok(())
+}
+
+/// Writes the trajectory file of `placed` to `out` (atomically), `seconds` long (default:
+/// one period), a frame every `frame_dt`; `done` runs before the summary is printed.
+fn record(
+    placed: &[Placed],
+    frame_dt: f64,
+    seconds: Option<f64>,
+    format: RecordingFormat,
+    out: &Path,
+    done: impl FnOnce(),
+) -> Result<()> {
+    let period = placed.first().map_or(0.0, |p| p.patch.period());
+    let opts = RecordingOptions { frame_dt, duration: seconds.unwrap_or(period), start: 0.0 };
+    let mut file = OutputFile::create(out)?;
+    let (_, summary) =
+        write_recording(placed, &opts, format, &mut file).with_context(|| format!("writing {}", out.display()))?;
+    file.commit()?;
+    done();
+    println!(
+        "recorded {} walkers over {} frames ({} rows) to {}",
+        summary.walkers,
+        summary.frames,
+        summary.rows,
+        out.display()
+    );
+    Ok(())
 }
 
 /// Positions along the endless street, metres.
@@ -818,10 +896,21 @@ fn run() -> Result<ExitCode> {
             }
             Ok(if report.is_fit() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
-        Command::Export { library, out, sample_dt, patch } => {
+        Command::Export { library, out, sample_dt, patch, format, seconds } => {
+            check_seconds(format, seconds, sample_dt)?;
             check_output(&out, FileKind::Other, &[library.as_path()], false)?;
             let store = LibraryStore::open_read_only(&library)?;
             let ids = if patch.is_empty() { store.ids()? } else { once_each(patch) };
+            if let Some(format) = format.recording() {
+                // The same check as `crowdpatch verify` for every patch recorded.
+                let patches =
+                    ids.iter().map(|&id| Ok((id, Arc::new(store.get_fit(id)?)))).collect::<Result<Vec<_>>>()?;
+                if patches.is_empty() {
+                    bail!("{} holds no patch to record", library.display());
+                }
+                record(&gallery(patches), sample_dt, seconds, format, &out, || ())?;
+                return Ok(ExitCode::SUCCESS);
+            }
             let meta = store.meta();
             // Streamed: one patch in memory at a time; the file is moved into place only when
             // whole, so a refused patch half-way leaves nothing behind.
@@ -962,7 +1051,8 @@ fn run() -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::ExportWorld { street, from, to, city, seed, threads, recipe, out, sample_dt } => {
+        Command::ExportWorld { street, from, to, city, seed, threads, recipe, out, sample_dt, format, seconds } => {
+            check_seconds(format, seconds, sample_dt)?;
             let inputs: Vec<&Path> = city.iter().map(PathBuf::as_path).chain(recipe.as_deref()).collect();
             check_output(&out, FileKind::Other, &inputs, false)?;
             // A 20 km stretch takes seconds: say what is going on.
@@ -985,6 +1075,11 @@ fn run() -> Result<ExitCode> {
             };
             if placed.is_empty() {
                 bail!("nothing to export: the stretch or city holds no patch");
+            }
+            if let Some(format) = format.recording() {
+                spinner.set_message("recording the walkers…");
+                record(&placed, sample_dt, seconds, format, &out, || spinner.finish_and_clear())?;
+                return Ok(ExitCode::SUCCESS);
             }
             // Streamed: one patch's samples in memory at a time, the file moved into place
             // only when whole.

@@ -14,6 +14,7 @@ mod library;
 mod links;
 mod population;
 mod recipe;
+mod recording;
 mod run;
 mod street;
 mod svg;
@@ -27,6 +28,10 @@ pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};
 pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};
 pub use population::{Audit, Placed, Population, PopulationStats, Walker, WalkerView};
 pub use recipe::{Axis, BEHAVIOURS, BehaviourRecipe, ColumnKind, ENDLESS_STREET, EdgeRule, RowRecipe, StreetRecipe};
+pub use recording::{
+    CSV_HEADER, DURATION_RANGE, FRAME_DT_RANGE, GALLERY_GAP, MAX_FRAMES, RecordingError, RecordingFormat,
+    RecordingOptions, RecordingSummary, gallery, write_recording,
+};
 pub use run::{HeadlessOptions, HeadlessReport, run_headless, run_headless_with_progress};
 pub use street::{StreetConfig, StreetStats, StreetWorld};
 pub use svg::world_svg;
