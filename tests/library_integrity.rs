@@ -178,6 +178,7 @@ fn meta() -> crowdpatch::library::LibraryMeta {
         seed: 1,
         period: 10.0,
         config: crowdpatch::patch::GenerationConfig::default(),
+        shard: None,
     }
 }
 

@@ -12,7 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crowdpatch::crowd::asset_db::{AssetDb, assets_markdown, assets_report};
 use crowdpatch::export::{ExportStream, patch_svg};
-use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, bake};
+use crowdpatch::library::{BakeOptions, BakeSummary, LibraryStore, ShardSpec, bake, merge};
 use crowdpatch::limits::{MAX_THREADS, PERIOD_MAX, PERIOD_MIN, STEP_MAX, STEP_MIN};
 use crowdpatch::output::{FileKind, OutputFile};
 use crowdpatch::patch::GenerationConfig;
@@ -127,6 +127,21 @@ enum Command {
             value_parser = f64_in("the phase step", STEP_MIN, STEP_MAX, "s")
         )]
         step: f64,
+        /// Bake only shard I of N (e.g. 0/4): the ids ⌊count·I/N⌋ .. ⌊count·(I+1)/N⌋, exactly
+        /// as a single bake makes them; join the N files with `crowdpatch merge`.
+        #[arg(long)]
+        shard: Option<ShardSpec>,
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Join the shard files of one `bake --shard I/N` into the library a single bake writes.
+    Merge {
+        /// The N shard files, in any order.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
@@ -674,9 +689,10 @@ fn once_each(ids: Vec<u64>) -> Vec<u64> {
 }
 
 fn run_bake(data: &DataSet, opts: &BakeOptions, out: &Path, quiet: bool) -> Result<BakeSummary> {
-    let bar = progress(opts.count, &format!("baking {}", opts.template), "patches", quiet);
-    let summary =
-        bake(data, opts, out, &|done| bar.set_position(done)).with_context(|| format!("baking {}", out.display()))?;
+    let ids = opts.ids();
+    let bar = progress(ids.end - ids.start, &format!("baking {}", opts.template), "patches", quiet);
+    let summary = bake(data, opts, out, &|done| bar.set_position(done - ids.start))
+        .with_context(|| format!("baking {}", out.display()))?;
     bar.finish_and_clear();
     Ok(summary)
 }
@@ -815,12 +831,13 @@ fn run() -> Result<ExitCode> {
             println!("demo written to {}", out.display());
             Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
         }
-        Command::Bake { template, count, seed, out, period, threads, step, json } => {
+        Command::Bake { template, count, seed, out, period, threads, step, shard, json } => {
             // --period and --step are in range (clap checked them); their grid is checked too,
             // before any file is created.
             let mut opts = BakeOptions::new(&template, count, seed, period);
             opts.threads = threads;
             opts.config.step = step;
+            opts.shard = shard;
             let summary = run_bake(&data, &opts, &out, json)?;
             print_summary(&summary, json)?;
             if summary.failed > 0 {
@@ -895,6 +912,24 @@ fn run() -> Result<ExitCode> {
                 println!("drew {}", path.display());
             }
             Ok(if report.is_fit() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+        }
+        Command::Merge { shards, out, json } => {
+            let inputs: Vec<&Path> = shards.iter().map(PathBuf::as_path).collect();
+            check_output(&out, FileKind::Library, &inputs, false)?;
+            let summary = merge(&shards, &out).with_context(|| format!("merging into {}", out.display()))?;
+            if json {
+                println!("{}", serde_json::to_string(&summary)?);
+            } else {
+                println!(
+                    "merged {} shards into {}: {} patches ({} ids failed in their shard, as they would in one bake), {} bytes",
+                    summary.shards,
+                    out.display(),
+                    summary.patches,
+                    summary.missing_ids,
+                    summary.file_bytes
+                );
+            }
+            Ok(ExitCode::SUCCESS)
         }
         Command::Export { library, out, sample_dt, patch, format, seconds } => {
             check_seconds(format, seconds, sample_dt)?;

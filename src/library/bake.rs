@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::random_input;
+use super::shard::{Shard, ShardSpec};
 use super::store::{LibraryError, LibraryMeta, LibraryStore, check_config, check_period};
 use crate::patch::{self, GenerationConfig, Patch};
 use crate::stats::quantile_sorted;
@@ -39,6 +40,8 @@ pub struct BakeOptions {
     /// Patches per transaction (and per progress report); 0 = [`DEFAULT_BATCH`].
     pub batch: usize,
     pub config: GenerationConfig,
+    /// Bake only this shard of the ids `0..count` (see [`super::shard`]); `None`: all.
+    pub shard: Option<ShardSpec>,
 }
 
 impl BakeOptions {
@@ -53,7 +56,18 @@ impl BakeOptions {
             threads: 0,
             batch: DEFAULT_BATCH,
             config: GenerationConfig::default(),
+            shard: None,
         }
+    }
+
+    fn shard(&self) -> Option<Shard> {
+        self.shard.map(|s| Shard { index: s.index, of: s.of, count: self.count })
+    }
+
+    /// The ids this bake generates: `0..count`, or its shard's.
+    #[must_use]
+    pub fn ids(&self) -> std::ops::Range<u64> {
+        self.shard().map_or(0..self.count, |s| s.ids())
     }
 
     fn meta(&self) -> LibraryMeta {
@@ -62,6 +76,7 @@ impl BakeOptions {
             seed: self.seed,
             period: self.period,
             config: self.config.clone(),
+            shard: self.shard(),
         }
     }
 }
@@ -100,6 +115,8 @@ pub enum BakeError {
     UnknownTemplate { name: String, known: Vec<String> },
     #[error("nothing to bake: the count is 0; ask for at least one patch")]
     ZeroCount,
+    #[error("shard {index}/{of} of {count} ids holds no id: ask for at most {count} shards")]
+    EmptyShard { index: u64, of: u64, count: u64 },
     #[error("invalid bake settings: {0}")]
     InvalidConfig(String),
     #[error("cannot start {threads} worker threads: {why}; ask for fewer threads")]
@@ -123,7 +140,8 @@ pub fn bake(
     let started = Instant::now();
     let template = check_options(data, opts)?;
     let mut store = open_or_create(out, &opts.meta())?;
-    let resumed_from = store.next_id()?;
+    let ids = opts.ids();
+    let resumed_from = store.next_id()?.max(ids.start);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
@@ -132,8 +150,8 @@ pub fn bake(
 
     let mut tally = Tally::default();
     let mut start = resumed_from;
-    while start < opts.count {
-        let end = start.saturating_add(batch).min(opts.count);
+    while start < ids.end {
+        let end = start.saturating_add(batch).min(ids.end);
         let ids: Vec<u64> = (start..end).collect();
         // `collect` keeps id order whatever thread finished first.
         let outcomes: Vec<Outcome> =
@@ -177,6 +195,11 @@ pub fn bake(
 fn check_options<'a>(data: &'a DataSet, opts: &BakeOptions) -> Result<&'a PatchTemplate, BakeError> {
     if opts.count == 0 {
         return Err(BakeError::ZeroCount);
+    }
+    if let Some(s) = opts.shard()
+        && s.ids().is_empty()
+    {
+        return Err(BakeError::EmptyShard { index: s.index, of: s.of, count: s.count });
     }
     // The same checks as opening a library: nothing is baked that could not be opened again.
     check_period(opts.period).map_err(|why| BakeError::InvalidConfig(format!("period {} s: {why}", opts.period)))?;

@@ -28,6 +28,7 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::{Connection, ErrorCode, OpenFlags, params};
 
+use super::shard::Shard;
 use crate::limits::{PERIOD_MAX, PERIOD_MIN};
 use crate::patch::{GenerationConfig, Patch, PatchInput};
 use crate::pattern::Pattern;
@@ -47,6 +48,10 @@ const META_KEYS: [&str; 4] = ["template", "seed", "period", "config"];
 
 /// The meta key holding the checksum of the other meta rows (schema 2 on).
 const META_CHECKSUM: &str = "checksum";
+
+/// The meta key of a shard file (`I/N of COUNT`), absent in a whole library; covered by the
+/// checksum when present.
+const META_SHARD: &str = "shard";
 
 const SCHEMA: &str = "
     CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -100,6 +105,9 @@ pub struct LibraryMeta {
     pub seed: u64,
     pub period: f64,
     pub config: GenerationConfig,
+    /// `Some` for one shard of a bake spread over machines (`bake --shard I/N`): the file
+    /// holds only that shard's ids, and only [`super::merge`] turns shards into a library.
+    pub shard: Option<Shard>,
 }
 
 impl LibraryMeta {
@@ -108,13 +116,29 @@ impl LibraryMeta {
     fn rows(&self) -> Vec<(&'static str, String)> {
         let config =
             serde_json::to_string(&self.config).expect("GenerationConfig is plain numbers and always serializes");
-        vec![
+        let mut rows = vec![
             ("template", self.template.clone()),
             ("seed", self.seed.to_string()),
             // `Display` of f64 is the shortest text that parses back to the same value.
             ("period", self.period.to_string()),
             ("config", config),
-        ]
+        ];
+        rows.extend(self.shard.map(|s| (META_SHARD, s.to_meta())));
+        rows
+    }
+
+    /// The first setting in which `self` differs from `other`, said as "the library was baked
+    /// with KEY A, not B" (a whole bake's shard reads "none"); `None` if they agree.
+    #[must_use]
+    pub fn differs_from(&self, other: &LibraryMeta) -> Option<String> {
+        let (have, want) = (self.rows(), other.rows());
+        let value = |rows: &[(&str, String)], key: &str| {
+            rows.iter().find(|(k, _)| *k == key).map_or_else(|| "none".to_string(), |(_, v)| v.clone())
+        };
+        META_KEYS.iter().chain([&META_SHARD]).find_map(|key| {
+            let (a, b) = (value(&have, key), value(&want, key));
+            (a != b).then(|| format!("the library was baked with {key} {a}, not {b}"))
+        })
     }
 }
 
@@ -336,15 +360,10 @@ impl LibraryStore {
     /// [`LibraryError::Mismatch`] naming the first setting where `meta` differs from what this
     /// library was baked with.
     pub fn check_meta(&self, meta: &LibraryMeta) -> Result<(), LibraryError> {
-        for ((key, have), (_, want)) in self.meta.rows().into_iter().zip(meta.rows()) {
-            if have != want {
-                return Err(LibraryError::Mismatch {
-                    path: self.path.clone(),
-                    what: format!("the library was baked with {key} {have}, not {want}"),
-                });
-            }
+        match self.meta.differs_from(meta) {
+            Some(what) => Err(LibraryError::Mismatch { path: self.path.clone(), what }),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// Number of patches stored.
@@ -548,6 +567,10 @@ fn read_meta(conn: &Connection, path: &Path, checked: bool) -> Result<LibraryMet
         seed: rows["seed"].parse().map_err(|e| bad("seed", &e))?,
         period: rows["period"].parse().map_err(|e| bad("period", &e))?,
         config: serde_json::from_str(&rows["config"]).map_err(|e| bad("config", &e))?,
+        shard: match rows.get(META_SHARD) {
+            None => None,
+            Some(text) => Some(Shard::from_meta(text).ok_or_else(|| bad(META_SHARD, &"not `I/N of COUNT`"))?),
+        },
     };
     // Values that parse but could never have been baked: a library is refused here rather
     // than exported or played with them.
@@ -563,7 +586,8 @@ fn read_meta(conn: &Connection, path: &Path, checked: bool) -> Result<LibraryMet
         let Some(stored) = rows.get(META_CHECKSUM) else {
             return Err(corrupt(format!("meta key `{META_CHECKSUM}` is missing")));
         };
-        let computed = meta_checksum(META_KEYS.iter().map(|k| (*k, rows[*k].as_str())));
+        let shard = rows.get(META_SHARD).map(|v| (META_SHARD, v.as_str()));
+        let computed = meta_checksum(META_KEYS.iter().map(|k| (*k, rows[*k].as_str())).chain(shard));
         if stored.parse::<u32>() != Ok(computed) {
             return Err(corrupt(format!(
                 "meta `{META_CHECKSUM}` = `{stored}` does not match the meta rows ({computed}): a meta value was changed"
@@ -647,7 +671,13 @@ mod tests {
     const PERIOD: f64 = 10.0;
 
     fn meta() -> LibraryMeta {
-        LibraryMeta { template: "street".into(), seed: 7, period: PERIOD, config: GenerationConfig::default() }
+        LibraryMeta {
+            template: "street".into(),
+            seed: 7,
+            period: PERIOD,
+            config: GenerationConfig::default(),
+            shard: None,
+        }
     }
 
     /// Three real street patches, generated once for all tests of this module.
