@@ -389,6 +389,8 @@ struct Row {
     ns: [Option<f64>; STAGES],
     /// ns per walker per ORCA frame.
     orca: Option<f64>,
+    /// ORCA / crowdpatch measured in pairs ([`paired`]): quartiles over rounds.
+    paired: Option<[f64; 3]>,
     /// Walkers LOS evaluated / walkers existing, over the timed frames.
     share: Option<f64>,
     overlaps_start: usize,
@@ -473,6 +475,48 @@ const BIG_VIEW: f64 = 33_000.0;
 const BIG_WALKERS: usize = 100_000;
 /// `StreetConfig`'s bands accept up to this, m.
 const MAX_BAND: f64 = 1e6;
+
+/// Rounds of the paired measurement, and the street frames and ORCA frames of each (about a
+/// millisecond of each side at 320 m).
+const PAIRED_ROUNDS: usize = 200;
+const PAIRED_STREET_FRAMES: usize = 60;
+const PAIRED_ORCA_FRAMES: usize = 1;
+
+/// The ratio ORCA / crowdpatch (update + evaluate) measured in pairs: each round times a few
+/// street frames and then an ORCA frame, back to back, so both sides of a round see the same
+/// machine; returns the quartiles of the rounds' ratios. (Criterion times the stages one
+/// after another, seconds apart, and a shared machine's load changes in between.)
+fn paired(s: &mut Street, orca: &mut Orca, walkers: usize) -> Option<[f64; 3]> {
+    let mut ratios = Vec::with_capacity(PAIRED_ROUNDS);
+    for _ in 0..PAIRED_ROUNDS {
+        let (mut street_ns, mut street_walkers) = (0.0, 0usize);
+        for _ in 0..PAIRED_STREET_FRAMES {
+            let at = Instant::now();
+            s.step();
+            s.evaluate();
+            street_ns += at.elapsed().as_nanos() as f64;
+            street_walkers += s.views.len();
+        }
+        let mut orca_ns = 0.0;
+        for _ in 0..PAIRED_ORCA_FRAMES {
+            if orca.run == ORCA_RUN {
+                orca.restart();
+            }
+            let at = Instant::now();
+            orca.step();
+            orca_ns += at.elapsed().as_nanos() as f64;
+            orca.frames += 1;
+        }
+        let street = street_ns / street_walkers.max(1) as f64;
+        let live = orca_ns / (PAIRED_ORCA_FRAMES * walkers.max(1)) as f64;
+        if street > 0.0 {
+            ratios.push(live / street);
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    let q = |f: f64| ratios.get(((ratios.len() as f64 - 1.0) * f).round() as usize).copied();
+    Some([q(0.25)?, q(0.5)?, q(0.75)?])
+}
 
 fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrary>, band: Band) -> Row {
     let (mut view, big) = match band {
@@ -593,6 +637,7 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
         (at.elapsed(), n as u64)
     });
     group.finish();
+    let paired = paired(&mut s, &mut orca, n);
     assert_eq!(s.world.stats().generated, generated, "a patch was generated while measuring: warm the library further");
 
     let neighbours = orca.neighbour_sum as f64 / (orca.frames * n as u64).max(1) as f64;
@@ -614,6 +659,7 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
         patches,
         ns,
         orca: orca_ns,
+        paired,
         share: (s.needed_existing > 0).then(|| s.needed_evaluated as f64 / s.needed_existing as f64),
         overlaps_start,
         overlaps_street: overlaps(&street_points),
@@ -729,20 +775,23 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
          (warm-up included) of each sample's time over its walker-frames (a shared machine's bursts move a mean, \
          not a median). *Copy floor*: copying the frame's {view_bytes}-byte `WalkerView`s, what `evaluate` \
          writes, into another vector: no evaluation can cost less, so ORCA / floor bounds the ratio any runtime \
-         with this output reaches on this machine.\n",
+         with this output reaches on this machine. *Paired*: {PAIRED_ROUNDS} rounds, each timing \
+         {PAIRED_STREET_FRAMES} street frames (update + evaluate) and then {PAIRED_ORCA_FRAMES} ORCA frame back to \
+         back, so both sides of a round see the same machine; the quartiles of the rounds' ratios (the criterion \
+         columns time each stage seconds apart, and this machine's load changes in between).\n",
         view_bytes = std::mem::size_of::<WalkerView>()
     );
     let _ = writeln!(
         md,
         "| view | walkers | update ns | evaluate ns | copy floor ns | crowdpatch total ns | LOS `evaluate_needed` ns | \
-         LOS share | ORCA ns | ORCA / crowdpatch | ORCA / copy floor | M evaluations/s, 1 core | M evaluations/s, \
-         {cores} cores |"
+         LOS share | ORCA ns | ORCA / crowdpatch | ORCA / crowdpatch, paired (p25 / median / p75) | ORCA / copy floor | \
+         M evaluations/s, 1 core | M evaluations/s, {cores} cores |"
     );
-    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             label(r),
             r.walkers,
             fmt(r.ns[UPDATE], 1),
@@ -753,12 +802,35 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
             r.share.map_or_else(|| "—".to_string(), |v| format!("{:.1} %", v * 100.0)),
             fmt(r.orca, 0),
             ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.0}×")),
+            r.paired.map_or_else(|| "—".to_string(), |[a, b, c]| format!("{a:.0}× / **{b:.0}×** / {c:.0}×")),
             floor_ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.0}×")),
             fmt(rate(r.ns[EVALUATE]), 0),
             fmt(rate(r.ns[PARALLEL]), 0),
         );
     }
     let _ = writeln!(md);
+    // The total is timed on its own: on a shared machine it can disagree with its stages.
+    let off: Vec<String> = rows
+        .iter()
+        .filter_map(|r| {
+            let (total, sum) = (r.ns[FRAME]?, r.ns[UPDATE]? + r.ns[EVALUATE]?);
+            (!(0.8 * sum..=1.5 * sum).contains(&total))
+                .then(|| format!("{} (total {total:.1}, stages {sum:.1})", label(r)))
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "Consistency: {}.\n",
+        if off.is_empty() {
+            "every total lies within 0.8–1.5× the sum of its update and evaluate stages".to_string()
+        } else {
+            format!(
+                "the total of {} is outside 0.8–1.5× the sum of its stages, timed apart in the same run: the machine's \
+                 load changed while measuring, so read that row's ratio as noise, not as a result",
+                off.join(", ")
+            )
+        }
+    );
     for r in rows.iter().filter(|r| r.big) {
         let _ = writeln!(
             md,
@@ -836,6 +908,7 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
             "los_share": r.share,
             "orca_over_crowdpatch": ratio(r),
             "orca_over_copy_floor": floor_ratio(r),
+            "orca_over_crowdpatch_paired": r.paired.map(|[p25, median, p75]| serde_json::json!({ "p25": p25, "median": median, "p75": p75 })),
             "m_evaluations_per_s": { "one_core": rate(r.ns[EVALUATE]), "all_cores": rate(r.ns[PARALLEL]) },
             "overlaps": { "start": r.overlaps_start, "street_end": r.overlaps_street, "orca": r.overlaps_orca },
             "orca_neighbours_mean": r.neighbours,
@@ -883,7 +956,7 @@ fn main() {
          dodgy_2d, {NEIGHBOURS} nearest within {REACH} m, {HORIZON} s horizon, {CELL} m grid; LOS per existing walker"
     );
     println!(
-        "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>5} {:>7} {:>7}   {:>22} {:>13}",
+        "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>7} {:>5} {:>7} {:>7}   {:>22} {:>13}",
         "view",
         "walkers",
         "update",
@@ -895,6 +968,7 @@ fn main() {
         "share",
         "ORCA",
         "ratio",
+        "paired",
         "nbrs",
         "M/s 1",
         format!("M/s {cores}"),
@@ -903,7 +977,7 @@ fn main() {
     );
     for r in &rows {
         println!(
-            "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>5.1} {:>7} {:>7}   {:>22} {:>13}",
+            "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>7} {:>5.1} {:>7} {:>7}   {:>22} {:>13}",
             label(r),
             r.walkers,
             fmt(r.ns[UPDATE], 1),
@@ -915,6 +989,7 @@ fn main() {
             r.share.map_or_else(|| "—".to_string(), |v| format!("{:.1}%", v * 100.0)),
             fmt(r.orca, 0),
             ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.1}×")),
+            r.paired.map_or_else(|| "—".to_string(), |p| format!("{:.1}×", p[1])),
             r.neighbours,
             fmt(rate(r.ns[EVALUATE]), 0),
             fmt(rate(r.ns[PARALLEL]), 0),
@@ -928,7 +1003,7 @@ fn main() {
         );
     }
     println!(
-        "ratio = ORCA / crowdpatch (update + evaluate); copy = copying the frame's views (the memory floor); parallel = evaluate_parallel; LOS = evaluate_needed per \
+        "ratio = ORCA / crowdpatch (update + evaluate); paired = the median ratio of rounds timing both back to back; copy = copying the frame's views (the memory floor); parallel = evaluate_parallel; LOS = evaluate_needed per \
          existing walker, share = evaluated / existing; nbrs = mean neighbours per ORCA walker; overlaps = pairs \
          closer than 2r − 1 cm in the street's first frame / its last frame / ORCA after {ORCA_RUN} frames from \
          the first (ORCA restarts from it every {ORCA_RUN} frames, untimed)"
