@@ -43,6 +43,11 @@ else
   echo "warning: clippy is not installed; lints not checked" >&2
 fi
 
+# The API documentation builds without a broken or private link (its doc tests run with the
+# tests below).
+log "cargo doc (core, warnings denied)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --no-default-features
+
 # --- tests ------------------------------------------------------------------------------
 # Unit, integration and property tests of the core (1,000 property cases by default).
 log "cargo test --no-default-features"
@@ -54,7 +59,7 @@ if cargo clippy --version >/dev/null 2>&1; then
   cargo clippy --all-targets -- -D warnings
 fi
 log "cargo test (default features: renderer and window, GPU tests)"
-cargo test --lib --bins --test render --test window
+cargo test --lib --bins --test render --test window --example render_headless
 # Benchmarks compile and run once each.
 log "cargo test --benches"
 cargo test --no-default-features --bench generation --bench world --bench peer

@@ -40,7 +40,7 @@ pub struct BakeOptions {
     /// Patches per transaction (and per progress report); 0 = [`DEFAULT_BATCH`].
     pub batch: usize,
     pub config: GenerationConfig,
-    /// Bake only this shard of the ids `0..count` (see [`super::shard`]); `None`: all.
+    /// Bake only this shard of the ids `0..count` (see [`crate::library::Shard`]); `None`: all.
     pub shard: Option<ShardSpec>,
 }
 

@@ -92,9 +92,9 @@ pub struct RealismRow {
     pub speed: Spread,
     /// Each walker-sample's distance to its nearest other walker, m.
     pub nearest: Spread,
-    /// Share of walkers seen ≥ [`GROUP_SECONDS`] that walked with someone: within
-    /// [`GROUP_DISTANCE`] of them with velocities within [`GROUP_VELOCITY`] for
-    /// [`GROUP_SECONDS`] on end.
+    /// Share of walkers seen ≥ `GROUP_SECONDS` that walked with someone: within
+    /// `GROUP_DISTANCE` of them with velocities within `GROUP_VELOCITY` for
+    /// `GROUP_SECONDS` on end.
     pub group_share: Option<f64>,
     /// Cumulative distributions for the plot: (value, share ≤ value).
     #[serde(skip)]

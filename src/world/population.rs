@@ -830,7 +830,7 @@ impl Population {
     }
 
     /// Every walker's state at the current time, written into `out` (cleared first).
-    /// (`&mut`: each walker's cursor keeps the segment it plays, see [`Cursor`].)
+    /// (`&mut`: each walker's cursor keeps the segment it plays, see `Cursor`.)
     pub fn evaluate(&mut self, out: &mut Vec<WalkerView>) {
         out.clear();
         out.reserve(self.walkers.len());
