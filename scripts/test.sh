@@ -11,6 +11,9 @@ log() { printf '\n==> %s\n' "$*"; }
 need=()
 command -v cc >/dev/null 2>&1 || need+=(build-essential)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+# The glTF export's tests run the Khronos glTF validator (npm) with Node.js.
+command -v node >/dev/null 2>&1 || need+=(nodejs)
+command -v npm >/dev/null 2>&1 || need+=(npm)
 # The renderer's GPU tests run on Mesa's software Vulkan driver (lavapipe), the window's under
 # Xvfb; their libraries are loaded at run time, so list them explicitly.
 for pkg in mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri \
@@ -28,6 +31,10 @@ export CARGO_TERM_COLOR=never
 # Mesa warns without a runtime dir.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-crowdpatch}"
 mkdir -p -m700 "$XDG_RUNTIME_DIR"
+
+# The Khronos glTF validator for tests/gltf.rs (which fails, never skips, without it).
+log "npm install gltf-validator (into target/gltf-validator)"
+npm install --prefix target/gltf-validator --no-audit --no-fund --silent gltf-validator@2.0.0-dev.3.10
 
 # --- style ------------------------------------------------------------------------------
 if cargo fmt --version >/dev/null 2>&1; then

@@ -25,7 +25,8 @@ use crowdpatch::world::city::{MapOptions, partition, read_map};
 use crowdpatch::world::{
     CameraPath, CityOptions, CityTimings, DURATION_RANGE, HeadlessOptions, HeadlessReport, Placed, RecordingFormat,
     RecordingOptions, StreetConfig, StreetLayout, StreetRecipe, build_city_with_progress, check_links, gallery,
-    open_city, run_headless_with_progress, save_city, street_stretch, world_svg, write_placed, write_recording,
+    open_city, run_headless_with_progress, save_city, street_stretch, world_svg, write_glb_points, write_placed,
+    write_recording,
 };
 
 #[derive(Parser)]
@@ -272,25 +273,8 @@ enum Command {
     },
     /// Export a placed world (patches with origins, and their links) as JSON.
     ExportWorld {
-        /// Export a stretch of the endless street.
-        #[arg(long, requires_all = ["from", "to"], conflicts_with = "city")]
-        street: bool,
-        /// West end of the stretch, metres, -1000000..=1000000.
-        #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
-        from: Option<f64>,
-        /// East end of the stretch, metres, -1000000..=1000000, at most 20000 m east of `--from`.
-        #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
-        to: Option<f64>,
-        /// Export a city built by `crowdpatch city`.
-        #[arg(long)]
-        city: Option<PathBuf>,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Worker threads, 0..=256 (0: one per core).
-        #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
-        threads: usize,
-        #[arg(long)]
-        recipe: Option<PathBuf>,
+        #[command(flatten)]
+        source: WorldSource,
         #[arg(long)]
         out: PathBuf,
         /// Sampling step of trajectories, seconds, 0.001..=60.
@@ -302,6 +286,30 @@ enum Command {
         #[arg(long, value_enum, default_value_t = ExportFormat::Json)]
         format: ExportFormat,
         /// Recorded time of a `csv` or `jsonl` file, seconds, 0..=3600 (default: one period).
+        #[arg(long, allow_negative_numbers = true, value_parser = seconds())]
+        seconds: Option<f64>,
+    },
+    /// Export a library's patches, a street stretch or a city as glTF 2.0 (GLB): the ground,
+    /// static objects, and every walker and endogenous person as an animated marker
+    /// (`--points`; skinned humans are not exported yet).
+    ExportGltf {
+        /// Export the patches of this library, side by side (see `--patch`).
+        #[arg(long, conflicts_with_all = ["street", "city"])]
+        library: Option<PathBuf>,
+        /// With `--library`: only these patch ids (default: all).
+        #[arg(long, requires = "library")]
+        patch: Vec<u64>,
+        #[command(flatten)]
+        source: WorldSource,
+        /// Walkers as animated markers (required: skinned humans are not exported yet).
+        #[arg(long)]
+        points: bool,
+        #[arg(long)]
+        out: PathBuf,
+        /// Time between animation keyframes, seconds, 0.001..=60.
+        #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = sample_dt())]
+        sample_dt: f64,
+        /// Animated time, seconds, 0..=3600 (default: one period).
         #[arg(long, allow_negative_numbers = true, value_parser = seconds())]
         seconds: Option<f64>,
     },
@@ -524,6 +532,60 @@ fn frames() -> clap::builder::RangedI64ValueParser<u32> {
 /// Sampling steps of exported trajectories, seconds.
 fn sample_dt() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
     f64_in("the sampling step", 0.001, 60.0, "s")
+}
+
+/// Where `export-world` and `export-gltf` take their world from.
+#[derive(clap::Args, Clone, Debug)]
+struct WorldSource {
+    /// Export a stretch of the endless street.
+    #[arg(long, requires_all = ["from", "to"], conflicts_with = "city")]
+    street: bool,
+    /// West end of the stretch, metres, -1000000..=1000000.
+    #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
+    from: Option<f64>,
+    /// East end of the stretch, metres, -1000000..=1000000, at most 20000 m east of `--from`.
+    #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
+    to: Option<f64>,
+    /// Export a city built by `crowdpatch city`.
+    #[arg(long)]
+    city: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads, 0..=256 (0: one per core).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
+    threads: usize,
+    #[arg(long)]
+    recipe: Option<PathBuf>,
+}
+
+impl WorldSource {
+    /// The files it reads (what an output must not be).
+    fn inputs(&self) -> Vec<&Path> {
+        self.city.iter().map(PathBuf::as_path).chain(self.recipe.as_deref()).collect()
+    }
+
+    /// The placed patches of the stretch or city (never empty).
+    fn placed(&self, data: DataSet) -> Result<Vec<Placed>> {
+        let placed = match (self.street, &self.city) {
+            (true, None) => {
+                let (from, to) = (self.from.unwrap_or(0.0), self.to.unwrap_or(0.0));
+                let most = crowdpatch::world::MAX_STRETCH;
+                if !(from < to && to - from <= most) {
+                    bail!(
+                        "--from {from} --to {to}: the stretch must run west to east (--from < --to) and be at most {most} m long; narrow it"
+                    );
+                }
+                let layout = street_layout(data, self.recipe.as_deref(), self.seed)?;
+                street_stretch(layout, from, to, self.threads, CameraPath::Forward)?
+            }
+            (false, Some(db)) => open_city(db)?,
+            _ => bail!("say what to export: `--street --from X0 --to X1` or `--city city.db`"),
+        };
+        if placed.is_empty() {
+            bail!("nothing to export: the stretch or city holds no patch");
+        }
+        Ok(placed)
+    }
 }
 
 /// Recorded time of a trajectory file, seconds.
@@ -1086,31 +1148,55 @@ fn run() -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::ExportWorld { street, from, to, city, seed, threads, recipe, out, sample_dt, format, seconds } => {
-            check_seconds(format, seconds, sample_dt)?;
-            let inputs: Vec<&Path> = city.iter().map(PathBuf::as_path).chain(recipe.as_deref()).collect();
+        Command::ExportGltf { library, patch, source, points, out, sample_dt, seconds } => {
+            if !points {
+                bail!(
+                    "export-gltf writes walkers as animated markers only (skinned humans are not exported yet): add --points"
+                );
+            }
+            let opts = RecordingOptions { frame_dt: sample_dt, duration: seconds.unwrap_or(0.0), start: 0.0 };
+            opts.frames()?;
+            let mut inputs = source.inputs();
+            inputs.extend(library.as_deref());
             check_output(&out, FileKind::Other, &inputs, false)?;
+            let placed = match &library {
+                Some(lib) => {
+                    let store = LibraryStore::open_read_only(lib)?;
+                    let ids = if patch.is_empty() { store.ids()? } else { once_each(patch) };
+                    let patches =
+                        ids.iter().map(|&id| Ok((id, Arc::new(store.get_fit(id)?)))).collect::<Result<Vec<_>>>()?;
+                    if patches.is_empty() {
+                        bail!("{} holds no patch to export", lib.display());
+                    }
+                    gallery(patches)
+                }
+                None => source.placed(data)?,
+            };
+            let period = placed[0].patch.period();
+            let opts = RecordingOptions { duration: seconds.unwrap_or(period), ..opts };
+            let mut file = OutputFile::create(&out)?;
+            let (_, summary) =
+                write_glb_points(&placed, &opts, &mut file).with_context(|| format!("writing {}", out.display()))?;
+            file.commit()?;
+            println!(
+                "exported {} patches to {}: {} walkers and {} endogenous people over {} frames, {} static objects, {} bytes",
+                placed.len(),
+                out.display(),
+                summary.walkers,
+                summary.endogenous,
+                summary.frames,
+                summary.statics,
+                summary.bytes
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::ExportWorld { source, out, sample_dt, format, seconds } => {
+            check_seconds(format, seconds, sample_dt)?;
+            check_output(&out, FileKind::Other, &source.inputs(), false)?;
             // A 20 km stretch takes seconds: say what is going on.
             let spinner = ProgressBar::new_spinner().with_message("generating the stretch and writing the export…");
             spinner.enable_steady_tick(std::time::Duration::from_millis(120));
-            let placed = match (street, city) {
-                (true, None) => {
-                    let (from, to) = (from.unwrap_or(0.0), to.unwrap_or(0.0));
-                    let most = crowdpatch::world::MAX_STRETCH;
-                    if !(from < to && to - from <= most) {
-                        bail!(
-                            "--from {from} --to {to}: the stretch must run west to east (--from < --to) and be at most {most} m long; narrow it"
-                        );
-                    }
-                    let layout = street_layout(data, recipe.as_deref(), seed)?;
-                    street_stretch(layout, from, to, threads, CameraPath::Forward)?
-                }
-                (false, Some(db)) => open_city(&db)?,
-                _ => bail!("say what to export: `--street --from X0 --to X1` or `--city city.db`"),
-            };
-            if placed.is_empty() {
-                bail!("nothing to export: the stretch or city holds no patch");
-            }
+            let placed = source.placed(data)?;
             if let Some(format) = format.recording() {
                 spinner.set_message("recording the walkers…");
                 record(&placed, sample_dt, seconds, format, &out, || spinner.finish_and_clear())?;

@@ -9,6 +9,7 @@ pub mod city;
 mod city_patches;
 mod city_store;
 mod export;
+mod gltf;
 mod layout;
 mod library;
 mod links;
@@ -23,6 +24,7 @@ mod view;
 pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
 pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
+pub use gltf::{GltfError, GltfSummary, MAX_KEYFRAMES, write_glb_points};
 pub use layout::{CellId, CellPlan, StreetLayout};
 pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};
 pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};
@@ -30,7 +32,7 @@ pub use population::{Audit, Placed, Population, PopulationStats, Walker, WalkerV
 pub use recipe::{Axis, BEHAVIOURS, BehaviourRecipe, ColumnKind, ENDLESS_STREET, EdgeRule, RowRecipe, StreetRecipe};
 pub use recording::{
     CSV_HEADER, DURATION_RANGE, FRAME_DT_RANGE, GALLERY_GAP, MAX_FRAMES, RecordingError, RecordingFormat,
-    RecordingOptions, RecordingSummary, gallery, write_recording,
+    RecordingOptions, RecordingSummary, gallery, play_frames, write_recording,
 };
 pub use run::{HeadlessOptions, HeadlessReport, run_headless, run_headless_with_progress};
 pub use street::{StreetConfig, StreetStats, StreetWorld};

@@ -127,17 +127,18 @@ pub fn gallery(patches: Vec<(u64, Arc<Patch>)>) -> Vec<Placed> {
         .collect()
 }
 
-/// Records the walkers of `placed` (streamed frame by frame: one frame in memory) to `out`.
+/// Plays the walkers of `placed` frame by frame: `frame(k, t, views)` for every frame `k` of
+/// `opts` at absolute time `t`, the views sorted by id (one frame in memory). Returns the
+/// number of frames. What [`write_recording`] and the glTF export both record.
 ///
 /// # Errors
 /// Ranges of `opts` ([`RecordingOptions::frames`]), an empty `placed`, patches of different
-/// periods, or a write error.
-pub fn write_recording<W: Write>(
+/// periods, or what `frame` returns.
+pub fn play_frames(
     placed: &[Placed],
     opts: &RecordingOptions,
-    format: RecordingFormat,
-    mut out: W,
-) -> Result<(W, RecordingSummary), RecordingError> {
+    mut frame: impl FnMut(u64, f64, &[WalkerView]) -> std::io::Result<()>,
+) -> Result<u64, RecordingError> {
     let frames = opts.frames()?;
     let first = placed.first().ok_or(RecordingError::Empty)?.patch.period();
     if let Some(p) = placed.iter().find(|p| p.patch.period() != first) {
@@ -147,23 +148,42 @@ pub fn write_recording<W: Write>(
     for p in placed {
         population.load(p.clone());
     }
-    if format == RecordingFormat::Csv {
-        writeln!(out, "{CSV_HEADER}")?;
-    }
-    let mut summary = RecordingSummary { frames, ..RecordingSummary::default() };
-    let (mut views, mut ids) = (Vec::new(), HashSet::new());
+    let mut views = Vec::new();
     for k in 0..frames {
         population.advance(opts.time(k));
         population.evaluate(&mut views);
         // Population order moves as walkers come and go; a file reads better by id.
         views.sort_unstable_by_key(|v| v.id);
+        frame(k, opts.time(k), &views)?;
+    }
+    Ok(frames)
+}
+
+/// Records the walkers of `placed` (streamed frame by frame: one frame in memory) to `out`.
+///
+/// # Errors
+/// Those of [`play_frames`], or a write error.
+pub fn write_recording<W: Write>(
+    placed: &[Placed],
+    opts: &RecordingOptions,
+    format: RecordingFormat,
+    mut out: W,
+) -> Result<(W, RecordingSummary), RecordingError> {
+    // Checked before the header is written.
+    opts.frames()?;
+    if format == RecordingFormat::Csv {
+        writeln!(out, "{CSV_HEADER}")?;
+    }
+    let mut summary = RecordingSummary::default();
+    let mut ids = HashSet::new();
+    summary.frames = play_frames(placed, opts, |k, t, views| {
         summary.rows += views.len() as u64;
         ids.extend(views.iter().map(|v| v.id));
         match format {
-            RecordingFormat::Csv => write_csv_frame(&mut out, k, &views)?,
-            RecordingFormat::Jsonl => write_jsonl_frame(&mut out, k, opts.time(k), &views)?,
+            RecordingFormat::Csv => write_csv_frame(&mut out, k, views),
+            RecordingFormat::Jsonl => write_jsonl_frame(&mut out, k, t, views),
         }
-    }
+    })?;
     summary.walkers = ids.len() as u64;
     out.flush()?;
     Ok((out, summary))

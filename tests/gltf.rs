@@ -1,0 +1,191 @@
+//! glTF export (`export-gltf --points`): every file checked by the Khronos glTF validator
+//! (0 errors), and read back with the `gltf` crate (a reader that shares no code with the
+//! writer): each walker's node plays the positions of the CSV trajectory file of the same
+//! stretch, is shown exactly on the frames the walker is present, and the ground covers the
+//! stretch.
+
+mod common;
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::cli::{crowdpatch, s, text};
+use gltf::animation::util::ReadOutputs;
+
+/// Where `npm install --prefix DIR gltf-validator` put the validator (scripts/test.sh does).
+fn validator() -> PathBuf {
+    std::env::var_os("CROWDPATCH_GLTF_VALIDATOR")
+        .map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target/gltf-validator"), PathBuf::from)
+}
+
+/// Errors and the first messages the Khronos validator reports for `glb`. Fails (never
+/// skips) where the validator or node is missing.
+fn validate(glb: &Path) -> (u64, String) {
+    let dir = validator();
+    assert!(
+        dir.join("node_modules/gltf-validator").is_dir(),
+        "the Khronos glTF validator is not installed in {}: run `npm install --prefix {} gltf-validator` (scripts/test.sh does)",
+        dir.display(),
+        dir.display()
+    );
+    let script = "const v = require('gltf-validator'); const fs = require('fs'); \
+        v.validateBytes(new Uint8Array(fs.readFileSync(process.argv[1]))) \
+        .then(r => console.log(JSON.stringify({ errors: r.issues.numErrors, messages: r.issues.messages.slice(0, 8) }))) \
+        .catch(e => { console.error(String(e)); process.exit(3); });";
+    let o = Command::new("node")
+        .args(["-e", script, s(glb)])
+        .env("NODE_PATH", dir.join("node_modules"))
+        .output()
+        .expect("node runs (Node.js is needed for the glTF validator)");
+    assert!(o.status.success(), "the validator failed on {}: {}", glb.display(), String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the validator's JSON");
+    (report["errors"].as_u64().expect("numErrors"), report["messages"].to_string())
+}
+
+/// A walker node's translations and scales, by frame.
+type Keys = (Vec<[f32; 3]>, Vec<[f32; 3]>);
+
+/// Each walker node's keyframes, read from the GLB; and the root's translation (the scene's
+/// origin).
+struct Read {
+    origin: [f32; 3],
+    times: Vec<f32>,
+    walkers: BTreeMap<u64, Keys>,
+    ground: ([f32; 3], [f32; 3]),
+}
+
+fn read(glb: &Path) -> Read {
+    let bytes = std::fs::read(glb).unwrap();
+    let g = gltf::Gltf::from_slice(&bytes).expect("a GLB the gltf crate reads");
+    let blob = g.blob.clone().expect("a BIN chunk");
+    let node_name: HashMap<usize, String> =
+        g.nodes().map(|n| (n.index(), n.name().unwrap_or("").to_string())).collect();
+    let root = g.nodes().find(|n| n.name() == Some("world")).expect("the world node");
+    let origin = root.transform().decomposed().0;
+    let ground = g.meshes().find(|m| m.name() == Some("ground")).expect("a ground mesh");
+    let bb = ground.primitives().next().unwrap().bounding_box();
+    let mut walkers: BTreeMap<u64, Keys> = BTreeMap::new();
+    let mut times = Vec::new();
+    for anim in g.animations() {
+        for ch in anim.channels() {
+            let name = &node_name[&ch.target().node().index()];
+            let Some(id) = name.strip_prefix("walker ") else { continue };
+            let id: u64 = id.parse().unwrap();
+            let reader = ch.reader(|_| Some(&blob[..]));
+            times = reader.read_inputs().unwrap().collect();
+            let entry = walkers.entry(id).or_default();
+            match reader.read_outputs().unwrap() {
+                ReadOutputs::Translations(t) => entry.0 = t.collect(),
+                ReadOutputs::Scales(t) => entry.1 = t.collect(),
+                _ => panic!("walker {id}: an unexpected channel"),
+            }
+        }
+    }
+    Read { origin, times, walkers, ground: (bb.min, bb.max) }
+}
+
+/// (frame, id) → (x, y) of a CSV trajectory file.
+fn csv(path: &Path) -> BTreeMap<(u64, u64), (f64, f64)> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            ((f[0].parse().unwrap(), f[1].parse().unwrap()), (f[2].parse().unwrap(), f[3].parse().unwrap()))
+        })
+        .collect()
+}
+
+#[test]
+fn a_street_glb_plays_the_walkers_of_the_trajectory_file_and_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    let (glb, rows) = (dir.path().join("street.glb"), dir.path().join("street.csv"));
+    let stretch = ["--street", "--from", "0", "--to", "48", "--sample-dt", "0.2", "--seconds", "10"];
+    let o = crowdpatch(&[&["export-gltf", "--points"][..], &stretch, &["--out", s(&glb)]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let o = crowdpatch(&[&["export-world", "--format", "csv"][..], &stretch, &["--out", s(&rows)]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+
+    let (errors, messages) = validate(&glb);
+    assert_eq!(errors, 0, "{messages}");
+
+    let r = read(&glb);
+    let rows = csv(&rows);
+    assert_eq!(r.times.len(), 51, "frames 0..=10 s every 0.2 s");
+    for (k, t) in r.times.iter().enumerate() {
+        assert!((f64::from(*t) - k as f64 * 0.2).abs() < 1e-5, "frame {k} at {t}");
+    }
+    let ids: std::collections::BTreeSet<u64> = rows.keys().map(|k| k.1).collect();
+    assert_eq!(r.walkers.keys().copied().collect::<std::collections::BTreeSet<_>>(), ids, "one node per walker");
+    let mut checked = 0;
+    for (id, (translations, scales)) in &r.walkers {
+        assert_eq!((translations.len(), scales.len()), (51, 51), "walker {id}");
+        for k in 0..51u64 {
+            let shown = scales[k as usize] == [1.0; 3];
+            match rows.get(&(k, *id)) {
+                Some(&(x, y)) => {
+                    assert!(shown, "walker {id} present at frame {k} but hidden");
+                    let p = translations[k as usize];
+                    // glTF is Y-up: world (x, y) = (X, −Z) + the root's translation.
+                    let (gx, gy) = (f64::from(p[0] + r.origin[0]), -f64::from(p[2] + r.origin[2]));
+                    assert!(
+                        (gx - x).abs() < 1e-3 && (gy - y).abs() < 1e-3,
+                        "walker {id}, frame {k}: ({gx}, {gy}) vs ({x}, {y})"
+                    );
+                    assert_eq!(p[1], 0.0, "on the ground");
+                    checked += 1;
+                }
+                None => assert_eq!(scales[k as usize], [0.0; 3], "walker {id} absent at frame {k} but shown"),
+            }
+        }
+    }
+    assert_eq!(checked, rows.len());
+    assert!(checked > 1000, "{checked} walker-frames checked");
+    // The ground spans the stretch: x from 0 to 48 m (the street's cells), world y = −Z.
+    let (lo, hi) = r.ground;
+    assert!((f64::from(lo[0] + r.origin[0]) - 0.0).abs() < 1e-3, "{lo:?} {:?}", r.origin);
+    assert!((f64::from(hi[0] + r.origin[0]) - 48.0).abs() < 1e-3, "{hi:?} {:?}", r.origin);
+    assert_eq!((lo[1], hi[1]), (0.0, 0.0), "flat");
+}
+
+#[test]
+fn library_and_city_glbs_validate() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (lib, city) = (d.join("lib.db"), d.join("city.db"));
+    let o = crowdpatch(&["bake", "--template", "building", "--count", "2", "--seed", "3", "--out", s(&lib)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let map = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/blocks.geojson");
+    let o = crowdpatch(&["city", "--map", s(&map), "--out", s(&city)]);
+    assert!(o.status.success(), "{}", text(&o));
+    for (name, source) in [("lib.glb", vec!["--library", s(&lib)]), ("city.glb", vec!["--city", s(&city)])] {
+        let glb = d.join(name);
+        let o = crowdpatch(
+            &[&["export-gltf", "--points", "--sample-dt", "0.5"][..], &source, &["--out", s(&glb)]].concat(),
+        );
+        assert!(o.status.success(), "{name}: {}", text(&o));
+        let (errors, messages) = validate(&glb);
+        assert_eq!(errors, 0, "{name}: {messages}");
+        assert!(!read(&glb).walkers.is_empty(), "{name}: walkers");
+    }
+}
+
+#[test]
+fn export_gltf_refuses_what_it_cannot_write_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.glb");
+    let street = ["export-gltf", "--street", "--from", "0", "--to", "32", "--out", s(&out)];
+    for (extra, says) in [
+        (&[][..], "--points"),
+        (&["--points", "--seconds", "5000"][..], "[0, 3600] s"),
+        (&["--points", "--sample-dt", "0.001", "--seconds", "3600"][..], "more than 1000000"),
+    ] {
+        let o = crowdpatch(&[&street[..], extra].concat());
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {t}");
+        assert!(t.contains(says), "{extra:?}: {t}");
+        assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "{extra:?} wrote something");
+    }
+}
