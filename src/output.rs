@@ -25,16 +25,19 @@ pub enum FileKind {
     City,
     /// The human asset database.
     Assets,
+    /// A street's patch cache (`street --library`).
+    Cache,
     /// Any other file: JSON, SVG, PNG, a foreign SQLite database, …
     Other,
 }
 
 impl FileKind {
     /// The SQLite `application_id` each crowdpatch database carries.
-    const IDS: [(i32, FileKind); 3] = [
+    const IDS: [(i32, FileKind); 4] = [
         (crate::library::APPLICATION_ID, FileKind::Library),
         (crate::world::CITY_APPLICATION_ID, FileKind::City),
         (crate::crowd::asset_db::APPLICATION_ID, FileKind::Assets),
+        (crate::world::CACHE_APPLICATION_ID, FileKind::Cache),
     ];
 
     /// What `path` holds; `None` if it cannot be read (missing, a directory, …).
@@ -63,6 +66,7 @@ impl FileKind {
             FileKind::Library => "a crowdpatch patch library",
             FileKind::City => "a crowdpatch city",
             FileKind::Assets => "a crowdpatch asset database",
+            FileKind::Cache => "a crowdpatch patch cache",
             FileKind::Other => "a file",
         }
     }

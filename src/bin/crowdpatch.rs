@@ -231,6 +231,11 @@ enum Command {
         /// then falls behind by design: not-ready steps are expected).
         #[arg(long)]
         fast: bool,
+        /// Keep the street's patches in this file between runs (the window's and the
+        /// headless runs'): a warm start reads them instead of generating them. A file of
+        /// another world, data set or build, or a damaged one, is rebuilt.
+        #[arg(long)]
+        library: Option<PathBuf>,
         /// Print the report as one JSON object.
         #[arg(long)]
         json: bool,
@@ -532,6 +537,33 @@ fn frames() -> clap::builder::RangedI64ValueParser<u32> {
 /// Sampling steps of exported trajectories, seconds.
 fn sample_dt() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
     f64_in("the sampling step", 0.001, 60.0, "s")
+}
+
+/// This build's identity for patch caches: a hash of the running executable (any rebuild
+/// gets a new one, so a cache never outlives the code that generated it).
+fn build_identity() -> Result<String> {
+    let exe = std::env::current_exe().context("finding the running executable")?;
+    let bytes = std::fs::read(&exe).with_context(|| format!("reading {}", exe.display()))?;
+    Ok(format!("{:08x}-{}", crc32fast::hash(&bytes), bytes.len()))
+}
+
+/// The street's patch library: in memory, or backed by the cache file at `path`.
+fn patch_library(
+    layout: &StreetLayout,
+    path: Option<&Path>,
+    quiet: bool,
+) -> Result<Arc<crowdpatch::world::PatchLibrary>> {
+    use crowdpatch::world::{CacheOpen, PatchCache, PatchLibrary, cache_identity};
+    let Some(path) = path else { return Ok(Arc::new(PatchLibrary::new())) };
+    let (cache, how) = PatchCache::open(path, &cache_identity(layout, &build_identity()?))?;
+    if !quiet {
+        match how {
+            CacheOpen::Created => eprintln!("patch cache {}: new", path.display()),
+            CacheOpen::Reused { patches } => eprintln!("patch cache {}: {patches} patches", path.display()),
+            CacheOpen::Rebuilt { why } => eprintln!("patch cache {}: rebuilt ({why})", path.display()),
+        }
+    }
+    Ok(Arc::new(PatchLibrary::with_cache(cache)))
 }
 
 /// Where `export-world` and `export-gltf` take their world from.
@@ -867,7 +899,7 @@ fn run() -> Result<ExitCode> {
     let window = cli.window.clone();
     let Some(command) = cli.command else {
         #[cfg(feature = "window")]
-        return open_street_window(&window, data, None, 1, 0);
+        return open_street_window(&window, data, None, 1, 0, None);
         #[cfg(not(feature = "window"))]
         bail!("this build has no window (feature `window`); see `crowdpatch --help` for the headless commands");
     };
@@ -1028,17 +1060,39 @@ fn run() -> Result<ExitCode> {
             println!("exported {} patches to {}", ids.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Street { headless, duration, camera_speed, seed, view_distance, threads, recipe, fast, json } => {
+        Command::Street {
+            headless,
+            duration,
+            camera_speed,
+            seed,
+            view_distance,
+            threads,
+            recipe,
+            fast,
+            library,
+            json,
+        } => {
+            if let Some(path) = &library {
+                let inputs: Vec<&Path> = recipe.iter().map(PathBuf::as_path).collect();
+                check_output(path, FileKind::Cache, &inputs, false)?;
+            }
             if !headless {
                 #[cfg(feature = "window")]
-                return open_street_window(&window, data, recipe.as_deref(), seed, threads);
+                return open_street_window(&window, data, recipe.as_deref(), seed, threads, library.as_deref());
                 #[cfg(not(feature = "window"))]
                 bail!("this build has no window (feature `window`); run `crowdpatch street --headless`");
             }
             let layout = street_layout(data, recipe.as_deref(), seed)?;
             let street = StreetConfig { view_ahead: view_distance, threads, ..StreetConfig::default() };
-            let opts =
-                HeadlessOptions { duration, camera_speed, street, real_time: !fast, ..HeadlessOptions::default() };
+            let library = patch_library(&layout, library.as_deref(), json)?;
+            let opts = HeadlessOptions {
+                duration,
+                camera_speed,
+                street,
+                real_time: !fast,
+                library,
+                ..HeadlessOptions::default()
+            };
             let bar = progress(0, "walking the street", "steps", json);
             let r = run_headless_with_progress(layout, &opts, &|step, steps| {
                 bar.set_length(steps);
@@ -1641,15 +1695,16 @@ fn open_street_window(
     recipe: Option<&Path>,
     seed: u64,
     threads: usize,
+    library: Option<&Path>,
 ) -> Result<ExitCode> {
     use crowdpatch::app::world_scene::WorldScene;
-    use crowdpatch::world::PatchLibrary;
 
     check_window(args)?;
     let assets = open_assets(&args.assets)?;
     let layout = street_layout(data, recipe, seed)?;
     let config = StreetConfig { view_ahead: 160.0, threads, wait_for_view: false, ..StreetConfig::default() };
-    let scene = WorldScene::street(layout, Arc::new(PatchLibrary::new()), config, 0.0, &assets)?;
+    let library = patch_library(&layout, library, false)?;
+    let scene = WorldScene::street(layout, library, config, 0.0, &assets)?;
     run_window(args, &assets, scene, "crowdpatch — the endless street", None)
 }
 

@@ -9,6 +9,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use super::WorldError;
+use super::cache::PatchCache;
 use crate::patch::{GenerateError, GenerationConfig, Patch, PatchInput, generate};
 use crate::seed::mix;
 use crate::template::{DataSet, PatchTemplate};
@@ -17,18 +18,35 @@ use crate::template::{DataSet, PatchTemplate};
 /// `GenerationConfig::attempts` pairings).
 pub const SEEDS_PER_KEY: u64 = 6;
 
-/// Patches by key, shared between the world and its worker threads.
+/// Patches by key, shared between the world and its worker threads; optionally backed by a
+/// [`PatchCache`] on disk (read on a miss, written on insert).
 #[derive(Debug, Default)]
 pub struct PatchLibrary {
     patches: Mutex<HashMap<String, Arc<Patch>>>,
     /// The layout the patches were made for (keys omit the seed and settings).
     owner: Mutex<Option<u64>>,
+    cache: Option<PatchCache>,
+    /// Patches read from the cache.
+    from_cache: std::sync::atomic::AtomicU64,
 }
 
 impl PatchLibrary {
     #[must_use]
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A library backed by `cache` (opened for this world's identity, see
+    /// [`super::cache_identity`]).
+    #[must_use]
+    pub fn with_cache(cache: PatchCache) -> Self {
+        Self { cache: Some(cache), ..Self::default() }
+    }
+
+    /// Patches this library read from its cache instead of generating them.
+    #[must_use]
+    pub fn read_from_cache(&self) -> u64 {
+        self.from_cache.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// Binds the library to the layout of `fingerprint` (seed, recipe, settings) on first use;
@@ -48,13 +66,23 @@ impl PatchLibrary {
         }
     }
 
-    /// The patch of `key`, if the library has it.
+    /// The patch of `key`, if the library has it (in memory, or else in its cache).
     pub fn get(&self, key: &str) -> Result<Option<Arc<Patch>>, WorldError> {
-        Ok(self.patches.lock().map_err(|_| WorldError::Poisoned)?.get(key).cloned())
+        if let Some(p) = self.patches.lock().map_err(|_| WorldError::Poisoned)?.get(key).cloned() {
+            return Ok(Some(p));
+        }
+        let Some(patch) = self.cache.as_ref().and_then(|c| c.get(key)) else { return Ok(None) };
+        self.from_cache.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let mut patches = self.patches.lock().map_err(|_| WorldError::Poisoned)?;
+        Ok(Some(Arc::clone(patches.entry(key.to_owned()).or_insert_with(|| Arc::new(patch)))))
     }
 
-    /// Stores `patch` under `key` (the first one stored wins: they are equal by construction).
+    /// Stores `patch` under `key` (the first one stored wins: they are equal by construction),
+    /// and in the cache.
     pub fn insert(&self, key: String, patch: Arc<Patch>) -> Result<Arc<Patch>, WorldError> {
+        if let Some(cache) = &self.cache {
+            cache.put(&key, &patch);
+        }
         Ok(Arc::clone(self.patches.lock().map_err(|_| WorldError::Poisoned)?.entry(key).or_insert(patch)))
     }
 

@@ -5,6 +5,7 @@
 //! Pure: no graphics. Patches come from the library by key; the world adds only where they
 //! stand (an f64 origin) and who their neighbours are.
 
+mod cache;
 pub mod city;
 mod city_patches;
 mod city_store;
@@ -21,6 +22,7 @@ mod street;
 mod svg;
 mod view;
 
+pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache};
 pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
 pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
@@ -57,4 +59,15 @@ pub enum WorldError {
     Poisoned,
     #[error(transparent)]
     City(#[from] city::CityError),
+    #[error("{}: the patch cache cannot be used: {why}", .path.display())]
+    Cache { path: std::path::PathBuf, why: String },
+}
+
+/// What a patch cache of `layout`'s world is written for: the layout's fingerprint (seed,
+/// recipe, settings), a hash of its data set, and `build` (the caller's build identity, e.g. a
+/// hash of its executable), so that a cache of another world, data set or build is rebuilt.
+#[must_use]
+pub fn cache_identity(layout: &StreetLayout, build: &str) -> String {
+    let data = crate::pattern::stable_hash(format!("{:?}", layout.data).as_bytes());
+    format!("{:016x}|{data:016x}|{}|{build}", layout.fingerprint(), env!("CARGO_PKG_VERSION"))
 }

@@ -29,6 +29,9 @@ pub struct HeadlessOptions {
     /// run goes as fast as it can and the workers fall behind by design.
     pub real_time: bool,
     pub street: StreetConfig,
+    /// Where patches come from: a new library by default; one backed by a
+    /// [`super::PatchCache`] starts warm.
+    pub library: Arc<PatchLibrary>,
 }
 
 impl Default for HeadlessOptions {
@@ -42,6 +45,7 @@ impl Default for HeadlessOptions {
             start_time: 0.0,
             real_time: true,
             street: StreetConfig::default(),
+            library: Arc::new(PatchLibrary::new()),
         }
     }
 }
@@ -55,6 +59,8 @@ pub struct HeadlessReport {
     pub steps: u64,
     pub patches_loaded: u64,
     pub patches_generated: u64,
+    /// Patches read from the library's cache on disk instead of generated.
+    pub patches_from_cache: u64,
     pub patches_evicted: u64,
     pub library_hits: u64,
     pub library_misses: u64,
@@ -126,7 +132,7 @@ pub fn run_headless_with_progress(
         ));
     }
     let wall = Instant::now();
-    let mut world = StreetWorld::new(layout, Arc::new(PatchLibrary::new()), opts.street.clone(), opts.start_time)?;
+    let mut world = StreetWorld::new(layout, Arc::clone(&opts.library), opts.street.clone(), opts.start_time)?;
     let steps = (opts.duration * f64::from(opts.steps_per_second.max(1))).round() as u64;
     let dt = 1.0 / f64::from(opts.steps_per_second.max(1));
     let mut r = HeadlessReport {
@@ -161,6 +167,7 @@ pub fn run_headless_with_progress(
     let mut times = s.generation_ms.clone();
     r.patches_loaded = s.loaded;
     r.patches_generated = s.generated;
+    r.patches_from_cache = world.library().read_from_cache();
     r.patches_evicted = s.evicted;
     r.library_hits = s.hits;
     r.library_misses = s.misses;
