@@ -143,3 +143,55 @@ fn a_broken_settings_file_is_reported_with_its_line_and_left_as_it_is() {
     assert!(stderr.contains("viewer.ron:2:") && stderr.contains("leaving the file as it is"), "{stderr}");
     assert_eq!(std::fs::read_to_string(&settings).unwrap(), broken, "the broken file was not overwritten");
 }
+
+/// The first view a newcomer gets (`crowdpatch` with no settings: auto-walk at eye height,
+/// 60 frames) is the street, not the back of a walker: the auto-walk camera keeps `CLEAR`
+/// from the walkers ahead (tested on its own in `app::camera`), so no human covers more than
+/// a tenth of the screenshot. A human is a connected patch of the debug colouring's blue (the
+/// deformable humans, the near ones; a colour nothing else has); humans overlapping on screen
+/// count as one, so the check is, if anything, stricter.
+#[test]
+fn the_first_view_is_the_street_not_the_back_of_a_walker() {
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("first.png");
+    let out = in_xvfb(640, 360)
+        .args(["--no-settings", "--screenshot-after", "60", "--exit", "--lod-debug-colours", "--screenshot"])
+        .arg(&shot)
+        .output()
+        .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(humans_drawn(&stdout) > 50, "{stdout}");
+    let img = image::open(&shot).expect("the screenshot is a PNG").to_rgba8();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let blue: Vec<bool> =
+        img.pixels().map(|p| p.0[2] as i32 > p.0[0] as i32 + 70 && p.0[2] as i32 > p.0[1] as i32 + 40).collect();
+    // The largest 4-connected patch of blue.
+    let (mut seen, mut largest) = (vec![false; w * h], 0usize);
+    for start in 0..w * h {
+        if !blue[start] || seen[start] {
+            continue;
+        }
+        let (mut stack, mut size) = (vec![start], 0usize);
+        seen[start] = true;
+        while let Some(i) = stack.pop() {
+            size += 1;
+            let (x, y) = (i % w, i / w);
+            let near = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < w).then(|| i + 1),
+                (y > 0).then(|| i - w),
+                (y + 1 < h).then(|| i + w),
+            ];
+            for j in near.into_iter().flatten() {
+                if blue[j] && !seen[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        largest = largest.max(size);
+    }
+    let share = largest as f64 / (w * h) as f64;
+    assert!(share <= 0.1, "one human covers {:.1} % of the first view", share * 100.0);
+}

@@ -5,7 +5,7 @@
 //!
 //! Positions are world f64 (x east, y up, z = −north, the render frame's axes).
 
-use glam::{DVec3, Vec2};
+use glam::{DVec2, DVec3, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// How the camera moves.
@@ -27,6 +27,25 @@ pub const MAX_FLY_SPEED: f64 = 30.0;
 const EASE: f64 = 8.0;
 /// Street middle (z) auto-walk keeps to: the south sidewalk of the shipped street.
 const AUTO_WALK_Z: f64 = -6.0;
+/// Auto-walk keeps at least this far from walkers ahead, m (a body's width and a margin: at
+/// eye height nobody's head fills the view).
+pub const CLEAR: f64 = 1.6;
+/// How far ahead auto-walk looks for walkers, m.
+const LOOK_AHEAD: f64 = 8.0;
+/// Lanes auto-walk may take, m either side of [`AUTO_WALK_Z`], and how many each side.
+const LANE_SPAN: f64 = 2.5;
+const LANES: i32 = 10;
+/// Rate at which auto-walk moves to its lane, 1/s.
+const LANE_RATE: f64 = 3.0;
+
+/// Where auto-walk goes to keep clear of walkers ([`CameraRig::keep_clear`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clearance {
+    /// The lane (z) it moves to.
+    pub lane: f64,
+    /// Its speed along the street at most, m/s.
+    pub speed: f64,
+}
 
 /// What the user asks this frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -51,6 +70,9 @@ pub struct CameraRig {
     pub velocity: DVec3,
     /// Fly speed at full stick, m/s (clamped to [`MAX_FLY_SPEED`]).
     pub fly_speed: f64,
+    /// Auto-walk's way around the walkers ahead, from the last [`CameraRig::keep_clear`].
+    #[serde(skip)]
+    pub clearance: Option<Clearance>,
 }
 
 impl Default for CameraRig {
@@ -62,6 +84,7 @@ impl Default for CameraRig {
             pitch: -0.05,
             velocity: DVec3::ZERO,
             fly_speed: 12.0,
+            clearance: None,
         }
     }
 }
@@ -91,6 +114,47 @@ impl CameraRig {
         }
     }
 
+    /// Auto-walk's way around the walkers at `walkers` (x, z in the camera's frame; the others
+    /// are ignored): of the lanes across its sidewalk, the one with fewest walkers ahead
+    /// within [`CLEAR`] of it (the nearer ones weigh more; a lane near the current one and the
+    /// sidewalk's middle wins ties), and a speed that stops [`CLEAR`] behind a walker in that
+    /// lane. Used by the next [`CameraRig::update`]; other modes ignore it.
+    pub fn keep_clear(&mut self, walkers: &[DVec2]) {
+        if self.mode != CameraMode::AutoWalk {
+            self.clearance = None;
+            return;
+        }
+        let (x, z) = (self.position.x, self.position.z);
+        let ahead: Vec<(f64, f64)> = walkers
+            .iter()
+            .filter(|w| w.is_finite())
+            .map(|w| (w.x - x, w.y))
+            .filter(|&(dx, _)| dx > -0.5 && dx < LOOK_AHEAD)
+            .collect();
+        let crowd = |lane: f64| -> f64 {
+            ahead
+                .iter()
+                .map(|&(dx, wz)| {
+                    let off = (wz - lane).abs();
+                    if off < CLEAR { (CLEAR - off) * (1.0 - dx.max(0.0) / LOOK_AHEAD) } else { 0.0 }
+                })
+                .sum()
+        };
+        let (_, lane) = (-LANES..=LANES)
+            .map(|k| AUTO_WALK_Z + f64::from(k) * LANE_SPAN / f64::from(LANES))
+            .map(|lane| (10.0 * crowd(lane) + 0.2 * (lane - z).abs() + 0.1 * (lane - AUTO_WALK_Z).abs(), lane))
+            .fold((f64::INFINITY, AUTO_WALK_Z), |best, c| if c.0 < best.0 { c } else { best });
+        // The nearest walker ahead that the camera, on its way to the lane, would meet.
+        let (lo, hi) = (z.min(lane) - 0.5 * CLEAR, z.max(lane) + 0.5 * CLEAR);
+        let gap = ahead
+            .iter()
+            .filter(|&&(dx, wz)| dx > 0.0 && (lo..=hi).contains(&wz))
+            .map(|&(dx, _)| dx)
+            .fold(f64::INFINITY, f64::min);
+        let speed = WALK_SPEED * ((gap - CLEAR) / CLEAR).clamp(0.0, 1.0);
+        self.clearance = Some(Clearance { lane, speed });
+    }
+
     /// Advances by `dt` seconds (non-finite or negative `dt` is taken as 0; long stalls are
     /// cut to 0.25 s so a hitch does not throw the camera far).
     pub fn update(&mut self, input: &CameraInput, dt: f64) {
@@ -113,7 +177,7 @@ impl CameraRig {
             }
             CameraMode::AutoWalk => {
                 let speed = if input.run { RUN_SPEED } else { WALK_SPEED };
-                DVec3::X * speed
+                DVec3::X * self.clearance.map_or(speed, |c| speed.min(c.speed))
             }
         };
         let k = 1.0 - (-EASE * dt).exp();
@@ -129,8 +193,9 @@ impl CameraRig {
             CameraMode::Walk => self.position.y = EYE_HEIGHT,
             CameraMode::AutoWalk => {
                 self.position.y = EYE_HEIGHT;
-                // Drift back to the sidewalk.
-                self.position.z += (AUTO_WALK_Z - self.position.z) * (1.0 - (-dt).exp());
+                // To the lane clear of walkers, or drift back to the sidewalk.
+                let (lane, rate) = self.clearance.map_or((AUTO_WALK_Z, 1.0), |c| (c.lane, LANE_RATE));
+                self.position.z += (lane - self.position.z) * (1.0 - (-rate * dt).exp());
             }
         }
     }
@@ -151,6 +216,55 @@ mod tests {
         for _ in 0..steps {
             rig.update(&input, 1.0 / fps);
         }
+    }
+
+    /// Runs auto-walk for `seconds` past `walkers` (x, z; each moving at its velocity), and
+    /// returns the closest any came to the eye ahead of it (behind does not show).
+    fn walk_past(walkers: &[(DVec2, DVec2)], seconds: f64) -> (f64, CameraRig) {
+        let mut rig = CameraRig::default();
+        let mut closest = f64::INFINITY;
+        let fps = 60.0;
+        for step in 0..(seconds * fps) as usize {
+            let t = step as f64 / fps;
+            let now: Vec<DVec2> = walkers.iter().map(|(p, v)| *p + *v * t).collect();
+            rig.keep_clear(&now);
+            rig.update(&CameraInput::default(), 1.0 / fps);
+            let eye = DVec2::new(rig.position.x, rig.position.z);
+            for w in &now {
+                if w.x > eye.x {
+                    closest = closest.min(w.distance(eye));
+                }
+            }
+        }
+        (closest, rig)
+    }
+
+    #[test]
+    fn auto_walk_steps_around_a_walker_in_its_way() {
+        let standing = [(DVec2::new(5.0, AUTO_WALK_Z), DVec2::ZERO)];
+        let (closest, rig) = walk_past(&standing, 10.0);
+        assert!(closest > CLEAR * 0.9, "came {closest:.2} m close");
+        assert!(rig.position.x > 8.0, "and went on past it: x = {:.1}", rig.position.x);
+        // Oncoming, head-on in its lane.
+        let oncoming = [(DVec2::new(12.0, AUTO_WALK_Z), DVec2::new(-1.3, 0.0))];
+        let (closest, _) = walk_past(&oncoming, 10.0);
+        assert!(closest > CLEAR * 0.8, "came {closest:.2} m close");
+    }
+
+    #[test]
+    fn auto_walk_waits_behind_a_wall_of_walkers() {
+        let wall: Vec<(DVec2, DVec2)> =
+            (-12..=12).map(|k| (DVec2::new(6.0, AUTO_WALK_Z + f64::from(k) * 0.3), DVec2::ZERO)).collect();
+        let (closest, rig) = walk_past(&wall, 10.0);
+        assert!(closest > CLEAR * 0.9, "came {closest:.2} m close");
+        assert!(rig.position.x < 6.0 - CLEAR * 0.9, "stopped before them: x = {:.2}", rig.position.x);
+    }
+
+    #[test]
+    fn with_nobody_about_auto_walk_keeps_to_the_sidewalk() {
+        let (_, rig) = walk_past(&[], 5.0);
+        assert!((rig.position.z - AUTO_WALK_Z).abs() < 1e-9);
+        assert!((rig.position.x - WALK_SPEED * 5.0).abs() < 0.3, "x = {}", rig.position.x);
     }
 
     #[test]

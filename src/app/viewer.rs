@@ -281,6 +281,15 @@ impl Viewer<'_> {
             None => {
                 let input = self.camera_input();
                 self.rig.fly_speed = self.settings.fly_speed;
+                // Auto-walk steps around the walkers of the last frame (world (x, y) is the
+                // camera's (x, −z)).
+                let around: Vec<glam::DVec2> = (self.scene.walkers().iter())
+                    .map(|w| {
+                        let p = w.world();
+                        glam::DVec2::new(p.x, -p.y)
+                    })
+                    .collect();
+                self.rig.keep_clear(&around);
                 self.rig.update(&input, real_dt);
                 (self.rig.position, self.rig.target(), real_dt)
             }

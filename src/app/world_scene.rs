@@ -157,6 +157,11 @@ impl WorldScene {
     }
 
     #[must_use]
+    /// The walkers evaluated by the last [`WorldScene::step`] (those a view needed).
+    pub fn walkers(&self) -> &[WalkerView] {
+        &self.walkers
+    }
+
     pub fn population(&self) -> &Population {
         population_of(&self.source)
     }
