@@ -566,6 +566,16 @@ fn patch_library(
     Ok(Arc::new(PatchLibrary::with_cache(cache)))
 }
 
+/// Patches `ids` of `store`, each checked as `crowdpatch verify` checks it, laid side by side
+/// ([`gallery`]); an empty selection is an error.
+fn library_gallery(store: &LibraryStore, ids: &[u64]) -> Result<Vec<Placed>> {
+    let patches = ids.iter().map(|&id| Ok((id, Arc::new(store.get_fit(id)?)))).collect::<Result<Vec<_>>>()?;
+    if patches.is_empty() {
+        bail!("{} holds no patch to export", store.path().display());
+    }
+    Ok(gallery(patches))
+}
+
 /// Where `export-world` and `export-gltf` take their world from.
 #[derive(clap::Args, Clone, Debug)]
 struct WorldSource {
@@ -1031,13 +1041,7 @@ fn run() -> Result<ExitCode> {
             let store = LibraryStore::open_read_only(&library)?;
             let ids = if patch.is_empty() { store.ids()? } else { once_each(patch) };
             if let Some(format) = format.recording() {
-                // The same check as `crowdpatch verify` for every patch recorded.
-                let patches =
-                    ids.iter().map(|&id| Ok((id, Arc::new(store.get_fit(id)?)))).collect::<Result<Vec<_>>>()?;
-                if patches.is_empty() {
-                    bail!("{} holds no patch to record", library.display());
-                }
-                record(&gallery(patches), sample_dt, seconds, format, &out, || ())?;
+                record(&library_gallery(&store, &ids)?, sample_dt, seconds, format, &out, || ())?;
                 return Ok(ExitCode::SUCCESS);
             }
             let meta = store.meta();
@@ -1217,12 +1221,7 @@ fn run() -> Result<ExitCode> {
                 Some(lib) => {
                     let store = LibraryStore::open_read_only(lib)?;
                     let ids = if patch.is_empty() { store.ids()? } else { once_each(patch) };
-                    let patches =
-                        ids.iter().map(|&id| Ok((id, Arc::new(store.get_fit(id)?)))).collect::<Result<Vec<_>>>()?;
-                    if patches.is_empty() {
-                        bail!("{} holds no patch to export", lib.display());
-                    }
-                    gallery(patches)
+                    library_gallery(&store, &ids)?
                 }
                 None => source.placed(data)?,
             };

@@ -39,8 +39,7 @@ impl Placed {
     /// polygon's bounding box (what a view test asks about).
     #[must_use]
     pub fn bounding_circle(&self) -> (DVec2, f64) {
-        let (lo, hi) = (self.patch.polygon.vertices().iter())
-            .fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+        let (lo, hi) = self.patch.polygon.bounds();
         (self.origin + ((lo + hi) * 0.5).as_dvec2(), f64::from((hi - lo).length() * 0.5))
     }
 }

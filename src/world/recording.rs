@@ -12,7 +12,7 @@ use std::collections::HashSet;
 use std::io::Write;
 use std::sync::Arc;
 
-use glam::{DVec2, Vec2};
+use glam::DVec2;
 
 use super::population::{Placed, Population, WalkerView};
 use crate::patch::Patch;
@@ -117,8 +117,7 @@ pub fn gallery(patches: Vec<(u64, Arc<Patch>)>) -> Vec<Placed> {
     patches
         .into_iter()
         .map(|(id, patch)| {
-            let (lo, hi) = (patch.polygon.vertices().iter())
-                .fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+            let (lo, hi) = patch.polygon.bounds();
             let origin = DVec2::new(x - f64::from(lo.x), 0.0);
             x += f64::from(hi.x - lo.x + GALLERY_GAP);
             let faces = patch.polygon.len();
