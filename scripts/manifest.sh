@@ -15,7 +15,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 mode="${1:-}"
 cargo build --release --quiet
-bin=target/release/crowdpatch
+bin=$(realpath -m "${CARGO_TARGET_DIR:-target}/release/crowdpatch")
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -34,7 +34,7 @@ print(json.dumps(strip(json.load(sys.stdin)), sort_keys=True))'
 }
 
 "$bin" bake --template street --count 24 --seed 7 --threads 1 --out "$tmp/lib.db" --json 2>/dev/null | untimed > "$tmp/bake.json"
-(cd "$tmp" && "$OLDPWD/$bin" verify lib.db > verify.txt)
+(cd "$tmp" && "$bin" verify lib.db > verify.txt)
 "$bin" export "$tmp/lib.db" --out "$tmp/lib-export.json" 2>/dev/null
 "$bin" export-world --street --from 0 --to 200 --threads 1 --out "$tmp/world-export.json" 2>/dev/null
 "$bin" city --map maps/blocks.geojson --out "$tmp/city.db" --svg "$tmp/city.svg" --json 2>/dev/null | untimed > "$tmp/city.json"
