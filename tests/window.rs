@@ -14,9 +14,16 @@ fn assets_db() -> std::path::PathBuf {
 /// `crowdpatch` in a `width` × `height` window under a fresh Xvfb display, with the shared
 /// asset database.
 fn in_xvfb(width: u32, height: u32) -> Command {
+    in_xvfb_running(&[], width, height)
+}
+
+/// `crowdpatch COMMAND…` (e.g. `city --map F`) in a window as [`in_xvfb`]: the window's
+/// flags follow the command that opens it.
+fn in_xvfb_running(command: &[&str], width: u32, height: u32) -> Command {
     let mut c = Command::new("xvfb-run");
     c.args(["-a", "-s", &format!("-screen 0 {width}x{height}x24")])
         .arg(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(command)
         .args(["--width", &width.to_string(), "--height", &height.to_string()])
         .arg("--assets")
         .arg(assets_db())
@@ -108,8 +115,8 @@ fn a_city_from_a_map_opens_in_the_window_the_same_way() {
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("city.png");
     let map = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/blocks.geojson");
-    let out = in_xvfb(480, 270)
-        .args(["city", "--map", map, "--no-settings"])
+    let out = in_xvfb_running(&["city", "--map", map], 480, 270)
+        .arg("--no-settings")
         .args(["--screenshot-after", "2", "--exit", "--screenshot"])
         .arg(&shot)
         .output()

@@ -2,18 +2,22 @@
 //! code at the moment the report is made; nothing is pasted.
 
 mod accuracy;
+mod files;
 mod plot;
 mod realism;
+mod summary;
 mod world;
 
 pub use accuracy::{
     ACCEL_WINDOW, AccuracyOptions, AccuracyRow, CrowdStats, Reference, accuracy_markdown, crowd_markdown,
     crowd_statistics, max_acceleration_over, run_accuracy,
 };
+pub use files::{ReportPage, anchor, ensure_dir, write_page, write_report_index};
 pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 pub use realism::{
     RealismOptions, RealismRow, Spread, city_row, library_row, realism_markdown, realism_panels, street_row,
 };
+pub use summary::{FrameTimes, city_description, patch_description};
 pub use world::{VariantRow, ViewRow, WorldReportOptions, run_world_report, world_markdown, world_panels};
 
 pub use crate::stats::quantile;

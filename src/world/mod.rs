@@ -8,6 +8,7 @@
 mod cache;
 pub mod city;
 mod city_patches;
+mod city_pipeline;
 mod city_store;
 mod export;
 mod gltf;
@@ -24,6 +25,7 @@ mod view;
 
 pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache};
 pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
+pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, overview_eye};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
 pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
 pub use gltf::{GltfError, GltfSummary, MAX_KEYFRAMES, write_glb_points};

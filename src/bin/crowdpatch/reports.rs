@@ -1,0 +1,260 @@
+//! `crowdpatch report <kind>`: each measurement run by its library function, its page and
+//! plot written by `crowdpatch::report`'s one page writer, its tables printed.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+
+use crowdpatch::crowd::asset_db::{AssetDb, assets_markdown, assets_report};
+use crowdpatch::output::write_atomic;
+use crowdpatch::report::{
+    AccuracyOptions, RealismOptions, ReportPage, WorldReportOptions, accuracy_markdown, city_row, crowd_markdown,
+    crowd_statistics, library_row, plot_accuracy, plot_panels, realism_markdown, realism_panels, run_accuracy,
+    run_world_report, street_row, world_markdown, world_panels, write_page, write_report_index,
+};
+use crowdpatch::template::DataSet;
+
+use crate::args::{ReportAccuracyArgs, ReportAssetsArgs, ReportRealismArgs, ReportWorldArgs};
+#[cfg(feature = "render")]
+use crate::args::{ReportRenderArgs, ReportStreetArgs};
+
+/// The templates whose generation statistics `report accuracy` tables.
+const CROWD_TEMPLATES: [&str; 5] = ["street", "street_dense", "crossing", "building", "plaza"];
+
+/// `report render`.
+#[cfg(feature = "render")]
+pub(crate) fn render(args: ReportRenderArgs) -> Result<ExitCode> {
+    use crowdpatch::render::report::{
+        RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report,
+    };
+    let ReportRenderArgs { width, height, counts, frames, compute_skinning, db, out, images } = args;
+    // Each count is in 1..=1000000 (clap checked them); how many there are is checked here.
+    if !(1..=16).contains(&counts.len()) {
+        anyhow::bail!("--counts: {} crowd sizes given; give 1 to 16, e.g. --counts 200,2000,20000", counts.len());
+    }
+    let assets = crate::window::open_assets(&db)?;
+    let storage = assets_report(&AssetDb::open(&db)?).representations;
+    let opts = RenderReportOptions {
+        width,
+        height,
+        counts,
+        frames,
+        skinning: crate::window::skinning(compute_skinning),
+        images,
+        ..RenderReportOptions::default()
+    };
+    let started = Instant::now();
+    let mut report = run_render_report(&assets, &opts, |what| {
+        eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
+    })?;
+    attach_storage(&mut report, &storage);
+    crowdpatch::report::ensure_dir(&out)?;
+    let md = render_markdown(&report);
+    write_atomic(&out.join("render.md"), md.as_bytes())?;
+    write_atomic(&out.join("render.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    plot_panels(&render_panels(&report), &out.join("render.png"))?;
+    println!("{md}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report assets`.
+pub(crate) fn assets(args: ReportAssetsArgs) -> Result<ExitCode> {
+    let ReportAssetsArgs { db, out, json } = args;
+    if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
+        crowdpatch::report::ensure_dir(dir)?;
+    }
+    let built = AssetDb::open_or_build(&db)?;
+    // Reopened when just built, so the load time is always in the report.
+    let mut report = if built.build_seconds > 0.0 {
+        let build_seconds = built.build_seconds;
+        let origin = built.origin.clone();
+        drop(built);
+        let mut r = assets_report(&AssetDb::open(&db)?);
+        r.build_seconds = Some(build_seconds);
+        r.origin = origin;
+        r
+    } else {
+        assets_report(&built)
+    };
+    report.db_bytes = std::fs::metadata(&db).map(|m| m.len()).unwrap_or(report.db_bytes);
+    let md = assets_markdown(&report);
+    if json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!("{md}");
+    }
+    if let Some(dir) = out {
+        let title = "Virtual humans: the book's Table 7.1 on our data";
+        write_page(&dir, &ReportPage { kind: "assets", title, conditions: "", body: &md, plot: false })?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report world`.
+pub(crate) fn world(data: &DataSet, args: ReportWorldArgs) -> Result<ExitCode> {
+    let ReportWorldArgs { distance, out } = args;
+    let opts = WorldReportOptions { distance, ..WorldReportOptions::default() };
+    eprintln!("flying {distance:.0} m for each of {} variant counts…", opts.variants.len());
+    let (variants, views) = run_world_report(data, &opts)?;
+    let md = world_markdown(&variants, &views, &opts);
+    crowdpatch::report::ensure_dir(&out)?;
+    let png = out.join("world.png");
+    plot_panels(&world_panels(&variants, &views), &png)?;
+    let title = "Worlds: what variety and view distance cost";
+    let page = write_page(&out, &ReportPage { kind: "world", title, conditions: "", body: &md, plot: true })?;
+    println!("{md}");
+    println!("wrote {} and {}", page.display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report realism`.
+pub(crate) fn realism(data: DataSet, args: ReportRealismArgs) -> Result<ExitCode> {
+    let ReportRealismArgs { seconds, patches, map, out, json } = args;
+    let opts = RealismOptions { seconds, patches, ..RealismOptions::default() };
+    let data = std::sync::Arc::new(data);
+    eprintln!("watching {patches} library patches, the street and a city for {seconds:.0} s each…");
+    let rows = vec![
+        library_row(&data, &opts).map_err(anyhow::Error::msg)?,
+        street_row(&data, &opts).map_err(anyhow::Error::msg)?,
+        city_row(&data, &map, &opts)
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("the city of {}", map.display()))?,
+    ];
+    let md = realism_markdown(&rows, &opts);
+    crowdpatch::report::ensure_dir(&out)?;
+    let png = out.join("realism.png");
+    plot_panels(&realism_panels(&rows), &png)?;
+    let title = "Realism: the walkers against real pedestrians";
+    let page = write_page(&out, &ReportPage { kind: "realism", title, conditions: "", body: &md, plot: true })?;
+    let json_text = serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))? + "\n";
+    write_atomic(&out.join("realism.json"), json_text.as_bytes())?;
+    if json {
+        print!("{json_text}");
+    } else {
+        println!("{md}");
+    }
+    eprintln!("wrote {}, realism.json and {}", page.display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report accuracy`.
+pub(crate) fn accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitCode> {
+    let ReportAccuracyArgs { template, patches, out, json } = args;
+    let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
+    eprintln!(
+        "measuring {} configurations × {} inputs against a reference at h = {} s…",
+        opts.steps.len() * opts.caps.len(),
+        opts.patches,
+        opts.reference_step
+    );
+    let (rows, reference) = run_accuracy(data, &opts).map_err(anyhow::Error::msg)?;
+    let mut md = accuracy_markdown(&rows, &reference, &opts);
+    let crowd = CROWD_TEMPLATES
+        .iter()
+        .map(|t| crowd_statistics(data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg))
+        .collect::<Result<Vec<_>>>()?;
+    if json {
+        let value = serde_json::json!({ "rows": rows, "templates": crowd });
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    }
+    md.push('\n');
+    md.push_str(&crowd_markdown(&crowd));
+    crowdpatch::report::ensure_dir(&out)?;
+    let png = out.join("accuracy.png");
+    plot_accuracy(&rows, &png)?;
+    let title = "Accuracy against time";
+    let page =
+        write_page(&out, &ReportPage { kind: "accuracy", title, conditions: ", one thread", body: &md, plot: true })?;
+    if !json {
+        println!("{md}");
+    }
+    eprintln!("wrote {} and {}", page.display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report street`: the window's scene measured (see `crowdpatch::app::street_report`), or
+/// with `--from-json` its page written again from `OUT/street.json`.
+#[cfg(feature = "render")]
+pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> {
+    use crowdpatch::app::street_report::{StreetReport, StreetReportOptions, run_street_report, street_markdown};
+    let ReportStreetArgs { db, out, fly_seconds, frames, no_window, from_json } = args;
+    let report = if from_json {
+        let json = out.join("street.json");
+        let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+        serde_json::from_str::<StreetReport>(&text).with_context(|| format!("parsing {}", json.display()))?
+    } else {
+        let assets = crate::window::open_assets(&db)?;
+        let layout = crate::commands::street_layout(data, None, 1)?;
+        let window = if no_window { None } else { Some(std::env::current_exe().context("locating this executable")?) };
+        let opts = StreetReportOptions { fly_seconds, frames, window, db, ..StreetReportOptions::default() };
+        let started = Instant::now();
+        let report = run_street_report(&layout, &assets, &opts, |what| {
+            eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
+        })
+        .map_err(anyhow::Error::msg)?;
+        write_atomic(&out.join("street.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+        report
+    };
+    let opts = StreetReportOptions { fly_seconds, frames, ..StreetReportOptions::default() };
+    let md = street_markdown(&report, &opts);
+    let title = "The endless street: frame rate and frame pacing";
+    write_page(&out, &ReportPage { kind: "street", title, conditions: "", body: md.trim_end(), plot: false })?;
+    println!("{md}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report index`.
+pub(crate) fn index(out: &Path) -> Result<ExitCode> {
+    println!("wrote {}", write_report_index(out)?.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report` alone: every measurement with its defaults, then `report/index.md`.
+pub(crate) fn all(data: DataSet) -> Result<ExitCode> {
+    let out = PathBuf::from("report");
+    let started = Instant::now();
+    let step = |what: &str| eprintln!("== [{:6.0} s] {what}", started.elapsed().as_secs_f64());
+    step("accuracy: avoidance phase step (trajectory sampling) × iteration cap");
+    accuracy(&data, ReportAccuracyArgs { template: "street".into(), patches: 40, out: out.clone(), json: false })?;
+    step("world: pattern variants and view distance");
+    world(&data, ReportWorldArgs { distance: 3000.0, out: out.clone() })?;
+    step("realism: the walkers against real pedestrians");
+    let r = RealismOptions::default();
+    let map = PathBuf::from("maps/blocks.geojson");
+    realism(
+        data.clone(),
+        ReportRealismArgs { seconds: r.seconds, patches: r.patches, map, out: out.clone(), json: false },
+    )?;
+    #[cfg(feature = "render")]
+    {
+        let db = PathBuf::from("out/assets.db");
+        step("assets: Table 7.1");
+        assets(ReportAssetsArgs { db: db.clone(), out: Some(out.clone()), json: false })?;
+        step("render: LOD distances, representations, shadow quality, skinning");
+        render(ReportRenderArgs {
+            width: 640,
+            height: 360,
+            counts: vec![200, 2000, 20000],
+            frames: 2,
+            compute_skinning: false,
+            db: db.clone(),
+            out: out.clone(),
+            images: None,
+        })?;
+        step("street: the book's scene and frame pacing");
+        let fly = ReportStreetArgs {
+            db,
+            out: out.clone(),
+            fly_seconds: 120.0,
+            frames: 20,
+            no_window: false,
+            from_json: false,
+        };
+        street(data, fly)?;
+    }
+    index(&out)?;
+    println!("({:.0} s)", started.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,215 @@
+//! The window (the endless street, or a city seen from above) and the headless render: the
+//! asset database opened, the scene built by the library, the viewer run, what it measured
+//! printed.
+
+#[cfg(feature = "window")]
+use std::path::Path;
+#[cfg(feature = "window")]
+use std::process::ExitCode;
+
+use anyhow::Result;
+
+use crowdpatch::crowd::asset_db::{AssetDb, Assets};
+#[cfg(feature = "window")]
+use crowdpatch::output::{FileKind, check_output, write_atomic};
+#[cfg(feature = "window")]
+use crowdpatch::template::DataSet;
+
+#[cfg(feature = "window")]
+use crate::args::WindowArgs;
+
+/// Opens (or builds, with a note) the asset database.
+pub(crate) fn open_assets(db: &std::path::Path) -> Result<Assets> {
+    if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
+        crowdpatch::report::ensure_dir(dir)?;
+    }
+    if !db.exists() {
+        eprintln!("building the asset database {} (first use, about a minute)…", db.display());
+    }
+    Ok(AssetDb::open_or_build(db)?.assets)
+}
+
+/// Where deformable meshes are skinned.
+pub(crate) fn skinning(compute: bool) -> crowdpatch::render::Skinning {
+    if compute { crowdpatch::render::Skinning::ComputePrepass } else { crowdpatch::render::Skinning::VertexShader }
+}
+
+/// `crowdpatch render`: one frame of a scene file, headless, into a PNG.
+pub(crate) fn render(args: crate::args::RenderArgs) -> Result<std::process::ExitCode> {
+    use anyhow::Context;
+    use crowdpatch::render::headless::{Headless, PreparedScene};
+    let crate::args::RenderArgs { scene, out, width, height, time, lod_debug, compute_skinning, db } = args;
+    crowdpatch::output::check_output(
+        &out,
+        crowdpatch::output::FileKind::Other,
+        &[scene.as_path(), db.as_path()],
+        false,
+    )?;
+    let desc = crowdpatch::render::SceneDesc::load(&scene)?;
+    let assets = open_assets(&db)?;
+    let prepared = PreparedScene::new(&desc, &assets, time);
+    let mut settings = prepared.settings.clone();
+    settings.lod_debug |= lod_debug;
+    let mut h = Headless::new(&assets, &prepared.kits_in_use(), None, skinning(compute_skinning), (width, height))?;
+    let (img, stats) = h.shot(&assets, &prepared, &settings)?;
+    if stats.compute_fallback {
+        eprintln!(
+            "note: the skinned vertices of this frame exceed the GPU's buffer limit; the vertex shader skinned them"
+        );
+    }
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).context("encoding the PNG")?;
+    crowdpatch::output::write_atomic(&out, &png)?;
+    let l = stats.per_level;
+    println!(
+        "rendered {} humans on {} — deformable {}/{}/{}/{}, rigid {}, impostor {} — {} draw calls (+{} shadow), {} cells visible, {} culled -> {}",
+        l.iter().sum::<u32>(),
+        h.ctx.adapter_summary(),
+        l[0],
+        l[1],
+        l[2],
+        l[3],
+        l[4],
+        l[5],
+        stats.draw_calls,
+        stats.shadow_draw_calls,
+        stats.visible_cells,
+        stats.culled_cells,
+        out.display()
+    );
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// Says so when there is no display, or when an output path of the window (screenshot,
+/// frame times) would lose data, before a minute goes on the assets.
+/// (--width and --height are in range: clap checked them.)
+#[cfg(feature = "window")]
+fn check_window(args: &WindowArgs) -> Result<()> {
+    use crowdpatch::app::viewer::ViewerError;
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        return Err(ViewerError::NoDisplay("DISPLAY is not set".into()).into());
+    }
+    let inputs: Vec<&Path> = [args.assets.as_path()].into_iter().chain(args.script.as_deref()).collect();
+    if args.screenshot_after.is_some() {
+        check_output(&args.screenshot, FileKind::Other, &inputs, false)?;
+    }
+    if let Some(path) = &args.frames_json {
+        check_output(path, FileKind::Other, &inputs, false)?;
+    }
+    Ok(())
+}
+
+/// Opens the endless street in a window (the assets are built on first use).
+#[cfg(feature = "window")]
+pub(crate) fn open_street(
+    args: &WindowArgs,
+    data: DataSet,
+    recipe: Option<&Path>,
+    seed: u64,
+    threads: usize,
+    library: Option<&Path>,
+) -> Result<ExitCode> {
+    use crowdpatch::app::world_scene::WorldScene;
+    use crowdpatch::world::StreetConfig;
+
+    check_window(args)?;
+    let assets = open_assets(&args.assets)?;
+    let layout = crate::commands::street_layout(data, recipe, seed)?;
+    let config = StreetConfig { view_ahead: 160.0, threads, wait_for_view: false, ..StreetConfig::default() };
+    let library = crate::commands::patch_library(&layout, library, false)?;
+    let scene = WorldScene::street(layout, library, config, 0.0, &assets)?;
+    run(args, &assets, scene, "crowdpatch — the endless street", None)
+}
+
+/// Opens a city built from a map in a window: every cell's patch, the map's buildings, a
+/// camera flying over the middle.
+#[cfg(feature = "window")]
+pub(crate) fn open_city(data: DataSet, args: crate::args::CityArgs) -> Result<ExitCode> {
+    use crowdpatch::app::camera::{CameraMode, CameraRig};
+    use crowdpatch::app::world_scene::WorldScene;
+    use crowdpatch::world::city::MapOptions;
+    use crowdpatch::world::{StreetRecipe, overview_eye};
+
+    let crate::args::CityArgs { map, boundary, metres, margin, seed, window, .. } = args;
+    check_window(&window)?;
+    let assets = open_assets(&window.assets)?;
+    let map_opts = MapOptions { metres, margin, ..MapOptions::default() };
+    let build = crate::commands::build_city(&data, &map, boundary.as_deref(), &map_opts, seed, false)?;
+    let behaviour = StreetRecipe::endless_street(&data)?.behaviour;
+    let (position, pitch) = overview_eye(&build.map);
+    let start = CameraRig { mode: CameraMode::Fly, position, yaw: 0.0, pitch, ..CameraRig::default() };
+    println!("{}: {} cells, {} buildings", map.display(), build.city.patches.len(), build.map.buildings.len());
+    let period = crowdpatch::world::CityOptions { seed, ..Default::default() }.period;
+    let scene = WorldScene::city(build.city.patches, build.map.buildings, period, 0.0, &behaviour, &assets)?;
+    run(&window, &assets, scene, &format!("crowdpatch — {}", map.display()), Some(start))
+}
+
+/// Runs the window on `scene` and prints what it measured.
+#[cfg(feature = "window")]
+fn run(
+    args: &WindowArgs,
+    assets: &Assets,
+    mut scene: crowdpatch::app::world_scene::WorldScene,
+    title: &str,
+    start: Option<crowdpatch::app::camera::CameraRig>,
+) -> Result<ExitCode> {
+    use crowdpatch::app::camera::CameraRig;
+    use crowdpatch::app::script::FlyScript;
+    use crowdpatch::app::settings::ViewerSettings;
+    use crowdpatch::app::viewer::{self, ViewerOptions};
+    use crowdpatch::app::world_scene::StepOptions;
+    use crowdpatch::report::FrameTimes;
+
+    let script = args.script.as_deref().map(FlyScript::load).transpose()?;
+    // Only a street counts late steps; a city's window has none to report.
+    let is_street = scene.street_world().is_some();
+    // The first view (patches generated on the workers) behind a progress line.
+    let spinner = crate::commands::spinner("generating the first view…");
+    let eye = start.as_ref().map_or(CameraRig::default().position, |r| r.position);
+    let first = ViewerSettings::default();
+    scene.step(eye, 0.0, 0.0, &first.effects, StepOptions { density: 1.0, view: None }, assets)?;
+    spinner.finish_and_clear();
+    let settings_path =
+        if args.no_settings { None } else { Some(args.settings.clone().unwrap_or_else(ViewerSettings::default_path)) };
+    let options = ViewerOptions {
+        width: args.width,
+        height: args.height,
+        settings_path,
+        script,
+        screenshot_after: args.screenshot_after,
+        screenshot: args.screenshot.clone(),
+        exit: args.exit,
+        lod_debug: args.lod_debug_colours,
+        start_time: 0.0,
+        title: title.into(),
+        start,
+        effects: args.effects.as_deref().map(crowdpatch::render::effects::Effects::load).transpose()?,
+    };
+    let report = viewer::run(options, assets, scene)?;
+    // What was not measured (no frame interval, no street) prints "—", never 0. `report
+    // street` reads this line: keep "N late street steps" (or "— late street steps") in it.
+    let late = if is_street { report.late_steps.to_string() } else { "—".to_string() };
+    let l = &report.last.per_level;
+    println!(
+        "{} frames at {}×{} on {}: {}; {late} late street steps",
+        report.frames,
+        report.size.0,
+        report.size.1,
+        report.adapter,
+        FrameTimes::describe(FrameTimes::of(&report.frame_ms)),
+    );
+    println!(
+        "last frame: {} humans drawn (deformable {}, rigid {}, impostor {}), {} patches visible, {} draw calls + {} shadow draws",
+        l.iter().sum::<u32>(),
+        l[..4].iter().sum::<u32>(),
+        l[4],
+        l[5],
+        report.last.visible_cells,
+        report.last.draw_calls,
+        report.last.shadow_draw_calls
+    );
+    if let Some(path) = &args.frames_json {
+        write_atomic(path, serde_json::to_string(&report.frame_ms)?.as_bytes())?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
