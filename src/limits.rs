@@ -47,3 +47,81 @@ pub const STEP_MIN: f64 = 0.01;
 pub const STEP_MAX: f64 = 0.5;
 /// Most worker threads any command starts.
 pub const MAX_THREADS: usize = 256;
+
+/// The range of a numeric command-line flag, declared once: what it is, its inclusive
+/// bounds and its unit. The command line checks every numeric flag against its entry of
+/// [`FLAG_RANGES`], and a test holds the README's table of ranges to the same numbers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlagRange {
+    /// What the value is, for the error ("the period must be a number in [2, 60] s").
+    pub what: &'static str,
+    pub lo: f64,
+    pub hi: f64,
+    /// Empty for a count.
+    pub unit: &'static str,
+}
+
+impl FlagRange {
+    const fn new(what: &'static str, lo: f64, hi: f64, unit: &'static str) -> Self {
+        Self { what, lo, hi, unit }
+    }
+
+    /// Whether `x` is a finite number in range.
+    #[must_use]
+    pub fn contains(&self, x: f64) -> bool {
+        x.is_finite() && (self.lo..=self.hi).contains(&x)
+    }
+}
+
+/// Every numeric flag's range (the flag as the README's table names it, its range).
+pub mod flags {
+    use super::{FlagRange, MAX_THREADS, PERIOD_MAX, PERIOD_MIN, STEP_MAX, STEP_MIN};
+
+    pub const PERIOD: FlagRange = FlagRange::new("the period", PERIOD_MIN, PERIOD_MAX, "s");
+    pub const STEP: FlagRange = FlagRange::new("the phase step", STEP_MIN, STEP_MAX, "s");
+    pub const THREADS: FlagRange = FlagRange::new("worker threads", 0.0, MAX_THREADS as f64, "");
+    pub const BAKE_COUNT: FlagRange = FlagRange::new("patches in the library", 1.0, 1e6, "");
+    pub const DEMO_COUNT: FlagRange = FlagRange::new("patches per template", 1.0, 1000.0, "");
+    pub const SAMPLE_DT: FlagRange = FlagRange::new("the sampling step", 0.001, 60.0, "s");
+    pub const RECORDED: FlagRange = FlagRange::new("the recorded time", 0.0, 3600.0, "s");
+    pub const STREET_DURATION: FlagRange = FlagRange::new("the duration", 0.0, 86_400.0, "s");
+    pub const CAMERA_SPEED: FlagRange = FlagRange::new("the camera speed", -1000.0, 1000.0, "m/s");
+    pub const VIEW_DISTANCE: FlagRange = FlagRange::new("the view distance", 8.0, 10_000.0, "m");
+    pub const MARGIN: FlagRange = FlagRange::new("the margin", 0.0, 10_000.0, "m");
+    pub const STREET_X: FlagRange = FlagRange::new("a position along the street", -1e6, 1e6, "m");
+    pub const PIXELS: FlagRange = FlagRange::new("a side in pixels", 16.0, 8192.0, "");
+    pub const ANIMATION_CLOCK: FlagRange = FlagRange::new("the animation clock", 0.0, 86_400.0, "s");
+    pub const SCREENSHOT_AFTER: FlagRange = FlagRange::new("frames before the screenshot", 1.0, 1e6, "");
+    pub const FRAMES: FlagRange = FlagRange::new("timed frames", 1.0, 1000.0, "");
+    pub const CROWD_SIZE: FlagRange = FlagRange::new("a crowd size", 1.0, 1e6, "");
+    pub const WATCH: FlagRange = FlagRange::new("the watch", 10.0, 3600.0, "s");
+    pub const REPORT_PATCHES: FlagRange = FlagRange::new("inputs or patches", 1.0, 1000.0, "");
+    pub const FLY_SECONDS: FlagRange = FlagRange::new("the fly-through", 1.0, 3600.0, "s");
+    pub const WORLD_DISTANCE: FlagRange = FlagRange::new("the distance", 100.0, 1e6, "m");
+}
+
+/// Every flag range with the flag(s) it bounds, as the README's table of ranges names them.
+pub const FLAG_RANGES: [(&str, FlagRange); 22] = [
+    ("bake --period", flags::PERIOD),
+    ("bake --step", flags::STEP),
+    ("--threads", flags::THREADS),
+    ("bake --count", flags::BAKE_COUNT),
+    ("demo --count", flags::DEMO_COUNT),
+    ("--sample-dt", flags::SAMPLE_DT),
+    ("--seconds", flags::RECORDED),
+    ("street --duration", flags::STREET_DURATION),
+    ("street --camera-speed", flags::CAMERA_SPEED),
+    ("street --view-distance", flags::VIEW_DISTANCE),
+    ("city --margin", flags::MARGIN),
+    ("export-world --from", flags::STREET_X),
+    ("--width", flags::PIXELS),
+    ("render --time", flags::ANIMATION_CLOCK),
+    ("--screenshot-after", flags::SCREENSHOT_AFTER),
+    ("--frames", flags::FRAMES),
+    ("report render --counts", flags::CROWD_SIZE),
+    ("report realism --seconds", flags::WATCH),
+    ("report accuracy --patches", flags::REPORT_PATCHES),
+    ("report realism --patches", flags::REPORT_PATCHES),
+    ("report street --fly-seconds", flags::FLY_SECONDS),
+    ("report world --distance", flags::WORLD_DISTANCE),
+];

@@ -465,3 +465,45 @@ fn accuracy_report_prints_every_row_as_json() {
     assert!(md.contains("error vs ref mean") && !md.contains("NaN"), "{md}");
     assert!(out.join("accuracy.png").is_file());
 }
+
+/// The README's table of ranges says what the command line checks: every declared flag range
+/// (`crowdpatch::limits::FLAG_RANGES`, the one table the parsers use) has its row, with its
+/// bounds written as the README writes numbers.
+#[test]
+fn the_readme_states_every_declared_flag_range() {
+    fn written(x: f64) -> String {
+        let sign = if x < 0.0 { "−" } else { "" };
+        let x = x.abs();
+        if x.fract() != 0.0 {
+            return format!("{sign}{x}");
+        }
+        let digits = format!("{x:.0}");
+        if x < 10_000.0 {
+            return format!("{sign}{digits}");
+        }
+        let mut grouped = String::new();
+        for (i, c) in digits.chars().enumerate() {
+            if i > 0 && (digits.len() - i) % 3 == 0 {
+                grouped.push(',');
+            }
+            grouped.push(c);
+        }
+        format!("{sign}{grouped}")
+    }
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let rows: Vec<&str> = readme.lines().filter(|l| l.starts_with("| `")).collect();
+    for (flag, range) in crowdpatch::limits::FLAG_RANGES {
+        let row = rows
+            .iter()
+            .find(|r| r.split('|').nth(1).is_some_and(|cell| cell.contains(&format!("`{flag}`"))))
+            .unwrap_or_else(|| panic!("the README's table of ranges has no row for `{flag}`"));
+        let cell = row.split('|').nth(2).unwrap();
+        let bounds = format!("{} – {}", written(range.lo), written(range.hi));
+        assert!(cell.contains(&bounds), "README row `{row}` should say {bounds} ({range:?})");
+    }
+    assert_eq!(
+        (crowdpatch::limits::flags::RECORDED.lo, crowdpatch::limits::flags::RECORDED.hi),
+        crowdpatch::world::DURATION_RANGE,
+        "--seconds is the recording's own range"
+    );
+}

@@ -6,16 +6,11 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 use crowdpatch::library::ShardSpec;
-use crowdpatch::limits::{MAX_THREADS, PERIOD_MAX, PERIOD_MIN, STEP_MAX, STEP_MIN};
-use crowdpatch::world::{DURATION_RANGE, RecordingFormat};
+use crowdpatch::limits::{FlagRange, flags};
+use crowdpatch::world::RecordingFormat;
 
 #[derive(Parser)]
-#[command(
-    name = "crowdpatch",
-    version,
-    about = "Crowd patches: periodic crowds for infinite worlds",
-    args_conflicts_with_subcommands = true
-)]
+#[command(name = "crowdpatch", version, about = "Crowd patches: periodic crowds for infinite worlds")]
 pub(crate) struct Cli {
     /// Read patterns/ and templates/ from this folder instead of the embedded defaults.
     #[arg(long, global = true)]
@@ -33,12 +28,12 @@ pub(crate) struct Cli {
 #[derive(clap::Args, Clone, Debug)]
 pub(crate) struct WindowArgs {
     /// Window size in pixels, 16..=8192.
-    #[arg(long, default_value_t = 1280, allow_negative_numbers = true, value_parser = pixels())]
+    #[arg(long, default_value_t = 1280, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::PIXELS))]
     pub(crate) width: u32,
-    #[arg(long, default_value_t = 720, allow_negative_numbers = true, value_parser = pixels())]
+    #[arg(long, default_value_t = 720, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::PIXELS))]
     pub(crate) height: u32,
     /// Render this many frames (1..=1000000), then write `--screenshot`.
-    #[arg(long, allow_negative_numbers = true, value_parser = whole::<u32>(1, 1_000_000))]
+    #[arg(long, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::SCREENSHOT_AFTER))]
     pub(crate) screenshot_after: Option<u32>,
     /// Where `--screenshot-after` writes its PNG.
     #[arg(long, default_value = "screenshot.png")]
@@ -143,7 +138,7 @@ pub(crate) struct DemoArgs {
     #[arg(long, default_value = "out/demo")]
     pub(crate) out: PathBuf,
     /// Patches per template, 1..=1000.
-    #[arg(long, default_value_t = 8, allow_negative_numbers = true, value_parser = whole::<u64>(1, 1000))]
+    #[arg(long, default_value_t = 8, allow_negative_numbers = true, value_parser = whole::<u64>(&flags::DEMO_COUNT))]
     pub(crate) count: u64,
 }
 
@@ -153,7 +148,7 @@ pub(crate) struct BakeArgs {
     #[arg(long)]
     pub(crate) template: String,
     /// Patches in the library, 1..=1000000.
-    #[arg(long, allow_negative_numbers = true, value_parser = whole::<u64>(1, 1_000_000))]
+    #[arg(long, allow_negative_numbers = true, value_parser = whole::<u64>(&flags::BAKE_COUNT))]
     pub(crate) count: u64,
     /// Any 64-bit seed.
     #[arg(long, default_value_t = 1)]
@@ -165,11 +160,11 @@ pub(crate) struct BakeArgs {
         long,
         default_value_t = 10.0,
         allow_negative_numbers = true,
-        value_parser = f64_in("the period", PERIOD_MIN, PERIOD_MAX, "s")
+        value_parser = f64_in(&flags::PERIOD)
     )]
     pub(crate) period: f64,
     /// Worker threads, 0..=256 (0: one per core).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole::<usize>(&flags::THREADS))]
     pub(crate) threads: usize,
     /// Phase-grid step of the collision avoidance, seconds, 0.01..=0.5 (rounded so that it
     /// divides the period).
@@ -177,7 +172,7 @@ pub(crate) struct BakeArgs {
         long,
         default_value_t = 0.1,
         allow_negative_numbers = true,
-        value_parser = f64_in("the phase step", STEP_MIN, STEP_MAX, "s")
+        value_parser = f64_in(&flags::STEP)
     )]
     pub(crate) step: f64,
     /// Bake only shard I of N (e.g. 0/4): the ids ⌊count·I/N⌋ .. ⌊count·(I+1)/N⌋, exactly
@@ -232,7 +227,7 @@ pub(crate) struct ExportArgs {
     #[arg(long)]
     pub(crate) out: PathBuf,
     /// Sampling step of trajectories, seconds, 0.001..=60.
-    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = sample_dt())]
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = f64_in(&flags::SAMPLE_DT))]
     pub(crate) sample_dt: f64,
     /// Export only these patch ids (default: all).
     #[arg(long)]
@@ -243,7 +238,7 @@ pub(crate) struct ExportArgs {
     #[arg(long, value_enum, default_value_t = ExportFormat::Json)]
     pub(crate) format: ExportFormat,
     /// Recorded time of a `csv` or `jsonl` file, seconds, 0..=3600 (default: one period).
-    #[arg(long, allow_negative_numbers = true, value_parser = seconds())]
+    #[arg(long, allow_negative_numbers = true, value_parser = f64_in(&flags::RECORDED))]
     pub(crate) seconds: Option<f64>,
 }
 
@@ -262,7 +257,7 @@ pub(crate) struct StreetArgs {
         long,
         default_value_t = 60.0,
         allow_negative_numbers = true,
-        value_parser = f64_in("the duration", 0.0, 86_400.0, "s")
+        value_parser = f64_in(&flags::STREET_DURATION)
     )]
     pub(crate) duration: f64,
     /// Camera speed along the street, m/s, -1000..=1000 (1.5 walking, 30 flying; negative:
@@ -271,7 +266,7 @@ pub(crate) struct StreetArgs {
         long,
         default_value_t = 1.5,
         allow_hyphen_values = true,
-        value_parser = f64_in("the camera speed", -1000.0, 1000.0, "m/s")
+        value_parser = f64_in(&flags::CAMERA_SPEED)
     )]
     pub(crate) camera_speed: f64,
     /// World seed (any 64-bit number).
@@ -282,11 +277,11 @@ pub(crate) struct StreetArgs {
         long,
         default_value_t = 320.0,
         allow_negative_numbers = true,
-        value_parser = f64_in("the view distance", 8.0, 10_000.0, "m")
+        value_parser = f64_in(&flags::VIEW_DISTANCE)
     )]
     pub(crate) view_distance: f64,
     /// Worker threads generating patches, 0..=256 (0: one per core).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole::<usize>(&flags::THREADS))]
     pub(crate) threads: usize,
     /// A world recipe (default: the shipped templates/worlds/endless_street.ron).
     #[arg(long)]
@@ -330,7 +325,7 @@ pub(crate) struct CityArgs {
         long,
         default_value_t = 20.0,
         allow_negative_numbers = true,
-        value_parser = f64_in("the margin", 0.0, 10_000.0, "m")
+        value_parser = f64_in(&flags::MARGIN)
     )]
     pub(crate) margin: f64,
     #[arg(long, default_value_t = 1)]
@@ -354,7 +349,7 @@ pub(crate) struct ExportWorldArgs {
     #[arg(long)]
     pub(crate) out: PathBuf,
     /// Sampling step of trajectories, seconds, 0.001..=60.
-    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = sample_dt())]
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true, value_parser = f64_in(&flags::SAMPLE_DT))]
     pub(crate) sample_dt: f64,
     /// What to write: `json`, the export schema; or a trajectory file, frame by frame every
     /// `--sample-dt` seconds: `csv` (frame,id,x,y,vx,vy, the layout of the ETH/UCY
@@ -362,7 +357,7 @@ pub(crate) struct ExportWorldArgs {
     #[arg(long, value_enum, default_value_t = ExportFormat::Json)]
     pub(crate) format: ExportFormat,
     /// Recorded time of a `csv` or `jsonl` file, seconds, 0..=3600 (default: one period).
-    #[arg(long, allow_negative_numbers = true, value_parser = seconds())]
+    #[arg(long, allow_negative_numbers = true, value_parser = f64_in(&flags::RECORDED))]
     pub(crate) seconds: Option<f64>,
 }
 
@@ -383,10 +378,10 @@ pub(crate) struct ExportGltfArgs {
     #[arg(long)]
     pub(crate) out: PathBuf,
     /// Time between animation keyframes, seconds, 0.001..=60.
-    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = sample_dt())]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = f64_in(&flags::SAMPLE_DT))]
     pub(crate) sample_dt: f64,
     /// Animated time, seconds, 0..=3600 (default: one period).
-    #[arg(long, allow_negative_numbers = true, value_parser = seconds())]
+    #[arg(long, allow_negative_numbers = true, value_parser = f64_in(&flags::RECORDED))]
     pub(crate) seconds: Option<f64>,
 }
 
@@ -400,12 +395,12 @@ pub(crate) struct RenderArgs {
     #[arg(long)]
     pub(crate) out: PathBuf,
     /// Image size in pixels, 16..=8192.
-    #[arg(long, default_value_t = 1280, allow_negative_numbers = true, value_parser = pixels())]
+    #[arg(long, default_value_t = 1280, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::PIXELS))]
     pub(crate) width: u32,
-    #[arg(long, default_value_t = 720, allow_negative_numbers = true, value_parser = pixels())]
+    #[arg(long, default_value_t = 720, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::PIXELS))]
     pub(crate) height: u32,
     /// Animation clock, seconds, 0..=86400 (default: the scene's).
-    #[arg(long, allow_negative_numbers = true, value_parser = f64_in("the animation clock", 0.0, 86_400.0, "s"))]
+    #[arg(long, allow_negative_numbers = true, value_parser = f64_in(&flags::ANIMATION_CLOCK))]
     pub(crate) time: Option<f64>,
     /// Colour humans by LOD (book Fig. 7.5: deformable blue, rigid red, impostor green).
     #[arg(long)]
@@ -430,9 +425,9 @@ pub(crate) struct ReportArgs {
 #[derive(clap::Args)]
 pub(crate) struct ReportRenderArgs {
     /// Image size in pixels, 16..=8192.
-    #[arg(long, default_value_t = 640, allow_negative_numbers = true, value_parser = pixels())]
+    #[arg(long, default_value_t = 640, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::PIXELS))]
     pub(crate) width: u32,
-    #[arg(long, default_value_t = 360, allow_negative_numbers = true, value_parser = pixels())]
+    #[arg(long, default_value_t = 360, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::PIXELS))]
     pub(crate) height: u32,
     /// Crowd sizes, comma-separated, 1 to 16 of them, each 1..=1000000.
     #[arg(
@@ -440,12 +435,12 @@ pub(crate) struct ReportRenderArgs {
         value_delimiter = ',',
         default_value = "200,2000,20000",
         allow_negative_numbers = true,
-        value_parser = whole::<u32>(1, 1_000_000)
+        value_parser = whole::<u32>(&flags::CROWD_SIZE)
     )]
     pub(crate) counts: Vec<u32>,
     /// Timed frames per configuration, 1..=1000. Times are medians from 5 frames on; with
     /// fewer, the report gives (and says it gives) their mean.
-    #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = frames())]
+    #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::FRAMES))]
     pub(crate) frames: u32,
     /// Skin in a compute pre-pass instead of the vertex shader.
     #[arg(long)]
@@ -464,10 +459,10 @@ pub(crate) struct ReportRenderArgs {
 #[derive(clap::Args)]
 pub(crate) struct ReportRealismArgs {
     /// Seconds each source is watched (after a 30 s warm-up), 10–3600.
-    #[arg(long, default_value_t = 180.0, allow_negative_numbers = true, value_parser = f64_in("the watch", 10.0, 3600.0, "s"))]
+    #[arg(long, default_value_t = 180.0, allow_negative_numbers = true, value_parser = f64_in(&flags::WATCH))]
     pub(crate) seconds: f64,
     /// Street library patches generated for the library source, 1–1000.
-    #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = whole::<usize>(1, 1000))]
+    #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = whole::<usize>(&flags::REPORT_PATCHES))]
     pub(crate) patches: usize,
     /// The map the city source is built from (GeoJSON).
     #[arg(long, default_value = "maps/blocks.geojson")]
@@ -486,7 +481,7 @@ pub(crate) struct ReportAccuracyArgs {
     #[arg(long, default_value = "street")]
     pub(crate) template: String,
     /// Inputs drawn per row (and per template in the generation table), 1–1000.
-    #[arg(long, default_value_t = 40, allow_negative_numbers = true, value_parser = whole::<usize>(1, 1000))]
+    #[arg(long, default_value_t = 40, allow_negative_numbers = true, value_parser = whole::<usize>(&flags::REPORT_PATCHES))]
     pub(crate) patches: usize,
     /// Folder for accuracy.md and accuracy.png.
     #[arg(long, default_value = "report")]
@@ -523,12 +518,12 @@ pub(crate) struct ReportStreetArgs {
         long,
         default_value_t = 120.0,
         allow_negative_numbers = true,
-        value_parser = f64_in("the fly-through", 1.0, 3600.0, "s")
+        value_parser = f64_in(&flags::FLY_SECONDS)
     )]
     pub(crate) fly_seconds: f64,
     /// Measured headless frames per size, 1..=1000 (medians from 5 frames on; with fewer,
     /// their mean, and the report says so).
-    #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = frames())]
+    #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = whole::<u32>(&flags::FRAMES))]
     pub(crate) frames: u32,
     /// Skip the runs of the real window under xvfb-run.
     #[arg(long)]
@@ -553,7 +548,7 @@ pub(crate) struct ReportWorldArgs {
         long,
         default_value_t = 3000.0,
         allow_negative_numbers = true,
-        value_parser = f64_in("the distance", 100.0, 1e6, "m")
+        value_parser = f64_in(&flags::WORLD_DISTANCE)
     )]
     pub(crate) distance: f64,
     /// Folder for world.md and world.png.
@@ -561,54 +556,30 @@ pub(crate) struct ReportWorldArgs {
     pub(crate) out: PathBuf,
 }
 
-/// The value parser of every `f64` flag: a finite number in `lo..=hi` (NaN and ±∞ refused),
-/// with an error naming `what` the flag is, its range and its unit.
+/// The value parser of every `f64` flag: a finite number in its declared range (NaN and
+/// ±∞ refused), with an error naming what the flag is, its range and its unit.
 pub(crate) fn f64_in(
-    what: &'static str,
-    lo: f64,
-    hi: f64,
-    unit: &'static str,
+    range: &'static FlagRange,
 ) -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
     move |text: &str| {
-        let range = format!("{what} must be a number in [{lo}, {hi}] {unit}");
+        let FlagRange { what, lo, hi, unit } = *range;
+        let range_text = format!("{what} must be a number in [{lo}, {hi}] {unit}");
         match text.trim().parse::<f64>() {
-            Ok(x) if x.is_finite() && (lo..=hi).contains(&x) => Ok(x),
-            Ok(_) => Err(format!("{text} is out of range: {range}")),
-            Err(_) => Err(format!("`{text}` is not a number: {range}")),
+            Ok(x) if range.contains(x) => Ok(x),
+            Ok(_) => Err(format!("{text} is out of range: {range_text}")),
+            Err(_) => Err(format!("`{text}` is not a number: {range_text}")),
         }
     }
 }
 
-/// The value parser of every whole-number flag with a range: `lo..=hi` (a negative number
-/// gets the range in its error too, not "invalid digit").
-pub(crate) fn whole<T>(lo: i64, hi: i64) -> clap::builder::RangedI64ValueParser<T>
+/// The value parser of every whole-number flag: its declared range (a negative number gets
+/// the range in its error too, not "invalid digit").
+pub(crate) fn whole<T>(range: &FlagRange) -> clap::builder::RangedI64ValueParser<T>
 where
     T: TryFrom<i64> + Clone + Send + Sync + 'static,
     <T as TryFrom<i64>>::Error: Send + Sync + 'static + std::error::Error + ToString,
 {
-    clap::builder::RangedI64ValueParser::<T>::new().range(lo..=hi)
-}
-
-/// Worker threads: 0 (one per core) to [`MAX_THREADS`].
-pub(crate) fn threads() -> clap::builder::RangedI64ValueParser<usize> {
-    whole(0, MAX_THREADS as i64)
-}
-
-/// Image and window sides, pixels.
-#[cfg(feature = "render")]
-pub(crate) fn pixels() -> clap::builder::RangedI64ValueParser<u32> {
-    whole(16, 8192)
-}
-
-/// Timed frames of the reports.
-#[cfg(feature = "render")]
-pub(crate) fn frames() -> clap::builder::RangedI64ValueParser<u32> {
-    whole(1, 1000)
-}
-
-/// Sampling steps of exported trajectories, seconds.
-pub(crate) fn sample_dt() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
-    f64_in("the sampling step", 0.001, 60.0, "s")
+    clap::builder::RangedI64ValueParser::<T>::new().range(range.lo as i64..=range.hi as i64)
 }
 
 /// Where `export-world` and `export-gltf` take their world from.
@@ -618,10 +589,10 @@ pub(crate) struct WorldSource {
     #[arg(long, requires_all = ["from", "to"], conflicts_with = "city")]
     pub(crate) street: bool,
     /// West end of the stretch, metres, -1000000..=1000000.
-    #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
+    #[arg(long, allow_hyphen_values = true, value_parser = f64_in(&flags::STREET_X))]
     pub(crate) from: Option<f64>,
     /// East end of the stretch, metres, -1000000..=1000000, at most 20000 m east of `--from`.
-    #[arg(long, allow_hyphen_values = true, value_parser = street_x())]
+    #[arg(long, allow_hyphen_values = true, value_parser = f64_in(&flags::STREET_X))]
     pub(crate) to: Option<f64>,
     /// Export a city built by `crowdpatch city`.
     #[arg(long)]
@@ -629,15 +600,10 @@ pub(crate) struct WorldSource {
     #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
     /// Worker threads, 0..=256 (0: one per core).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = threads())]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = whole::<usize>(&flags::THREADS))]
     pub(crate) threads: usize,
     #[arg(long)]
     pub(crate) recipe: Option<PathBuf>,
-}
-
-/// Recorded time of a trajectory file, seconds.
-pub(crate) fn seconds() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
-    f64_in("the recorded time", DURATION_RANGE.0, DURATION_RANGE.1, "s")
 }
 
 /// What `export` and `export-world` write.
@@ -657,9 +623,4 @@ impl ExportFormat {
             Self::Jsonl => Some(RecordingFormat::Jsonl),
         }
     }
-}
-
-/// Positions along the endless street, metres.
-pub(crate) fn street_x() -> impl Fn(&str) -> std::result::Result<f64, String> + Clone + Send + Sync + 'static {
-    f64_in("a position along the street", -1e6, 1e6, "m")
 }

@@ -13,7 +13,6 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::Parser;
 
 use crowdpatch::output::{FileKind, check_output};
 use crowdpatch::template::DataSet;
@@ -27,8 +26,32 @@ fn load_data(dir: Option<&Path>) -> Result<DataSet> {
     }
 }
 
+/// The arguments; the window's flags before a command are refused (they belong after the
+/// command that opens a window: `crowdpatch city --map F --width 640`).
+fn parse() -> std::result::Result<Cli, clap::Error> {
+    use clap::{CommandFactory, FromArgMatches};
+    let matches = Cli::command().try_get_matches()?;
+    #[cfg(feature = "window")]
+    if let Some((name, _)) = matches.subcommand() {
+        use clap::parser::ValueSource;
+        let window_ids = <args::WindowArgs as clap::Args>::augment_args(clap::Command::new("window"));
+        for arg in window_ids.get_arguments() {
+            if matches.value_source(arg.get_id().as_str()) == Some(ValueSource::CommandLine) {
+                let flag = arg.get_long().unwrap_or_default();
+                return Err(Cli::command().error(
+                    clap::error::ErrorKind::ArgumentConflict,
+                    format!(
+                        "--{flag} is a window option: give it after `{name}`, e.g. `crowdpatch {name} … --{flag} …`"
+                    ),
+                ));
+            }
+        }
+    }
+    Cli::from_arg_matches(&matches)
+}
+
 fn run() -> Result<ExitCode> {
-    let cli = match Cli::try_parse() {
+    let cli = match parse() {
         Ok(cli) => cli,
         // A value out of range: one line naming the flag, the value and the range (clap
         // would add a usage hint below it).
