@@ -7,6 +7,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::quantile;
+use super::table::markdown_table;
 use crate::library::random_input;
 use crate::patch::{GenerationConfig, Patch, PatchInput, VerifyReport, Violation, generate_unchecked};
 use crate::template::{DataSet, PatchTemplate};
@@ -273,19 +274,6 @@ pub fn run_accuracy(data: &DataSet, opts: &AccuracyOptions) -> Result<(Vec<Accur
         }
     }
     Ok((rows, reference))
-}
-
-/// A markdown table: `left` first columns aligned left, the rest (numbers) right.
-pub(crate) fn markdown_table(header: &[&str], left: usize, rows: impl Iterator<Item = Vec<String>>) -> String {
-    let mut s = format!("| {} |\n|", header.join(" | "));
-    for i in 0..header.len() {
-        s.push_str(if i < left { "---|" } else { "---:|" });
-    }
-    s.push('\n');
-    for row in rows {
-        s.push_str(&format!("| {} |\n", row.join(" | ")));
-    }
-    s
 }
 
 /// A measured value with `digits` decimals after scaling by `scale`, or "—" if not measured.

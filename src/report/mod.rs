@@ -6,6 +6,7 @@ mod files;
 mod plot;
 mod realism;
 mod summary;
+mod table;
 mod world;
 
 pub use accuracy::{
@@ -21,4 +22,4 @@ pub use summary::{FrameTimes, city_description, patch_description};
 pub use world::{VariantRow, ViewRow, WorldReportOptions, run_world_report, world_markdown, world_panels};
 
 pub use crate::stats::quantile;
-pub(crate) use accuracy::markdown_table;
+pub use table::markdown_table;

@@ -367,7 +367,7 @@ pub fn realism_markdown(rows: &[RealismRow], opts: &RealismOptions) -> String {
         "—".into(),
         "22–44 %".into(),
     ]);
-    s.push_str(&super::markdown_table(&header, 1, body.into_iter()));
+    s.push_str(&super::table::markdown_table(&header, 1, body.into_iter()));
     s
 }
 

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::accuracy::markdown_table;
+use super::table::markdown_table;
 use super::{Panel, Series};
 use crate::patch::GenerationConfig;
 use crate::stats::quantile;
