@@ -1,0 +1,76 @@
+//! The population's public data types: a placed patch, a walker and its view, the counts.
+
+use std::sync::Arc;
+
+use glam::{DVec2, Vec2};
+
+use crate::patch::Patch;
+
+/// A patch placed in the world, ready to join the population.
+#[derive(Clone, Debug)]
+pub struct Placed {
+    /// World-unique id of the patch (a street cell's key, a city cell's index).
+    pub id: u64,
+    pub patch: Arc<Patch>,
+    /// World position of the patch's local origin.
+    pub origin: DVec2,
+    /// Per polygon face: the neighbouring patch and its face on the same edge.
+    pub neighbours: Vec<Option<(u64, u16)>>,
+}
+
+impl Placed {
+    /// A circle holding the patch, world coordinates: the centre and half-diagonal of its
+    /// polygon's bounding box (what a view test asks about).
+    #[must_use]
+    pub fn bounding_circle(&self) -> (DVec2, f64) {
+        let (lo, hi) = self.patch.polygon.bounds();
+        (self.origin + ((lo + hi) * 0.5).as_dvec2(), f64::from((hi - lo).length() * 0.5))
+    }
+}
+
+/// One walker: a stable id and the trajectory instance it is walking now.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Walker {
+    pub id: u64,
+    pub(super) slot: u32,
+    pub trajectory: u32,
+    pub lap: i64,
+}
+
+/// A walker's state at a time, in world and patch coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WalkerView {
+    pub id: u64,
+    pub patch: u64,
+    pub trajectory: u32,
+    pub lap: i64,
+    /// Patch-local position (f32) and the patch's origin (f64): world = origin + local.
+    pub local: Vec2,
+    pub origin: DVec2,
+    pub velocity: Vec2,
+}
+
+impl WalkerView {
+    /// World position (f64).
+    #[must_use]
+    pub fn world(&self) -> DVec2 {
+        self.origin + self.local.as_dvec2()
+    }
+}
+
+/// What happened to walkers so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct PopulationStats {
+    /// Walkers that entered through the region's boundary (an unloaded neighbour, the
+    /// band's outer side, a door).
+    pub entered: u64,
+    /// Walkers that left through the region's boundary.
+    pub left: u64,
+    /// Walkers that came with a patch as it was loaded / went with one as it was evicted.
+    pub loaded_with_patch: u64,
+    pub evicted_with_patch: u64,
+    /// Walkers handed to the neighbouring patch, keeping their id.
+    pub handoffs: u64,
+    /// Outputs that pointed at a loaded neighbour without a matching input (must stay 0).
+    pub broken_links: u64,
+}
