@@ -13,7 +13,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::random_input;
+use super::instantiate::random_input;
 use super::shard::{Shard, ShardSpec};
 use super::store::{LibraryError, LibraryMeta, LibraryStore, check_config, check_period};
 use crate::patch::{self, GenerationConfig, Patch};
