@@ -39,7 +39,9 @@ use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementPara
 
 use super::error::CityError;
 use super::limits::{MAX_REGION_AREA, MAX_VERTICES, check_cells, check_region, check_vertices};
-use super::map::{CityMap, clean_ring, free_space, from_line_string, ring_distance, signed_area, weld};
+use super::map::model::CityMap;
+use super::map::ring::{clean_ring, free_space, from_line_string, ring_distance, signed_area};
+use super::map::weld::weld;
 use crate::geom::{ConvexPolygon, localize};
 
 /// Cells narrower than this (metres, a walker's width) are `thin`.
