@@ -23,7 +23,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use super::WorldError;
-use super::city::{CellEdge, CityError, MAX_CELLS, Partition};
+use super::city::{Cell, CellEdge, CityError, MAX_CELLS, Partition};
 use super::library::generate_key;
 use super::population::Placed;
 use crate::geom::{ConvexPolygon, localize};
@@ -135,9 +135,83 @@ pub fn build_city_with_progress(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<City, WorldError> {
     let started = Instant::now();
-    // Refused before any patch: a city too large (a partition not made by `partition`,
-    // which refuses it), one without free space, one whose buildings all fell outside its
-    // boundary (the free space is a valid plaza, but the map was surely not meant so).
+    refuse(partition)?;
+    let template = data.template(&opts.template).map_err(WorldError::Recipe)?;
+    let bare = PatchTemplate { statics: Vec::new(), endogenous: Vec::new(), ..template.clone() };
+    let cells = &partition.cells;
+    let locals = localize_cells(cells)?;
+    let mut stats =
+        CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
+    let mut rounds = Rounds {
+        emptied: thin_edges(cells),
+        patches: vec![None; cells.len()],
+        todo: (0..cells.len()).collect(),
+        bare_cells: BTreeSet::new(),
+    };
+    let total = cells.len();
+    // The most cells ever reported done. Reports are made under the lock, so that a thread
+    // never delivers an older count after a newer one.
+    let reported = Mutex::new(0usize);
+    let report = |done: usize| {
+        let mut last = reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if done > *last {
+            *last = done;
+            progress(done, total);
+        }
+    };
+    while !rounds.todo.is_empty() {
+        stats.rounds += 1;
+        let list: Vec<usize> = rounds.todo.iter().copied().collect();
+        // Cells outside `todo` hold a patch; each success this round adds one.
+        let done_this_round = AtomicUsize::new(total - list.len());
+        // Failures are judged against the edges as this round generated them: an edge another
+        // cell emptied meanwhile already changed this cell's input.
+        let round_emptied = rounds.emptied.clone();
+        let inputs: Vec<(usize, PatchInput)> = list
+            .iter()
+            .map(|&i| Ok((i, cell_input(partition, &locals, i, &rounds.emptied, data, opts)?)))
+            .collect::<Result<_, WorldError>>()?;
+        let results: Vec<(usize, Result<Patch, WorldError>)> = inputs
+            .par_iter()
+            .map(|(i, input)| {
+                let use_bare = cells[*i].thin || rounds.bare_cells.contains(i);
+                let t = if use_bare { &bare } else { template };
+                let made = generate_key(&format!("city cell {i}"), input, t, data, &opts.config).map(|(p, _)| p);
+                if made.is_ok() {
+                    report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
+                }
+                (*i, made)
+            })
+            .collect();
+        rounds.todo.clear();
+        for (i, result) in results {
+            match result {
+                Ok(p) => rounds.patches[i] = Some(Arc::new(p)),
+                Err(WorldError::Generate { source, .. }) => {
+                    *stats.failures.entry(variant_name(&source)).or_insert(0) += 1;
+                    rounds.retry(i, &cells[i], &source, &round_emptied, &mut stats)?;
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+    stats.bare_cells = rounds.bare_cells.len() + stats.thin_cells;
+    let placed = place_cells(cells, &mut rounds.patches, &locals, &mut stats)?;
+    stats.patches = placed.len();
+    stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
+    // Every cell holds a patch now; the final report, whatever was reported before (an
+    // empty partition included).
+    let last = *reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if last < total || total == 0 {
+        progress(total, total);
+    }
+    Ok(City { patches: placed, stats })
+}
+
+/// Refuses, before any patch, a city too large (a partition not made by `partition`,
+/// which refuses it), one without free space, one whose buildings all fell outside its
+/// boundary (the free space is a valid plaza, but the map was surely not meant so).
+fn refuse(partition: &Partition) -> Result<(), WorldError> {
     let refused = if partition.cells.len() > MAX_CELLS {
         Some(CityError::TooManyCells { cells: partition.cells.len(), limit: MAX_CELLS, free_area: partition.free_area })
     } else if partition.cells.iter().all(|c| c.thin) {
@@ -150,9 +224,11 @@ pub fn build_city_with_progress(
     if let Some(e) = refused {
         return Err(e.into());
     }
-    let template = data.template(&opts.template).map_err(WorldError::Recipe)?;
-    let bare = PatchTemplate { statics: Vec::new(), endogenous: Vec::new(), ..template.clone() };
-    let cells = &partition.cells;
+    Ok(())
+}
+
+/// Every cell's local origin and polygon ([`localize`]).
+fn localize_cells(cells: &[Cell]) -> Result<Vec<(DVec2, ConvexPolygon)>, WorldError> {
     let mut locals = Vec::with_capacity(cells.len());
     for (i, c) in cells.iter().enumerate() {
         let (origin, local) = localize(&c.vertices);
@@ -160,6 +236,11 @@ pub fn build_city_with_progress(
             ConvexPolygon::new(local).map_err(|e| WorldError::Recipe(format!("city cell {i} is not usable: {e}")))?;
         locals.push((origin, polygon));
     }
+    Ok(locals)
+}
+
+/// The edges emptied from the start: every edge of a thin cell (thin cells carry nobody).
+fn thin_edges(cells: &[Cell]) -> BTreeSet<EdgeId> {
     let mut emptied: BTreeSet<EdgeId> = BTreeSet::new();
     // Thin cells carry nobody.
     for (i, c) in cells.iter().enumerate().filter(|(_, c)| c.thin) {
@@ -167,117 +248,97 @@ pub fn build_city_with_progress(
             emptied.insert(edge_id(i, e, across));
         }
     }
-    let mut stats =
-        CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
-    let mut patches: Vec<Option<Arc<Patch>>> = vec![None; cells.len()];
-    let mut todo: BTreeSet<usize> = (0..cells.len()).collect();
-    let mut bare_cells = BTreeSet::new();
-    let total = cells.len();
-    // The most cells ever reported done. Reports are made under the lock, so that a thread
-    // never delivers an older count after a newer one.
-    let reported = Mutex::new(0usize);
-    let report = |done: usize| {
-        let mut last = reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        if done > *last {
-            *last = done;
-            progress(done, total);
+    emptied
+}
+
+/// What the generation rounds carry from one to the next.
+struct Rounds {
+    /// Edges given the empty pattern.
+    emptied: BTreeSet<EdgeId>,
+    /// Per cell, its patch once generated (taken back when a neighbour's edge is emptied).
+    patches: Vec<Option<Arc<Patch>>>,
+    /// Cells to generate in the next round.
+    todo: BTreeSet<usize>,
+    /// Cells to generate without objects.
+    bare_cells: BTreeSet<usize>,
+}
+
+impl Rounds {
+    /// After cell `i` failed with `source`: empties the edges the failure names (or, when
+    /// they are empty already, the rest; or, with nothing left to empty, drops the cell's
+    /// objects), queueing the cell and the neighbours whose edges changed. A cell that fails
+    /// even empty and bare is an error.
+    fn retry(
+        &mut self,
+        i: usize,
+        c: &Cell,
+        source: &GenerateError,
+        round_emptied: &BTreeSet<EdgeId>,
+        stats: &mut CityStats,
+    ) -> Result<(), WorldError> {
+        // The faces the failure names, where it names some (a crossing too close
+        // to an acute corner, two crossings meeting, a face with no way out);
+        // every face otherwise.
+        let named: Vec<usize> = match source {
+            GenerateError::CrossingLeavesPatch { face, .. } | GenerateError::NoWayOut { face, .. } => {
+                vec![*face]
+            }
+            GenerateError::CrossingsCollide { a, b, .. } => vec![a.0, b.0],
+            GenerateError::InfeasibleTrajectory { face_in, face_out, .. } => vec![*face_in, *face_out],
+            _ => (0..c.edges.len()).collect(),
+        };
+        let named: Vec<(usize, EdgeId)> =
+            named.into_iter().filter(|&e| e < c.edges.len()).map(|e| (e, edge_id(i, e, &c.edges[e]))).collect();
+        if named.iter().any(|(_, id)| !round_emptied.contains(id) && self.emptied.contains(id)) {
+            // A neighbour emptied a named edge this round: try again with that.
+            self.todo.insert(i);
+            return Ok(());
         }
-    };
-    while !todo.is_empty() {
-        stats.rounds += 1;
-        let list: Vec<usize> = todo.iter().copied().collect();
-        // Cells outside `todo` hold a patch; each success this round adds one.
-        let done_this_round = AtomicUsize::new(total - list.len());
-        // Failures are judged against the edges as this round generated them: an edge another
-        // cell emptied meanwhile already changed this cell's input.
-        let round_emptied = emptied.clone();
-        let inputs: Vec<(usize, PatchInput)> = list
-            .iter()
-            .map(|&i| Ok((i, cell_input(partition, &locals, i, &emptied, data, opts)?)))
-            .collect::<Result<_, WorldError>>()?;
-        let results: Vec<(usize, Result<Patch, WorldError>)> = inputs
-            .par_iter()
-            .map(|(i, input)| {
-                let use_bare = cells[*i].thin || bare_cells.contains(i);
-                let t = if use_bare { &bare } else { template };
-                let made = generate_key(&format!("city cell {i}"), input, t, data, &opts.config).map(|(p, _)| p);
-                if made.is_ok() {
-                    report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
-                }
-                (*i, made)
-            })
-            .collect();
-        todo.clear();
-        for (i, result) in results {
-            match result {
-                Ok(p) => patches[i] = Some(Arc::new(p)),
-                Err(WorldError::Generate { source, .. }) => {
-                    *stats.failures.entry(variant_name(&source)).or_insert(0) += 1;
-                    let c = &cells[i];
-                    // The faces the failure names, where it names some (a crossing too close
-                    // to an acute corner, two crossings meeting, a face with no way out);
-                    // every face otherwise.
-                    let named: Vec<usize> = match &source {
-                        GenerateError::CrossingLeavesPatch { face, .. } | GenerateError::NoWayOut { face, .. } => {
-                            vec![*face]
-                        }
-                        GenerateError::CrossingsCollide { a, b, .. } => vec![a.0, b.0],
-                        GenerateError::InfeasibleTrajectory { face_in, face_out, .. } => vec![*face_in, *face_out],
-                        _ => (0..c.edges.len()).collect(),
-                    };
-                    let named: Vec<(usize, EdgeId)> = named
-                        .into_iter()
-                        .filter(|&e| e < c.edges.len())
-                        .map(|e| (e, edge_id(i, e, &c.edges[e])))
-                        .collect();
-                    if named.iter().any(|(_, id)| !round_emptied.contains(id) && emptied.contains(id)) {
-                        // A neighbour emptied a named edge this round: try again with that.
-                        todo.insert(i);
-                        continue;
-                    }
-                    let carried: Vec<(usize, EdgeId)> =
-                        named.into_iter().filter(|(_, id)| !emptied.contains(id)).collect();
-                    if carried.is_empty() {
-                        if c.edges.iter().enumerate().any(|(e, a)| !emptied.contains(&edge_id(i, e, a))) {
-                            // The named faces are empty already: empty the rest.
-                            for (e, a) in c.edges.iter().enumerate() {
-                                if emptied.insert(edge_id(i, e, a)) {
-                                    stats.edges_emptied += 1;
-                                    if let CellEdge::Shared { cell, .. } = *a {
-                                        patches[cell] = None;
-                                        todo.insert(cell);
-                                    }
-                                }
-                            }
-                            todo.insert(i);
-                            continue;
-                        }
-                        // Nothing left to empty: the objects are what does not fit.
-                        if !bare_cells.insert(i) {
-                            return Err(WorldError::Recipe(format!(
-                                "city cell {i} cannot hold even an empty patch: {source}"
-                            )));
-                        }
-                        todo.insert(i);
-                        continue;
-                    }
-                    for (e, id) in carried {
-                        if !emptied.insert(id) {
-                            continue;
-                        }
+        let carried: Vec<(usize, EdgeId)> = named.into_iter().filter(|(_, id)| !self.emptied.contains(id)).collect();
+        if carried.is_empty() {
+            if c.edges.iter().enumerate().any(|(e, a)| !self.emptied.contains(&edge_id(i, e, a))) {
+                // The named faces are empty already: empty the rest.
+                for (e, a) in c.edges.iter().enumerate() {
+                    if self.emptied.insert(edge_id(i, e, a)) {
                         stats.edges_emptied += 1;
-                        if let CellEdge::Shared { cell, .. } = c.edges[e] {
-                            patches[cell] = None;
-                            todo.insert(cell);
+                        if let CellEdge::Shared { cell, .. } = *a {
+                            self.patches[cell] = None;
+                            self.todo.insert(cell);
                         }
                     }
-                    todo.insert(i);
                 }
-                Err(e) => return Err(e),
+                self.todo.insert(i);
+                return Ok(());
+            }
+            // Nothing left to empty: the objects are what does not fit.
+            if !self.bare_cells.insert(i) {
+                return Err(WorldError::Recipe(format!("city cell {i} cannot hold even an empty patch: {source}")));
+            }
+            self.todo.insert(i);
+            return Ok(());
+        }
+        for (e, id) in carried {
+            if !self.emptied.insert(id) {
+                continue;
+            }
+            stats.edges_emptied += 1;
+            if let CellEdge::Shared { cell, .. } = c.edges[e] {
+                self.patches[cell] = None;
+                self.todo.insert(cell);
             }
         }
+        self.todo.insert(i);
+        Ok(())
     }
-    stats.bare_cells = bare_cells.len() + stats.thin_cells;
+}
+
+/// Every cell's patch placed at its origin with its neighbours, the city's counts added up.
+fn place_cells(
+    cells: &[Cell],
+    patches: &mut [Option<Arc<Patch>>],
+    locals: &[(DVec2, ConvexPolygon)],
+    stats: &mut CityStats,
+) -> Result<Vec<Placed>, WorldError> {
     let mut placed = Vec::with_capacity(cells.len());
     for (i, c) in cells.iter().enumerate() {
         // Every cell left the loop with a patch.
@@ -305,15 +366,7 @@ pub fn build_city_with_progress(
         }
         placed.push(Placed { id: i as u64, patch, origin: locals[i].0, neighbours });
     }
-    stats.patches = placed.len();
-    stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
-    // Every cell holds a patch now; the final report, whatever was reported before (an
-    // empty partition included).
-    let last = *reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    if last < total || total == 0 {
-        progress(total, total);
-    }
-    Ok(City { patches: placed, stats })
+    Ok(placed)
 }
 
 /// The patch input of cell `i`: its polygon (local), one pattern per edge, a seed.

@@ -215,34 +215,13 @@ pub fn write_glb_points<W: Write>(
 ) -> Result<(W, GltfSummary), GltfError> {
     let frames = opts.frames()?;
     let endogenous_count: u64 = placed.iter().map(|p| p.patch.endogenous.len() as u64).sum();
-    // The scene's origin: whole metres at the middle of the patches' origins.
-    let (lo, hi) = placed
-        .iter()
-        .fold((DVec2::splat(f64::MAX), DVec2::splat(f64::MIN)), |(lo, hi), p| (lo.min(p.origin), hi.max(p.origin)));
-    let origin = if placed.is_empty() { DVec2::ZERO } else { ((lo + hi) * 0.5).round() };
+    let origin = scene_origin(placed);
     let to_gltf = move |world: DVec2, y: f32| {
         let d = world - origin;
         Vec3::new(d.x as f32, y, -(d.y as f32))
     };
 
-    // The walkers, frame by frame.
-    let mut walkers: BTreeMap<u64, Track> = BTreeMap::new();
-    let mut times = Vec::with_capacity(frames as usize);
-    play_frames(placed, opts, |k, t, views| {
-        times.push((t - opts.start) as f32);
-        for v in views {
-            let p = to_gltf(v.world(), 0.0);
-            let track = walkers.entry(v.id).or_insert_with(|| Track { positions: Vec::new(), present: Vec::new() });
-            // Frames before it appeared: hidden, at its first position.
-            while (track.positions.len() as u64) < k {
-                track.positions.push(p);
-                track.present.push(false);
-            }
-            track.positions.push(p);
-            track.present.push(true);
-        }
-        Ok(())
-    })?;
+    let (mut walkers, times) = record_walkers(placed, opts, frames, &to_gltf)?;
     let markers = walkers.len() as u64 + endogenous_count;
     let keyframes = markers.saturating_mul(frames);
     if keyframes > MAX_KEYFRAMES {
@@ -253,45 +232,16 @@ pub fn write_glb_points<W: Write>(
         track.positions.resize(frames as usize, last);
         track.present.resize(frames as usize, false);
     }
-    let endogenous: Vec<Track> = placed
-        .iter()
-        .flat_map(|p| p.patch.endogenous.iter().map(move |e| (p, e)))
-        .map(|(p, e)| Track {
-            positions: (0..frames)
-                .map(|k| to_gltf(p.origin + e.position(opts.time(k), p.patch.period()).as_dvec2(), 0.0))
-                .collect(),
-            present: vec![true; frames as usize],
-        })
-        .collect();
+    let endogenous = endogenous_tracks(placed, opts, frames, &to_gltf);
 
     let mut b = Builder::default();
-    // Materials: 0 ground, 1 statics, 2 walkers, 3 endogenous people.
-    let material = |name: &str, rgb: [f32; 3]| json!({ "name": name, "pbrMetallicRoughness": { "baseColorFactor": [rgb[0], rgb[1], rgb[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.9 } });
-    let materials = vec![
-        material("ground", [0.55, 0.55, 0.52]),
-        material("static", [0.45, 0.38, 0.30]),
-        material("walker", [0.85, 0.25, 0.15]),
-        material("endogenous", [0.15, 0.35, 0.85]),
-    ];
+    let materials = materials();
     let mut meshes = Vec::new();
     let mut nodes =
         vec![json!({ "name": "world", "translation": [origin.x as f32, 0.0, -(origin.y as f32)], "children": [] })];
     let mut children = Vec::new();
 
-    let mut ground = Mesh::default();
-    let mut statics = Mesh::default();
-    let mut static_count = 0u64;
-    for p in placed {
-        let at = |v: Vec2, y: f32| to_gltf(p.origin + v.as_dvec2(), y);
-        ground.cap(p.patch.polygon.vertices(), 0.0, at);
-        for s in &p.patch.statics {
-            let ring = outline(&s.shape);
-            let h = static_height(&s.kind);
-            statics.walls(&ring, h, at);
-            statics.cap(&ring, h, at);
-            static_count += 1;
-        }
-    }
+    let (ground, statics, static_count) = ground_and_statics(placed, &to_gltf);
     for (name, mesh, mat) in [("ground", &ground, 0), ("statics", &statics, 1)] {
         if mesh.indices.is_empty() {
             continue;
@@ -302,15 +252,7 @@ pub fn write_glb_points<W: Write>(
         children.push(nodes.len() - 1);
     }
 
-    // The marker: a prism standing on the ground, shared by every walker (and, in another
-    // colour, every endogenous person).
-    let mut marker = Mesh::default();
-    let ring: Vec<Vec2> = (0..MARKER_SIDES)
-        .map(|k| Vec2::from_angle(k as f32 * std::f32::consts::TAU / MARKER_SIDES as f32) * MARKER_RADIUS)
-        .collect();
-    let local = |v: Vec2, y: f32| Vec3::new(v.x, y, -v.y);
-    marker.walls(&ring, MARKER_HEIGHT, local);
-    marker.cap(&ring, MARKER_HEIGHT, local);
+    let marker = marker_mesh();
     let mut marker_meshes = [0usize; 2];
     for (k, mat) in [2usize, 3].into_iter().enumerate() {
         if (k == 0 && walkers.is_empty()) || (k == 1 && endogenous.is_empty()) {
@@ -357,11 +299,123 @@ pub fn write_glb_points<W: Write>(
     if !channels.is_empty() {
         doc["animations"] = json!([{ "name": "crowd", "channels": channels, "samplers": samplers }]);
     }
-    let mut json_bytes = serde_json::to_vec(&doc).map_err(std::io::Error::other)?;
+    let total = write_container(&mut out, &doc, b.bin)?;
+    let summary = GltfSummary {
+        frames,
+        walkers: walkers.len() as u64,
+        endogenous: endogenous.len() as u64,
+        statics: static_count,
+        bytes: total as u64,
+    };
+    Ok((out, summary))
+}
+
+/// The scene's origin: whole metres at the middle of the patches' origins.
+fn scene_origin(placed: &[Placed]) -> DVec2 {
+    let (lo, hi) = placed
+        .iter()
+        .fold((DVec2::splat(f64::MAX), DVec2::splat(f64::MIN)), |(lo, hi), p| (lo.min(p.origin), hi.max(p.origin)));
+    if placed.is_empty() { DVec2::ZERO } else { ((lo + hi) * 0.5).round() }
+}
+
+/// The walkers, frame by frame (each track from its first frame to its last; frames before
+/// it appeared hidden at its first position), and the frames' times from the start.
+fn record_walkers(
+    placed: &[Placed],
+    opts: &RecordingOptions,
+    frames: u64,
+    to_gltf: &impl Fn(DVec2, f32) -> Vec3,
+) -> Result<(BTreeMap<u64, Track>, Vec<f32>), GltfError> {
+    let mut walkers: BTreeMap<u64, Track> = BTreeMap::new();
+    let mut times = Vec::with_capacity(frames as usize);
+    play_frames(placed, opts, |k, t, views| {
+        times.push((t - opts.start) as f32);
+        for v in views {
+            let p = to_gltf(v.world(), 0.0);
+            let track = walkers.entry(v.id).or_insert_with(|| Track { positions: Vec::new(), present: Vec::new() });
+            // Frames before it appeared: hidden, at its first position.
+            while (track.positions.len() as u64) < k {
+                track.positions.push(p);
+                track.present.push(false);
+            }
+            track.positions.push(p);
+            track.present.push(true);
+        }
+        Ok(())
+    })?;
+    Ok((walkers, times))
+}
+
+/// Every endogenous person's track over the frames (always present).
+fn endogenous_tracks(
+    placed: &[Placed],
+    opts: &RecordingOptions,
+    frames: u64,
+    to_gltf: &impl Fn(DVec2, f32) -> Vec3,
+) -> Vec<Track> {
+    placed
+        .iter()
+        .flat_map(|p| p.patch.endogenous.iter().map(move |e| (p, e)))
+        .map(|(p, e)| Track {
+            positions: (0..frames)
+                .map(|k| to_gltf(p.origin + e.position(opts.time(k), p.patch.period()).as_dvec2(), 0.0))
+                .collect(),
+            present: vec![true; frames as usize],
+        })
+        .collect()
+}
+
+/// The materials: 0 ground, 1 statics, 2 walkers, 3 endogenous people.
+fn materials() -> Vec<Value> {
+    let material = |name: &str, rgb: [f32; 3]| json!({ "name": name, "pbrMetallicRoughness": { "baseColorFactor": [rgb[0], rgb[1], rgb[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.9 } });
+    vec![
+        material("ground", [0.55, 0.55, 0.52]),
+        material("static", [0.45, 0.38, 0.30]),
+        material("walker", [0.85, 0.25, 0.15]),
+        material("endogenous", [0.15, 0.35, 0.85]),
+    ]
+}
+
+/// The ground mesh (every patch's polygon), the static objects' mesh (outlines extruded)
+/// and how many static objects there are.
+fn ground_and_statics(placed: &[Placed], to_gltf: &impl Fn(DVec2, f32) -> Vec3) -> (Mesh, Mesh, u64) {
+    let mut ground = Mesh::default();
+    let mut statics = Mesh::default();
+    let mut static_count = 0u64;
+    for p in placed {
+        let at = |v: Vec2, y: f32| to_gltf(p.origin + v.as_dvec2(), y);
+        ground.cap(p.patch.polygon.vertices(), 0.0, at);
+        for s in &p.patch.statics {
+            let ring = outline(&s.shape);
+            let h = static_height(&s.kind);
+            statics.walls(&ring, h, at);
+            statics.cap(&ring, h, at);
+            static_count += 1;
+        }
+    }
+    (ground, statics, static_count)
+}
+
+/// The marker: a prism standing on the ground, shared by every walker (and, in another
+/// colour, every endogenous person).
+fn marker_mesh() -> Mesh {
+    let mut marker = Mesh::default();
+    let ring: Vec<Vec2> = (0..MARKER_SIDES)
+        .map(|k| Vec2::from_angle(k as f32 * std::f32::consts::TAU / MARKER_SIDES as f32) * MARKER_RADIUS)
+        .collect();
+    let local = |v: Vec2, y: f32| Vec3::new(v.x, y, -v.y);
+    marker.walls(&ring, MARKER_HEIGHT, local);
+    marker.cap(&ring, MARKER_HEIGHT, local);
+    marker
+}
+
+/// Writes the GLB container (header, JSON chunk, binary chunk, each padded to 4 bytes) of
+/// `doc` and `bin`; returns its length.
+fn write_container<W: Write>(out: &mut W, doc: &Value, mut bin: Vec<u8>) -> Result<usize, GltfError> {
+    let mut json_bytes = serde_json::to_vec(doc).map_err(std::io::Error::other)?;
     while !json_bytes.len().is_multiple_of(4) {
         json_bytes.push(b' ');
     }
-    let mut bin = b.bin;
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
@@ -377,12 +431,5 @@ pub fn write_glb_points<W: Write>(
     out.write_all(b"BIN\0")?;
     out.write_all(&bin)?;
     out.flush()?;
-    let summary = GltfSummary {
-        frames,
-        walkers: walkers.len() as u64,
-        endogenous: endogenous.len() as u64,
-        statics: static_count,
-        bytes: total as u64,
-    };
-    Ok((out, summary))
+    Ok(total)
 }
