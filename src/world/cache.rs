@@ -14,7 +14,8 @@ use std::sync::Mutex;
 
 use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
 
-use super::WorldError;
+use super::error::WorldError;
+use super::layout::StreetLayout;
 use crate::patch::Patch;
 
 /// SQLite `application_id` of patch caches ("CPPC").
@@ -186,4 +187,13 @@ impl PatchCache {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+}
+
+/// What a patch cache of `layout`'s world is written for: the layout's fingerprint (seed,
+/// recipe, settings), a hash of its data set, and `build` (the caller's build identity, e.g. a
+/// hash of its executable), so that a cache of another world, data set or build is rebuilt.
+#[must_use]
+pub fn cache_identity(layout: &StreetLayout, build: &str) -> String {
+    let data = crate::pattern::stable_hash(format!("{:?}", layout.data).as_bytes());
+    format!("{:016x}|{data:016x}|{}|{build}", layout.fingerprint(), env!("CARGO_PKG_VERSION"))
 }

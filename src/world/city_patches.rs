@@ -22,8 +22,8 @@ use std::time::{Duration, Instant};
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::WorldError;
 use super::city::{Cell, CellEdge, CityError, MAX_CELLS, Partition};
+use super::error::WorldError;
 use super::library::generate_key;
 use super::population::Placed;
 use crate::geom::{ConvexPolygon, localize};

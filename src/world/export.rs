@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::sync::Arc;
 
-use super::WorldError;
+use super::error::WorldError;
 use super::layout::{CellId, StreetLayout};
 use super::library::PatchLibrary;
 use super::links::links;

@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 
 use glam::{DVec2, Vec2};
 
-use super::WorldError;
+use super::error::WorldError;
 use super::recipe::{Axis, ColumnKind, StreetRecipe};
 use crate::geom::ConvexPolygon;
 use crate::library::{input_key, pattern, seed_of_world};

@@ -8,8 +8,8 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use super::WorldError;
 use super::cache::PatchCache;
+use super::error::WorldError;
 use crate::patch::{GenerateError, GenerationConfig, Patch, PatchInput, generate};
 use crate::seed::mix;
 use crate::template::{DataSet, PatchTemplate};

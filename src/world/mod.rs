@@ -9,6 +9,7 @@ mod cache;
 pub mod city;
 mod city_patches;
 mod city_store;
+mod error;
 mod export;
 mod gltf;
 mod layout;
@@ -22,9 +23,10 @@ mod street;
 mod svg;
 mod view;
 
-pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache};
+pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache, cache_identity};
 pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
+pub use error::WorldError;
 pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
 pub use gltf::{GltfError, GltfSummary, MAX_KEYFRAMES, write_glb_points};
 pub use layout::{CellId, CellPlan, StreetLayout};
@@ -40,34 +42,3 @@ pub use run::{HeadlessOptions, HeadlessReport, run_headless, run_headless_with_p
 pub use street::{StreetConfig, StreetStats, StreetWorld};
 pub use svg::world_svg;
 pub use view::{SimulationView, ViewCone};
-
-use crate::patch::GenerateError;
-use crate::pattern::PatternError;
-
-/// Why a world could not be built or streamed.
-#[derive(Debug, thiserror::Error)]
-pub enum WorldError {
-    #[error("world recipe: {0}")]
-    Recipe(String),
-    #[error("pattern `{name}`: {source}")]
-    Pattern { name: String, source: PatternError },
-    #[error("patch `{key}` could not be generated: {source}")]
-    Generate { key: String, source: GenerateError },
-    #[error("worker threads: {0}")]
-    Threads(String),
-    #[error("a lock was poisoned by a panicking worker")]
-    Poisoned,
-    #[error(transparent)]
-    City(#[from] city::CityError),
-    #[error("{}: the patch cache cannot be used: {why}", .path.display())]
-    Cache { path: std::path::PathBuf, why: String },
-}
-
-/// What a patch cache of `layout`'s world is written for: the layout's fingerprint (seed,
-/// recipe, settings), a hash of its data set, and `build` (the caller's build identity, e.g. a
-/// hash of its executable), so that a cache of another world, data set or build is rebuilt.
-#[must_use]
-pub fn cache_identity(layout: &StreetLayout, build: &str) -> String {
-    let data = crate::pattern::stable_hash(format!("{:?}", layout.data).as_bytes());
-    format!("{:016x}|{data:016x}|{}|{build}", layout.fingerprint(), env!("CARGO_PKG_VERSION"))
-}

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::WorldError;
+use super::error::WorldError;
 use super::layout::StreetLayout;
 use super::library::PatchLibrary;
 use super::street::{StreetConfig, StreetWorld};

@@ -18,7 +18,7 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::{Duration, Instant};
 
-use super::WorldError;
+use super::error::WorldError;
 use super::layout::{CellId, CellPlan, StreetLayout};
 use super::library::{PatchLibrary, generate_key};
 use super::population::{Placed, Population, WalkerView};

@@ -86,7 +86,10 @@ mod los_tests {
     use super::*;
     use crate::patch::GenerationConfig;
     use crate::template::DataSet;
-    use crate::world::{PatchLibrary, StreetConfig, StreetLayout, StreetRecipe, StreetWorld};
+    use crate::world::layout::StreetLayout;
+    use crate::world::library::PatchLibrary;
+    use crate::world::recipe::StreetRecipe;
+    use crate::world::street::{StreetConfig, StreetWorld};
 
     fn street() -> StreetWorld {
         let data = Arc::new(DataSet::embedded().unwrap());

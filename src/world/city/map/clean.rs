@@ -7,13 +7,13 @@ use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use geo::{Area, BooleanOps, Buffer, Contains, Intersects, MultiPolygon, Polygon, unary_union};
 use glam::DVec2;
 
-use super::super::error::CityError;
-use super::super::limits::{check_region, check_ring_vertices, check_vertices};
 use super::geojson::{RawPolygon, check_lonlat, read_polygons};
 use super::model::{CityMap, MapOptions, MapStats, check_options};
 use super::project::project_lonlat;
 use super::ring::{clean_ring, from_line_string, line_string, onto_ring, ring_distance, snap_ring, to_polygon};
 use super::weld::weld;
+use crate::world::city::error::CityError;
+use crate::world::city::limits::{check_region, check_ring_vertices, check_vertices};
 
 /// Mitred corners down to this interior angle (radians) when closing narrow gaps: sharper
 /// corners are bevelled and lose a little of their tip.

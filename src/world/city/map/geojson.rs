@@ -4,8 +4,8 @@
 use glam::DVec2;
 use serde_json::Value;
 
-use super::super::error::CityError;
 use super::model::MapStats;
+use crate::world::city::error::CityError;
 
 /// One polygon as read: its exterior ring (input units) and how many holes it had.
 pub(super) struct RawPolygon {

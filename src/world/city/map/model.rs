@@ -2,7 +2,7 @@
 
 use glam::DVec2;
 
-use super::super::error::CityError;
+use crate::world::city::error::CityError;
 
 /// How a map file is read.
 #[derive(Clone, Debug, PartialEq)]
