@@ -1,7 +1,10 @@
 //! Pattern assembly (book 7.7.3): the patch's faces from its polygon and patterns, checked
 //! against the book's two conditions and everything else generation relies on.
 
-use super::{Face, GenerateError, GenerationConfig, PatchInput};
+use super::config::GenerationConfig;
+use super::error::GenerateError;
+use super::input::PatchInput;
+use super::patch::Face;
 use crate::template::{DataSet, PatchTemplate};
 
 /// Checks the book's two assembly conditions and everything a patch needs of its faces.

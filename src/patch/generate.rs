@@ -8,32 +8,39 @@ use rand::{RngExt, SeedableRng};
 
 use super::assembly::assemble;
 use super::avoidance::{Chain, Environment, Ghost, solve};
+use super::config::GenerationConfig;
+use super::crossings::{Crossing, crossings, ghost_time, held_apart};
+use super::error::GenerateError;
+use super::input::PatchInput;
 use super::objects::place_objects;
 use super::pairing::pair;
-use super::velocity::{Crossing, Plan, detour, lay_out, plan};
-use super::{GenerateError, GenerationConfig, IoRef, Patch, Shape, Trajectory, VerifyReport, verify};
-use crate::geom::{ConvexPolygon, Motion, closest_approach, segment_segment_distance};
-use crate::pattern::Pattern;
+use super::patch::{EndogenousObject, Patch, Shape};
+use super::trajectory::{IoRef, Trajectory};
+use super::velocity::{Plan, detour, lay_out, plan};
+use super::verify::{VerifyReport, verify, verify_first};
+use crate::geom::ConvexPolygon;
+use crate::limits::WalkerLimits;
 use crate::template::{DataSet, PatchTemplate};
+use crate::time::PhaseGrid;
 
-/// What a patch is made from: its shape, the pattern of each face (with the orientation flag:
-/// `true` when the patch walks the edge against the pattern's canonical direction), the
-/// patterns of the template's portals, and a seed.
-#[derive(Clone, Debug)]
-pub struct PatchInput {
-    pub polygon: ConvexPolygon,
-    pub faces: Vec<(Pattern, bool)>,
-    pub portals: Vec<Pattern>,
-    pub seed: u64,
-}
+/// One walker after velocity adaptation: its particle chain, its input and output crossings,
+/// its start and end times, and its exact positions at both crossings.
+type Walk = (Chain, IoRef, IoRef, f64, f64, Vec2, Vec2);
 
-/// A crossing's held stretch as a linear motion (times, positions) and its (face, point).
-type HeldCrossing = ([f64; 2], [Vec2; 2], (usize, usize));
-
-/// How long a crossing's ghost lasts (the walker a body radius and 5 cm deep on the other
-/// side of the face), s; the same depth as verify's.
-fn ghost_time(r: f32, speed: f32) -> f64 {
-    if speed > 0.0 { f64::from(r + 0.05) / f64::from(speed) } else { 0.0 }
+/// What every attempt at a patch shares: the phase grid and limits, the shape and its
+/// static obstacles, the crossings, and velocity adaptation's first answer for every
+/// input → output pair.
+struct Scene<'a> {
+    grid: PhaseGrid,
+    limits: WalkerLimits,
+    polygon: &'a ConvexPolygon,
+    obstacles: Vec<Shape>,
+    ins: Vec<Crossing>,
+    outs: Vec<Crossing>,
+    /// `plans[i][o]`: input `i` walking to output `o` (attempts differ only in preferences
+    /// and pairing).
+    plans: Vec<Vec<Option<Plan>>>,
+    v_cap: f32,
 }
 
 /// Generates a patch of `template` from `input`. The result passes [`verify`]; every failure
@@ -62,6 +69,9 @@ pub fn generate_unchecked(
     generate_inner(input, template, data, &one, true)
 }
 
+/// The book's steps: assembly, crossings and holds (held crossings must not meet), objects,
+/// then per attempt pairing, velocity adaptation, avoidance, and assembling and verifying
+/// the patch.
 fn generate_inner(
     input: &PatchInput,
     template: &PatchTemplate,
@@ -78,122 +88,8 @@ fn generate_inner(
     let polygon = &input.polygon;
     let mut rng = ChaCha8Rng::seed_from_u64(crate::seed::mix(input.seed, 0));
 
-    // Crossings, with how long each is held on the normal: long enough to be a body radius
-    // deep, and never leaving the patch (a crossing next to an acute corner cannot be used).
-    // Held, a walker is exempt from its own face's clearance only: it keeps a body radius
-    // from every other face's segment all along the hold (next to an obtuse corner it is
-    // closest at the crossing), and from their lines at both possible ends of the hold.
-    let mut ins = Vec::new();
-    let mut outs = Vec::new();
-    for (fi, f) in faces.iter().enumerate() {
-        for (pi, p) in f.pattern.points.iter().enumerate() {
-            let hold = config.crossing_hold.max(f64::from(r + 0.05) / f64::from(p.speed));
-            let position = f.position(p);
-            let inward = f.inward_normal();
-            for depth_time in [hold, hold + grid.step()] {
-                let end = position + inward * (p.speed * depth_time as f32);
-                let others = (0..polygon.len())
-                    .filter(|&j| j != fi)
-                    .map(|j| polygon.face_distance(j, end))
-                    .fold(f32::INFINITY, f32::min);
-                let own_ok = fi >= polygon.len() || polygon.face_distance(fi, end) >= r - 1e-4;
-                if others < r || !own_ok {
-                    return Err(GenerateError::CrossingLeavesPatch { face: fi, point: pi, hold });
-                }
-            }
-            let deepest = position + inward * (p.speed * (hold + grid.step()) as f32);
-            let along_hold = (0..polygon.len())
-                .filter(|&j| j != fi)
-                .map(|j| {
-                    let (a, b) = polygon.face(j);
-                    segment_segment_distance(position.as_dvec2(), deepest.as_dvec2(), a.as_dvec2(), b.as_dvec2())
-                })
-                .fold(f64::INFINITY, f64::min);
-            if along_hold < f64::from(r) {
-                return Err(GenerateError::CrossingLeavesPatch { face: fi, point: pi, hold });
-            }
-            let c = Crossing {
-                at: IoRef { face: fi as u16, point: pi as u16 },
-                position,
-                velocity: f.crossing_velocity(p),
-                t: p.t,
-                hold,
-            };
-            if f.is_input(p) { ins.push(c) } else { outs.push(c) }
-        }
-    }
-
-    // Held crossings must not meet each other, on the same face or across a corner.
-    let held: Vec<HeldCrossing> = ins
-        .iter()
-        .map(|c| (c, true))
-        .chain(outs.iter().map(|c| (c, false)))
-        .map(|(c, is_in)| {
-            // The hold as the grid rounds it (an output's end is congruent to its crossing
-            // time modulo the period, which the grid divides), and 0.3 s in which the walker
-            // is barely free yet (the bound hold + h rejected one more street input in 40 at
-            // h = 0.4 s and at 0.2 s, for crossings that never meet).
-            let rounded = if is_in {
-                grid.time(grid.ceil_index(c.t + c.hold)) - c.t
-            } else {
-                c.t - grid.time(grid.floor_index(c.t - c.hold))
-            };
-            let h = (rounded + 0.3) as f32;
-            let id = (usize::from(c.at.face), usize::from(c.at.point));
-            if is_in {
-                ([c.t, c.t + f64::from(h)], [c.position, c.position + c.velocity * h], id)
-            } else {
-                ([c.t - f64::from(h), c.t], [c.position - c.velocity * h, c.position], id)
-            }
-        })
-        .collect();
-    // Nor the ghost of another crossing (its walker held on the neighbour's side of a face,
-    // see `verify`): a held walker cannot dodge it.
-    let ghosts: Vec<HeldCrossing> = ins
-        .iter()
-        .map(|c| (c, true))
-        .chain(outs.iter().map(|c| (c, false)))
-        .filter(|(c, _)| usize::from(c.at.face) < polygon.len())
-        .map(|(c, is_in)| {
-            let g = ghost_time(r, c.velocity.length());
-            let id = (usize::from(c.at.face), usize::from(c.at.point));
-            let depth = c.velocity * g as f32;
-            if is_in {
-                ([c.t - g, c.t], [c.position - depth, c.position], id)
-            } else {
-                ([c.t, c.t + g], [c.position, c.position + depth], id)
-            }
-        })
-        .collect();
-    let longest = held.iter().chain(&ghosts).map(|h| h.0[1] - h.0[0]).fold(0.0, f64::max);
-    let shifts = (2.0 * longest / period).ceil() as i32 + 1;
-    let apart = f64::from(2.0 * r + 0.05);
-    let meet = |a: &HeldCrossing, b: &HeldCrossing| -> Result<(), GenerateError> {
-        // Quick reject: the two stretches' bounding circles are farther apart than that.
-        let (ca, cb) = ((a.1[0] + a.1[1]) * 0.5, (b.1[0] + b.1[1]) * 0.5);
-        let reach = 0.5 * (a.1[0].distance(a.1[1]) + b.1[0].distance(b.1[1])) + apart as f32 + 1e-3;
-        if ca.distance_squared(cb) > reach * reach {
-            return Ok(());
-        }
-        for k in -shifts..=shifts {
-            let ma = Motion { times: &a.0, points: &a.1, shift: 0.0 };
-            let mb = Motion { times: &b.0, points: &b.1, shift: f64::from(k) * period };
-            if let Some((d, _)) = closest_approach(ma, mb)
-                && d < apart
-            {
-                return Err(GenerateError::CrossingsCollide { a: a.2, b: b.2, distance: d });
-            }
-        }
-        Ok(())
-    };
-    for (i, a) in held.iter().enumerate() {
-        for b in &held[i + 1..] {
-            meet(a, b)?;
-        }
-        for b in ghosts.iter().filter(|b| b.2 != a.2) {
-            meet(a, b)?;
-        }
-    }
+    let (ins, outs) = crossings(&faces, polygon, &grid, config)?;
+    held_apart(&ins, &outs, polygon, &grid, r)?;
 
     let (statics, endogenous) = place_objects(template, &data.catalogue, polygon, &faces, &limits, &mut rng)?;
     let obstacles: Vec<Shape> = statics.iter().map(|s| s.shape.clone()).collect();
@@ -204,8 +100,59 @@ fn generate_inner(
     // only in preferences and pairing).
     let plans: Vec<Vec<Option<Plan>>> =
         ins.iter().map(|ci| outs.iter().map(|co| plan(ci, co, &grid, v_cap, 0)).collect()).collect();
+
+    let scene = Scene { grid, limits, polygon, obstacles, ins, outs, plans, v_cap };
     for attempt in 0..config.attempts.max(1) {
-        // Step 1: initialization — pairing across different faces.
+        let Some((prefs, pairing)) = scene.pair(&mut rng) else {
+            return Err(GenerateError::NoWayOut { face: 0, inputs: scene.ins.len(), outputs_elsewhere: 0 });
+        };
+        let chains = match scene.adapt(&pairing, &prefs, &mut rng) {
+            Ok(chains) => chains,
+            Err(e) => {
+                last_error = Some(e);
+                continue;
+            }
+        };
+        let present: f64 = chains.iter().map(|c| c.4 - c.3).sum::<f64>() / period;
+        let occupied = present as f32 * std::f32::consts::PI * r * r;
+        if occupied > 0.3 * polygon.area() {
+            return Err(GenerateError::InfeasibleDensity { walkers: present, area: polygon.area() });
+        }
+
+        let solver_chains = scene.avoid(&pairing, &chains, &endogenous, config);
+        let trajectories = trajectories(&chains, &solver_chains);
+        let patch = Patch {
+            template: template.name.clone(),
+            seed: input.seed,
+            grid,
+            limits,
+            polygon: polygon.clone(),
+            faces: faces.clone(),
+            statics: statics.clone(),
+            endogenous: endogenous.clone(),
+            trajectories,
+        };
+        // Later attempts may follow: stop at the first violation, except on the last one,
+        // whose full report names what is left.
+        let last = attempt + 1 == config.attempts.max(1);
+        let report = if last || keep_violations { verify(&patch) } else { verify_first(&patch) };
+        if report.is_ok() || keep_violations {
+            return Ok((patch, report));
+        }
+        last_error = Some(GenerateError::Unresolved {
+            attempts: attempt + 1,
+            violations: report.violations.len(),
+            first: report.violations[0].to_string(),
+        });
+    }
+    Err(last_error.unwrap_or(GenerateError::Unresolved { attempts: 0, violations: 0, first: String::new() }))
+}
+
+impl Scene<'_> {
+    /// Step 1: initialization — a preferred speed drawn for every input, then pairing across
+    /// different faces. Returns the preferences and the output of each input.
+    fn pair(&self, rng: &mut ChaCha8Rng) -> Option<(Vec<f32>, Vec<usize>)> {
+        let (limits, ins, outs, plans) = (self.limits, &self.ins, &self.outs, &self.plans);
         let prefs: Vec<f32> = ins.iter().map(|_| limits.v_pref + rng.random_range(-0.2..0.2f32)).collect();
         // Scored on the held ends before they are rounded to the grid, so that the same
         // input is paired the same way at every phase step.
@@ -221,82 +168,91 @@ fn generate_inner(
             }
             None => 1e6,
         };
-        let Some(pairing) = pair(&ins, &outs, &cost, &mut rng) else {
-            return Err(GenerateError::NoWayOut { face: 0, inputs: ins.len(), outputs_elsewhere: 0 });
-        };
+        let pairing = pair(ins, outs, &cost, rng)?;
+        Some((prefs, pairing))
+    }
 
-        // Step 2: velocity adaptation — extra periods (k) and waypoints.
-        let mut chains = Vec::with_capacity(ins.len());
-        let mut failure = None;
+    /// Step 2: velocity adaptation of every paired walker; the first that finds no way
+    /// within the limits fails the attempt.
+    fn adapt(&self, pairing: &[usize], prefs: &[f32], rng: &mut ChaCha8Rng) -> Result<Vec<Walk>, GenerateError> {
+        let mut chains = Vec::with_capacity(self.ins.len());
         for (i, &o) in pairing.iter().enumerate() {
-            let (ci, co) = (&ins[i], &outs[o]);
-            let Some(p) = plans[i][o].clone() else {
-                failure = Some(GenerateError::InfeasibleTrajectory {
-                    face_in: ci.at.face.into(),
-                    face_out: co.at.face.into(),
-                    why: "faster than v_max even over four periods".into(),
-                });
-                break;
-            };
-            let slow = (prefs[i] - 0.3).max(limits.v_min * 1.6);
-            let mut p = p;
-            let (mut knots, cruise) = loop {
-                let span = (grid.time(p.g_b) - grid.time(p.g_a)) as f32;
-                let target_speed = if p.chord_speed < slow { slow } else { p.chord_speed };
-                let waypoints =
-                    detour(p.p_a, p.p_b, target_speed * span, polygon, &obstacles, r, &mut rng).unwrap_or_default();
-                let mut pts = vec![p.p_a];
-                pts.extend(&waypoints);
-                pts.push(p.p_b);
-                let (knots, cruise) = lay_out(&pts, ci.velocity, co.velocity, p.g_b - p.g_a, grid.step(), limits.v_min);
-                // The curved path is longer than the chord: take another period if too fast.
-                if cruise > limits.v_max * 0.9
-                    && let Some(next) = plan(ci, co, &grid, v_cap, p.k + 1)
-                {
-                    p = next;
-                    continue;
-                }
-                break (knots, cruise);
-            };
-            if !(limits.v_min * 1.3..=limits.v_max * 0.92).contains(&cruise) {
-                failure = Some(GenerateError::InfeasibleTrajectory {
-                    face_in: ci.at.face.into(),
-                    face_out: co.at.face.into(),
-                    why: format!(
-                        "no path inside the patch lets it walk at a speed within limits (cruise {cruise:.2} m/s)"
-                    ),
-                });
-                break;
-            }
-            // Pin the held ends exactly: every grid sample of each hold on the crossing's
-            // line (from 10 ms after the crossing, so that the first segment is long enough
-            // to carry the crossing velocity in f32), plus a virtual particle one step
-            // outside. The whole hold is then in the solver's view: others dodge it.
-            knots[0] = p.p_a;
-            *knots.last_mut().expect("at least 4 knots") = p.p_b;
-            let g_in = grid.ceil_index(ci.t + 0.01).min(p.g_a);
-            let g_out = grid.floor_index(p.t_end - 0.01).max(p.g_b);
-            let on_line =
-                |c: &Crossing, t_cross: f64, g: i64| c.position + c.velocity * (grid.time(g) - t_cross) as f32;
-            let mut x = Vec::with_capacity(knots.len() + (p.g_a - g_in + g_out - p.g_b) as usize + 2);
-            x.extend((g_in - 1..p.g_a).map(|g| on_line(ci, ci.t, g)));
-            x.extend(knots);
-            x.extend((p.g_b + 1..=g_out + 1).map(|g| on_line(co, p.t_end, g)));
-            let pinned = [(p.g_a - g_in + 2) as usize, (g_out - p.g_b + 2) as usize];
-            chains.push((Chain::held(g_in - 1, x, pinned), ci.at, co.at, ci.t, p.t_end, ci.position, co.position));
+            chains.push(self.adapt_one(i, o, prefs[i], rng)?);
         }
-        if let Some(e) = failure {
-            last_error = Some(e);
-            continue;
-        }
-        let present: f64 = chains.iter().map(|c| c.4 - c.3).sum::<f64>() / period;
-        let occupied = present as f32 * std::f32::consts::PI * r * r;
-        if occupied > 0.3 * polygon.area() {
-            return Err(GenerateError::InfeasibleDensity { walkers: present, area: polygon.area() });
-        }
+        Ok(chains)
+    }
 
-        // Step 3: collision avoidance in periodic space-time, ghosts included (times of the
-        // owner's own crossing: its input at t_start, its output at t_end).
+    /// Velocity adaptation of input `i` walking to output `o` at preferred speed `pref`:
+    /// extra periods (k) and waypoints, then the particle chain with its held ends pinned.
+    fn adapt_one(&self, i: usize, o: usize, pref: f32, rng: &mut ChaCha8Rng) -> Result<Walk, GenerateError> {
+        let (grid, limits, polygon, obstacles, v_cap) =
+            (self.grid, self.limits, self.polygon, &self.obstacles, self.v_cap);
+        let r = limits.radius;
+        let (ins, outs, plans) = (&self.ins, &self.outs, &self.plans);
+        let (ci, co) = (&ins[i], &outs[o]);
+        let Some(p) = plans[i][o].clone() else {
+            return Err(GenerateError::InfeasibleTrajectory {
+                face_in: ci.at.face.into(),
+                face_out: co.at.face.into(),
+                why: "faster than v_max even over four periods".into(),
+            });
+        };
+        let slow = (pref - 0.3).max(limits.v_min * 1.6);
+        let mut p = p;
+        let (mut knots, cruise) = loop {
+            let span = (grid.time(p.g_b) - grid.time(p.g_a)) as f32;
+            let target_speed = if p.chord_speed < slow { slow } else { p.chord_speed };
+            let waypoints = detour(p.p_a, p.p_b, target_speed * span, polygon, obstacles, r, rng).unwrap_or_default();
+            let mut pts = vec![p.p_a];
+            pts.extend(&waypoints);
+            pts.push(p.p_b);
+            let (knots, cruise) = lay_out(&pts, ci.velocity, co.velocity, p.g_b - p.g_a, grid.step(), limits.v_min);
+            // The curved path is longer than the chord: take another period if too fast.
+            if cruise > limits.v_max * 0.9
+                && let Some(next) = plan(ci, co, &grid, v_cap, p.k + 1)
+            {
+                p = next;
+                continue;
+            }
+            break (knots, cruise);
+        };
+        if !(limits.v_min * 1.3..=limits.v_max * 0.92).contains(&cruise) {
+            return Err(GenerateError::InfeasibleTrajectory {
+                face_in: ci.at.face.into(),
+                face_out: co.at.face.into(),
+                why: format!("no path inside the patch lets it walk at a speed within limits (cruise {cruise:.2} m/s)"),
+            });
+        }
+        // Pin the held ends exactly: every grid sample of each hold on the crossing's
+        // line (from 10 ms after the crossing, so that the first segment is long enough
+        // to carry the crossing velocity in f32), plus a virtual particle one step
+        // outside. The whole hold is then in the solver's view: others dodge it.
+        knots[0] = p.p_a;
+        *knots.last_mut().expect("at least 4 knots") = p.p_b;
+        let g_in = grid.ceil_index(ci.t + 0.01).min(p.g_a);
+        let g_out = grid.floor_index(p.t_end - 0.01).max(p.g_b);
+        let on_line = |c: &Crossing, t_cross: f64, g: i64| c.position + c.velocity * (grid.time(g) - t_cross) as f32;
+        let mut x = Vec::with_capacity(knots.len() + (p.g_a - g_in + g_out - p.g_b) as usize + 2);
+        x.extend((g_in - 1..p.g_a).map(|g| on_line(ci, ci.t, g)));
+        x.extend(knots);
+        x.extend((p.g_b + 1..=g_out + 1).map(|g| on_line(co, p.t_end, g)));
+        let pinned = [(p.g_a - g_in + 2) as usize, (g_out - p.g_b + 2) as usize];
+        Ok((Chain::held(g_in - 1, x, pinned), ci.at, co.at, ci.t, p.t_end, ci.position, co.position))
+    }
+
+    /// Step 3: collision avoidance in periodic space-time, ghosts included (times of the
+    /// owner's own crossing: its input at t_start, its output at t_end). Returns the solved
+    /// chains.
+    fn avoid(
+        &self,
+        pairing: &[usize],
+        chains: &[Walk],
+        endogenous: &[EndogenousObject],
+        config: &GenerationConfig,
+    ) -> Vec<Chain> {
+        let (grid, limits, polygon, obstacles) = (self.grid, self.limits, self.polygon, &self.obstacles);
+        let r = limits.radius;
+        let (ins, outs) = (&self.ins, &self.outs);
         let mut solver_ghosts = Vec::new();
         for (i, &o) in pairing.iter().enumerate() {
             let (ci, co, t_end) = (&ins[i], &outs[o], chains[i].4);
@@ -317,44 +273,25 @@ fn generate_inner(
             }
         }
         let mut solver_chains: Vec<Chain> = chains.iter().map(|c| c.0.clone()).collect();
-        let env = Environment::new(polygon, &obstacles, &endogenous, solver_ghosts, &grid, &limits, config);
+        let env = Environment::new(polygon, obstacles, endogenous, solver_ghosts, &grid, &limits, config);
         solve(&mut solver_chains, &env, config.max_iterations);
-
-        let trajectories: Vec<Trajectory> = chains
-            .iter()
-            .zip(&solver_chains)
-            .map(|(c, s)| {
-                let inner = &s.x[1..s.x.len() - 1];
-                let mut points = Vec::with_capacity(inner.len() + 2);
-                points.push(c.5);
-                points.extend_from_slice(inner);
-                points.push(c.6);
-                Trajectory { input: c.1, output: c.2, t_start: c.3, t_end: c.4, first_knot: s.first + 1, points }
-            })
-            .collect();
-        let patch = Patch {
-            template: template.name.clone(),
-            seed: input.seed,
-            grid,
-            limits,
-            polygon: polygon.clone(),
-            faces: faces.clone(),
-            statics: statics.clone(),
-            endogenous: endogenous.clone(),
-            trajectories,
-        };
-        // Later attempts may follow: stop at the first violation, except on the last one,
-        // whose full report names what is left.
-        let last = attempt + 1 == config.attempts.max(1);
-        let report = if last || keep_violations { verify(&patch) } else { super::verify::verify_first(&patch) };
-        if report.is_ok() || keep_violations {
-            return Ok((patch, report));
-        }
-        last_error = Some(GenerateError::Unresolved {
-            attempts: attempt + 1,
-            violations: report.violations.len(),
-            first: report.violations[0].to_string(),
-        });
+        solver_chains
     }
-    Err(last_error.unwrap_or(GenerateError::Unresolved { attempts: 0, violations: 0, first: String::new() }))
+}
+
+/// The finished trajectories: each walker's solved chain between its exact crossings (the
+/// virtual particles a step outside each end dropped).
+fn trajectories(chains: &[Walk], solver_chains: &[Chain]) -> Vec<Trajectory> {
+    chains
+        .iter()
+        .zip(solver_chains)
+        .map(|(c, s)| {
+            let inner = &s.x[1..s.x.len() - 1];
+            let mut points = Vec::with_capacity(inner.len() + 2);
+            points.push(c.5);
+            points.extend_from_slice(inner);
+            points.push(c.6);
+            Trajectory { input: c.1, output: c.2, t_start: c.3, t_end: c.4, first_knot: s.first + 1, points }
+        })
+        .collect()
 }

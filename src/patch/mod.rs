@@ -8,8 +8,10 @@
 mod assembly;
 mod avoidance;
 mod config;
+mod crossings;
 mod error;
 mod generate;
+mod input;
 mod objects;
 mod pairing;
 #[allow(clippy::module_inception)]
@@ -22,8 +24,9 @@ mod verify;
 pub use avoidance::STALL_ROUNDS;
 pub use config::GenerationConfig;
 pub use error::GenerateError;
-pub use generate::{PatchInput, generate, generate_unchecked};
-pub use patch::{EndogenousObject, Face, IoRef, Patch, Shape, StaticObject, WalkerState};
+pub use generate::{generate, generate_unchecked};
+pub use input::PatchInput;
+pub use patch::{EndogenousObject, Face, Patch, Shape, StaticObject, WalkerState};
 pub(crate) use trajectory::Segment;
-pub use trajectory::Trajectory;
+pub use trajectory::{IoRef, Trajectory};
 pub use verify::{CLEARANCE_SLACK, End, VerifyReport, VerifyStats, Violation, verify};

@@ -4,7 +4,7 @@
 use rand::RngExt;
 use rand::rngs::ChaCha8Rng;
 
-use super::velocity::Crossing;
+use super::crossings::Crossing;
 
 /// Bipartite matching of inputs to outputs of other faces (Kuhn's augmenting paths in a
 /// seeded order), then random swaps that bring walkers closer to their preferred speed.

@@ -1,7 +1,10 @@
+//! A finished crowd patch and what it holds: its faces, static and endogenous objects and
+//! trajectories, and how the runtime plays it ([`Patch::walkers_at`]).
+
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use super::Trajectory;
+use super::trajectory::{IoRef, MAX_PERIODS, Trajectory};
 use crate::geom::ConvexPolygon;
 use crate::limits::WalkerLimits;
 use crate::pattern::{IoPoint, Pattern, Side};
@@ -56,13 +59,6 @@ impl Face {
         let n = self.inward_normal() * p.speed;
         if self.is_input(p) { n } else { -n }
     }
-}
-
-/// Which crossing: face index and point index in that face's pattern.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-pub struct IoRef {
-    pub face: u16,
-    pub point: u16,
 }
 
 /// A footprint in patch-local coordinates.
@@ -182,7 +178,7 @@ impl Patch {
         for (i, tr) in self.trajectories.iter().enumerate() {
             // A verified trajectory spans at most `MAX_PERIODS`; the cap keeps a damaged one
             // from looping for ever.
-            for lap in 0..=super::verify::MAX_PERIODS as u32 + 1 {
+            for lap in 0..=MAX_PERIODS as u32 + 1 {
                 let s = p + f64::from(lap) * period;
                 if s >= tr.t_end {
                     break;

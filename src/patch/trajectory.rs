@@ -1,9 +1,21 @@
+//! Exogenous trajectories as stored and played: the crossings they join, their knots, and
+//! the segments and motions they are evaluated by.
+
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use super::IoRef;
 use crate::geom::Motion;
 use crate::time::PhaseGrid;
+
+/// Longest trajectory accepted, in periods (generation uses at most 4 extra periods).
+pub const MAX_PERIODS: f64 = 5.0;
+
+/// Which crossing: face index and point index in that face's pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct IoRef {
+    pub face: u16,
+    pub point: u16,
+}
 
 /// One exogenous trajectory, from an input crossing to an output crossing, in patch time.
 ///

@@ -6,22 +6,12 @@ use glam::Vec2;
 use rand::RngExt;
 use rand::rngs::ChaCha8Rng;
 
+use super::crossings::Crossing;
 use super::pairing::shuffle;
+use super::patch::Shape;
 use super::spline::clamped_spline;
-use super::{IoRef, Shape};
 use crate::geom::ConvexPolygon;
 use crate::time::PhaseGrid;
-
-/// A crossing seen from the patch: where, when, with which velocity.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Crossing {
-    pub at: IoRef,
-    pub position: Vec2,
-    pub velocity: Vec2,
-    pub t: f64,
-    /// How long the walker is held on the normal inside the patch, s.
-    pub hold: f64,
-}
 
 /// Velocity adaptation's answer for one input→output pair.
 #[derive(Clone, Debug)]

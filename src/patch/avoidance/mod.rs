@@ -1,0 +1,267 @@
+//! Step 3 of the exogenous trajectories: particle-based collision avoidance in periodic
+//! space-time (position-based projection).
+//!
+//! Every trajectory is a chain of particles, one per phase-grid step, plus one virtual
+//! particle a step outside each end so that the crossing velocity is part of the chain. The
+//! held crossings are pinned: every particle of the hold on the edge normal, and the virtual
+//! one (position and crossing velocity stay exact, and the others see the whole hold). Each
+//! iteration projects the constraints in turn: optional springs (off by default), walker–walker
+//! clearance between samples (the closest approach of two linearly moving particles),
+//! clearance to endogenous and static obstacles and to the *ghosts* (the neighbours' walkers
+//! held just across the faces), staying a body radius inside the patch (a hard limit),
+//! acceleration and speed limits. Because phase sample `j` holds the particles of every walker active at
+//! `j`, whatever lap it is on, τ(0) = τ(π) holds by construction.
+//!
+//! **Convergence in h.** Everything that shapes a path is written in seconds, not in
+//! particles, so that a finer phase step samples the same continuous answer more densely
+//! instead of solving a different problem: a push is a smooth displacement field of
+//! [`PUSH_WIDTH`](chain::PUSH_WIDTH) seconds whose peak moves the contact point by exactly the penetration
+//! (its *mobility* is computed, not assumed), it fades in smoothly over [`FADE_TIME`](chain::FADE_TIME)
+//! seconds from the pinned ends (a linear fade in particles was a kink of δ/(fade·h)), the
+//! smoothing spreads turns over a fixed time, and progress is measured as violation
+//! integrated over time, so a stall means the same at every step.
+//!
+//! * [`chain`]: one trajectory's particle chain and what moves it (pushes, re-timing,
+//!   global smoothing).
+//! * [`environment`]: what the walkers avoid (obstacles, endogenous objects, ghosts).
+//! * [`solver`]: the constraint projections of one round.
+//! * [`solve`] (here): the rounds, and when to stop.
+
+mod chain;
+mod environment;
+mod solver;
+
+pub(crate) use chain::Chain;
+pub(crate) use environment::{Environment, Ghost};
+
+use solver::{Round, Solver};
+
+/// Rounds without a 2 % fall of the remaining violation after which an attempt is given up.
+/// Measured on the street template at h = 0.1 s: 8 rounds gave 31/40 patches valid after one
+/// attempt, 20 rounds 34/40 (slow, not stalled, convergence in crowded patches).
+pub const STALL_ROUNDS: u32 = 20;
+
+/// Sharp turns are spread over about this many seconds by the global smoothing. It damps a
+/// bend of period T by 1 / (1 + (2π·SMOOTHING_TIME / T)⁴): 0.2 s leaves a 1.2 s dodge at 93 %
+/// and flattens kinks of a few particles (0.4 s took half of every dodge away each time).
+const SMOOTHING_TIME: f64 = 0.2;
+
+/// A chain still too sharp after the smoothing of the round before is smoothed over
+/// 2^(1/4) times longer each further round, up to [`SMOOTHING_STEPS`] steps (0.28 s): a bend
+/// that the contacts keep re-making is then flattened instead of only damped by a few %.
+/// Measured on 400 street and 150 street_dense inputs, one attempt, against no growth:
+/// street unchanged within noise, dense at h = 0.05 s 55 → 69 of 150 and at 0.025 s
+/// 28 → 42; two steps more (0.4 s) took dodges away (street at 0.1 s 343 → 323 of 400).
+const SMOOTHING_GROWTH: f64 = 1.189_207_115; // 2^(1/4)
+const SMOOTHING_STEPS: u32 = 2;
+
+/// Weight of the global smoothing that spreads a turn over `time` seconds at step `h`.
+fn smoothing_weight(time: f64, h: f64) -> f32 {
+    ((time / h) as f32).max(1.0).powi(4)
+}
+
+/// Runs at most `max_iterations` projection rounds; stops early (after at least three) when
+/// the state a round leaves breaks no hard limit ([`Solver::clean`]), or when the violation
+/// left (integrated over time) has not fallen by 2 % in [`STALL_ROUNDS`] rounds.
+pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32) {
+    let h = env.grid.step();
+    for ch in chains.iter_mut() {
+        ch.prepare(h);
+    }
+    let solver = Solver::new(chains, env);
+    let mut starts = Vec::new();
+    let (mut fewest, mut stalled) = (f64::INFINITY, 0u32);
+    // Consecutive rounds each chain has been too sharp, and the smoothing weights by that.
+    let mut rough_rounds = vec![0u32; chains.len()];
+    let weights: Vec<f32> =
+        (0..=SMOOTHING_STEPS).map(|s| smoothing_weight(SMOOTHING_TIME * SMOOTHING_GROWTH.powi(s as i32), h)).collect();
+    for it in 0..max_iterations {
+        let mut round = Round::new(chains.len());
+        // Limits of each path first: speed (re-timing where a segment is out of range),
+        // acceleration, speed again (the acceleration sweeps may shorten a segment).
+        for (c, ch) in chains.iter_mut().enumerate() {
+            let fast_or_slow = ch.speed_out_of(solver.v_min_hard, solver.v_max_hard);
+            ch.retime(solver.v_lo, solver.v_hi, solver.window.half);
+            round.rough[c] = solver.acceleration(ch, &mut round);
+            ch.retime(solver.v_lo, solver.v_hi, solver.window.half);
+            if fast_or_slow {
+                round.sharp += 1;
+                round.excess += solver.h;
+            }
+        }
+        // Turns still too sharp: smooth those chains globally (the local sweeps spread a
+        // turn by one particle per sweep, which is less time the finer the step).
+        for ((ch, rough), count) in chains.iter_mut().zip(&round.rough).zip(&mut rough_rounds) {
+            *count = if *rough { *count + 1 } else { 0 };
+            if *rough {
+                ch.smooth_globally(weights[(*count as usize - 1).min(SMOOTHING_STEPS as usize)]);
+            }
+        }
+        // Contacts last; the state they leave is checked whole before the attempt ends.
+        solver.springs(chains);
+        solver.walkers(chains, &mut round, &mut starts);
+        solver.endogenous(chains, &mut round);
+        solver.ghosts(chains, &mut round);
+        for ch in chains.iter_mut() {
+            solver.statics(ch, &mut round);
+            solver.inside(ch, &mut round);
+        }
+        if it >= 2 && solver.clean(chains) {
+            break;
+        }
+        // No progress for a while: stop, the caller tries another pairing.
+        if round.excess < fewest * 0.98 {
+            (fewest, stalled) = (round.excess, 0);
+        } else {
+            stalled += 1;
+            if stalled >= STALL_ROUNDS {
+                break;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The solver alone, on hand-made scenes, at several phase steps: a finer step must
+    //! approach one continuous answer, not a different one.
+
+    use glam::Vec2;
+
+    use super::chain::{FADE_TIME, PUSH_WIDTH, PushWindow};
+    use super::*;
+    use crate::geom::ConvexPolygon;
+    use crate::limits::WalkerLimits;
+    use crate::patch::config::GenerationConfig;
+    use crate::patch::patch::Shape;
+    use crate::time::PhaseGrid;
+
+    const STEPS: [f64; 4] = [0.2, 0.1, 0.05, 0.025];
+    const PERIOD: f64 = 10.0;
+
+    /// A straight walk from `a` (at t = 1 s) to `b` (at t = 9 s) on the grid of step `h`, with
+    /// the virtual particle one step outside each end: what generation hands the solver.
+    fn straight(a: Vec2, b: Vec2, grid: &PhaseGrid) -> Chain {
+        let (g0, g1) = (grid.ceil_index(1.0), grid.floor_index(9.0));
+        let (t0, t1) = (grid.time(g0), grid.time(g1));
+        let v = (b - a) / (t1 - t0) as f32;
+        let x = (g0 - 1..=g1 + 1).map(|g| a + v * (grid.time(g) - t0) as f32).collect();
+        Chain::new(g0 - 1, x)
+    }
+
+    /// Solves `walks` (start, end) among `obstacles` in a 10 m square at step `h`.
+    fn solve_scene(h: f64, walks: &[(Vec2, Vec2)], obstacles: &[Shape]) -> (PhaseGrid, Vec<Chain>) {
+        let grid = PhaseGrid::with_step(PERIOD, h);
+        let polygon = ConvexPolygon::rectangle(10.0, 10.0);
+        let config = GenerationConfig { step: h, ..GenerationConfig::default() };
+        let mut chains: Vec<Chain> = walks.iter().map(|&(a, b)| straight(a, b, &grid)).collect();
+        let env = Environment::new(&polygon, obstacles, &[], Vec::new(), &grid, &config.limits, &config);
+        solve(&mut chains, &env, config.max_iterations);
+        (grid, chains)
+    }
+
+    /// Position of a chain at time `t` (linear between particles), computed from the grid
+    /// directly.
+    fn at(ch: &Chain, grid: &PhaseGrid, t: f64) -> Vec2 {
+        let s = (t / grid.step()) - ch.first as f64;
+        let k = (s.floor().max(0.0) as usize).min(ch.x.len() - 2);
+        let u = (s - k as f64).clamp(0.0, 1.0) as f32;
+        ch.x[k].lerp(ch.x[k + 1], u)
+    }
+
+    /// Checks the hard limits on the solved chains, sampled every 5 ms: clearance between
+    /// walkers and to circles, and the acceleration of every particle.
+    fn check_limits(grid: &PhaseGrid, chains: &[Chain], obstacles: &[Shape], what: &str) {
+        let limits = WalkerLimits::default();
+        let h = grid.step();
+        for (i, a) in chains.iter().enumerate() {
+            for k in 1..a.x.len() - 1 {
+                let acc = (a.x[k - 1] - a.x[k] * 2.0 + a.x[k + 1]).length() / (h * h) as f32;
+                assert!(acc <= limits.a_max * 1.001, "{what} h = {h}: walker {i} particle {k} accelerates {acc} m/s²");
+            }
+            for j in 0..800 {
+                let t = 1.0 + f64::from(j) * 0.01;
+                let p = at(a, grid, t);
+                assert!(p.is_finite(), "{what} h = {h}: NaN");
+                for b in &chains[i + 1..] {
+                    let d = p.distance(at(b, grid, t));
+                    assert!(d >= 2.0 * limits.radius - 0.01, "{what} h = {h}: walkers {d} m apart at t = {t}");
+                }
+                for o in obstacles {
+                    if let Shape::Circle { centre, radius } = o {
+                        let d = p.distance(*centre) - radius;
+                        assert!(d >= limits.radius - 0.01, "{what} h = {h}: {d} m from the obstacle at t = {t}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Solves the scene at every step; each solution keeps the limits, and the distance to
+    /// the finest solution (max over time and walkers) shrinks as h does.
+    fn converges(what: &str, walks: &[(Vec2, Vec2)], obstacles: &[Shape]) -> Vec<f32> {
+        let solved: Vec<(PhaseGrid, Vec<Chain>)> = STEPS.iter().map(|&h| solve_scene(h, walks, obstacles)).collect();
+        for (grid, chains) in &solved {
+            check_limits(grid, chains, obstacles, what);
+        }
+        let (fine_grid, fine) = solved.last().expect("steps");
+        let errors: Vec<f32> = solved
+            .iter()
+            .map(|(grid, chains)| {
+                let mut worst = 0.0f32;
+                for (c, f) in chains.iter().zip(fine) {
+                    for j in 0..=80 {
+                        let t = 1.0 + f64::from(j) * 0.1;
+                        worst = worst.max(at(c, grid, t).distance(at(f, fine_grid, t)));
+                    }
+                }
+                worst
+            })
+            .collect();
+        // Each halving of the step brings the solution closer to the finest one (allowing
+        // 1 cm of noise), and the next-to-finest lies within 5 cm of it.
+        for w in errors.windows(2).take(errors.len() - 2) {
+            assert!(w[1] <= w[0] + 0.01, "{what}: distances to the h = 0.025 s solution {errors:?} do not fall");
+        }
+        assert!(errors[errors.len() - 2] < 0.05, "{what}: h = 0.05 s is {errors:?} from h = 0.025 s");
+        errors
+    }
+
+    #[test]
+    fn head_on_pair_converges_in_h() {
+        // Slightly off-axis, so that which way they dodge is decided by the geometry.
+        let walks = [(Vec2::new(1.0, 5.0), Vec2::new(9.0, 5.1)), (Vec2::new(9.0, 5.0), Vec2::new(1.0, 4.9))];
+        let errors = converges("head-on", &walks, &[]);
+        eprintln!("head-on: distance to h = 0.025 s at h = {STEPS:?}: {errors:?}");
+    }
+
+    #[test]
+    fn crossing_pair_converges_in_h() {
+        let walks = [(Vec2::new(1.0, 5.0), Vec2::new(9.0, 5.0)), (Vec2::new(5.2, 1.0), Vec2::new(5.0, 9.0))];
+        let errors = converges("crossing", &walks, &[]);
+        eprintln!("crossing: distance to h = 0.025 s at h = {STEPS:?}: {errors:?}");
+    }
+
+    #[test]
+    fn walker_squeezed_by_an_obstacle_converges_in_h() {
+        let obstacles = [Shape::Circle { centre: Vec2::new(5.0, 5.3), radius: 0.5 }];
+        let walks = [(Vec2::new(1.0, 5.0), Vec2::new(9.0, 5.0))];
+        let errors = converges("obstacle", &walks, &obstacles);
+        eprintln!("obstacle: distance to h = 0.025 s at h = {STEPS:?}: {errors:?}");
+    }
+
+    #[test]
+    fn push_window_and_fade_are_in_seconds() {
+        // The same physical push bends the path over the same time at any step.
+        for &h in &STEPS {
+            let w = PushWindow::new(PUSH_WIDTH, h);
+            assert_eq!(w.weights[0], 1.0);
+            let mid = (0.6 / h).round() as usize;
+            assert!((w.weights[mid] - 0.5).abs() < 0.02, "h = {h}: weight at 0.6 s is {}", w.weights[mid]);
+            let mut ch = Chain::new(0, vec![Vec2::ZERO; (8.0 / h) as usize]);
+            ch.prepare(h);
+            let k = (FADE_TIME / h).round() as usize + 1;
+            assert!((ch.fade[k] - 1.0).abs() < 1e-3 && ch.fade[1] == 0.0 && ch.fade[2] < 0.05 + (h as f32));
+        }
+    }
+}
