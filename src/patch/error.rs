@@ -1,5 +1,5 @@
 /// Why a patch could not be generated. Every failure of generation is one of these; a
-/// generated patch is never returned unless it passes [`super::verify`].
+/// generated patch is never returned unless it passes [`super::verify()`].
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum GenerateError {
     #[error("invalid generation settings: {0}")]

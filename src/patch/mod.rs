@@ -1,9 +1,9 @@
 //! Patches (book 7.7.2–7.7.3): a convex piece of ground, its face patterns, its static and
 //! endogenous objects and the periodic exogenous trajectories generated between them.
 //!
-//! * [`generate`] builds a patch in the book's steps: assembly, objects, then walkers
-//!   (pairing, velocity adaptation, particle-based collision avoidance).
-//! * [`verify`] checks a finished patch independently of how it was made.
+//! * [`generate()`] builds a patch in the book's steps: assembly, crossings and holds, objects,
+//!   then walkers (pairing, velocity adaptation, particle-based collision avoidance).
+//! * [`verify()`] checks a finished patch independently of how it was made.
 
 mod assembly;
 mod avoidance;

@@ -1,6 +1,6 @@
 //! The constraint projections of one avoidance round: walker–walker, endogenous, static and
 //! ghost clearance, staying inside the patch, and the acceleration limit, with every limit
-//! prepared once per patch ([`Solver`]); [`super::solve`] runs the rounds.
+//! prepared once per patch ([`Solver`]); `solve` in the module root runs the rounds.
 
 use glam::Vec2;
 

@@ -2,13 +2,16 @@
 //! patch's data (faces, objects, knots) and the runtime's own evaluation, and reports every
 //! violation with its numbers.
 //!
-//! * [`structure`]: the data is self-consistent and finite (checked first; nothing else is
-//!   meaningful without it).
+//! * [`structure`](mod@structure): the data is self-consistent and finite (checked first;
+//!   nothing else is meaningful without it).
 //! * [`paths`]: each trajectory alone (layout, boundary conditions, limits).
 //! * [`clearance`]: walkers, static and endogenous obstacles kept apart at all times.
-//! * [`borders`]: held crossings, face and ghost clearance (adjacent patches).
-//! * [`periodicity`]: what the runtime plays, against the data.
+//! * [`borders`]: held crossings, face and ghost clearance (adjacent patches), with
+//!   [`crossing`]: a crossing as verify computes it.
+//! * [`periodicity`](mod@periodicity): what the runtime plays, against the data.
 //! * [`report`] and [`tolerance`]: what is reported, and what is allowed.
+//!
+//! [`check_playing`] runs them in that order.
 
 mod borders;
 mod clearance;
@@ -20,9 +23,7 @@ mod structure;
 mod tolerance;
 
 pub use report::{End, VerifyReport, VerifyStats, Violation};
-
 pub(super) use structure::MAX_STEPS;
-
 pub use tolerance::CLEARANCE_SLACK;
 
 use crate::patch::patch::{Patch, WalkerState};

@@ -18,7 +18,6 @@ use crate::time::circular_difference;
 pub(super) fn trajectories(patch: &Patch, stats: &mut VerifyStats, v: &mut Vec<Violation>) -> Vec<OwnedMotion> {
     let grid = &patch.grid;
     let period = grid.period;
-    // Layout and boundary conditions.
     let mut uses: std::collections::BTreeMap<IoRef, usize> = patch.crossings().map(|(r, _)| (r, 0)).collect();
     let mut motions: Vec<OwnedMotion> = Vec::with_capacity(patch.trajectories.len());
     for (i, tr) in patch.trajectories.iter().enumerate() {
