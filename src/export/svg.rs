@@ -17,23 +17,36 @@ fn phase_colour(t: f64, period: f64) -> String {
     format!("hsl({h:.0},85%,45%)")
 }
 
-/// Draws `patch` as a standalone SVG document.
-#[must_use]
-pub fn patch_svg(patch: &Patch, title: &str) -> String {
-    let (lo, hi) = patch.polygon.bounds();
-    let size = (hi - lo) * SCALE + Vec2::splat(2.0 * PAD);
-    let legend_h = 72.0;
-    let map = |p: Vec2| -> (f32, f32) { (PAD + (p.x - lo.x) * SCALE, PAD + (hi.y - p.y) * SCALE) };
-    let pts = |v: &[Vec2]| {
+/// The drawing's frame: patch metres to SVG pixels (y up becomes y down).
+struct Canvas {
+    lo: Vec2,
+    hi: Vec2,
+}
+
+impl Canvas {
+    fn map(&self, p: Vec2) -> (f32, f32) {
+        (PAD + (p.x - self.lo.x) * SCALE, PAD + (self.hi.y - p.y) * SCALE)
+    }
+
+    /// `points="…"` of a polyline or polygon.
+    fn pts(&self, v: &[Vec2]) -> String {
         v.iter()
             .map(|p| {
-                let (x, y) = map(*p);
+                let (x, y) = self.map(*p);
                 format!("{x:.1},{y:.1}")
             })
             .collect::<Vec<_>>()
             .join(" ")
-    };
-    let period = patch.period();
+    }
+}
+
+/// Draws `patch` as a standalone SVG document.
+#[must_use]
+pub fn patch_svg(patch: &Patch, title: &str) -> String {
+    let (lo, hi) = patch.polygon.bounds();
+    let canvas = Canvas { lo, hi };
+    let size = (hi - lo) * SCALE + Vec2::splat(2.0 * PAD);
+    let legend_h = 72.0;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -45,12 +58,23 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
     let _ = writeln!(
         s,
         r##"<polygon points="{}" fill="#f4f1ea" stroke="#333" stroke-width="2"/>"##,
-        pts(patch.polygon.vertices())
+        canvas.pts(patch.polygon.vertices())
     );
+    draw_statics(&mut s, &canvas, patch);
+    draw_endogenous(&mut s, &canvas, patch);
+    draw_trajectories(&mut s, &canvas, patch);
+    draw_crossings(&mut s, &canvas, patch);
+    draw_legend(&mut s, size.y, patch.period(), title);
+    s.push_str("</svg>\n");
+    s
+}
+
+/// Static obstacles, grey.
+fn draw_statics(s: &mut String, canvas: &Canvas, patch: &Patch) {
     for o in &patch.statics {
         match &o.shape {
             Shape::Circle { centre, radius } => {
-                let (x, y) = map(*centre);
+                let (x, y) = canvas.map(*centre);
                 let _ = writeln!(
                     s,
                     r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#888"><title>{}</title></circle>"##,
@@ -62,21 +86,25 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
                 let _ = writeln!(
                     s,
                     r##"<polygon points="{}" fill="#999" stroke="#555"><title>{}</title></polygon>"##,
-                    pts(v),
+                    canvas.pts(v),
                     o.kind
                 );
             }
         }
     }
+}
+
+/// Endogenous objects' closed loops, dashed orange, each with its body where it starts.
+fn draw_endogenous(s: &mut String, canvas: &Canvas, patch: &Patch) {
     for o in &patch.endogenous {
-        let (_, track) = o.closed_track(period);
+        let (_, track) = o.closed_track(patch.period());
         let _ = writeln!(
             s,
             r##"<polyline points="{}" fill="none" stroke="#e08000" stroke-width="2" stroke-dasharray="4 3"/>"##,
-            pts(&track)
+            canvas.pts(&track)
         );
         let Some(&first) = o.samples.first() else { continue };
-        let (x, y) = map(first);
+        let (x, y) = canvas.map(first);
         let _ = writeln!(
             s,
             r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#e08000" fill-opacity="0.35"><title>{}</title></circle>"##,
@@ -84,30 +112,39 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
             o.kind
         );
     }
+}
+
+/// Exogenous trajectories, each segment coloured by its phase.
+fn draw_trajectories(s: &mut String, canvas: &Canvas, patch: &Patch) {
     for (i, tr) in patch.trajectories.iter().enumerate() {
         let times = tr.times(&patch.grid);
         for (k, w) in tr.points.windows(2).enumerate() {
-            let (x0, y0) = map(w[0]);
-            let (x1, y1) = map(w[1]);
+            let (x0, y0) = canvas.map(w[0]);
+            let (x1, y1) = canvas.map(w[1]);
             let _ = writeln!(
                 s,
                 r#"<line x1="{x0:.1}" y1="{y0:.1}" x2="{x1:.1}" y2="{y1:.1}" stroke="{}" stroke-width="2" stroke-linecap="round"><title>trajectory {i}</title></line>"#,
-                phase_colour(times[k], period)
+                phase_colour(times[k], patch.period())
             );
         }
     }
+}
+
+/// Every pattern's crossings: inputs as triangles pointing in, outputs as dots.
+fn draw_crossings(s: &mut String, canvas: &Canvas, patch: &Patch) {
+    let period = patch.period();
     for (fi, f) in patch.faces.iter().enumerate() {
         let n = f.inward_normal();
         for p in &f.pattern.points {
             let at = f.position(p);
-            let (x, y) = map(at);
+            let (x, y) = canvas.map(at);
             let c = phase_colour(p.t, period);
             let label = format!("face {fi} ({}): t = {:.2} s, {:.2} m/s", f.pattern.id(), p.t, p.speed);
             if f.is_input(p) {
-                let tip = map(at + n * 0.3);
+                let tip = canvas.map(at + n * 0.3);
                 let side = n.perp() * 0.15;
-                let (ax, ay) = map(at + side);
-                let (bx, by) = map(at - side);
+                let (ax, ay) = canvas.map(at + side);
+                let (bx, by) = canvas.map(at - side);
                 let _ = writeln!(
                     s,
                     r##"<polygon points="{ax:.1},{ay:.1} {:.1},{:.1} {bx:.1},{by:.1}" fill="{c}" stroke="#000"><title>in, {label}</title></polygon>"##,
@@ -121,8 +158,11 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
             }
         }
     }
-    // Legend: title and the phase colour bar.
-    let y0 = size.y + 8.0;
+}
+
+/// The legend below the drawing (whose height is `top`): the title and the phase colour bar.
+fn draw_legend(s: &mut String, top: f32, period: f64, title: &str) {
+    let y0 = top + 8.0;
     let _ = writeln!(s, r#"<text x="{PAD}" y="{:.0}">{}</text>"#, y0 + 10.0, escape(title));
     for i in 0..50 {
         let t = period * f64::from(i) / 50.0;
@@ -140,8 +180,6 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
         r#"<text x="{PAD}" y="{:.0}">▲ input  ● output  grey: obstacles  orange: endogenous loops</text>"#,
         y0 + 50.0
     );
-    s.push_str("</svg>\n");
-    s
 }
 
 fn escape(t: &str) -> String {
