@@ -21,6 +21,7 @@ pub mod pattern;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod report;
+pub mod ron_file;
 pub mod seed;
 pub mod stats;
 pub mod template;

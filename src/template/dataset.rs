@@ -52,12 +52,20 @@ const EMBEDDED: &[(&str, &str)] = &[
 ];
 
 fn parse<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, LoadError> {
-    ron::from_str(text).map_err(|e| LoadError::Syntax {
-        path: path.to_owned(),
-        line: e.span.start.line,
-        column: e.span.start.col,
-        message: format!("{} (fix the file, or see the shipped files in patterns/ and templates/)", e.code),
-    })
+    crate::ron_file::parse(path, text, "fix the file, or see the shipped files in patterns/ and templates/")
+        .map_err(Into::into)
+}
+
+impl From<crate::ron_file::RonFileError> for LoadError {
+    fn from(e: crate::ron_file::RonFileError) -> Self {
+        use crate::ron_file::RonFileError as E;
+        match e {
+            E::Io { path, source } => Self::Io { path, source },
+            E::Syntax { path, line, column, message, hint } => {
+                Self::Syntax { path, line, column, message: format!("{message} ({hint})") }
+            }
+        }
+    }
 }
 
 impl DataSet {
