@@ -1,10 +1,12 @@
 //! Baking a library offline (book 7.7.5): many patches of one template, generated in parallel
 //! and stored in a [`LibraryStore`], deterministically and resumably.
 //!
-//! Patch id `i` is drawn from seed [`mix`]`(seed, i)` alone, and chunks are written in id
+//! Patch id `i` is drawn from seed [`mix`]`(seed, i)` alone. Ids go in chunks; each chunk is
+//! generated in parallel (rayon, order preserved) and committed in one transaction in id
 //! order, so the file's bytes depend on the options only, never on the thread count. A bake
 //! that stops keeps every chunk it committed; running it again with the same options
-//! carries on after the last stored id.
+//! carries on after the last stored id. Each id tries up to [`MAX_DRAWS`] draws of face
+//! patterns; rejected draws are counted by error kind in the summary.
 
 use std::collections::BTreeMap;
 use std::path::Path;

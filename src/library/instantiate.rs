@@ -1,4 +1,13 @@
 //! Drawing a patch's inputs from its template: which pattern on which face, balanced.
+//!
+//! [`random_input`] draws a template's face patterns from a **finite pattern set**:
+//! [`PATTERN_VARIANTS`] variants per spec, seeded by the library seed only
+//! ([`seed_of_world`]), so `street_random#3` is the same edge condition in every patch of a
+//! library (for one edge length), and patches are keyed (and later reused by the world) by
+//! `template|pattern#variant@length±|…` (`patch_key`). Balance Σ in = Σ out holds by
+//! construction for two-way patterns (each has as many crossings each way); other draws are
+//! redrawn until balanced, and a template that no draw balances is an
+//! [`InstantiateError::NoBalance`].
 
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};

@@ -1,5 +1,11 @@
 //! Joining the shard files of one bake into the library a single machine would have baked
 //! ([`merge`]), patch for patch.
+//!
+//! The files must be the `N` shards of one bake (same template, seed, period, settings, count
+//! and `N`; each index once, none missing, no patch outside its shard's ids), each a typed
+//! [`MergeError`]. Their patches, checked as they are read, are copied in id order into a new
+//! library whose rows and meta equal a single bake's, written beside the target and moved into
+//! place only when whole.
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,12 @@
 //! Pattern assembly (book 7.7.3): the patch's faces from its polygon and patterns, checked
 //! against the book's two conditions and everything else generation relies on.
+//!
+//! One period for all patterns, pattern length = face length, kinds accepted by the
+//! template's face rule, every crossing inside its face and period with a positive speed,
+//! Σ in = Σ out, and every face's inputs able to reach outputs on *other* faces (Hall's
+//! condition: a face's inputs are at most the outputs elsewhere). Each failure is a typed
+//! [`GenerateError`]. What the held crossings need (inside the patch, apart from each other
+//! and from the ghosts) is checked next, in `crossings`.
 
 use super::config::GenerationConfig;
 use super::error::GenerateError;

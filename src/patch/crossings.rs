@@ -1,6 +1,16 @@
 //! The crossings of a patch as generation uses them (book 7.7.3, before pairing): where, when
 //! and how fast each walker crosses, how long it is held on the edge normal, and the check
 //! that held crossings never meet each other nor another crossing's ghost.
+//!
+//! **C¹ borders.** A walker is *held* on the edge normal at the pattern's speed from its
+//! crossing for at least `crossing_hold` (default 0.2 s) and a body radius (+ 5 cm) deep, up to
+//! the next grid knot. The neighbour's trajectory holds the same line on its side, so position
+//! *and* velocity are continuous across the border (the book only asks C⁰). A hold must stay
+//! inside the patch and a body radius from every other face along its whole stretch (next to
+//! an obtuse corner it is closest at the crossing), so a crossing next to an acute corner
+//! cannot be used (`GenerateError::CrossingLeavesPatch`). Held walkers cannot dodge, so no
+//! two held crossings of the patch may meet, nor a held crossing another one's ghost (across
+//! corners too): `GenerateError::CrossingsCollide`.
 
 use glam::Vec2;
 

@@ -1,6 +1,18 @@
 //! Patch creation in the book's steps (7.7.3): pattern assembly, objects, then exogenous
 //! trajectories — initialization (pairing), velocity adaptation, collision avoidance — and a
 //! final independent [`verify`].
+//!
+//! 1. **Assembly** (`assembly`), then the crossings and their holds (`crossings`): every
+//!    failure is a typed [`GenerateError`].
+//! 2. **Objects** (`objects`): fixed obstacles, then statics and endogenous objects.
+//! 3. **Exogenous trajectories**, per attempt: pairing (`pairing`), velocity adaptation
+//!    (`velocity`), collision avoidance (`avoidance`).
+//! 4. **[`verify`]** on the result; on violations a new pairing, up to `attempts` (default 8:
+//!    with 4, up to 4.5 % of a template's draws failed every pairing), then
+//!    `GenerateError::Unresolved` naming the first violation.
+//!
+//! Deterministic: every choice comes from one `ChaCha8Rng` seeded by the input's seed, so the
+//! same input and settings give the same patch, bit for bit.
 
 use glam::Vec2;
 use rand::rngs::ChaCha8Rng;

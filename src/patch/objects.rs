@@ -1,6 +1,12 @@
 //! Step 2 of patch creation: static and endogenous objects drawn from the template's
 //! catalogue and placed without overlap, away from the crossings. Once placed they never
 //! change; walkers avoid them.
+//!
+//! Fixed obstacles (the building block) come first and must lie inside the patch; then
+//! statics and endogenous objects are placed by seeded rejection sampling, apart from each
+//! other, from the walls and from every held crossing by a walker diameter + 15 cm. An object
+//! that finds no free spot is left out (a patch may hold fewer objects). Endogenous loops are
+//! closed sample loops over one period (π / laps), closed by construction.
 
 use glam::{Mat2, Vec2};
 use rand::RngExt;

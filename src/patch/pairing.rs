@@ -1,5 +1,11 @@
 //! Step 1 of the exogenous trajectories (book 7.7.3, initialization): connect every input to
 //! an output of another face.
+//!
+//! A perfect matching of inputs to outputs of other faces by Kuhn's augmenting paths in a
+//! seeded order (always found when assembly passed: Hall's condition holds), then random
+//! swaps that bring each walker's straight-line speed toward its preferred speed (drawn as
+//! 1.3 ± 0.2 m/s by default). The book pairs at random; the swaps are our choice, so that
+//! fewer walkers need detours.
 
 use rand::RngExt;
 use rand::rngs::ChaCha8Rng;

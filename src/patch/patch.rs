@@ -1,5 +1,23 @@
 //! A finished crowd patch and what it holds: its faces, static and endogenous objects and
 //! trajectories, and how the runtime plays it ([`Patch::walkers_at`]).
+//!
+//! * **Faces.** Faces `0..n` are the polygon's edges (face `i` = vertex `i` → `i + 1`, interior
+//!   on the left). Each holds its edge's pattern and `reversed`: the patch walks the edge
+//!   against the pattern's canonical direction (`u` mirrored, sides swapped). Faces after `n`
+//!   are **portals**: doors inside the patch (a building's entrances) with their own pattern,
+//!   where walkers appear and disappear. They are our answer to "a large obstacle with two
+//!   entrances where people go in and come out": the door is an internal boundary of the
+//!   patch, so Σ in = Σ out still holds over faces and portals, and periodicity is untouched.
+//!   A portal has no neighbour: no ghosts, no face clearance (its door has obstacle clearance).
+//! * **Trajectories** are piecewise linear in patch time, their interior knots on the phase
+//!   grid (see `trajectory`). Every walker present at phase sample `j`, whatever lap it is on,
+//!   has a knot exactly there, so the state played at `T` is `{ trajectory(phase(T) + kπ) }`,
+//!   a function of the phase only: τ(0) = τ(π) by construction.
+//! * **Endogenous objects** are closed sample loops over one period (π / laps for a loop run
+//!   several times): closed by construction.
+//! * Positions are patch-local `f32`, times `f64` (boundary times are checked to 1e-9 s). A
+//!   patch knows nothing of its place in the world: a world offset (f64) is added downstream,
+//!   so a patch 10⁷ m away plays exactly the local motion (regression test).
 
 use glam::Vec2;
 use serde::{Deserialize, Serialize};

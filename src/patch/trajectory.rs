@@ -1,5 +1,13 @@
 //! Exogenous trajectories as stored and played: the crossings they join, their knots, and
 //! the segments and motions they are evaluated by.
+//!
+//! A trajectory is piecewise linear in patch time `s`: knot 0 at the input crossing
+//! (`t_start ∈ [0, π)`), then one knot per phase-grid step (grid index `first_knot`, …), then
+//! the output crossing at `t_end` (≡ the output's `t` mod π; `t_end − t_start` may exceed π,
+//! up to [`MAX_PERIODS`]). Interior knots sit on the phase grid so that every walker present
+//! at a phase sample, whatever its lap, has a knot there: that is what lets the solver's
+//! periodic space-time work with plain arrays, and what makes τ(0) = τ(π) hold by
+//! construction.
 
 use glam::Vec2;
 use serde::{Deserialize, Serialize};

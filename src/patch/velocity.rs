@@ -1,6 +1,15 @@
 //! Step 2 of the exogenous trajectories (book 7.7.3, velocity adaptation): for an input →
 //! output pair, how many extra periods the walk takes, which waypoints lengthen a walk that
 //! would be too slow, and the initial particle chain along that path.
+//!
+//! The walk takes the smallest number of extra periods `k` such that the straight path is not
+//! faster than 0.9 v_max; a curved path that turns out too fast takes one more period. Where
+//! the walk would be slower than about 1 m/s (the walker's preferred speed − 0.3), waypoints
+//! lengthen the path: one on the ellipse of the right string length, else two scaled toward
+//! the corners. An extra period is the book's "two humans meeting at a waypoint at t = π and
+//! t = 0". The path is a clamped cubic spline (least acceleration, see `spline`) leaving and
+//! arriving along the held normals, walked with a speed profile that ramps from the crossing
+//! speeds to a cruise speed.
 
 use glam::Vec2;
 use rand::RngExt;

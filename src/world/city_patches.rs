@@ -11,8 +11,16 @@
 //!   edge, so this ends);
 //! * a cell too small even for its objects → generated without objects.
 //!
+//! Failures have one treatment: the faces a `GenerateError` names (a crossing too near an
+//! acute corner, crossings meeting, a face with no way out, an infeasible walk) — all faces
+//! otherwise — get the empty pattern and the neighbours across them are regenerated.
+//!
+//! Patterns: every shared edge gets one pattern, which the lower (cell, edge) walks in the
+//! canonical direction; façades get a door or nothing; the boundary a random pattern.
+//!
 //! Deterministic: every choice is seeded from the city seed and cell/edge indices, and cells
-//! are generated in parallel but collected in order.
+//! are generated in parallel but collected in order. [`build_city_with_progress`] reports
+//! (done, total) cells from the workers; `done` never decreases.
 
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicUsize, Ordering};

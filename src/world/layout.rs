@@ -2,7 +2,19 @@
 //! that stands there — template, face patterns, orientation, neighbours — and its library key.
 //!
 //! Nothing here depends on which cells were asked before or on threads: a cell's plan reads
-//! only the seed, the recipe and the cell's (and its neighbours') coordinates.
+//! only the seed, the recipe and the cell's (and its neighbours') coordinates. Its template
+//! (lot weights drawn with `seed::mix(seed, cell)`), and per face the neighbour across it, the
+//! spec from the rule of the two templates, the variant `mix(seed, edge midpoint) mod
+//! variants` (doors: `mix(seed, cell, door)`) and the orientation: the canonical direction is
+//! the first of the two faces' rules that fixes one, else +x / +y; both cells reach the same
+//! answer, and two rules fixing opposite directions are an error. So both sides of an edge
+//! hold the *same* `Pattern`, the neighbour's outputs are this cell's inputs by construction,
+//! and a cell's patch depends on nothing visited before it.
+//!
+//! The key is `input_key`, the `patch_key` of the patch it will generate (template + each
+//! face's pattern id and orientation + portals), and the patch's seed is
+//! `mix(seed, hash(key))`: a patch is a function of its key, so one patch serves every cell
+//! with that key.
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, Mutex};

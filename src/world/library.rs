@@ -1,8 +1,12 @@
 //! A world's patch library in memory: patches by key, generated on a miss.
 //!
 //! The book's reuse: a finite set of patterns, so a finite set of keys (template + face
-//! patterns); most requests of a long walk are hits. A patch is a function of its key and the
-//! world seed only, so whoever generates it, and on whichever thread, gets the same bytes.
+//! patterns); with 2 variants per edge (the shipped street) a few hundred keys, so most
+//! requests of a long walk are hits. A patch is a function of its key and the world seed
+//! only, so whoever generates it, and on whichever thread, gets the same bytes: a miss tries
+//! up to [`SEEDS_PER_KEY`] seeds derived from the key's seed, in order, and the first that
+//! passes `verify()` wins (only for errors that depend on the seed; an assembly error fails
+//! at once).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};

@@ -1,6 +1,11 @@
 //! Links between neighbouring patches: each trajectory that ends at an output points to the
 //! trajectory that starts at the matching input of the neighbour (same edge pattern, same
 //! point index), and the continuity of every link measured in world coordinates.
+//!
+//! Trajectory `k` of patch A ends at output (face f, point i); the neighbour B across f holds
+//! the same pattern on its face f′, where point i is an input; the link points to B's
+//! trajectory starting there. Same point, same absolute time (lap arithmetic on the shared
+//! `t`), and both sides are held on the edge normal at the pattern's speed: C¹.
 
 use std::collections::HashMap;
 

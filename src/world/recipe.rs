@@ -1,5 +1,18 @@
 //! World recipes: the book's *template map* for the endless street (which patch template
 //! stands where, and which pattern lies on each kind of edge), read from RON.
+//!
+//! `templates/worlds/endless_street.ron` names, per row across the street, the template of a
+//! cross-street column and the weighted templates of a lot column; `block` is the repeating
+//! sequence of column kinds; `edges` gives the pattern spec on the edge between two templates
+//! along an axis (`Across`: between rows, `Along`: between columns); `outer` the spec on the
+//! band's long sides. A row marked `half_turn` (the south row) uses its templates turned half
+//! a turn (`PatchTemplate::half_turned`, a template named `building@half_turn`), so world =
+//! origin + local everywhere downstream: no rotation is ever applied at run time.
+//!
+//! **Σ in = Σ out by construction.** The loader refuses any pattern that is not two-way
+//! balanced (as many crossings toward each side: `PatternSpec::counts`), for edges and doors
+//! alike. Every face of every patch then has as many inputs as outputs, whatever the
+//! orientation, so every patch is balanced without drawing or checking anything per cell.
 
 use std::path::{Path, PathBuf};
 

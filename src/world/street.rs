@@ -1,13 +1,19 @@
 //! The endless street grown bottom-up around a moving camera (book 7.7.4).
 //!
-//! Three bands of columns around the camera's x:
-//! * **view** — `[x − view_behind, x + view_ahead]`: every patch there is in the population
-//!   (its walkers are shown). A patch enters the view only once its crowd is ready; if it is
-//!   not (generation lagging), the step waits for it and counts a *not-ready step*.
-//! * **prefetch** — the view plus the distance the camera covers in `lead_time` (at least at
-//!   walking speed), in the direction it moves: requested from the library, misses generated
-//!   on worker threads.
-//! * anything behind the view by more than `keep_behind` is evicted.
+//! Three bands of columns around the camera's x ([`StreetWorld::update`]):
+//! * **view** — `[x − view_behind, x + view_ahead]` (mirrored when the camera moves toward −x):
+//!   every patch there is in the population (its walkers are shown). A patch enters the view
+//!   only once its crowd is ready; if it is not (generation lagging), the step waits for it
+//!   and counts a *not-ready step* (with `wait_for_view = false`, as in the window, the cell is
+//!   left out for a few frames instead and the step counts as *late*).
+//! * **prefetch** — the view plus `lead_time` × max(|v|, 1.5 m/s) (and one cell) in the
+//!   direction of travel: requested from the library, misses generated on a rayon pool, one
+//!   job per key (later cells of the same key wait on it).
+//! * **keep** — the prefetch band grown by `keep_margin` on both sides: a patch leaves the
+//!   population when it leaves the view, and memory when it leaves this band (hysteresis).
+//!
+//! When the bands have not changed and no patch arrived, `update` skips requesting, loading and
+//! evicting and only advances the walkers.
 //!
 //! The population changes only with the view band, a function of the camera's path, so the
 //! walkers (ids included) do not depend on threads or timing; the patches depend on the

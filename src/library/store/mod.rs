@@ -11,8 +11,8 @@
 //!
 //! Nothing run-dependent (time, host, thread count) is written, so the same inserts in the same
 //! transactions give byte-identical files. Opening validates the file before anything is read
-//! from it: a damaged, foreign or newer file is reported as such, never half-read, and every
-//! meta value is range-checked. Every read of a patch ([`LibraryStore::get`],
+//! from it (application id, version, SQLite's `quick_check`, the tables, every meta value's
+//! range): a damaged, foreign or newer file is reported as a typed error, never half-read. Every read of a patch ([`LibraryStore::get`],
 //! [`LibraryStore::for_each`]) checks its checksum first, so flipped bits that still decode are
 //! reported as [`LibraryError::Checksum`], never handed on.
 //!

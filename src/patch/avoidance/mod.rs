@@ -2,24 +2,48 @@
 //! space-time (position-based projection).
 //!
 //! Every trajectory is a chain of particles, one per phase-grid step, plus one virtual
-//! particle a step outside each end so that the crossing velocity is part of the chain. The
-//! held crossings are pinned: every particle of the hold on the edge normal, and the virtual
-//! one (position and crossing velocity stay exact, and the others see the whole hold). Each
-//! iteration projects the constraints in turn: optional springs (off by default), walker–walker
-//! clearance between samples (the closest approach of two linearly moving particles),
-//! clearance to endogenous and static obstacles and to the *ghosts* (the neighbours' walkers
-//! held just across the faces), staying a body radius inside the patch (a hard limit),
-//! acceleration and speed limits. Because phase sample `j` holds the particles of every walker active at
-//! `j`, whatever lap it is on, τ(0) = τ(π) holds by construction.
+//! particle a step outside each end so that the crossing velocity is part of the chain. **The
+//! whole hold of each crossing is in the chain**: every particle of the hold pinned on the edge
+//! normal, and the virtual one (position and crossing velocity stay exact, and the others see
+//! the whole hold; when only its last step was in the chain, the finer the step the more of
+//! the hold the others could walk through unseen). Because phase sample `j` holds the
+//! particles of every walker active at `j`, whatever lap it is on, τ(0) = τ(π) holds by
+//! construction.
+//!
+//! **A round** first takes the limits of each path, then the contacts, so that a round that
+//! finds no violation has checked the state it leaves:
+//! * limits: a timing projection that keeps every segment's speed in [v_min, v_max] by
+//!   re-timing the path, not bending it; acceleration limits by Gauss–Seidel sweeps (their
+//!   number scaled by 0.1 s / h); then a pentadiagonal least-squares smoothing over 0.2 s (one
+//!   banded solve per axis) of every chain that still turns too sharply. A chain still too
+//!   sharp round after round is smoothed over a growing time (× 2^(1/4) per round, at most two
+//!   steps), so that a bend the contacts keep re-making is flattened, not only damped;
+//! * contacts: optional displacement springs (off by default), walker–walker clearance
+//!   *between* samples (closest approach of two linearly moving particles in each phase
+//!   interval, both laps and self-laps included), endogenous objects (moving), the ghosts
+//!   (moving obstacles present only in their window, the owner's own instance skipped),
+//!   statics, and staying a body radius inside the patch (a hard limit for the free
+//!   particles). A push moves the contact by exactly the penetration, × 2 over-relaxation.
+//!
+//! The solver counts a violation with thresholds inside verify's (90 % of a_max, speeds 1 %
+//! inside the limits). An attempt ends when the state a round leaves is **checked whole and
+//! clean** (`Solver::clean`: every speed and turn, then every contact pass with pushes switched
+//! off — a round's own count proves nothing, since a later push, whose window spans many phase
+//! intervals at a fine step, can undo an earlier fix), after `max_iterations` rounds (default
+//! 60), or after [`STALL_ROUNDS`] rounds in which the violation left, integrated over time (not
+//! counted in knots), fell by less than 2 %. The caller then verifies, and tries another
+//! pairing if needed.
 //!
 //! **Convergence in h.** Everything that shapes a path is written in seconds, not in
 //! particles, so that a finer phase step samples the same continuous answer more densely
-//! instead of solving a different problem: a push is a smooth displacement field of
-//! [`PUSH_WIDTH`](chain::PUSH_WIDTH) seconds whose peak moves the contact point by exactly the penetration
-//! (its *mobility* is computed, not assumed), it fades in smoothly over [`FADE_TIME`](chain::FADE_TIME)
-//! seconds from the pinned ends (a linear fade in particles was a kink of δ/(fade·h)), the
-//! smoothing spreads turns over a fixed time, and progress is measured as violation
-//! integrated over time, so a stall means the same at every step.
+//! instead of solving a different problem: a push is a raised-cosine displacement field of
+//! ±[`PUSH_WIDTH`](chain::PUSH_WIDTH) seconds whose peak moves the contact point by exactly the penetration
+//! (its *mobility* at the contact point is computed, not assumed), it fades in smoothly (a
+//! raised cosine over [`FADE_TIME`](chain::FADE_TIME) seconds) from the pinned ends (a linear fade in particles
+//! was a kink of δ/(fade·h)), the smoothing spreads turns over a fixed time, and progress is
+//! measured as violation integrated over time, so a stall means the same at every step. Unit
+//! tests solve a head-on pair, a crossing pair and a walker squeezed by an obstacle at
+//! h = 0.2, 0.1, 0.05, 0.025 s and check that the distance to the finest solution falls.
 //!
 //! * [`chain`]: one trajectory's particle chain and what moves it (pushes, re-timing,
 //!   global smoothing).

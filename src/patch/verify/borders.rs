@@ -1,6 +1,35 @@
 //! What keeps walkers of adjacent patches apart although each patch is made alone: held
 //! crossings, a body radius inside every face, and clearance from the ghosts (the
 //! neighbours' walkers held across the faces).
+//!
+//! **Cross-border clearance.** Neighbouring patches are generated independently, yet their
+//! walkers never overlap across a shared edge, because of two per-patch guarantees checked
+//! here: (1) every walker keeps `r − 5 mm` from the *line* of every polygon face at all times
+//! (exact along segments), except while held, for `(r + 5 cm) / speed` after its input (before
+//! its output): then it is exempt on that crossing's face and keeps `r − 5 mm` from the other
+//! faces' *segments* (next to an obtuse corner the next face's line passes closer than the
+//! face); (2) every walker keeps `2r − 1 cm` from every **ghost**: for each crossing of a
+//! polygon face, the crossing walker's held stretch on the *other* side of the edge
+//! (`(r + 5 cm) / speed` before an input, after an output, along the crossing velocity, every
+//! period), except the walker whose own crossing it is.
+//!
+//! Why it suffices: take walkers `a` of A and `b` of B across edge `e` at some time. If neither
+//! is held, they lie on opposite sides of its line, each `r − 5 mm` from it: `2r − 1 cm` apart.
+//! If `b` is held at `e` within `r` of it, it is exactly on its crossing's normal at the
+//! pattern's speed — A's ghost of that crossing, which `a` keeps clear of by (2) (or `a` is
+//! the same person). Both held at `e`: the pattern's own guarantee (two crossings of one
+//! pattern keep 2r + 10 cm while held on the normal, ±1 s); a held walker of A meeting a ghost
+//! of another face across a corner is ruled out by assembly. Not covered: a walker held on
+//! *another* face of A next to a shared vertex of `e`, seen from B (three patches at an obtuse
+//! vertex; patterns keep crossings `end_margin` ≥ r, default 1.2 m, from edge ends, and on the
+//! shipped rectangles line and segment distances agree). Portals have no neighbour: no ghosts,
+//! no face clearance.
+//!
+//! The held stretches are recomputed as `(r + 5 cm) / speed` from the pattern: beyond that
+//! depth the face rule holds anyway, so the generator's rounding to the grid needs no slack.
+//! **Held crossings** must be exact: during that window the walker stays on the crossing's
+//! line within 1 mm, checked at every knot of the window and at its end, so a shortened or
+//! bent hold fails — the guarantee above rests on it.
 
 use glam::DVec2;
 

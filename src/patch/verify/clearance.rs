@@ -1,6 +1,13 @@
 //! Clearance from everything else in the patch at all times: between walkers (every pair of
 //! walker instances), from static obstacles, and from endogenous objects (whose loops must
 //! also close, stay inside and move at a sane speed).
+//!
+//! Walker–walker clearance ≥ 2r − 1 cm at **all** times: the exact closest approach between
+//! knots of every pair of walker instances, all period shifts. Stretches farther apart than
+//! both the clearance and the closest pair found so far are skipped, which changes no result.
+//! Static obstacles ≥ r − 1 cm along every segment; endogenous objects at all times. An
+//! endogenous loop must be closed on its data: the seam's step no longer than the loop's
+//! longest other step, and the speed across it sane.
 
 use super::report::{VerifyStats, Violation};
 use super::tolerance::{CLEARANCE_SLACK, LOOP_CLOSURE_ABSOLUTE, LOOP_CLOSURE_RELATIVE};

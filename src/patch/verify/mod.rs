@@ -2,8 +2,14 @@
 //! patch's data (faces, objects, knots) and the runtime's own evaluation, and reports every
 //! violation with its numbers.
 //!
-//! * [`structure`](mod@structure): the data is self-consistent and finite (checked first;
-//!   nothing else is meaningful without it).
+//! Independent of the generator: each crossing's position, velocity and direction is
+//! recomputed from the polygon and the pattern itself ([`crossing`]), not with the `Face`
+//! helpers the generator uses, so a bug there cannot hide itself; verify shares with the
+//! solver only the geometry module. Distances are exact (closest approach between knots, every
+//! period shift), never sampled.
+//!
+//! * [`structure`](mod@structure): the data is self-consistent and finite (checked first; if
+//!   it fails nothing else runs, so no NaN reaches a comparison and no huge span a loop).
 //! * [`paths`]: each trajectory alone (layout, boundary conditions, limits).
 //! * [`clearance`]: walkers, static and endogenous obstacles kept apart at all times.
 //! * [`borders`]: held crossings, face and ghost clearance (adjacent patches), with
@@ -12,6 +18,12 @@
 //! * [`report`] and [`tolerance`]: what is reported, and what is allowed.
 //!
 //! [`check_playing`] runs them in that order.
+//!
+//! Guarded twice: each violation kind has a mutation test of its own in `tests/mutation.rs`
+//! that asserts *its* kind (deleting the check fails that test; periodicity, which no public
+//! data can break, by a unit test that feeds the check a broken evaluator), and
+//! `tests/oracle.rs` checks verify against a brute-force oracle written in the test (1 ms
+//! sampling, its own geometry) on generated and on randomly damaged patches.
 
 mod borders;
 mod clearance;

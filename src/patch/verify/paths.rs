@@ -1,6 +1,12 @@
 //! Each trajectory alone: its knot layout, its boundary conditions at both crossings, its
 //! held crossings, speeds, accelerations and knots inside the patch, and that every crossing
 //! is used exactly once.
+//!
+//! References valid and directions right (input ≠ output face); each crossing used exactly
+//! once; at both crossings position within 1e-6 m, time within 1e-9 s and velocity within
+//! 1e-3 m/s of what the pattern says (see `tolerance`); speeds in [v_min, v_max] (± 1e-3);
+//! accelerations ≤ a_max; knots inside the polygon. The held crossings (the check lives in `borders`) are checked
+//! here, per trajectory.
 
 use glam::DVec2;
 

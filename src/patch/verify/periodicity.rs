@@ -1,5 +1,10 @@
 //! The periodicity check: what the runtime plays at T and at T + π against the data
 //! evaluated directly, without reducing time to a phase.
+//!
+//! Periodicity by a second path: at seven instants (both sides of the wrap, and ~10⁶ periods
+//! out) and at each + π, what `walkers_at` plays is compared with the knots evaluated at
+//! T − kπ for every whole k. No reduction of time to a phase: a crossing exactly at a checked
+//! instant once made the old self-comparison report `inf`.
 
 use super::report::Violation;
 use crate::patch::patch::{Patch, WalkerState};

@@ -1,5 +1,11 @@
 //! The structure check: everything the other checks rely on (finite numbers, sane limits,
 //! consistent faces and patterns, bounded spans) before any of them runs.
+//!
+//! Every number finite; limits sane (r > 0, 0 < v_min < v_max, a_max > 0); the grid
+//! 1..=[`MAX_STEPS`] steps; faces that are the polygon's; patterns of the patch's period and
+//! their face's length; crossings inside their face and period with a positive speed; objects
+//! with a size and samples; trajectories spanning at most `MAX_PERIODS` periods. If any of that
+//! fails, nothing else runs: no NaN reaches a comparison, no huge span reaches a loop.
 
 use super::report::Violation;
 use super::tolerance::TIME_TOLERANCE;

@@ -4,9 +4,13 @@
 //! [`crate::geom::ConvexPolygon::new`] after [`crate::geom::localize`].
 //!
 //! `map` defines the treatment of every messy case of footprint data (snapping, holes,
-//! overlaps, narrow gaps, the boundary); `partition` triangulates the free space (spade CDT)
-//! and merges triangles into convex cells (Hertel–Mehlhorn). `limits` bounds every size the
-//! input controls (region, vertices, cells), checked before the work it bounds.
+//! overlaps, narrow gaps, the boundary); `partition` triangulates the free space (spade CDT,
+//! refined: angles ≥ 20°, triangles ≤ 40 m²) and merges triangles into strictly convex cells
+//! of at most 20 m across (Hertel–Mehlhorn, diagonals of thin triangles first, then longest
+//! first), each edge labelled shared, façade or boundary. `limits` bounds every size the
+//! input controls (region, vertices, cells), checked before the work it bounds; a boundary
+//! that keeps no building, or leaves no free space a walker fits in, is an error, never an
+//! empty city.
 
 mod error;
 mod limits;

@@ -12,22 +12,32 @@
 //!    matters.
 //! 2. **Constrained Delaunay triangulation** (spade) of those rings, every ring edge a
 //!    constraint; constraints that cross (they should not) are split at the crossing rather
-//!    than rejected. Triangles are classified free or not by region: the constraint
-//!    edge bounds regions that are wholly free or wholly not; one point of each region is
-//!    tested against the free space.
+//!    than rejected, then refined (Delaunay refinement, spade's `refine`: angles ≥ 20° but
+//!    for triangles under 0.5 m², triangles ≤ 40 m²; without it a long street between two
+//!    façades is one needle triangle, a patch walkers cannot cross within a few periods).
+//!    Triangles are
+//!    classified free or not by region: the constraint edges bound regions that are
+//!    wholly free or wholly not; one point of each region is tested against the free
+//!    space.
 //! 3. **Hertel–Mehlhorn**: free triangles are merged across diagonals (non-constraint edges
 //!    between two free triangles), longest diagonal first — except that diagonals of thin
 //!    triangles go first, so slivers get the first chance to join a neighbour — whenever
 //!    the union stays *clearly* convex: the turn at both ends of the removed diagonal must
 //!    have a sine above 10⁻³ and a height above 0.1 mm, and the merged polygon must pass
-//!    [`ConvexPolygon::new`] after [`localize`]. A diagonal once kept can never be removed
-//!    later (cells only grow, so angles at its ends only grow), so one pass is maximal: no
-//!    two adjacent output cells have a convex union.
+//!    [`ConvexPolygon::new`] after [`localize`] and stay at most [`MAX_CELL_DIAMETER`]
+//!    across (a patch is a local piece of crowd, and local f32 coordinates stay small).
+//!    A diagonal once kept can never be removed later (cells only grow, so angles at its
+//!    ends and diameters only grow), so one pass is maximal: no two adjacent output cells
+//!    have a convex union within that diameter.
 //! 4. **Slivers**: a cell narrower than [`THIN_WIDTH`] (its minimum width, exact for convex
 //!    polygons) is marked `thin`; the pattern layer gives such cells no walkers.
 //! 5. **Edges** are labelled: shared with another cell (mutual, identical endpoints: both are
 //!    the same spade vertices), a building facade (the nearest ring to the edge's midpoint is
 //!    that building) or the boundary.
+//!
+//! Invariants (tested, also by proptest): every cell passes `ConvexPolygon::new` after
+//! `localize`, shared edges are mutual with identical f64 endpoints, and Σ cell areas = the
+//! free area to a relative 1e-6.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::panic::AssertUnwindSafe;

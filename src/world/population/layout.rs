@@ -1,4 +1,8 @@
 //! Trajectories laid out for evaluation: one [`Layout`] per distinct patch, shared by index.
+//!
+//! Segments (start time f64, position and velocity f32, made by the same `Segment::new` as
+//! `Trajectory::sample`) lie in one array, each trajectory's track ended by a sentinel, so
+//! evaluation plays exactly what the patch's own sampling plays and reads one segment.
 
 use std::collections::HashMap;
 use std::sync::Arc;

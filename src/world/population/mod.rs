@@ -7,11 +7,31 @@
 //! is loaded, the same walker (same id) becomes the instance that starts at the matching
 //! input there, at the same absolute time. Walkers appear and disappear only at the
 //! boundary of the loaded region: at a face without a loaded neighbour, at a door, or with a
-//! patch that is loaded or evicted (the region's boundary moving).
+//! patch that is loaded or evicted (the region's boundary moving). [`Population::audit`]
+//! recounts every instance present from the patches alone: lost = present but unwalked,
+//! duplicated = walked twice, walked but absent, or a repeated id (tests and the headless run
+//! require both 0).
 //!
 //! Absolute time is f64; local time is `T − nπ`, exact in f64 (`nπ` and `T` are both
-//! representable and close), so a walker at T = 10⁹ s plays bit for bit what it plays at
-//! T = 0.
+//! representable and close); positions are patch-local f32, origins f64. A patch 10⁷ m out
+//! at T = 10⁹ s plays bit for bit the local motion it plays at the origin at T = 0 (test).
+//!
+//! **Runtime cost.** A step touches only the walkers whose instance ends in it and the sources
+//! that start someone in it: two heaps ([`schedule`]: `due`, end time → walker; `starting`,
+//! start time → source), each entry checked against the state when taken, so stale entries (a
+//! walker that moved, a source that stopped being one, an evicted slot) are skipped; an
+//! eviction removes its walkers one by one (each moved walker gets a new `due` entry). A
+//! distinct patch's trajectories are laid out once for evaluation ([`layout`], shared by
+//! every slot holding it). Each walker has a cursor beside it ([`cursor`]) holding the
+//! segment it plays and the next one, so a frame streams through the walkers and their
+//! cursors (a multiply-add per walker) and only walkers whose segment ended fetch one; a
+//! walker whose cursor holds nothing useful locates its segment by one multiplication by
+//! 1/h. Evaluation therefore takes `&mut self`. Tested against the oracle
+//! `Trajectory::sample` (floor-index search) bit for bit, over hand-offs, evictions, skipped
+//! and repeated frames. [`Population::evaluate_needed`] evaluates only the patches a view
+//! needs (`world::SimulationView`: a ground view cone and reach, conservative, tested against
+//! a sampling oracle) and the walkers the density shows (the book's LOS);
+//! [`Population::evaluate_parallel`] uses every core (same values).
 //!
 //! Split by job: [`walker`] holds the public data types, [`region`] the population and the
 //! loading and eviction of patches, [`handoff`] the advance in time (starts, hand-offs,
