@@ -1,28 +1,24 @@
-//! The crowd's people (book 7.2, 7.4, 7.5), everything the renderer needs from the CPU side:
-//! human templates (skeleton, body meshes with skin weights and LODs, appearance sets,
-//! accessories), procedural animation, motion kits and the asset database. Pure: no GPU.
+//! The crowd's people (book 7.2, 7.4, 7.5), everything the renderer needs from the CPU side.
+//! Pure: no GPU. Two folders with two jobs:
 //!
-//! Layering: `skeleton` → `body` (+ `appearance`, `accessory`) and `animation` →
-//! `locomotion` (clips) → `skinning` (CPU reference, rigid keyframes) → `impostor` (views and
-//! keyframes to bake) → `motion_kit` (the 4-D table) → `asset_db` (SQLite, Table 7.1 report).
-//! `preview` draws a template on the CPU, to look at. The per-frame pipeline's pure stages:
-//! `frustum` → `lod` (LOD selector, sorted slots) → `animator` (palettes, keyframes).
+//! * [`assets`]: offline. Human templates (skeleton, body meshes with skin weights and LODs,
+//!   appearance sets, accessories), procedural animation clips, rigid and impostor bakes,
+//!   motion kits and the asset database that stores them all.
+//! * [`frame`]: per frame. Walkers to bodies, frustum culling, the LOD selector and the
+//!   animator: what is drawn, at which level of detail, in which posture.
+//!
+//! `frame` uses `assets`; `assets` never uses `frame`. The modules are also re-exported here
+//! under their old names (`crowd::lod`, `crowd::asset_db`, …), which is how the rest of the
+//! crate reaches them.
 
-pub mod accessory;
-pub mod animation;
-pub mod animator;
-pub mod appearance;
-pub mod asset_db;
-pub mod bodies;
-pub mod body;
-pub mod frustum;
-pub mod impostor;
-pub mod locomotion;
-pub mod lod;
-pub mod motion_kit;
-pub mod preview;
-pub mod skeleton;
-pub mod skinning;
+pub mod assets;
+pub mod frame;
+
+pub use assets::db as asset_db;
+pub use assets::{
+    accessory, animation, appearance, body, impostor, locomotion, motion_kit, preview, skeleton, skinning,
+};
+pub use frame::{animator, bodies, frustum, lod};
 
 pub use animation::{Clip, Detail, Keyframe};
 pub use asset_db::{AssetDb, AssetDbError};

@@ -143,7 +143,7 @@ pub fn render_preview(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crowd::body::test_templates;
+    use crate::crowd::assets::body::test_templates;
 
     /// Silhouette rows of the front view: (first row, last row, width per row).
     fn front_rows(img: &RgbImage) -> (u32, u32, Vec<u32>) {

@@ -7,7 +7,7 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::body::{BOTTOM, HAIR, REGION_COUNT, SHOES, SKIN, TOP};
+use super::regions::{BOTTOM, HAIR, REGION_COUNT, SHOES, SKIN, TOP};
 use super::skeleton::HumanKind;
 
 /// A pattern printed over one clothing region (TOP or BOTTOM), in that region's chart UVs.

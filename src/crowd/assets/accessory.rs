@@ -5,7 +5,7 @@
 use glam::{Mat4, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
-use super::body::{chest_half_depth, head_centre};
+use super::landmarks::{chest_half_depth, head_centre};
 use super::skeleton::{HumanKind, Proportions, Skeleton, Transform};
 
 /// Mesh as (positions, normals, triangle indices), in the accessory's own frame, metres, sized

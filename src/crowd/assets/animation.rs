@@ -361,7 +361,7 @@ pub fn angle_between(a: Quat, b: Quat) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crowd::skeleton::{HumanKind, Proportions};
+    use crate::crowd::assets::skeleton::{HumanKind, Proportions};
 
     fn skeleton() -> Skeleton {
         Skeleton::human(&Proportions::of(HumanKind::Man))

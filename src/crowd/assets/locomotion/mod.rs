@@ -1,7 +1,7 @@
 //! Procedural skeletal animations for the human templates (book 7.4: the motion kits' clips):
 //! walk and run cycles at any speed with planted feet, idle, talk, sit, and arm variants
 //! (hand in the pocket, holding a phone) layered over them with
-//! [`super::animation::layer_clip`].
+//! [`crate::crowd::assets::animation::layer_clip`].
 //!
 //! Gait model (per gait cycle = two steps):
 //! * walk: cycle frequency `f = 0.80 · v^0.5 · √(L₀/L)` Hz (cadence grows as the square root
@@ -22,8 +22,8 @@ use std::f32::consts::{PI, TAU};
 
 use glam::{EulerRot, Quat, Vec3};
 
-use super::animation::{Clip, JointMask, Keyframe, Side};
-use super::skeleton::{Proportions, Skeleton, Transform};
+use crate::crowd::assets::animation::{Clip, JointMask, Keyframe, Side};
+use crate::crowd::assets::skeleton::{Proportions, Skeleton, Transform};
 
 /// Keyframe rate of the skeletal clips, Hz.
 pub const KEYFRAME_RATE: f32 = 30.0;
@@ -576,7 +576,7 @@ pub fn idle(skeleton: &Skeleton, _proportions: &Proportions) -> Clip {
 
 /// Talking: the idle plus jaw opening and closing (syllables), head nods and right-hand
 /// gestures with finger motion, 4 s loop. The jaw and fingers only show with
-/// [`super::animation::Detail::Full`].
+/// [`crate::crowd::assets::animation::Detail::Full`].
 #[must_use]
 pub fn talk(skeleton: &Skeleton, _proportions: &Proportions) -> Clip {
     let Some(rig) = Rig::new(skeleton) else { return bind_clip("talk", skeleton, 0.0) };
@@ -681,7 +681,7 @@ fn arm_pose_clip(
 }
 
 /// Arm layer: the hand of `side` in the trouser pocket, fingers curled. Layer it over a clip
-/// with [`super::animation::layer_clip`] and [`arm_mask`].
+/// with [`crate::crowd::assets::animation::layer_clip`] and [`arm_mask`].
 #[must_use]
 pub fn pocket(skeleton: &Skeleton, side: Side) -> Clip {
     let s = side.sign();
@@ -751,8 +751,8 @@ pub fn library(skeleton: &Skeleton, proportions: &Proportions) -> Vec<Clip> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crowd::animation::{AnimationCache, Detail, PoseOutput, angle_between, evaluate, layer_clip};
-    use crate::crowd::skeleton::HumanKind;
+    use crate::crowd::assets::animation::{AnimationCache, Detail, PoseOutput, angle_between, evaluate, layer_clip};
+    use crate::crowd::assets::skeleton::HumanKind;
 
     /// World positions over two cycles, sampled 4× per keyframe, of a foot's heel and toes
     /// points; returns the max horizontal slide of either point while it touches the ground,

@@ -154,8 +154,8 @@ pub fn rigid_keyframes(skeleton: &Skeleton, clip: &Clip, mesh: SkinnedMesh<'_>, 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crowd::animation::Keyframe;
-    use crate::crowd::skeleton::{HumanKind, Proportions};
+    use crate::crowd::assets::animation::Keyframe;
+    use crate::crowd::assets::skeleton::{HumanKind, Proportions};
     use glam::Quat;
 
     /// Tiny deterministic generator (tests must not depend on a rand version's API).

@@ -39,16 +39,16 @@ use serde::Serialize;
 
 use rayon::prelude::*;
 
-use super::accessory::{self, Accessory, AccessoryMount};
-use super::animation::{Clip, Detail, Keyframe, Side, layer_clip, sample};
-use super::body::{BodyMesh, HumanTemplate, SegmentationMap, build_template};
-use super::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};
-use super::locomotion::{self, PhoneHold};
-use super::motion_kit::{
+use crate::crowd::assets::accessory::{self, Accessory, AccessoryMount};
+use crate::crowd::assets::animation::{Clip, Detail, Keyframe, Side, layer_clip, sample};
+use crate::crowd::assets::body::{BodyMesh, HumanTemplate, SegmentationMap, build_template};
+use crate::crowd::assets::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};
+use crate::crowd::assets::locomotion::{self, PhoneHold};
+use crate::crowd::assets::motion_kit::{
     Action, AnimSpec, ArmAction, Catalogue, MotionKit, MotionKitTable, SubAction, TemplateAnimations,
 };
-use super::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
-use super::skinning::{RigidAnimation, SkinnedMesh, rigid_keyframes};
+use crate::crowd::assets::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
+use crate::crowd::assets::skinning::{RigidAnimation, SkinnedMesh, rigid_keyframes};
 use crate::output::Staged;
 
 /// Version of the table layout (2: a `crc` column in every table).
@@ -1393,7 +1393,7 @@ mod tests {
     use std::sync::OnceLock;
 
     use super::*;
-    use crate::crowd::body::test_templates;
+    use crate::crowd::assets::body::test_templates;
 
     /// A small catalogue that keeps the rules: slow walks, three runs, two still clips.
     fn small_catalogue() -> Catalogue {
@@ -1635,9 +1635,9 @@ mod tests {
         let t = &a.templates[0];
         let clip = t.skeletal.iter().find(|c| c.name == "walk_1.3ms_none_phone").unwrap();
         let s = &t.template.skeleton;
-        let mut cache = crate::crowd::animation::AnimationCache::new(s);
-        let mut out = crate::crowd::animation::PoseOutput::default();
-        crate::crowd::animation::evaluate(s, clip, 0.3, Detail::Body, &mut cache, &mut out);
+        let mut cache = crate::crowd::assets::animation::AnimationCache::new(s);
+        let mut out = crate::crowd::assets::animation::PoseOutput::default();
+        crate::crowd::assets::animation::evaluate(s, clip, 0.3, Detail::Body, &mut cache, &mut out);
         let hand = |n: &str| out.world[usize::from(s.find(n).unwrap())].translation.y;
         assert!(hand("hand_r") > hand("hand_l") + 0.3, "{} {}", hand("hand_r"), hand("hand_l"));
     }
@@ -1666,7 +1666,7 @@ mod tests {
     }
 
     /// The whole default database: built, reopened, measured. Run in release:
-    /// `cargo test --release --no-default-features --lib crowd::asset_db -- --ignored --nocapture`.
+    /// `cargo test --release --no-default-features --lib crowd::assets::db -- --ignored --nocapture`.
     #[test]
     #[ignore = "builds the full default database; run in release to measure"]
     fn default_database_report() {
