@@ -66,6 +66,19 @@ pub struct AccessoryGroup {
 /// Mounts a template may have (bits of [`crate::crowd::frame::lod::Body::accessories`]).
 pub const MAX_MOUNTS: usize = 8;
 
+/// One slot group and what animating it reads.
+#[derive(Clone, Copy)]
+struct GroupCtx<'a> {
+    group: &'a SlotGroup,
+    /// The group's bodies (indices into `bodies`), in slot order.
+    order: &'a [u32],
+    bodies: &'a [Body],
+    t: &'a TemplateAssets,
+    kits: &'a MotionKitTable,
+    table: &'a AnimationTable,
+    appearance_base: u32,
+}
+
 /// Reused buffers of the animator.
 #[derive(Debug)]
 pub struct Animator {
@@ -155,112 +168,123 @@ impl Animator {
                 continue;
             };
             let appearance_base = table.appearance_base.get(usize::from(group.template)).copied().unwrap_or(0);
+            let g = GroupCtx { group, order: &slots.order[range], bodies, t, kits, table, appearance_base };
             match group.representation {
-                Representation::Deformable(lod) => {
-                    let detail = if lod == 0 { Detail::Full } else { Detail::Body };
-                    let cache = &mut self.caches[usize::from(group.template)];
-                    for &i in &slots.order[range] {
-                        let b = &bodies[i as usize];
-                        let base = self.joints.len() as u32;
-                        let clip = kits.get(b.kit).and_then(|k| t.skeletal.get(k.skeletal as usize));
-                        match clip {
-                            Some(clip) => {
-                                evaluate(&t.template.skeleton, clip, b.time, detail, cache, &mut self.pose);
-                                push_palette(&mut self.joints, &self.pose);
-                            }
-                            None => self.joints.extend(std::iter::repeat_n(
-                                [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-                                t.template.skeleton.len(),
-                            )),
-                        }
-                        self.palettes += 1;
-                        let mut inst = base_instance(b, group, base);
-                        inst.appearance += appearance_base;
-                        self.instances.push(inst);
-                        if self.accessories {
-                            push_accessories(&mut self.accessory_scratch, table, group.template, b, inst);
-                        }
-                    }
-                }
-                Representation::Rigid => {
-                    let bases = table.rigid_base.get(usize::from(group.template));
-                    let verts = table.rigid_vertices.get(usize::from(group.template)).copied().unwrap_or(0);
-                    for &i in &slots.order[range] {
-                        let b = &bodies[i as usize];
-                        let kit = kits.get(b.kit);
-                        let anim = kit.map_or(0, |k| k.rigid as usize);
-                        let base = bases.and_then(|v| v.get(anim).copied().flatten());
-                        let frame = match (base, t.rigid.get(anim)) {
-                            (Some(base), Some(r)) => {
-                                base + verts * keyframe_slot(phase(b, kit, t), r.frames.len(), true)
-                            }
-                            _ => first_uploaded(bases),
-                        };
-                        self.rigid += 1;
-                        let mut inst = base_instance(b, group, frame);
-                        inst.appearance += appearance_base;
-                        self.instances.push(inst);
-                        if self.accessories && worn(table, group.template, b) != 0 {
-                            // The wearer's pose at the shown keyframe, from the rigid animation's
-                            // source clip, so the accessory sits where the baked mesh is.
-                            let source = table
-                                .rigid_source
-                                .get(usize::from(group.template))
-                                .and_then(|v| v.get(anim).copied().flatten())
-                                .and_then(|c| t.skeletal.get(c as usize));
-                            if let (Some(clip), Some(r)) = (source, t.rigid.get(anim)) {
-                                // Rigid wearers showing the same keyframe share one palette
-                                // (`frame` identifies template, animation and keyframe).
-                                let palette_base = match self.keyframe_palettes.get(&frame) {
-                                    Some(&base) => base,
-                                    None => {
-                                        let k = keyframe_slot(phase(b, kit, t), r.frames.len(), true);
-                                        let time = if r.frequency > 0.0 { k as f32 / r.frequency } else { 0.0 };
-                                        let cache = &mut self.caches[usize::from(group.template)];
-                                        evaluate(&t.template.skeleton, clip, time, Detail::Body, cache, &mut self.pose);
-                                        let base = self.joints.len() as u32;
-                                        push_palette(&mut self.joints, &self.pose);
-                                        self.accessory_palettes += 1;
-                                        self.keyframe_palettes.insert(frame, base);
-                                        base
-                                    }
-                                };
-                                push_accessories(
-                                    &mut self.accessory_scratch,
-                                    table,
-                                    group.template,
-                                    b,
-                                    Instance { data: palette_base, ..inst },
-                                );
-                            }
-                        }
-                    }
-                }
-                Representation::Impostor => {
-                    let bases = table.impostor_base.get(usize::from(group.template));
-                    self.impostor_scratch.clear();
-                    for &i in &slots.order[range] {
-                        let b = &bodies[i as usize];
-                        let kit = kits.get(b.kit);
-                        let anim = kit.map_or(0, |k| k.impostor as usize);
-                        let base = bases.and_then(|v| v.get(anim).copied().flatten());
-                        let layer = match (base, t.impostor.get(anim)) {
-                            (Some(base), Some(a)) => base + keyframe_slot(phase(b, kit, t), a.keyframes.len(), false),
-                            _ => first_uploaded(bases),
-                        };
-                        self.impostors += 1;
-                        let mut inst = base_instance(b, group, layer);
-                        inst.appearance += appearance_base;
-                        self.impostor_scratch.push(inst);
-                    }
-                    // Layers are allocated animation by animation, keyframe by keyframe, so a
-                    // stable counting sort by layer gives the book's [animation][keyframe]
-                    // order within this template × appearance slot.
-                    counting_sort_by_layer(&self.impostor_scratch, &mut self.layer_counts, &mut self.instances);
-                }
+                Representation::Deformable(lod) => self.animate_deformable(&g, lod),
+                Representation::Rigid => self.animate_rigid(&g),
+                Representation::Impostor => self.animate_impostor(&g),
             }
         }
         self.sort_accessories(templates.len());
+    }
+
+    /// Deformable humans of one slot group: a palette each (full detail only at LOD 0).
+    fn animate_deformable(&mut self, g: &GroupCtx<'_>, lod: u8) {
+        let GroupCtx { group, order, bodies, t, kits, table, appearance_base } = *g;
+        let detail = if lod == 0 { Detail::Full } else { Detail::Body };
+        let cache = &mut self.caches[usize::from(group.template)];
+        for &i in order {
+            let b = &bodies[i as usize];
+            let base = self.joints.len() as u32;
+            let clip = kits.get(b.kit).and_then(|k| t.skeletal.get(k.skeletal as usize));
+            match clip {
+                Some(clip) => {
+                    evaluate(&t.template.skeleton, clip, b.time, detail, cache, &mut self.pose);
+                    push_palette(&mut self.joints, &self.pose);
+                }
+                None => self
+                    .joints
+                    .extend(std::iter::repeat_n([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0], t.template.skeleton.len())),
+            }
+            self.palettes += 1;
+            let mut inst = base_instance(b, group, base);
+            inst.appearance += appearance_base;
+            self.instances.push(inst);
+            if self.accessories {
+                push_accessories(&mut self.accessory_scratch, table, group.template, b, inst);
+            }
+        }
+    }
+
+    /// Rigid humans of one slot group: the pre-deformed keyframe to show, and a palette per
+    /// shown keyframe for the accessories of those who wear any.
+    fn animate_rigid(&mut self, g: &GroupCtx<'_>) {
+        let GroupCtx { group, order, bodies, t, kits, table, appearance_base } = *g;
+        let bases = table.rigid_base.get(usize::from(group.template));
+        let verts = table.rigid_vertices.get(usize::from(group.template)).copied().unwrap_or(0);
+        for &i in order {
+            let b = &bodies[i as usize];
+            let kit = kits.get(b.kit);
+            let anim = kit.map_or(0, |k| k.rigid as usize);
+            let base = bases.and_then(|v| v.get(anim).copied().flatten());
+            let frame = match (base, t.rigid.get(anim)) {
+                (Some(base), Some(r)) => base + verts * keyframe_slot(phase(b, kit, t), r.frames.len(), true),
+                _ => first_uploaded(bases),
+            };
+            self.rigid += 1;
+            let mut inst = base_instance(b, group, frame);
+            inst.appearance += appearance_base;
+            self.instances.push(inst);
+            if self.accessories && worn(table, group.template, b) != 0 {
+                // The wearer's pose at the shown keyframe, from the rigid animation's
+                // source clip, so the accessory sits where the baked mesh is.
+                let source = table
+                    .rigid_source
+                    .get(usize::from(group.template))
+                    .and_then(|v| v.get(anim).copied().flatten())
+                    .and_then(|c| t.skeletal.get(c as usize));
+                if let (Some(clip), Some(r)) = (source, t.rigid.get(anim)) {
+                    // Rigid wearers showing the same keyframe share one palette
+                    // (`frame` identifies template, animation and keyframe).
+                    let palette_base = match self.keyframe_palettes.get(&frame) {
+                        Some(&base) => base,
+                        None => {
+                            let k = keyframe_slot(phase(b, kit, t), r.frames.len(), true);
+                            let time = if r.frequency > 0.0 { k as f32 / r.frequency } else { 0.0 };
+                            let cache = &mut self.caches[usize::from(group.template)];
+                            evaluate(&t.template.skeleton, clip, time, Detail::Body, cache, &mut self.pose);
+                            let base = self.joints.len() as u32;
+                            push_palette(&mut self.joints, &self.pose);
+                            self.accessory_palettes += 1;
+                            self.keyframe_palettes.insert(frame, base);
+                            base
+                        }
+                    };
+                    push_accessories(
+                        &mut self.accessory_scratch,
+                        table,
+                        group.template,
+                        b,
+                        Instance { data: palette_base, ..inst },
+                    );
+                }
+            }
+        }
+    }
+
+    /// Impostors of one slot group: the atlas layer of their keyframe, sorted by layer.
+    fn animate_impostor(&mut self, g: &GroupCtx<'_>) {
+        let GroupCtx { group, order, bodies, t, kits, table, appearance_base } = *g;
+        let bases = table.impostor_base.get(usize::from(group.template));
+        self.impostor_scratch.clear();
+        for &i in order {
+            let b = &bodies[i as usize];
+            let kit = kits.get(b.kit);
+            let anim = kit.map_or(0, |k| k.impostor as usize);
+            let base = bases.and_then(|v| v.get(anim).copied().flatten());
+            let layer = match (base, t.impostor.get(anim)) {
+                (Some(base), Some(a)) => base + keyframe_slot(phase(b, kit, t), a.keyframes.len(), false),
+                _ => first_uploaded(bases),
+            };
+            self.impostors += 1;
+            let mut inst = base_instance(b, group, layer);
+            inst.appearance += appearance_base;
+            self.impostor_scratch.push(inst);
+        }
+        // Layers are allocated animation by animation, keyframe by keyframe, so a
+        // stable counting sort by layer gives the book's [animation][keyframe]
+        // order within this template × appearance slot.
+        counting_sort_by_layer(&self.impostor_scratch, &mut self.layer_counts, &mut self.instances);
     }
 
     /// Counting sort of the accessory instances by (template, mount) into groups.

@@ -18,12 +18,20 @@
 //! are solved with analytic two-bone IK from the hip to the planned ankle; the pelvis is
 //! lowered where a leg could not reach (smoothly), which produces the walk's bob.
 
+mod poses;
+mod rig;
+
 use std::f32::consts::{PI, TAU};
 
 use glam::{EulerRot, Quat, Vec3};
 
-use crate::crowd::assets::animation::{Clip, JointMask, Keyframe, Side};
-use crate::crowd::assets::skeleton::{Proportions, Skeleton, Transform};
+use crate::crowd::assets::animation::{Clip, Keyframe};
+use crate::crowd::assets::skeleton::{Proportions, Skeleton};
+
+pub use self::poses::{BENCH_HEIGHT, PhoneHold, arm_mask, idle, phone, pocket, sit, talk};
+use self::rig::{
+    FootPlan, FootState, Rig, bind_clip, curl_fingers, make_clip, reachable_hip_y, rx, smooth_upper, solve_legs,
+};
 
 /// Keyframe rate of the skeletal clips, Hz.
 pub const KEYFRAME_RATE: f32 = 30.0;
@@ -102,289 +110,6 @@ pub fn run_gait(p: &Proportions, speed: f32) -> Gait {
     }
 }
 
-fn smooth(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
-}
-
-/// Fractions of the swing spent lifting the foot straight up and putting it straight down.
-const LIFT_OFF: f32 = 0.1;
-const LAND: f32 = 0.85;
-
-fn rx(a: f32) -> Quat {
-    Quat::from_rotation_x(a)
-}
-
-/// Joint indices and bind geometry of a human skeleton.
-#[derive(Clone, Debug)]
-struct Rig {
-    n: usize,
-    pelvis: usize,
-    pelvis_bind: Vec3,
-    spine: [usize; 3],
-    neck: usize,
-    head: usize,
-    jaw: usize,
-    legs: [Leg; 2],
-    arms: [Arm; 2],
-    height: f32,
-}
-
-#[derive(Clone, Copy, Debug)]
-struct Leg {
-    thigh: usize,
-    calf: usize,
-    foot: usize,
-    toes: usize,
-    /// Thigh joint offset in the pelvis frame.
-    hip: Vec3,
-    /// Knee offset from the hip, ankle offset from the knee, toes offset from the ankle.
-    u1: Vec3,
-    u2: Vec3,
-    toe_rel: Vec3,
-    /// Heel (ground point under the back of the foot) offset from the ankle.
-    heel_rel: Vec3,
-    /// Bind ankle height above the ground.
-    ankle_y: f32,
-}
-
-#[derive(Clone, Copy, Debug)]
-struct Arm {
-    side: f32,
-    upper: usize,
-    lower: usize,
-    hand: usize,
-    /// Finger joints, thumb first, three phalanges each.
-    fingers: [[usize; 3]; 5],
-}
-
-impl Rig {
-    fn new(s: &Skeleton) -> Option<Rig> {
-        let f = |name: &str| s.find(name).map(usize::from);
-        let bind = s.bind_world();
-        let leg = |side: Side| -> Option<Leg> {
-            let sx = side.suffix();
-            let (thigh, calf, foot, toes) = (
-                f(&format!("thigh{sx}"))?,
-                f(&format!("calf{sx}"))?,
-                f(&format!("foot{sx}"))?,
-                f(&format!("toes{sx}"))?,
-            );
-            let ankle_y = bind[foot].translation.y;
-            let toe_rel = s.joints[toes].bind.translation;
-            Some(Leg {
-                thigh,
-                calf,
-                foot,
-                toes,
-                hip: s.joints[thigh].bind.translation,
-                u1: s.joints[calf].bind.translation,
-                u2: s.joints[foot].bind.translation,
-                toe_rel,
-                heel_rel: Vec3::new(0.0, -ankle_y, -0.3 * toe_rel.z.abs()),
-                ankle_y,
-            })
-        };
-        let arm = |side: Side| -> Option<Arm> {
-            let sx = side.suffix();
-            let mut fingers = [[0; 3]; 5];
-            for (k, name) in ["thumb", "index", "middle", "ring", "pinky"].iter().enumerate() {
-                for (p, slot) in fingers[k].iter_mut().enumerate() {
-                    *slot = f(&format!("{name}_0{}{sx}", p + 1))?;
-                }
-            }
-            Some(Arm {
-                side: side.sign(),
-                upper: f(&format!("upper_arm{sx}"))?,
-                lower: f(&format!("lower_arm{sx}"))?,
-                hand: f(&format!("hand{sx}"))?,
-                fingers,
-            })
-        };
-        let pelvis = f("pelvis")?;
-        let head = f("head")?;
-        Some(Rig {
-            n: s.len(),
-            pelvis,
-            pelvis_bind: bind[pelvis].translation,
-            spine: [f("spine_01")?, f("spine_02")?, f("spine_03")?],
-            neck: f("neck")?,
-            head,
-            jaw: f("jaw")?,
-            legs: [leg(Side::Left)?, leg(Side::Right)?],
-            arms: [arm(Side::Left)?, arm(Side::Right)?],
-            height: bind[head].translation.y.max(0.1),
-        })
-    }
-}
-
-/// Analytic two-bone IK: world rotations of the upper and lower bone so that the chain rooted
-/// at `root` (bone vectors `u1`, `u2` in their bind frames, parent world rotation `parent`)
-/// ends at `target`, bending towards `pole`. Out-of-reach targets are clamped along the
-/// root→target line.
-fn two_bone(root: Vec3, parent: Quat, u1: Vec3, u2: Vec3, target: Vec3, pole: Vec3) -> (Quat, Quat) {
-    let (l1, l2) = (u1.length().max(1e-4), u2.length().max(1e-4));
-    let d = target - root;
-    let dir = d.try_normalize().unwrap_or(-Vec3::Y);
-    let len = d.length().clamp((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-5);
-    let a = (l1 * l1 - l2 * l2 + len * len) / (2.0 * len);
-    let h = (l1 * l1 - a * a).max(0.0).sqrt();
-    let bend = (pole - dir * pole.dot(dir))
-        .try_normalize()
-        .or_else(|| dir.any_orthonormal_vector().try_normalize())
-        .unwrap_or(Vec3::Z);
-    let mid = root + dir * a + bend * h;
-    let end = root + dir * len;
-    let r1 = Quat::from_rotation_arc(parent * (u1 / l1), (mid - root).try_normalize().unwrap_or(dir)) * parent;
-    let r2 = Quat::from_rotation_arc(r1 * (u2 / l2), (end - mid).try_normalize().unwrap_or(dir)) * r1;
-    (r1.normalize(), r2.normalize())
-}
-
-/// A foot's planned state: ankle position (in-place frame), foot pitch (positive: heel up)
-/// and the world rotation of the toes.
-#[derive(Clone, Copy, Debug)]
-struct FootState {
-    ankle: Vec3,
-    pitch: f32,
-    toes: Quat,
-    /// How much the pelvis must stay low enough for this foot to be reached: 1 on the
-    /// ground, fading out early in the swing (a swing foot out of reach is simply lifted).
-    support: f32,
-}
-
-/// Stance/swing shape of a gait.
-#[derive(Clone, Copy, Debug)]
-struct FootPlan {
-    gait: Gait,
-    /// Heel-strike dorsiflexion, radians.
-    heel_strike: f32,
-    /// Toe-off pitch, radians.
-    toe_off: f32,
-    /// End of the heel rocker and start of the toe rocker, fractions of the stance.
-    flat_from: f32,
-    heel_off: f32,
-    /// Ankle lift at mid-swing, m.
-    lift: f32,
-    /// Fraction of the leg's length a stance leg may extend to.
-    reach: f32,
-    /// Fraction of the swing over which the lifted foot stops holding the pelvis down.
-    release: f32,
-}
-
-impl FootPlan {
-    fn stance(&self, leg: &Leg, phase: f32, anchor: f32, x: f32) -> FootState {
-        let g = self.gait;
-        let u = (phase / g.stance.max(1e-3)).clamp(0.0, 1.0);
-        // The ground moves backwards under the in-place character at exactly the speed.
-        let ground = -g.stride * phase;
-        if u < self.heel_off {
-            let pitch =
-                if u < self.flat_from { -self.heel_strike * (1.0 - smooth(u / self.flat_from.max(1e-3))) } else { 0.0 };
-            let heel = Vec3::new(x, 0.0, anchor + ground);
-            let toes = if u < self.flat_from { rx(pitch) } else { Quat::IDENTITY };
-            FootState { ankle: heel - rx(pitch) * leg.heel_rel, pitch, toes, support: 1.0 }
-        } else {
-            let r = (u - self.heel_off) / (1.0 - self.heel_off).max(1e-3);
-            let pitch = self.toe_off * r * r;
-            let toe = Vec3::new(x, leg.ankle_y + leg.toe_rel.y, anchor - leg.heel_rel.z + leg.toe_rel.z + ground);
-            FootState { ankle: toe - rx(pitch) * leg.toe_rel, pitch, toes: Quat::IDENTITY, support: 1.0 }
-        }
-    }
-
-    /// `phase` in [0, 1): 0 is the heel strike.
-    fn state(&self, leg: &Leg, phase: f32, anchor: f32, x: f32) -> FootState {
-        let g = self.gait;
-        let phase = phase.rem_euclid(1.0);
-        if phase <= g.stance {
-            return self.stance(leg, phase, anchor, x);
-        }
-        let s = ((phase - g.stance) / (1.0 - g.stance).max(1e-3)).clamp(0.0, 1.0);
-        let a = self.stance(leg, g.stance, anchor, x);
-        let b = self.stance(leg, 0.0, anchor, x);
-        // World-frame travel, relative to the landing point: the foot first lifts straight up,
-        // then travels, then lands straight down, so nothing near the ground slides. In the
-        // in-place frame the world stands still by moving backwards at the speed.
-        let ground = g.stride * (1.0 - g.stance);
-        let start = a.ankle.z - b.ankle.z - ground;
-        let travel = start * (1.0 - smooth((s - LIFT_OFF) / (LAND - LIFT_OFF)));
-        let z = b.ankle.z + travel + ground * (1.0 - s);
-        let y = a.ankle.y + (b.ankle.y - a.ankle.y) * smooth(s) + self.lift * (PI * s).sin().powi(2);
-        let pitch = a.pitch + (b.pitch - a.pitch) * smooth((s - LIFT_OFF) / (0.7 - LIFT_OFF));
-        let foot = rx(pitch);
-        let toes = Quat::IDENTITY.slerp(foot, smooth(s / 0.3));
-        FootState { ankle: Vec3::new(x, y, z), pitch, toes, support: 1.0 - smooth(s / self.release.max(1e-3)) }
-    }
-}
-
-/// Hip height allowing the leg rooted at `hip_xz` to reach `ankle` with its knee still bent.
-fn reachable_hip_y(leg: &Leg, reach: f32, hip: Vec3, ankle: Vec3) -> f32 {
-    let reach = reach * (leg.u1.length() + leg.u2.length());
-    let dxz = Vec3::new(hip.x - ankle.x, 0.0, hip.z - ankle.z).length();
-    if dxz >= reach { ankle.y + 0.1 * reach } else { ankle.y + (reach * reach - dxz * dxz).sqrt() }
-}
-
-/// Cyclic dilation then box blur of `v` by `w` samples: a smooth curve never below `v`.
-fn smooth_upper(v: &[f32], w: usize) -> Vec<f32> {
-    let n = v.len();
-    if n == 0 {
-        return Vec::new();
-    }
-    let at = |i: isize| v[i.rem_euclid(n as isize) as usize];
-    let w = w as isize;
-    let dil: Vec<f32> = (0..n as isize).map(|i| (-w..=w).map(|k| at(i + k)).fold(f32::MIN, f32::max)).collect();
-    let dat = |i: isize| dil[i.rem_euclid(n as isize) as usize];
-    (0..n as isize).map(|i| (-w..=w).map(|k| dat(i + k)).sum::<f32>() / (2 * w + 1) as f32).collect()
-}
-
-/// Sets the finger curl of `arm` (radians per phalanx, thumb curled less), rotating towards
-/// the palm, which faces the body in the bind posture.
-fn curl_fingers(rot: &mut [Quat], arm: &Arm, curl: [f32; 3]) {
-    for (k, finger) in arm.fingers.iter().enumerate() {
-        for (p, &j) in finger.iter().enumerate() {
-            let c = curl[p];
-            rot[j] = if k == 0 {
-                Quat::from_rotation_z(-arm.side * 0.5 * c) * rx(0.3 * c)
-            } else {
-                Quat::from_rotation_z(-arm.side * c * (1.0 + 0.08 * k as f32))
-            };
-        }
-    }
-}
-
-fn make_clip(name: String, speed: f32, duration: f32, rig_n: usize, mut frame: impl FnMut(f32) -> Keyframe) -> Clip {
-    let duration = if duration.is_finite() && duration > 1e-3 { duration } else { 1.0 };
-    let intervals = ((duration * KEYFRAME_RATE).round() as usize).max(1);
-    let keyframes: Vec<Keyframe> = (0..=intervals)
-        .map(|k| {
-            let mut kf = frame(k as f32 / intervals as f32);
-            kf.rotations.resize(rig_n, Quat::IDENTITY);
-            kf
-        })
-        .collect();
-    Clip { name, duration, speed, frequency: intervals as f32 / duration, keyframes, looping: true }
-}
-
-/// Legs of a posture from foot targets: IK for both legs, with the pelvis at `pelvis`
-/// (world translation) and rotation `pelvis_rot`.
-fn solve_legs(rig: &Rig, rot: &mut [Quat], pelvis: Vec3, pelvis_rot: Quat, feet: &[FootState; 2]) {
-    for (leg, foot) in rig.legs.iter().zip(feet) {
-        let hip = pelvis + pelvis_rot * leg.hip;
-        let pole = pelvis_rot * Vec3::Z;
-        let (thigh, calf) = two_bone(hip, pelvis_rot, leg.u1, leg.u2, foot.ankle, pole);
-        let foot_world = rx(foot.pitch);
-        rot[leg.thigh] = (pelvis_rot.conjugate() * thigh).normalize();
-        rot[leg.calf] = (thigh.conjugate() * calf).normalize();
-        rot[leg.foot] = (calf.conjugate() * foot_world).normalize();
-        rot[leg.toes] = (foot_world.conjugate() * foot.toes).normalize();
-    }
-}
-
-fn bind_clip(name: &str, skeleton: &Skeleton, speed: f32) -> Clip {
-    let mut c = Clip::bind(name, skeleton.len());
-    c.speed = speed;
-    c
-}
-
 /// A walk cycle at `speed` m/s (clamped to [`WALK_RANGE`]), one gait cycle long, looping.
 /// Precondition: `skeleton` is a [`Skeleton::human`] (other skeletons get a bind clip).
 #[must_use]
@@ -409,29 +134,7 @@ pub fn cycle(skeleton: &Skeleton, gait: Gait) -> Clip {
     // Speed at the equivalent Froude number for the reference leg: the foot roll follows it.
     let hip_h = (rig.pelvis_bind.y + rig.legs[0].hip.y).max(0.1);
     let vn = v * (REFERENCE_LEG / hip_h).sqrt();
-    let plan = if run {
-        FootPlan {
-            gait,
-            heel_strike: 12f32.to_radians(),
-            toe_off: (55.0 + 5.0 * (vn - 2.5)).min(68.0).to_radians(),
-            flat_from: 0.1,
-            heel_off: 0.35,
-            lift: 0.16 + 0.04 * (v - 2.5),
-            reach: RUN_REACH,
-            release: 0.04,
-        }
-    } else {
-        FootPlan {
-            gait,
-            heel_strike: (6.0 + 8.0 * vn).min(24.0).to_radians(),
-            toe_off: (40.0 + 15.0 * vn).min(72.0).to_radians(),
-            flat_from: 0.15,
-            heel_off: (0.55 - 0.1 * vn).clamp(0.35, 0.5),
-            lift: 0.035 + 0.02 * v,
-            reach: REACH,
-            release: 0.12,
-        }
-    };
+    let plan = foot_plan(gait, vn);
     let h = rig.height;
     let leg_len = rig.legs[0].u1.length() + rig.legs[0].u2.length();
     // Desired pelvis height (before the reach constraint lowers it): a walk keeps the knees
@@ -450,26 +153,8 @@ pub fn cycle(skeleton: &Skeleton, gait: Gait) -> Clip {
     let list_amp = if run { 3f32 } else { 2.0 + 1.0 * v }.to_radians();
     let lean = if run { 8.0 + 2.0 * (v - 2.5) } else { 1.5 + 1.5 * v }.to_radians();
     let foot_x: [f32; 2] = [rig.legs[0].hip.x * 0.85, rig.legs[1].hip.x * 0.85];
-    // Where the heel lands (in-place z at heel strike): the one needing the least pelvis drop
-    // over the stance, the middle of the best ones.
-    let anchor = {
-        let leg = &rig.legs[0];
-        let mut scores = Vec::new();
-        for k in -40..=40 {
-            let c = k as f32 * 0.01 * h;
-            let mut worst = 0.0_f32;
-            for i in 0..=24 {
-                let phase = gait.stance * i as f32 / 24.0;
-                let foot = plan.stance(leg, phase, c, foot_x[0]);
-                let hip = rig.pelvis_bind + Vec3::new(0.0, base_y(phase), 0.0) + leg.hip;
-                worst = worst.max(hip.y - reachable_hip_y(leg, plan.reach, hip, foot.ankle));
-            }
-            scores.push((c, worst));
-        }
-        let best = scores.iter().map(|s| s.1).fold(f32::MAX, f32::min);
-        let good: Vec<f32> = scores.iter().filter(|s| s.1 <= best + 1e-3).map(|s| s.0).collect();
-        good.get(good.len() / 2).copied().unwrap_or(0.0)
-    };
+    // Where the heel lands (in-place z at heel strike).
+    let anchor = heel_anchor(&rig, &plan, h, foot_x, &base_y);
     let pelvis_rot = |phase: f32| -> Quat {
         let a = TAU * phase;
         Quat::from_rotation_y(-yaw_amp * a.cos()) * Quat::from_rotation_z(list_amp * a.sin())
@@ -479,18 +164,7 @@ pub fn cycle(skeleton: &Skeleton, gait: Gait) -> Clip {
     };
     // Pelvis drop needed so that both legs reach their targets, then smoothed (never less).
     let samples = ((KEYFRAME_RATE / gait.frequency.max(0.1)).round() as usize).max(8) * 2;
-    let drops: Vec<f32> = (0..samples)
-        .map(|i| {
-            let phase = i as f32 / samples as f32;
-            let p = rig.pelvis_bind + Vec3::new(sway * (TAU * phase).sin(), base_y(phase), 0.0);
-            let r = pelvis_rot(phase);
-            let feet = feet_at(phase);
-            rig.legs.iter().zip(&feet).fold(0.0_f32, |d, (leg, f)| {
-                let hip = p + r * leg.hip;
-                d.max(f.support * (hip.y - reachable_hip_y(leg, plan.reach, hip, f.ankle)))
-            })
-        })
-        .collect();
+    let drops = pelvis_drops(&rig, &plan, samples, sway, &base_y, &pelvis_rot, &feet_at);
     // Runs smooth less, so that the landing's dip does not flatten the flight.
     let drops = smooth_upper(&drops, if run { 1 } else { samples / 24 + 1 });
     // Sampled at twice the keyframe rate; the max of the two neighbours never undershoots.
@@ -531,209 +205,79 @@ pub fn cycle(skeleton: &Skeleton, gait: Gait) -> Clip {
     })
 }
 
-/// Idle-like in-place body motion shared by [`idle`] and [`talk`]: weight shift from one leg
-/// to the other (feet planted by IK), breathing, small head motion. `phase` in [0, 1] over
-/// `duration` seconds; frequencies are whole multiples of the cycle so it loops.
-fn idle_pose(rig: &Rig, phase: f32) -> Keyframe {
-    let mut rot = vec![Quat::IDENTITY; rig.n];
-    let a = TAU * phase;
-    let leg_len = rig.legs[0].u1.length() + rig.legs[0].u2.length();
-    let root = Vec3::new(0.025 * a.sin(), -0.012 * leg_len - 0.004 * (2.0 * a).cos(), 0.005 * (2.0 * a).sin());
-    let pr = Quat::from_rotation_z(0.03 * a.sin()) * Quat::from_rotation_y(0.02 * (a + 0.5).sin());
-    rot[rig.pelvis] = pr;
-    let feet = [0, 1].map(|k| {
-        let leg = &rig.legs[k];
-        FootState {
-            ankle: Vec3::new(leg.hip.x * 1.1, leg.ankle_y, 0.0),
-            pitch: 0.0,
-            toes: Quat::IDENTITY,
-            support: 1.0,
+/// How the feet roll at this gait: a run strikes flatter and lifts higher; a walk's roll
+/// (heel strike, toe-off) grows with `vn`, the speed at the reference leg's Froude number.
+fn foot_plan(gait: Gait, vn: f32) -> FootPlan {
+    let v = gait.speed;
+    if gait.running {
+        FootPlan {
+            gait,
+            heel_strike: 12f32.to_radians(),
+            toe_off: (55.0 + 5.0 * (vn - 2.5)).min(68.0).to_radians(),
+            flat_from: 0.1,
+            heel_off: 0.35,
+            lift: 0.16 + 0.04 * (v - 2.5),
+            reach: RUN_REACH,
+            release: 0.04,
         }
-    });
-    solve_legs(rig, &mut rot, rig.pelvis_bind + root, pr, &feet);
-    // Breathing: four breaths per cycle, chest lifts a little.
-    let breath = (4.0 * a).sin();
-    for (k, &j) in rig.spine.iter().enumerate() {
-        let level = -0.03 * a.sin() / 3.0;
-        rot[j] = Quat::from_euler(EulerRot::YXZ, 0.0, -0.01 * breath * (k as f32 * 0.5), level);
-    }
-    rot[rig.neck] = Quat::from_euler(EulerRot::YXZ, 0.05 * (2.0 * a).sin(), 0.02 * breath, 0.0);
-    rot[rig.head] = Quat::from_euler(EulerRot::YXZ, 0.08 * a.sin(), 0.03 * (3.0 * a).sin(), 0.02 * (2.0 * a).cos());
-    for arm in &rig.arms {
-        rot[arm.upper] = rx(0.02 * breath) * Quat::from_rotation_z(arm.side * 0.02);
-        rot[arm.lower] = rx(-0.15 - 0.02 * breath);
-        curl_fingers(&mut rot, arm, [0.3, 0.35, 0.25]);
-    }
-    Keyframe { root, rotations: rot }
-}
-
-/// Standing idle: weight shift, breathing, small head motion, 6 s loop.
-#[must_use]
-pub fn idle(skeleton: &Skeleton, _proportions: &Proportions) -> Clip {
-    let Some(rig) = Rig::new(skeleton) else { return bind_clip("idle", skeleton, 0.0) };
-    make_clip("idle".into(), 0.0, 6.0, rig.n, |phase| idle_pose(&rig, phase))
-}
-
-/// Talking: the idle plus jaw opening and closing (syllables), head nods and right-hand
-/// gestures with finger motion, 4 s loop. The jaw and fingers only show with
-/// [`crate::crowd::assets::animation::Detail::Full`].
-#[must_use]
-pub fn talk(skeleton: &Skeleton, _proportions: &Proportions) -> Clip {
-    let Some(rig) = Rig::new(skeleton) else { return bind_clip("talk", skeleton, 0.0) };
-    make_clip("talk".into(), 0.0, 4.0, rig.n, |phase| {
-        let mut kf = idle_pose(&rig, phase);
-        let a = TAU * phase;
-        let rot = &mut kf.rotations;
-        // About four syllables a second, their loudness varying.
-        let syllable = 0.5 - 0.5 * (16.0 * a).cos();
-        rot[rig.jaw] = rx(0.18 * syllable * (0.65 + 0.35 * (3.0 * a).sin()));
-        rot[rig.head] *= rx(0.07 * (2.0 * a).sin().powi(3));
-        let arm = rig.arms[1];
-        let g = (2.0 * a).sin();
-        rot[arm.upper] = rx(-(0.35 + 0.1 * g)) * Quat::from_rotation_z(arm.side * (0.15 + 0.05 * (3.0 * a).sin()));
-        rot[arm.lower] = rx(-(1.2 + 0.25 * g)) * Quat::from_rotation_y(arm.side * 0.3 * (a).sin());
-        rot[arm.hand] = Quat::from_rotation_z(arm.side * 0.3) * rx(0.2 * (3.0 * a).sin());
-        let c = 0.35 + 0.3 * (3.0 * a).sin();
-        curl_fingers(rot, &arm, [c, c * 1.2, c]);
-        kf
-    })
-}
-
-/// Bench seat height for an adult, m (children get it scaled with their height).
-pub const BENCH_HEIGHT: f32 = 0.45;
-
-/// Sitting on a bench ~0.45 m high: hips lowered to the seat, knees bent, feet on the ground
-/// (where the legs reach), hands on the thighs, breathing, 4 s loop.
-#[must_use]
-pub fn sit(skeleton: &Skeleton, proportions: &Proportions) -> Clip {
-    let Some(rig) = Rig::new(skeleton) else { return bind_clip("sit", skeleton, 0.0) };
-    let h = proportions.height.max(0.5);
-    let seat = BENCH_HEIGHT * (h / 1.75).min(1.0);
-    let hip_y = seat + 0.05 * h;
-    let leg = rig.legs[0];
-    make_clip("sit".into(), 0.0, 4.0, rig.n, |phase| {
-        let mut rot = vec![Quat::IDENTITY; rig.n];
-        let a = TAU * phase;
-        let root = Vec3::new(0.0, hip_y - (rig.pelvis_bind.y + leg.hip.y), -0.05 * h);
-        let pr = rx(-0.08);
-        rot[rig.pelvis] = pr;
-        let pelvis = rig.pelvis_bind + root;
-        for l in &rig.legs {
-            let hip = pelvis + pr * l.hip;
-            let ankle = Vec3::new(hip.x * 1.15, l.ankle_y, hip.z + l.u1.length() + 0.04 * h);
-            let (thigh, calf) = two_bone(hip, pr, l.u1, l.u2, ankle, Vec3::new(0.0, 1.0, 1.0));
-            rot[l.thigh] = pr.conjugate() * thigh;
-            rot[l.calf] = thigh.conjugate() * calf;
-            rot[l.foot] = calf.conjugate();
+    } else {
+        FootPlan {
+            gait,
+            heel_strike: (6.0 + 8.0 * vn).min(24.0).to_radians(),
+            toe_off: (40.0 + 15.0 * vn).min(72.0).to_radians(),
+            flat_from: 0.15,
+            heel_off: (0.55 - 0.1 * vn).clamp(0.35, 0.5),
+            lift: 0.035 + 0.02 * v,
+            reach: REACH,
+            release: 0.12,
         }
-        let breath = (a).sin();
-        rot[rig.spine[0]] = rx(0.12 - 0.01 * breath);
-        rot[rig.spine[2]] = rx(-0.01 * breath);
-        rot[rig.head] = Quat::from_rotation_y(0.1 * (2.0 * a).sin()) * rx(0.05);
-        for arm in &rig.arms {
-            rot[arm.upper] = rx(-0.45) * Quat::from_rotation_z(arm.side * 0.05);
-            rot[arm.lower] = rx(-0.75 - 0.02 * breath);
-            curl_fingers(&mut rot, arm, [0.25, 0.3, 0.2]);
-        }
-        Keyframe { root, rotations: rot }
-    })
-}
-
-/// How a phone is held.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum PhoneHold {
-    /// Hand raised near the ear (a call).
-    Ear,
-    /// Hand in front of the chest (reading).
-    Chest,
-}
-
-/// An arm pose reached with two-bone IK from the bind shoulder to `wrist` (model space, bind
-/// posture of the torso), elbow towards `pole`, then the hand rotation and finger curl.
-fn arm_pose_clip(
-    skeleton: &Skeleton,
-    name: &str,
-    side: Side,
-    wrist: impl Fn(&Rig, &[Transform]) -> Vec3,
-    pole: Vec3,
-    hand: Quat,
-    curl: [f32; 3],
-) -> Clip {
-    let Some(rig) = Rig::new(skeleton) else { return bind_clip(name, skeleton, 0.0) };
-    let bind = skeleton.bind_world();
-    let arm = rig.arms[if side == Side::Left { 0 } else { 1 }];
-    let target = wrist(&rig, &bind);
-    let shoulder = bind[arm.upper].translation;
-    let u1 = skeleton.joints[arm.lower].bind.translation;
-    let u2 = skeleton.joints[arm.hand].bind.translation;
-    let parent = bind[arm.upper].rotation;
-    let (upper, lower) = two_bone(shoulder, parent, u1, u2, target, pole);
-    make_clip(name.into(), 0.0, 1.0, rig.n, |phase| {
-        let mut rot = vec![Quat::IDENTITY; rig.n];
-        // A slight tremor-free breathing motion so the layer is not frozen.
-        let b = 0.01 * (TAU * phase).sin();
-        rot[arm.upper] = (parent.conjugate() * upper).normalize() * rx(b);
-        rot[arm.lower] = (upper.conjugate() * lower).normalize();
-        rot[arm.hand] = hand;
-        curl_fingers(&mut rot, &arm, curl);
-        Keyframe { root: Vec3::ZERO, rotations: rot }
-    })
-}
-
-/// Arm layer: the hand of `side` in the trouser pocket, fingers curled. Layer it over a clip
-/// with [`crate::crowd::assets::animation::layer_clip`] and [`arm_mask`].
-#[must_use]
-pub fn pocket(skeleton: &Skeleton, side: Side) -> Clip {
-    let s = side.sign();
-    arm_pose_clip(
-        skeleton,
-        &format!("pocket{}", side.suffix()),
-        side,
-        |rig, bind| {
-            let leg = rig.legs[if s > 0.0 { 0 } else { 1 }];
-            bind[leg.thigh].translation + Vec3::new(s * 0.06, 0.03 * rig.height, 0.03)
-        },
-        Vec3::new(s * 0.6, 0.0, -1.0),
-        Quat::from_rotation_y(s * 0.4),
-        [0.9, 1.1, 0.9],
-    )
-}
-
-/// Arm layer: the hand of `side` holding a phone, at the ear or in front of the chest,
-/// fingers wrapped around it.
-#[must_use]
-pub fn phone(skeleton: &Skeleton, side: Side, hold: PhoneHold) -> Clip {
-    let s = side.sign();
-    let name = match hold {
-        PhoneHold::Ear => format!("phone_ear{}", side.suffix()),
-        PhoneHold::Chest => format!("phone_chest{}", side.suffix()),
-    };
-    match hold {
-        PhoneHold::Ear => arm_pose_clip(
-            skeleton,
-            &name,
-            side,
-            |rig, bind| bind[rig.head].translation + Vec3::new(s * 0.1, -0.06, 0.03),
-            Vec3::new(s * 0.6, -1.0, 0.2),
-            Quat::from_rotation_x(-0.3) * Quat::from_rotation_z(s * 0.2),
-            [0.6, 0.9, 0.7],
-        ),
-        PhoneHold::Chest => arm_pose_clip(
-            skeleton,
-            &name,
-            side,
-            |rig, bind| bind[rig.spine[2]].translation + Vec3::new(s * 0.06, 0.02 * rig.height, 0.28),
-            Vec3::new(s * 0.8, -1.0, -0.2),
-            Quat::from_rotation_x(-0.9),
-            [0.6, 0.9, 0.7],
-        ),
     }
 }
 
-/// The joints an arm layer replaces.
-#[must_use]
-pub fn arm_mask(skeleton: &Skeleton, side: Side) -> JointMask {
-    JointMask::arm(skeleton, side)
+/// Where the heel lands (in-place z at heel strike): the one needing the least pelvis drop
+/// over the stance, the middle of the best ones.
+fn heel_anchor(rig: &Rig, plan: &FootPlan, h: f32, foot_x: [f32; 2], base_y: &impl Fn(f32) -> f32) -> f32 {
+    let leg = &rig.legs[0];
+    let mut scores = Vec::new();
+    for k in -40..=40 {
+        let c = k as f32 * 0.01 * h;
+        let mut worst = 0.0_f32;
+        for i in 0..=24 {
+            let phase = plan.gait.stance * i as f32 / 24.0;
+            let foot = plan.stance(leg, phase, c, foot_x[0]);
+            let hip = rig.pelvis_bind + Vec3::new(0.0, base_y(phase), 0.0) + leg.hip;
+            worst = worst.max(hip.y - reachable_hip_y(leg, plan.reach, hip, foot.ankle));
+        }
+        scores.push((c, worst));
+    }
+    let best = scores.iter().map(|s| s.1).fold(f32::MAX, f32::min);
+    let good: Vec<f32> = scores.iter().filter(|s| s.1 <= best + 1e-3).map(|s| s.0).collect();
+    good.get(good.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// Pelvis drop needed at each of `samples` phases so that both legs reach their targets
+/// (before smoothing).
+fn pelvis_drops(
+    rig: &Rig,
+    plan: &FootPlan,
+    samples: usize,
+    sway: f32,
+    base_y: &impl Fn(f32) -> f32,
+    pelvis_rot: &impl Fn(f32) -> Quat,
+    feet_at: &impl Fn(f32) -> [FootState; 2],
+) -> Vec<f32> {
+    (0..samples)
+        .map(|i| {
+            let phase = i as f32 / samples as f32;
+            let p = rig.pelvis_bind + Vec3::new(sway * (TAU * phase).sin(), base_y(phase), 0.0);
+            let r = pelvis_rot(phase);
+            let feet = feet_at(phase);
+            rig.legs.iter().zip(&feet).fold(0.0_f32, |d, (leg, f)| {
+                let hip = p + r * leg.hip;
+                d.max(f.support * (hip.y - reachable_hip_y(leg, plan.reach, hip, f.ankle)))
+            })
+        })
+        .collect()
 }
 
 /// The clip library of a template: walks every 0.1 m/s from 0.5 to 2.0, runs every 0.25 m/s
@@ -750,8 +294,11 @@ pub fn library(skeleton: &Skeleton, proportions: &Proportions) -> Vec<Clip> {
 
 #[cfg(test)]
 mod tests {
+    use super::rig::Leg;
     use super::*;
-    use crate::crowd::assets::animation::{AnimationCache, Detail, PoseOutput, angle_between, evaluate, layer_clip};
+    use crate::crowd::assets::animation::{
+        AnimationCache, Detail, PoseOutput, Side, angle_between, evaluate, layer_clip,
+    };
     use crate::crowd::assets::skeleton::HumanKind;
 
     /// World positions over two cycles, sampled 4× per keyframe, of a foot's heel and toes
