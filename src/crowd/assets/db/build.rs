@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::{Assets, TemplateAssets};
+use super::contents::{Assets, TemplateAssets};
 use crate::crowd::assets::accessory;
 use crate::crowd::assets::animation::{Clip, Detail, Keyframe, Side, layer_clip, sample};
 use crate::crowd::assets::body::{HumanTemplate, build_template};
@@ -147,10 +147,45 @@ pub fn build_assets_from(templates: Vec<HumanTemplate>, catalogue: &Catalogue) -
     Assets { kits, catalogue, templates, accessories: accessory::library(), impostor_layout: layout }
 }
 
+/// The small asset set the database's tests build once and share.
+#[cfg(test)]
+pub(super) mod small {
+    use std::sync::OnceLock;
+
+    use super::*;
+    use crate::crowd::assets::body::test_templates;
+
+    /// A small catalogue that keeps the rules: slow walks, three runs, two still clips.
+    pub(crate) fn small_catalogue() -> Catalogue {
+        let mut c = Catalogue::default_set(|_, _| 1.0);
+        c.skeletal.retain(|a| {
+            let free = (a.category.left, a.category.right) == (ArmAction::None, ArmAction::None);
+            match a.category.action {
+                Action::Walk => free && a.speed <= 1.0 || a.name == "walk_1.3ms_none_phone",
+                Action::Run => a.speed <= 3.0,
+                _ => a.name == "stand_idle" || a.name == "sit_idle",
+            }
+        });
+        let names: Vec<String> = c.skeletal.iter().map(|a| a.name.clone()).collect();
+        c.rigid.retain(|a| names.contains(&a.name));
+        c.impostor.retain(|a| names.contains(&a.name));
+        // The phone walk needs its own rigid and impostor clip: the nearest is itself.
+        let phone = c.skeletal.iter().find(|a| a.name == "walk_1.3ms_none_phone").unwrap().clone();
+        c.rigid.push(phone.clone());
+        c.impostor.push(phone);
+        c
+    }
+
+    pub(crate) fn small_assets() -> &'static Assets {
+        static A: OnceLock<Assets> = OnceLock::new();
+        A.get_or_init(|| build_assets_from(test_templates().to_vec(), &small_catalogue()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::super::template_names;
-    use super::super::tests::small_assets;
+    use super::super::contents::template_names;
+    use super::small::small_assets;
     use super::*;
     use crate::crowd::assets::body::test_templates;
     use crate::crowd::assets::motion_kit::TemplateAnimations;

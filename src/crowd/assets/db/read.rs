@@ -6,11 +6,10 @@ use std::path::Path;
 use glam::{Mat4, Quat, Vec3};
 use rusqlite::{Connection, OpenFlags};
 
-use super::schema::{ANIMATION_TABLES, MountRecord, check_checksums};
+use super::contents::{Assets, TemplateAssets, template_names};
+use super::error::{AssetDbError, sql_error};
+use super::schema::{ANIMATION_TABLES, APPLICATION_ID, CONTENT_VERSION, MountRecord, SCHEMA_VERSION, check_checksums};
 use super::write::source_kit_id;
-use super::{
-    APPLICATION_ID, AssetDbError, Assets, CONTENT_VERSION, SCHEMA_VERSION, TemplateAssets, sql_error, template_names,
-};
 use crate::crowd::assets::accessory::{Accessory, AccessoryMount};
 use crate::crowd::assets::animation::Clip;
 use crate::crowd::assets::body::{BodyMesh, HumanTemplate, SegmentationMap};

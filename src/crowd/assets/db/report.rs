@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::build::rigid_lod;
-use super::{AssetDb, Origin};
+use super::open::{AssetDb, Origin};
 
 /// Storage of one second of animation of one representation (the book's Table 7.1).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -221,7 +221,8 @@ pub fn assets_markdown(r: &AssetsReport) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::write;
+    use super::super::build::small::small_assets;
+    use super::super::write::write_atomic;
     use super::*;
     use crate::crowd::assets::body::test_templates;
 
@@ -246,7 +247,7 @@ mod tests {
     fn report_measures_the_small_database() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("assets.db");
-        write(&path);
+        write_atomic(&path, small_assets()).unwrap();
         let db = AssetDb::open(&path).unwrap();
         let r = assets_report(&db);
         let [sk, ri, im] = [&r.representations[0], &r.representations[1], &r.representations[2]];

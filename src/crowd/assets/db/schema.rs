@@ -1,11 +1,21 @@
-//! The tables of the asset database and the CRC-32 every row carries.
+//! The versions and tables of the asset database and the CRC-32 every row carries.
 
 use std::path::Path;
 
 use glam::Mat4;
 use rusqlite::{Connection, params};
 
-use super::AssetDbError;
+use super::error::AssetDbError;
+
+/// Version of the table layout (2: a `crc` column in every table).
+pub const SCHEMA_VERSION: i32 = 2;
+
+/// Version of the generated content; bump whenever a generator (bodies, clips, kits, rigid
+/// or impostor baking, accessories) changes its output, so cached files are rebuilt.
+pub const CONTENT_VERSION: u32 = 2;
+
+/// SQLite `application_id` of crowdpatch asset databases ("CPAS").
+pub const APPLICATION_ID: i32 = 0x4350_4153;
 
 pub(super) const SCHEMA: &str = "
     CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL, crc INTEGER NOT NULL DEFAULT 0);

@@ -5,8 +5,11 @@ use std::path::Path;
 use rusqlite::{Connection, params};
 use serde::Serialize;
 
-use super::schema::{ANIMATION_TABLES, MountRecord, SCHEMA, write_checksums};
-use super::{APPLICATION_ID, AssetDbError, Assets, CONTENT_VERSION, SCHEMA_VERSION, TemplateAssets, sql_error};
+use super::contents::{Assets, TemplateAssets};
+use super::error::{AssetDbError, sql_error};
+use super::schema::{
+    ANIMATION_TABLES, APPLICATION_ID, CONTENT_VERSION, MountRecord, SCHEMA, SCHEMA_VERSION, write_checksums,
+};
 use crate::crowd::assets::accessory::Accessory;
 use crate::crowd::assets::body::HumanTemplate;
 use crate::crowd::assets::motion_kit::{AnimSpec, MotionKitTable};

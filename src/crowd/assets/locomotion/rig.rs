@@ -9,7 +9,7 @@ use glam::{Quat, Vec3};
 use crate::crowd::assets::animation::{Clip, Keyframe, Side};
 use crate::crowd::assets::skeleton::Skeleton;
 
-use super::{Gait, KEYFRAME_RATE};
+use super::gait::{Gait, KEYFRAME_RATE};
 
 pub(super) fn smooth(x: f32) -> f32 {
     let x = x.clamp(0.0, 1.0);
