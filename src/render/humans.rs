@@ -162,24 +162,7 @@ impl CrowdAssetsGpu {
             let rigid_uvs = buffer_init(device, "rigid uvs", bytemuck::cast_slice(&rl.uvs), wgpu::BufferUsages::VERTEX);
             let rigid_indices =
                 buffer_init(device, "rigid indices", bytemuck::cast_slice(&rl.indices), wgpu::BufferUsages::INDEX);
-            let mut bases = vec![None; t.rigid.len()];
-            for &kit in in_use {
-                let Some(k) = kits.get(kit) else { continue };
-                let a = k.rigid as usize;
-                if a >= t.rigid.len() || bases[a].is_some() {
-                    continue;
-                }
-                bases[a] = Some((rigid_data.len() / 2) as u32);
-                for (p, n) in &t.rigid[a].frames {
-                    for (p, n) in p.iter().zip(n) {
-                        rigid_data.push([p.x, p.y, p.z, 1.0]);
-                        rigid_data.push([n.x, n.y, n.z, 0.0]);
-                    }
-                    stats.rigid_frames += 1;
-                }
-                stats.rigid_animations += 1;
-            }
-            table.rigid_base.push(bases);
+            table.rigid_base.push(rigid_keyframes(t, kits, in_use, &mut rigid_data, &mut stats));
             table.rigid_vertices.push(rl.positions.len() as u32);
             table.rigid_source.push(
                 t.rigid
@@ -208,40 +191,13 @@ impl CrowdAssetsGpu {
         stats.rigid_bytes = (rigid_data.len() * 16) as u64;
         let rigid_frames =
             buffer_init(device, "rigid frames", bytemuck::cast_slice(&rigid_data), wgpu::BufferUsages::STORAGE);
-        let infos: Vec<TemplateInfoGpu> = gpu_templates
-            .iter()
-            .map(|t| {
-                let mut accessory_colours = [[0.0; 4]; MAX_MOUNTS];
-                for (slot, c) in accessory_colours.iter_mut().zip(&t.accessory_colours) {
-                    *slot = [c[0], c[1], c[2], 1.0];
-                }
-                TemplateInfoGpu {
-                    impostor: [t.impostor_extent[0], t.impostor_extent[1], t.impostor_extent[2], 0.0],
-                    counts: [t.joints, t.rigid_vertex_count, 0, 0],
-                    accessory_colours,
-                }
-            })
-            .collect();
+        let infos = template_infos(&gpu_templates);
         let template_info =
             buffer_init(device, "template infos", bytemuck::cast_slice(&infos), wgpu::BufferUsages::STORAGE);
         let segmentation = upload_segmentation(ctx, templates);
 
         // Impostors: allocate layers animation by animation, then bake.
-        let mut jobs = Vec::new(); // (template, animation, keyframe index in the skeletal clip)
-        for (ti, t) in templates.iter().enumerate() {
-            let mut bases = vec![None; t.impostor.len()];
-            for &kit in in_use {
-                let Some(k) = kits.get(kit) else { continue };
-                let a = k.impostor as usize;
-                if a >= t.impostor.len() || bases[a].is_some() {
-                    continue;
-                }
-                bases[a] = Some(jobs.len() as u32);
-                jobs.extend(t.impostor[a].keyframes.iter().map(|&kf| (ti, a, kf)));
-                stats.impostor_animations += 1;
-            }
-            table.impostor_base.push(bases);
-        }
+        let jobs = impostor_jobs(templates, kits, in_use, &mut table, &mut stats);
         let (aw, ah) = layout.atlas_size();
         stats.impostor_keyframes = jobs.len() as u32;
         stats.atlas_width = aw;
@@ -265,6 +221,83 @@ impl CrowdAssetsGpu {
             stats,
         }
     }
+}
+
+/// Appends the rigid keyframes of the animations the kits in use need to `rigid_data` (per
+/// vertex: (position, 1), (normal, 0)); returns where each animation starts there, in vertices
+/// (`None`: not in use).
+fn rigid_keyframes(
+    t: &TemplateAssets,
+    kits: &MotionKitTable,
+    in_use: &[u32],
+    rigid_data: &mut Vec<[f32; 4]>,
+    stats: &mut UploadStats,
+) -> Vec<Option<u32>> {
+    let mut bases = vec![None; t.rigid.len()];
+    for &kit in in_use {
+        let Some(k) = kits.get(kit) else { continue };
+        let a = k.rigid as usize;
+        if a >= t.rigid.len() || bases[a].is_some() {
+            continue;
+        }
+        bases[a] = Some((rigid_data.len() / 2) as u32);
+        for (p, n) in &t.rigid[a].frames {
+            for (p, n) in p.iter().zip(n) {
+                rigid_data.push([p.x, p.y, p.z, 1.0]);
+                rigid_data.push([n.x, n.y, n.z, 0.0]);
+            }
+            stats.rigid_frames += 1;
+        }
+        stats.rigid_animations += 1;
+    }
+    bases
+}
+
+/// The shader's per-template record: impostor extent, joint and rigid vertex counts, accessory
+/// colours.
+fn template_infos(gpu_templates: &[TemplateGpu]) -> Vec<TemplateInfoGpu> {
+    gpu_templates
+        .iter()
+        .map(|t| {
+            let mut accessory_colours = [[0.0; 4]; MAX_MOUNTS];
+            for (slot, c) in accessory_colours.iter_mut().zip(&t.accessory_colours) {
+                *slot = [c[0], c[1], c[2], 1.0];
+            }
+            TemplateInfoGpu {
+                impostor: [t.impostor_extent[0], t.impostor_extent[1], t.impostor_extent[2], 0.0],
+                counts: [t.joints, t.rigid_vertex_count, 0, 0],
+                accessory_colours,
+            }
+        })
+        .collect()
+}
+
+/// The impostor bake's jobs (template, animation, keyframe index in the skeletal clip) of the
+/// animations the kits in use need; records each template's first layer per animation in
+/// `table`.
+fn impostor_jobs(
+    templates: &[TemplateAssets],
+    kits: &MotionKitTable,
+    in_use: &[u32],
+    table: &mut AnimationTable,
+    stats: &mut UploadStats,
+) -> Vec<(usize, usize, u32)> {
+    let mut jobs = Vec::new(); // (template, animation, keyframe index in the skeletal clip)
+    for (ti, t) in templates.iter().enumerate() {
+        let mut bases = vec![None; t.impostor.len()];
+        for &kit in in_use {
+            let Some(k) = kits.get(kit) else { continue };
+            let a = k.impostor as usize;
+            if a >= t.impostor.len() || bases[a].is_some() {
+                continue;
+            }
+            bases[a] = Some(jobs.len() as u32);
+            jobs.extend(t.impostor[a].keyframes.iter().map(|&kf| (ti, a, kf)));
+            stats.impostor_animations += 1;
+        }
+        table.impostor_base.push(bases);
+    }
+    jobs
 }
 
 /// The accessory meshes of a template's mounts (at most [`MAX_MOUNTS`]; a mount naming an
@@ -417,6 +450,50 @@ fn bake_impostors(
     if jobs.is_empty() || aw == 0 || ah == 0 {
         return (array_view(&normal_tex), array_view(&uv_tex));
     }
+    let (pipeline, bgl) = bake_pipeline(device);
+    let depth = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("bake depth"),
+        size: wgpu::Extent3d { width: aw, height: ah, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: DEPTH_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        view_formats: &[],
+    });
+    let depth_view = depth.create_view(&Default::default());
+
+    // View matrices per template (extents differ).
+    let view_buffers = bake_views(device, gpu, layout, &bgl);
+
+    let mut caches: Vec<AnimationCache> = templates.iter().map(|t| AnimationCache::new(&t.template.skeleton)).collect();
+    let mut pose = PoseOutput::default();
+    let (mut p, mut n) = (Vec::new(), Vec::new());
+    for (layer, &(ti, anim, kf)) in jobs.iter().enumerate() {
+        let t = &templates[ti];
+        let mesh = &t.template.lods[0];
+        let name = &t.impostor[anim].clip_name;
+        if let Some(clip) = t.skeletal.iter().find(|c| &c.name == name) {
+            let time = if clip.frequency > 0.0 { kf as f32 / clip.frequency } else { 0.0 };
+            evaluate(&t.template.skeleton, clip, time, Detail::Body, &mut caches[ti], &mut pose);
+            skin_linear(&mesh.positions, &mesh.normals, &mesh.joints, &mesh.weights, &pose.palette, &mut p, &mut n);
+        } else {
+            p.clone_from(&mesh.positions);
+            n.clone_from(&mesh.normals);
+        }
+        let verts: Vec<[f32; 8]> = (0..p.len())
+            .map(|i| [p[i].x, p[i].y, p[i].z, n[i].x, n[i].y, n[i].z, mesh.uvs[i].x, mesh.uvs[i].y])
+            .collect();
+        let vb = buffer_init(device, "bake vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX);
+        let target = BakeTarget { normal: &normal_tex, uv: &uv_tex, depth: &depth_view, layer: layer as u32 };
+        bake_layer(ctx, &pipeline, &view_buffers[ti], &vb, &gpu[ti].lods[0], layout, &target);
+    }
+    (array_view(&normal_tex), array_view(&uv_tex))
+}
+
+/// The bake's pipeline (two colour targets: normals and UVs, plus depth) and its bind-group layout
+/// (the view matrices).
+fn bake_pipeline(device: &wgpu::Device) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
     let module = gpu::shader(device, "impostor bake", &[include_str!("shaders/bake.wgsl")]);
     let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("bake"),
@@ -469,22 +546,18 @@ fn bake_impostors(
         multiview_mask: None,
         cache: None,
     });
-    let depth = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("bake depth"),
-        size: wgpu::Extent3d { width: aw, height: ah, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: DEPTH_FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-        view_formats: &[],
-    });
-    let depth_view = depth.create_view(&Default::default());
+    (pipeline, bgl)
+}
 
-    // View matrices per template (extents differ).
+/// Per template, the bind group of its view matrices (every elevation × azimuth of the layout).
+fn bake_views(
+    device: &wgpu::Device,
+    gpu: &[TemplateGpu],
+    layout: &ViewLayout,
+    bgl: &wgpu::BindGroupLayout,
+) -> Vec<wgpu::BindGroup> {
     let elevations = layout.elevations_deg.len() as u32;
-    let view_buffers: Vec<wgpu::BindGroup> = gpu
-        .iter()
+    gpu.iter()
         .map(|t| {
             let centre = Vec3::new(0.0, t.impostor_extent[0], 0.0);
             let m: Vec<[f32; 16]> = (0..elevations)
@@ -501,76 +574,76 @@ fn bake_impostors(
                 entries: &[wgpu::BindGroupEntry { binding: 0, resource: buf.as_entire_binding() }],
             })
         })
-        .collect();
+        .collect()
+}
 
-    let mut caches: Vec<AnimationCache> = templates.iter().map(|t| AnimationCache::new(&t.template.skeleton)).collect();
-    let mut pose = PoseOutput::default();
-    let (mut p, mut n) = (Vec::new(), Vec::new());
-    for (layer, &(ti, anim, kf)) in jobs.iter().enumerate() {
-        let t = &templates[ti];
-        let mesh = &t.template.lods[0];
-        let name = &t.impostor[anim].clip_name;
-        if let Some(clip) = t.skeletal.iter().find(|c| &c.name == name) {
-            let time = if clip.frequency > 0.0 { kf as f32 / clip.frequency } else { 0.0 };
-            evaluate(&t.template.skeleton, clip, time, Detail::Body, &mut caches[ti], &mut pose);
-            skin_linear(&mesh.positions, &mesh.normals, &mesh.joints, &mesh.weights, &pose.palette, &mut p, &mut n);
-        } else {
-            p.clone_from(&mesh.positions);
-            n.clone_from(&mesh.normals);
-        }
-        let verts: Vec<[f32; 8]> = (0..p.len())
-            .map(|i| [p[i].x, p[i].y, p[i].z, n[i].x, n[i].y, n[i].z, mesh.uvs[i].x, mesh.uvs[i].y])
-            .collect();
-        let vb = buffer_init(device, "bake vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX);
-        let layer_view = |tex: &wgpu::Texture| {
-            tex.create_view(&wgpu::TextureViewDescriptor {
-                dimension: Some(wgpu::TextureViewDimension::D2),
-                base_array_layer: layer as u32,
-                array_layer_count: Some(1),
-                ..Default::default()
+/// Where one job is baked: its layer of both atlases, and the shared depth.
+struct BakeTarget<'a> {
+    normal: &'a wgpu::Texture,
+    uv: &'a wgpu::Texture,
+    depth: &'a wgpu::TextureView,
+    layer: u32,
+}
+
+/// Records and submits one job: its posed mesh (`vb`) drawn once per view into that view's cell.
+fn bake_layer(
+    ctx: &RenderContext,
+    pipeline: &wgpu::RenderPipeline,
+    views: &wgpu::BindGroup,
+    vb: &wgpu::Buffer,
+    mesh: &MeshGpu,
+    layout: &ViewLayout,
+    target: &BakeTarget<'_>,
+) {
+    let device = &ctx.device;
+    let elevations = layout.elevations_deg.len() as u32;
+    let layer_view = |tex: &wgpu::Texture| {
+        tex.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2),
+            base_array_layer: target.layer,
+            array_layer_count: Some(1),
+            ..Default::default()
+        })
+    };
+    let (nv, uvv) = (layer_view(target.normal), layer_view(target.uv));
+    let mut enc = device.create_command_encoder(&Default::default());
+    {
+        let clear = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
             })
         };
-        let (nv, uvv) = (layer_view(&normal_tex), layer_view(&uv_tex));
-        let mut enc = device.create_command_encoder(&Default::default());
-        {
-            let clear = |view| {
-                Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })
-            };
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("impostor bake"),
-                color_attachments: &[clear(&nv), clear(&uvv)],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, &view_buffers[ti], &[]);
-            pass.set_vertex_buffer(0, vb.slice(..));
-            pass.set_index_buffer(gpu[ti].lods[0].indices.slice(..), wgpu::IndexFormat::Uint32);
-            for e in 0..elevations {
-                for a in 0..layout.azimuths {
-                    let (x, y, w, h) = layout.cell_rect(a, e);
-                    pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
-                    pass.set_scissor_rect(x, y, w, h);
-                    let view = e * layout.azimuths + a;
-                    pass.draw_indexed(0..gpu[ti].lods[0].index_count, 0, view..view + 1);
-                }
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("impostor bake"),
+            color_attachments: &[clear(&nv), clear(&uvv)],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: target.depth,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, views, &[]);
+        pass.set_vertex_buffer(0, vb.slice(..));
+        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+        for e in 0..elevations {
+            for a in 0..layout.azimuths {
+                let (x, y, w, h) = layout.cell_rect(a, e);
+                pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
+                pass.set_scissor_rect(x, y, w, h);
+                let view = e * layout.azimuths + a;
+                pass.draw_indexed(0..mesh.index_count, 0, view..view + 1);
             }
         }
-        ctx.queue.submit([enc.finish()]);
     }
-    (array_view(&normal_tex), array_view(&uv_tex))
+    ctx.queue.submit([enc.finish()]);
 }
