@@ -273,12 +273,49 @@ pub fn run_street_report(
     opts: &StreetReportOptions,
     mut progress: impl FnMut(&str),
 ) -> Result<StreetReport, String> {
-    let walk = |t: f64| (DVec3::new(1.4 * t, 1.7, -6.0), DVec3::new(1.4 * t + 30.0, 1.2, -8.0));
     // The density that shows the book's 750 walkers in view: one frame with everybody,
     // counting the humans drawn (in the frustum, within the impostors' reach).
     if opts.frames == 0 {
         return Err("no frame to measure: ask for at least one (--frames)".into());
     }
+    let probe = probe_book_scene(layout, assets, opts, &mut progress)?;
+    let (adapter, book) = measure_book(layout, assets, opts, &probe, &mut progress)?;
+    let pacing = measure_pacing(layout, assets, opts, &probe.kits, &mut progress)?;
+    let (window, window_note) = measure_window(opts, probe.density, &mut progress)?;
+    Ok(StreetReport {
+        adapter,
+        density: probe.density,
+        walkers_in_view: probe.walkers_in_view,
+        endogenous_in_view: probe.endogenous_in_view,
+        book,
+        pacing,
+        window,
+        window_note,
+        frames: Some(opts.frames),
+    })
+}
+
+/// The camera of the book's scene at `t` seconds: walking along the sidewalk at 1.4 m/s.
+fn walk(t: f64) -> (DVec3, DVec3) {
+    (DVec3::new(1.4 * t, 1.7, -6.0), DVec3::new(1.4 * t + 30.0, 1.2, -8.0))
+}
+
+/// What the probe of the book's scene found: the kits in use, the walkers and endogenous
+/// people in view, and the walkers' density that shows the book's count.
+struct BookProbe {
+    kits: Vec<u32>,
+    walkers_in_view: u32,
+    endogenous_in_view: u32,
+    density: f32,
+}
+
+/// One frame of the book's scene with every walker, then one with none.
+fn probe_book_scene(
+    layout: &Arc<StreetLayout>,
+    assets: &Assets,
+    opts: &StreetReportOptions,
+    progress: &mut impl FnMut(&str),
+) -> Result<BookProbe, String> {
     progress("the book's scene: counting the walkers in view");
     let mut probe = scene(layout, assets, opts.book_view, true)?;
     let kits = probe.crowd.kits_in_use();
@@ -292,11 +329,23 @@ pub fn run_street_report(
     let walkers_in_view = all.per_level.iter().sum::<u32>().saturating_sub(endogenous_in_view);
     let density = (opts.book_walkers as f32 / walkers_in_view.max(1) as f32).min(1.0);
     drop((probe, gpu));
+    Ok(BookProbe { kits, walkers_in_view, endogenous_in_view, density })
+}
+
+/// The book's scene headless at every size; returns the adapter and one row per size.
+fn measure_book(
+    layout: &Arc<StreetLayout>,
+    assets: &Assets,
+    opts: &StreetReportOptions,
+    probe: &BookProbe,
+    progress: &mut impl FnMut(&str),
+) -> Result<(String, Vec<BookFrame>), String> {
+    let (kits, density) = (&probe.kits, probe.density);
     let mut adapter = String::new();
     let mut book = Vec::new();
     for &(w, h) in &opts.sizes {
         progress(&format!("the book's scene at {w}×{h}"));
-        let mut gpu = Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (w, h))
+        let mut gpu = Headless::new(assets, kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (w, h))
             .map_err(|e| e.to_string())?;
         adapter = gpu.ctx.adapter_summary();
         let mut street = scene(layout, assets, opts.book_view, true)?;
@@ -309,46 +358,58 @@ pub fn run_street_report(
                 samples.push(Sample { ms, stats, timings: street.timings, counts: street.counts });
             }
         }
-        // The median of 5 frames or more, else the mean; a GPU pass over the frames that
-        // timed it (none: not measured).
-        let central = |f: &dyn Fn(&Sample) -> Option<f64>| {
-            Statistic::central(&samples.iter().filter_map(f).collect::<Vec<f64>>())
-        };
-        let cpu = |f: &dyn Fn(&Sample) -> f64| central(&|s| Some(f(s))).unwrap_or_default();
-        let Some(last) = samples.last() else {
-            return Err("no frame was measured".into());
-        };
-        let frame_ms = cpu(&|s| s.ms);
-        let p90 = (samples.len() >= P90_MIN_FRAMES).then(|| {
-            let mut v: Vec<f64> = samples.iter().map(|s| s.ms).collect();
-            v.sort_by(f64::total_cmp);
-            quantile_sorted(&v, 0.9)
-        });
-        book.push(BookFrame {
-            size: (w, h),
-            patches_visible: last.stats.visible_cells,
-            patches_loaded: last.counts.patches,
-            humans_drawn: last.stats.per_level.iter().sum(),
-            per_level: last.stats.per_level,
-            median_ms: frame_ms,
-            p90_ms: p90,
-            fps: (frame_ms > 0.0).then(|| 1e3 / frame_ms),
-            stages: StageTimes {
-                simulation: cpu(&|s| s.timings.simulation),
-                bodies: cpu(&|s| s.timings.bodies),
-                select: cpu(&|s| s.stats.cpu_select * 1e3),
-                animate: cpu(&|s| s.stats.cpu_animate * 1e3),
-                record: cpu(&|s| s.stats.cpu_record * 1e3),
-                gpu_shadow: central(&|s| s.stats.gpu.and_then(|g| g.shadow)),
-                gpu_main: central(&|s| s.stats.gpu.and_then(|g| g.main)),
-            },
-        });
+        book.push(book_frame((w, h), &samples)?);
     }
+    Ok((adapter, book))
+}
 
-    // Frame pacing, headless, real time: a world that waits for its patches against one
-    // that never blocks.
+/// The row of one size from its measured frames.
+fn book_frame(size: (u32, u32), samples: &[Sample]) -> Result<BookFrame, String> {
+    // The median of 5 frames or more, else the mean; a GPU pass over the frames that
+    // timed it (none: not measured).
+    let central =
+        |f: &dyn Fn(&Sample) -> Option<f64>| Statistic::central(&samples.iter().filter_map(f).collect::<Vec<f64>>());
+    let cpu = |f: &dyn Fn(&Sample) -> f64| central(&|s| Some(f(s))).unwrap_or_default();
+    let Some(last) = samples.last() else {
+        return Err("no frame was measured".into());
+    };
+    let frame_ms = cpu(&|s| s.ms);
+    let p90 = (samples.len() >= P90_MIN_FRAMES).then(|| {
+        let mut v: Vec<f64> = samples.iter().map(|s| s.ms).collect();
+        v.sort_by(f64::total_cmp);
+        quantile_sorted(&v, 0.9)
+    });
+    Ok(BookFrame {
+        size,
+        patches_visible: last.stats.visible_cells,
+        patches_loaded: last.counts.patches,
+        humans_drawn: last.stats.per_level.iter().sum(),
+        per_level: last.stats.per_level,
+        median_ms: frame_ms,
+        p90_ms: p90,
+        fps: (frame_ms > 0.0).then(|| 1e3 / frame_ms),
+        stages: StageTimes {
+            simulation: cpu(&|s| s.timings.simulation),
+            bodies: cpu(&|s| s.timings.bodies),
+            select: cpu(&|s| s.stats.cpu_select * 1e3),
+            animate: cpu(&|s| s.stats.cpu_animate * 1e3),
+            record: cpu(&|s| s.stats.cpu_record * 1e3),
+            gpu_shadow: central(&|s| s.stats.gpu.and_then(|g| g.shadow)),
+            gpu_main: central(&|s| s.stats.gpu.and_then(|g| g.main)),
+        },
+    })
+}
+
+/// Frame pacing, headless, real time: a world that waits for its patches against one that
+/// never blocks.
+fn measure_pacing(
+    layout: &Arc<StreetLayout>,
+    assets: &Assets,
+    opts: &StreetReportOptions,
+    kits: &[u32],
+    progress: &mut impl FnMut(&str),
+) -> Result<Vec<Pacing>, String> {
     let (pw, ph) = opts.sizes.last().copied().unwrap_or((640, 360));
-    let fly = FlyScript::along_street(opts.fly_seconds, opts.fly_speed, 20.0, None);
     let mut pacing = Vec::new();
     // The asked-for fly-through, then a stress run where generation falls behind (prefetch
     // cut to a quarter second of travel, one worker thread), where the two worlds differ: one
@@ -362,10 +423,8 @@ pub fn run_street_report(
                 if wait { "world waits for patches" } else { "generation never blocks" }
             );
             progress(&format!("{what}: {seconds:.0} s fly-through, {pw}×{ph}"));
-            let fly = FlyScript::along_street(seconds, speed, 20.0, None);
-            let mut gpu =
-                Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
-                    .map_err(|e| e.to_string())?;
+            let gpu = Headless::new(assets, kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
+                .map_err(|e| e.to_string())?;
             let view = ViewerSettings::default().view_distance;
             let config = StreetConfig {
                 view_ahead: view,
@@ -374,43 +433,67 @@ pub fn run_street_report(
                 wait_for_view: wait,
                 ..StreetConfig::default()
             };
-            let mut street = scene_with(layout, assets, config)?;
-            let started = Instant::now();
-            let mut t = 0.0;
-            let mut last = Instant::now();
-            let (mut ms, mut sim) = (Vec::new(), Vec::new());
-            let mut prev_x = 0.0;
-            while t < seconds {
-                let now = Instant::now();
-                let dt = (now - last).as_secs_f64();
-                last = now;
-                if !ms.is_empty() || t > 0.0 {
-                    ms.push(dt * 1e3);
-                }
-                t = started.elapsed().as_secs_f64();
-                let (eye, target) = fly.at(t);
-                let v = if dt > 0.0 { (eye.x - prev_x) / dt } else { speed };
-                prev_x = eye.x;
-                frame(&mut street, &mut gpu, assets, (eye, target), v, t, 1.0, view)?;
-                sim.push(street.timings.simulation);
-            }
-            // The first frames load the first view and compile the pipelines: a loading
-            // screen, not pacing.
-            let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
-            let mut p = pacing_of(&what, ms);
-            sim.sort_by(f64::total_cmp);
-            p.worst_simulation_ms = sim.last().copied();
-            p.median_simulation_ms = (sim.len() >= MEDIAN_MIN_FRAMES).then(|| quantile_sorted(&sim, 0.5));
-            // The world's counters; a scene without a street world has none to give.
-            let s = street.street_world().map(|w| w.stats().clone());
-            p.waited_steps = s.as_ref().map(|s| s.not_ready_steps);
-            p.late_steps = s.as_ref().map(|s| s.late_steps);
-            p.generated = s.as_ref().map(|s| s.generated);
-            pacing.push(p);
+            let street = scene_with(layout, assets, config)?;
+            pacing.push(fly_run(street, gpu, assets, &what, (seconds, speed), view)?);
         }
     }
+    Ok(pacing)
+}
 
-    // The real window under Xvfb.
+/// One real-time fly-through of `seconds` at `speed` m/s: its frame intervals and world steps
+/// after the warm-up, and the world's counters.
+fn fly_run(
+    mut street: WorldScene,
+    mut gpu: Headless,
+    assets: &Assets,
+    what: &str,
+    (seconds, speed): (f64, f64),
+    view: f64,
+) -> Result<Pacing, String> {
+    let fly = FlyScript::along_street(seconds, speed, 20.0, None);
+    let started = Instant::now();
+    let mut t = 0.0;
+    let mut last = Instant::now();
+    let (mut ms, mut sim) = (Vec::new(), Vec::new());
+    let mut prev_x = 0.0;
+    while t < seconds {
+        let now = Instant::now();
+        let dt = (now - last).as_secs_f64();
+        last = now;
+        if !ms.is_empty() || t > 0.0 {
+            ms.push(dt * 1e3);
+        }
+        t = started.elapsed().as_secs_f64();
+        let (eye, target) = fly.at(t);
+        let v = if dt > 0.0 { (eye.x - prev_x) / dt } else { speed };
+        prev_x = eye.x;
+        frame(&mut street, &mut gpu, assets, (eye, target), v, t, 1.0, view)?;
+        sim.push(street.timings.simulation);
+    }
+    // The first frames load the first view and compile the pipelines: a loading
+    // screen, not pacing.
+    let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
+    let mut p = pacing_of(what, ms);
+    sim.sort_by(f64::total_cmp);
+    p.worst_simulation_ms = sim.last().copied();
+    p.median_simulation_ms = (sim.len() >= MEDIAN_MIN_FRAMES).then(|| quantile_sorted(&sim, 0.5));
+    // The world's counters; a scene without a street world has none to give.
+    let s = street.street_world().map(|w| w.stats().clone());
+    p.waited_steps = s.as_ref().map(|s| s.not_ready_steps);
+    p.late_steps = s.as_ref().map(|s| s.late_steps);
+    p.generated = s.as_ref().map(|s| s.generated);
+    Ok(p)
+}
+
+/// The real window under Xvfb: the book's scene at every size, then the fly-through; or why
+/// it was not run.
+fn measure_window(
+    opts: &StreetReportOptions,
+    density: f32,
+    progress: &mut impl FnMut(&str),
+) -> Result<(Vec<WindowRun>, Option<String>), String> {
+    let (pw, ph) = opts.sizes.last().copied().unwrap_or((640, 360));
+    let fly = FlyScript::along_street(opts.fly_seconds, opts.fly_speed, 20.0, None);
     let mut window = Vec::new();
     let mut window_note = None;
     match &opts.window {
@@ -455,17 +538,7 @@ pub fn run_street_report(
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
-    Ok(StreetReport {
-        adapter,
-        density,
-        walkers_in_view,
-        endogenous_in_view,
-        book,
-        pacing,
-        window,
-        window_note,
-        frames: Some(opts.frames),
-    })
+    Ok((window, window_note))
 }
 
 fn which(program: &str) -> Option<PathBuf> {

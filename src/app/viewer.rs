@@ -20,6 +20,7 @@ use super::ui::{self, FrameRecord, UiState};
 use super::world_scene::WorldScene;
 use crate::crowd::asset_db::Assets;
 use crate::render::context::{RenderContext, RenderError};
+use crate::render::effects::Effects;
 use crate::render::humans::CrowdAssetsGpu;
 use crate::render::present::Presenter;
 use crate::render::renderer::{Camera, CrowdRenderer, FrameSettings, FrameStats, Skinning};
@@ -92,6 +93,14 @@ struct Gfx {
     presenter: Presenter,
     egui_state: egui_winit::State,
     egui_renderer: egui_wgpu::Renderer,
+}
+
+/// The interface of one frame, tessellated, waiting to be drawn over it.
+struct EguiFrame {
+    paint: Vec<egui::ClippedPrimitive>,
+    screen: egui_wgpu::ScreenDescriptor,
+    /// Textures egui freed: released once the frame is drawn (or dropped).
+    freed: Vec<egui::TextureId>,
 }
 
 struct Viewer<'a> {
@@ -259,6 +268,7 @@ impl Viewer<'_> {
         input
     }
 
+    /// One frame: camera, world step, render, screenshot, interface, present.
     fn frame(&mut self, event_loop: &ActiveEventLoop) -> Result<(), ViewerError> {
         let now = Instant::now();
         let real_dt = self.last_frame.map_or(0.0, |t| (now - t).as_secs_f64());
@@ -267,8 +277,27 @@ impl Viewer<'_> {
         }
         self.last_frame = Some(now);
 
-        // Camera: the script's, or the user's.
-        let (eye, target, dt) = match &self.options.script {
+        let (eye, target, dt) = self.camera(event_loop, real_dt);
+        let effects = self.step_world(eye, target, dt)?;
+
+        let Some((width, height)) = self.fit_to_window() else { return Ok(()) };
+        let settings = self.frame_settings(eye, target, &effects);
+        let (stats, render_ms) = self.render_scene((width, height), &settings)?;
+        self.count_frame(event_loop, (width, height))?;
+
+        let Some(egui_frame) = self.interface(real_dt, render_ms, &stats, (width, height)) else { return Ok(()) };
+        if !self.present(egui_frame) {
+            return Ok(());
+        }
+        self.report.last = stats;
+        self.save_settings_if_due();
+        Ok(())
+    }
+
+    /// Camera: the script's, or the user's. Returns the eye, the target and the frame's time
+    /// step.
+    fn camera(&mut self, event_loop: &ActiveEventLoop, real_dt: f64) -> (DVec3, DVec3, f64) {
+        match &self.options.script {
             Some(script) => {
                 let dt = script.fixed_step.unwrap_or(real_dt);
                 self.script_time += dt;
@@ -293,7 +322,12 @@ impl Viewer<'_> {
                 self.rig.update(&input, real_dt);
                 (self.rig.position, self.rig.target(), real_dt)
             }
-        };
+        }
+    }
+
+    /// Advances the clock and steps the world → crowd → statics / overlay for this camera;
+    /// returns the effects the frame draws with.
+    fn step_world(&mut self, eye: DVec3, target: DVec3, dt: f64) -> Result<Effects, ViewerError> {
         let speed = match self.prev_eye {
             Some(p) if dt > 1e-6 => (eye.x - p.x) / dt,
             _ => 0.0,
@@ -321,8 +355,13 @@ impl Viewer<'_> {
         };
         let step = super::world_scene::StepOptions { density: self.settings.density, view: Some(view) };
         self.scene.step(eye, speed, self.time, &effects, step, self.assets)?;
+        Ok(effects)
+    }
 
-        let Some(gfx) = self.gfx.as_mut() else { return Ok(()) };
+    /// Fits the surface and the offscreen target to the window; returns its size (`None`:
+    /// no window yet).
+    fn fit_to_window(&mut self) -> Option<(u32, u32)> {
+        let gfx = self.gfx.as_mut()?;
         let size = gfx.window.inner_size();
         let (width, height) = (size.width.max(1), size.height.max(1));
         if (width, height) != (gfx.config.width, gfx.config.height) {
@@ -333,7 +372,12 @@ impl Viewer<'_> {
         if (gfx.target.width, gfx.target.height) != (width, height) {
             gfx.target = OffscreenTarget::new(&gfx.ctx, width, height);
         }
-        let settings = FrameSettings {
+        Some((width, height))
+    }
+
+    /// What the renderer draws this frame with.
+    fn frame_settings(&self, eye: DVec3, target: DVec3, effects: &Effects) -> FrameSettings {
+        FrameSettings {
             camera: Camera {
                 eye: self.scene.to_frame(eye),
                 target: self.scene.to_frame(target),
@@ -351,7 +395,16 @@ impl Viewer<'_> {
             ground_detail: effects.ground_detail,
             clear: [0.55, 0.68, 0.85],
             gpu_timing: self.ui.gpu_timing,
-        };
+        }
+    }
+
+    /// Renders the scene into the offscreen target; returns its stats and the wall time, ms.
+    fn render_scene(
+        &mut self,
+        (width, height): (u32, u32),
+        settings: &FrameSettings,
+    ) -> Result<(FrameStats, f64), ViewerError> {
+        let gfx = self.gfx.as_mut().expect("fitted to the window");
         let render_start = Instant::now();
         let input = self.scene.input(self.assets);
         let stats = gfx.ctx.checked(|| {
@@ -361,12 +414,17 @@ impl Viewer<'_> {
                 &gfx.target.depth_view,
                 (width, height),
                 &input,
-                &settings,
+                settings,
             )
         })?;
         let render_ms = render_start.elapsed().as_secs_f64() * 1e3;
+        Ok((stats, render_ms))
+    }
+
+    /// Counts the frame, and writes the screenshot when it is due (closing after it when asked).
+    fn count_frame(&mut self, event_loop: &ActiveEventLoop, size: (u32, u32)) -> Result<(), ViewerError> {
         self.report.frames += 1;
-        self.report.size = (width, height);
+        self.report.size = size;
         if self.options.screenshot_after == Some(self.report.frames) {
             self.screenshot_pending = Some(self.options.screenshot.clone());
             if self.options.exit {
@@ -374,13 +432,24 @@ impl Viewer<'_> {
             }
         }
         if let Some(path) = self.screenshot_pending.take() {
+            let gfx = self.gfx.as_ref().expect("fitted to the window");
             let image = gfx.target.read(&gfx.ctx)?;
             save_png(&image, &path)?;
             eprintln!("screenshot: {}", path.display());
             self.report.screenshots.push(path);
         }
+        Ok(())
+    }
 
-        // The interface.
+    /// The interface: records the frame, runs the panels (a changed setting is saved later),
+    /// takes in egui's textures and tessellates its shapes.
+    fn interface(
+        &mut self,
+        real_dt: f64,
+        render_ms: f64,
+        stats: &FrameStats,
+        (width, height): (u32, u32),
+    ) -> Option<EguiFrame> {
         let record = FrameRecord {
             frame_ms: real_dt * 1e3,
             scene: self.scene.timings,
@@ -391,12 +460,13 @@ impl Viewer<'_> {
             gpu: stats.gpu,
         };
         self.ui.push(record, &self.scene);
+        let gfx = self.gfx.as_mut()?;
         let raw = gfx.egui_state.take_egui_input(&gfx.window);
         let egui_ctx = gfx.egui_state.egui_ctx().clone();
         let mut changed = false;
         let mut mode = self.rig.mode;
         let full = egui_ctx.run_ui(raw, |root| {
-            changed |= ui::panels(root, &mut self.ui, &mut self.settings, &mut mode, &stats, &self.scene);
+            changed |= ui::panels(root, &mut self.ui, &mut self.settings, &mut mode, stats, &self.scene);
         });
         if mode != self.rig.mode {
             self.rig.set_mode(mode);
@@ -420,7 +490,14 @@ impl Viewer<'_> {
         let ppp = full.pixels_per_point;
         let paint = egui_ctx.tessellate(full.shapes, ppp);
         let screen = egui_wgpu::ScreenDescriptor { size_in_pixels: [width, height], pixels_per_point: ppp };
+        Some(EguiFrame { paint, screen, freed })
+    }
 
+    /// Copies the frame onto the window's surface, draws the interface over it and presents;
+    /// `false` when the surface gave no texture this time (reconfigured when outdated or lost).
+    fn present(&mut self, egui_frame: EguiFrame) -> bool {
+        let EguiFrame { paint, screen, freed } = egui_frame;
+        let Some(gfx) = self.gfx.as_mut() else { return false };
         let surface_texture = match gfx.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
             other => {
@@ -428,7 +505,7 @@ impl Viewer<'_> {
                     gfx.surface.configure(&gfx.ctx.device, &gfx.config);
                 }
                 freed.iter().for_each(|id| gfx.egui_renderer.free_texture(id));
-                return Ok(());
+                return false;
             }
         };
         let srgb = surface_texture
@@ -460,9 +537,7 @@ impl Viewer<'_> {
         gfx.window.pre_present_notify();
         gfx.ctx.queue.present(surface_texture);
         freed.iter().for_each(|id| gfx.egui_renderer.free_texture(id));
-        self.report.last = stats;
-        self.save_settings_if_due();
-        Ok(())
+        true
     }
 
     fn save_settings_if_due(&mut self) {
