@@ -570,7 +570,7 @@ fn bake_views(
             let buf = buffer_init(device, "bake views", bytemuck::cast_slice(&m), wgpu::BufferUsages::STORAGE);
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("bake views"),
-                layout: &bgl,
+                layout: bgl,
                 entries: &[wgpu::BindGroupEntry { binding: 0, resource: buf.as_entire_binding() }],
             })
         })
