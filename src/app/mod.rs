@@ -1,6 +1,7 @@
 //! The endless-street application, in layers: `camera`, `settings` and `script` are pure;
 //! `world_scene` joins the world, the crowd and the renderer's inputs (no window); `ui` and
-//! `viewer` (feature `window`) add egui and the winit window on top.
+//! `viewer` (feature `window`) add egui and the winit window on top; `window_stats` is what a
+//! window run leaves for `street_report` to read.
 
 pub mod camera;
 pub mod script;
@@ -10,4 +11,5 @@ pub mod street_report;
 pub mod ui;
 #[cfg(feature = "window")]
 pub mod viewer;
+pub mod window_stats;
 pub mod world_scene;

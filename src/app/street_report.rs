@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::script::FlyScript;
 use super::settings::ViewerSettings;
+use super::window_stats::{STATS_ENV, WindowStats};
 use super::world_scene::{StepOptions, WorldScene};
 use crate::crowd::asset_db::Assets;
 use crate::crowd::impostor::ViewLayout;
@@ -121,33 +122,6 @@ pub struct Pacing {
     pub worst_simulation_ms: Option<f64>,
     pub median_simulation_ms: Option<f64>,
     pub generated: Option<u64>,
-}
-
-/// The window's summary line did not say what `report street` reads from it.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-pub enum WindowLineError {
-    #[error(
-        "the window's output has no late-step count: expected a line ending in `…; N late street steps` (N a whole number, or — when not measured), got `{output}`"
-    )]
-    NoLateSteps { output: String },
-    #[error("the window's late-step count `{found}` is not a whole number (expected `…; N late street steps`)")]
-    BadLateSteps { found: String },
-}
-
-/// The late street steps the window printed (`…; N late street steps`): `Some(N)`, or `None`
-/// where it printed "—" (not measured). Anything else is an error, never 0.
-pub fn parse_late_steps(output: &str) -> Result<Option<u64>, WindowLineError> {
-    let marker = " late street steps";
-    let line = output.lines().find(|l| l.trim_end().ends_with(marker.trim_start()) && l.contains(marker));
-    let Some(line) = line else {
-        return Err(WindowLineError::NoLateSteps { output: output.trim().chars().take(300).collect() });
-    };
-    let before = &line[..line.rfind(marker).unwrap_or(0)];
-    let found = before.rsplit([' ', ';']).next().unwrap_or("").trim();
-    if found == "—" {
-        return Ok(None);
-    }
-    found.parse().map(Some).map_err(|_| WindowLineError::BadLateSteps { found: found.to_string() })
 }
 
 /// A run of the real window under Xvfb.
@@ -559,7 +533,9 @@ fn window_run(
     let script_path = dir.join("script.ron");
     let text = ron::ser::to_string_pretty(script, Default::default()).map_err(|e| e.to_string())?;
     std::fs::write(&script_path, text).map_err(|e| e.to_string())?;
-    let frames_path = dir.join("frames.json");
+    let stats_path = dir.join("window-stats.json");
+    // A file from an earlier run must not pass for this one's.
+    let _ = std::fs::remove_file(&stats_path);
     let out = std::process::Command::new("xvfb-run")
         .args(["-a", "-s", &format!("-screen 0 {w}x{h}x24")])
         .arg(exe)
@@ -568,23 +544,24 @@ fn window_run(
         .arg(&settings_path)
         .arg("--script")
         .arg(&script_path)
-        .arg("--frames-json")
-        .arg(&frames_path)
         .arg("--assets")
         .arg(db)
+        .env(STATS_ENV, &stats_path)
         .output()
         .map_err(|e| format!("running the window: {e}"))?;
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     if !out.status.success() {
         return Err(format!("the window failed ({}): {}{}", out.status, stdout, String::from_utf8_lossy(&out.stderr)));
     }
-    let mut ms: Vec<f64> = serde_json::from_str(&std::fs::read_to_string(&frames_path).map_err(|e| e.to_string())?)
-        .map_err(|e| e.to_string())?;
+    // The window writes its statistics as data (its printed summary is kept for the report,
+    // never parsed).
+    let stats = WindowStats::read(&stats_path).map_err(|e| e.to_string())?;
+    let mut ms = stats.frame_ms;
     let ms = ms.split_off(WARM_UP.min(ms.len()));
     let mut pacing = pacing_of(what, ms);
-    // The window counts late steps and prints them; it never sees the waits, the world
-    // step's time or the generation counters (left `None`).
-    pacing.late_steps = parse_late_steps(&stdout).map_err(|e| e.to_string())?;
+    // The window counts late steps; it never sees the waits, the world step's time or the
+    // generation counters (left `None`).
+    pacing.late_steps = stats.late_street_steps;
     Ok(WindowRun { size: (w, h), pacing, summary: stdout.trim().replace('\n', "; ") })
 }
 
@@ -708,18 +685,6 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_window_line_is_read_or_refused_never_zero() {
-        let out = "20 frames at 640×360 on llvmpipe: median 12.0 ms (83.3 fps), p99 20.0 ms, worst 21.0 ms; 7 late street steps\nlast frame: 3 humans drawn";
-        assert_eq!(parse_late_steps(out), Ok(Some(7)));
-        let out = "0 frames at 640×360 on x: median — ms (— fps), p99 — ms, worst — ms; — late street steps";
-        assert_eq!(parse_late_steps(out), Ok(None));
-        assert!(matches!(parse_late_steps("the window said nothing useful"), Err(WindowLineError::NoLateSteps { .. })));
-        let e = parse_late_steps("…; many late street steps").unwrap_err();
-        assert_eq!(e, WindowLineError::BadLateSteps { found: "many".into() });
-        assert!(e.to_string().contains("expected `…; N late street steps`"), "{e}");
-    }
 
     #[test]
     fn unmeasured_numbers_print_a_dash() {

@@ -17,6 +17,7 @@ use super::camera::{CameraInput, CameraMode, CameraRig};
 use super::script::FlyScript;
 use super::settings::{SettingsError, ViewerSettings};
 use super::ui::{self, FrameRecord, UiState};
+use super::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
 use super::world_scene::WorldScene;
 use crate::crowd::asset_db::Assets;
 use crate::render::context::{RenderContext, RenderError};
@@ -42,6 +43,8 @@ pub enum ViewerError {
     Settings(#[from] SettingsError),
     #[error("{}: cannot write the screenshot: {source}", .path.display())]
     Screenshot { path: PathBuf, source: image::ImageError },
+    #[error(transparent)]
+    Stats(#[from] WindowStatsError),
 }
 
 /// How the window runs.
@@ -181,6 +184,17 @@ pub fn run(mut options: ViewerOptions, assets: &Assets, scene: WorldScene) -> Re
     viewer.ui.settings_dirty = true;
     viewer.save_settings_if_due();
     viewer.report.late_steps = viewer.scene.street_world().map_or(0, |w| w.stats().late_steps);
+    // Asked for (by `report street`): the statistics as data.
+    if let Some(path) = std::env::var_os(STATS_ENV) {
+        let stats = WindowStats {
+            frames: viewer.report.frames,
+            size: viewer.report.size,
+            adapter: viewer.report.adapter.clone(),
+            frame_ms: viewer.report.frame_ms.clone(),
+            late_street_steps: viewer.scene.street_world().map(|w| w.stats().late_steps),
+        };
+        stats.write(Path::new(&path))?;
+    }
     Ok(viewer.report)
 }
 
