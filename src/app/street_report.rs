@@ -20,7 +20,7 @@ use crate::crowd::impostor::ViewLayout;
 use crate::crowd::lod::LodConfig;
 use crate::render::effects::Effects;
 use crate::render::headless::Headless;
-use crate::render::renderer::{Camera, FrameSettings, Skinning};
+use crate::render::renderer::{Camera, FrameSettings, FrameStats, Skinning};
 use crate::render::report::{MEDIAN_MIN_FRAMES, Statistic};
 use crate::stats::quantile_sorted;
 use crate::world::{PatchLibrary, StreetConfig, StreetLayout};
@@ -220,7 +220,7 @@ fn frame(
     time: f64,
     density: f32,
     view: f64,
-) -> Result<(f64, crate::render::FrameStats), String> {
+) -> Result<(f64, FrameStats), String> {
     let started = Instant::now();
     let fx = effects();
     street.step(eye, speed, time, &fx, StepOptions { density, view: None }, assets).map_err(|e| e.to_string())?;
@@ -235,7 +235,7 @@ const WARM_UP: usize = 3;
 /// One measured frame.
 struct Sample {
     ms: f64,
-    stats: crate::render::FrameStats,
+    stats: FrameStats,
     timings: super::world_scene::SceneTimings,
     counts: super::world_scene::SceneCounts,
 }

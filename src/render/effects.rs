@@ -1,12 +1,13 @@
 //! Scene effects on demand: what a scene calls for (shadows and their quality, which LOD
 //! tiers, endogenous people, accessories, static objects, overlays, ground detail). Every
 //! stage and pass nothing asks for is skipped entirely — no pass recorded, no buffer filled —
-//! and [`crate::render::FrameStats`] counts each stage's work so tests can prove it.
+//! and [`crate::render::renderer::FrameStats`] counts each stage's work so tests can prove it.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use super::scene::MAX_PCF_RADIUS;
 use super::scene::ShadowDesc;
 use crate::crowd::lod::LodConfig;
 
@@ -100,9 +101,6 @@ impl Default for Effects {
         }
     }
 }
-
-/// Widest PCF radius of a shadow lookup, texels (effects and scene files).
-pub const MAX_PCF_RADIUS: f32 = 16.0;
 
 /// Why an effects file was refused.
 #[derive(Debug, thiserror::Error)]

@@ -64,6 +64,10 @@ impl Default for LightingDesc {
     }
 }
 
+/// Widest PCF radius of a shadow lookup, texels (effects and scene files; here, beside the
+/// shadow settings it bounds, so that `effects` depends on `scene` and not the other way).
+pub const MAX_PCF_RADIUS: f32 = 16.0;
+
 /// Shadow-map quality.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -210,7 +214,7 @@ impl SceneDesc {
         if !(64..=8192).contains(&scene.shadows.size) || !(1..=16).contains(&scene.shadows.samples) {
             return Err(invalid("shadows: size must lie in 64..=8192 and samples in 1..=16".into()));
         }
-        let max_radius = super::effects::MAX_PCF_RADIUS;
+        let max_radius = MAX_PCF_RADIUS;
         if !(0.0..=max_radius).contains(&scene.shadows.radius) {
             return Err(invalid(format!(
                 "shadows.radius = {} must lie in [0, {max_radius}] texels",
