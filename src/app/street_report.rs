@@ -13,13 +13,14 @@ use serde::{Deserialize, Serialize};
 
 use super::script::FlyScript;
 use super::settings::ViewerSettings;
+use super::window_stats::{STATS_ENV, WindowStats};
 use super::world_scene::{StepOptions, WorldScene};
 use crate::crowd::asset_db::Assets;
 use crate::crowd::impostor::ViewLayout;
 use crate::crowd::lod::LodConfig;
 use crate::render::effects::Effects;
 use crate::render::headless::Headless;
-use crate::render::renderer::{Camera, FrameSettings, Skinning};
+use crate::render::renderer::{Camera, FrameSettings, FrameStats, Skinning};
 use crate::render::report::{MEDIAN_MIN_FRAMES, Statistic};
 use crate::stats::quantile_sorted;
 use crate::world::{PatchLibrary, StreetConfig, StreetLayout};
@@ -123,33 +124,6 @@ pub struct Pacing {
     pub generated: Option<u64>,
 }
 
-/// The window's summary line did not say what `report street` reads from it.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-pub enum WindowLineError {
-    #[error(
-        "the window's output has no late-step count: expected a line ending in `…; N late street steps` (N a whole number, or — when not measured), got `{output}`"
-    )]
-    NoLateSteps { output: String },
-    #[error("the window's late-step count `{found}` is not a whole number (expected `…; N late street steps`)")]
-    BadLateSteps { found: String },
-}
-
-/// The late street steps the window printed (`…; N late street steps`): `Some(N)`, or `None`
-/// where it printed "—" (not measured). Anything else is an error, never 0.
-pub fn parse_late_steps(output: &str) -> Result<Option<u64>, WindowLineError> {
-    let marker = " late street steps";
-    let line = output.lines().find(|l| l.trim_end().ends_with(marker.trim_start()) && l.contains(marker));
-    let Some(line) = line else {
-        return Err(WindowLineError::NoLateSteps { output: output.trim().chars().take(300).collect() });
-    };
-    let before = &line[..line.rfind(marker).unwrap_or(0)];
-    let found = before.rsplit([' ', ';']).next().unwrap_or("").trim();
-    if found == "—" {
-        return Ok(None);
-    }
-    found.parse().map(Some).map_err(|_| WindowLineError::BadLateSteps { found: found.to_string() })
-}
-
 /// A run of the real window under Xvfb.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct WindowRun {
@@ -246,7 +220,7 @@ fn frame(
     time: f64,
     density: f32,
     view: f64,
-) -> Result<(f64, crate::render::FrameStats), String> {
+) -> Result<(f64, FrameStats), String> {
     let started = Instant::now();
     let fx = effects();
     street.step(eye, speed, time, &fx, StepOptions { density, view: None }, assets).map_err(|e| e.to_string())?;
@@ -261,7 +235,7 @@ const WARM_UP: usize = 3;
 /// One measured frame.
 struct Sample {
     ms: f64,
-    stats: crate::render::FrameStats,
+    stats: FrameStats,
     timings: super::world_scene::SceneTimings,
     counts: super::world_scene::SceneCounts,
 }
@@ -273,12 +247,49 @@ pub fn run_street_report(
     opts: &StreetReportOptions,
     mut progress: impl FnMut(&str),
 ) -> Result<StreetReport, String> {
-    let walk = |t: f64| (DVec3::new(1.4 * t, 1.7, -6.0), DVec3::new(1.4 * t + 30.0, 1.2, -8.0));
     // The density that shows the book's 750 walkers in view: one frame with everybody,
     // counting the humans drawn (in the frustum, within the impostors' reach).
     if opts.frames == 0 {
         return Err("no frame to measure: ask for at least one (--frames)".into());
     }
+    let probe = probe_book_scene(layout, assets, opts, &mut progress)?;
+    let (adapter, book) = measure_book(layout, assets, opts, &probe, &mut progress)?;
+    let pacing = measure_pacing(layout, assets, opts, &probe.kits, &mut progress)?;
+    let (window, window_note) = measure_window(opts, probe.density, &mut progress)?;
+    Ok(StreetReport {
+        adapter,
+        density: probe.density,
+        walkers_in_view: probe.walkers_in_view,
+        endogenous_in_view: probe.endogenous_in_view,
+        book,
+        pacing,
+        window,
+        window_note,
+        frames: Some(opts.frames),
+    })
+}
+
+/// The camera of the book's scene at `t` seconds: walking along the sidewalk at 1.4 m/s.
+fn walk(t: f64) -> (DVec3, DVec3) {
+    (DVec3::new(1.4 * t, 1.7, -6.0), DVec3::new(1.4 * t + 30.0, 1.2, -8.0))
+}
+
+/// What the probe of the book's scene found: the kits in use, the walkers and endogenous
+/// people in view, and the walkers' density that shows the book's count.
+struct BookProbe {
+    kits: Vec<u32>,
+    walkers_in_view: u32,
+    endogenous_in_view: u32,
+    density: f32,
+}
+
+/// One frame of the book's scene with every walker, then one with none.
+fn probe_book_scene(
+    layout: &Arc<StreetLayout>,
+    assets: &Assets,
+    opts: &StreetReportOptions,
+    progress: &mut impl FnMut(&str),
+) -> Result<BookProbe, String> {
     progress("the book's scene: counting the walkers in view");
     let mut probe = scene(layout, assets, opts.book_view, true)?;
     let kits = probe.crowd.kits_in_use();
@@ -292,11 +303,23 @@ pub fn run_street_report(
     let walkers_in_view = all.per_level.iter().sum::<u32>().saturating_sub(endogenous_in_view);
     let density = (opts.book_walkers as f32 / walkers_in_view.max(1) as f32).min(1.0);
     drop((probe, gpu));
+    Ok(BookProbe { kits, walkers_in_view, endogenous_in_view, density })
+}
+
+/// The book's scene headless at every size; returns the adapter and one row per size.
+fn measure_book(
+    layout: &Arc<StreetLayout>,
+    assets: &Assets,
+    opts: &StreetReportOptions,
+    probe: &BookProbe,
+    progress: &mut impl FnMut(&str),
+) -> Result<(String, Vec<BookFrame>), String> {
+    let (kits, density) = (&probe.kits, probe.density);
     let mut adapter = String::new();
     let mut book = Vec::new();
     for &(w, h) in &opts.sizes {
         progress(&format!("the book's scene at {w}×{h}"));
-        let mut gpu = Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (w, h))
+        let mut gpu = Headless::new(assets, kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (w, h))
             .map_err(|e| e.to_string())?;
         adapter = gpu.ctx.adapter_summary();
         let mut street = scene(layout, assets, opts.book_view, true)?;
@@ -309,46 +332,58 @@ pub fn run_street_report(
                 samples.push(Sample { ms, stats, timings: street.timings, counts: street.counts });
             }
         }
-        // The median of 5 frames or more, else the mean; a GPU pass over the frames that
-        // timed it (none: not measured).
-        let central = |f: &dyn Fn(&Sample) -> Option<f64>| {
-            Statistic::central(&samples.iter().filter_map(f).collect::<Vec<f64>>())
-        };
-        let cpu = |f: &dyn Fn(&Sample) -> f64| central(&|s| Some(f(s))).unwrap_or_default();
-        let Some(last) = samples.last() else {
-            return Err("no frame was measured".into());
-        };
-        let frame_ms = cpu(&|s| s.ms);
-        let p90 = (samples.len() >= P90_MIN_FRAMES).then(|| {
-            let mut v: Vec<f64> = samples.iter().map(|s| s.ms).collect();
-            v.sort_by(f64::total_cmp);
-            quantile_sorted(&v, 0.9)
-        });
-        book.push(BookFrame {
-            size: (w, h),
-            patches_visible: last.stats.visible_cells,
-            patches_loaded: last.counts.patches,
-            humans_drawn: last.stats.per_level.iter().sum(),
-            per_level: last.stats.per_level,
-            median_ms: frame_ms,
-            p90_ms: p90,
-            fps: (frame_ms > 0.0).then(|| 1e3 / frame_ms),
-            stages: StageTimes {
-                simulation: cpu(&|s| s.timings.simulation),
-                bodies: cpu(&|s| s.timings.bodies),
-                select: cpu(&|s| s.stats.cpu_select * 1e3),
-                animate: cpu(&|s| s.stats.cpu_animate * 1e3),
-                record: cpu(&|s| s.stats.cpu_record * 1e3),
-                gpu_shadow: central(&|s| s.stats.gpu.and_then(|g| g.shadow)),
-                gpu_main: central(&|s| s.stats.gpu.and_then(|g| g.main)),
-            },
-        });
+        book.push(book_frame((w, h), &samples)?);
     }
+    Ok((adapter, book))
+}
 
-    // Frame pacing, headless, real time: a world that waits for its patches against one
-    // that never blocks.
+/// The row of one size from its measured frames.
+fn book_frame(size: (u32, u32), samples: &[Sample]) -> Result<BookFrame, String> {
+    // The median of 5 frames or more, else the mean; a GPU pass over the frames that
+    // timed it (none: not measured).
+    let central =
+        |f: &dyn Fn(&Sample) -> Option<f64>| Statistic::central(&samples.iter().filter_map(f).collect::<Vec<f64>>());
+    let cpu = |f: &dyn Fn(&Sample) -> f64| central(&|s| Some(f(s))).unwrap_or_default();
+    let Some(last) = samples.last() else {
+        return Err("no frame was measured".into());
+    };
+    let frame_ms = cpu(&|s| s.ms);
+    let p90 = (samples.len() >= P90_MIN_FRAMES).then(|| {
+        let mut v: Vec<f64> = samples.iter().map(|s| s.ms).collect();
+        v.sort_by(f64::total_cmp);
+        quantile_sorted(&v, 0.9)
+    });
+    Ok(BookFrame {
+        size,
+        patches_visible: last.stats.visible_cells,
+        patches_loaded: last.counts.patches,
+        humans_drawn: last.stats.per_level.iter().sum(),
+        per_level: last.stats.per_level,
+        median_ms: frame_ms,
+        p90_ms: p90,
+        fps: (frame_ms > 0.0).then(|| 1e3 / frame_ms),
+        stages: StageTimes {
+            simulation: cpu(&|s| s.timings.simulation),
+            bodies: cpu(&|s| s.timings.bodies),
+            select: cpu(&|s| s.stats.cpu_select * 1e3),
+            animate: cpu(&|s| s.stats.cpu_animate * 1e3),
+            record: cpu(&|s| s.stats.cpu_record * 1e3),
+            gpu_shadow: central(&|s| s.stats.gpu.and_then(|g| g.shadow)),
+            gpu_main: central(&|s| s.stats.gpu.and_then(|g| g.main)),
+        },
+    })
+}
+
+/// Frame pacing, headless, real time: a world that waits for its patches against one that
+/// never blocks.
+fn measure_pacing(
+    layout: &Arc<StreetLayout>,
+    assets: &Assets,
+    opts: &StreetReportOptions,
+    kits: &[u32],
+    progress: &mut impl FnMut(&str),
+) -> Result<Vec<Pacing>, String> {
     let (pw, ph) = opts.sizes.last().copied().unwrap_or((640, 360));
-    let fly = FlyScript::along_street(opts.fly_seconds, opts.fly_speed, 20.0, None);
     let mut pacing = Vec::new();
     // The asked-for fly-through, then a stress run where generation falls behind (prefetch
     // cut to a quarter second of travel, one worker thread), where the two worlds differ: one
@@ -362,10 +397,8 @@ pub fn run_street_report(
                 if wait { "world waits for patches" } else { "generation never blocks" }
             );
             progress(&format!("{what}: {seconds:.0} s fly-through, {pw}×{ph}"));
-            let fly = FlyScript::along_street(seconds, speed, 20.0, None);
-            let mut gpu =
-                Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
-                    .map_err(|e| e.to_string())?;
+            let gpu = Headless::new(assets, kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
+                .map_err(|e| e.to_string())?;
             let view = ViewerSettings::default().view_distance;
             let config = StreetConfig {
                 view_ahead: view,
@@ -374,43 +407,67 @@ pub fn run_street_report(
                 wait_for_view: wait,
                 ..StreetConfig::default()
             };
-            let mut street = scene_with(layout, assets, config)?;
-            let started = Instant::now();
-            let mut t = 0.0;
-            let mut last = Instant::now();
-            let (mut ms, mut sim) = (Vec::new(), Vec::new());
-            let mut prev_x = 0.0;
-            while t < seconds {
-                let now = Instant::now();
-                let dt = (now - last).as_secs_f64();
-                last = now;
-                if !ms.is_empty() || t > 0.0 {
-                    ms.push(dt * 1e3);
-                }
-                t = started.elapsed().as_secs_f64();
-                let (eye, target) = fly.at(t);
-                let v = if dt > 0.0 { (eye.x - prev_x) / dt } else { speed };
-                prev_x = eye.x;
-                frame(&mut street, &mut gpu, assets, (eye, target), v, t, 1.0, view)?;
-                sim.push(street.timings.simulation);
-            }
-            // The first frames load the first view and compile the pipelines: a loading
-            // screen, not pacing.
-            let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
-            let mut p = pacing_of(&what, ms);
-            sim.sort_by(f64::total_cmp);
-            p.worst_simulation_ms = sim.last().copied();
-            p.median_simulation_ms = (sim.len() >= MEDIAN_MIN_FRAMES).then(|| quantile_sorted(&sim, 0.5));
-            // The world's counters; a scene without a street world has none to give.
-            let s = street.street_world().map(|w| w.stats().clone());
-            p.waited_steps = s.as_ref().map(|s| s.not_ready_steps);
-            p.late_steps = s.as_ref().map(|s| s.late_steps);
-            p.generated = s.as_ref().map(|s| s.generated);
-            pacing.push(p);
+            let street = scene_with(layout, assets, config)?;
+            pacing.push(fly_run(street, gpu, assets, &what, (seconds, speed), view)?);
         }
     }
+    Ok(pacing)
+}
 
-    // The real window under Xvfb.
+/// One real-time fly-through of `seconds` at `speed` m/s: its frame intervals and world steps
+/// after the warm-up, and the world's counters.
+fn fly_run(
+    mut street: WorldScene,
+    mut gpu: Headless,
+    assets: &Assets,
+    what: &str,
+    (seconds, speed): (f64, f64),
+    view: f64,
+) -> Result<Pacing, String> {
+    let fly = FlyScript::along_street(seconds, speed, 20.0, None);
+    let started = Instant::now();
+    let mut t = 0.0;
+    let mut last = Instant::now();
+    let (mut ms, mut sim) = (Vec::new(), Vec::new());
+    let mut prev_x = 0.0;
+    while t < seconds {
+        let now = Instant::now();
+        let dt = (now - last).as_secs_f64();
+        last = now;
+        if !ms.is_empty() || t > 0.0 {
+            ms.push(dt * 1e3);
+        }
+        t = started.elapsed().as_secs_f64();
+        let (eye, target) = fly.at(t);
+        let v = if dt > 0.0 { (eye.x - prev_x) / dt } else { speed };
+        prev_x = eye.x;
+        frame(&mut street, &mut gpu, assets, (eye, target), v, t, 1.0, view)?;
+        sim.push(street.timings.simulation);
+    }
+    // The first frames load the first view and compile the pipelines: a loading
+    // screen, not pacing.
+    let (ms, mut sim) = (ms.split_off(WARM_UP.min(ms.len())), sim.split_off(WARM_UP.min(sim.len())));
+    let mut p = pacing_of(what, ms);
+    sim.sort_by(f64::total_cmp);
+    p.worst_simulation_ms = sim.last().copied();
+    p.median_simulation_ms = (sim.len() >= MEDIAN_MIN_FRAMES).then(|| quantile_sorted(&sim, 0.5));
+    // The world's counters; a scene without a street world has none to give.
+    let s = street.street_world().map(|w| w.stats().clone());
+    p.waited_steps = s.as_ref().map(|s| s.not_ready_steps);
+    p.late_steps = s.as_ref().map(|s| s.late_steps);
+    p.generated = s.as_ref().map(|s| s.generated);
+    Ok(p)
+}
+
+/// The real window under Xvfb: the book's scene at every size, then the fly-through; or why
+/// it was not run.
+fn measure_window(
+    opts: &StreetReportOptions,
+    density: f32,
+    progress: &mut impl FnMut(&str),
+) -> Result<(Vec<WindowRun>, Option<String>), String> {
+    let (pw, ph) = opts.sizes.last().copied().unwrap_or((640, 360));
+    let fly = FlyScript::along_street(opts.fly_seconds, opts.fly_speed, 20.0, None);
     let mut window = Vec::new();
     let mut window_note = None;
     match &opts.window {
@@ -455,17 +512,7 @@ pub fn run_street_report(
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
-    Ok(StreetReport {
-        adapter,
-        density,
-        walkers_in_view,
-        endogenous_in_view,
-        book,
-        pacing,
-        window,
-        window_note,
-        frames: Some(opts.frames),
-    })
+    Ok((window, window_note))
 }
 
 fn which(program: &str) -> Option<PathBuf> {
@@ -486,7 +533,9 @@ fn window_run(
     let script_path = dir.join("script.ron");
     let text = ron::ser::to_string_pretty(script, Default::default()).map_err(|e| e.to_string())?;
     std::fs::write(&script_path, text).map_err(|e| e.to_string())?;
-    let frames_path = dir.join("frames.json");
+    let stats_path = dir.join("window-stats.json");
+    // A file from an earlier run must not pass for this one's.
+    let _ = std::fs::remove_file(&stats_path);
     let out = std::process::Command::new("xvfb-run")
         .args(["-a", "-s", &format!("-screen 0 {w}x{h}x24")])
         .arg(exe)
@@ -495,23 +544,24 @@ fn window_run(
         .arg(&settings_path)
         .arg("--script")
         .arg(&script_path)
-        .arg("--frames-json")
-        .arg(&frames_path)
         .arg("--assets")
         .arg(db)
+        .env(STATS_ENV, &stats_path)
         .output()
         .map_err(|e| format!("running the window: {e}"))?;
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     if !out.status.success() {
         return Err(format!("the window failed ({}): {}{}", out.status, stdout, String::from_utf8_lossy(&out.stderr)));
     }
-    let mut ms: Vec<f64> = serde_json::from_str(&std::fs::read_to_string(&frames_path).map_err(|e| e.to_string())?)
-        .map_err(|e| e.to_string())?;
+    // The window writes its statistics as data (its printed summary is kept for the report,
+    // never parsed).
+    let stats = WindowStats::read(&stats_path).map_err(|e| e.to_string())?;
+    let mut ms = stats.frame_ms;
     let ms = ms.split_off(WARM_UP.min(ms.len()));
     let mut pacing = pacing_of(what, ms);
-    // The window counts late steps and prints them; it never sees the waits, the world
-    // step's time or the generation counters (left `None`).
-    pacing.late_steps = parse_late_steps(&stdout).map_err(|e| e.to_string())?;
+    // The window counts late steps; it never sees the waits, the world step's time or the
+    // generation counters (left `None`).
+    pacing.late_steps = stats.late_street_steps;
     Ok(WindowRun { size: (w, h), pacing, summary: stdout.trim().replace('\n', "; ") })
 }
 
@@ -635,18 +685,6 @@ pub fn street_markdown(r: &StreetReport, opts: &StreetReportOptions) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_window_line_is_read_or_refused_never_zero() {
-        let out = "20 frames at 640×360 on llvmpipe: median 12.0 ms (83.3 fps), p99 20.0 ms, worst 21.0 ms; 7 late street steps\nlast frame: 3 humans drawn";
-        assert_eq!(parse_late_steps(out), Ok(Some(7)));
-        let out = "0 frames at 640×360 on x: median — ms (— fps), p99 — ms, worst — ms; — late street steps";
-        assert_eq!(parse_late_steps(out), Ok(None));
-        assert!(matches!(parse_late_steps("the window said nothing useful"), Err(WindowLineError::NoLateSteps { .. })));
-        let e = parse_late_steps("…; many late street steps").unwrap_err();
-        assert_eq!(e, WindowLineError::BadLateSteps { found: "many".into() });
-        assert!(e.to_string().contains("expected `…; N late street steps`"), "{e}");
-    }
 
     #[test]
     fn unmeasured_numbers_print_a_dash() {
