@@ -16,6 +16,17 @@ use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// SQLite `application_id` of patch libraries ("CPLB"). The four ids live here, beside the
+/// reader of a file's kind, so that this plumbing module imports none of the modules that
+/// write those files (they re-export their id).
+pub const LIBRARY_APPLICATION_ID: i32 = 0x4350_4C42;
+/// SQLite `application_id` of built cities ("CPCY").
+pub const CITY_APPLICATION_ID: i32 = 0x4350_4359;
+/// SQLite `application_id` of human asset databases ("CPAS").
+pub const ASSETS_APPLICATION_ID: i32 = 0x4350_4153;
+/// SQLite `application_id` of street patch caches ("CPPC").
+pub const CACHE_APPLICATION_ID: i32 = 0x4350_5043;
+
 /// What a file on disk is, as far as crowdpatch cares (read from its first 100 bytes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FileKind {
@@ -34,10 +45,10 @@ pub enum FileKind {
 impl FileKind {
     /// The SQLite `application_id` each crowdpatch database carries.
     const IDS: [(i32, FileKind); 4] = [
-        (crate::library::APPLICATION_ID, FileKind::Library),
-        (crate::world::CITY_APPLICATION_ID, FileKind::City),
-        (crate::crowd::asset_db::APPLICATION_ID, FileKind::Assets),
-        (crate::world::CACHE_APPLICATION_ID, FileKind::Cache),
+        (LIBRARY_APPLICATION_ID, FileKind::Library),
+        (CITY_APPLICATION_ID, FileKind::City),
+        (ASSETS_APPLICATION_ID, FileKind::Assets),
+        (CACHE_APPLICATION_ID, FileKind::Cache),
     ];
 
     /// What `path` holds; `None` if it cannot be read (missing, a directory, …).
@@ -320,7 +331,7 @@ mod tests {
         let db = dir.path().join("lib.db");
         {
             let conn = rusqlite::Connection::open(&db).unwrap();
-            conn.pragma_update(None, "application_id", crate::library::APPLICATION_ID).unwrap();
+            conn.pragma_update(None, "application_id", LIBRARY_APPLICATION_ID).unwrap();
             conn.execute_batch("CREATE TABLE t (x)").unwrap();
         }
         assert_eq!(FileKind::of(&db), Some(FileKind::Library));

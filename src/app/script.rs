@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::ron_file::{self, RonFileError};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -37,27 +38,20 @@ fn yes() -> bool {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScriptError {
-    #[error("{}: cannot read the script: {source}", .path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("{}:{line}:{column}: {message} (see templates/scripts/ for working scripts)", .path.display())]
-    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    /// Unreadable, or not RON (`file:line:column`).
+    #[error(transparent)]
+    File(#[from] RonFileError),
     #[error("{}: {why}", .path.display())]
     Invalid { path: PathBuf, why: String },
 }
 
 impl FlyScript {
     pub fn load(path: &Path) -> Result<Self, ScriptError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScriptError::Io { path: path.to_owned(), source })?;
-        Self::parse(path, &text)
+        Self::parse(path, &ron_file::read_text(path)?)
     }
 
     pub fn parse(path: &Path, text: &str) -> Result<Self, ScriptError> {
-        let s: Self = ron::from_str(text).map_err(|e| ScriptError::Syntax {
-            path: path.to_owned(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: e.code.to_string(),
-        })?;
+        let s: Self = ron_file::parse(path, text, "see templates/scripts/ for working scripts")?;
         let invalid = |why: String| ScriptError::Invalid { path: path.to_owned(), why };
         if s.keys.is_empty() {
             return Err(invalid("a script needs at least one key".into()));

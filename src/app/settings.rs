@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::camera::CameraMode;
 use crate::crowd::lod::LodConfig;
 use crate::render::effects::Effects;
+use crate::ron_file::{self, RonFileError};
 
 /// Everything the panels change. Unknown fields are refused, so a misspelt hand edit is
 /// reported rather than silently replaced by the default.
@@ -52,10 +53,9 @@ impl Default for ViewerSettings {
 /// Why settings could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum SettingsError {
-    #[error("{}: {source}", .path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("{}:{line}:{column}: {message} (fix it or delete the file to start from the defaults)", .path.display())]
-    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    /// Unreadable, or not RON (`file:line:column`).
+    #[error(transparent)]
+    File(#[from] RonFileError),
     #[error("{}: {why}", .path.display())]
     Invalid { path: PathBuf, why: String },
     #[error(transparent)]
@@ -75,17 +75,12 @@ impl ViewerSettings {
 
     /// Reads `path`; `Ok(None)` when there is no file yet.
     pub fn load(path: &Path) -> Result<Option<Self>, SettingsError> {
-        let text = match std::fs::read_to_string(path) {
+        let text = match ron_file::read_text(path) {
             Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(SettingsError::Io { path: path.to_owned(), source }),
+            Err(RonFileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(e.into()),
         };
-        let s: Self = ron::from_str(&text).map_err(|e| SettingsError::Syntax {
-            path: path.to_owned(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: e.code.to_string(),
-        })?;
+        let s: Self = ron_file::parse(path, &text, "fix it or delete the file to start from the defaults")?;
         s.validate().map_err(|why| SettingsError::Invalid { path: path.to_owned(), why })?;
         Ok(Some(s))
     }

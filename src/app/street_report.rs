@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::script::FlyScript;
 use super::settings::ViewerSettings;
-use super::window_stats::{STATS_ENV, WindowStats};
+use super::window_stats::WindowStats;
 use super::world_scene::{StepOptions, WorldScene};
 use crate::crowd::asset_db::Assets;
 use crate::crowd::impostor::ViewLayout;
@@ -22,8 +22,33 @@ use crate::render::effects::Effects;
 use crate::render::headless::Headless;
 use crate::render::renderer::{Camera, FrameSettings, FrameStats, Skinning};
 use crate::render::report::{MEDIAN_MIN_FRAMES, Statistic};
+use crate::report::FrameTimes;
 use crate::stats::quantile_sorted;
 use crate::world::{PatchLibrary, StreetConfig, StreetLayout};
+
+/// One run of the real window the report asks for: its size, the files it reads (viewer
+/// settings, fly-through script, asset database) and the file it writes its statistics to
+/// (JSON, read back as [`WindowStats`]).
+#[derive(Clone, Copy, Debug)]
+pub struct WindowJob<'a> {
+    pub size: (u32, u32),
+    pub settings: &'a Path,
+    pub script: &'a Path,
+    pub assets: &'a Path,
+    pub stats: &'a Path,
+}
+
+/// Whether and how the report runs the real window. The library spawns no process: the
+/// caller (the binary runs it under `xvfb-run`) does, and returns what the window printed
+/// (kept in the report, never parsed) or why it failed.
+pub enum WindowRunner<'a> {
+    /// The window is not measured ("not asked for").
+    NotAsked,
+    /// The window cannot run here; the report says why.
+    Unavailable(String),
+    /// Runs one job to its end.
+    Run(&'a mut dyn FnMut(&WindowJob<'_>) -> Result<String, String>),
+}
 
 /// What the street report measures.
 #[derive(Clone, Debug)]
@@ -40,8 +65,6 @@ pub struct StreetReportOptions {
     /// The stress fly-through (generation falls behind): seconds and speed.
     pub stress_seconds: f64,
     pub stress_speed: f64,
-    /// Run the window under `xvfb-run` (this executable) too.
-    pub window: Option<PathBuf>,
     /// The asset database the window opens.
     pub db: PathBuf,
     pub impostor_layout: ViewLayout,
@@ -58,7 +81,6 @@ impl Default for StreetReportOptions {
             fly_speed: 30.0,
             stress_seconds: 30.0,
             stress_speed: 150.0,
-            window: None,
             db: PathBuf::from("out/assets.db"),
             impostor_layout: ViewLayout { cell_width: 32, cell_height: 64, ..ViewLayout::default() },
         }
@@ -152,16 +174,16 @@ pub struct StreetReport {
 
 /// The pacing of frame intervals `ms`: a median, p99 and hitches from
 /// [`MEDIAN_MIN_FRAMES`] frames on, the worst from one; `None` below.
-fn pacing_of(what: &str, mut ms: Vec<f64>) -> Pacing {
-    ms.sort_by(f64::total_cmp);
+fn pacing_of(what: &str, ms: Vec<f64>) -> Pacing {
+    let times = FrameTimes::of(&ms);
     let enough = ms.len() >= MEDIAN_MIN_FRAMES;
-    let median = enough.then(|| quantile_sorted(&ms, 0.5));
+    let median = times.filter(|_| enough).map(|t| t.median);
     Pacing {
         what: what.into(),
         frames: ms.len(),
         median_ms: median,
-        p99_ms: enough.then(|| quantile_sorted(&ms, 0.99)),
-        worst_ms: ms.last().copied(),
+        p99_ms: times.filter(|_| enough).map(|t| t.p99),
+        worst_ms: times.map(|t| t.worst),
         hitches: median.map(|m| ms.iter().filter(|&&x| x > 2.0 * m).count()),
         ..Pacing::default()
     }
@@ -245,6 +267,7 @@ pub fn run_street_report(
     layout: &Arc<StreetLayout>,
     assets: &Assets,
     opts: &StreetReportOptions,
+    window: WindowRunner<'_>,
     mut progress: impl FnMut(&str),
 ) -> Result<StreetReport, String> {
     // The density that shows the book's 750 walkers in view: one frame with everybody,
@@ -255,7 +278,7 @@ pub fn run_street_report(
     let probe = probe_book_scene(layout, assets, opts, &mut progress)?;
     let (adapter, book) = measure_book(layout, assets, opts, &probe, &mut progress)?;
     let pacing = measure_pacing(layout, assets, opts, &probe.kits, &mut progress)?;
-    let (window, window_note) = measure_window(opts, probe.density, &mut progress)?;
+    let (window, window_note) = measure_window(opts, window, probe.density, &mut progress)?;
     Ok(StreetReport {
         adapter,
         density: probe.density,
@@ -463,6 +486,7 @@ fn fly_run(
 /// it was not run.
 fn measure_window(
     opts: &StreetReportOptions,
+    runner: WindowRunner<'_>,
     density: f32,
     progress: &mut impl FnMut(&str),
 ) -> Result<(Vec<WindowRun>, Option<String>), String> {
@@ -470,12 +494,10 @@ fn measure_window(
     let fly = FlyScript::along_street(opts.fly_seconds, opts.fly_speed, 20.0, None);
     let mut window = Vec::new();
     let mut window_note = None;
-    match &opts.window {
-        None => window_note = Some("not asked for".into()),
-        Some(exe) if which("xvfb-run").is_none() => {
-            window_note = Some(format!("`xvfb-run` not found; {} not run in a window", exe.display()));
-        }
-        Some(exe) => {
+    match runner {
+        WindowRunner::NotAsked => window_note = Some("not asked for".into()),
+        WindowRunner::Unavailable(why) => window_note = Some(why),
+        WindowRunner::Run(run) => {
             let dir = std::env::temp_dir().join(format!("crowdpatch-street-report-{}", std::process::id()));
             std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
             for &(w, h) in &opts.sizes {
@@ -492,7 +514,7 @@ fn measure_window(
                     exit_at_end: true,
                 };
                 let run = window_run(
-                    exe,
+                    &mut *run,
                     &dir,
                     (w, h),
                     &settings,
@@ -506,21 +528,17 @@ fn measure_window(
                 "the window at {pw}×{ph}: {:.0} s fly-through at {} m/s",
                 opts.fly_seconds, opts.fly_speed
             ));
-            let run =
-                window_run(exe, &dir, (pw, ph), &ViewerSettings::default(), &fly, &opts.db, "window, fly-through")?;
-            window.push(run);
+            let fly_run =
+                window_run(run, &dir, (pw, ph), &ViewerSettings::default(), &fly, &opts.db, "window, fly-through")?;
+            window.push(fly_run);
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
     Ok((window, window_note))
 }
 
-fn which(program: &str) -> Option<PathBuf> {
-    std::env::var_os("PATH")?.to_str()?.split(':').map(|d| Path::new(d).join(program)).find(|p| p.is_file())
-}
-
 fn window_run(
-    exe: &Path,
+    run: &mut dyn FnMut(&WindowJob<'_>) -> Result<String, String>,
     dir: &Path,
     (w, h): (u32, u32),
     settings: &ViewerSettings,
@@ -536,23 +554,13 @@ fn window_run(
     let stats_path = dir.join("window-stats.json");
     // A file from an earlier run must not pass for this one's.
     let _ = std::fs::remove_file(&stats_path);
-    let out = std::process::Command::new("xvfb-run")
-        .args(["-a", "-s", &format!("-screen 0 {w}x{h}x24")])
-        .arg(exe)
-        .args(["--width", &w.to_string(), "--height", &h.to_string()])
-        .arg("--settings")
-        .arg(&settings_path)
-        .arg("--script")
-        .arg(&script_path)
-        .arg("--assets")
-        .arg(db)
-        .env(STATS_ENV, &stats_path)
-        .output()
-        .map_err(|e| format!("running the window: {e}"))?;
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    if !out.status.success() {
-        return Err(format!("the window failed ({}): {}{}", out.status, stdout, String::from_utf8_lossy(&out.stderr)));
-    }
+    let stdout = run(&WindowJob {
+        size: (w, h),
+        settings: &settings_path,
+        script: &script_path,
+        assets: db,
+        stats: &stats_path,
+    })?;
     // The window writes its statistics as data (its printed summary is kept for the report,
     // never parsed).
     let stats = WindowStats::read(&stats_path).map_err(|e| e.to_string())?;

@@ -10,7 +10,7 @@ use super::world_scene::{SceneTimings, WorldScene};
 use crate::crowd::lod::{LEVELS, LodConfig};
 use crate::render::effects::Effects;
 use crate::render::renderer::{FrameStats, PassTimes};
-use crate::stats::quantile_sorted;
+use crate::report::FrameTimes;
 
 /// One frame's costs, ms.
 #[derive(Clone, Copy, Debug, Default)]
@@ -71,12 +71,8 @@ impl UiState {
     }
 
     fn frame_quantiles(&self) -> (f64, f64, f64) {
-        let mut v: Vec<f64> = self.history.iter().map(|r| r.frame_ms).filter(|m| *m > 0.0).collect();
-        v.sort_by(f64::total_cmp);
-        if v.is_empty() {
-            return (0.0, 0.0, 0.0);
-        }
-        (quantile_sorted(&v, 0.5), quantile_sorted(&v, 0.99), v[v.len() - 1])
+        let v: Vec<f64> = self.history.iter().map(|r| r.frame_ms).filter(|m| *m > 0.0).collect();
+        FrameTimes::of(&v).map_or((0.0, 0.0, 0.0), |t| (t.median, t.p99, t.worst))
     }
 }
 

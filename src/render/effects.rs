@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 pub use super::scene::MAX_PCF_RADIUS;
 use super::scene::ShadowDesc;
 use crate::crowd::lod::LodConfig;
+use crate::ron_file::{self, RonFileError};
 
 /// Which representations may be used. A tier turned off hands its humans to the next coarser
 /// tier that is on (deformable → rigid → impostor); with impostors off, humans beyond the
@@ -105,10 +106,9 @@ impl Default for Effects {
 /// Why an effects file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum EffectsError {
-    #[error("{}: cannot read the effects: {source}", .path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("{}:{line}:{column}: {message} (see templates/effects/street.ron)", .path.display())]
-    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    /// Unreadable, or not RON (`file:line:column`).
+    #[error(transparent)]
+    File(#[from] RonFileError),
     #[error("{}: {why}", .path.display())]
     Invalid { path: PathBuf, why: String },
 }
@@ -117,18 +117,11 @@ impl Effects {
     /// Reads the effects a scene calls for from a RON file (fields left out keep their
     /// defaults).
     pub fn load(path: &Path) -> Result<Self, EffectsError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| EffectsError::Io { path: path.to_owned(), source })?;
-        Self::parse(path, &text)
+        Self::parse(path, &ron_file::read_text(path)?)
     }
 
     pub fn parse(path: &Path, text: &str) -> Result<Self, EffectsError> {
-        let e: Self = ron::from_str(text).map_err(|e| EffectsError::Syntax {
-            path: path.to_owned(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: e.code.to_string(),
-        })?;
+        let e: Self = ron_file::parse(path, text, "see templates/effects/street.ron")?;
         e.validate().map_err(|why| EffectsError::Invalid { path: path.to_owned(), why })?;
         Ok(e)
     }

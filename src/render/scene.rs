@@ -12,14 +12,14 @@ use serde::{Deserialize, Serialize};
 use super::statics::{Material, Statics};
 use crate::crowd::lod::{Body, Cell, LodConfig};
 use crate::crowd::motion_kit::{Action, ArmAction, KitQuery, MotionKitTable, SubAction};
+use crate::ron_file::{self, RonFileError};
 
 /// Why a scene file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{}: cannot read the scene: {source}", .path.display())]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("{}:{line}:{column}: {message} (see templates/scenes/ for working scenes)", .path.display())]
-    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    /// Unreadable, or not RON (`file:line:column`).
+    #[error(transparent)]
+    File(#[from] RonFileError),
     #[error("{}: {why}", .path.display())]
     Invalid { path: PathBuf, why: String },
 }
@@ -189,18 +189,12 @@ pub const CELL_SIZE: f32 = 8.0;
 impl SceneDesc {
     /// Reads and checks a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_owned(), source })?;
-        Self::parse(path, &text)
+        Self::parse(path, &ron_file::read_text(path)?)
     }
 
     /// Parses and checks scene text (`path` names it in errors).
     pub fn parse(path: &Path, text: &str) -> Result<Self, SceneError> {
-        let scene: SceneDesc = ron::from_str(text).map_err(|e| SceneError::Syntax {
-            path: path.to_owned(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: e.code.to_string(),
-        })?;
+        let scene: SceneDesc = ron_file::parse(path, text, "see templates/scenes/ for working scenes")?;
         let invalid = |why: String| SceneError::Invalid { path: path.to_owned(), why };
         scene.lod.validate().map_err(|e| invalid(format!("lod: {e}")))?;
         let eye = Vec3::from(scene.camera.eye);

@@ -18,8 +18,8 @@ use super::error::WorldError;
 use super::layout::StreetLayout;
 use crate::patch::Patch;
 
-/// SQLite `application_id` of patch caches ("CPPC").
-pub const CACHE_APPLICATION_ID: i32 = 0x4350_5043;
+/// SQLite `application_id` of patch caches ("CPPC"; declared with the others in [`crate::output`]).
+pub use crate::output::CACHE_APPLICATION_ID;
 /// Schema of the cache file.
 const CACHE_SCHEMA: i32 = 1;
 

@@ -17,8 +17,8 @@ use super::population::Placed;
 use crate::output::{OutputError, Staged};
 use crate::patch::Patch;
 
-/// SQLite `application_id` of crowdpatch cities ("CPCY").
-pub const CITY_APPLICATION_ID: i32 = 0x4350_4359;
+/// SQLite `application_id` of crowdpatch cities ("CPCY"; declared with the others in [`crate::output`]).
+pub use crate::output::CITY_APPLICATION_ID;
 /// Version of the city file layout (2: per-cell checksums; 1 is still read, unchecked).
 pub const CITY_SCHEMA_VERSION: i32 = 2;
 

@@ -20,6 +20,7 @@ use serde::Deserialize;
 
 use crate::library::PATTERN_VARIANTS;
 use crate::limits::{PERIOD_MAX, PERIOD_MIN};
+use crate::ron_file;
 use crate::template::{DataSet, LoadError};
 
 /// The recipe shipped with the project (`templates/worlds/endless_street.ron`).
@@ -163,18 +164,12 @@ impl StreetRecipe {
 
     /// Reads a recipe file and checks it against `data`.
     pub fn load(path: &Path, data: &DataSet) -> Result<Self, LoadError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io { path: path.to_owned(), source })?;
-        Self::parse(path, &text, data)
+        Self::parse(path, &ron_file::read_text(path)?, data)
     }
 
     /// Parses `text` (from `path`, for messages) and checks it against `data`.
     pub fn parse(path: &Path, text: &str, data: &DataSet) -> Result<Self, LoadError> {
-        let recipe: Self = ron::from_str(text).map_err(|e| LoadError::Syntax {
-            path: path.to_owned(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            message: format!("{} (see templates/worlds/endless_street.ron for a working recipe)", e.code),
-        })?;
+        let recipe: Self = ron_file::parse(path, text, "see templates/worlds/endless_street.ron for a working recipe")?;
         recipe.validate(data).map_err(|message| LoadError::Invalid { path: PathBuf::from(path), message })?;
         Ok(recipe)
     }

@@ -178,7 +178,9 @@ pub(crate) fn accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitC
 /// with `--from-json` its page written again from `OUT/street.json`.
 #[cfg(feature = "render")]
 pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> {
-    use crowdpatch::app::street_report::{StreetReport, StreetReportOptions, run_street_report, street_markdown};
+    use crowdpatch::app::street_report::{
+        StreetReport, StreetReportOptions, WindowRunner, run_street_report, street_markdown,
+    };
     let ReportStreetArgs { db, out, fly_seconds, frames, no_window, from_json } = args;
     let report = if from_json {
         let json = out.join("street.json");
@@ -187,10 +189,18 @@ pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> 
     } else {
         let assets = crate::window::open_assets(&db)?;
         let layout = crate::commands::street_layout(data, None, 1)?;
-        let window = if no_window { None } else { Some(std::env::current_exe().context("locating this executable")?) };
-        let opts = StreetReportOptions { fly_seconds, frames, window, db, ..StreetReportOptions::default() };
+        let exe = std::env::current_exe().context("locating this executable")?;
+        let mut launch = xvfb_window(exe.clone());
+        let window = if no_window {
+            WindowRunner::NotAsked
+        } else if which("xvfb-run").is_none() {
+            WindowRunner::Unavailable(format!("`xvfb-run` not found; {} not run in a window", exe.display()))
+        } else {
+            WindowRunner::Run(&mut launch)
+        };
+        let opts = StreetReportOptions { fly_seconds, frames, db, ..StreetReportOptions::default() };
         let started = Instant::now();
-        let report = run_street_report(&layout, &assets, &opts, |what| {
+        let report = run_street_report(&layout, &assets, &opts, window, |what| {
             eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
         })
         .map_err(anyhow::Error::msg)?;
@@ -203,6 +213,40 @@ pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> 
     write_page(&out, &ReportPage { kind: "street", title, conditions: "", body: md.trim_end(), plot: false })?;
     println!("{md}");
     Ok(ExitCode::SUCCESS)
+}
+
+/// Runs this executable's window for one job of `report street`, under `xvfb-run` with a
+/// screen of the job's size; returns what the window printed.
+#[cfg(feature = "render")]
+fn xvfb_window(exe: PathBuf) -> impl FnMut(&crowdpatch::app::street_report::WindowJob<'_>) -> Result<String, String> {
+    move |job| {
+        let (w, h) = job.size;
+        let out = std::process::Command::new("xvfb-run")
+            .args(["-a", "-s", &format!("-screen 0 {w}x{h}x24")])
+            .arg(&exe)
+            .args(["--width", &w.to_string(), "--height", &h.to_string()])
+            .arg("--settings")
+            .arg(job.settings)
+            .arg("--script")
+            .arg(job.script)
+            .arg("--assets")
+            .arg(job.assets)
+            .env(crowdpatch::app::window_stats::STATS_ENV, job.stats)
+            .output()
+            .map_err(|e| format!("running the window: {e}"))?;
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        if !out.status.success() {
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            return Err(format!("the window failed ({}): {stdout}{stderr}", out.status));
+        }
+        Ok(stdout)
+    }
+}
+
+/// The first `program` on `PATH`.
+#[cfg(feature = "render")]
+fn which(program: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH")?.to_str()?.split(':').map(|d| Path::new(d).join(program)).find(|p| p.is_file())
 }
 
 /// `report index`.

@@ -7,8 +7,9 @@ pub const SCHEMA_VERSION: i32 = 2;
 /// The first schema whose rows carry checksums.
 pub(super) const CHECKED_SCHEMA: i32 = 2;
 
-/// SQLite `application_id` of crowdpatch libraries ("CPLB").
-pub const APPLICATION_ID: i32 = 0x4350_4C42;
+/// SQLite `application_id` of crowdpatch libraries ("CPLB"; declared with the others in
+/// [`crate::output`]).
+pub use crate::output::LIBRARY_APPLICATION_ID as APPLICATION_ID;
 
 /// The meta keys every library holds (schema 2 adds [`META_CHECKSUM`]).
 pub(super) const META_KEYS: [&str; 4] = ["template", "seed", "period", "config"];

@@ -14,8 +14,9 @@ pub const SCHEMA_VERSION: i32 = 2;
 /// or impostor baking, accessories) changes its output, so cached files are rebuilt.
 pub const CONTENT_VERSION: u32 = 2;
 
-/// SQLite `application_id` of crowdpatch asset databases ("CPAS").
-pub const APPLICATION_ID: i32 = 0x4350_4153;
+/// SQLite `application_id` of crowdpatch asset databases ("CPAS"; declared with the others in
+/// [`crate::output`], which reads a file's kind from it).
+pub use crate::output::ASSETS_APPLICATION_ID as APPLICATION_ID;
 
 pub(super) const SCHEMA: &str = "
     CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL, crc INTEGER NOT NULL DEFAULT 0);

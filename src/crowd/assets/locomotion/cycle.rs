@@ -13,14 +13,14 @@ use super::rig::{
 use crate::crowd::assets::animation::{Clip, Keyframe};
 use crate::crowd::assets::skeleton::{Proportions, Skeleton};
 
-/// A walk cycle at `speed` m/s (clamped to [`WALK_RANGE`]), one gait cycle long, looping.
+/// A walk cycle at `speed` m/s (clamped to [`WALK_RANGE`](super::WALK_RANGE)), one gait cycle long, looping.
 /// Precondition: `skeleton` is a [`Skeleton::human`] (other skeletons get a bind clip).
 #[must_use]
 pub fn walk(skeleton: &Skeleton, proportions: &Proportions, speed: f32) -> Clip {
     cycle(skeleton, walk_gait(proportions, speed))
 }
 
-/// A run cycle at `speed` m/s (clamped to [`RUN_RANGE`]), with a flight phase, looping.
+/// A run cycle at `speed` m/s (clamped to [`RUN_RANGE`](super::RUN_RANGE)), with a flight phase, looping.
 /// Precondition: as [`walk`].
 #[must_use]
 pub fn run(skeleton: &Skeleton, proportions: &Proportions, speed: f32) -> Clip {

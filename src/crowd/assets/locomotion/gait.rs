@@ -5,9 +5,9 @@ use crate::crowd::assets::skeleton::Proportions;
 
 /// Keyframe rate of the skeletal clips, Hz.
 pub const KEYFRAME_RATE: f32 = 30.0;
-/// Speed range [`walk`] accepts (clamped), m/s.
+/// Speed range [`walk`](super::walk) accepts (clamped), m/s.
 pub const WALK_RANGE: (f32, f32) = (0.2, 2.6);
-/// Speed range [`run`] accepts (clamped), m/s.
+/// Speed range [`run`](super::run) accepts (clamped), m/s.
 pub const RUN_RANGE: (f32, f32) = (1.8, 7.0);
 /// Hip height of the reference (man) template the gait formulas were fitted for, m.
 pub(super) const REFERENCE_LEG: f32 = 0.52 * 1.78;
