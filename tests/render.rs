@@ -251,7 +251,7 @@ fn the_fitted_light_box_contains_every_drawn_human_and_draws_grow_with_groups() 
     let lb = stats.light_box.expect("shadows are on");
     let drawn: u32 = stats.per_level.iter().sum();
     assert!(drawn > 100);
-    for &i in &h.renderer.slots.order {
+    for &i in &h.renderer.conductor.slots.order {
         let b = scene.bodies[i as usize].position;
         for p in [b, b + Vec3::Y * 1.9] {
             let c = lb.view_proj * p.extend(1.0);
@@ -646,8 +646,8 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
     assert!(!objects.is_empty());
     let level_of = |gpu: &Headless| {
         let mut level = vec![u8::MAX; full.scene.bodies.len()];
-        for g in &gpu.renderer.slots.groups {
-            for &i in &gpu.renderer.slots.order[g.start as usize..(g.start + g.len) as usize] {
+        for g in &gpu.renderer.conductor.slots.groups {
+            for &i in &gpu.renderer.conductor.slots.order[g.start as usize..(g.start + g.len) as usize] {
                 level[i as usize] = g.representation.level();
             }
         }

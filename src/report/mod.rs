@@ -2,6 +2,7 @@
 //! code at the moment the report is made; nothing is pasted.
 
 mod accuracy;
+mod assets;
 mod files;
 mod plot;
 mod realism;
@@ -13,6 +14,7 @@ pub use accuracy::{
     ACCEL_WINDOW, AccuracyOptions, AccuracyRow, CrowdStats, Reference, accuracy_markdown, crowd_markdown,
     crowd_statistics, max_acceleration_over, run_accuracy,
 };
+pub use assets::{AssetsReport, LodSize, RepresentationStorage, assets_markdown, assets_report};
 pub use files::{ReportPage, anchor, ensure_dir, write_page, write_report_index};
 pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 pub use realism::{

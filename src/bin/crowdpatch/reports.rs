@@ -7,13 +7,14 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use crowdpatch::crowd::asset_db::{AssetDb, assets_markdown, assets_report};
+use crowdpatch::crowd::asset_db::AssetDb;
 use crowdpatch::output::write_atomic;
 use crowdpatch::report::{
     AccuracyOptions, RealismOptions, ReportPage, WorldReportOptions, accuracy_markdown, city_row, crowd_markdown,
     crowd_statistics, library_row, plot_accuracy, plot_panels, realism_markdown, realism_panels, run_accuracy,
     run_world_report, street_row, world_markdown, world_panels, write_page, write_report_index,
 };
+use crowdpatch::report::{assets_markdown, assets_report};
 use crowdpatch::template::DataSet;
 
 use crate::args::{ReportAccuracyArgs, ReportAssetsArgs, ReportRealismArgs, ReportWorldArgs};

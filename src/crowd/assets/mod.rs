@@ -8,6 +8,29 @@
 //! 4-D table) → `db` (SQLite, Table 7.1 report). `preview` draws a template on the CPU, to
 //! look at. Skinning and impostors live here because what they make is baked into the
 //! database; the renderer reuses their types and the skinning reference.
+//!
+//! * **Templates** are pure functions of `HumanKind`: the skeleton from `Proportions`, the body as
+//!   a smooth union of shaped primitives placed from the bind pose, meshed by marching tetrahedra
+//!   (closed and consistently oriented by construction: every cube is split into the same six
+//!   tetrahedra, winding from integer determinants), LODs by `meshopt::simplify_decoder` with
+//!   zero-volume fins removed. Weights: ≤ 4 per vertex, summing to 1. Tested: LOD 0 closed,
+//!   oriented, finite; LOD triangle counts decreasing; weights sensible at fingertip, shin, jaw.
+//! * **Animation**: a `Clip` is joint rotations (+ a pelvis offset) per keyframe, in place (the
+//!   trajectory moves the walker; the clip's stance feet move back at exactly its speed, so they
+//!   are still in the world). `evaluate` = sample and blend keyframes → copy bind joints →
+//!   overwrite animated joints (face and fingers only at `Detail::Full`) → concatenate to world ×
+//!   inverse bind, into reused buffers (no allocation per call). The CPU skinning in `skinning.rs`
+//!   is the reference the GPU will be tested against; rigid keyframes are produced by that same
+//!   function, so they equal skinned skeletal keyframes.
+//! * **Motion kits**: the table is built from the animation catalogue; rule 1 (every kit has its
+//!   animations for every template, same lists in the same order) and rule 2 (each kit links one
+//!   skeletal and the nearest-speed rigid and impostor of its type) are checked on build and on
+//!   load.
+//! * **Asset database**: application id "CPAS", schema version and a content version (bumped when
+//!   a generator changes); templates with joints as rows, LOD meshes and animations as postcard
+//!   blobs, motion kits as columns, accessories and the accessory↔template table with joint and
+//!   offset matrix. Written to a temporary file in one transaction and renamed; opened read-only,
+//!   decoded whole inside one read transaction and re-validated before anything is returned.
 
 pub mod accessory;
 pub mod animation;

@@ -13,8 +13,9 @@ use super::skinning::ComputeSkinning;
 use super::static_meshes::{StaticMesh, static_meshes, upload_statics};
 use super::timing::Timing;
 use super::uniform::{FrameUniform, frame_uniform};
-use crate::crowd::animator::{Animator, Instance};
-use crate::crowd::lod::{LodSelector, Slots, View};
+use crate::crowd::animator::Instance;
+use crate::crowd::frame::conductor::{FrameConductor, StageInput};
+use crate::crowd::lod::View;
 use crate::render::context::{RenderContext, RenderError};
 use crate::render::gpu::GrowBuffer;
 use crate::render::humans::CrowdAssetsGpu;
@@ -44,9 +45,9 @@ pub struct CrowdRenderer {
     static_meshes: Vec<StaticMesh>,
     compute: ComputeSkinning,
     timing: Option<Timing>,
-    selector: LodSelector,
-    pub slots: Slots,
-    pub animator: Animator,
+    /// The CPU stages (LOD selection, animation) this renderer consumes; after a frame its
+    /// `slots` say what was drawn.
+    pub conductor: FrameConductor,
 }
 
 impl CrowdRenderer {
@@ -116,15 +117,13 @@ impl CrowdRenderer {
             static_meshes,
             compute,
             timing,
-            selector: LodSelector::new(),
-            slots: Slots::default(),
-            animator: Animator::new(),
+            conductor: FrameConductor::new(),
         }
     }
 
     /// Forgets LOD hysteresis (after a camera cut or a new scene).
     pub fn reset_lod(&mut self) {
-        self.selector.reset();
+        self.conductor.reset_lod();
     }
 
     /// Renders one frame into `colour` / `depth` (both `width` × `height`): prepares it on the
@@ -156,35 +155,39 @@ impl CrowdRenderer {
         let mut stats = FrameStats::default();
         let view_proj = settings.camera.view_proj(aspect);
 
-        // Stage 1: LOD selection.
-        let t0 = Instant::now();
-        let appearances = templates.iter().map(|t| t.template.appearances.len()).max().unwrap_or(1);
+        // The book's stages: LOD selection, then animation.
         let view = View { eye: settings.camera.eye, view_proj };
-        self.selector.select(&settings.lod, &view, cells, bodies, templates.len(), appearances, &mut self.slots);
-        stats.per_level = self.slots.per_level;
-        stats.visible_cells = self.slots.visible_cells;
-        stats.culled_cells = self.slots.culled_cells;
-        stats.groups = self.slots.groups.len() as u32;
-        let t1 = Instant::now();
-        stats.cpu_select = (t1 - t0).as_secs_f64();
-
-        // Stage 2: animation.
-        self.animator.accessories = settings.accessories;
-        self.animator.animate(&self.slots, bodies, templates, kits, &self.assets.table);
-        stats.palettes = self.animator.palettes;
-        stats.accessory_palettes = self.animator.accessory_palettes;
+        let stage = StageInput {
+            lod: &settings.lod,
+            view: &view,
+            cells,
+            bodies,
+            templates,
+            kits,
+            table: &self.assets.table,
+            accessories: settings.accessories,
+        };
+        let times = self.conductor.run(&stage);
         let t2 = Instant::now();
-        stats.cpu_animate = (t2 - t1).as_secs_f64();
+        let (slots, animator) = (&self.conductor.slots, &mut self.conductor.animator);
+        stats.per_level = slots.per_level;
+        stats.visible_cells = slots.visible_cells;
+        stats.culled_cells = slots.culled_cells;
+        stats.groups = slots.groups.len() as u32;
+        stats.cpu_select = times.select;
+        stats.palettes = animator.palettes;
+        stats.accessory_palettes = animator.accessory_palettes;
+        stats.cpu_animate = times.animate;
 
-        let light_box = frame_light_box(settings, &self.slots.order, bodies, statics);
+        let light_box = frame_light_box(settings, &slots.order, bodies, statics);
         stats.light_box = light_box;
 
         // Compute pre-pass jobs (rewrites the deformable instances to point at their output).
-        let mut compute_mode = self.skinning == Skinning::ComputePrepass && self.animator.palettes > 0;
+        let mut compute_mode = self.skinning == Skinning::ComputePrepass && animator.palettes > 0;
         if compute_mode {
             // The pre-pass stores every skinned vertex: beyond the device's buffer limit the
             // frame falls back to vertex-shader skinning (and says so in its stats).
-            let needed = ComputeSkinning::needed_bytes(&self.slots.groups, &self.assets.templates);
+            let needed = ComputeSkinning::needed_bytes(&slots.groups, &self.assets.templates);
             if needed > max_buffer_size {
                 compute_mode = false;
                 stats.compute_fallback = true;
@@ -192,7 +195,7 @@ impl CrowdRenderer {
         }
         let mut skinned_bytes = 0;
         if compute_mode {
-            skinned_bytes = self.compute.plan(&self.slots.groups, &mut self.animator.instances, &self.assets.templates);
+            skinned_bytes = self.compute.plan(&slots.groups, &mut animator.instances, &self.assets.templates);
         }
         PreparedFrame { view_proj, light_box, compute_mode, skinned_bytes, stats, record_start: t2 }
     }
@@ -227,18 +230,18 @@ impl CrowdRenderer {
         let u = frame_uniform(settings, frame.view_proj, frame.light_box, shadow_size, &self.assets.layout);
         ctx.queue.write_buffer(&self.frame_uniform, 0, bytemuck::bytes_of(&u));
         // Humans, then their accessories, in one instance buffer.
-        let accessory_base = self.animator.instances.len() as u32;
+        let accessory_base = self.conductor.animator.instances.len() as u32;
         self.upload.clear();
-        self.upload.extend_from_slice(&self.animator.instances);
-        self.upload.extend_from_slice(&self.animator.accessory_instances);
+        self.upload.extend_from_slice(&self.conductor.animator.instances);
+        self.upload.extend_from_slice(&self.conductor.animator.accessory_instances);
         self.instances.write(device, &ctx.queue, bytemuck::cast_slice(&self.upload));
         let instance_bytes = std::mem::size_of::<Instance>() as u64;
-        stats.uploads.instances = self.animator.instances.len() as u64 * instance_bytes;
-        stats.uploads.accessories = self.animator.accessory_instances.len() as u64 * instance_bytes;
-        stats.accessories = self.animator.accessory_instances.len() as u32;
-        stats.accessory_groups = self.animator.accessory_groups.len() as u32;
-        stats.uploads.palettes = std::mem::size_of_val(self.animator.joints.as_slice()) as u64;
-        if self.palette.write(device, &ctx.queue, bytemuck::cast_slice(&self.animator.joints)) {
+        stats.uploads.instances = self.conductor.animator.instances.len() as u64 * instance_bytes;
+        stats.uploads.accessories = self.conductor.animator.accessory_instances.len() as u64 * instance_bytes;
+        stats.accessories = self.conductor.animator.accessory_instances.len() as u32;
+        stats.accessory_groups = self.conductor.animator.accessory_groups.len() as u32;
+        stats.uploads.palettes = std::mem::size_of_val(self.conductor.animator.joints.as_slice()) as u64;
+        if self.palette.write(device, &ctx.queue, bytemuck::cast_slice(&self.conductor.animator.joints)) {
             self.palette_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("palette"),
                 layout: &self.storage_layout,
@@ -267,7 +270,8 @@ impl CrowdRenderer {
         let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         let mut recorded = [false; 3];
         if compute_mode {
-            let (palette, groups, templates) = (&self.palette.buffer, &self.slots.groups, &self.assets.templates);
+            let (palette, groups, templates) =
+                (&self.palette.buffer, &self.conductor.slots.groups, &self.assets.templates);
             self.compute.record(ctx, &mut enc, timing, palette, groups, templates, &mut stats);
             recorded[0] = true;
         }
@@ -300,8 +304,8 @@ impl CrowdRenderer {
             pipelines: &self.pipelines,
             static_meshes: &self.static_meshes,
             templates: &self.assets.templates,
-            groups: &self.slots.groups,
-            accessory_groups: &self.animator.accessory_groups,
+            groups: &self.conductor.slots.groups,
+            accessory_groups: &self.conductor.animator.accessory_groups,
             skinned_groups: &self.compute.draw_groups,
             palette_group: &self.palette_group,
             rigid_group: &self.rigid_group,

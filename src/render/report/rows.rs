@@ -101,7 +101,7 @@ pub struct Displayable {
 
 /// Fills the other Table 7.1 columns (animation frequency, storage per second of animation,
 /// memory location) from the asset database's measured storage.
-pub fn attach_storage(report: &mut RenderReport, storage: &[crate::crowd::asset_db::RepresentationStorage]) {
+pub fn attach_storage(report: &mut RenderReport, storage: &[crate::report::RepresentationStorage]) {
     for d in &mut report.displayable {
         if let Some(s) = storage.iter().find(|s| s.representation.starts_with(d.representation.as_str())) {
             d.frequency_hz = Some(s.frequency_hz);

@@ -33,18 +33,19 @@
 //! Files, each importing only those before it: `error`, `schema` (versions, tables, row
 //! checksums), `contents` (what the database holds, decoded), `write` and `read` (storing),
 //! `build` (generating the assets: clips, rigid and impostor bakes, kits), `open`
-//! ([`AssetDb`]: open, or build and write), `report` (the book's Table 7.1 measured on the
-//! database). Everything public is re-exported here.
+//! ([`AssetDb`]: open, or build and write). Everything public is re-exported here; the
+//! database's report (the book's Table 7.1 measured on it) is [`crate::report::assets_report`].
 
 mod build;
 mod contents;
 mod error;
 mod open;
 mod read;
-mod report;
 mod schema;
 mod write;
 
+#[cfg(test)]
+pub(crate) use self::build::small::small_assets;
 pub use self::build::{
     RIGID_FREQUENCY, build_assets, build_assets_from, build_default_assets, impostor_animation, resample,
     rigid_animation, rigid_lod, skeletal_clip,
@@ -52,6 +53,5 @@ pub use self::build::{
 pub use self::contents::{Assets, TemplateAssets, template_names};
 pub use self::error::AssetDbError;
 pub use self::open::{AssetDb, Origin};
-pub use self::report::{AssetsReport, LodSize, RepresentationStorage, assets_markdown, assets_report};
 pub use self::schema::{APPLICATION_ID, CONTENT_VERSION, SCHEMA_VERSION, row_checksum};
 pub use self::write::write_atomic;

@@ -3,8 +3,8 @@
 
 use serde::Serialize;
 
-use super::build::rigid_lod;
-use super::open::{AssetDb, Origin};
+use super::table::{markdown_table, markdown_table_aligned};
+use crate::crowd::assets::db::{AssetDb, Origin, rigid_lod};
 
 /// Storage of one second of animation of one representation (the book's Table 7.1).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -174,26 +174,37 @@ pub fn assets_markdown(r: &AssetsReport) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
     let _ = writeln!(s, "## Animation storage (book Table 7.1, measured)\n");
-    let _ = writeln!(
-        s,
-        "| representation | animations | seconds | frequency [Hz] | database [MB/s] | memory [MB/s] | memory location |"
-    );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---|");
-    for x in &r.representations {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {:.1} | {:.1} | {:.4} | {:.4} | {} |",
-            x.representation, x.animations, x.seconds, x.frequency_hz, x.db_mb_per_s, x.memory_mb_per_s, x.location
-        );
-    }
+    let header = [
+        "representation",
+        "animations",
+        "seconds",
+        "frequency [Hz]",
+        "database [MB/s]",
+        "memory [MB/s]",
+        "memory location",
+    ];
+    let rows = r.representations.iter().map(|x| {
+        vec![
+            x.representation.clone(),
+            x.animations.to_string(),
+            format!("{:.1}", x.seconds),
+            format!("{:.1}", x.frequency_hz),
+            format!("{:.4}", x.db_mb_per_s),
+            format!("{:.4}", x.memory_mb_per_s),
+            x.location.clone(),
+        ]
+    });
+    s.push_str(&markdown_table_aligned(&header, &[false, true, true, true, true, true, false], rows));
     let _ = writeln!(
         s,
         "\nBook: deformable ~0.03 MB/s at 25 Hz (CPU), rigid ~0.3 MB/s at 20 Hz (GPU), impostor ~15 MB/s at 10 Hz (GPU).\n"
     );
-    let _ = writeln!(s, "## Meshes\n\n| template | LOD | triangles | vertices |\n|---|---:|---:|---:|");
-    for l in &r.lods {
-        let _ = writeln!(s, "| {} | {} | {} | {} |", l.template, l.lod, l.triangles, l.vertices);
-    }
+    let _ = writeln!(s, "## Meshes\n");
+    let rows = r
+        .lods
+        .iter()
+        .map(|l| vec![l.template.clone(), l.lod.to_string(), l.triangles.to_string(), l.vertices.to_string()]);
+    s.push_str(&markdown_table(&["template", "LOD", "triangles", "vertices"], 1, rows));
     let _ = writeln!(s, "\n## Database\n");
     let _ = writeln!(
         s,
@@ -221,10 +232,9 @@ pub fn assets_markdown(r: &AssetsReport) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::super::build::small::small_assets;
-    use super::super::write::write_atomic;
     use super::*;
     use crate::crowd::assets::body::test_templates;
+    use crate::crowd::assets::db::{small_assets, write_atomic};
 
     /// The whole default database: built, reopened, measured. Run in release:
     /// `cargo test --release --no-default-features --lib crowd::assets::db -- --ignored --nocapture`.
