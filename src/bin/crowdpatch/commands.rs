@@ -128,8 +128,7 @@ fn verify_library(library: &Path, all: bool) -> Result<bool> {
         },
         &mut || bar.borrow().inc(1),
         &mut |line| bar.borrow().suspend(|| println!("{line}")),
-    )
-    .with_context(|| format!("reading {}", library.display()))?;
+    )?; // the library's error names the file
     bar.borrow().finish_and_clear();
     println!("{}: {audit}", library.display());
     Ok(audit.is_clean())
