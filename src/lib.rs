@@ -23,6 +23,7 @@ pub mod render;
 pub mod report;
 pub mod ron_file;
 pub mod seed;
+pub mod sqlite_file;
 pub mod stats;
 pub mod template;
 pub mod text;

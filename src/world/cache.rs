@@ -17,6 +17,7 @@ use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
 use super::error::WorldError;
 use super::layout::StreetLayout;
 use crate::patch::Patch;
+use crate::sqlite_file::{self, Header};
 
 /// SQLite `application_id` of patch caches ("CPPC"; declared with the others in [`crate::output`]).
 pub use crate::output::CACHE_APPLICATION_ID;
@@ -97,18 +98,16 @@ impl PatchCache {
 
     /// Whether the file at `path` is a cache of `identity`: its patch count, or why not.
     fn check(path: &Path, identity: &str) -> Result<u64, String> {
-        let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY).map_err(|e| e.to_string())?;
-        let id: i32 = conn.pragma_query_value(None, "application_id", |r| r.get(0)).map_err(|e| e.to_string())?;
-        if id != CACHE_APPLICATION_ID {
+        let conn = sqlite_file::open_read_only(path).map_err(|e| e.to_string())?;
+        let Header { application_id, user_version: version } = sqlite_file::header(&conn).map_err(|e| e.to_string())?;
+        if application_id != CACHE_APPLICATION_ID {
             return Err("not a crowdpatch patch cache".into());
         }
-        let version: i32 = conn.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(|e| e.to_string())?;
         if version != CACHE_SCHEMA {
             return Err(format!("schema {version}, this build writes {CACHE_SCHEMA}"));
         }
-        let ok: String = conn.query_row("PRAGMA quick_check", [], |r| r.get(0)).map_err(|e| e.to_string())?;
-        if ok != "ok" {
-            return Err(format!("damaged ({ok})"));
+        if let Some(findings) = sqlite_file::quick_check(&conn).map_err(|e| e.to_string())? {
+            return Err(format!("damaged ({findings})"));
         }
         let stored: Option<String> = conn
             .query_row("SELECT value FROM meta WHERE key = 'identity'", [], |r| r.get(0))

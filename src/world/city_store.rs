@@ -11,11 +11,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::DVec2;
-use rusqlite::{Connection, OpenFlags, params};
+use rusqlite::{Connection, params};
 
 use super::population::Placed;
 use crate::output::{OutputError, Staged};
 use crate::patch::Patch;
+use crate::sqlite_file::{self, Header};
 
 /// SQLite `application_id` of crowdpatch cities ("CPCY"; declared with the others in [`crate::output`]).
 pub use crate::output::CITY_APPLICATION_ID;
@@ -111,20 +112,17 @@ pub fn open_city(path: &Path) -> Result<Vec<Placed>, CityStoreError> {
     std::fs::metadata(path).map_err(|source| CityStoreError::Io { path: path.to_owned(), source })?;
     let sql = |source| CityStoreError::Sql { path: path.to_owned(), source };
     let corrupt = |why: String| CityStoreError::Corrupt { path: path.to_owned(), why };
-    let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
-        .map_err(sql)?;
-    let app: i32 = conn.pragma_query_value(None, "application_id", |r| r.get(0)).map_err(|e| corrupt(e.to_string()))?;
+    let conn = sqlite_file::open_read_only(path).map_err(sql)?;
+    let Header { application_id: app, user_version: version } =
+        sqlite_file::header(&conn).map_err(|e| corrupt(e.to_string()))?;
     if app != CITY_APPLICATION_ID {
         return Err(CityStoreError::Foreign { path: path.to_owned(), found: app });
     }
-    let version: i32 = conn.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(sql)?;
     if !(1..=CITY_SCHEMA_VERSION).contains(&version) {
         return Err(CityStoreError::Version { path: path.to_owned(), found: version });
     }
-    let check: String =
-        conn.pragma_query_value(None, "quick_check", |r| r.get(0)).map_err(|e| corrupt(e.to_string()))?;
-    if check != "ok" {
-        return Err(corrupt(check));
+    if let Some(findings) = sqlite_file::quick_check(&conn).map_err(|e| corrupt(e.to_string()))? {
+        return Err(corrupt(findings));
     }
     let crc = if version >= 2 { "crc" } else { "NULL" };
     let mut stmt = conn

@@ -10,6 +10,7 @@ use super::checksum::meta_checksum;
 use super::error::{LibraryError, sql_error};
 use super::meta::{LibraryMeta, read_meta};
 use super::schema::{APPLICATION_ID, CHECKED_SCHEMA, META_CHECKSUM, SCHEMA, SCHEMA_VERSION};
+use crate::sqlite_file::{self, Header};
 
 /// An open library file.
 #[derive(Debug)]
@@ -112,14 +113,13 @@ fn set_journal_mode(conn: &Connection) -> rusqlite::Result<()> {
 fn validate(conn: &Connection, path: &Path) -> Result<i32, LibraryError> {
     let err = |e| sql_error(path, e);
     // The first read of the header: a file of random bytes fails here as NotADatabase.
-    let app: i32 = conn.pragma_query_one(None, "application_id").map_err(err)?;
+    let Header { application_id: app, user_version: version } = sqlite_file::header(conn).map_err(err)?;
     if app != APPLICATION_ID {
         return Err(LibraryError::NotALibrary {
             path: path.to_owned(),
             why: format!("SQLite application id {app:#010x}, not crowdpatch's {APPLICATION_ID:#010x}"),
         });
     }
-    let version: i32 = conn.pragma_query_one(None, "user_version").map_err(err)?;
     if version > SCHEMA_VERSION {
         return Err(LibraryError::NewerSchema { path: path.to_owned(), found: version, supported: SCHEMA_VERSION });
     }
@@ -147,17 +147,10 @@ fn validate(conn: &Connection, path: &Path) -> Result<i32, LibraryError> {
 
 /// `PRAGMA quick_check`: one row "ok", or rows describing the damage.
 fn quick_check(conn: &Connection, path: &Path) -> Result<(), LibraryError> {
-    let mut problems = Vec::new();
-    conn.pragma_query(None, "quick_check", |r| {
-        problems.push(r.get::<_, String>(0)?);
-        Ok(())
-    })
-    .map_err(|e| sql_error(path, e))?;
-    if problems == ["ok"] {
-        return Ok(());
+    match sqlite_file::quick_check(conn).map_err(|e| sql_error(path, e))? {
+        None => Ok(()),
+        Some(findings) => {
+            Err(LibraryError::Corrupt { path: path.to_owned(), why: format!("SQLite quick_check: {findings}") })
+        }
     }
-    problems.truncate(3);
-    // SQLite writes its findings over several lines; an error message is one.
-    let problems: Vec<String> = problems.iter().map(|p| p.split_whitespace().collect::<Vec<_>>().join(" ")).collect();
-    Err(LibraryError::Corrupt { path: path.to_owned(), why: format!("SQLite quick_check: {}", problems.join("; ")) })
 }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use glam::{Mat4, Quat, Vec3};
-use rusqlite::{Connection, OpenFlags};
+use rusqlite::Connection;
 
 use super::contents::{Assets, TemplateAssets, template_names};
 use super::error::{AssetDbError, sql_error};
@@ -19,11 +19,12 @@ use crate::crowd::assets::motion_kit::{
 };
 use crate::crowd::assets::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
 use crate::crowd::assets::skinning::RigidAnimation;
+use crate::sqlite_file::{self, Header};
 
 /// Checks the header and integrity before anything else is read.
 fn validate(conn: &Connection, path: &Path) -> Result<(), AssetDbError> {
     let err = |e| sql_error(path, e);
-    let app: i32 = conn.pragma_query_one(None, "application_id").map_err(err)?;
+    let Header { application_id: app, user_version: version } = sqlite_file::header(conn).map_err(err)?;
     if app != APPLICATION_ID {
         let tables: i64 = conn.query_one("SELECT COUNT(*) FROM sqlite_schema", [], |r| r.get(0)).map_err(err)?;
         if app == 0 && tables == 0 {
@@ -35,25 +36,14 @@ fn validate(conn: &Connection, path: &Path) -> Result<(), AssetDbError> {
             why: format!("SQLite application id {app:#010x}, not crowdpatch assets' {APPLICATION_ID:#010x}"),
         });
     }
-    let version: i32 = conn.pragma_query_one(None, "user_version").map_err(err)?;
     if version != SCHEMA_VERSION {
         return Err(AssetDbError::Outdated {
             path: path.to_owned(),
             what: format!("schema version {version}, this build uses {SCHEMA_VERSION}"),
         });
     }
-    let mut problems = Vec::new();
-    conn.pragma_query(None, "quick_check", |r| {
-        problems.push(r.get::<_, String>(0)?);
-        Ok(())
-    })
-    .map_err(err)?;
-    if problems != ["ok"] {
-        problems.truncate(3);
-        return Err(AssetDbError::Corrupt {
-            path: path.to_owned(),
-            why: format!("SQLite quick_check: {}", problems.join("; ")),
-        });
+    if let Some(findings) = sqlite_file::quick_check(conn).map_err(err)? {
+        return Err(AssetDbError::Corrupt { path: path.to_owned(), why: format!("SQLite quick_check: {findings}") });
     }
     let content: Option<String> = conn
         .query_row("SELECT value FROM meta WHERE key = 'content_version'", [], |r| r.get(0))
@@ -116,8 +106,7 @@ pub(super) fn read(path: &Path) -> Result<Assets, AssetDbError> {
         return Err(AssetDbError::Io { path: path.to_owned(), source });
     }
     let err = |e| sql_error(path, e);
-    let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
-        .map_err(err)?;
+    let conn = sqlite_file::open_read_only(path).map_err(err)?;
     validate(&conn, path)?;
     // One read transaction: a consistent snapshot even if another process renames over it.
     conn.execute_batch("BEGIN").map_err(err)?;
