@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 use common::*;
 use crowdpatch::library::random_input;
 use crowdpatch::patch::{
-    EndogenousObject, GenerationConfig, IoRef, Patch, Shape, StaticObject, Trajectory, Violation, generate, verify,
+    EndogenousObject, GenerationConfig, IoRef, Outline, Patch, StaticObject, Trajectory, Violation, generate, verify,
 };
 use crowdpatch::time::{PhaseGrid, circular_difference};
 use glam::Vec2;
@@ -121,10 +121,10 @@ fn broken_structure_is_caught() {
         ("NaN end time", |p| p.trajectories[0].t_end = f64::NAN),
         ("static circle of no radius", |p| {
             p.statics
-                .push(StaticObject { kind: "lamp".into(), shape: Shape::Circle { centre: Vec2::ONE, radius: 0.0 } })
+                .push(StaticObject { kind: "lamp".into(), shape: Outline::Circle { centre: Vec2::ONE, radius: 0.0 } })
         }),
         ("static polygon of two vertices", |p| {
-            p.statics.push(StaticObject { kind: "bench".into(), shape: Shape::Polygon(vec![Vec2::ZERO, Vec2::ONE]) })
+            p.statics.push(StaticObject { kind: "bench".into(), shape: Outline::Polygon(vec![Vec2::ZERO, Vec2::ONE]) })
         }),
         ("endogenous object without samples", |p| {
             p.endogenous.push(EndogenousObject { kind: "dog".into(), radius: 0.3, laps: 1, samples: vec![] })
@@ -419,8 +419,8 @@ fn an_obstacle_on_a_path_is_caught() {
         let tr = &patch.trajectories[0];
         let at = tr.points[tr.points.len() / 2];
         let shapes = [
-            Shape::Circle { centre: at + Vec2::new(0.2, 0.0), radius: 0.1 },
-            Shape::Polygon(vec![
+            Outline::Circle { centre: at + Vec2::new(0.2, 0.0), radius: 0.1 },
+            Outline::Polygon(vec![
                 at + Vec2::new(-0.1, 0.15),
                 at + Vec2::new(0.1, 0.15),
                 at + Vec2::new(0.1, 0.35),

@@ -16,7 +16,7 @@ mod common;
 
 use common::*;
 use crowdpatch::library::random_input;
-use crowdpatch::patch::{GenerationConfig, Patch, Shape, StaticObject, Trajectory, Violation, generate, verify};
+use crowdpatch::patch::{GenerationConfig, Outline, Patch, StaticObject, Trajectory, Violation, generate, verify};
 use glam::{DVec2, Vec2};
 use proptest::prelude::*;
 
@@ -107,10 +107,10 @@ fn inside(q: DVec2, v: &[Vec2]) -> bool {
 }
 
 /// Distance from `q` to an obstacle's footprint (0 inside it).
-fn obstacle_distance(q: DVec2, shape: &Shape) -> f64 {
+fn obstacle_distance(q: DVec2, shape: &Outline) -> f64 {
     match shape {
-        Shape::Circle { centre, radius } => ((q - centre.as_dvec2()).length() - f64::from(*radius)).max(0.0),
-        Shape::Polygon(v) => {
+        Outline::Circle { centre, radius } => ((q - centre.as_dvec2()).length() - f64::from(*radius)).max(0.0),
+        Outline::Polygon(v) => {
             if inside(q, v) {
                 0.0
             } else {
@@ -361,12 +361,12 @@ fn damage(p: &mut Patch, kind: u8, pick: usize, x: f64, y: f64, z: f64) -> Strin
             let dir = Vec2::new(a.cos(), a.sin());
             let gap = (0.5 * y) as f32;
             let shape = if z < 0.5 {
-                Shape::Circle { centre: q + dir * (gap + 0.15), radius: 0.15 }
+                Outline::Circle { centre: q + dir * (gap + 0.15), radius: 0.15 }
             } else {
                 let c = q + dir * (gap + 0.2);
                 let e = dir * 0.2;
                 let s = dir.perp() * 0.3;
-                Shape::Polygon(vec![c - e - s, c + e - s, c + e + s, c - e + s])
+                Outline::Polygon(vec![c - e - s, c + e - s, c + e + s, c - e + s])
             };
             p.statics.push(StaticObject { kind: "oracle".into(), shape });
             format!("obstacle {gap:.3} m from knot of trajectory {t}")

@@ -11,7 +11,7 @@ use glam::{DVec2, DVec3, Vec2, Vec3};
 
 use crate::crowd::asset_db::Assets;
 use crate::crowd::bodies::{BodiesError, BodyOptions, CrowdBodies, PatchRef, to_render};
-use crate::patch::{Patch, Shape};
+use crate::patch::{Outline, Patch};
 use crate::render::effects::Effects;
 use crate::render::overlay::Overlay;
 use crate::render::renderer::FrameInput;
@@ -327,7 +327,7 @@ impl WorldScene {
                 let h = mix(mix(id, 0x57a7), j as u64);
                 let u = (h >> 40) as f32 / (1u64 << 24) as f32;
                 match &object.shape {
-                    Shape::Polygon(points) => {
+                    Outline::Polygon(points) => {
                         let (lo, hi) = bounds(points);
                         let (a, b) = (frame(lo, patch_origin), frame(hi, patch_origin));
                         let (height, colour) = match object.kind.as_str() {
@@ -337,7 +337,7 @@ impl WorldScene {
                         };
                         s.block([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], height, colour);
                     }
-                    Shape::Circle { centre, radius } => {
+                    Outline::Circle { centre, radius } => {
                         let at = frame(*centre, patch_origin);
                         match object.kind.as_str() {
                             "lamp" => s.lamp(at),

@@ -10,7 +10,7 @@ use std::io::Write;
 use serde::Serialize;
 
 use crate::limits::WalkerLimits;
-use crate::patch::{Patch, Shape, Trajectory};
+use crate::patch::{Outline, Patch, Trajectory};
 
 /// The largest export document written, bytes (16 GiB). The document is streamed one patch at
 /// a time, so memory stays at one patch whatever its size; this bounds the disk it takes
@@ -173,12 +173,12 @@ fn one_patch(id: u64, patch: &Patch, origin: [f64; 2], dt: f64) -> ExportPatch {
             .statics
             .iter()
             .map(|s| match &s.shape {
-                Shape::Circle { centre, radius } => ExportStatic {
+                Outline::Circle { centre, radius } => ExportStatic {
                     kind: s.kind.clone(),
                     circle: Some(ExportCircle { c: xy(*centre), r: *radius }),
                     polygon: None,
                 },
-                Shape::Polygon(v) => ExportStatic {
+                Outline::Polygon(v) => ExportStatic {
                     kind: s.kind.clone(),
                     circle: None,
                     polygon: Some(v.iter().map(|p| xy(*p)).collect()),

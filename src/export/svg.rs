@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use glam::Vec2;
 
-use crate::patch::{Patch, Shape};
+use crate::patch::{Outline, Patch};
 
 const SCALE: f32 = 60.0;
 const PAD: f32 = 40.0;
@@ -73,7 +73,7 @@ pub fn patch_svg(patch: &Patch, title: &str) -> String {
 fn draw_statics(s: &mut String, canvas: &Canvas, patch: &Patch) {
     for o in &patch.statics {
         match &o.shape {
-            Shape::Circle { centre, radius } => {
+            Outline::Circle { centre, radius } => {
                 let (x, y) = canvas.map(*centre);
                 let _ = writeln!(
                     s,
@@ -82,7 +82,7 @@ fn draw_statics(s: &mut String, canvas: &Canvas, patch: &Patch) {
                     o.kind
                 );
             }
-            Shape::Polygon(v) => {
+            Outline::Polygon(v) => {
                 let _ = writeln!(
                     s,
                     r##"<polygon points="{}" fill="#999" stroke="#555"><title>{}</title></polygon>"##,

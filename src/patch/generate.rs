@@ -26,7 +26,7 @@ use super::error::GenerateError;
 use super::input::PatchInput;
 use super::objects::place_objects;
 use super::pairing::pair;
-use super::patch::{EndogenousObject, Patch, Shape};
+use super::patch::{EndogenousObject, Outline, Patch};
 use super::trajectory::{IoRef, Trajectory};
 use super::velocity::{Plan, detour, lay_out, plan};
 use super::verify::{VerifyReport, verify, verify_first};
@@ -46,7 +46,7 @@ struct Scene<'a> {
     grid: PhaseGrid,
     limits: WalkerLimits,
     polygon: &'a ConvexPolygon,
-    obstacles: Vec<Shape>,
+    obstacles: Vec<Outline>,
     ins: Vec<Crossing>,
     outs: Vec<Crossing>,
     /// `plans[i][o]`: input `i` walking to output `o` (attempts differ only in preferences
@@ -104,7 +104,7 @@ fn generate_inner(
     held_apart(&ins, &outs, polygon, &grid, r)?;
 
     let (statics, endogenous) = place_objects(template, &data.catalogue, polygon, &faces, &limits, &mut rng)?;
-    let obstacles: Vec<Shape> = statics.iter().map(|s| s.shape.clone()).collect();
+    let obstacles: Vec<Outline> = statics.iter().map(|s| s.shape.clone()).collect();
     let v_cap = (limits.v_max * 0.9).max(limits.v_min);
 
     let mut last_error = None;

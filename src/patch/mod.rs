@@ -26,7 +26,7 @@ pub use config::GenerationConfig;
 pub use error::GenerateError;
 pub use generate::{generate, generate_unchecked};
 pub use input::PatchInput;
-pub use patch::{EndogenousObject, Face, Patch, Shape, StaticObject, WalkerState};
+pub use patch::{EndogenousObject, Face, Outline, Patch, StaticObject, WalkerState};
 pub(crate) use trajectory::Segment;
 pub use trajectory::{IoRef, Trajectory};
 pub use verify::{CLEARANCE_SLACK, End, VerifyReport, VerifyStats, Violation, verify};

@@ -13,7 +13,7 @@ use rand::RngExt;
 use rand::rngs::ChaCha8Rng;
 
 use super::error::GenerateError;
-use super::patch::{EndogenousObject, Face, Shape, StaticObject};
+use super::patch::{EndogenousObject, Face, Outline, StaticObject};
 use crate::geom::ConvexPolygon;
 use crate::limits::{CROSSING_HORIZON, WalkerLimits};
 use crate::template::{Catalogue, EndogenousBehaviour, EndogenousDef, Footprint, PatchTemplate};
@@ -40,12 +40,12 @@ fn crossing_lanes(faces: &[Face]) -> Vec<(Vec2, Vec2)> {
 struct Placer<'a> {
     polygon: &'a ConvexPolygon,
     lanes: Vec<(Vec2, Vec2)>,
-    taken: Vec<Shape>,
+    taken: Vec<Outline>,
     gap: f32,
 }
 
 impl Placer<'_> {
-    fn fits(&self, shape: &Shape, reach: f32, centre: Vec2, skip: Option<usize>) -> bool {
+    fn fits(&self, shape: &Outline, reach: f32, centre: Vec2, skip: Option<usize>) -> bool {
         if self.polygon.inside_distance(centre) < reach + self.gap {
             return false;
         }
@@ -60,12 +60,12 @@ impl Placer<'_> {
     }
 }
 
-fn placed_footprint(f: &Footprint, at: Vec2, angle: f32) -> Shape {
+fn placed_footprint(f: &Footprint, at: Vec2, angle: f32) -> Outline {
     match f {
-        Footprint::Circle { radius } => Shape::Circle { centre: at, radius: *radius },
+        Footprint::Circle { radius } => Outline::Circle { centre: at, radius: *radius },
         Footprint::Polygon(v) => {
             let r = Mat2::from_angle(angle);
-            Shape::Polygon(v.iter().map(|p| at + r * *p).collect())
+            Outline::Polygon(v.iter().map(|p| at + r * *p).collect())
         }
     }
 }
@@ -102,7 +102,7 @@ pub(crate) fn place_objects(
                 why: format!("fixed vertex ({}, {}) lies outside the patch", p.x, p.y),
             });
         }
-        let shape = Shape::Polygon(points.clone());
+        let shape = Outline::Polygon(points.clone());
         placer.taken.push(shape.clone());
         statics.push(StaticObject { kind: kind.clone(), shape });
     }
@@ -195,7 +195,7 @@ impl Placer<'_> {
     ) -> Option<EndogenousObject> {
         let (slot, centre, angle) = free_benches.pop()?;
         let at = centre + Mat2::from_angle(angle) * Vec2::new(0.0, 0.3);
-        let shape = Shape::Circle { centre: at, radius: *radius };
+        let shape = Outline::Circle { centre: at, radius: *radius };
         if self.fits(&shape, *radius, at, Some(slot)) {
             self.taken.push(shape);
             return Some(EndogenousObject { kind: def.name.clone(), radius: *radius, laps: 1, samples: vec![at] });
@@ -213,7 +213,7 @@ impl Placer<'_> {
     ) -> Option<EndogenousObject> {
         for _try in 0..60 {
             let at = self.random_point(rng);
-            let shape = Shape::Circle { centre: at, radius: radius + sway };
+            let shape = Outline::Circle { centre: at, radius: radius + sway };
             if self.fits(&shape, radius + sway, at, None) {
                 self.taken.push(shape);
                 let phase0 = rng.random_range(0.0..std::f32::consts::TAU);
@@ -242,7 +242,7 @@ impl Placer<'_> {
         let mut group = Vec::new();
         for _try in 0..60 {
             let at = self.random_point(rng);
-            let shape = Shape::Circle { centre: at, radius: reach };
+            let shape = Outline::Circle { centre: at, radius: reach };
             if self.fits(&shape, reach, at, None) {
                 self.taken.push(shape);
                 let a0 = rng.random_range(0.0..std::f32::consts::TAU);
@@ -285,7 +285,7 @@ impl Placer<'_> {
             }
             let at = self.random_point(rng);
             let reach = a + radius;
-            let shape = Shape::Circle { centre: at, radius: reach };
+            let shape = Outline::Circle { centre: at, radius: reach };
             if self.fits(&shape, reach, at, None) {
                 self.taken.push(shape);
                 let rot = Mat2::from_angle(rng.random_range(0.0..std::f32::consts::PI));

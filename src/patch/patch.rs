@@ -81,7 +81,7 @@ impl Face {
 
 /// A footprint in patch-local coordinates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub enum Shape {
+pub enum Outline {
     Circle {
         centre: Vec2,
         radius: f32,
@@ -94,7 +94,7 @@ pub enum Shape {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StaticObject {
     pub kind: String,
-    pub shape: Shape,
+    pub shape: Outline,
 }
 
 /// An object that moves inside the patch on a closed loop of period π / `laps`.
@@ -216,13 +216,13 @@ impl Patch {
     }
 }
 
-impl Shape {
+impl Outline {
     /// A circle holding the shape: (centre, radius).
     #[must_use]
     pub fn bounding_circle(&self) -> (Vec2, f32) {
         match self {
-            Shape::Circle { centre, radius } => (*centre, *radius),
-            Shape::Polygon(v) => {
+            Outline::Circle { centre, radius } => (*centre, *radius),
+            Outline::Polygon(v) => {
                 let c = v.iter().copied().sum::<Vec2>() / v.len().max(1) as f32;
                 (c, v.iter().map(|p| p.distance(c)).fold(0.0, f32::max))
             }
@@ -233,10 +233,10 @@ impl Shape {
     #[must_use]
     pub fn segment_distance(&self, a: glam::DVec2, b: glam::DVec2) -> f64 {
         match self {
-            Shape::Circle { centre, radius } => {
+            Outline::Circle { centre, radius } => {
                 (crate::geom::point_segment_distance(centre.as_dvec2(), a, b) - f64::from(*radius)).max(0.0)
             }
-            Shape::Polygon(v) => crate::geom::segment_polygon_distance(a, b, v),
+            Outline::Polygon(v) => crate::geom::segment_polygon_distance(a, b, v),
         }
     }
 
@@ -248,12 +248,12 @@ impl Shape {
 
     /// Distance between two shapes (0 where they touch or overlap).
     #[must_use]
-    pub fn distance(&self, other: &Shape) -> f32 {
+    pub fn distance(&self, other: &Outline) -> f32 {
         match (self, other) {
-            (Shape::Circle { centre, radius }, s) | (s, Shape::Circle { centre, radius }) => {
+            (Outline::Circle { centre, radius }, s) | (s, Outline::Circle { centre, radius }) => {
                 (s.point_distance(*centre) - radius).max(0.0)
             }
-            (Shape::Polygon(a), Shape::Polygon(b)) => {
+            (Outline::Polygon(a), Outline::Polygon(b)) => {
                 let n = b.len();
                 (0..n)
                     .map(|i| self.segment_distance(b[i].as_dvec2(), b[(i + 1) % n].as_dvec2()) as f32)
@@ -267,12 +267,12 @@ impl Shape {
     #[must_use]
     pub fn closest_boundary_point(&self, p: Vec2) -> (Vec2, bool) {
         match self {
-            Shape::Circle { centre, radius } => {
+            Outline::Circle { centre, radius } => {
                 let d = p - *centre;
                 let dir = d.try_normalize().unwrap_or(Vec2::X);
                 (*centre + dir * *radius, d.length() < *radius)
             }
-            Shape::Polygon(v) => {
+            Outline::Polygon(v) => {
                 let n = v.len();
                 let mut best = (Vec2::NAN, f32::INFINITY);
                 for i in 0..n {

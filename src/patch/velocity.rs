@@ -17,7 +17,7 @@ use rand::rngs::ChaCha8Rng;
 
 use super::crossings::Crossing;
 use super::pairing::shuffle;
-use super::patch::Shape;
+use super::patch::Outline;
 use super::spline::clamped_spline;
 use crate::geom::ConvexPolygon;
 use crate::time::PhaseGrid;
@@ -59,7 +59,7 @@ pub(super) fn plan(cin: &Crossing, cout: &Crossing, grid: &PhaseGrid, v_cap: f32
 
 /// Clearance score of a waypoint: how far it is from the walls and obstacles beyond what a
 /// walker needs (negative: unusable).
-pub(super) fn waypoint_score(w: Vec2, polygon: &ConvexPolygon, obstacles: &[Shape], r: f32) -> f32 {
+pub(super) fn waypoint_score(w: Vec2, polygon: &ConvexPolygon, obstacles: &[Outline], r: f32) -> f32 {
     let wall = polygon.inside_distance(w) - (r + 0.3);
     let obstacle = obstacles.iter().map(|s| s.point_distance(w)).fold(f32::INFINITY, f32::min) - (r + 0.2);
     wall.min(obstacle)
@@ -71,7 +71,7 @@ pub(super) fn detour(
     b: Vec2,
     target: f32,
     polygon: &ConvexPolygon,
-    obstacles: &[Shape],
+    obstacles: &[Outline],
     r: f32,
     rng: &mut ChaCha8Rng,
 ) -> Option<Vec<Vec2>> {

@@ -12,13 +12,13 @@ use super::statics::Statics;
 use super::target::OffscreenTarget;
 use crate::crowd::asset_db::Assets;
 use crate::crowd::impostor::ViewLayout;
-use crate::crowd::lod::{Body, Cell};
+use crate::crowd::lod::{Body, PatchCell};
 
 /// A scene made ready to render: bodies, cells, statics and the frame settings.
 #[derive(Clone, Debug)]
 pub struct PreparedScene {
     pub bodies: Vec<Body>,
-    pub cells: Vec<Cell>,
+    pub cells: Vec<PatchCell>,
     pub statics: Statics,
     pub overlay: Overlay,
     pub settings: FrameSettings,

@@ -10,7 +10,7 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::statics::{Material, Statics};
-use crate::crowd::lod::{Body, Cell, LodConfig};
+use crate::crowd::lod::{Body, LodConfig, PatchCell};
 use crate::crowd::motion_kit::{Action, ArmAction, KitQuery, MotionKitTable, SubAction};
 use crate::ron_file::{self, RonFileError};
 
@@ -274,7 +274,7 @@ impl SceneDesc {
     /// The bodies at the scene time, sorted into [`CELL_SIZE`] cells. Deterministic in the
     /// seeds. `templates` and `appearances` bound the random draws (≥ 1).
     #[must_use]
-    pub fn crowd(&self, kits: &MotionKitTable, templates: usize, appearances: usize) -> (Vec<Body>, Vec<Cell>) {
+    pub fn crowd(&self, kits: &MotionKitTable, templates: usize, appearances: usize) -> (Vec<Body>, Vec<PatchCell>) {
         let (templates, appearances) = (templates.max(1) as u16, appearances.max(1) as u16);
         let walk = kits.lookup(Action::Walk, SubAction::None, ArmAction::None, ArmAction::None).first().copied();
         let mut bodies = Vec::new();
@@ -332,7 +332,7 @@ impl SceneDesc {
 
 /// Sorts bodies into [`CELL_SIZE`] cells ([`crate::crowd::lod::bin_cells`]).
 #[must_use]
-pub fn bin_cells(bodies: Vec<Body>) -> (Vec<Body>, Vec<Cell>) {
+pub fn bin_cells(bodies: Vec<Body>) -> (Vec<Body>, Vec<PatchCell>) {
     crate::crowd::lod::bin_cells(bodies, CELL_SIZE)
 }
 

@@ -17,7 +17,7 @@ pub enum Material {
 
 /// A unit mesh the static pipeline instances.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Shape {
+pub enum UnitMesh {
     /// [−½, ½]³.
     Box,
     /// Radius ½ at the origin.
@@ -26,7 +26,7 @@ pub enum Shape {
     Cylinder,
 }
 
-pub const SHAPES: [Shape; 3] = [Shape::Box, Shape::Sphere, Shape::Cylinder];
+pub const UNIT_MESHES: [UnitMesh; 3] = [UnitMesh::Box, UnitMesh::Sphere, UnitMesh::Cylinder];
 
 /// One instance: a model matrix, an RGB colour and a material.
 #[repr(C)]
@@ -53,11 +53,11 @@ pub struct Statics {
 
 impl Statics {
     #[must_use]
-    pub fn of(&self, shape: Shape) -> &[StaticInstance] {
+    pub fn of(&self, shape: UnitMesh) -> &[StaticInstance] {
         match shape {
-            Shape::Box => &self.boxes,
-            Shape::Sphere => &self.spheres,
-            Shape::Cylinder => &self.cylinders,
+            UnitMesh::Box => &self.boxes,
+            UnitMesh::Sphere => &self.spheres,
+            UnitMesh::Cylinder => &self.cylinders,
         }
     }
 
@@ -133,10 +133,10 @@ impl Statics {
 
 /// Positions and normals of a unit mesh, and its triangle indices (counter-clockwise outside).
 #[must_use]
-pub fn unit_mesh(shape: Shape) -> (Vec<[f32; 6]>, Vec<u32>) {
+pub fn unit_mesh(shape: UnitMesh) -> (Vec<[f32; 6]>, Vec<u32>) {
     let (mut v, mut idx) = (Vec::new(), Vec::new());
     match shape {
-        Shape::Box => {
+        UnitMesh::Box => {
             for axis in 0..3 {
                 for sign in [-1.0f32, 1.0] {
                     let mut n = [0.0f32; 3];
@@ -157,7 +157,7 @@ pub fn unit_mesh(shape: Shape) -> (Vec<[f32; 6]>, Vec<u32>) {
                 }
             }
         }
-        Shape::Sphere => {
+        UnitMesh::Sphere => {
             let (rings, segs) = (8u32, 12u32);
             for r in 0..=rings {
                 let phi = std::f32::consts::PI * r as f32 / rings as f32;
@@ -176,7 +176,7 @@ pub fn unit_mesh(shape: Shape) -> (Vec<[f32; 6]>, Vec<u32>) {
                 }
             }
         }
-        Shape::Cylinder => {
+        UnitMesh::Cylinder => {
             let segs = 12u32;
             for s in 0..=segs {
                 let th = std::f32::consts::TAU * s as f32 / segs as f32;
@@ -210,10 +210,10 @@ mod tests {
     /// Every triangle of every unit mesh faces outwards (counter-clockwise seen from outside).
     #[test]
     fn unit_meshes_wind_outwards() {
-        for shape in SHAPES {
+        for shape in UNIT_MESHES {
             let (v, idx) = unit_mesh(shape);
             let centre = match shape {
-                Shape::Cylinder => Vec3::new(0.0, 0.5, 0.0),
+                UnitMesh::Cylinder => Vec3::new(0.0, 0.5, 0.0),
                 _ => Vec3::ZERO,
             };
             for t in idx.chunks(3) {

@@ -21,7 +21,7 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
 use super::population::Placed;
 use super::recording::{RecordingError, RecordingOptions, play_frames};
-use crate::patch::Shape;
+use crate::patch::Outline;
 
 /// Most keyframe values (nodes × frames) one export holds: 24 bytes each, 1.2 GB at most.
 pub const MAX_KEYFRAMES: u64 = 50_000_000;
@@ -193,12 +193,12 @@ impl Mesh {
 }
 
 /// The ground outline of a shape, counter-clockwise (a circle as a polygon of 16 sides).
-fn outline(shape: &Shape) -> Vec<Vec2> {
+fn outline(shape: &Outline) -> Vec<Vec2> {
     match shape {
-        Shape::Circle { centre, radius } => {
+        Outline::Circle { centre, radius } => {
             (0..16).map(|k| *centre + Vec2::from_angle(k as f32 * std::f32::consts::TAU / 16.0) * *radius).collect()
         }
-        Shape::Polygon(points) => points.clone(),
+        Outline::Polygon(points) => points.clone(),
     }
 }
 

@@ -6,7 +6,7 @@ use std::fmt::Write;
 use glam::DVec2;
 
 use super::population::Placed;
-use crate::patch::Shape;
+use crate::patch::Outline;
 
 /// Draws `placed` (and `buildings`, world metres) at `scale` pixels per metre.
 #[must_use]
@@ -55,7 +55,7 @@ pub fn world_svg(placed: &[Placed], buildings: &[Vec<DVec2>], title: &str, scale
         );
         for o in &p.patch.statics {
             match &o.shape {
-                Shape::Circle { centre, radius } => {
+                Outline::Circle { centre, radius } => {
                     let c = map(p.origin + centre.as_dvec2());
                     let (cx, cy) = c.split_once(',').unwrap_or(("0", "0"));
                     let _ = writeln!(
@@ -64,7 +64,7 @@ pub fn world_svg(placed: &[Placed], buildings: &[Vec<DVec2>], title: &str, scale
                         f64::from(*radius) * scale
                     );
                 }
-                Shape::Polygon(v) => {
+                Outline::Polygon(v) => {
                     let pts: Vec<String> = v.iter().map(|q| map(p.origin + q.as_dvec2())).collect();
                     let _ = writeln!(s, r##"<polygon points="{}" fill="#7a6a5a"/>"##, pts.join(" "));
                 }

@@ -98,19 +98,19 @@ pub fn is_face_or_finger(name: &str) -> bool {
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct JointMask(pub Vec<bool>);
 
-/// Which arm.
+/// The left or right side of the body (an arm, a leg).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Side {
+pub enum BodySide {
     Left,
     Right,
 }
 
-impl Side {
+impl BodySide {
     #[must_use]
     pub fn suffix(self) -> &'static str {
         match self {
-            Side::Left => "_l",
-            Side::Right => "_r",
+            BodySide::Left => "_l",
+            BodySide::Right => "_r",
         }
     }
 
@@ -118,8 +118,8 @@ impl Side {
     #[must_use]
     pub fn sign(self) -> f32 {
         match self {
-            Side::Left => 1.0,
-            Side::Right => -1.0,
+            BodySide::Left => 1.0,
+            BodySide::Right => -1.0,
         }
     }
 }
@@ -127,7 +127,7 @@ impl Side {
 impl JointMask {
     /// One arm: clavicle, upper arm, forearm, hand and fingers of `side`.
     #[must_use]
-    pub fn arm(skeleton: &Skeleton, side: Side) -> Self {
+    pub fn arm(skeleton: &Skeleton, side: BodySide) -> Self {
         const ARM: [&str; 9] =
             ["clavicle", "upper_arm", "lower_arm", "hand", "thumb", "index", "middle", "ring", "pinky"];
         let suffix = side.suffix();
@@ -444,7 +444,7 @@ mod tests {
         evaluate_blend(&s, (&a, 0.0), (&b, 1.0), 0.25, Detail::Full, &mut cache, &mut out);
         let rel = out.world[0].inverse().mul(&out.world[1]);
         assert!((rel.rotation.angle_between(Quat::IDENTITY) - 0.2).abs() < 1e-4);
-        let mask = JointMask::arm(&s, Side::Left);
+        let mask = JointMask::arm(&s, BodySide::Left);
         assert_eq!(mask.0.iter().filter(|m| **m).count(), 4 + 15);
         let layered = layer_clip(&a, &b, &mask, "layered");
         let last = layered.keyframes.last().unwrap();

@@ -1,6 +1,6 @@
 //! From the world's walkers to body entities (book 7.3.1): the bridge between a population of
 //! trajectory instances and what the LOD selector, the animator and the renderer need — one
-//! [`Body`] per walker (and per endogenous person), one [`Cell`] per patch.
+//! [`Body`] per walker (and per endogenous person), one [`PatchCell`] per patch.
 //!
 //! Everything a walker looks like is a pure function of its stable id (template, appearance
 //! set, accessories, animation phase), so a walker handed from patch to patch keeps its looks.
@@ -16,7 +16,7 @@ use std::collections::HashMap;
 
 use glam::{DVec2, Vec2, Vec3};
 
-use super::lod::{Body, Cell};
+use super::lod::{Body, PatchCell};
 use crate::crowd::assets::motion_kit::{Action, ArmAction, MotionKitTable, SubAction};
 use crate::patch::Patch;
 use crate::seed::mix;
@@ -118,7 +118,7 @@ pub struct CrowdBodies {
     pub bodies: Vec<Body>,
     /// Per body: the walker's id (endogenous people: an id hashed from patch and object).
     pub ids: Vec<u64>,
-    pub cells: Vec<Cell>,
+    pub cells: Vec<PatchCell>,
     order: Vec<u32>,
 }
 
@@ -321,7 +321,7 @@ impl CrowdBodies {
             let centre = to_render(p.origin + centre_local.as_dvec2(), origin);
             let radius = ((size.1 - size.0).length() * 0.5).max(0.5);
             // Bodies stand up to 2 m tall: the sphere holds the patch's box.
-            self.cells.push(Cell {
+            self.cells.push(PatchCell {
                 centre: centre + Vec3::Y,
                 radius: (radius * radius + 1.0).sqrt(),
                 bodies: start..self.bodies.len() as u32,

@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use super::animator::{AnimationTable, Animator};
-use super::lod::{Body, Cell, LodConfig, LodSelector, Slots, View};
+use super::lod::{Body, LodConfig, LodSelector, PatchCell, Slots, View};
 use crate::crowd::assets::db::TemplateAssets;
 use crate::crowd::assets::motion_kit::MotionKitTable;
 
@@ -32,7 +32,7 @@ pub struct StageTimes {
 pub struct StageInput<'a> {
     pub lod: &'a LodConfig,
     pub view: &'a View,
-    pub cells: &'a [Cell],
+    pub cells: &'a [PatchCell],
     pub bodies: &'a [Body],
     pub templates: &'a [TemplateAssets],
     pub kits: &'a MotionKitTable,

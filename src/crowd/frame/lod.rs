@@ -182,7 +182,7 @@ pub struct Body {
 /// A patch as the selector sees it: a bounding sphere and its bodies (a contiguous range of
 /// the body array).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Cell {
+pub struct PatchCell {
     pub centre: Vec3,
     pub radius: f32,
     pub bodies: Range<u32>,
@@ -259,7 +259,7 @@ impl LodSelector {
         &mut self,
         config: &LodConfig,
         view: &View,
-        cells: &[Cell],
+        cells: &[PatchCell],
         bodies: &[Body],
         templates: usize,
         appearances: usize,
@@ -366,7 +366,7 @@ impl LodSelector {
 /// each a bounding sphere of its square plus a human's reach. Bodies with a non-finite position
 /// go last, in one cell centred at NaN (never visible).
 #[must_use]
-pub fn bin_cells(mut bodies: Vec<Body>, cell_size: f32) -> (Vec<Body>, Vec<Cell>) {
+pub fn bin_cells(mut bodies: Vec<Body>, cell_size: f32) -> (Vec<Body>, Vec<PatchCell>) {
     let size = if cell_size.is_finite() && cell_size > 0.0 { cell_size } else { 8.0 };
     let key = |b: &Body| {
         let cx = (b.position.x / size).floor();
@@ -385,7 +385,7 @@ pub fn bin_cells(mut bodies: Vec<Body>, cell_size: f32) -> (Vec<Body>, Vec<Cell>
             Vec3::new((k.0 as f32 + 0.5) * size, 1.0, (k.1 as f32 + 0.5) * size)
         };
         let radius = size * std::f32::consts::FRAC_1_SQRT_2 + 1.5;
-        cells.push(Cell { centre, radius, bodies: start as u32..end as u32 });
+        cells.push(PatchCell { centre, radius, bodies: start as u32..end as u32 });
         start = end;
     }
     (bodies, cells)
@@ -422,7 +422,7 @@ mod tests {
     }
 
     /// A line of bodies along −Z, one cell each, templates and appearances cycling.
-    fn line(n: usize, spacing: f32) -> (Vec<Cell>, Vec<Body>) {
+    fn line(n: usize, spacing: f32) -> (Vec<PatchCell>, Vec<Body>) {
         let bodies: Vec<Body> = (0..n)
             .map(|i| Body {
                 position: Vec3::new(0.0, 0.0, -(i as f32 + 1.0) * spacing),
@@ -434,7 +434,7 @@ mod tests {
         let cells = bodies
             .iter()
             .enumerate()
-            .map(|(i, b)| Cell { centre: b.position, radius: 1.0, bodies: i as u32..i as u32 + 1 })
+            .map(|(i, b)| PatchCell { centre: b.position, radius: 1.0, bodies: i as u32..i as u32 + 1 })
             .collect();
         (cells, bodies)
     }
@@ -483,7 +483,7 @@ mod tests {
         let cfg = LodConfig { hysteresis: 1.0, eccentricity: 0.0, ..LodConfig::default() };
         let (mut sel, mut slots) = (LodSelector::new(), Slots::default());
         let at = |z: f32| vec![Body { position: Vec3::new(0.0, 0.0, -z), ..Body::default() }];
-        let cells = [Cell { centre: Vec3::new(0.0, 0.0, -40.0), radius: 100.0, bodies: 0..1 }];
+        let cells = [PatchCell { centre: Vec3::new(0.0, 0.0, -40.0), radius: 100.0, bodies: 0..1 }];
         let mut level_at = |z: f32| {
             sel.select(&cfg, &view, &cells, &at(z), 1, 1, &mut slots);
             sel.representation(0)
@@ -503,9 +503,9 @@ mod tests {
             Body { position: Vec3::new(0.0, 0.0, 30.0), ..Body::default() },
         ];
         let cells = [
-            Cell { centre: bodies[0].position, radius: 1.0, bodies: 0..1 },
-            Cell { centre: bodies[1].position, radius: 1.0, bodies: 1..2 },
-            Cell { centre: Vec3::ZERO, radius: 1.0, bodies: 2..2 },
+            PatchCell { centre: bodies[0].position, radius: 1.0, bodies: 0..1 },
+            PatchCell { centre: bodies[1].position, radius: 1.0, bodies: 1..2 },
+            PatchCell { centre: Vec3::ZERO, radius: 1.0, bodies: 2..2 },
         ];
         let (mut sel, mut slots) = (LodSelector::new(), Slots::default());
         sel.select(&LodConfig::default(), &view, &cells, &bodies, 1, 1, &mut slots);
@@ -522,7 +522,7 @@ mod tests {
             Body { position: Vec3::new(f32::NAN, 0.0, -5.0), ..Body::default() },
             Body { position: Vec3::new(0.0, 0.0, -5.0), ..Body::default() },
         ];
-        let cells = [Cell { centre: Vec3::new(0.0, 0.0, -5.0), radius: 2.0, bodies: 0..2 }];
+        let cells = [PatchCell { centre: Vec3::new(0.0, 0.0, -5.0), radius: 2.0, bodies: 0..2 }];
         let (mut sel, mut slots) = (LodSelector::new(), Slots::default());
         sel.select(&LodConfig::default(), &view, &cells, &bodies, 1, 1, &mut slots);
         assert_eq!(slots.order, vec![1]);

@@ -7,13 +7,13 @@ use glam::Vec2;
 use crate::geom::ConvexPolygon;
 use crate::limits::WalkerLimits;
 use crate::patch::config::GenerationConfig;
-use crate::patch::patch::{EndogenousObject, Shape};
+use crate::patch::patch::{EndogenousObject, Outline};
 use crate::time::PhaseGrid;
 
 /// Everything the walkers avoid, prepared once per patch.
 pub(crate) struct Environment<'a> {
     pub(super) polygon: &'a ConvexPolygon,
-    pub(super) obstacles: &'a [Shape],
+    pub(super) obstacles: &'a [Outline],
     pub(super) obstacle_bounds: Vec<(Vec2, f32)>,
     /// Endogenous objects' positions at every phase sample 0..=N, and their radii.
     pub(super) endogenous: Vec<(f32, Vec<Vec2>)>,
@@ -44,7 +44,7 @@ pub(crate) struct Ghost {
 impl<'a> Environment<'a> {
     pub fn new(
         polygon: &'a ConvexPolygon,
-        obstacles: &'a [Shape],
+        obstacles: &'a [Outline],
         endogenous: &[EndogenousObject],
         ghosts: Vec<Ghost>,
         grid: &PhaseGrid,
@@ -59,7 +59,7 @@ impl<'a> Environment<'a> {
         Self {
             polygon,
             obstacles,
-            obstacle_bounds: obstacles.iter().map(Shape::bounding_circle).collect(),
+            obstacle_bounds: obstacles.iter().map(Outline::bounding_circle).collect(),
             endogenous,
             ghosts,
             grid: *grid,

@@ -157,7 +157,7 @@ mod tests {
     use crate::geom::ConvexPolygon;
     use crate::limits::WalkerLimits;
     use crate::patch::config::GenerationConfig;
-    use crate::patch::patch::Shape;
+    use crate::patch::patch::Outline;
     use crate::time::PhaseGrid;
 
     const STEPS: [f64; 4] = [0.2, 0.1, 0.05, 0.025];
@@ -174,7 +174,7 @@ mod tests {
     }
 
     /// Solves `walks` (start, end) among `obstacles` in a 10 m square at step `h`.
-    fn solve_scene(h: f64, walks: &[(Vec2, Vec2)], obstacles: &[Shape]) -> (PhaseGrid, Vec<Chain>) {
+    fn solve_scene(h: f64, walks: &[(Vec2, Vec2)], obstacles: &[Outline]) -> (PhaseGrid, Vec<Chain>) {
         let grid = PhaseGrid::with_step(PERIOD, h);
         let polygon = ConvexPolygon::rectangle(10.0, 10.0);
         let config = GenerationConfig { step: h, ..GenerationConfig::default() };
@@ -195,7 +195,7 @@ mod tests {
 
     /// Checks the hard limits on the solved chains, sampled every 5 ms: clearance between
     /// walkers and to circles, and the acceleration of every particle.
-    fn check_limits(grid: &PhaseGrid, chains: &[Chain], obstacles: &[Shape], what: &str) {
+    fn check_limits(grid: &PhaseGrid, chains: &[Chain], obstacles: &[Outline], what: &str) {
         let limits = WalkerLimits::default();
         let h = grid.step();
         for (i, a) in chains.iter().enumerate() {
@@ -212,7 +212,7 @@ mod tests {
                     assert!(d >= 2.0 * limits.radius - 0.01, "{what} h = {h}: walkers {d} m apart at t = {t}");
                 }
                 for o in obstacles {
-                    if let Shape::Circle { centre, radius } = o {
+                    if let Outline::Circle { centre, radius } = o {
                         let d = p.distance(*centre) - radius;
                         assert!(d >= limits.radius - 0.01, "{what} h = {h}: {d} m from the obstacle at t = {t}");
                     }
@@ -223,7 +223,7 @@ mod tests {
 
     /// Solves the scene at every step; each solution keeps the limits, and the distance to
     /// the finest solution (max over time and walkers) shrinks as h does.
-    fn converges(what: &str, walks: &[(Vec2, Vec2)], obstacles: &[Shape]) -> Vec<f32> {
+    fn converges(what: &str, walks: &[(Vec2, Vec2)], obstacles: &[Outline]) -> Vec<f32> {
         let solved: Vec<(PhaseGrid, Vec<Chain>)> = STEPS.iter().map(|&h| solve_scene(h, walks, obstacles)).collect();
         for (grid, chains) in &solved {
             check_limits(grid, chains, obstacles, what);
@@ -268,7 +268,7 @@ mod tests {
 
     #[test]
     fn walker_squeezed_by_an_obstacle_converges_in_h() {
-        let obstacles = [Shape::Circle { centre: Vec2::new(5.0, 5.3), radius: 0.5 }];
+        let obstacles = [Outline::Circle { centre: Vec2::new(5.0, 5.3), radius: 0.5 }];
         let walks = [(Vec2::new(1.0, 5.0), Vec2::new(9.0, 5.0))];
         let errors = converges("obstacle", &walks, &obstacles);
         eprintln!("obstacle: distance to h = 0.025 s at h = {STEPS:?}: {errors:?}");

@@ -6,7 +6,7 @@ use glam::Vec2;
 
 use super::chain::{Chain, PUSH_WIDTH, PushWindow};
 use super::environment::{Environment, GhostStep, ghost_buckets};
-use crate::patch::patch::Shape;
+use crate::patch::patch::Outline;
 use crate::time::PhaseGrid;
 
 /// Over-relaxation of contact pushes (measured: 2.0 resolves crowded patches in fewer rounds
@@ -250,7 +250,7 @@ impl<'e, 'a> Solver<'e, 'a> {
                     continue;
                 }
                 match shape {
-                    Shape::Circle { centre, radius } => {
+                    Outline::Circle { centre, radius } => {
                         let (dist, u, n) = closest([ch.x[k], ch.x[k + 1]], [*centre, *centre], [0.0, 1.0]);
                         let pen = self.r + radius + env.margin - dist;
                         if pen > 0.0 {
@@ -258,7 +258,7 @@ impl<'e, 'a> Solver<'e, 'a> {
                             self.push_off(ch, k, u, n, pen);
                         }
                     }
-                    Shape::Polygon(_) => {
+                    Outline::Polygon(_) => {
                         for u in [0.0f32, 0.5, 1.0] {
                             self.polygon_push(ch, k, u, shape, *bc, round);
                         }
@@ -270,7 +270,7 @@ impl<'e, 'a> Solver<'e, 'a> {
 
     /// Pushes the point at `u` along segment `k` out of a polygon obstacle, sideways to the
     /// walker's motion (a push along it would only squeeze and stretch the chain).
-    fn polygon_push(&self, ch: &mut Chain, k: usize, u: f32, shape: &Shape, centre: Vec2, round: &mut Round) {
+    fn polygon_push(&self, ch: &mut Chain, k: usize, u: f32, shape: &Outline, centre: Vec2, round: &mut Round) {
         let p = ch.x[k].lerp(ch.x[k + 1], u);
         let (q, inside) = shape.closest_boundary_point(p);
         let dist = if inside { -p.distance(q) } else { p.distance(q) };

@@ -9,7 +9,7 @@
 
 use super::report::Violation;
 use super::tolerance::TIME_TOLERANCE;
-use crate::patch::patch::{Patch, Shape};
+use crate::patch::patch::{Outline, Patch};
 use crate::patch::trajectory::MAX_PERIODS;
 
 /// Most phase-grid steps per period accepted.
@@ -67,8 +67,8 @@ pub(super) fn structure(patch: &Patch) -> Vec<Violation> {
     }
     for (i, s) in patch.statics.iter().enumerate() {
         let ok = match &s.shape {
-            Shape::Circle { centre, radius } => centre.is_finite() && finite_pos(*radius),
-            Shape::Polygon(p) => p.len() >= 3 && p.iter().all(|q| q.is_finite()),
+            Outline::Circle { centre, radius } => centre.is_finite() && finite_pos(*radius),
+            Outline::Polygon(p) => p.len() >= 3 && p.iter().all(|q| q.is_finite()),
         };
         if !ok {
             bad(format!("static object {i} ({}) has no valid shape", s.kind));

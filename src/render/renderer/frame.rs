@@ -5,7 +5,7 @@ use glam::camera::rh::{proj::directx::perspective, view::look_at_mat4};
 use glam::{Mat4, Vec3};
 
 use crate::crowd::asset_db::TemplateAssets;
-use crate::crowd::lod::{Body, Cell, LEVELS, LodConfig};
+use crate::crowd::lod::{Body, LEVELS, LodConfig, PatchCell};
 use crate::crowd::motion_kit::MotionKitTable;
 use crate::render::overlay::Overlay;
 use crate::render::scene::{LightingDesc, ShadowDesc};
@@ -130,7 +130,7 @@ pub struct FrameInput<'a> {
     pub templates: &'a [TemplateAssets],
     pub kits: &'a MotionKitTable,
     pub bodies: &'a [Body],
-    pub cells: &'a [Cell],
+    pub cells: &'a [PatchCell],
     pub statics: &'a Statics,
     pub overlay: &'a Overlay,
 }

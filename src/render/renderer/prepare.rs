@@ -8,7 +8,7 @@ use glam::{Mat4, Vec3};
 use super::frame::{FrameSettings, FrameStats};
 use crate::crowd::lod::Body;
 use crate::render::shadow::{LightBox, fit_light_box};
-use crate::render::statics::{SHAPES, Statics};
+use crate::render::statics::{Statics, UNIT_MESHES};
 
 /// A frame prepared on the CPU (selected, animated, its jobs planned), ready to upload and
 /// record.
@@ -38,7 +38,7 @@ pub(super) fn frame_light_box(
     if settings.shadows.enabled {
         let feet = order.iter().map(|&i| bodies[i as usize].position);
         fit_light_box(feet, to_sun, 1.0, 20.0).or_else(|| {
-            let near = SHAPES
+            let near = UNIT_MESHES
                 .iter()
                 .flat_map(|&s| statics.of(s))
                 .map(|i| Vec3::new(i.model[12], 0.0, i.model[14]))

@@ -3,7 +3,7 @@
 
 use super::frame::{FrameSettings, FrameStats};
 use crate::render::gpu::{self, GrowBuffer};
-use crate::render::statics::{SHAPES, Statics, unit_mesh};
+use crate::render::statics::{Statics, UNIT_MESHES, unit_mesh};
 
 pub(super) struct StaticMesh {
     pub vertices: wgpu::Buffer,
@@ -14,9 +14,9 @@ pub(super) struct StaticMesh {
     pub count: u32,
 }
 
-/// One mesh per shape of [`SHAPES`], in that order.
+/// One mesh per shape of [`UNIT_MESHES`], in that order.
 pub(super) fn static_meshes(device: &wgpu::Device) -> Vec<StaticMesh> {
-    SHAPES
+    UNIT_MESHES
         .iter()
         .map(|&s| {
             let (v, i) = unit_mesh(s);
@@ -50,7 +50,7 @@ pub(super) fn upload_statics(
     settings: &FrameSettings,
     stats: &mut FrameStats,
 ) {
-    for (mesh, &shape) in meshes.iter_mut().zip(&SHAPES) {
+    for (mesh, &shape) in meshes.iter_mut().zip(&UNIT_MESHES) {
         let instances = if settings.statics { statics.of(shape) } else { &[] };
         mesh.instances.write(device, queue, bytemuck::cast_slice(instances));
         mesh.count = instances.len() as u32;

@@ -7,9 +7,9 @@ use glam::{Vec2, Vec3};
 
 use super::super::regions::SKIN;
 use super::mesh::{BodyMesh, SEGMENTATION_SIZE, SegmentationMap};
-use super::shape::{Body, PARTS, Part};
+use super::shape::{BodyModel, PARTS, Part};
 
-impl Body {
+impl BodyModel {
     /// Samples the SDF on a grid (only near the primitives) and extracts its zero set with
     /// marching tetrahedra: each cube splits into six tetrahedra about its main diagonal, the
     /// same split in every cube, so neighbouring cubes agree and the surface is closed and

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 pub use self::mesh::{BodyMesh, SEGMENTATION_SIZE, SegmentationMap};
 use self::repair::{is_closed, remove_fins, repair_pinches};
-use self::shape::Body;
+use self::shape::BodyModel;
 use super::accessory::{self, AccessoryMount};
 use super::appearance::{self, AppearanceSet};
 use super::skeleton::{HumanKind, Proportions, Skeleton};
@@ -45,7 +45,7 @@ pub struct HumanTemplate {
 pub fn build_template(kind: HumanKind) -> HumanTemplate {
     let proportions = Proportions::of(kind);
     let skeleton = Skeleton::human(&proportions);
-    let body = Body::new(kind, &proportions, &skeleton);
+    let body = BodyModel::new(kind, &proportions, &skeleton);
     let (positions, indices) = body.extract();
     let mut lods = Vec::with_capacity(LOD_TRIANGLES.len());
     let mut current = indices.clone();

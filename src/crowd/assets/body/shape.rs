@@ -37,7 +37,7 @@ pub(super) const PARTS: [Part; 10] = [
 ];
 
 #[derive(Clone, Copy, Debug)]
-enum Shape {
+enum PrimShape {
     /// A capsule whose radius goes linearly from `ra` at `a` to `rb` at `b`.
     Cone {
         a: Vec3,
@@ -51,16 +51,16 @@ enum Shape {
     },
 }
 
-impl Shape {
+impl PrimShape {
     fn distance(&self, p: Vec3) -> f32 {
         match *self {
-            Shape::Cone { a, b, ra, rb } => {
+            PrimShape::Cone { a, b, ra, rb } => {
                 let ba = b - a;
                 let l2 = ba.length_squared();
                 let t = if l2 > 1e-12 { ((p - a).dot(ba) / l2).clamp(0.0, 1.0) } else { 0.0 };
                 (p - (a + ba * t)).length() - (ra + (rb - ra) * t)
             }
-            Shape::Ellipsoid { c, r } => {
+            PrimShape::Ellipsoid { c, r } => {
                 // Quílez's bound-ish ellipsoid distance: exact on the surface, good nearby.
                 let q = p - c;
                 let k0 = (q / r).length();
@@ -72,15 +72,17 @@ impl Shape {
 
     fn bounds(&self) -> (Vec3, Vec3) {
         match *self {
-            Shape::Cone { a, b, ra, rb } => (a.min(b) - Vec3::splat(ra.max(rb)), a.max(b) + Vec3::splat(ra.max(rb))),
-            Shape::Ellipsoid { c, r } => (c - r, c + r),
+            PrimShape::Cone { a, b, ra, rb } => {
+                (a.min(b) - Vec3::splat(ra.max(rb)), a.max(b) + Vec3::splat(ra.max(rb)))
+            }
+            PrimShape::Ellipsoid { c, r } => (c - r, c + r),
         }
     }
 }
 
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Prim {
-    shape: Shape,
+    shape: PrimShape,
     /// Smooth-union radius with what came before.
     pub(super) k: f32,
     joint: u16,
@@ -140,7 +142,7 @@ impl Chart {
 }
 
 /// The body of one template: its primitives, charts and the levels used by the segmentation.
-pub(super) struct Body {
+pub(super) struct BodyModel {
     pub(super) prims: Vec<Prim>,
     pub(super) charts: [Chart; 10],
     pub(super) cell: f32,
@@ -189,12 +191,12 @@ struct Levels {
     head_c: Vec3,
 }
 
-fn cone(a: Vec3, b: Vec3, ra: f32, rb: f32) -> Shape {
-    Shape::Cone { a, b, ra, rb }
+fn cone(a: Vec3, b: Vec3, ra: f32, rb: f32) -> PrimShape {
+    PrimShape::Cone { a, b, ra, rb }
 }
 
-fn ell(c: Vec3, r: Vec3) -> Shape {
-    Shape::Ellipsoid { c, r }
+fn ell(c: Vec3, r: Vec3) -> PrimShape {
+    PrimShape::Ellipsoid { c, r }
 }
 
 /// Lays the primitives down part by part, in order, and finds joints by name.
@@ -214,7 +216,7 @@ impl Builder<'_> {
         self.sk.find(name).unwrap_or(0)
     }
 
-    fn add(&mut self, shape: Shape, k: f32, joint: u16, part: Part) {
+    fn add(&mut self, shape: PrimShape, k: f32, joint: u16, part: Part) {
         let (lo, hi) = shape.bounds();
         self.prims.push(Prim { shape, k, joint, part, lo, hi });
     }
@@ -475,7 +477,7 @@ impl Builder<'_> {
     }
 }
 
-impl Body {
+impl BodyModel {
     pub(super) fn new(kind: HumanKind, p: &Proportions, sk: &Skeleton) -> Self {
         let mut b = Builder { sk, world: sk.bind_world(), prims: Vec::with_capacity(80) };
         let m = Measures::of(kind, p);
@@ -488,7 +490,7 @@ impl Body {
         let Measures { h, s, gs, rh, .. } = m;
         let Levels { hip_y, neck_y, head_c } = levels;
         let shoe_y = b.at("foot_l").y + 0.02 * h;
-        Body {
+        BodyModel {
             prims: b.prims,
             charts,
             cell: 0.0085 * s,

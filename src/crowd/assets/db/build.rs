@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 use super::contents::{Assets, TemplateAssets};
 use crate::crowd::assets::accessory;
-use crate::crowd::assets::animation::{Clip, Detail, Keyframe, Side, layer_clip, sample};
+use crate::crowd::assets::animation::{BodySide, Clip, Detail, Keyframe, layer_clip, sample};
 use crate::crowd::assets::body::{HumanTemplate, build_template};
 use crate::crowd::assets::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};
 use crate::crowd::assets::locomotion::{self, PhoneHold};
@@ -37,11 +37,11 @@ pub fn skeletal_clip(template: &HumanTemplate, spec: &AnimSpec) -> Clip {
         (Action::Stand, SubAction::Talk) => locomotion::talk(s, p),
         (Action::Stand, _) => locomotion::idle(s, p),
     };
-    for (side, arm) in [(Side::Left, c.left), (Side::Right, c.right)] {
+    for (side, arm) in [(BodySide::Left, c.left), (BodySide::Right, c.right)] {
         let layer = match arm {
             ArmAction::None => continue,
             ArmAction::Pocket => locomotion::pocket(s, side),
-            ArmAction::Phone if side == Side::Right => locomotion::phone(s, side, PhoneHold::Ear),
+            ArmAction::Phone if side == BodySide::Right => locomotion::phone(s, side, PhoneHold::Ear),
             ArmAction::Phone => locomotion::phone(s, side, PhoneHold::Chest),
         };
         clip = layer_clip(&clip, &layer, &locomotion::arm_mask(s, side), &spec.name);

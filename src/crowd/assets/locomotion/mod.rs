@@ -52,7 +52,7 @@ mod tests {
     use super::rig::{Leg, Rig};
     use super::*;
     use crate::crowd::assets::animation::{
-        AnimationCache, Detail, PoseOutput, Side, angle_between, evaluate, layer_clip,
+        AnimationCache, BodySide, Detail, PoseOutput, angle_between, evaluate, layer_clip,
     };
     use crate::crowd::assets::skeleton::HumanKind;
 
@@ -172,7 +172,7 @@ mod tests {
 
     fn all_clips(s: &Skeleton, p: &Proportions) -> Vec<Clip> {
         let mut clips = library(s, p);
-        for side in [Side::Left, Side::Right] {
+        for side in [BodySide::Left, BodySide::Right] {
             clips.push(pocket(s, side));
             clips.push(phone(s, side, PhoneHold::Ear));
             clips.push(phone(s, side, PhoneHold::Chest));
@@ -266,11 +266,11 @@ mod tests {
         let walk_clip = walk(&s, &p, 1.3);
         let head = usize::from(s.find("head").unwrap());
         for (layer, check) in [
-            (phone(&s, Side::Left, PhoneHold::Ear), 0),
-            (pocket(&s, Side::Left), 1),
-            (phone(&s, Side::Left, PhoneHold::Chest), 2),
+            (phone(&s, BodySide::Left, PhoneHold::Ear), 0),
+            (pocket(&s, BodySide::Left), 1),
+            (phone(&s, BodySide::Left, PhoneHold::Chest), 2),
         ] {
-            let clip = layer_clip(&walk_clip, &layer, &arm_mask(&s, Side::Left), "layered");
+            let clip = layer_clip(&walk_clip, &layer, &arm_mask(&s, BodySide::Left), "layered");
             evaluate(&s, &clip, 0.3, Detail::Full, &mut cache, &mut out);
             let hand = out.world[hand_l].translation;
             match check {

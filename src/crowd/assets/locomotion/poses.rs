@@ -5,7 +5,7 @@ use std::f32::consts::TAU;
 
 use glam::{EulerRot, Quat, Vec3};
 
-use crate::crowd::assets::animation::{Clip, JointMask, Keyframe, Side};
+use crate::crowd::assets::animation::{BodySide, Clip, JointMask, Keyframe};
 use crate::crowd::assets::skeleton::{Proportions, Skeleton, Transform};
 
 use super::rig::{FootState, Rig, bind_clip, curl_fingers, make_clip, rx, solve_legs, two_bone};
@@ -132,7 +132,7 @@ pub enum PhoneHold {
 fn arm_pose_clip(
     skeleton: &Skeleton,
     name: &str,
-    side: Side,
+    side: BodySide,
     wrist: impl Fn(&Rig, &[Transform]) -> Vec3,
     pole: Vec3,
     hand: Quat,
@@ -140,7 +140,7 @@ fn arm_pose_clip(
 ) -> Clip {
     let Some(rig) = Rig::new(skeleton) else { return bind_clip(name, skeleton, 0.0) };
     let bind = skeleton.bind_world();
-    let arm = rig.arms[if side == Side::Left { 0 } else { 1 }];
+    let arm = rig.arms[if side == BodySide::Left { 0 } else { 1 }];
     let target = wrist(&rig, &bind);
     let shoulder = bind[arm.upper].translation;
     let u1 = skeleton.joints[arm.lower].bind.translation;
@@ -162,7 +162,7 @@ fn arm_pose_clip(
 /// Arm layer: the hand of `side` in the trouser pocket, fingers curled. Layer it over a clip
 /// with [`crate::crowd::assets::animation::layer_clip`] and [`arm_mask`].
 #[must_use]
-pub fn pocket(skeleton: &Skeleton, side: Side) -> Clip {
+pub fn pocket(skeleton: &Skeleton, side: BodySide) -> Clip {
     let s = side.sign();
     arm_pose_clip(
         skeleton,
@@ -181,7 +181,7 @@ pub fn pocket(skeleton: &Skeleton, side: Side) -> Clip {
 /// Arm layer: the hand of `side` holding a phone, at the ear or in front of the chest,
 /// fingers wrapped around it.
 #[must_use]
-pub fn phone(skeleton: &Skeleton, side: Side, hold: PhoneHold) -> Clip {
+pub fn phone(skeleton: &Skeleton, side: BodySide, hold: PhoneHold) -> Clip {
     let s = side.sign();
     let name = match hold {
         PhoneHold::Ear => format!("phone_ear{}", side.suffix()),
@@ -211,6 +211,6 @@ pub fn phone(skeleton: &Skeleton, side: Side, hold: PhoneHold) -> Clip {
 
 /// The joints an arm layer replaces.
 #[must_use]
-pub fn arm_mask(skeleton: &Skeleton, side: Side) -> JointMask {
+pub fn arm_mask(skeleton: &Skeleton, side: BodySide) -> JointMask {
     JointMask::arm(skeleton, side)
 }

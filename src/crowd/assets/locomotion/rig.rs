@@ -6,7 +6,7 @@ use std::f32::consts::PI;
 
 use glam::{Quat, Vec3};
 
-use crate::crowd::assets::animation::{Clip, Keyframe, Side};
+use crate::crowd::assets::animation::{BodySide, Clip, Keyframe};
 use crate::crowd::assets::skeleton::Skeleton;
 
 use super::gait::{Gait, KEYFRAME_RATE};
@@ -71,7 +71,7 @@ impl Rig {
     pub(super) fn new(s: &Skeleton) -> Option<Rig> {
         let f = |name: &str| s.find(name).map(usize::from);
         let bind = s.bind_world();
-        let leg = |side: Side| -> Option<Leg> {
+        let leg = |side: BodySide| -> Option<Leg> {
             let sx = side.suffix();
             let (thigh, calf, foot, toes) = (
                 f(&format!("thigh{sx}"))?,
@@ -94,7 +94,7 @@ impl Rig {
                 ankle_y,
             })
         };
-        let arm = |side: Side| -> Option<Arm> {
+        let arm = |side: BodySide| -> Option<Arm> {
             let sx = side.suffix();
             let mut fingers = [[0; 3]; 5];
             for (k, name) in ["thumb", "index", "middle", "ring", "pinky"].iter().enumerate() {
@@ -120,8 +120,8 @@ impl Rig {
             neck: f("neck")?,
             head,
             jaw: f("jaw")?,
-            legs: [leg(Side::Left)?, leg(Side::Right)?],
-            arms: [arm(Side::Left)?, arm(Side::Right)?],
+            legs: [leg(BodySide::Left)?, leg(BodySide::Right)?],
+            arms: [arm(BodySide::Left)?, arm(BodySide::Right)?],
             height: bind[head].translation.y.max(0.1),
         })
     }
