@@ -8,7 +8,7 @@
 
 use std::path::PathBuf;
 
-use crowdpatch::crowd::asset_db::AssetDb;
+use crowdpatch::crowd::assets::AssetDb;
 use crowdpatch::render::headless::{Headless, PreparedScene};
 use crowdpatch::render::{SceneDesc, Skinning};
 

@@ -8,12 +8,12 @@ use std::sync::OnceLock;
 
 use glam::Vec3;
 
-use crowdpatch::crowd::animation::{AnimationCache, Detail, PoseOutput, evaluate};
-use crowdpatch::crowd::asset_db::{AssetDb, Assets};
-use crowdpatch::crowd::impostor::ViewLayout;
-use crowdpatch::crowd::lod::{Body, LodConfig};
-use crowdpatch::crowd::motion_kit::{Action, ArmAction, SubAction};
-use crowdpatch::crowd::skinning::skin_linear;
+use crowdpatch::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
+use crowdpatch::crowd::assets::{AssetDb, Assets};
+use crowdpatch::crowd::assets::ViewLayout;
+use crowdpatch::crowd::frame::{Body, LodConfig};
+use crowdpatch::crowd::assets::{Action, ArmAction, SubAction};
+use crowdpatch::crowd::assets::skin_linear;
 use crowdpatch::render::headless::{Headless, PreparedScene};
 use crowdpatch::render::metrics::{iou, mask_not, psnr};
 use crowdpatch::render::scene::bin_cells;
@@ -468,8 +468,8 @@ fn allocations() -> u64 {
 /// reuse their buffers: once warm, a frame of the same crowd allocates nothing.
 #[test]
 fn the_cpu_stages_do_not_allocate_once_warm() {
-    use crowdpatch::crowd::animator::Animator;
-    use crowdpatch::crowd::lod::{LodSelector, Slots, View};
+    use crowdpatch::crowd::frame::Animator;
+    use crowdpatch::crowd::frame::{LodSelector, Slots, View};
     let a = assets();
     let desc =
         SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();

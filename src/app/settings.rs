@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::camera::CameraMode;
-use crate::crowd::lod::LodConfig;
+use crate::crowd::frame::LodConfig;
 use crate::render::effects::Effects;
 use crate::ron_file::{self, RonFileError};
 

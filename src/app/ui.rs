@@ -7,7 +7,7 @@ use std::time::Instant;
 use super::camera::CameraMode;
 use super::settings::ViewerSettings;
 use super::world_scene::{SceneTimings, WorldScene};
-use crate::crowd::lod::{LEVELS, LodConfig};
+use crate::crowd::frame::{LEVELS, LodConfig};
 use crate::render::effects::Effects;
 use crate::render::renderer::{FrameStats, PassTimes};
 use crate::report::FrameTimes;

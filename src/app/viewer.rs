@@ -19,7 +19,7 @@ use super::settings::{SettingsError, ViewerSettings};
 use super::ui::{self, FrameRecord, UiState};
 use super::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
 use super::world_scene::WorldScene;
-use crate::crowd::asset_db::Assets;
+use crate::crowd::assets::Assets;
 use crate::render::context::{RenderContext, RenderError};
 use crate::render::effects::Effects;
 use crate::render::humans::CrowdAssetsGpu;
@@ -575,8 +575,8 @@ impl Viewer<'_> {
 /// 720 lines, so the smaller cells lose nothing visible and the atlas of every walk the
 /// street plays (all four behaviours) takes a quarter of the memory.
 #[must_use]
-pub fn street_impostor_layout() -> crate::crowd::impostor::ViewLayout {
-    crate::crowd::impostor::ViewLayout { cell_width: 32, cell_height: 64, ..Default::default() }
+pub fn street_impostor_layout() -> crate::crowd::assets::ViewLayout {
+    crate::crowd::assets::ViewLayout { cell_width: 32, cell_height: 64, ..Default::default() }
 }
 
 /// Writes a PNG next to its final name, then renames it into place.

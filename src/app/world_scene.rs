@@ -9,8 +9,8 @@ use std::time::Instant;
 
 use glam::{DVec2, DVec3, Vec2, Vec3};
 
-use crate::crowd::asset_db::Assets;
-use crate::crowd::bodies::{BodiesError, BodyOptions, CrowdBodies, PatchRef, to_render};
+use crate::crowd::assets::Assets;
+use crate::crowd::frame::{BodiesError, BodyOptions, CrowdBodies, PatchRef, to_render};
 use crate::patch::{Outline, Patch};
 use crate::render::effects::Effects;
 use crate::render::overlay::Overlay;

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 pub use super::scene::MAX_PCF_RADIUS;
 use super::scene::ShadowDesc;
-use crate::crowd::lod::LodConfig;
+use crate::crowd::frame::LodConfig;
 use crate::ron_file::{self, RonFileError};
 
 /// Which representations may be used. A tier turned off hands its humans to the next coarser

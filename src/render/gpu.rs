@@ -80,5 +80,5 @@ pub fn instance_layout() -> wgpu::VertexBufferLayout<'static> {
 }
 
 // SAFETY: `Instance` is `#[repr(C)]`, 8 × 4-byte fields, no padding, every bit pattern valid.
-unsafe impl bytemuck::Zeroable for crate::crowd::animator::Instance {}
-unsafe impl bytemuck::Pod for crate::crowd::animator::Instance {}
+unsafe impl bytemuck::Zeroable for crate::crowd::frame::Instance {}
+unsafe impl bytemuck::Pod for crate::crowd::frame::Instance {}

@@ -10,9 +10,9 @@ use super::renderer::{Camera, CrowdRenderer, FrameInput, FrameSettings, FrameSta
 use super::scene::SceneDesc;
 use super::statics::Statics;
 use super::target::OffscreenTarget;
-use crate::crowd::asset_db::Assets;
-use crate::crowd::impostor::ViewLayout;
-use crate::crowd::lod::{Body, PatchCell};
+use crate::crowd::assets::Assets;
+use crate::crowd::assets::ViewLayout;
+use crate::crowd::frame::{Body, PatchCell};
 
 /// A scene made ready to render: bodies, cells, statics and the frame settings.
 #[derive(Clone, Debug)]

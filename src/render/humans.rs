@@ -10,14 +10,14 @@ use glam::{Mat4, Vec3, Vec4};
 
 use super::context::RenderContext;
 use super::gpu::{self, DEPTH_FORMAT, buffer_init};
-use crate::crowd::accessory::Accessory;
-use crate::crowd::animation::{AnimationCache, Detail, PoseOutput, evaluate};
-use crate::crowd::animator::{AnimationTable, MAX_MOUNTS};
-use crate::crowd::appearance::{AppearanceSet, Pattern};
-use crate::crowd::asset_db::TemplateAssets;
-use crate::crowd::impostor::ViewLayout;
-use crate::crowd::motion_kit::MotionKitTable;
-use crate::crowd::skinning::skin_linear;
+use crate::crowd::assets::Accessory;
+use crate::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
+use crate::crowd::frame::{AnimationTable, MAX_MOUNTS};
+use crate::crowd::assets::{AppearanceSet, PrintPattern};
+use crate::crowd::assets::TemplateAssets;
+use crate::crowd::assets::ViewLayout;
+use crate::crowd::assets::MotionKitTable;
+use crate::crowd::assets::skin_linear;
 
 /// Impostor atlas texel format: RGBA8, alpha = coverage (normals in RGB, UVs in RG).
 pub const ATLAS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -115,9 +115,9 @@ pub struct CrowdAssetsGpu {
 fn appearance_gpu(a: &AppearanceSet) -> AppearanceGpu {
     let c = |x: [f32; 3]| [x[0], x[1], x[2], 1.0];
     let (pattern, colour) = match a.pattern {
-        Pattern::Plain => ([0.0; 4], [0.0; 4]),
-        Pattern::Stripes { region, period, colour } => ([1.0, f32::from(region), period, 0.0], c(colour)),
-        Pattern::Checks { region, period, colour } => ([2.0, f32::from(region), period, 0.0], c(colour)),
+        PrintPattern::Plain => ([0.0; 4], [0.0; 4]),
+        PrintPattern::Stripes { region, period, colour } => ([1.0, f32::from(region), period, 0.0], c(colour)),
+        PrintPattern::Checks { region, period, colour } => ([2.0, f32::from(region), period, 0.0], c(colour)),
     };
     AppearanceGpu { colours: a.colours.map(c), pattern, pattern_colour: colour }
 }
@@ -157,7 +157,7 @@ impl CrowdAssetsGpu {
         let mut rigid_data: Vec<[f32; 4]> = Vec::new();
         for t in templates {
             let lods = t.template.lods.iter().map(|m| upload_mesh(device, m)).collect::<Vec<_>>();
-            let rigid_lod = crate::crowd::asset_db::rigid_lod(&t.template);
+            let rigid_lod = crate::crowd::assets::rigid_lod(&t.template);
             let rl = &t.template.lods[rigid_lod];
             let rigid_uvs = buffer_init(device, "rigid uvs", bytemuck::cast_slice(&rl.uvs), wgpu::BufferUsages::VERTEX);
             let rigid_indices =
@@ -307,7 +307,7 @@ fn accessory_meshes(device: &wgpu::Device, t: &TemplateAssets, library: &[Access
     let (mut meshes, mut colours) = (Vec::new(), Vec::new());
     for (k, mount) in t.template.accessories.iter().take(MAX_MOUNTS).enumerate() {
         let Some(a) = library.iter().find(|a| a.name == mount.accessory) else {
-            meshes.push(upload_mesh(device, &crate::crowd::BodyMesh::default()));
+            meshes.push(upload_mesh(device, &crate::crowd::assets::BodyMesh::default()));
             colours.push([0.5; 3]);
             continue;
         };
@@ -315,7 +315,7 @@ fn accessory_meshes(device: &wgpu::Device, t: &TemplateAssets, library: &[Access
         let normal_matrix = model.inverse().transpose();
         let (p, n, i) = &a.mesh;
         let count = p.len();
-        let mesh = crate::crowd::BodyMesh {
+        let mesh = crate::crowd::assets::BodyMesh {
             positions: p.iter().map(|&v| model.transform_point3(v)).collect(),
             normals: n.iter().map(|&v| normal_matrix.transform_vector3(v).normalize_or(Vec3::Y)).collect(),
             uvs: vec![glam::Vec2::new(-1.0 - k as f32, 0.0); count],
@@ -330,7 +330,7 @@ fn accessory_meshes(device: &wgpu::Device, t: &TemplateAssets, library: &[Access
     (meshes, colours)
 }
 
-fn upload_mesh(device: &wgpu::Device, m: &crate::crowd::BodyMesh) -> MeshGpu {
+fn upload_mesh(device: &wgpu::Device, m: &crate::crowd::assets::BodyMesh) -> MeshGpu {
     let verts: Vec<MeshVertex> = (0..m.positions.len())
         .map(|i| MeshVertex {
             position: m.positions[i].to_array(),

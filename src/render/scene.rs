@@ -10,8 +10,8 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::statics::{Material, Statics};
-use crate::crowd::lod::{Body, LodConfig, PatchCell};
-use crate::crowd::motion_kit::{Action, ArmAction, KitQuery, MotionKitTable, SubAction};
+use crate::crowd::frame::{Body, LodConfig, PatchCell};
+use crate::crowd::assets::{Action, ArmAction, KitQuery, MotionKitTable, SubAction};
 use crate::ron_file::{self, RonFileError};
 
 /// Why a scene file was refused.
@@ -330,10 +330,10 @@ impl SceneDesc {
     }
 }
 
-/// Sorts bodies into [`CELL_SIZE`] cells ([`crate::crowd::lod::bin_cells`]).
+/// Sorts bodies into [`CELL_SIZE`] cells ([`crate::crowd::frame::bin_cells`]).
 #[must_use]
 pub fn bin_cells(bodies: Vec<Body>) -> (Vec<Body>, Vec<PatchCell>) {
-    crate::crowd::lod::bin_cells(bodies, CELL_SIZE)
+    crate::crowd::frame::bin_cells(bodies, CELL_SIZE)
 }
 
 #[cfg(test)]

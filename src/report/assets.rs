@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::table::{markdown_table, markdown_table_aligned};
-use crate::crowd::assets::db::{AssetDb, Origin, rigid_lod};
+use crate::crowd::assets::{AssetDb, Origin, rigid_lod};
 
 /// Storage of one second of animation of one representation (the book's Table 7.1).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -233,8 +233,8 @@ pub fn assets_markdown(r: &AssetsReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crowd::assets::body::test_templates;
-    use crate::crowd::assets::db::{small_assets, write_atomic};
+    use crate::crowd::assets::test_templates;
+    use crate::crowd::assets::{small_assets, write_atomic};
 
     /// The whole default database: built, reopened, measured. Run in release:
     /// `cargo test --release --no-default-features --lib crowd::assets::db -- --ignored --nocapture`.

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use crowdpatch::crowd::asset_db::AssetDb;
+use crowdpatch::crowd::assets::AssetDb;
 use crowdpatch::output::write_atomic;
 use crowdpatch::report::{
     AccuracyOptions, RealismOptions, ReportPage, WorldReportOptions, accuracy_markdown, city_row, crowd_markdown,

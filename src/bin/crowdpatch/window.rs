@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 
-use crowdpatch::crowd::asset_db::{AssetDb, Assets};
+use crowdpatch::crowd::assets::{AssetDb, Assets};
 #[cfg(feature = "window")]
 use crowdpatch::output::{FileKind, check_output, write_atomic};
 #[cfg(feature = "window")]

@@ -12,7 +12,7 @@ use super::skeleton::HumanKind;
 
 /// A pattern printed over one clothing region (TOP or BOTTOM), in that region's chart UVs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum Pattern {
+pub enum PrintPattern {
     Plain,
     /// Horizontal stripes: `period` stripes per unit of v, in `colour`.
     Stripes {
@@ -34,7 +34,7 @@ pub struct AppearanceSet {
     pub name: String,
     /// Indexed by region label (SKIN, HAIR, TOP, BOTTOM, SHOES).
     pub colours: [[f32; 3]; REGION_COUNT],
-    pub pattern: Pattern,
+    pub pattern: PrintPattern,
 }
 
 impl AppearanceSet {
@@ -43,15 +43,15 @@ impl AppearanceSet {
     pub fn texel(&self, region: u8, uv: Vec2) -> [f32; 3] {
         let base = self.colours[usize::from(region).min(REGION_COUNT - 1)];
         match self.pattern {
-            Pattern::Plain => base,
-            Pattern::Stripes { region: r, period, colour } if r == region => {
+            PrintPattern::Plain => base,
+            PrintPattern::Stripes { region: r, period, colour } if r == region => {
                 if (uv.y * period).rem_euclid(1.0) < 0.5 {
                     colour
                 } else {
                     base
                 }
             }
-            Pattern::Checks { region: r, period, colour } if r == region => {
+            PrintPattern::Checks { region: r, period, colour } if r == region => {
                 let c = (uv.x * period).floor() + (uv.y * period).floor();
                 if c.rem_euclid(2.0) < 1.0 { colour } else { base }
             }
@@ -147,14 +147,14 @@ pub fn appearance_sets(kind: HumanKind, count: usize) -> Vec<AppearanceSet> {
             colours[usize::from(TOP)] = pick(&mut rng, &TOPS[2..8]);
         }
         let pattern = match rng.random_range(0..6) {
-            0 => Pattern::Stripes { region: TOP, period: rng.random_range(12.0..30.0), colour: pick(&mut rng, &TOPS) },
-            1 => Pattern::Checks { region: TOP, period: rng.random_range(20.0..40.0), colour: pick(&mut rng, &TOPS) },
-            2 => Pattern::Checks {
+            0 => PrintPattern::Stripes { region: TOP, period: rng.random_range(12.0..30.0), colour: pick(&mut rng, &TOPS) },
+            1 => PrintPattern::Checks { region: TOP, period: rng.random_range(20.0..40.0), colour: pick(&mut rng, &TOPS) },
+            2 => PrintPattern::Checks {
                 region: BOTTOM,
                 period: rng.random_range(30.0..50.0),
                 colour: pick(&mut rng, &BOTTOMS),
             },
-            _ => Pattern::Plain,
+            _ => PrintPattern::Plain,
         };
         let set = AppearanceSet { name: format!("{}_{:02}", kind.name(), out.len()), colours, pattern };
         // Distinct: no two sets share the same skin, top and bottom.
@@ -195,7 +195,7 @@ mod tests {
     #[test]
     fn patterns_vary_the_texel() {
         let mut set = appearance_sets(HumanKind::Man, 1).remove(0);
-        set.pattern = Pattern::Stripes { region: TOP, period: 10.0, colour: [1.0, 0.0, 0.0] };
+        set.pattern = PrintPattern::Stripes { region: TOP, period: 10.0, colour: [1.0, 0.0, 0.0] };
         let a = set.texel(TOP, Vec2::new(0.5, 0.01));
         let b = set.texel(TOP, Vec2::new(0.5, 0.07));
         assert_ne!(a, b);

@@ -111,11 +111,6 @@ impl ViewLayout {
     }
 }
 
-/// The nearest view of the default layout.
-#[must_use]
-pub fn view_for(direction: Vec3) -> (u32, u32) {
-    ViewLayout::default().view_for(direction)
-}
 
 /// One impostor animation: which keyframes of its skeletal clip are baked, from which views.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -242,7 +237,7 @@ mod tests {
         // Degenerate directions never panic.
         assert_eq!(l.view_for(Vec3::ZERO), (0, 0));
         assert_eq!(l.view_for(Vec3::splat(f32::NAN)), (0, 0));
-        assert_eq!(view_for(Vec3::new(0.0, 0.0, -1.0)), (8, 0));
+        assert_eq!(ViewLayout::default().view_for(Vec3::new(0.0, 0.0, -1.0)), (8, 0));
     }
 
     #[test]

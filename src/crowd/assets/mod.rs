@@ -32,16 +32,35 @@
 //!   offset matrix. Written to a temporary file in one transaction and renamed; opened read-only,
 //!   decoded whole inside one read transaction and re-validated before anything is returned.
 
-pub mod accessory;
-pub mod animation;
-pub mod appearance;
+mod accessory;
+mod animation;
+mod appearance;
 pub mod body;
 pub mod db;
-pub mod impostor;
-pub mod landmarks;
+mod impostor;
+mod landmarks;
 pub mod locomotion;
-pub mod motion_kit;
-pub mod preview;
-pub mod regions;
-pub mod skeleton;
-pub mod skinning;
+mod motion_kit;
+mod preview;
+mod regions;
+mod skeleton;
+mod skinning;
+
+// The face: what the rest of the crate and its users reach (the three folders show their own).
+pub use self::accessory::{Accessory, AccessoryMount};
+pub use self::animation::{
+    AnimationCache, BodySide, Clip, Detail, JointMask, Keyframe, PoseOutput, angle_between, blend_poses, evaluate,
+    evaluate_blend, evaluate_layered, layer_clip, sample,
+};
+pub use self::appearance::{AppearanceSet, PrintPattern};
+pub use self::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, build_template};
+#[cfg(test)]
+pub(crate) use self::body::test_templates;
+pub use self::db::{AssetDb, AssetDbError, Assets, Origin, TemplateAssets, build_assets, rigid_lod, write_atomic};
+#[cfg(test)]
+pub(crate) use self::db::small_assets;
+pub use self::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};
+pub use self::motion_kit::{Action, ArmAction, Catalogue, KitQuery, MotionKit, MotionKitTable, SubAction};
+pub use self::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
+pub use self::preview::render_preview;
+pub use self::skinning::{RigidAnimation, SkinnedMesh, normalize_weights, palette_matrices, skin_linear, skin_matrices};

@@ -11,9 +11,9 @@
 //! one contiguous instance range and one draw call. Pure and allocation-free once warm.
 
 use super::lod::{Body, Representation, SlotGroup, Slots};
-use crate::crowd::assets::animation::{AnimationCache, Detail, PoseOutput, evaluate};
-use crate::crowd::assets::db::TemplateAssets;
-use crate::crowd::assets::motion_kit::MotionKitTable;
+use crate::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
+use crate::crowd::assets::TemplateAssets;
+use crate::crowd::assets::MotionKitTable;
 
 /// What the GPU gets per drawn human (32 bytes, `#[repr(C)]`, matches the shaders' vertex
 /// instance layout).
@@ -389,7 +389,7 @@ fn first_uploaded(bases: Option<&Vec<Option<u32>>>) -> u32 {
 
 /// The body's phase in [0, 1) of its kit's skeletal clip (rigid and impostor animations are
 /// played in phase with it: they may come from the nearest speed, with another duration).
-fn phase(b: &Body, kit: Option<&crate::crowd::assets::motion_kit::MotionKit>, t: &TemplateAssets) -> f32 {
+fn phase(b: &Body, kit: Option<&crate::crowd::assets::MotionKit>, t: &TemplateAssets) -> f32 {
     let span = kit.and_then(|k| t.skeletal.get(k.skeletal as usize)).map_or(1.0, |c| c.span());
     if span > 1e-6 && b.time.is_finite() { (b.time / span).rem_euclid(1.0) } else { 0.0 }
 }

@@ -17,7 +17,7 @@ use std::collections::HashMap;
 use glam::{DVec2, Vec2, Vec3};
 
 use super::lod::{Body, PatchCell};
-use crate::crowd::assets::motion_kit::{Action, ArmAction, MotionKitTable, SubAction};
+use crate::crowd::assets::{Action, ArmAction, MotionKitTable, SubAction};
 use crate::patch::Patch;
 use crate::seed::mix;
 use crate::world::{BEHAVIOURS, BehaviourRecipe, WalkerView};

@@ -23,8 +23,14 @@
 //!   \[appearance\]\[animation\]\[keyframe\] list). A missing kit or animation falls back to the bind
 //!   pose / first uploaded keyframe — visible, never a panic.
 
-pub mod animator;
-pub mod bodies;
-pub mod conductor;
-pub mod frustum;
-pub mod lod;
+mod animator;
+mod bodies;
+mod conductor;
+mod frustum;
+mod lod;
+
+// The face: what the rest of the crate and its users reach.
+pub use self::animator::{AccessoryGroup, AnimationTable, Animator, Instance, MAX_MOUNTS};
+pub use self::bodies::{BodiesError, BodyOptions, CrowdBodies, PatchRef, to_render};
+pub use self::conductor::{FrameConductor, StageInput};
+pub use self::lod::{Body, LEVELS, LodConfig, LodSelector, PatchCell, Representation, SlotGroup, Slots, View, bin_cells};

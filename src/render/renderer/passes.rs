@@ -6,8 +6,8 @@ use super::frame::{FrameSettings, FrameStats};
 use super::pipelines::{PassPipelines, Pipelines};
 use super::static_meshes::StaticMesh;
 use super::timing::Timing;
-use crate::crowd::animator::AccessoryGroup;
-use crate::crowd::lod::{Representation, SlotGroup};
+use crate::crowd::frame::AccessoryGroup;
+use crate::crowd::frame::{Representation, SlotGroup};
 use crate::render::humans::TemplateGpu;
 
 /// What the passes of one frame draw with (borrowed from the renderer after the upload).

@@ -6,7 +6,7 @@ use std::time::Instant;
 use glam::{Mat4, Vec3};
 
 use super::frame::{FrameSettings, FrameStats};
-use crate::crowd::lod::Body;
+use crate::crowd::frame::Body;
 use crate::render::shadow::{LightBox, fit_light_box};
 use crate::render::statics::{Statics, UNIT_MESHES};
 

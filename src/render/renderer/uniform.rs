@@ -37,7 +37,7 @@ pub(super) fn frame_uniform(
     view_proj: Mat4,
     light: Option<LightBox>,
     shadow_size: u32,
-    layout: &crate::crowd::impostor::ViewLayout,
+    layout: &crate::crowd::assets::ViewLayout,
 ) -> FrameUniform {
     let l = &s.lighting;
     let mut elevations = [0.0f32; 4];

@@ -4,9 +4,9 @@
 
 use super::rows::{Displayable, RenderReport, RenderReportOptions, RenderRow, ShadowRow, SkinningRow};
 use super::statistic::Statistic;
-use crate::crowd::asset_db::Assets;
-use crate::crowd::lod::LodConfig;
-use crate::crowd::motion_kit::{Action, ArmAction, SubAction};
+use crate::crowd::assets::Assets;
+use crate::crowd::frame::LodConfig;
+use crate::crowd::assets::{Action, ArmAction, SubAction};
 use crate::render::context::RenderError;
 use crate::render::headless::{Headless, PreparedScene};
 use crate::render::metrics::{iou, mask_not, psnr};

@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::statistic::Statistic;
-use crate::crowd::lod::LEVELS;
+use crate::crowd::frame::LEVELS;
 use crate::render::renderer::Skinning;
 
 /// What to measure.
