@@ -15,10 +15,10 @@ use glam::camera::rh::{proj::directx::perspective, view::look_at_mat4};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
-use crowdpatch::crowd::frame::{AnimationTable, Animator, Instance};
-use crowdpatch::crowd::assets::{AssetDb, Assets};
-use crowdpatch::crowd::frame::{Body, LodConfig, LodSelector, Slots, View, bin_cells};
 use crowdpatch::crowd::assets::{Action, ArmAction, SubAction};
+use crowdpatch::crowd::assets::{AssetDb, Assets};
+use crowdpatch::crowd::frame::{AnimationTable, Animator, Instance};
+use crowdpatch::crowd::frame::{Body, LodConfig, LodSelector, Slots, View, bin_cells};
 
 fn assets() -> Assets {
     let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-assets.db");

@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 
 use crowdpatch::crowd::assets::AssetDb;
-use crowdpatch::render::headless::{Headless, PreparedScene};
+use crowdpatch::render::{Headless, PreparedScene};
 use crowdpatch::render::{SceneDesc, Skinning};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

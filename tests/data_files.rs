@@ -177,9 +177,9 @@ mod render_files {
     use std::path::PathBuf;
 
     use super::*;
-    use crowdpatch::app::script::FlyScript;
-    use crowdpatch::app::settings::ViewerSettings;
-    use crowdpatch::render::scene::SceneDesc;
+    use crowdpatch::app::FlyScript;
+    use crowdpatch::app::ViewerSettings;
+    use crowdpatch::render::SceneDesc;
 
     #[test]
     fn a_misspelt_field_in_a_scene_is_refused_with_its_place() {

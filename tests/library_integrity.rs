@@ -185,8 +185,8 @@ fn meta() -> crowdpatch::library::LibraryMeta {
 #[test]
 fn the_asset_database_detects_a_flipped_bit() {
     use crowdpatch::crowd::assets::HumanKind;
-    use crowdpatch::crowd::assets::{AssetDb, AssetDbError, Origin, build_assets, write_atomic};
     use crowdpatch::crowd::assets::{Action, ArmAction, Catalogue};
+    use crowdpatch::crowd::assets::{AssetDb, AssetDbError, Origin, build_assets, write_atomic};
 
     // A small catalogue that keeps the motion-kit rules (as the asset database's unit tests).
     let mut c = Catalogue::default_set(|_, _| 1.0);

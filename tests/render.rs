@@ -8,17 +8,17 @@ use std::sync::OnceLock;
 
 use glam::Vec3;
 
+use crowdpatch::crowd::assets::ViewLayout;
+use crowdpatch::crowd::assets::skin_linear;
+use crowdpatch::crowd::assets::{Action, ArmAction, SubAction};
 use crowdpatch::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
 use crowdpatch::crowd::assets::{AssetDb, Assets};
-use crowdpatch::crowd::assets::ViewLayout;
 use crowdpatch::crowd::frame::{Body, LodConfig};
-use crowdpatch::crowd::assets::{Action, ArmAction, SubAction};
-use crowdpatch::crowd::assets::skin_linear;
-use crowdpatch::render::headless::{Headless, PreparedScene};
-use crowdpatch::render::metrics::{iou, mask_not, psnr};
-use crowdpatch::render::scene::bin_cells;
-use crowdpatch::render::statics::{Material, Statics};
+use crowdpatch::render::bin_cells;
 use crowdpatch::render::{Camera, FrameSettings, RenderContext, SceneDesc, Skinning};
+use crowdpatch::render::{Headless, PreparedScene};
+use crowdpatch::render::{Material, Statics};
+use crowdpatch::render::{iou, mask_not, psnr};
 
 fn assets() -> &'static Assets {
     static ASSETS: OnceLock<Assets> = OnceLock::new();
@@ -49,7 +49,7 @@ fn bare(bodies: Vec<Body>, eye: Vec3, target: Vec3, lod: LodConfig) -> PreparedS
     let settings = FrameSettings {
         camera: Camera { eye, target, fov_y: 55f32.to_radians(), near: 0.1, far: 500.0 },
         lighting: Default::default(),
-        shadows: crowdpatch::render::scene::ShadowDesc { enabled: false, size: 512, samples: 4, radius: 1.5 },
+        shadows: crowdpatch::render::ShadowDesc { enabled: false, size: 512, samples: 4, radius: 1.5 },
         lod,
         lod_debug: false,
         impostor_shadows: true,
@@ -510,12 +510,12 @@ struct StreetFrame {
 }
 
 fn street_frame(
-    street: &mut crowdpatch::app::world_scene::WorldScene,
-    effects: &crowdpatch::render::effects::Effects,
+    street: &mut crowdpatch::app::WorldScene,
+    effects: &crowdpatch::render::Effects,
     eye: glam::DVec3,
     target: glam::DVec3,
 ) -> StreetFrame {
-    use crowdpatch::app::world_scene::StepOptions;
+    use crowdpatch::app::StepOptions;
     let a = assets();
     street.step(eye, 0.0, 37.0, effects, StepOptions { density: 1.0, view: None }, a).expect("street step");
     let settings = FrameSettings {
@@ -557,10 +557,10 @@ fn street_frame(
 /// things rendered alone, or, for shadows, pixels only brighten when they go).
 #[test]
 fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() {
-    use crowdpatch::app::world_scene::WorldScene;
+    use crowdpatch::app::WorldScene;
     use crowdpatch::patch::GenerationConfig;
-    use crowdpatch::render::effects::{Effects, Overlays, Tiers};
-    use crowdpatch::render::scene::ShadowDesc;
+    use crowdpatch::render::ShadowDesc;
+    use crowdpatch::render::{Effects, Overlays, Tiers};
     use crowdpatch::template::DataSet;
     use crowdpatch::world::{PatchLibrary, StreetConfig, StreetLayout, StreetRecipe};
     use std::sync::Arc;
@@ -605,7 +605,7 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
     let count = |v: &[bool]| v.iter().filter(|b| **b).count();
     let split_statics = |s: &Statics| {
         // Grounds are the 2 cm boxes sunk under y = 0; everything else is an object.
-        let ground = |i: &&crowdpatch::render::statics::StaticInstance| i.model[13] < 0.0;
+        let ground = |i: &&crowdpatch::render::StaticInstance| i.model[13] < 0.0;
         let grounds = Statics { boxes: s.boxes.iter().filter(ground).copied().collect(), ..Statics::default() };
         let objects = Statics {
             boxes: s.boxes.iter().filter(|i| !ground(i)).copied().collect(),
@@ -717,7 +717,7 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
                 assert!(off_objects.is_empty(), "no object built");
                 assert_eq!(
                     s.uploads.statics,
-                    (grounds.boxes.len() * std::mem::size_of::<crowdpatch::render::statics::StaticInstance>()) as u64
+                    (grounds.boxes.len() * std::mem::size_of::<crowdpatch::render::StaticInstance>()) as u64
                 );
                 alone(&mut gpu, &full.scene, Vec::new(), objects.clone(), false)
             }

@@ -276,8 +276,8 @@ fn loading_a_neighbour_at_a_hand_over_instant_loses_no_walker() {
 fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
     use std::collections::HashMap;
 
-    use crowdpatch::crowd::frame::{BodyOptions, CrowdBodies, PatchRef};
     use crowdpatch::crowd::assets::{Action, Catalogue, MotionKitTable};
+    use crowdpatch::crowd::frame::{BodyOptions, CrowdBodies, PatchRef};
     use crowdpatch::world::{BehaviourRecipe, WalkerView};
     use glam::DVec2;
 

@@ -27,13 +27,25 @@
 //!   renderer, draws egui, presents. Errors inside the event loop end it and come back as
 //!   `ViewerError`; there is no `unwrap` on the way. Without a display: one line, exit 2.
 
-pub mod camera;
-pub mod script;
-pub mod settings;
-pub mod street_report;
+mod camera;
+mod script;
+mod settings;
+mod street_report;
 #[cfg(feature = "window")]
-pub mod ui;
+mod ui;
 #[cfg(feature = "window")]
-pub mod viewer;
-pub mod window_stats;
-pub mod world_scene;
+mod viewer;
+mod window_stats;
+mod world_scene;
+
+// The face: what the rest of the crate and its users reach.
+pub use self::camera::{CLEAR, CameraMode, CameraRig, EYE_HEIGHT, MAX_FLY_SPEED};
+pub use self::script::FlyScript;
+pub use self::settings::ViewerSettings;
+pub use self::street_report::{
+    StreetReport, StreetReportOptions, WindowJob, WindowRunner, run_street_report, street_markdown,
+};
+#[cfg(feature = "window")]
+pub use self::viewer::{ViewerError, ViewerOptions, ViewerReport, run_viewer};
+pub use self::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
+pub use self::world_scene::{StepOptions, WorldScene};

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::camera::CameraMode;
 use crate::crowd::frame::LodConfig;
-use crate::render::effects::Effects;
+use crate::render::Effects;
 use crate::ron_file::{self, RonFileError};
 
 /// Everything the panels change. Unknown fields are refused, so a misspelt hand edit is
@@ -35,7 +35,7 @@ impl Default for ViewerSettings {
     fn default() -> Self {
         Self {
             effects: Effects {
-                shadows: crate::render::scene::ShadowDesc { size: 1024, samples: 4, ..Default::default() },
+                shadows: crate::render::ShadowDesc { size: 1024, samples: 4, ..Default::default() },
                 ..Effects::default()
             },
             lod: LodConfig::default(),

@@ -8,8 +8,8 @@ use super::camera::CameraMode;
 use super::settings::ViewerSettings;
 use super::world_scene::{SceneTimings, WorldScene};
 use crate::crowd::frame::{LEVELS, LodConfig};
-use crate::render::effects::Effects;
-use crate::render::renderer::{FrameStats, PassTimes};
+use crate::render::Effects;
+use crate::render::{FrameStats, PassTimes};
 use crate::report::FrameTimes;
 
 /// One frame's costs, ms.

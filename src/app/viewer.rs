@@ -20,12 +20,12 @@ use super::ui::{self, FrameRecord, UiState};
 use super::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
 use super::world_scene::WorldScene;
 use crate::crowd::assets::Assets;
-use crate::render::context::{RenderContext, RenderError};
-use crate::render::effects::Effects;
-use crate::render::humans::CrowdAssetsGpu;
-use crate::render::present::Presenter;
-use crate::render::renderer::{Camera, CrowdRenderer, FrameSettings, FrameStats, Skinning};
-use crate::render::target::OffscreenTarget;
+use crate::render::CrowdAssetsGpu;
+use crate::render::Effects;
+use crate::render::OffscreenTarget;
+use crate::render::Presenter;
+use crate::render::{Camera, CrowdRenderer, FrameSettings, FrameStats, Skinning};
+use crate::render::{RenderContext, RenderError};
 use crate::world::WorldError;
 
 /// Why the window could not run.
@@ -68,7 +68,7 @@ pub struct ViewerOptions {
     /// Where the camera starts (default: auto-walking the street, or the saved mode).
     pub start: Option<CameraRig>,
     /// The scene's effects, replacing the saved ones.
-    pub effects: Option<crate::render::effects::Effects>,
+    pub effects: Option<crate::render::Effects>,
 }
 
 /// What a run did (printed by the binary).
@@ -127,7 +127,7 @@ struct Viewer<'a> {
 }
 
 /// Opens the window and runs until it is closed (or the script / screenshot ends it).
-pub fn run(mut options: ViewerOptions, assets: &Assets, scene: WorldScene) -> Result<ViewerReport, ViewerError> {
+pub fn run_viewer(mut options: ViewerOptions, assets: &Assets, scene: WorldScene) -> Result<ViewerReport, ViewerError> {
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()));
     }

@@ -11,13 +11,13 @@ use glam::{Mat4, Vec3, Vec4};
 use super::context::RenderContext;
 use super::gpu::{self, DEPTH_FORMAT, buffer_init};
 use crate::crowd::assets::Accessory;
-use crate::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
-use crate::crowd::frame::{AnimationTable, MAX_MOUNTS};
-use crate::crowd::assets::{AppearanceSet, PrintPattern};
+use crate::crowd::assets::MotionKitTable;
 use crate::crowd::assets::TemplateAssets;
 use crate::crowd::assets::ViewLayout;
-use crate::crowd::assets::MotionKitTable;
 use crate::crowd::assets::skin_linear;
+use crate::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
+use crate::crowd::assets::{AppearanceSet, PrintPattern};
+use crate::crowd::frame::{AnimationTable, MAX_MOUNTS};
 
 /// Impostor atlas texel format: RGBA8, alpha = coverage (normals in RGB, UVs in RG).
 pub const ATLAS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;

@@ -52,23 +52,34 @@
 //!   an sRGB view of the (plain `Bgra8Unorm`) surface texture; egui draws on the plain view, as
 //!   egui-wgpu expects. So the window shows exactly what tests read back, and F12 saves that frame.
 
-pub mod context;
-pub mod effects;
-pub mod gpu;
-pub mod headless;
-pub mod humans;
-pub mod metrics;
-pub mod overlay;
-pub mod present;
-pub mod renderer;
-pub mod report;
-pub mod scene;
-pub mod shadow;
-pub mod statics;
-pub mod target;
+mod context;
+mod effects;
+mod gpu;
+mod headless;
+mod humans;
+mod metrics;
+mod overlay;
+mod present;
+mod renderer;
+mod report;
+mod scene;
+mod shadow;
+mod statics;
+mod target;
 
-pub use context::{RenderContext, RenderError};
-pub use humans::CrowdAssetsGpu;
-pub use renderer::{Camera, CrowdRenderer, FrameInput, FrameSettings, FrameStats, Skinning, Uploads};
-pub use scene::SceneDesc;
-pub use target::OffscreenTarget;
+// The face: what the rest of the crate and its users reach.
+pub use self::context::{RenderContext, RenderError};
+pub use self::effects::{Effects, Overlays, Tiers};
+pub use self::headless::{Headless, PreparedScene};
+pub use self::humans::CrowdAssetsGpu;
+pub use self::metrics::{iou, mask_not, psnr};
+pub use self::overlay::Overlay;
+pub use self::present::Presenter;
+pub use self::renderer::{Camera, CrowdRenderer, FrameInput, FrameSettings, FrameStats, PassTimes, Skinning, Uploads};
+pub use self::report::{
+    Displayable, MEDIAN_MIN_FRAMES, RenderReport, RenderReportOptions, RenderRow, ShadowRow, SkinningRow, Statistic,
+    attach_storage, render_markdown, render_panels, run_render_report,
+};
+pub use self::scene::{SCENE_CELL_SIZE, SceneDesc, ShadowDesc, bin_cells};
+pub use self::statics::{Material, StaticInstance, Statics};
+pub use self::target::OffscreenTarget;

@@ -10,8 +10,8 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::statics::{Material, Statics};
-use crate::crowd::frame::{Body, LodConfig, PatchCell};
 use crate::crowd::assets::{Action, ArmAction, KitQuery, MotionKitTable, SubAction};
+use crate::crowd::frame::{Body, LodConfig, PatchCell};
 use crate::ron_file::{self, RonFileError};
 
 /// Why a scene file was refused.
@@ -184,7 +184,7 @@ pub struct SceneDesc {
 pub const MAX_SCENE_EXTENT: f32 = 100_000.0;
 
 /// Cell side for binning scene bodies (the street's patch size).
-pub const CELL_SIZE: f32 = 8.0;
+pub const SCENE_CELL_SIZE: f32 = 8.0;
 
 impl SceneDesc {
     /// Reads and checks a scene file.
@@ -271,7 +271,7 @@ impl SceneDesc {
         s
     }
 
-    /// The bodies at the scene time, sorted into [`CELL_SIZE`] cells. Deterministic in the
+    /// The bodies at the scene time, sorted into [`SCENE_CELL_SIZE`] cells. Deterministic in the
     /// seeds. `templates` and `appearances` bound the random draws (≥ 1).
     #[must_use]
     pub fn crowd(&self, kits: &MotionKitTable, templates: usize, appearances: usize) -> (Vec<Body>, Vec<PatchCell>) {
@@ -330,10 +330,10 @@ impl SceneDesc {
     }
 }
 
-/// Sorts bodies into [`CELL_SIZE`] cells ([`crate::crowd::frame::bin_cells`]).
+/// Sorts bodies into [`SCENE_CELL_SIZE`] cells ([`crate::crowd::frame::bin_cells`]).
 #[must_use]
 pub fn bin_cells(bodies: Vec<Body>) -> (Vec<Body>, Vec<PatchCell>) {
-    crate::crowd::frame::bin_cells(bodies, CELL_SIZE)
+    crate::crowd::frame::bin_cells(bodies, SCENE_CELL_SIZE)
 }
 
 #[cfg(test)]

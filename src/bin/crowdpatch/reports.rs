@@ -27,9 +27,7 @@ const CROWD_TEMPLATES: [&str; 5] = ["street", "street_dense", "crossing", "build
 /// `report render`.
 #[cfg(feature = "render")]
 pub(crate) fn render(args: ReportRenderArgs) -> Result<ExitCode> {
-    use crowdpatch::render::report::{
-        RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report,
-    };
+    use crowdpatch::render::{RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report};
     let ReportRenderArgs { width, height, counts, frames, compute_skinning, db, out, images } = args;
     // Each count is in 1..=1000000 (clap checked them); how many there are is checked here.
     if !(1..=16).contains(&counts.len()) {
@@ -179,9 +177,7 @@ pub(crate) fn accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitC
 /// with `--from-json` its page written again from `OUT/street.json`.
 #[cfg(feature = "render")]
 pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> {
-    use crowdpatch::app::street_report::{
-        StreetReport, StreetReportOptions, WindowRunner, run_street_report, street_markdown,
-    };
+    use crowdpatch::app::{StreetReport, StreetReportOptions, WindowRunner, run_street_report, street_markdown};
     let ReportStreetArgs { db, out, fly_seconds, frames, no_window, from_json } = args;
     let report = if from_json {
         let json = out.join("street.json");
@@ -219,7 +215,7 @@ pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> 
 /// Runs this executable's window for one job of `report street`, under `xvfb-run` with a
 /// screen of the job's size; returns what the window printed.
 #[cfg(feature = "render")]
-fn xvfb_window(exe: PathBuf) -> impl FnMut(&crowdpatch::app::street_report::WindowJob<'_>) -> Result<String, String> {
+fn xvfb_window(exe: PathBuf) -> impl FnMut(&crowdpatch::app::WindowJob<'_>) -> Result<String, String> {
     move |job| {
         let (w, h) = job.size;
         let out = std::process::Command::new("xvfb-run")
@@ -232,7 +228,7 @@ fn xvfb_window(exe: PathBuf) -> impl FnMut(&crowdpatch::app::street_report::Wind
             .arg(job.script)
             .arg("--assets")
             .arg(job.assets)
-            .env(crowdpatch::app::window_stats::STATS_ENV, job.stats)
+            .env(crowdpatch::app::STATS_ENV, job.stats)
             .output()
             .map_err(|e| format!("running the window: {e}"))?;
         let stdout = String::from_utf8_lossy(&out.stdout).into_owned();

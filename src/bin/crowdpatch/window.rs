@@ -37,7 +37,7 @@ pub(crate) fn skinning(compute: bool) -> crowdpatch::render::Skinning {
 /// `crowdpatch render`: one frame of a scene file, headless, into a PNG.
 pub(crate) fn render(args: crate::args::RenderArgs) -> Result<std::process::ExitCode> {
     use anyhow::Context;
-    use crowdpatch::render::headless::{Headless, PreparedScene};
+    use crowdpatch::render::{Headless, PreparedScene};
     let crate::args::RenderArgs { scene, out, width, height, time, lod_debug, compute_skinning, db } = args;
     crowdpatch::output::check_output(
         &out,
@@ -85,7 +85,7 @@ pub(crate) fn render(args: crate::args::RenderArgs) -> Result<std::process::Exit
 /// (--width and --height are in range: clap checked them.)
 #[cfg(feature = "window")]
 fn check_window(args: &WindowArgs) -> Result<()> {
-    use crowdpatch::app::viewer::ViewerError;
+    use crowdpatch::app::ViewerError;
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()).into());
     }
@@ -109,7 +109,7 @@ pub(crate) fn open_street(
     threads: usize,
     library: Option<&Path>,
 ) -> Result<ExitCode> {
-    use crowdpatch::app::world_scene::WorldScene;
+    use crowdpatch::app::WorldScene;
     use crowdpatch::world::StreetConfig;
 
     check_window(args)?;
@@ -125,8 +125,8 @@ pub(crate) fn open_street(
 /// camera flying over the middle.
 #[cfg(feature = "window")]
 pub(crate) fn open_city(data: DataSet, args: crate::args::CityArgs) -> Result<ExitCode> {
-    use crowdpatch::app::camera::{CameraMode, CameraRig};
-    use crowdpatch::app::world_scene::WorldScene;
+    use crowdpatch::app::WorldScene;
+    use crowdpatch::app::{CameraMode, CameraRig};
     use crowdpatch::world::city::MapOptions;
     use crowdpatch::world::{StreetRecipe, overview_eye};
 
@@ -149,15 +149,15 @@ pub(crate) fn open_city(data: DataSet, args: crate::args::CityArgs) -> Result<Ex
 fn run(
     args: &WindowArgs,
     assets: &Assets,
-    mut scene: crowdpatch::app::world_scene::WorldScene,
+    mut scene: crowdpatch::app::WorldScene,
     title: &str,
-    start: Option<crowdpatch::app::camera::CameraRig>,
+    start: Option<crowdpatch::app::CameraRig>,
 ) -> Result<ExitCode> {
-    use crowdpatch::app::camera::CameraRig;
-    use crowdpatch::app::script::FlyScript;
-    use crowdpatch::app::settings::ViewerSettings;
-    use crowdpatch::app::viewer::{self, ViewerOptions};
-    use crowdpatch::app::world_scene::StepOptions;
+    use crowdpatch::app::CameraRig;
+    use crowdpatch::app::FlyScript;
+    use crowdpatch::app::StepOptions;
+    use crowdpatch::app::ViewerSettings;
+    use crowdpatch::app::{ViewerOptions, run_viewer};
     use crowdpatch::report::FrameTimes;
 
     let script = args.script.as_deref().map(FlyScript::load).transpose()?;
@@ -183,11 +183,11 @@ fn run(
         start_time: 0.0,
         title: title.into(),
         start,
-        effects: args.effects.as_deref().map(crowdpatch::render::effects::Effects::load).transpose()?,
+        effects: args.effects.as_deref().map(crowdpatch::render::Effects::load).transpose()?,
     };
-    let report = viewer::run(options, assets, scene)?;
-    // What was not measured (no frame interval, no street) prints "—", never 0. `report
-    // street` reads this line: keep "N late street steps" (or "— late street steps") in it.
+    let report = run_viewer(options, assets, scene)?;
+    // What was not measured (no frame interval, no street) prints "—", never 0. The line is
+    // for people; `report street` reads the window's JSON statistics instead.
     let late = if is_street { report.late_steps.to_string() } else { "—".to_string() };
     let l = &report.last.per_level;
     println!(

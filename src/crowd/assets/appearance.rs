@@ -45,11 +45,7 @@ impl AppearanceSet {
         match self.pattern {
             PrintPattern::Plain => base,
             PrintPattern::Stripes { region: r, period, colour } if r == region => {
-                if (uv.y * period).rem_euclid(1.0) < 0.5 {
-                    colour
-                } else {
-                    base
-                }
+                if (uv.y * period).rem_euclid(1.0) < 0.5 { colour } else { base }
             }
             PrintPattern::Checks { region: r, period, colour } if r == region => {
                 let c = (uv.x * period).floor() + (uv.y * period).floor();
@@ -147,8 +143,16 @@ pub fn appearance_sets(kind: HumanKind, count: usize) -> Vec<AppearanceSet> {
             colours[usize::from(TOP)] = pick(&mut rng, &TOPS[2..8]);
         }
         let pattern = match rng.random_range(0..6) {
-            0 => PrintPattern::Stripes { region: TOP, period: rng.random_range(12.0..30.0), colour: pick(&mut rng, &TOPS) },
-            1 => PrintPattern::Checks { region: TOP, period: rng.random_range(20.0..40.0), colour: pick(&mut rng, &TOPS) },
+            0 => PrintPattern::Stripes {
+                region: TOP,
+                period: rng.random_range(12.0..30.0),
+                colour: pick(&mut rng, &TOPS),
+            },
+            1 => PrintPattern::Checks {
+                region: TOP,
+                period: rng.random_range(20.0..40.0),
+                colour: pick(&mut rng, &TOPS),
+            },
             2 => PrintPattern::Checks {
                 region: BOTTOM,
                 period: rng.random_range(30.0..50.0),

@@ -111,7 +111,6 @@ impl ViewLayout {
     }
 }
 
-
 /// One impostor animation: which keyframes of its skeletal clip are baked, from which views.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ImpostorAnimation {

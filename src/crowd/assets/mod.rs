@@ -50,17 +50,22 @@ mod skinning;
 pub use self::accessory::{Accessory, AccessoryMount};
 pub use self::animation::{
     AnimationCache, BodySide, Clip, Detail, JointMask, Keyframe, PoseOutput, angle_between, blend_poses, evaluate,
-    evaluate_blend, evaluate_layered, layer_clip, sample,
+    evaluate_blend, evaluate_layered, layer_clip, layer_pose, sample,
 };
 pub use self::appearance::{AppearanceSet, PrintPattern};
-pub use self::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, build_template};
 #[cfg(test)]
 pub(crate) use self::body::test_templates;
-pub use self::db::{AssetDb, AssetDbError, Assets, Origin, TemplateAssets, build_assets, rigid_lod, write_atomic};
+pub use self::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, build_template};
 #[cfg(test)]
 pub(crate) use self::db::small_assets;
+pub use self::db::{AssetDb, AssetDbError, Assets, Origin, TemplateAssets, build_assets, rigid_lod, write_atomic};
 pub use self::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};
-pub use self::motion_kit::{Action, ArmAction, Catalogue, KitQuery, MotionKit, MotionKitTable, SubAction};
-pub use self::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
+pub use self::motion_kit::{
+    Action, ArmAction, Catalogue, IMPOSTOR_CM, KitQuery, MotionKit, MotionKitTable, RIGID_CM, RUN_SKELETAL_CM, STILL,
+    SubAction, WALK_ARMS, WALK_SKELETAL_CM,
+};
 pub use self::preview::render_preview;
-pub use self::skinning::{RigidAnimation, SkinnedMesh, normalize_weights, palette_matrices, skin_linear, skin_matrices};
+pub use self::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
+pub use self::skinning::{
+    RigidAnimation, SkinnedMesh, normalize_weights, palette_matrices, skin_linear, skin_matrices,
+};

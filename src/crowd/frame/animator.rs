@@ -11,9 +11,9 @@
 //! one contiguous instance range and one draw call. Pure and allocation-free once warm.
 
 use super::lod::{Body, Representation, SlotGroup, Slots};
-use crate::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
-use crate::crowd::assets::TemplateAssets;
 use crate::crowd::assets::MotionKitTable;
+use crate::crowd::assets::TemplateAssets;
+use crate::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
 
 /// What the GPU gets per drawn human (32 bytes, `#[repr(C)]`, matches the shaders' vertex
 /// instance layout).

@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use super::animator::{AnimationTable, Animator};
 use super::lod::{Body, LodConfig, LodSelector, PatchCell, Slots, View};
-use crate::crowd::assets::TemplateAssets;
 use crate::crowd::assets::MotionKitTable;
+use crate::crowd::assets::TemplateAssets;
 
 /// The CPU stages of a frame and their reused buffers (allocation-free once warm).
 pub struct FrameConductor {

@@ -33,4 +33,6 @@ mod lod;
 pub use self::animator::{AccessoryGroup, AnimationTable, Animator, Instance, MAX_MOUNTS};
 pub use self::bodies::{BodiesError, BodyOptions, CrowdBodies, PatchRef, to_render};
 pub use self::conductor::{FrameConductor, StageInput};
-pub use self::lod::{Body, LEVELS, LodConfig, LodSelector, PatchCell, Representation, SlotGroup, Slots, View, bin_cells};
+pub use self::lod::{
+    Body, DEFORMABLE_LODS, LEVELS, LodConfig, LodSelector, PatchCell, Representation, SlotGroup, Slots, View, bin_cells,
+};

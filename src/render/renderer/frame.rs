@@ -4,9 +4,9 @@
 use glam::camera::rh::{proj::directx::perspective, view::look_at_mat4};
 use glam::{Mat4, Vec3};
 
+use crate::crowd::assets::MotionKitTable;
 use crate::crowd::assets::TemplateAssets;
 use crate::crowd::frame::{Body, LEVELS, LodConfig, PatchCell};
-use crate::crowd::assets::MotionKitTable;
 use crate::render::overlay::Overlay;
 use crate::render::scene::{LightingDesc, ShadowDesc};
 use crate::render::shadow::LightBox;

@@ -5,8 +5,8 @@
 use super::rows::{Displayable, RenderReport, RenderReportOptions, RenderRow, ShadowRow, SkinningRow};
 use super::statistic::Statistic;
 use crate::crowd::assets::Assets;
-use crate::crowd::frame::LodConfig;
 use crate::crowd::assets::{Action, ArmAction, SubAction};
+use crate::crowd::frame::LodConfig;
 use crate::render::context::RenderError;
 use crate::render::headless::{Headless, PreparedScene};
 use crate::render::metrics::{iou, mask_not, psnr};
