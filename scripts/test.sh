@@ -28,6 +28,8 @@ if [ ${#need[@]} -gt 0 ]; then
 fi
 command -v cargo >/dev/null 2>&1 || { echo "cargo is not installed: install Rust 1.95 (rustup) first" >&2; exit 1; }
 export CARGO_TERM_COLOR=never
+# A clean build gains nothing from incremental compilation (it only writes its caches).
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
 # Mesa warns without a runtime dir.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-crowdpatch}"
 mkdir -p -m700 "$XDG_RUNTIME_DIR"
