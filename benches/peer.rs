@@ -41,7 +41,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use criterion::{BenchmarkGroup, Criterion, Throughput, measurement::WallTime};
 use crowdpatch::patch::Patch;
 use crowdpatch::world::{
-    PatchLibrary, Placed, Population, SimulationView, StreetConfig, StreetLayout, StreetWorld, ViewCone, WalkerView,
+    MotionLanes, PatchLibrary, Placed, Population, SimulationView, StreetConfig, StreetLayout, StreetWorld, ViewCone,
+    WalkerMotion, WalkerView,
 };
 use dodgy_2d::{Agent, AvoidanceOptions};
 use glam::{DVec2, DVec3};
@@ -72,15 +73,20 @@ const ORCA_RUN: u64 = 600;
 
 /// Stages timed on the street, indexes into `Row::ns`.
 const UPDATE: usize = 0;
-const EVALUATE: usize = 1;
+/// `Population::play`: every walker's motion (what a frame produces).
+const PLAY: usize = 1;
+/// Update + play, timed together.
 const FRAME: usize = 2;
+/// `Population::play_parallel`.
 const PARALLEL: usize = 3;
 /// `evaluate_needed` with the LOS predicate; its walker-frames count the *existing* walkers.
 const NEEDED: usize = 4;
-/// The memory floor: copying the frame's `WalkerView`s (what `evaluate` writes) into another
+/// The memory floor: copying the frame's `WalkerMotion`s (what `play` writes) into another
 /// vector, per walker. No evaluation of a frame's walkers can cost less than writing them.
 const COPY: usize = 5;
-const STAGES: usize = 6;
+/// `Population::evaluate`: play, then every walker's full `WalkerView` assembled.
+const ASSEMBLE: usize = 6;
+const STAGES: usize = 7;
 
 /// The LOS camera: eye height (m), vertical field of view (degrees), aspect, last LOD tier (m).
 const EYE_HEIGHT: f64 = 1.7;
@@ -118,6 +124,9 @@ struct Street {
     frame: u64,
     views: Vec<WalkerView>,
     scratch: Vec<WalkerView>,
+    /// The last frame's motions (copied out of the world, untimed) and the copy floor's target.
+    motions: Vec<MotionLanes>,
+    motion_scratch: Vec<MotionLanes>,
     /// The middle of the street across (m): the LOS eye's y.
     middle: f64,
     /// Walker-frames per stage (the population changes as the camera walks).
@@ -142,6 +151,11 @@ impl Street {
         self.world.evaluate(&mut self.views);
     }
 
+    /// Plays the frame; returns the walkers played.
+    fn play(&mut self) -> usize {
+        self.world.play().len()
+    }
+
     /// The camera at the band's west end (the view has nothing behind it).
     fn los(&self) -> Los {
         Los::new(DVec2::new(self.camera().0, self.middle))
@@ -151,6 +165,14 @@ impl Street {
     /// and LOS evaluates a subset of it.
     fn check_evaluations(&mut self) {
         self.evaluate();
+        let motions: Vec<WalkerMotion> = self.world.play().motions().collect();
+        assert!(
+            motions.iter().zip(&self.views).all(|(m, v)| (m.local, m.velocity) == (v.local, v.velocity))
+                && motions.len() == self.views.len(),
+            "play differs from evaluate"
+        );
+        assert!(self.world.play_parallel().motions().eq(motions.iter().copied()), "play_parallel differs from play");
+        self.motions = self.world.play().lanes().to_vec();
         self.world.evaluate_parallel(&mut self.scratch);
         assert!(self.scratch == self.views, "evaluate_parallel differs from evaluate");
         let existing = self.world.evaluate_needed(|_| true, |_| true, &mut self.scratch);
@@ -493,9 +515,9 @@ fn paired(s: &mut Street, orca: &mut Orca, walkers: usize) -> Option<[f64; 3]> {
         for _ in 0..PAIRED_STREET_FRAMES {
             let at = Instant::now();
             s.step();
-            s.evaluate();
+            let played = s.play();
             street_ns += at.elapsed().as_nanos() as f64;
-            street_walkers += s.views.len();
+            street_walkers += played;
         }
         let mut orca_ns = 0.0;
         for _ in 0..PAIRED_ORCA_FRAMES {
@@ -542,6 +564,8 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
         frame: 0,
         views: Vec::new(),
         scratch: Vec::new(),
+        motions: Vec::new(),
+        motion_scratch: Vec::new(),
         middle,
         needed_existing: 0,
         needed_evaluated: 0,
@@ -590,24 +614,32 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
     });
     // Each evaluation stage steps the world first, untimed: evaluating a new time each frame
     // is what a frame does (walkers whose segment ended fetch the next one).
-    ns[EVALUATE] = timed(&mut group, "population_evaluate", || {
+    ns[PLAY] = timed(&mut group, "population_play", || {
+        s.step();
+        let at = Instant::now();
+        let played = s.play();
+        (at.elapsed(), played as u64)
+    });
+    ns[ASSEMBLE] = timed(&mut group, "population_evaluate_views", || {
         s.step();
         let at = Instant::now();
         s.evaluate();
         (at.elapsed(), s.views.len() as u64)
     });
+    s.motions.clear();
+    s.motions.extend_from_slice(s.world.play().lanes());
     ns[COPY] = timed(&mut group, "copy_floor", || {
         let at = Instant::now();
-        s.scratch.clear();
-        s.scratch.extend_from_slice(&s.views);
-        std::hint::black_box(&s.scratch);
-        (at.elapsed(), s.views.len() as u64)
+        s.motion_scratch.clear();
+        s.motion_scratch.extend_from_slice(&s.motions);
+        std::hint::black_box(&s.motion_scratch);
+        (at.elapsed(), (s.motions.len() * MotionLanes::LANES) as u64)
     });
-    ns[PARALLEL] = timed(&mut group, "population_evaluate_parallel", || {
+    ns[PARALLEL] = timed(&mut group, "population_play_parallel", || {
         s.step();
         let at = Instant::now();
-        s.world.evaluate_parallel(&mut s.scratch);
-        (at.elapsed(), s.scratch.len() as u64)
+        let played = s.world.play_parallel().len();
+        (at.elapsed(), played as u64)
     });
     ns[NEEDED] = timed(&mut group, "evaluate_needed_los", || {
         s.step();
@@ -622,8 +654,8 @@ fn case(c: &mut Criterion, layout: &Arc<StreetLayout>, library: &Arc<PatchLibrar
     ns[FRAME] = timed(&mut group, "crowdpatch_frame", || {
         let at = Instant::now();
         s.step();
-        s.evaluate();
-        (at.elapsed(), s.views.len() as u64)
+        let played = s.play();
+        (at.elapsed(), played as u64)
     });
     let mut orca = Orca::new(&start);
     orca.check_neighbours(300);
@@ -764,47 +796,52 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
         md,
         "Set-up: the shipped endless street (seed 1) streamed around a camera walking east at {SPEED} m/s, \
          frames of 1/60 s, nothing behind the camera, the patch library filled beforehand so no patch is \
-         generated while measuring; crowdpatch total = `StreetWorld::update` + `Population::evaluate` on one \
-         core, timed together each frame (the update and evaluate columns are timed alone, each evaluation of a \
-         new frame: the world steps first, untimed); LOS = `Population::evaluate_needed` for a camera {EYE_HEIGHT} m above the middle of the street \
+         generated while measuring; crowdpatch total = `StreetWorld::update` + `Population::play` (every \
+         walker's position and velocity, {motion_bytes} B each, beside the walker list that says who it is and \
+         which patch it is in) on one core, timed together each frame (the update and play columns are timed \
+         alone, each play of a new frame: the world steps first, untimed); views = `Population::evaluate`, \
+         play and then every walker's {view_bytes}-byte `WalkerView` (id, patch, lap, origin) assembled, what a \
+         consumer that wants them all pays; LOS = `Population::evaluate_needed` for a camera {EYE_HEIGHT} m above the middle of the street \
          at the band's west end looking east ({FOV_Y_DEG}° vertical field at 16:9, last LOD tier at {FAR} m), \
          per existing walker; ORCA = `dodgy_2d` on the same walkers, one core ({NEIGHBOURS} nearest within \
          {REACH} m from a {CELL} m grid rebuilt every frame, {HORIZON} s horizon, restarted from the street's \
-         snapshot every {ORCA_RUN} frames); evaluations/s from `evaluate` (1 core) and `evaluate_parallel` \
+         snapshot every {ORCA_RUN} frames); evaluations/s from `play` (1 core) and `play_parallel` \
          (rayon, {cores} cores). Times are ns per walker per frame: the median over criterion's samples \
          (warm-up included) of each sample's time over its walker-frames (a shared machine's bursts move a mean, \
-         not a median). *Copy floor*: copying the frame's {view_bytes}-byte `WalkerView`s, what `evaluate` \
+         not a median). *Copy floor*: copying the frame's `MotionLanes` ({motion_bytes} B a walker), what `play` \
          writes, into another vector: no evaluation can cost less, so ORCA / floor bounds the ratio any runtime \
          with this output reaches on this machine. *Paired*: {PAIRED_ROUNDS} rounds, each timing \
-         {PAIRED_STREET_FRAMES} street frames (update + evaluate) and then {PAIRED_ORCA_FRAMES} ORCA frame back to \
+         {PAIRED_STREET_FRAMES} street frames (update + play) and then {PAIRED_ORCA_FRAMES} ORCA frame back to \
          back, so both sides of a round see the same machine; the quartiles of the rounds' ratios (the criterion \
          columns time each stage seconds apart, and this machine's load changes in between).\n",
-        view_bytes = std::mem::size_of::<WalkerView>()
+        view_bytes = std::mem::size_of::<WalkerView>(),
+        motion_bytes = std::mem::size_of::<WalkerMotion>()
     );
     let _ = writeln!(
         md,
-        "| view | walkers | update ns | evaluate ns | copy floor ns | crowdpatch total ns | LOS `evaluate_needed` ns | \
+        "| view | walkers | update ns | play ns | copy floor ns | crowdpatch total ns | views ns | LOS `evaluate_needed` ns | \
          LOS share | ORCA ns | ORCA / crowdpatch | ORCA / crowdpatch, paired (p25 / median / p75) | ORCA / copy floor | \
          M evaluations/s, 1 core | M evaluations/s, {cores} cores |"
     );
-    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             label(r),
             r.walkers,
             fmt(r.ns[UPDATE], 1),
-            fmt(r.ns[EVALUATE], 1),
+            fmt(r.ns[PLAY], 1),
             fmt(r.ns[COPY], 1),
             fmt(r.ns[FRAME], 1),
+            fmt(r.ns[ASSEMBLE], 1),
             fmt(r.ns[NEEDED], 1),
             r.share.map_or_else(|| "—".to_string(), |v| format!("{:.1} %", v * 100.0)),
             fmt(r.orca, 0),
             ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.0}×")),
             r.paired.map_or_else(|| "—".to_string(), |[a, b, c]| format!("{a:.0}× / **{b:.0}×** / {c:.0}×")),
             floor_ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.0}×")),
-            fmt(rate(r.ns[EVALUATE]), 0),
+            fmt(rate(r.ns[PLAY]), 0),
             fmt(rate(r.ns[PARALLEL]), 0),
         );
     }
@@ -813,7 +850,7 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
     let off: Vec<String> = rows
         .iter()
         .filter_map(|r| {
-            let (total, sum) = (r.ns[FRAME]?, r.ns[UPDATE]? + r.ns[EVALUATE]?);
+            let (total, sum) = (r.ns[FRAME]?, r.ns[UPDATE]? + r.ns[PLAY]?);
             (!(0.8 * sum..=1.5 * sum).contains(&total))
                 .then(|| format!("{} (total {total:.1}, stages {sum:.1})", label(r)))
         })
@@ -822,7 +859,7 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
         md,
         "Consistency: {}.\n",
         if off.is_empty() {
-            "every total lies within 0.8–1.5× the sum of its update and evaluate stages".to_string()
+            "every total lies within 0.8–1.5× the sum of its update and play stages".to_string()
         } else {
             format!(
                 "the total of {} is outside 0.8–1.5× the sum of its stages, timed apart in the same run: the machine's \
@@ -871,7 +908,8 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
         md,
         "\nTrajectory data (segments 24 B, tracks 32 B) if it were laid out per loaded patch / as `Population` \
          holds it, once per distinct patch: {}. Per walker, `Population` holds {} B (`Population::BYTES_PER_WALKER`: \
-         the walker, its end time, its cursor with the segment it plays and the next).",
+         the walker, its end time, its cursor with the segment it plays and the next, its motion), of which a \
+         frame streams {} B (`Population::FRAME_BYTES_PER_WALKER`: the hot cursor read, the motion written).",
         rows.iter()
             .map(|r| {
                 let (all, distinct, n) = r.knot_bytes;
@@ -879,7 +917,8 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
             })
             .collect::<Vec<_>>()
             .join(", "),
-        Population::BYTES_PER_WALKER
+        Population::BYTES_PER_WALKER,
+        Population::FRAME_BYTES_PER_WALKER
     );
     std::fs::write(dir.join("runtime.md"), md)?;
 
@@ -898,9 +937,10 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
             "patches": r.patches,
             "ns_per_walker_frame": {
                 "street_update": r.ns[UPDATE],
-                "population_evaluate": r.ns[EVALUATE],
+                "population_play": r.ns[PLAY],
+                "population_evaluate_views": r.ns[ASSEMBLE],
                 "crowdpatch_total": r.ns[FRAME],
-                "evaluate_parallel": r.ns[PARALLEL],
+                "play_parallel": r.ns[PARALLEL],
                 "evaluate_needed_per_existing": r.ns[NEEDED],
                 "copy_floor": r.ns[COPY],
                 "orca": r.orca,
@@ -909,7 +949,7 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
             "orca_over_crowdpatch": ratio(r),
             "orca_over_copy_floor": floor_ratio(r),
             "orca_over_crowdpatch_paired": r.paired.map(|[p25, median, p75]| serde_json::json!({ "p25": p25, "median": median, "p75": p75 })),
-            "m_evaluations_per_s": { "one_core": rate(r.ns[EVALUATE]), "all_cores": rate(r.ns[PARALLEL]) },
+            "m_evaluations_per_s": { "one_core": rate(r.ns[PLAY]), "all_cores": rate(r.ns[PARALLEL]) },
             "overlaps": { "start": r.overlaps_start, "street_end": r.overlaps_street, "orca": r.overlaps_orca },
             "orca_neighbours_mean": r.neighbours,
             "frames": { "street": r.street_frames, "orca": r.orca_frames },
@@ -956,13 +996,14 @@ fn main() {
          dodgy_2d, {NEIGHBOURS} nearest within {REACH} m, {HORIZON} s horizon, {CELL} m grid; LOS per existing walker"
     );
     println!(
-        "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>7} {:>5} {:>7} {:>7}   {:>22} {:>13}",
+        "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>6} {:>8} {:>8} {:>6} {:>8} {:>7} {:>7} {:>5} {:>7} {:>7}   {:>22} {:>13}",
         "view",
         "walkers",
         "update",
-        "evaluate",
+        "play",
         "copy",
         "crowdpatch",
+        "views",
         "parallel",
         "LOS",
         "share",
@@ -977,13 +1018,14 @@ fn main() {
     );
     for r in &rows {
         println!(
-            "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>8} {:>8} {:>6} {:>8} {:>7} {:>7} {:>5.1} {:>7} {:>7}   {:>22} {:>13}",
+            "{:>13} {:>7} {:>8} {:>8} {:>6} {:>10} {:>6} {:>8} {:>8} {:>6} {:>8} {:>7} {:>7} {:>5.1} {:>7} {:>7}   {:>22} {:>13}",
             label(r),
             r.walkers,
             fmt(r.ns[UPDATE], 1),
-            fmt(r.ns[EVALUATE], 1),
+            fmt(r.ns[PLAY], 1),
             fmt(r.ns[COPY], 1),
             fmt(r.ns[FRAME], 1),
+            fmt(r.ns[ASSEMBLE], 1),
             fmt(r.ns[PARALLEL], 1),
             fmt(r.ns[NEEDED], 1),
             r.share.map_or_else(|| "—".to_string(), |v| format!("{:.1}%", v * 100.0)),
@@ -991,7 +1033,7 @@ fn main() {
             ratio(r).map_or_else(|| "—".to_string(), |v| format!("{v:.1}×")),
             r.paired.map_or_else(|| "—".to_string(), |p| format!("{:.1}×", p[1])),
             r.neighbours,
-            fmt(rate(r.ns[EVALUATE]), 0),
+            fmt(rate(r.ns[PLAY]), 0),
             fmt(rate(r.ns[PARALLEL]), 0),
             format!(
                 "{}/{}/{}",
@@ -1003,7 +1045,7 @@ fn main() {
         );
     }
     println!(
-        "ratio = ORCA / crowdpatch (update + evaluate); paired = the median ratio of rounds timing both back to back; copy = copying the frame's views (the memory floor); parallel = evaluate_parallel; LOS = evaluate_needed per \
+        "ratio = ORCA / crowdpatch (update + play); paired = the median ratio of rounds timing both back to back; copy = copying the frame's motions (the memory floor); views = evaluate (play + WalkerViews assembled); parallel = play_parallel; LOS = evaluate_needed per \
          existing walker, share = evaluated / existing; nbrs = mean neighbours per ORCA walker; overlaps = pairs \
          closer than 2r − 1 cm in the street's first frame / its last frame / ORCA after {ORCA_RUN} frames from \
          the first (ORCA restarts from it every {ORCA_RUN} frames, untimed)"

@@ -34,7 +34,9 @@ pub use gltf::{GltfError, GltfSummary, MAX_KEYFRAMES, write_glb_points};
 pub use layout::{CellId, CellPlan, StreetLayout};
 pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};
 pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};
-pub use population::{Audit, Placed, Population, PopulationStats, Walker, WalkerView};
+pub use population::{
+    Audit, MotionLanes, Placed, Played, Population, PopulationStats, Walker, WalkerMotion, WalkerView,
+};
 pub use recipe::{Axis, BEHAVIOURS, BehaviourRecipe, ColumnKind, ENDLESS_STREET, EdgeRule, RowRecipe, StreetRecipe};
 pub use recording::{
     CSV_HEADER, DURATION_RANGE, FRAME_DT_RANGE, GALLERY_GAP, MAX_FRAMES, RecordingError, RecordingFormat,

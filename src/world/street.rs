@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use super::error::WorldError;
 use super::layout::{CellId, CellPlan, StreetLayout};
 use super::library::{PatchLibrary, generate_key};
-use super::population::{Placed, Population, WalkerView};
+use super::population::{Placed, Played, Population, WalkerView};
 use crate::patch::Patch;
 
 /// How the street streams.
@@ -179,6 +179,16 @@ impl StreetWorld {
     #[must_use]
     pub fn population(&self) -> &Population {
         &self.population
+    }
+
+    /// Every walker's motion now ([`Population::play`]).
+    pub fn play(&mut self) -> Played<'_> {
+        self.population.play()
+    }
+
+    /// Every walker's motion now, on all cores ([`Population::play_parallel`]).
+    pub fn play_parallel(&mut self) -> Played<'_> {
+        self.population.play_parallel()
     }
 
     /// Every walker's state now ([`Population::evaluate`]).

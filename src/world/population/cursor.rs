@@ -1,78 +1,320 @@
-//! What evaluating one walker reads: the [`Cursor`] holding the segment it plays.
+//! What evaluating the walkers reads: [`Cursors`], each walker's held segment, split into
+//! the part every frame reads ([`HotLanes`], 40 bytes a walker, eight walkers side by side)
+//! and the part only a walker whose segment ended reads ([`Cold`]).
 
 use glam::Vec2;
 
-use super::layout::{Layout, Layouts};
+use super::layout::Layouts;
+use super::walker::{MotionLanes, Walker, WalkerMotion};
 use crate::patch::Segment;
 
-/// What evaluating one walker reads, beside `walkers` (same order). It holds the segment
-/// the walker plays and the one after it: a frame plays a held segment, so evaluation
-/// streams through `walkers` and `cursors` and reads no slot; the walkers whose segment
-/// ended (one in six at 60 frames/s and a 0.1 s step) move on to the held next one and
-/// fetch the one after it, which nothing in the frame waits for.
+/// Walkers side by side in one [`HotLanes`]: a frame computes eight at once, in the vector
+/// registers the compiler picks.
+pub(super) const LANES: usize = MotionLanes::LANES;
+
+/// What every frame reads of one walker: the segment it plays and where that play ends.
+/// `segment` plays every patch time in `[segment.t0, end)` exactly as
+/// [`Layout::locate`](super::layout::Layout::locate) would (those times need no clamping and
+/// select it).
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Cursor {
+struct Hot {
     /// `lap · π`: the instance's patch time is `T − base` (exact, see the module doc).
     base: f64,
-    /// The segment played last and the next one (the track's end sentinel after its last);
-    /// `segment` plays every patch time in `[segment.t0, next.t0)` exactly as
-    /// [`Layout::locate`] would (those times need no clamping and select it), and `next`
-    /// every time in `[next.t0, after)` (`after` = −∞ for the sentinel).
+    end: f64,
     segment: Segment,
-    next: Segment,
-    after: f64,
-    /// Its layout (in [`Population::layouts`]) and its slot.
-    layout: u32,
-    pub(super) slot: u32,
-    /// Where `next` lies in the layout's `segments`, and the track's last segment there
-    /// (`u32::MAX`: nothing held yet).
-    index: u32,
-    last: u32,
 }
 
-impl Cursor {
-    /// A cursor for lap `base` of a walker in `slot` with `layout`, holding no segment yet.
-    pub(super) fn new(base: f64, layout: u32, slot: u32) -> Self {
-        let none = Segment::still(f64::INFINITY, Vec2::NAN);
-        Self { base, segment: none, next: none, after: f64::NEG_INFINITY, layout, slot, index: u32::MAX, last: 0 }
+/// Eight walkers' [`Hot`] parts as columns (struct of arrays in blocks of [`LANES`]): a frame
+/// streams through them with no gather and no branch per walker. Lanes past the last walker
+/// hold a cursor that never plays (NaN base).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct HotLanes {
+    base: [f64; LANES],
+    t0: [f64; LANES],
+    end: [f64; LANES],
+    x: [f32; LANES],
+    y: [f32; LANES],
+    vx: [f32; LANES],
+    vy: [f32; LANES],
+}
+
+impl HotLanes {
+    const EMPTY: Self = Self {
+        base: [f64::NAN; LANES],
+        t0: [f64::INFINITY; LANES],
+        end: [f64::INFINITY; LANES],
+        x: [f32::NAN; LANES],
+        y: [f32::NAN; LANES],
+        vx: [0.0; LANES],
+        vy: [0.0; LANES],
+    };
+
+    fn get(&self, l: usize) -> Hot {
+        let segment = Segment {
+            t0: self.t0[l],
+            p0: Vec2::new(self.x[l], self.y[l]),
+            velocity: Vec2::new(self.vx[l], self.vy[l]),
+        };
+        Hot { base: self.base[l], end: self.end[l], segment }
     }
 
-    /// Position and velocity of trajectory `k` at absolute time `time`: from the held
-    /// segment when it plays that time, else from the next, else located anew.
+    fn set(&mut self, l: usize, h: Hot) {
+        self.base[l] = h.base;
+        self.end[l] = h.end;
+        self.t0[l] = h.segment.t0;
+        (self.x[l], self.y[l]) = (h.segment.p0.x, h.segment.p0.y);
+        (self.vx[l], self.vy[l]) = (h.segment.velocity.x, h.segment.velocity.y);
+    }
+
+    /// Lane `l` holds `segment`, playing until `end`.
     #[inline]
-    pub(super) fn play(&mut self, layouts: &Layouts, k: u32, time: f64) -> (Vec2, Vec2) {
-        let s = time - self.base;
-        if s >= self.segment.t0 && s < self.next.t0 {
-            return self.segment.at(s);
-        }
-        self.relocate(layouts.get(self.layout), k, s)
+    fn hold(&mut self, l: usize, segment: Segment, end: f64) {
+        (self.t0[l], self.end[l]) = (segment.t0, end);
+        (self.x[l], self.y[l]) = (segment.p0.x, segment.p0.y);
+        (self.vx[l], self.vy[l]) = (segment.velocity.x, segment.velocity.y);
     }
 
-    #[cold]
+    /// Every lane's motion at absolute time `time` from its held segment (the arithmetic of
+    /// `Segment::at`), and which lanes it does not play, bit `l` for lane `l` (their motion
+    /// is meaningless).
+    // Index loops: each walks several columns in step, which is what the compiler turns into
+    // vector operations.
+    #[allow(clippy::needless_range_loop)]
+    #[inline(always)]
+    fn play(&self, time: f64, out: &mut MotionLanes) -> u32 {
+        // Column by column: each loop a few vector operations.
+        let mut s = [0.0f64; LANES];
+        for l in 0..LANES {
+            s[l] = time - self.base[l];
+        }
+        let mut dt = [0.0f32; LANES];
+        for l in 0..LANES {
+            dt[l] = (s[l] - self.t0[l]) as f32;
+        }
+        for l in 0..LANES {
+            out.x[l] = self.x[l] + self.vx[l] * dt[l];
+            out.y[l] = self.y[l] + self.vy[l] * dt[l];
+        }
+        (out.vx, out.vy) = (self.vx, self.vy);
+        let mut miss = 0u32;
+        for l in 0..LANES {
+            miss |= u32::from(!((s[l] >= self.t0[l]) & (s[l] < self.end[l]))) << l;
+        }
+        miss
+    }
+}
+
+/// Segments a [`Cold`] part holds ahead of the played one: one layout read serves this many
+/// segment changes.
+const AHEAD: usize = 4;
+
+/// What only a walker whose held segment ended reads (one in six at 60 frames/s and a 0.1 s
+/// step): the next [`AHEAD`] segments of its track and where each one's play ends, so moving
+/// on reads no layout but every [`AHEAD`]th time, and where they lie in the layout.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Cold {
+    ahead: [Segment; AHEAD],
+    ends: [f64; AHEAD],
+    /// `ahead[pos..n]` are still to play.
+    pos: u8,
+    n: u8,
+    /// Its layout (in [`Population::layouts`](super::region::Population)).
+    layout: u32,
+    /// Where the segment after `ahead[n − 1]` lies in the layout's `segments`, and where the
+    /// track's end sentinel lies (never held).
+    at: u32,
+    stop: u32,
+}
+
+impl Cold {
+    /// Holds the segments from layout index `i` on (up to the sentinel).
     #[inline(never)]
-    fn relocate(&mut self, layout: &Layout, k: u32, s: f64) -> (Vec2, Vec2) {
-        if s >= self.next.t0 && s < self.after {
-            // At frame rate the next segment is the one.
-            self.hold(layout, self.index as usize);
-            return self.segment.at(s);
+    fn fill(&mut self, segments: &[Segment], i: u32) {
+        let n = (self.stop.saturating_sub(i) as usize).min(AHEAD);
+        for q in 0..n {
+            let j = i as usize + q;
+            self.ahead[q] = segments[j];
+            self.ends[q] = segments[j + 1].t0;
         }
-        let track = &layout.tracks[k as usize];
-        let (i, clamped) = layout.locate(track, s);
-        let played = layout.segments[i];
-        if s >= played.t0 && s < layout.segments[i + 1].t0 {
-            self.last = track.first + track.last;
-            self.hold(layout, i);
+        (self.pos, self.n, self.at) = (0, n as u8, i + n as u32);
+    }
+}
+
+/// Every walker's cursor, beside `walkers` (same order): walker `i`'s hot part is lane
+/// `i % LANES` of `hot[i / LANES]`, its cold part `cold[i]`. A frame streams through the hot
+/// lanes and writes one [`WalkerMotion`] per walker; only its misses touch the cold part, the
+/// walkers and the layouts.
+#[derive(Debug, Default)]
+pub(super) struct Cursors {
+    pub(super) hot: Vec<HotLanes>,
+    pub(super) cold: Vec<Cold>,
+}
+
+impl Cursors {
+    /// Adds a cursor for lap `base` of a walker whose patch has `layout`, holding no segment
+    /// yet (its first play misses and locates one).
+    pub(super) fn push(&mut self, base: f64, layout: u32) {
+        let i = self.cold.len();
+        if i.is_multiple_of(LANES) {
+            self.hot.push(HotLanes::EMPTY);
         }
-        played.at(clamped)
+        let (hot, cold) = fresh(base, layout);
+        self.hot[i / LANES].set(i % LANES, hot);
+        self.cold.push(cold);
     }
 
-    /// Holds segment `i` of the layout and the one after it.
-    #[inline]
-    fn hold(&mut self, layout: &Layout, i: usize) {
-        let j = i + 1;
-        self.segment = layout.segments[i];
-        self.next = layout.segments[j];
-        self.after = if j as u32 <= self.last { layout.segments[j + 1].t0 } else { f64::NEG_INFINITY };
-        self.index = j as u32;
+    /// Replaces cursor `i` by a fresh one (the walker moved on to another instance).
+    pub(super) fn reset(&mut self, i: usize, base: f64, layout: u32) {
+        let (hot, cold) = fresh(base, layout);
+        self.hot[i / LANES].set(i % LANES, hot);
+        self.cold[i] = cold;
+    }
+
+    /// Removes cursor `i`; the last one takes its place (as `Vec::swap_remove`).
+    pub(super) fn swap_remove(&mut self, i: usize) {
+        let last = self.cold.len() - 1;
+        let moved = self.hot[last / LANES].get(last % LANES);
+        self.hot[i / LANES].set(i % LANES, moved);
+        self.hot[last / LANES].set(last % LANES, HotLanes::EMPTY.get(0));
+        self.cold.swap_remove(i);
+        if last.is_multiple_of(LANES) {
+            self.hot.pop();
+        }
+    }
+
+    pub(super) fn clear(&mut self) {
+        self.hot.clear();
+        self.cold.clear();
+    }
+
+    pub(super) fn len(&self) -> usize {
+        self.cold.len()
+    }
+
+    /// Walker `i`'s motion at absolute time `time` (one walker: what the LOS pass plays).
+    pub(super) fn play_one(&mut self, layouts: &Layouts, walker: &Walker, i: usize, time: f64) -> WalkerMotion {
+        let (lanes, l) = (&mut self.hot[i / LANES], i % LANES);
+        let hot = lanes.get(l);
+        let s = time - hot.base;
+        if s >= hot.segment.t0 && s < hot.end {
+            let (local, velocity) = hot.segment.at(s);
+            return WalkerMotion { local, velocity };
+        }
+        relocate(lanes, l, &mut self.cold[i], layouts, walker.trajectory, time)
+    }
+}
+
+fn fresh(base: f64, layout: u32) -> (Hot, Cold) {
+    let none = Segment::still(f64::INFINITY, Vec2::NAN);
+    (
+        Hot { base, end: f64::INFINITY, segment: none },
+        Cold { ahead: [none; AHEAD], ends: [f64::NEG_INFINITY; AHEAD], pos: 0, n: 0, layout, at: 0, stop: 0 },
+    )
+}
+
+/// Plays walkers at absolute time `time` into `out`: `cold` and `walkers` have one entry per
+/// walker, `hot` and `out` one per block of [`LANES`] (walker 0 in lane 0 of block 0). First
+/// every lane from its held segment; then, in a block with a miss, the misses from the next
+/// segment or a fresh location. The serial frame is one call; a parallel task is one call on
+/// whole blocks.
+pub(super) fn play_lanes(
+    hot: &mut [HotLanes],
+    cold: &mut [Cold],
+    walkers: &[Walker],
+    out: &mut [MotionLanes],
+    layouts: &Layouts,
+    time: f64,
+) {
+    debug_assert!(cold.len() == walkers.len() && hot.len() == walkers.len().div_ceil(LANES) && out.len() == hot.len());
+    for (b, (lanes, out)) in hot.iter_mut().zip(out.iter_mut()).enumerate() {
+        let miss = lanes.play(time, out);
+        // Lanes past the last walker never play: only the block's own lanes count.
+        let own = (walkers.len() - b * LANES).min(LANES);
+        let mut miss = miss & (u32::MAX >> (32 - own));
+        while miss != 0 {
+            let l = miss.trailing_zeros() as usize;
+            miss &= miss - 1;
+            let i = b * LANES + l;
+            out.set(l, relocate(lanes, l, &mut cold[i], layouts, walkers[i].trajectory, time));
+        }
+    }
+}
+
+/// Lane `l`, whose held segment does not play `time`: the next segment when it does (at
+/// frame rate it is the one), else the segment located anew by one multiplication.
+#[inline(always)]
+fn relocate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, k: u32, time: f64) -> WalkerMotion {
+    let s = time - lanes.base[l];
+    if cold.pos == cold.n && cold.at < cold.stop {
+        cold.fill(&layouts.get(cold.layout).segments, cold.at);
+    }
+    let q = usize::from(cold.pos);
+    if q < usize::from(cold.n) && s >= cold.ahead[q].t0 && s < cold.ends[q] {
+        let segment = cold.ahead[q];
+        lanes.hold(l, segment, cold.ends[q]);
+        cold.pos += 1;
+        let (local, velocity) = segment.at(s);
+        return WalkerMotion { local, velocity };
+    }
+    locate(lanes, l, cold, layouts, k, s)
+}
+
+/// Lane `l`, whose held segment and the next do not play patch time `s`: the segment
+/// located anew by one multiplication, held (with the ones after it) when it plays `s`
+/// unclamped.
+#[cold]
+#[inline(never)]
+fn locate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, k: u32, s: f64) -> WalkerMotion {
+    let layout = layouts.get(cold.layout);
+    let track = &layout.tracks[k as usize];
+    let (i, clamped) = layout.locate(track, s);
+    let played = layout.segments[i];
+    let end = layout.segments[i + 1].t0;
+    if s >= played.t0 && s < end {
+        lanes.hold(l, played, end);
+        cold.stop = track.first + track.last + 1;
+        cold.fill(&layout.segments, i as u32 + 1);
+    }
+    let (local, velocity) = played.at(clamped);
+    WalkerMotion { local, velocity }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lanes against a plain vector of what each cursor was given, through pushes,
+    /// resets and removals from anywhere: walker `i` is always lane `i % LANES` of block
+    /// `i / LANES`, and lanes past the last walker never play.
+    #[test]
+    fn lanes_follow_the_walkers_through_pushes_and_removals() {
+        let (mut cursors, mut model) = (Cursors::default(), Vec::new());
+        // Each operation gives its cursor the step's number as its base and layout.
+        for step in 0..2000u32 {
+            // A fixed, uneven mix: more pushes than removals at first, then the reverse.
+            let r = step.wrapping_mul(2_654_435_761) >> 7;
+            let grow = step < 1200;
+            if model.is_empty() || r % 5 < if grow { 3 } else { 1 } {
+                cursors.push(f64::from(step), step);
+                model.push(step);
+            } else if r % 5 == 3 {
+                let i = r as usize % model.len();
+                cursors.reset(i, f64::from(step), step);
+                model[i] = step;
+            } else {
+                let i = r as usize % model.len();
+                cursors.swap_remove(i);
+                model.swap_remove(i);
+            }
+            assert_eq!(cursors.len(), model.len());
+            assert_eq!(cursors.hot.len(), model.len().div_ceil(LANES), "step {step}");
+            for (i, &m) in model.iter().enumerate() {
+                assert_eq!(cursors.hot[i / LANES].base[i % LANES], f64::from(m), "step {step}, walker {i}");
+                assert_eq!(cursors.cold[i].layout, m, "step {step}, walker {i}");
+            }
+            for i in model.len()..cursors.hot.len() * LANES {
+                assert!(cursors.hot[i / LANES].base[i % LANES].is_nan(), "step {step}: lane {i} past the end plays");
+            }
+        }
     }
 }

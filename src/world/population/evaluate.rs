@@ -1,23 +1,129 @@
-//! What a frame plays: every walker's state, all of them, those a view needs, or in parallel.
+//! What a frame plays: every walker's motion ([`Population::play`], one core or all), the
+//! walkers a view needs, and views assembled from the motions.
 
-use glam::Vec2;
+use glam::DVec2;
 
-use super::cursor::Cursor;
+use super::cursor::{LANES, play_lanes};
 use super::region::Population;
 use super::slot::Place;
-use super::walker::{Placed, Walker, WalkerView};
+use super::walker::{MotionLanes, Placed, Walker, WalkerMotion, WalkerView};
+
+/// Walkers per parallel task: whole blocks of lanes, enough to pay for a task.
+const TASK: usize = 512 * LANES;
+
+/// A played frame: every walker's [`WalkerMotion`] (in [`MotionLanes`]), beside the walkers
+/// it belongs to (same order as [`Population::walkers`]) and their patches' places, so a view
+/// is assembled only where one is asked for.
+#[derive(Clone, Copy, Debug)]
+pub struct Played<'a> {
+    walkers: &'a [Walker],
+    motions: &'a [MotionLanes],
+    places: &'a [Place],
+}
+
+impl<'a> Played<'a> {
+    /// Every walker's motion, [`MotionLanes::LANES`] walkers a block, in the order of
+    /// [`Played::walkers`] (the last block's lanes past [`Played::len`] mean nothing).
+    #[must_use]
+    pub fn lanes(&self) -> &'a [MotionLanes] {
+        self.motions
+    }
+
+    /// Walker `i`'s motion.
+    ///
+    /// # Panics
+    /// If `i ≥ len()`.
+    #[must_use]
+    pub fn motion(&self, i: usize) -> WalkerMotion {
+        assert!(i < self.walkers.len(), "walker {i} of {}", self.walkers.len());
+        self.motions[i / MotionLanes::LANES].get(i % MotionLanes::LANES)
+    }
+
+    /// Every walker's motion, in order.
+    pub fn motions(&self) -> impl ExactSizeIterator<Item = WalkerMotion> + 'a {
+        let lanes = self.motions;
+        (0..self.walkers.len()).map(move |i| lanes[i / MotionLanes::LANES].get(i % MotionLanes::LANES))
+    }
+
+    #[must_use]
+    pub fn walkers(&self) -> &'a [Walker] {
+        self.walkers
+    }
+
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.walkers.len()
+    }
+
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.walkers.is_empty()
+    }
+
+    /// World origin of walker `i`'s patch: its world position is this + its local one.
+    ///
+    /// # Panics
+    /// If `i` is out of range.
+    #[must_use]
+    pub fn origin(&self, i: usize) -> DVec2 {
+        self.places[self.walkers[i].slot as usize].origin
+    }
+
+    /// Walker `i`'s full view.
+    ///
+    /// # Panics
+    /// If `i` is out of range.
+    #[must_use]
+    pub fn view(&self, i: usize) -> WalkerView {
+        view(&self.walkers[i], self.motion(i), self.places)
+    }
+
+    /// Every walker's view, in order.
+    pub fn views(&self) -> impl ExactSizeIterator<Item = WalkerView> + 'a {
+        let places = self.places;
+        self.walkers.iter().zip(self.motions()).map(move |(w, m)| view(w, m, places))
+    }
+}
 
 impl Population {
-    /// Every walker's state at the current time, written into `out` (cleared first).
-    /// (`&mut`: each walker's cursor keeps the segment it plays, see `Cursor`.)
+    /// Every walker's motion at the current time, on one core: the frame streams through
+    /// the walkers' hot cursors (40 bytes each) and writes 16 bytes per walker; only the
+    /// walkers whose segment ended read more (`&mut`: each cursor keeps the segment it plays).
+    pub fn play(&mut self) -> Played<'_> {
+        self.motions.resize(self.walkers.len().div_ceil(LANES), MotionLanes::default());
+        debug_assert_eq!(self.cursors.len(), self.walkers.len());
+        let c = &mut self.cursors;
+        play_lanes(&mut c.hot, &mut c.cold, &self.walkers, &mut self.motions, &self.layouts, self.time);
+        self.played()
+    }
+
+    /// [`Population::play`] on all cores (rayon): the same values, bit for bit.
+    pub fn play_parallel(&mut self) -> Played<'_> {
+        self.play_in_tasks(TASK)
+    }
+
+    /// [`Population::play_parallel`] in tasks of `task` walkers (a multiple of [`LANES`]).
+    fn play_in_tasks(&mut self, task: usize) -> Played<'_> {
+        use rayon::prelude::*;
+        debug_assert!(task > 0 && task.is_multiple_of(LANES));
+        self.motions.resize(self.walkers.len().div_ceil(LANES), MotionLanes::default());
+        let (time, layouts, c) = (self.time, &self.layouts, &mut self.cursors);
+        let tasks = (c.hot.par_chunks_mut(task / LANES).zip(c.cold.par_chunks_mut(task)))
+            .zip(self.walkers.par_chunks(task).zip(self.motions.par_chunks_mut(task / LANES)));
+        tasks.for_each(|((hot, cold), (walkers, out))| play_lanes(hot, cold, walkers, out, layouts, time));
+        self.played()
+    }
+
+    /// What the last [`Population::play`] wrote.
+    fn played(&self) -> Played<'_> {
+        Played { walkers: &self.walkers, motions: &self.motions, places: &self.places }
+    }
+
+    /// Every walker's state at the current time, written into `out` (cleared first):
+    /// [`Population::play`], then each view assembled.
     pub fn evaluate(&mut self, out: &mut Vec<WalkerView>) {
         out.clear();
-        out.reserve(self.walkers.len());
-        let (time, layouts, places) = (self.time, &self.layouts, &self.places);
-        out.extend(
-            (self.walkers.iter().zip(&mut self.cursors))
-                .map(|(w, c)| view(w, c.play(layouts, w.trajectory, time), c, places)),
-        );
+        out.extend(self.play().views());
     }
 
     /// The walkers of the patches `needed` says a view needs (the book's levels of
@@ -38,12 +144,12 @@ impl Population {
         let mut wanted = std::mem::take(&mut self.wanted);
         wanted.clear();
         wanted.extend(self.slots.iter().map(|s| s.as_ref().is_some_and(|s| needed(&s.placed))));
-        let (time, layouts, places) = (self.time, &self.layouts, &self.places);
-        out.extend(
-            (self.walkers.iter().zip(&mut self.cursors))
-                .filter(|(w, c)| wanted[c.slot as usize] && shown(w.id))
-                .map(|(w, c)| view(w, c.play(layouts, w.trajectory, time), c, places)),
-        );
+        for (i, w) in self.walkers.iter().enumerate() {
+            if wanted[w.slot as usize] && shown(w.id) {
+                let motion = self.cursors.play_one(&self.layouts, w, i, self.time);
+                out.push(view(w, motion, &self.places));
+            }
+        }
         self.wanted = wanted;
         self.walkers.len()
     }
@@ -52,27 +158,23 @@ impl Population {
     /// [`Population::evaluate`]: the same values, bit for bit.
     pub fn evaluate_parallel(&mut self, out: &mut Vec<WalkerView>) {
         use rayon::prelude::*;
-        out.clear();
-        let (time, layouts, places) = (self.time, &self.layouts, &self.places);
-        (self.walkers.par_iter().zip(&mut self.cursors))
-            .with_min_len(4096)
-            .map(|(w, c)| view(w, c.play(layouts, w.trajectory, time), c, places))
-            .collect_into_vec(out);
+        let played = self.play_parallel();
+        (0..played.len()).into_par_iter().with_min_len(TASK).map(|i| played.view(i)).collect_into_vec(out);
     }
 }
 
-/// A walker's view from what its cursor played.
+/// A walker's view from its motion.
 #[inline]
-fn view(w: &Walker, (local, velocity): (Vec2, Vec2), c: &Cursor, places: &[Place]) -> WalkerView {
-    let place = places[c.slot as usize];
+fn view(w: &Walker, motion: WalkerMotion, places: &[Place]) -> WalkerView {
+    let place = places[w.slot as usize];
     WalkerView {
         id: w.id,
         patch: place.id,
         trajectory: w.trajectory,
         lap: w.lap,
-        local,
+        local: motion.local,
         origin: place.origin,
-        velocity,
+        velocity: motion.velocity,
     }
 }
 
@@ -81,7 +183,7 @@ mod los_tests {
     use std::collections::HashMap;
     use std::sync::Arc;
 
-    use glam::DVec2;
+    use glam::{DVec2, Vec2};
 
     use super::*;
     use crate::patch::GenerationConfig;
@@ -163,5 +265,40 @@ mod los_tests {
                 assert_eq!(a, b, "step {step}: after skipping, the same walkers where they should be");
             }
         }
+    }
+
+    /// Playing in parallel tasks of two blocks gives what one core plays, bit for bit, frame
+    /// after frame while walkers enter, leave and their segments end (a population of a
+    /// dozen patches side by side, each walker's cursor in some task's middle or edge).
+    #[test]
+    fn tasks_play_what_one_core_plays() {
+        use crate::world::population::layout::tests::patches;
+        let patches: Vec<Arc<crate::patch::Patch>> = patches().into_iter().map(Arc::new).collect();
+        let period = patches[0].period();
+        let world = || {
+            let mut pop = Population::new(period, 0.0);
+            for id in 0..12u64 {
+                let patch = Arc::clone(&patches[id as usize % patches.len()]);
+                let neighbours = vec![None; patch.polygon.len()];
+                pop.load(Placed { id, patch, origin: DVec2::new(id as f64 * 40.0, 0.0), neighbours });
+            }
+            pop
+        };
+        let (mut serial, mut tasks) = (world(), world());
+        let bits =
+            |p: Played<'_>| p.motions().map(|m| [m.local, m.velocity].map(|v: Vec2| v.to_array())).collect::<Vec<_>>();
+        let mut frames = 0;
+        for step in 1..=900 {
+            let t = f64::from(step) / 60.0;
+            serial.advance(t);
+            tasks.advance(t);
+            let one = bits(serial.play());
+            let many = bits(tasks.play_in_tasks(2 * LANES));
+            assert_eq!(one, many, "step {step}");
+            assert!(one.len() > 4 * LANES, "step {step}: {} walkers, too few for several tasks", one.len());
+            frames += 1;
+        }
+        assert_eq!(frames, 900);
+        assert!(serial.stats().entered > 20 && serial.stats().left > 20, "{:?}", serial.stats());
     }
 }

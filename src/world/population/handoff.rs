@@ -112,7 +112,7 @@ impl Population {
                     self.due.push(Due { end: self.ends[i], index: i as u32, id: moved.id });
                 }
             } else {
-                self.cursors[i] = self.cursor(&w);
+                self.cursors.reset(i, self.base(&w), self.slot(w.slot).layout);
                 self.walkers[i] = w;
                 self.ends[i] = end;
                 self.due.push(Due { end, index: i as u32, id: w.id });

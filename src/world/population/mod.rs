@@ -49,5 +49,6 @@ mod slot;
 mod walker;
 
 pub use audit::Audit;
+pub use evaluate::Played;
 pub use region::Population;
-pub use walker::{Placed, PopulationStats, Walker, WalkerView};
+pub use walker::{MotionLanes, Placed, PopulationStats, Walker, WalkerMotion, WalkerView};

@@ -4,11 +4,11 @@
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 
-use super::cursor::Cursor;
+use super::cursor::{Cold, Cursors, HotLanes, LANES};
 use super::layout::Layouts;
 use super::schedule::{Due, Start};
 use super::slot::{Place, Slot};
-use super::walker::{Placed, PopulationStats, Walker};
+use super::walker::{MotionLanes, Placed, PopulationStats, Walker};
 
 /// The walkers of a loaded region.
 #[derive(Debug)]
@@ -25,8 +25,10 @@ pub struct Population {
     pub(super) walkers: Vec<Walker>,
     /// `ends[i]`: the absolute time walker `i`'s instance ends (beside `walkers`, same order).
     pub(super) ends: Vec<f64>,
-    /// `cursors[i]`: what evaluating walker `i` reads (beside `walkers`, same order).
-    pub(super) cursors: Vec<Cursor>,
+    /// Cursor `i`: what evaluating walker `i` reads (beside `walkers`, same order).
+    pub(super) cursors: Cursors,
+    /// What the last frame played, per walker (beside `walkers`; see [`Population::play`]).
+    pub(super) motions: Vec<MotionLanes>,
     /// Per slot, whether the view asks for it ([`Population::evaluate_needed`]'s scratch).
     pub(super) wanted: Vec<bool>,
     /// When walkers' instances end, soonest first: a step touches the walkers whose instance
@@ -42,10 +44,18 @@ pub struct Population {
 }
 
 impl Population {
-    /// Bytes the population holds per walker (the walker, its end time, its cursor), beside
-    /// the trajectory layouts it shares per distinct patch.
-    pub const BYTES_PER_WALKER: usize =
-        std::mem::size_of::<Walker>() + std::mem::size_of::<f64>() + std::mem::size_of::<Cursor>();
+    /// Bytes the population holds per walker (the walker, its end time, its cursor, its
+    /// played motion), beside the trajectory layouts it shares per distinct patch.
+    pub const BYTES_PER_WALKER: usize = std::mem::size_of::<Walker>()
+        + std::mem::size_of::<f64>()
+        + std::mem::size_of::<HotLanes>() / LANES
+        + std::mem::size_of::<Cold>()
+        + std::mem::size_of::<MotionLanes>() / LANES;
+
+    /// Bytes a frame reads and writes per walker that keeps its segment: its hot cursor and
+    /// its motion (see [`Population::play`]).
+    pub const FRAME_BYTES_PER_WALKER: usize =
+        (std::mem::size_of::<HotLanes>() + std::mem::size_of::<MotionLanes>()) / LANES;
 
     /// An empty population of a world of `period`, at absolute time `time`.
     ///
@@ -66,7 +76,8 @@ impl Population {
             by_id: HashMap::new(),
             walkers: Vec::new(),
             ends: Vec::new(),
-            cursors: Vec::new(),
+            cursors: Cursors::default(),
+            motions: Vec::new(),
             wanted: Vec::new(),
             due: BinaryHeap::new(),
             starting: BinaryHeap::new(),
@@ -257,15 +268,15 @@ impl Population {
         let w = Walker { id: self.next_id, slot, trajectory, lap };
         let (_, end) = self.slot(slot).span(trajectory, lap, self.period);
         self.due.push(Due { end, index: self.walkers.len() as u32, id: w.id });
-        self.cursors.push(self.cursor(&w));
+        self.cursors.push(self.base(&w), self.slot(slot).layout);
         self.walkers.push(w);
         self.ends.push(end);
         self.next_id += 1;
     }
 
-    /// What evaluating `w` reads.
-    pub(super) fn cursor(&self, w: &Walker) -> Cursor {
-        Cursor::new(w.lap as f64 * self.period, self.slot(w.slot).layout, w.slot)
+    /// `lap · π` of `w`'s instance: its patch time is `T − base`.
+    pub(super) fn base(&self, w: &Walker) -> f64 {
+        w.lap as f64 * self.period
     }
 
     /// The id of the next walker to appear (ids are handed out in order).

@@ -37,6 +37,51 @@ pub struct Walker {
     pub lap: i64,
 }
 
+/// What a frame plays for one walker: its patch-local position and velocity (16 bytes).
+/// [`Population::play`](super::Population::play) writes one per walker, in the order of
+/// [`Population::walkers`](super::Population::walkers), in [`MotionLanes`]; who the walker is
+/// and where its patch lies change only when it moves on, so a frame does not write them (see
+/// [`Played`](super::Played)).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WalkerMotion {
+    /// Patch-local position (f32): world = the patch's origin + local.
+    pub local: Vec2,
+    pub velocity: Vec2,
+}
+
+/// Walkers played side by side: [`MotionLanes::LANES`] walkers' [`WalkerMotion`]s as
+/// columns (16 bytes a walker), what [`Population::play`](super::Population::play) writes.
+/// Walker `i` is lane `i % LANES` of block `i / LANES`; lanes past the last walker hold
+/// nothing meaningful. A consumer that streams reads the columns; [`Played::motion`]
+/// (super::Played::motion) gives one walker's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MotionLanes {
+    /// Patch-local positions.
+    pub x: [f32; MotionLanes::LANES],
+    pub y: [f32; MotionLanes::LANES],
+    /// Velocities.
+    pub vx: [f32; MotionLanes::LANES],
+    pub vy: [f32; MotionLanes::LANES],
+}
+
+impl MotionLanes {
+    /// Walkers per block.
+    pub const LANES: usize = 8;
+
+    /// Lane `l`'s motion.
+    ///
+    /// # Panics
+    /// If `l ≥ LANES`.
+    #[must_use]
+    pub fn get(&self, l: usize) -> WalkerMotion {
+        WalkerMotion { local: Vec2::new(self.x[l], self.y[l]), velocity: Vec2::new(self.vx[l], self.vy[l]) }
+    }
+
+    pub(super) fn set(&mut self, l: usize, m: WalkerMotion) {
+        (self.x[l], self.y[l], self.vx[l], self.vy[l]) = (m.local.x, m.local.y, m.velocity.x, m.velocity.y);
+    }
+}
+
 /// A walker's state at a time, in world and patch coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WalkerView {
