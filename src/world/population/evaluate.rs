@@ -144,14 +144,29 @@ impl Population {
         let mut wanted = std::mem::take(&mut self.wanted);
         wanted.clear();
         wanted.extend(self.slots.iter().map(|s| s.as_ref().is_some_and(|s| needed(&s.placed))));
-        for (i, w) in self.walkers.iter().enumerate() {
-            if wanted[w.slot as usize] && shown(w.id) {
-                let motion = self.cursors.play_one(&self.layouts, w, i, self.time);
-                out.push(view(w, motion, &self.places));
+        let n = self.walkers.len();
+        self.motions.resize(n.div_ceil(LANES), MotionLanes::default());
+        let (time, layouts, c) = (self.time, &self.layouts, &mut self.cursors);
+        for b in 0..c.hot.len() {
+            let range = b * LANES..((b + 1) * LANES).min(n);
+            let walkers = &self.walkers[range.clone()];
+            let mask = (walkers.iter().enumerate())
+                .filter(|(_, w)| wanted[w.slot as usize] && shown(w.id))
+                .fold(0u32, |m, (l, _)| m | 1 << l);
+            if mask == u32::MAX >> (32 - walkers.len()) {
+                // A block the view needs whole: played as `play` plays it.
+                let (hot, cold, motions) = (&mut c.hot[b..=b], &mut c.cold[range], &mut self.motions[b..=b]);
+                play_lanes(hot, cold, walkers, motions, layouts, time);
+                out.extend(walkers.iter().enumerate().map(|(l, w)| view(w, motions[0].get(l), &self.places)));
+            } else {
+                for l in (0..walkers.len()).filter(|l| mask >> l & 1 == 1) {
+                    let (w, i) = (&walkers[l], b * LANES + l);
+                    out.push(view(w, c.play_one(layouts, w, i, time), &self.places));
+                }
             }
         }
         self.wanted = wanted;
-        self.walkers.len()
+        n
     }
 
     /// Every walker's state at the current time, on all cores (rayon), in the order of
@@ -219,7 +234,11 @@ mod los_tests {
             }
             world.evaluate(&mut views);
             if step % 7 == 0 {
-                world.evaluate(&mut views);
+                // Evaluated again, by the LOS pass with everybody needed (whole blocks).
+                let mut again = Vec::new();
+                assert_eq!(world.evaluate_needed(|_| true, |_| true, &mut again), views.len());
+                assert_eq!(again, views, "step {step}: evaluate_needed with everybody needed");
+                views = again;
             }
             let pop = world.population();
             assert_eq!(views.len(), pop.walkers().len());

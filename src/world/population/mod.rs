@@ -22,16 +22,21 @@
 //! walker that moved, a source that stopped being one, an evicted slot) are skipped; an
 //! eviction removes its walkers one by one (each moved walker gets a new `due` entry). A
 //! distinct patch's trajectories are laid out once for evaluation ([`layout`], shared by
-//! every slot holding it). Each walker has a cursor beside it ([`cursor`]) holding the
-//! segment it plays and the next one, so a frame streams through the walkers and their
-//! cursors (a multiply-add per walker) and only walkers whose segment ended fetch one; a
-//! walker whose cursor holds nothing useful locates its segment by one multiplication by
-//! 1/h. Evaluation therefore takes `&mut self`. Tested against the oracle
-//! `Trajectory::sample` (floor-index search) bit for bit, over hand-offs, evictions, skipped
-//! and repeated frames. [`Population::evaluate_needed`] evaluates only the patches a view
-//! needs (`world::SimulationView`: a ground view cone and reach, conservative, tested against
-//! a sampling oracle) and the walkers the density shows (the book's LOS);
-//! [`Population::evaluate_parallel`] uses every core (same values).
+//! every slot holding it). A frame is [`Population::play`]: each walker's cursor
+//! ([`cursor`]) keeps the segment it plays in a hot part laid out eight walkers side by side
+//! (struct of arrays per block, 40 bytes a walker), so a frame streams through the hot parts
+//! and writes each walker's position and velocity (16 bytes, [`MotionLanes`]) in vector
+//! operations, with no branch per walker; only the walkers whose segment ended (one in six at
+//! 60 frames/s) read their cold part, which holds the next four segments, and every fourth
+//! time the layout. A walker whose cursor holds nothing useful locates its segment by one
+//! multiplication by 1/h. Who each walker is and where its patch lies change only when it
+//! moves on, so [`Played`] assembles a [`WalkerView`] only where one is asked for
+//! ([`Population::evaluate`] assembles them all). Playing therefore takes `&mut self`. Tested
+//! against the oracle `Trajectory::sample` (floor-index search) bit for bit, over hand-offs,
+//! evictions, skipped and repeated frames. [`Population::evaluate_needed`] evaluates only the
+//! patches a view needs (`world::SimulationView`: a ground view cone and reach, conservative,
+//! tested against a sampling oracle) and the walkers the density shows (the book's LOS);
+//! [`Population::play_parallel`] uses every core in tasks of whole blocks (same values).
 //!
 //! Split by job: [`walker`] holds the public data types, [`region`] the population and the
 //! loading and eviction of patches, [`handoff`] the advance in time (starts, hand-offs,

@@ -52,8 +52,8 @@ pub struct WalkerMotion {
 /// Walkers played side by side: [`MotionLanes::LANES`] walkers' [`WalkerMotion`]s as
 /// columns (16 bytes a walker), what [`Population::play`](super::Population::play) writes.
 /// Walker `i` is lane `i % LANES` of block `i / LANES`; lanes past the last walker hold
-/// nothing meaningful. A consumer that streams reads the columns; [`Played::motion`]
-/// (super::Played::motion) gives one walker's.
+/// nothing meaningful. A consumer that streams reads the columns;
+/// [`Played::motion`](super::Played::motion) gives one walker's.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MotionLanes {
     /// Patch-local positions.
