@@ -127,7 +127,9 @@ pub(super) struct Cold {
 }
 
 impl Cold {
-    /// Holds the segments from layout index `i` on (up to the sentinel).
+    /// Holds the segments from layout index `i` on (up to the sentinel). Out of line: it
+    /// waits on the layout every fourth segment change, and the relocation that inlines the
+    /// other three stays short (measured faster than inlined).
     #[inline(never)]
     fn fill(&mut self, segments: &[Segment], i: u32) {
         let n = (self.stop.saturating_sub(i) as usize).min(AHEAD);
