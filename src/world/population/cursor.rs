@@ -60,10 +60,7 @@ impl HotLanes {
 
     fn set(&mut self, l: usize, h: Hot) {
         self.base[l] = h.base;
-        self.end[l] = h.end;
-        self.t0[l] = h.segment.t0;
-        (self.x[l], self.y[l]) = (h.segment.p0.x, h.segment.p0.y);
-        (self.vx[l], self.vy[l]) = (h.segment.velocity.x, h.segment.velocity.y);
+        self.hold(l, h.segment, h.end);
     }
 
     /// Lane `l` holds `segment`, playing until `end`.
@@ -199,8 +196,7 @@ impl Cursors {
         let hot = lanes.get(l);
         let s = time - hot.base;
         if s >= hot.segment.t0 && s < hot.end {
-            let (local, velocity) = hot.segment.at(s);
-            return WalkerMotion { local, velocity };
+            return motion_at(&hot.segment, s);
         }
         relocate(lanes, l, &mut self.cold[i], layouts, walker.trajectory, time)
     }
@@ -255,8 +251,7 @@ fn relocate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, 
         let segment = cold.ahead[q];
         lanes.hold(l, segment, cold.ends[q]);
         cold.pos += 1;
-        let (local, velocity) = segment.at(s);
-        return WalkerMotion { local, velocity };
+        return motion_at(&segment, s);
     }
     locate(lanes, l, cold, layouts, k, s)
 }
@@ -277,7 +272,13 @@ fn locate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, k:
         cold.stop = track.first + track.last + 1;
         cold.fill(&layout.segments, i as u32 + 1);
     }
-    let (local, velocity) = played.at(clamped);
+    motion_at(&played, clamped)
+}
+
+/// `segment`'s motion at patch time `s` (`Segment::at`, the arithmetic the lanes repeat).
+#[inline(always)]
+fn motion_at(segment: &Segment, s: f64) -> WalkerMotion {
+    let (local, velocity) = segment.at(s);
     WalkerMotion { local, velocity }
 }
 
