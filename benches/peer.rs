@@ -908,8 +908,8 @@ fn write_report(dir: &Path, rows: &[Row], m: &Machine) -> std::io::Result<()> {
         md,
         "\nTrajectory data (segments 24 B, tracks 32 B) if it were laid out per loaded patch / as `Population` \
          holds it, once per distinct patch: {}. Per walker, `Population` holds {} B (`Population::BYTES_PER_WALKER`: \
-         the walker, its end time, its cursor with the segment it plays and the next four, its motion), of which a \
-         frame streams {} B (`Population::FRAME_BYTES_PER_WALKER`: the hot cursor read, the motion written).",
+         the walker, its end time, its cursor with the segment it plays and where the next one lies, its motion), of \
+         which a frame streams {} B (`Population::FRAME_BYTES_PER_WALKER`: the hot cursor read, the motion written).",
         rows.iter()
             .map(|r| {
                 let (all, distinct, n) = r.knot_bytes;

@@ -72,13 +72,13 @@ impl HotLanes {
     }
 
     /// Every lane's motion at absolute time `time` from its held segment (the arithmetic of
-    /// `Segment::at`), and which lanes it does not play, bit `l` for lane `l` (their motion
-    /// is meaningless).
+    /// `Segment::at`), and whether some lane does not play it (see [`HotLanes::misses`]; the
+    /// motion of such a lane is meaningless).
     // Index loops: each walks several columns in step, which is what the compiler turns into
     // vector operations.
     #[allow(clippy::needless_range_loop)]
     #[inline(always)]
-    fn play(&self, time: f64, out: &mut MotionLanes) -> u32 {
+    fn play(&self, time: f64, out: &mut MotionLanes) -> bool {
         // Column by column: each loop a few vector operations.
         let mut s = [0.0f64; LANES];
         for l in 0..LANES {
@@ -93,50 +93,40 @@ impl HotLanes {
             out.y[l] = self.y[l] + self.vy[l] * dt[l];
         }
         (out.vx, out.vy) = (self.vx, self.vy);
+        // Whether any lane misses, a reduction the compiler keeps in vector registers (a
+        // bit per lane would be assembled lane by lane, costing more than the play).
+        let mut any = false;
+        for l in 0..LANES {
+            any |= !((s[l] >= self.t0[l]) & (s[l] < self.end[l]));
+        }
+        any
+    }
+
+    /// The lanes whose held segment does not play absolute time `time`, bit `l` for lane `l`
+    /// (asked only of a block [`HotLanes::play`] found a miss in).
+    #[inline(always)]
+    fn misses(&self, time: f64) -> u32 {
         let mut miss = 0u32;
         for l in 0..LANES {
-            miss |= u32::from(!((s[l] >= self.t0[l]) & (s[l] < self.end[l]))) << l;
+            let s = time - self.base[l];
+            miss |= u32::from(!((s >= self.t0[l]) & (s < self.end[l]))) << l;
         }
         miss
     }
 }
 
-/// Segments a [`Cold`] part holds ahead of the played one: one layout read serves this many
-/// segment changes.
-const AHEAD: usize = 4;
-
 /// What only a walker whose held segment ended reads (one in six at 60 frames/s and a 0.1 s
-/// step): the next [`AHEAD`] segments of its track and where each one's play ends, so moving
-/// on reads no layout but every [`AHEAD`]th time, and where they lie in the layout.
+/// step): where its next segment lies in its layout, which distinct patches share (a long
+/// band's walkers play a few hundred layouts, which stay in cache, while a copy of segments
+/// per walker would be streamed from memory at every segment change).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Cold {
-    ahead: [Segment; AHEAD],
-    ends: [f64; AHEAD],
-    /// `ahead[pos..n]` are still to play.
-    pos: u8,
-    n: u8,
     /// Its layout (in [`Population::layouts`](super::region::Population)).
     layout: u32,
-    /// Where the segment after `ahead[n − 1]` lies in the layout's `segments`, and where the
-    /// track's end sentinel lies (never held).
+    /// Where the segment after the held one lies in the layout's `segments`, and where the
+    /// track's end sentinel lies (never held: `at < stop` means `at` is a segment to play).
     at: u32,
     stop: u32,
-}
-
-impl Cold {
-    /// Holds the segments from layout index `i` on (up to the sentinel). Out of line: it
-    /// waits on the layout every fourth segment change, and the relocation that inlines the
-    /// other three stays short (measured faster than inlined).
-    #[inline(never)]
-    fn fill(&mut self, segments: &[Segment], i: u32) {
-        let n = (self.stop.saturating_sub(i) as usize).min(AHEAD);
-        for q in 0..n {
-            let j = i as usize + q;
-            self.ahead[q] = segments[j];
-            self.ends[q] = segments[j + 1].t0;
-        }
-        (self.pos, self.n, self.at) = (0, n as u8, i + n as u32);
-    }
 }
 
 /// Every walker's cursor, beside `walkers` (same order): walker `i`'s hot part is lane
@@ -198,16 +188,13 @@ impl Cursors {
         if s >= hot.segment.t0 && s < hot.end {
             return motion_at(&hot.segment, s);
         }
-        relocate(lanes, l, &mut self.cold[i], layouts, walker.trajectory, time)
+        relocate(lanes, l, &mut self.cold[i], layouts, walker, time)
     }
 }
 
 fn fresh(base: f64, layout: u32) -> (Hot, Cold) {
     let none = Segment::still(f64::INFINITY, Vec2::NAN);
-    (
-        Hot { base, end: f64::INFINITY, segment: none },
-        Cold { ahead: [none; AHEAD], ends: [f64::NEG_INFINITY; AHEAD], pos: 0, n: 0, layout, at: 0, stop: 0 },
-    )
+    (Hot { base, end: f64::INFINITY, segment: none }, Cold { layout, at: 0, stop: 0 })
 }
 
 /// Plays walkers at absolute time `time` into `out`: `cold` and `walkers` have one entry per
@@ -223,37 +210,121 @@ pub(super) fn play_lanes(
     layouts: &Layouts,
     time: f64,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU running this has AVX2 (just checked).
+        unsafe { play_lanes_avx2(hot, cold, walkers, out, layouts, time) };
+        return;
+    }
+    play_lanes_body(hot, cold, walkers, out, layouts, time);
+}
+
+/// [`play_lanes`] compiled for AVX2 (eight f32 or four f64 a vector instead of SSE2's four or
+/// two): the same operations in the same order, so the same bits (no fused multiply-add).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn play_lanes_avx2(
+    hot: &mut [HotLanes],
+    cold: &mut [Cold],
+    walkers: &[Walker],
+    out: &mut [MotionLanes],
+    layouts: &Layouts,
+    time: f64,
+) {
+    play_lanes_body(hot, cold, walkers, out, layouts, time);
+}
+
+/// [`play_lanes`] as every x86-64 (or other) CPU runs it, whatever this one has: what a test
+/// compares the AVX2 build with.
+#[cfg(test)]
+pub(super) fn play_lanes_portable(
+    hot: &mut [HotLanes],
+    cold: &mut [Cold],
+    walkers: &[Walker],
+    out: &mut [MotionLanes],
+    layouts: &Layouts,
+    time: f64,
+) {
+    play_lanes_body(hot, cold, walkers, out, layouts, time);
+}
+
+#[inline(always)]
+fn play_lanes_body(
+    hot: &mut [HotLanes],
+    cold: &mut [Cold],
+    walkers: &[Walker],
+    out: &mut [MotionLanes],
+    layouts: &Layouts,
+    time: f64,
+) {
     debug_assert!(cold.len() == walkers.len() && hot.len() == walkers.len().div_ceil(LANES) && out.len() == hot.len());
     for (b, (lanes, out)) in hot.iter_mut().zip(out.iter_mut()).enumerate() {
-        let miss = lanes.play(time, out);
+        if !lanes.play(time, out) {
+            continue;
+        }
         // Lanes past the last walker never play: only the block's own lanes count.
         let own = (walkers.len() - b * LANES).min(LANES);
-        let mut miss = miss & (u32::MAX >> (32 - own));
+        let mut miss = lanes.misses(time) & (u32::MAX >> (32 - own));
+        if miss != 0 {
+            // Segments end for most walkers in the same frames: the layout reads of a block
+            // `PREFETCH_BLOCKS` on are started now, so they overlap this block's work.
+            let ahead = (b + PREFETCH_BLOCKS) * LANES;
+            for c in cold.get(ahead..(ahead + LANES).min(cold.len())).unwrap_or_default() {
+                prefetch(layouts.get(c.layout).segments.as_ptr().wrapping_add(c.at as usize));
+            }
+        }
         while miss != 0 {
             let l = miss.trailing_zeros() as usize;
             miss &= miss - 1;
             let i = b * LANES + l;
-            out.set(l, relocate(lanes, l, &mut cold[i], layouts, walkers[i].trajectory, time));
+            out.set(l, relocate(lanes, l, &mut cold[i], layouts, &walkers[i], time));
         }
     }
+}
+
+/// Blocks between the one played and the one whose next segments are prefetched.
+const PREFETCH_BLOCKS: usize = 4;
+
+/// Asks the CPU to bring `segment` (and the start of the one after it: where its play
+/// ends) into cache; it may be any address, a prefetch never faults.
+#[inline(always)]
+fn prefetch(segment: *const Segment) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        // SAFETY: a prefetch reads nothing the program sees and never faults, whatever the
+        // address.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(segment.cast());
+            _mm_prefetch::<_MM_HINT_T0>(segment.wrapping_add(1).cast());
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = segment;
 }
 
 /// Lane `l`, whose held segment does not play `time`: the next segment when it does (at
 /// frame rate it is the one), else the segment located anew by one multiplication.
 #[inline(always)]
-fn relocate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, k: u32, time: f64) -> WalkerMotion {
+fn relocate(
+    lanes: &mut HotLanes,
+    l: usize,
+    cold: &mut Cold,
+    layouts: &Layouts,
+    walker: &Walker,
+    time: f64,
+) -> WalkerMotion {
     let s = time - lanes.base[l];
-    if cold.pos == cold.n && cold.at < cold.stop {
-        cold.fill(&layouts.get(cold.layout).segments, cold.at);
+    if cold.at < cold.stop {
+        let segments = &layouts.get(cold.layout).segments;
+        let (next, end) = (segments[cold.at as usize], segments[cold.at as usize + 1].t0);
+        if s >= next.t0 && s < end {
+            lanes.hold(l, next, end);
+            cold.at += 1;
+            return motion_at(&next, s);
+        }
     }
-    let q = usize::from(cold.pos);
-    if q < usize::from(cold.n) && s >= cold.ahead[q].t0 && s < cold.ends[q] {
-        let segment = cold.ahead[q];
-        lanes.hold(l, segment, cold.ends[q]);
-        cold.pos += 1;
-        return motion_at(&segment, s);
-    }
-    locate(lanes, l, cold, layouts, k, s)
+    locate(lanes, l, cold, layouts, walker, s)
 }
 
 /// Lane `l`, whose held segment and the next do not play patch time `s`: the segment
@@ -261,16 +332,15 @@ fn relocate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, 
 /// unclamped.
 #[cold]
 #[inline(never)]
-fn locate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, k: u32, s: f64) -> WalkerMotion {
+fn locate(lanes: &mut HotLanes, l: usize, cold: &mut Cold, layouts: &Layouts, walker: &Walker, s: f64) -> WalkerMotion {
     let layout = layouts.get(cold.layout);
-    let track = &layout.tracks[k as usize];
+    let track = &layout.tracks[walker.trajectory as usize];
     let (i, clamped) = layout.locate(track, s);
     let played = layout.segments[i];
     let end = layout.segments[i + 1].t0;
     if s >= played.t0 && s < end {
         lanes.hold(l, played, end);
-        cold.stop = track.first + track.last + 1;
-        cold.fill(&layout.segments, i as u32 + 1);
+        (cold.at, cold.stop) = (i as u32 + 1, track.first + track.last + 1);
     }
     motion_at(&played, clamped)
 }

@@ -114,6 +114,22 @@ impl Population {
         self.played()
     }
 
+    /// [`Population::play`] built for the baseline CPU (no AVX2), whatever this one has.
+    #[cfg(test)]
+    fn play_portable(&mut self) -> Played<'_> {
+        self.motions.resize(self.walkers.len().div_ceil(LANES), MotionLanes::default());
+        let c = &mut self.cursors;
+        super::cursor::play_lanes_portable(
+            &mut c.hot,
+            &mut c.cold,
+            &self.walkers,
+            &mut self.motions,
+            &self.layouts,
+            self.time,
+        );
+        self.played()
+    }
+
     /// What the last [`Population::play`] wrote.
     fn played(&self) -> Played<'_> {
         Played { walkers: &self.walkers, motions: &self.motions, places: &self.places }
@@ -288,7 +304,8 @@ mod los_tests {
 
     /// Playing in parallel tasks of two blocks gives what one core plays, bit for bit, frame
     /// after frame while walkers enter, leave and their segments end (a population of a
-    /// dozen patches side by side, each walker's cursor in some task's middle or edge).
+    /// dozen patches side by side, each walker's cursor in some task's middle or edge); so
+    /// does the play built for the baseline CPU (no AVX2).
     #[test]
     fn tasks_play_what_one_core_plays() {
         use crate::world::population::layout::tests::patches;
@@ -303,7 +320,7 @@ mod los_tests {
             }
             pop
         };
-        let (mut serial, mut tasks) = (world(), world());
+        let (mut serial, mut tasks, mut portable) = (world(), world(), world());
         let bits =
             |p: Played<'_>| p.motions().map(|m| [m.local, m.velocity].map(|v: Vec2| v.to_array())).collect::<Vec<_>>();
         let mut frames = 0;
@@ -314,6 +331,9 @@ mod los_tests {
             let one = bits(serial.play());
             let many = bits(tasks.play_in_tasks(2 * LANES));
             assert_eq!(one, many, "step {step}");
+            portable.advance(t);
+            // The vector build this CPU runs (AVX2 where it has it) against the baseline one.
+            assert_eq!(one, bits(portable.play_portable()), "step {step}: the AVX2 build differs from the baseline");
             assert!(one.len() > 4 * LANES, "step {step}: {} walkers, too few for several tasks", one.len());
             frames += 1;
         }

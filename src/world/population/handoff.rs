@@ -3,6 +3,7 @@
 
 use super::region::Population;
 use super::schedule::Due;
+use super::slot::Onward;
 use super::walker::Walker;
 
 /// Largest step [`Population::advance`] takes at once (a quarter period): a walker then
@@ -78,11 +79,7 @@ impl Population {
             self.schedule_start(next.slot, next.k, next.stamp, next.at.max(t0));
         }
         // Ends: hand over, or leave — only the walkers whose instance ends by t1.
-        while let Some(&next) = self.due.peek() {
-            if next.end > t1 {
-                break;
-            }
-            self.due.pop();
+        while let Some(next) = self.due.pop_until(t1) {
             let i = next.index as usize;
             if i >= self.walkers.len() || self.walkers[i].id != next.id || self.ends[i] != next.end {
                 continue; // an entry of a walker that moved or went on
@@ -121,27 +118,99 @@ impl Population {
         self.time = t1;
     }
 
-    /// The instance a walker continues on after its output, if the neighbour is loaded.
+    /// The instance a walker continues on after its output, if the neighbour is loaded: its
+    /// slot's link when that still names a live load, else resolved now.
     fn successor(&mut self, w: &Walker) -> Option<Walker> {
-        let slot = self.slot(w.slot);
-        let patch = &slot.placed.patch;
-        let tr = &patch.trajectories[w.trajectory as usize];
-        let face = usize::from(tr.output.face);
-        let (nid, nface) = (*slot.placed.neighbours.get(face)?)?;
-        let &ns = self.by_id.get(&nid)?;
-        let next = self.slot(ns);
-        let k = next.input_of.get(usize::from(nface)).and_then(|f| f.get(usize::from(tr.output.point))).copied();
-        let Some(k) = k.filter(|&k| k != u32::MAX) else {
-            self.stats.broken_links += 1;
-            return None;
+        let cached = self.slot(w.slot).onward[w.trajectory as usize];
+        let link = match cached {
+            Onward::To { slot, stamp, .. } if self.slots[slot as usize].as_ref().is_some_and(|n| n.stamp == stamp) => {
+                cached
+            }
+            _ => match self.resolve(w.slot, w.trajectory) {
+                Ok(link) => link,
+                Err(Broken) => {
+                    self.stats.broken_links += 1;
+                    return None;
+                }
+            },
         };
+        let Onward::To { slot, trajectory, laps, .. } = link else { return None };
+        Some(Walker { id: w.id, slot, trajectory, lap: w.lap + laps })
+    }
+
+    /// Where trajectory `k` of slot `s` goes on at its output now: [`Onward::Unknown`] when no
+    /// neighbour is loaded across it, `Err(Broken)` when the neighbour has no trajectory from
+    /// the matching input or its crossing's phase differs.
+    pub(super) fn resolve(&self, s: u32, k: u32) -> Result<Onward, Broken> {
+        let slot = self.slot(s);
+        let tr = &slot.placed.patch.trajectories[k as usize];
+        let face = usize::from(tr.output.face);
+        let Some(&Some((nid, nface))) = slot.placed.neighbours.get(face) else { return Ok(Onward::Unknown) };
+        let Some(&ns) = self.by_id.get(&nid) else { return Ok(Onward::Unknown) };
+        let next = self.slot(ns);
+        let nk = next.input_of.get(usize::from(nface)).and_then(|f| f.get(usize::from(tr.output.point))).copied();
+        let nk = nk.filter(|&nk| nk != u32::MAX).ok_or(Broken)?;
         // Same crossing, so the same phase on both sides, and the same absolute time: the
         // next instance starts on the lap this one ends on.
-        let (laps, phase) = slot.ends[w.trajectory as usize];
-        if next.starts[k as usize] != phase {
-            self.stats.broken_links += 1;
-            return None;
+        let (laps, phase) = slot.ends[k as usize];
+        if next.starts[nk as usize] != phase {
+            return Err(Broken);
         }
-        Some(Walker { id: w.id, slot: ns, trajectory: k, lap: w.lap + laps })
+        Ok(Onward::To { slot: ns, stamp: next.stamp, trajectory: nk, laps })
+    }
+}
+
+/// A link that does not join: the neighbour has no matching trajectory.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Broken;
+
+#[cfg(test)]
+mod tests {
+    use std::collections::HashSet;
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::patch::GenerationConfig;
+    use crate::template::DataSet;
+    use crate::world::export::{CameraPath, street_stretch};
+    use crate::world::layout::StreetLayout;
+    use crate::world::population::walker::Placed;
+    use crate::world::recipe::StreetRecipe;
+
+    /// A walker never goes on into a patch that was evicted, even where nothing told its own
+    /// patch (a neighbour list that is not mutual, so the eviction refreshes nothing): the
+    /// remembered onward step names a load that is gone, and the walker leaves instead.
+    #[test]
+    fn nobody_goes_on_into_an_evicted_patch() {
+        let data = Arc::new(DataSet::embedded().unwrap());
+        let recipe = StreetRecipe::endless_street(&data).unwrap();
+        let layout = Arc::new(StreetLayout::new(recipe, data, 3, GenerationConfig::default()).unwrap());
+        let placed = street_stretch(layout, 0.0, 48.0, 1, CameraPath::Forward).unwrap();
+        let ids: HashSet<u64> = placed.iter().map(|p| p.id).collect();
+        // The patch with the most loaded neighbours, and those neighbours knowing none.
+        let a = placed
+            .iter()
+            .max_by_key(|p| p.neighbours.iter().flatten().filter(|(n, _)| ids.contains(n)).count())
+            .unwrap();
+        let targets: Vec<u64> = a.neighbours.iter().flatten().map(|(n, _)| *n).filter(|n| ids.contains(n)).collect();
+        let mut pop = Population::new(a.patch.period(), 0.0);
+        for p in placed.iter().filter(|p| targets.contains(&p.id)) {
+            pop.load(Placed { neighbours: vec![None; p.neighbours.len()], ..p.clone() });
+        }
+        pop.load(a.clone());
+        let period = pop.period;
+        pop.advance(period);
+        assert!(pop.stats().handoffs > 0, "{:?}: nobody went on while the neighbours were there", pop.stats());
+        for &t in &targets {
+            pop.evict(t);
+        }
+        let before = pop.stats();
+        pop.advance(4.0 * period);
+        let after = pop.stats();
+        assert_eq!(after.handoffs, before.handoffs, "walkers went on into evicted patches");
+        assert!(after.left > before.left, "{after:?}: nobody left");
+        // (The audit is not asked: with lists that are not mutual, the inputs from the evicted
+        // neighbours do not become sources either.)
+        assert!(pop.walkers().iter().all(|w| pop.places[w.slot as usize].id == a.id), "a walker in an evicted slot");
     }
 }

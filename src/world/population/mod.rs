@@ -17,23 +17,28 @@
 //! at T = 10⁹ s plays bit for bit the local motion it plays at the origin at T = 0 (test).
 //!
 //! **Runtime cost.** A step touches only the walkers whose instance ends in it and the sources
-//! that start someone in it: two heaps ([`schedule`]: `due`, end time → walker; `starting`,
-//! start time → source), each entry checked against the state when taken, so stale entries (a
-//! walker that moved, a source that stopped being one, an evicted slot) are skipped; an
-//! eviction removes its walkers one by one (each moved walker gets a new `due` entry). A
-//! distinct patch's trajectories are laid out once for evaluation ([`layout`], shared by
-//! every slot holding it). A frame is [`Population::play`]: each walker's cursor
-//! ([`cursor`]) keeps the segment it plays in a hot part laid out eight walkers side by side
-//! (struct of arrays per block, 40 bytes a walker), so a frame streams through the hot parts
-//! and writes each walker's position and velocity (16 bytes, [`MotionLanes`]) in vector
-//! operations, with no branch per walker; only the walkers whose segment ended (one in six at
-//! 60 frames/s) read their cold part, which holds the next four segments, and every fourth
-//! time the layout. A walker whose cursor holds nothing useful locates its segment by one
-//! multiplication by 1/h. Who each walker is and where its patch lies change only when it
+//! that start someone in it ([`schedule`]: `due`, end time → walker, in a timing wheel whose
+//! buckets a step drains into a small heap, so taking the ends in order costs no walk through
+//! a heap of every walker; `starting`, start time → source, a heap), each entry checked
+//! against the state when taken, so stale entries (a walker that moved, a source that stopped
+//! being one, an evicted slot) are skipped; a hand-off reads where its trajectory goes on from
+//! its slot (resolved when the region around the slot changes, and taken only while the load
+//! it names is still there); an eviction removes its walkers one by one (each moved walker
+//! gets a new `due` entry). A distinct patch's trajectories are laid out once for evaluation
+//! ([`layout`], shared by every slot holding it). A frame is [`Population::play`]: each
+//! walker's cursor ([`cursor`]) keeps the segment it plays in a hot part laid out eight
+//! walkers side by side (struct of arrays per block, 40 bytes a walker), so a frame streams
+//! through the hot parts and writes each walker's position and velocity (16 bytes,
+//! [`MotionLanes`]) in vector operations (AVX2 where the CPU has it, the same bits), with no
+//! branch per walker; only in a block where a walker's segment ended (one frame in six at 60
+//! frames/s, for nearly all walkers at once) are the misses found and each reads where its
+//! next segment lies in its patch's layout (12 bytes; the layouts are shared, so they stay in
+//! cache, and the reads of the block four blocks on are prefetched). A walker whose cursor
+//! holds nothing useful locates its segment by one multiplication by 1/h. Who each walker is and where its patch lies change only when it
 //! moves on, so [`Played`] assembles a [`WalkerView`] only where one is asked for
 //! ([`Population::evaluate`] assembles them all). Playing therefore takes `&mut self`. Tested
 //! against the oracle `Trajectory::sample` (floor-index search) bit for bit, over hand-offs,
-//! evictions, skipped and repeated frames. [`Population::evaluate_needed`] evaluates only the
+//! evictions, skipped and repeated frames, and the AVX2 build against the baseline one. [`Population::evaluate_needed`] evaluates only the
 //! patches a view needs (`world::SimulationView`: a ground view cone and reach, conservative,
 //! tested against a sampling oracle) and the walkers the density shows (the book's LOS);
 //! [`Population::play_parallel`] uses every core in tasks of whole blocks (same values).

@@ -1,13 +1,15 @@
 //! The population and its loaded region: loading and evicting patches, the walkers they
 //! bring and take, and which trajectories are sources (their input on the region's boundary).
 
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
+
+use rustc_hash::FxHashMap;
 use std::sync::Arc;
 
 use super::cursor::{Cold, Cursors, HotLanes, LANES};
 use super::layout::Layouts;
-use super::schedule::{Due, Start};
-use super::slot::{Place, Slot};
+use super::schedule::{Due, DueWheel, Start};
+use super::slot::{Onward, Place, Slot};
 use super::walker::{MotionLanes, Placed, PopulationStats, Walker};
 
 /// The walkers of a loaded region.
@@ -21,7 +23,9 @@ pub struct Population {
     pub(super) places: Vec<Place>,
     /// Evaluation layouts, one per distinct loaded patch.
     pub(super) layouts: Layouts,
-    pub(super) by_id: HashMap<u64, u32>,
+    /// Slot by patch id: asked at every hand-off, so hashed with Fx (a multiplication; the
+    /// ids are the world's, not an adversary's).
+    pub(super) by_id: FxHashMap<u64, u32>,
     pub(super) walkers: Vec<Walker>,
     /// `ends[i]`: the absolute time walker `i`'s instance ends (beside `walkers`, same order).
     pub(super) ends: Vec<f64>,
@@ -34,7 +38,7 @@ pub struct Population {
     /// When walkers' instances end, soonest first: a step touches the walkers whose instance
     /// ends in it, not every walker. Entries are checked against `walkers`/`ends` when taken
     /// (a walker that moved in the vector gets a new entry; an old one no longer matches).
-    pub(super) due: BinaryHeap<Due>,
+    pub(super) due: DueWheel,
     /// When boundary inputs next start a walker, soonest first: a step touches the sources
     /// that start someone in it, not every source.
     pub(super) starting: BinaryHeap<Start>,
@@ -73,13 +77,13 @@ impl Population {
             free: Vec::new(),
             places: Vec::new(),
             layouts: Layouts::default(),
-            by_id: HashMap::new(),
+            by_id: FxHashMap::default(),
             walkers: Vec::new(),
             ends: Vec::new(),
             cursors: Cursors::default(),
             motions: Vec::new(),
             wanted: Vec::new(),
-            due: BinaryHeap::new(),
+            due: DueWheel::default(),
             starting: BinaryHeap::new(),
             next_stamp: 0,
             next_id: 0,
@@ -177,7 +181,11 @@ impl Population {
             .collect();
         let n_tracks = patch.trajectories.len();
         let layout = self.layouts.acquire(&patch);
-        self.slots[s as usize] = Some(Slot { placed, input_of, sources: vec![None; n_tracks], starts, ends, layout });
+        let stamp = self.next_stamp;
+        self.next_stamp += 1;
+        let onward = vec![Onward::Unknown; n_tracks];
+        self.slots[s as usize] =
+            Some(Slot { placed, input_of, sources: vec![None; n_tracks], starts, ends, layout, stamp, onward });
         self.by_id.insert(id, s);
         let mut now = Vec::new();
         self.present(s, self.time, &mut now);
@@ -218,6 +226,8 @@ impl Population {
         }
     }
 
+    /// Patch `id`'s sources (which trajectories start walkers: their input on the region's
+    /// boundary) and where its walkers go on at their outputs, after the region around it changed.
     fn refresh_sources(&mut self, id: u64) {
         let Some(&s) = self.by_id.get(&id) else { return };
         let Some(slot) = self.slots[s as usize].as_ref() else { return };
@@ -239,6 +249,11 @@ impl Population {
                         .is_none_or(|(n, _)| !self.by_id.contains_key(&n))
             })
             .collect();
+        let onward: Vec<Onward> =
+            (0..is_source.len() as u32).map(|k| self.resolve(s, k).unwrap_or(Onward::Unknown)).collect();
+        if let Some(slot) = self.slots[s as usize].as_mut() {
+            slot.onward = onward;
+        }
         for (k, now) in is_source.into_iter().enumerate() {
             let was = self.slot(s).sources[k].is_some();
             if was == now {

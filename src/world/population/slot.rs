@@ -22,6 +22,28 @@ pub(super) struct Slot {
     /// [`Population::layouts`], shared by every slot holding the same patch (a street of
     /// 18,000 cells holds a few hundred distinct patches).
     pub(super) layout: u32,
+    /// This load's stamp (from the population's never-reused stamps): an [`Onward::To`]
+    /// names the load it leads to, so one into a patch since evicted, or reloaded, never
+    /// matches.
+    pub(super) stamp: u64,
+    /// Per trajectory: where its walker goes on at its output, resolved when the region
+    /// around the slot changes (a hand-off then reads one entry, not the neighbour's id
+    /// lookup and input table).
+    pub(super) onward: Vec<Onward>,
+}
+
+/// Where a trajectory's walker goes on at its output, as resolved when its slot's region
+/// last changed. Only [`Onward::To`] is taken as it is (after checking that the load it
+/// names is still there); [`Onward::Unknown`] is resolved again when used (a walker leaving
+/// the region is rare).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Onward {
+    /// Resolved to nowhere (no loaded neighbour across the output, or a broken link), or not
+    /// resolved yet.
+    Unknown,
+    /// Trajectory `trajectory` of slot `slot` (its load `stamp`), `laps` periods on from the
+    /// lap the walker started on.
+    To { slot: u32, stamp: u64, trajectory: u32, laps: i64 },
 }
 
 impl Slot {
