@@ -234,22 +234,11 @@ fn play_lanes_avx2(
     play_lanes_body(hot, cold, walkers, out, layouts, time);
 }
 
-/// [`play_lanes`] as every x86-64 (or other) CPU runs it, whatever this one has: what a test
-/// compares the AVX2 build with.
-#[cfg(test)]
-pub(super) fn play_lanes_portable(
-    hot: &mut [HotLanes],
-    cold: &mut [Cold],
-    walkers: &[Walker],
-    out: &mut [MotionLanes],
-    layouts: &Layouts,
-    time: f64,
-) {
-    play_lanes_body(hot, cold, walkers, out, layouts, time);
-}
-
+/// [`play_lanes`]'s loop, inlined into each caller and built for its CPU features: the
+/// baseline build where called from an ordinary function (the fallback, and the test that
+/// compares it with the AVX2 build), the AVX2 build inside [`play_lanes_avx2`].
 #[inline(always)]
-fn play_lanes_body(
+pub(super) fn play_lanes_body(
     hot: &mut [HotLanes],
     cold: &mut [Cold],
     walkers: &[Walker],

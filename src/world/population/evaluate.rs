@@ -119,7 +119,7 @@ impl Population {
     fn play_portable(&mut self) -> Played<'_> {
         self.motions.resize(self.walkers.len().div_ceil(LANES), MotionLanes::default());
         let c = &mut self.cursors;
-        super::cursor::play_lanes_portable(
+        super::cursor::play_lanes_body(
             &mut c.hot,
             &mut c.cold,
             &self.walkers,
