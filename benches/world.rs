@@ -1,5 +1,6 @@
 //! World costs (criterion): walker evaluation throughput, streaming cost per metre walked and
-//! flown, and city build time against the number of buildings.
+//! flown, city build time against the number of buildings, and the street's first view from a
+//! cold start against a warm one (the patch cache file filled by an earlier run).
 //!
 //! `cargo bench --bench world --no-default-features`. One core for the measured loop; the
 //! library is filled beforehand, so streaming figures are the cost of the band (plans,
@@ -112,9 +113,37 @@ fn city(c: &mut Criterion) {
     group.finish();
 }
 
+/// The window's first view of the street (160 m ahead, every worker): generated from nothing
+/// (a cold start, the baseline) against read from a patch cache file an earlier run filled (a
+/// warm start: the file opened and checked, its patches decoded).
+fn first_view(c: &mut Criterion) {
+    use crowdpatch::world::{PatchCache, PatchLibrary, cache_identity};
+    let layout = layout();
+    let config = StreetConfig { view_ahead: 160.0, wait_for_view: false, ..StreetConfig::default() };
+    let identity = cache_identity(&layout, "bench");
+    let dir = std::env::temp_dir().join(format!("crowdpatch-bench-first-view-{}", std::process::id()));
+    let path = dir.join("street.db");
+    let _ = std::fs::remove_dir_all(&dir);
+    let view = |library: Arc<PatchLibrary>| {
+        let mut w = StreetWorld::new(Arc::clone(&layout), library, config.clone(), 0.0).expect("world");
+        w.update(0.0, 0.0, 0.0).expect("update");
+        w.population().walkers().len()
+    };
+    // The earlier run: fills the file.
+    view(Arc::new(PatchLibrary::with_cache(PatchCache::open(&path, &identity).expect("cache").0)));
+    let mut group = c.benchmark_group("first_view");
+    group.sample_size(10);
+    group.bench_function("cold_generated", |b| b.iter(|| view(Arc::new(PatchLibrary::new()))));
+    group.bench_function("warm_from_cache_file", |b| {
+        b.iter(|| view(Arc::new(PatchLibrary::with_cache(PatchCache::open(&path, &identity).expect("cache").0))))
+    });
+    group.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
-    targets = walkers, streaming, city
+    targets = walkers, streaming, city, first_view
 }
 criterion_main!(benches);

@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 
 use crowdpatch::crowd::assets::AssetDb;
-use crowdpatch::render::{Headless, PreparedScene};
+use crowdpatch::render::{BakeOptions, Headless, PreparedScene};
 use crowdpatch::render::{SceneDesc, Skinning};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -24,7 +24,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(root.join("out"))?;
     let assets = AssetDb::open_or_build(&root.join("out/assets.db"))?.assets;
     let prepared = PreparedScene::new(&desc, &assets, None); // None: the scene's own clock
-    let mut headless = Headless::new(&assets, &prepared.kits_in_use(), None, Skinning::VertexShader, (640, 360))?;
+    let mut headless =
+        Headless::new(&assets, &prepared.kits_in_use(), &BakeOptions::default(), Skinning::VertexShader, (640, 360))?;
     let (image, stats) = headless.shot(&assets, &prepared, &prepared.settings)?;
     image.save(&out)?;
     println!(

@@ -68,7 +68,7 @@ if cargo clippy --version >/dev/null 2>&1; then
   cargo clippy --all-targets -- -D warnings
 fi
 log "cargo test (default features: renderer and window, GPU tests)"
-cargo test --lib --bins --test render --test window --example render_headless
+cargo test --lib --bins --test render --test window --example render_headless --bench warm_start
 # Benchmarks compile and run once each.
 log "cargo test --benches"
 cargo test --no-default-features --bench generation --bench world --bench peer

@@ -15,6 +15,7 @@ use crowdpatch::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
 use crowdpatch::crowd::assets::{AssetDb, Assets};
 use crowdpatch::crowd::frame::{Body, LodConfig};
 use crowdpatch::render::bin_cells;
+use crowdpatch::render::{AtlasCache, AtlasCacheUse, BakeOptions};
 use crowdpatch::render::{Camera, FrameSettings, RenderContext, SceneDesc, Skinning};
 use crowdpatch::render::{Headless, PreparedScene};
 use crowdpatch::render::{Material, Statics};
@@ -89,6 +90,12 @@ fn small_layout() -> ViewLayout {
     ViewLayout { cell_width: 32, cell_height: 64, ..ViewLayout::default() }
 }
 
+/// Bakes in [`small_layout`], no cache.
+fn small_bake() -> BakeOptions<'static> {
+    static LAYOUT: OnceLock<ViewLayout> = OnceLock::new();
+    BakeOptions { layout: Some(LAYOUT.get_or_init(small_layout)), ..BakeOptions::default() }
+}
+
 #[test]
 fn an_adapter_exists() {
     let ctx =
@@ -109,7 +116,7 @@ fn representations_cover_the_same_silhouette() {
     let a = assets();
     let kit = walk_kit(a);
     // The resolution the report measures at (640 × 360).
-    let mut h = Headless::new(a, &[kit], None, Skinning::VertexShader, (640, 360)).unwrap();
+    let mut h = Headless::new(a, &[kit], &BakeOptions::default(), Skinning::VertexShader, (640, 360)).unwrap();
     let mut worst = (1.0f64, 1.0f64);
     for template in 0..a.templates.len() as u16 {
         for (heading, slot) in HEADINGS {
@@ -154,7 +161,7 @@ fn representations_cover_the_same_silhouette() {
 fn gpu_skinning_matches_the_cpu_reference() {
     let a = assets();
     let kit = walk_kit(a);
-    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::ComputePrepass, (64, 64)).unwrap();
+    let mut h = Headless::new(a, &[kit], &small_bake(), Skinning::ComputePrepass, (64, 64)).unwrap();
     for (template, time) in [(0u16, 0.37f32), (1, 0.81), (2, 0.05)] {
         let body = Body { position: Vec3::ZERO, heading: 0.0, template, appearance: 0, kit, time, accessories: 0 };
         let scene = bare(vec![body], Vec3::new(0.0, 1.6, 3.0), Vec3::new(0.0, 0.9, 0.0), all_deformable());
@@ -195,7 +202,7 @@ fn compute_and_vertex_shader_skinning_draw_the_same_image() {
         .collect();
     let scene = bare(bodies, Vec3::new(0.0, 1.7, 5.0), Vec3::new(0.0, 0.9, -1.0), all_deformable());
     let shot = |s| {
-        let mut h = Headless::new(a, &[kit], Some(small_layout()), s, (200, 150)).unwrap();
+        let mut h = Headless::new(a, &[kit], &small_bake(), s, (200, 150)).unwrap();
         h.shot(a, &scene, &scene.settings).unwrap().0
     };
     let p = psnr(&shot(Skinning::VertexShader), &shot(Skinning::ComputePrepass));
@@ -206,7 +213,7 @@ fn compute_and_vertex_shader_skinning_draw_the_same_image() {
 fn shadows_darken_the_ground_under_a_human_and_nowhere_far_from_one() {
     let a = assets();
     let kit = walk_kit(a);
-    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (200, 200)).unwrap();
+    let mut h = Headless::new(a, &[kit], &small_bake(), Skinning::VertexShader, (200, 200)).unwrap();
     let human = Vec3::new(2.0, 0.0, -1.0);
     let body = Body { position: human, heading: 0.5, template: 0, appearance: 0, kit, time: 0.3, accessories: 0 };
     let mut scene = bare(vec![body], Vec3::new(0.0, 12.0, 0.01), Vec3::ZERO, LodConfig::default());
@@ -245,8 +252,7 @@ fn the_fitted_light_box_contains_every_drawn_human_and_draws_grow_with_groups() 
     let desc =
         SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
     let scene = PreparedScene::new(&desc, a, None);
-    let mut h =
-        Headless::new(a, &scene.kits_in_use(), Some(small_layout()), Skinning::VertexShader, (160, 90)).unwrap();
+    let mut h = Headless::new(a, &scene.kits_in_use(), &small_bake(), Skinning::VertexShader, (160, 90)).unwrap();
     let stats = h.frame(a, &scene, &scene.settings).unwrap();
     let lb = stats.light_box.expect("shadows are on");
     let drawn: u32 = stats.per_level.iter().sum();
@@ -299,7 +305,8 @@ fn the_three_lod_scene_matches_its_reference_image() {
     let desc =
         SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
     let scene = PreparedScene::new(&desc, a, None);
-    let mut h = Headless::new(a, &scene.kits_in_use(), None, Skinning::VertexShader, (320, 180)).unwrap();
+    let mut h =
+        Headless::new(a, &scene.kits_in_use(), &BakeOptions::default(), Skinning::VertexShader, (320, 180)).unwrap();
     let (img, _) = h.shot(a, &scene, &scene.settings).unwrap();
     let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference/three_lods_320x180.png"));
     if std::env::var_os("UPDATE_REFERENCE").is_some() {
@@ -316,7 +323,7 @@ fn the_three_lod_scene_matches_its_reference_image() {
 fn lod_debug_colouring_tints_each_representation() {
     let a = assets();
     let kit = walk_kit(a);
-    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (160, 160)).unwrap();
+    let mut h = Headless::new(a, &[kit], &small_bake(), Skinning::VertexShader, (160, 160)).unwrap();
     let body = Body { position: Vec3::ZERO, heading: 0.3, template: 0, appearance: 2, kit, time: 0.0, accessories: 0 };
     let mean = |lod: LodConfig, debug: bool, h: &mut Headless| {
         let mut scene = bare(vec![body], Vec3::new(0.0, 1.2, 3.0), Vec3::new(0.0, 0.9, 0.0), lod);
@@ -398,7 +405,7 @@ fn the_render_command_writes_a_png_and_refuses_bad_scenes_clearly() {
 fn accessories_are_drawn_on_their_wearers() {
     let a = assets();
     let kit = walk_kit(a);
-    let mut h = Headless::new(a, &[kit], Some(small_layout()), Skinning::VertexShader, (200, 200)).unwrap();
+    let mut h = Headless::new(a, &[kit], &small_bake(), Skinning::VertexShader, (200, 200)).unwrap();
     for lod in [all_deformable(), all_rigid()] {
         let shot = |mask: u8, h: &mut Headless| {
             let body = Body {
@@ -474,7 +481,7 @@ fn the_cpu_stages_do_not_allocate_once_warm() {
     let desc =
         SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
     let scene = PreparedScene::new(&desc, a, None);
-    let h = Headless::new(a, &scene.kits_in_use(), Some(small_layout()), Skinning::VertexShader, (16, 16)).unwrap();
+    let h = Headless::new(a, &scene.kits_in_use(), &small_bake(), Skinning::VertexShader, (16, 16)).unwrap();
     let table = &h.renderer.assets.table;
     let view = View { eye: scene.settings.camera.eye, view_proj: scene.settings.camera.view_proj(16.0 / 9.0) };
     let frames: Vec<Vec<Body>> =
@@ -572,7 +579,7 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
     let config = StreetConfig { view_ahead: 90.0, view_behind: 4.0, threads: 2, ..StreetConfig::default() };
     let mut street = WorldScene::street(layout, Arc::new(PatchLibrary::new()), config, 37.0, a).unwrap();
     let kits = street.crowd.kits_in_use();
-    let mut gpu = Headless::new(a, &kits, Some(small_layout()), Skinning::VertexShader, (400, 225)).unwrap();
+    let mut gpu = Headless::new(a, &kits, &small_bake(), Skinning::VertexShader, (400, 225)).unwrap();
     let (eye, target) = (glam::DVec3::new(2.0, 4.0, -15.0), glam::DVec3::new(30.0, 0.0, -13.0));
 
     let all = Effects {
@@ -745,4 +752,62 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
         // What is left is the same frame: same draws but the effect's own.
         assert!(s.draw_calls <= full_stats.draw_calls, "{name}");
     }
+}
+
+/// The impostor atlas cache: the first upload bakes and writes the file, the second reads it,
+/// and both draw the image of a bake with no cache, bit for bit (the oracle: the bake itself —
+/// an upload that dropped or shuffled layers would draw another image); a damaged file, or
+/// another build's, is baked again, never drawn from.
+#[test]
+fn cached_impostor_atlases_draw_what_the_bake_draws_and_a_damaged_cache_is_baked_again() {
+    let a = assets();
+    let kit = walk_kit(a);
+    let dir = tempfile::tempdir().unwrap();
+    let cache = AtlasCache { folder: dir.path().join("impostors"), build: "test".into() };
+    let layout = small_layout();
+    let cached = BakeOptions { layout: Some(&layout), cache: Some(&cache), ..BakeOptions::default() };
+    // A small crowd at many headings and phases: many views and keyframes are sampled.
+    let bodies = (0..12u16)
+        .map(|i| Body {
+            position: Vec3::new(f32::from(i % 4) * 1.5 - 2.25, 0.0, -f32::from(i / 4) * 1.5),
+            heading: f32::from(i) * 0.55,
+            template: i % a.templates.len() as u16,
+            appearance: 1,
+            kit,
+            time: f32::from(i) * 0.1,
+            accessories: 0,
+        })
+        .collect();
+    let scene = bare(bodies, Vec3::new(0.0, 3.0, 12.0), Vec3::new(0.0, 0.8, -1.5), all_impostor());
+    let shot = |bake: &BakeOptions<'_>| {
+        let mut h = Headless::new(a, &[kit], bake, Skinning::VertexShader, (160, 120)).unwrap();
+        let how = h.renderer.assets.stats.atlas_cache.clone();
+        (h.shot(a, &scene, &scene.settings).unwrap().0, how)
+    };
+    let (baked, how) = shot(&small_bake());
+    assert_eq!(how, AtlasCacheUse::Off);
+    let drawn = mask_not(&baked, [0, 0, 0], 0).iter().filter(|&&x| x).count();
+    assert!(drawn > 200, "the impostors are drawn ({drawn} pixels)");
+
+    let (first, how) = shot(&cached);
+    let AtlasCacheUse::Written { path, why } = how else { panic!("the first upload bakes and writes: {how:?}") };
+    assert_eq!(why, "not baked yet");
+    assert!(first == baked, "a bake that is cached draws as one that is not");
+    let (second, how) = shot(&cached);
+    assert_eq!(how, AtlasCacheUse::Read(path.clone()));
+    assert!(second == baked, "the cached atlases draw the baked image bit for bit");
+
+    // One flipped byte in the middle: baked again, and the file rewritten.
+    let mut bytes = std::fs::read(&path).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0xff;
+    std::fs::write(&path, &bytes).unwrap();
+    let (third, how) = shot(&cached);
+    assert!(matches!(&how, AtlasCacheUse::Written { why, .. } if why.contains("damaged")), "{how:?}");
+    assert!(third == baked);
+    assert_eq!(shot(&cached).1, AtlasCacheUse::Read(path));
+    // Another build's cache folder holds no bake of this one.
+    let other = AtlasCache { build: "another build".into(), ..cache.clone() };
+    let (_, how) = shot(&BakeOptions { cache: Some(&other), ..cached });
+    assert!(matches!(&how, AtlasCacheUse::Written { why, .. } if why == "not baked yet"), "{how:?}");
 }

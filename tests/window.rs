@@ -27,8 +27,19 @@ fn in_xvfb_running(command: &[&str], width: u32, height: u32) -> Command {
         .args(["--width", &width.to_string(), "--height", &height.to_string()])
         .arg("--assets")
         .arg(assets_db())
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir());
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .env("XDG_CACHE_HOME", fresh_cache_folder());
     c
+}
+
+/// An empty user cache folder for one window run (the street's patches persist there by
+/// default), so that every run starts cold.
+fn fresh_cache_folder() -> std::path::PathBuf {
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("window-cache-{n}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
 }
 
 /// The "last frame: N humans drawn" the window prints at exit.
@@ -201,4 +212,34 @@ fn the_first_view_is_the_street_not_the_back_of_a_walker() {
     }
     let share = largest as f64 / (w * h) as f64;
     assert!(share <= 0.1, "one human covers {:.1} % of the first view", share * 100.0);
+}
+
+/// A second start reads what the first wrote: the street's patches from the user's cache
+/// folder, the impostor atlases from the folder beside the asset database (`… read from …`),
+/// and says how long its first frame took. (The times are printed, not asserted: the
+/// benchmarks `world/first_view` and `warm_start` measure them.)
+#[test]
+fn a_second_start_reads_the_patches_and_the_impostor_atlases_the_first_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("xdg-cache");
+    let start = |n: u32| {
+        let out = in_xvfb(320, 180)
+            .args(["--no-settings", "--screenshot-after", "1", "--exit", "--screenshot"])
+            .arg(dir.path().join(format!("start{n}.png")))
+            .env("XDG_CACHE_HOME", &cache)
+            .output()
+            .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
+        let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success(), "start {n}: {stdout}\n{stderr}");
+        let first = stdout.lines().find(|l| l.starts_with("first frame ")).unwrap_or_else(|| panic!("{stdout}"));
+        eprintln!("start {n}: {first}");
+        (first.to_owned(), stderr.into_owned())
+    };
+    let (_, stderr) = start(1);
+    assert!(stderr.contains(": new"), "the first start creates the patch cache: {stderr}");
+    let (first, stderr) = start(2);
+    assert!(first.contains("impostor atlases") && first.contains("(read from "), "{first}");
+    let reused = stderr.lines().find(|l| l.starts_with("patch cache ")).unwrap_or_else(|| panic!("{stderr}"));
+    let patches: u64 = reused.rsplit(": ").next().and_then(|s| s.split_whitespace().next()?.parse().ok()).unwrap_or(0);
+    assert!(patches > 10, "the second start reads the patches the first wrote: {reused}");
 }

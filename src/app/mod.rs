@@ -46,6 +46,6 @@ pub use self::street_report::{
     StreetReport, StreetReportOptions, WindowJob, WindowRunner, run_street_report, street_markdown,
 };
 #[cfg(feature = "window")]
-pub use self::viewer::{ViewerError, ViewerOptions, ViewerReport, run_viewer};
+pub use self::viewer::{ViewerError, ViewerOptions, ViewerReport, run_viewer, street_impostor_layout};
 pub use self::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
 pub use self::world_scene::{StepOptions, WorldScene};

@@ -19,7 +19,7 @@ use crate::crowd::assets::Assets;
 use crate::crowd::assets::ViewLayout;
 use crate::crowd::frame::LodConfig;
 use crate::render::Effects;
-use crate::render::Headless;
+use crate::render::{BakeOptions, Headless};
 use crate::render::{Camera, FrameSettings, FrameStats, Skinning};
 use crate::render::{MEDIAN_MIN_FRAMES, Statistic};
 use crate::report::FrameTimes;
@@ -218,6 +218,17 @@ fn frame_settings(scene: &WorldScene, eye: DVec3, target: DVec3, view: f64, effe
     }
 }
 
+/// A headless renderer for the street's kits in the report's impostor layout.
+fn street_headless(
+    assets: &Assets,
+    kits: &[u32],
+    opts: &StreetReportOptions,
+    size: (u32, u32),
+) -> Result<Headless, String> {
+    let bake = BakeOptions { layout: Some(&opts.impostor_layout), ..BakeOptions::default() };
+    Headless::new(assets, kits, &bake, Skinning::VertexShader, size).map_err(|e| e.to_string())
+}
+
 fn scene(layout: &Arc<StreetLayout>, assets: &Assets, view: f64, wait: bool) -> Result<WorldScene, String> {
     scene_with(
         layout,
@@ -317,8 +328,7 @@ fn probe_book_scene(
     let mut probe = scene(layout, assets, opts.book_view, true)?;
     let kits = probe.crowd.kits_in_use();
     let (pw0, ph0) = opts.sizes.first().copied().unwrap_or((640, 360));
-    let mut gpu = Headless::new(assets, &kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw0, ph0))
-        .map_err(|e| e.to_string())?;
+    let mut gpu = street_headless(assets, &kits, opts, (pw0, ph0))?;
     // Walkers only (endogenous people are not the book's walkers): every walker, then none.
     let (_, all) = frame(&mut probe, &mut gpu, assets, walk(0.0), 1.4, 0.0, 1.0, opts.book_view)?;
     let (_, endogenous) = frame(&mut probe, &mut gpu, assets, walk(0.0), 1.4, 0.0, 0.0, opts.book_view)?;
@@ -342,8 +352,7 @@ fn measure_book(
     let mut book = Vec::new();
     for &(w, h) in &opts.sizes {
         progress(&format!("the book's scene at {w}×{h}"));
-        let mut gpu = Headless::new(assets, kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (w, h))
-            .map_err(|e| e.to_string())?;
+        let mut gpu = street_headless(assets, kits, opts, (w, h))?;
         adapter = gpu.ctx.adapter_summary();
         let mut street = scene(layout, assets, opts.book_view, true)?;
         let mut samples = Vec::new();
@@ -420,8 +429,7 @@ fn measure_pacing(
                 if wait { "world waits for patches" } else { "generation never blocks" }
             );
             progress(&format!("{what}: {seconds:.0} s fly-through, {pw}×{ph}"));
-            let gpu = Headless::new(assets, kits, Some(opts.impostor_layout.clone()), Skinning::VertexShader, (pw, ph))
-                .map_err(|e| e.to_string())?;
+            let gpu = street_headless(assets, kits, opts, (pw, ph))?;
             let view = ViewerSettings::default().view_distance;
             let config = StreetConfig {
                 view_ahead: view,

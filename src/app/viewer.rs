@@ -20,10 +20,10 @@ use super::ui::{self, FrameRecord, UiState};
 use super::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
 use super::world_scene::WorldScene;
 use crate::crowd::assets::Assets;
-use crate::render::CrowdAssetsGpu;
 use crate::render::Effects;
 use crate::render::OffscreenTarget;
 use crate::render::Presenter;
+use crate::render::{BakeOptions, CrowdAssetsGpu};
 use crate::render::{Camera, CrowdRenderer, FrameSettings, FrameStats, Skinning};
 use crate::render::{RenderContext, RenderError};
 use crate::world::WorldError;
@@ -69,6 +69,10 @@ pub struct ViewerOptions {
     pub start: Option<CameraRig>,
     /// The scene's effects, replacing the saved ones.
     pub effects: Option<crate::render::Effects>,
+    /// When the program started: the time to the first frame is measured from it.
+    pub started: std::time::Instant,
+    /// Where the impostor atlases are kept between runs (`None`: baked every run).
+    pub atlas_cache: Option<crate::render::AtlasCache>,
 }
 
 /// What a run did (printed by the binary).
@@ -83,6 +87,13 @@ pub struct ViewerReport {
     /// Street steps that left a cell out because its patch was not generated yet.
     pub late_steps: u64,
     pub size: (u32, u32),
+    /// Seconds from [`ViewerOptions::started`] to the end of the first frame (`None`: no
+    /// frame was drawn).
+    pub first_frame_s: Option<f64>,
+    /// Seconds the window's GPU set-up took: the assets' upload and the impostor bake.
+    pub gpu_setup_s: f64,
+    /// The upload's sizes and times, and whether the impostor atlases came from the cache.
+    pub upload: crate::render::UploadStats,
 }
 
 struct Gfx {
@@ -192,6 +203,7 @@ pub fn run_viewer(mut options: ViewerOptions, assets: &Assets, scene: WorldScene
             adapter: viewer.report.adapter.clone(),
             frame_ms: viewer.report.frame_ms.clone(),
             late_street_steps: viewer.scene.street_world().map(|w| w.stats().late_steps),
+            first_frame_s: viewer.report.first_frame_s,
         };
         stats.write(Path::new(&path))?;
     }
@@ -239,14 +251,32 @@ impl Viewer<'_> {
         };
         let (renderer, target, presenter) = ctx.checked(|| {
             surface.configure(&ctx.device, &config);
+            // A bake (no cached one) is minutes of a software rasteriser: shown as it goes.
+            let bar = indicatif::ProgressBar::new(0).with_style(
+                indicatif::ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} keyframes ({eta} left)")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_message("baking the impostor atlases");
+            let progress = |done: u32, all: u32| {
+                bar.set_length(u64::from(all));
+                bar.set_position(u64::from(done));
+            };
+            let layout = street_impostor_layout();
+            let bake = BakeOptions {
+                layout: Some(&layout),
+                cache: self.options.atlas_cache.as_ref(),
+                progress: Some(&progress),
+            };
+            let kits = self.scene.crowd.kits_in_use();
             let gpu = CrowdAssetsGpu::new(
                 &ctx,
                 &self.assets.templates,
                 &self.assets.accessories,
                 &self.assets.kits,
-                &self.scene.crowd.kits_in_use(),
-                Some(street_impostor_layout()),
+                &kits,
+                &bake,
             );
+            bar.finish_and_clear();
             let renderer = CrowdRenderer::new(&ctx, gpu, Skinning::VertexShader);
             Ok((renderer, OffscreenTarget::new(&ctx, width, height), Presenter::new(&ctx, srgb_view)))
         })?;
@@ -439,6 +469,9 @@ impl Viewer<'_> {
     fn count_frame(&mut self, event_loop: &ActiveEventLoop, size: (u32, u32)) -> Result<(), ViewerError> {
         self.report.frames += 1;
         self.report.size = size;
+        if self.report.frames == 1 {
+            self.report.first_frame_s = Some(self.options.started.elapsed().as_secs_f64());
+        }
         if self.options.screenshot_after == Some(self.report.frames) {
             self.screenshot_pending = Some(self.options.screenshot.clone());
             if self.options.exit {
@@ -594,8 +627,11 @@ impl ApplicationHandler for Viewer<'_> {
         if self.gfx.is_some() {
             return;
         }
+        let setup = std::time::Instant::now();
         match self.create_gfx(event_loop) {
             Ok(gfx) => {
+                self.report.gpu_setup_s = setup.elapsed().as_secs_f64();
+                self.report.upload = gfx.renderer.assets.stats.clone();
                 self.report.adapter = gfx.ctx.adapter_summary();
                 self.gfx = Some(gfx);
             }

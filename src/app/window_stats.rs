@@ -21,6 +21,10 @@ pub struct WindowStats {
     /// Street steps that left a cell out because its patch was not generated yet; `None`
     /// (null): not measured — a city's window has no street to count them in.
     pub late_street_steps: Option<u64>,
+    /// Seconds from the program's start to its first frame (`None`: no frame drawn, or a
+    /// file written before it was measured).
+    #[serde(default)]
+    pub first_frame_s: Option<f64>,
 }
 
 /// Why the statistics could not be written or read.
@@ -65,6 +69,7 @@ mod tests {
             adapter: "test".into(),
             frame_ms: vec![16.7, 0.1 + 0.2, 33.3],
             late_street_steps: Some(7),
+            first_frame_s: Some(4.25),
         };
         street.write(&path).unwrap();
         assert_eq!(WindowStats::read(&path).unwrap(), street);
@@ -74,6 +79,10 @@ mod tests {
         let back = WindowStats::read(&path).unwrap();
         assert_eq!(back.late_street_steps, None);
         assert!(std::fs::read_to_string(&path).unwrap().contains("\"late_street_steps\":null"));
+        // A file written before the first frame was timed: read, not measured.
+        std::fs::write(&path, r#"{"frames":1,"size":[8,8],"adapter":"a","frame_ms":[],"late_street_steps":null}"#)
+            .unwrap();
+        assert_eq!(WindowStats::read(&path).unwrap().first_frame_s, None);
         // No file, or not the statistics: an error naming the file.
         std::fs::write(&path, "7 late street steps").unwrap();
         let e = WindowStats::read(&path).unwrap_err();

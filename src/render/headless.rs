@@ -4,14 +4,13 @@
 use glam::Vec3;
 
 use super::context::{RenderContext, RenderError};
-use super::humans::CrowdAssetsGpu;
+use super::humans::{BakeOptions, CrowdAssetsGpu};
 use super::overlay::Overlay;
 use super::renderer::{Camera, CrowdRenderer, FrameInput, FrameSettings, FrameStats, Skinning};
 use super::scene::SceneDesc;
 use super::statics::Statics;
 use super::target::OffscreenTarget;
 use crate::crowd::assets::Assets;
-use crate::crowd::assets::ViewLayout;
 use crate::crowd::frame::{Body, PatchCell};
 
 /// A scene made ready to render: bodies, cells, statics and the frame settings.
@@ -75,18 +74,19 @@ pub struct Headless {
 }
 
 impl Headless {
-    /// Uploads the assets of `kits_in_use` and makes a `width` × `height` target.
+    /// Uploads the assets of `kits_in_use` (the impostor atlases as `bake` says) and makes a
+    /// `width` × `height` target.
     pub fn new(
         assets: &Assets,
         kits_in_use: &[u32],
-        layout: Option<ViewLayout>,
+        bake: &BakeOptions<'_>,
         skinning: Skinning,
         (width, height): (u32, u32),
     ) -> Result<Self, RenderError> {
         let ctx = RenderContext::headless()?;
         let (renderer, target) = ctx.checked(|| {
             let gpu =
-                CrowdAssetsGpu::new(&ctx, &assets.templates, &assets.accessories, &assets.kits, kits_in_use, layout);
+                CrowdAssetsGpu::new(&ctx, &assets.templates, &assets.accessories, &assets.kits, kits_in_use, bake);
             let renderer = CrowdRenderer::new(&ctx, gpu, skinning);
             let target = OffscreenTarget::new(&ctx, width.max(1), height.max(1));
             Ok((renderer, target))

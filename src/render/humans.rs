@@ -8,6 +8,7 @@ use std::time::Instant;
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3, Vec4};
 
+use super::atlas_cache::{AtlasCache, AtlasCacheUse, AtlasSize, bake_key};
 use super::context::RenderContext;
 use super::gpu::{self, DEPTH_FORMAT, buffer_init};
 use crate::crowd::assets::Accessory;
@@ -93,7 +94,21 @@ pub struct UploadStats {
     pub atlas_height: u32,
     /// Both atlases of every keyframe, bytes on the GPU (RGBA8 each).
     pub atlas_bytes: u64,
+    /// Seconds to fill the atlases: the bake, or the read of a cached one.
     pub bake_seconds: f64,
+    /// Whether the atlases came from an [`AtlasCache`] file.
+    pub atlas_cache: AtlasCacheUse,
+}
+
+/// How [`CrowdAssetsGpu::new`] fills the impostor atlases.
+#[derive(Clone, Copy, Default)]
+pub struct BakeOptions<'a> {
+    /// The impostor view layout, replacing the templates' (smaller atlases for tests).
+    pub layout: Option<&'a ViewLayout>,
+    /// A bake already in this cache is read instead of baked; a new bake is written to it.
+    pub cache: Option<&'a AtlasCache>,
+    /// Called with (keyframes baked, keyframes to bake) while a bake runs (not on a cache hit).
+    pub progress: Option<&'a (dyn Fn(u32, u32) + Sync)>,
 }
 
 /// Everything human the renderer draws with.
@@ -124,16 +139,18 @@ fn appearance_gpu(a: &AppearanceSet) -> AppearanceGpu {
 
 impl CrowdAssetsGpu {
     /// Uploads `templates` and bakes the impostors of the kits in `kits_in_use` (every kit when
-    /// empty). `layout` overrides the impostor view layout (smaller atlases for tests).
+    /// empty), as `bake` says (`stats.atlas_cache` says whether a cache served).
     pub fn new(
         ctx: &RenderContext,
         templates: &[TemplateAssets],
         accessories: &[Accessory],
         kits: &MotionKitTable,
         kits_in_use: &[u32],
-        layout: Option<ViewLayout>,
+        bake: &BakeOptions<'_>,
     ) -> Self {
         let device = &ctx.device;
+        let BakeOptions { layout, cache, progress } = bake;
+        let (layout, cache) = (layout.cloned(), *cache);
         let all: Vec<u32> = kits.kits().iter().map(|k| k.id).collect();
         let in_use = if kits_in_use.is_empty() { &all[..] } else { kits_in_use };
         let layout = layout
@@ -204,8 +221,26 @@ impl CrowdAssetsGpu {
         stats.atlas_height = ah;
         stats.atlas_bytes = 2 * 4 * u64::from(aw) * u64::from(ah) * jobs.len().max(1) as u64;
         let started = Instant::now();
-        let (normal_atlas, uv_atlas) = bake_impostors(ctx, templates, &gpu_templates, &layout, &jobs);
+        let size = AtlasSize { width: aw.max(1), height: ah.max(1), layers: jobs.len().max(1) as u32 };
+        let normal_tex = atlas_texture(device, "impostor normal atlas", size);
+        let uv_tex = atlas_texture(device, "impostor uv atlas", size);
+        let atlases = Atlases { normal: &normal_tex, uv: &uv_tex, size, progress: *progress };
+        let bake = Bake { ctx, templates, gpu: &gpu_templates, layout: &layout, jobs: &jobs, atlases };
+        stats.atlas_cache = match cache.filter(|_| !jobs.is_empty() && aw > 0 && ah > 0) {
+            None => {
+                bake_impostors(&bake);
+                AtlasCacheUse::Off
+            }
+            Some(cache) => cached_bake(&bake, cache),
+        };
         stats.bake_seconds = started.elapsed().as_secs_f64();
+        let array_view = |t: &wgpu::Texture| {
+            t.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2Array),
+                ..Default::default()
+            })
+        };
+        let (normal_atlas, uv_atlas) = (array_view(&normal_tex), array_view(&uv_tex));
 
         Self {
             templates: gpu_templates,
@@ -418,37 +453,12 @@ pub(crate) fn bake_view_matrix(d: Vec3, centre: Vec3, half_w: f32, half_h: f32) 
 
 /// Bakes every job (template, impostor animation, skeletal keyframe) into one layer of the
 /// normal and the UV atlas array, all views of the layout per layer.
-fn bake_impostors(
-    ctx: &RenderContext,
-    templates: &[TemplateAssets],
-    gpu: &[TemplateGpu],
-    layout: &ViewLayout,
-    jobs: &[(usize, usize, u32)],
-) -> (wgpu::TextureView, wgpu::TextureView) {
+fn bake_impostors(bake: &Bake<'_>) {
+    let Bake { ctx, templates, gpu, layout, jobs, ref atlases } = *bake;
     let device = &ctx.device;
     let (aw, ah) = layout.atlas_size();
-    let layers = jobs.len().max(1) as u32;
-    let atlas = |label| {
-        device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d { width: aw.max(1), height: ah.max(1), depth_or_array_layers: layers },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: ATLAS_FORMAT,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-    };
-    let (normal_tex, uv_tex) = (atlas("impostor normal atlas"), atlas("impostor uv atlas"));
-    let array_view = |t: &wgpu::Texture| {
-        t.create_view(&wgpu::TextureViewDescriptor {
-            dimension: Some(wgpu::TextureViewDimension::D2Array),
-            ..Default::default()
-        })
-    };
     if jobs.is_empty() || aw == 0 || ah == 0 {
-        return (array_view(&normal_tex), array_view(&uv_tex));
+        return;
     }
     let (pipeline, bgl) = bake_pipeline(device);
     let depth = device.create_texture(&wgpu::TextureDescriptor {
@@ -485,10 +495,145 @@ fn bake_impostors(
             .map(|i| [p[i].x, p[i].y, p[i].z, n[i].x, n[i].y, n[i].z, mesh.uvs[i].x, mesh.uvs[i].y])
             .collect();
         let vb = buffer_init(device, "bake vertices", bytemuck::cast_slice(&verts), wgpu::BufferUsages::VERTEX);
-        let target = BakeTarget { normal: &normal_tex, uv: &uv_tex, depth: &depth_view, layer: layer as u32 };
+        let target = BakeTarget { normal: atlases.normal, uv: atlases.uv, depth: &depth_view, layer: layer as u32 };
         bake_layer(ctx, &pipeline, &view_buffers[ti], &vb, &gpu[ti].lods[0], layout, &target);
+        if let Some(progress) = atlases.progress {
+            progress(layer as u32 + 1, jobs.len() as u32);
+        }
     }
-    (array_view(&normal_tex), array_view(&uv_tex))
+}
+
+/// What a bake reads and where it draws.
+#[derive(Clone, Copy)]
+struct Bake<'a> {
+    ctx: &'a RenderContext,
+    templates: &'a [TemplateAssets],
+    gpu: &'a [TemplateGpu],
+    layout: &'a ViewLayout,
+    /// (template, impostor animation, skeletal keyframe), one per atlas layer.
+    jobs: &'a [(usize, usize, u32)],
+    atlases: Atlases<'a>,
+}
+
+/// The two atlas textures of a bake (every keyframe a layer).
+#[derive(Clone, Copy)]
+struct Atlases<'a> {
+    normal: &'a wgpu::Texture,
+    uv: &'a wgpu::Texture,
+    size: AtlasSize,
+    progress: Option<&'a (dyn Fn(u32, u32) + Sync)>,
+}
+
+/// An atlas array: rendered by the bake, read back for the cache, written from it.
+fn atlas_texture(device: &wgpu::Device, label: &str, size: AtlasSize) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: size.width, height: size.height, depth_or_array_layers: size.layers },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: ATLAS_FORMAT,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    })
+}
+
+/// Fills the atlases from `cache` when it holds this bake; else bakes them and writes them
+/// there (a cache that cannot be written only costs the next run a bake).
+fn cached_bake(bake: &Bake<'_>, cache: &AtlasCache) -> AtlasCacheUse {
+    let Bake { ctx, templates, layout, jobs, ref atlases, .. } = *bake;
+    let key = atlas_key(ctx, templates, layout, jobs, &cache.build);
+    let size = atlases.size;
+    let upload = |atlas: usize, first: u32, texels: &[u8]| {
+        let layers = (texels.len() / (4 * size.width as usize * size.height as usize)) as u32;
+        ctx.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: if atlas == 0 { atlases.normal } else { atlases.uv },
+                mip_level: 0,
+                origin: wgpu::Origin3d { x: 0, y: 0, z: first },
+                aspect: wgpu::TextureAspect::All,
+            },
+            texels,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * size.width),
+                rows_per_image: Some(size.height),
+            },
+            wgpu::Extent3d { width: size.width, height: size.height, depth_or_array_layers: layers },
+        );
+        // Each batch's staging memory goes to the GPU now, not all of it at the first frame.
+        ctx.queue.submit([]);
+    };
+    let why = match cache.read(key, size, upload) {
+        Ok(path) => return AtlasCacheUse::Read(path),
+        // Whatever was uploaded is baked over.
+        Err(why) => why,
+    };
+    bake_impostors(bake);
+    let read_back = |texture: &wgpu::Texture| -> Result<Vec<u8>, String> {
+        let mut all = Vec::with_capacity(size.atlas_bytes());
+        // A few layers a copy: one copy of all would double the atlases' memory at once.
+        for first in (0..size.layers).step_by(32) {
+            let layers = first..(first + 32).min(size.layers);
+            let bytes = super::target::read_texture_rgba8(ctx, texture, size.width, size.height, layers)
+                .map_err(|e| format!("the bake could not be read back ({e})"))?;
+            all.extend_from_slice(&bytes);
+        }
+        Ok(all)
+    };
+    let written = read_back(atlases.normal)
+        .and_then(|normal| Ok((normal, read_back(atlases.uv)?)))
+        .and_then(|(normal, uv)| cache.write(key, size, &normal, &uv));
+    match written {
+        Ok(path) => AtlasCacheUse::Written { path, why },
+        Err(e) => AtlasCacheUse::NotWritten { path: cache.path(key), why: e },
+    }
+}
+
+/// The key of a bake: everything [`bake_impostors`] reads — the build, the adapter that
+/// rasterises, the bake shader, the atlas format and layout, the keyframe list, and the meshes,
+/// skeletons and clips of the templates it bakes.
+fn atlas_key(
+    ctx: &RenderContext,
+    templates: &[TemplateAssets],
+    layout: &ViewLayout,
+    jobs: &[(usize, usize, u32)],
+    build: &str,
+) -> u64 {
+    let mut text: Vec<String> = vec![
+        build.to_owned(),
+        ctx.adapter_summary(),
+        include_str!("shaders/bake.wgsl").to_owned(),
+        format!("{ATLAS_FORMAT:?}|{layout:?}|{jobs:?}"),
+    ];
+    let mut baked: Vec<(usize, usize)> = jobs.iter().map(|&(t, a, _)| (t, a)).collect();
+    baked.dedup();
+    let mut used: Vec<usize> = baked.iter().map(|&(t, _)| t).collect();
+    used.dedup();
+    for &ti in &used {
+        let t = &templates[ti].template;
+        text.push(format!("{}|{:?}", t.name, t.skeleton));
+    }
+    for &(ti, anim) in &baked {
+        let t = &templates[ti];
+        let name = &t.impostor[anim].clip_name;
+        text.push(format!("{name}|{:?}", t.skeletal.iter().find(|c| &c.name == name)));
+    }
+    let meshes = used.iter().map(|&ti| &templates[ti].template.lods[0]);
+    let mesh_bytes = meshes.flat_map(|m| {
+        [
+            bytemuck::cast_slice::<_, u8>(&m.positions),
+            bytemuck::cast_slice(&m.normals),
+            bytemuck::cast_slice(&m.uvs),
+            bytemuck::cast_slice(&m.joints),
+            bytemuck::cast_slice(&m.weights),
+            bytemuck::cast_slice(&m.indices),
+        ]
+    });
+    bake_key(text.iter().map(String::as_bytes).chain(mesh_bytes))
 }
 
 /// The bake's pipeline (two colour targets: normals and UVs, plus depth) and its bind-group layout

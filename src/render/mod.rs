@@ -52,6 +52,7 @@
 //!   an sRGB view of the (plain `Bgra8Unorm`) surface texture; egui draws on the plain view, as
 //!   egui-wgpu expects. So the window shows exactly what tests read back, and F12 saves that frame.
 
+mod atlas_cache;
 mod context;
 mod effects;
 mod gpu;
@@ -68,10 +69,11 @@ mod statics;
 mod target;
 
 // The face: what the rest of the crate and its users reach.
+pub use self::atlas_cache::{AtlasCache, AtlasCacheUse, AtlasSize, bake_key, is_atlas_cache};
 pub use self::context::{RenderContext, RenderError};
 pub use self::effects::{Effects, Overlays, Tiers};
 pub use self::headless::{Headless, PreparedScene};
-pub use self::humans::CrowdAssetsGpu;
+pub use self::humans::{BakeOptions, CrowdAssetsGpu, UploadStats};
 pub use self::metrics::{iou, mask_not, psnr};
 pub use self::overlay::Overlay;
 pub use self::present::Presenter;

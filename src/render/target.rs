@@ -48,25 +48,27 @@ impl OffscreenTarget {
 
     /// Reads the colour target back (sRGB-encoded RGBA8, rows top to bottom).
     pub fn read(&self, ctx: &RenderContext) -> Result<image::RgbaImage, RenderError> {
-        let bytes = read_texture_rgba8(ctx, &self.colour, self.width, self.height, 0)?;
+        let bytes = read_texture_rgba8(ctx, &self.colour, self.width, self.height, 0..1)?;
         image::RgbaImage::from_raw(self.width, self.height, bytes)
             .ok_or_else(|| RenderError::Readback("image size mismatch".into()))
     }
 }
 
-/// Reads one layer of a 4-byte-per-texel texture into tightly packed rows.
+/// Reads `layers` of a 4-byte-per-texel texture (in one copy) into tightly packed rows, layer
+/// after layer.
 pub fn read_texture_rgba8(
     ctx: &RenderContext,
     texture: &wgpu::Texture,
     width: u32,
     height: u32,
-    layer: u32,
+    layers: std::ops::Range<u32>,
 ) -> Result<Vec<u8>, RenderError> {
     let row = width * 4;
     let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let count = layers.len() as u32;
     let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
-        size: u64::from(padded) * u64::from(height),
+        size: u64::from(padded) * u64::from(height) * u64::from(count),
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
@@ -75,7 +77,7 @@ pub fn read_texture_rgba8(
         wgpu::TexelCopyTextureInfo {
             texture,
             mip_level: 0,
-            origin: wgpu::Origin3d { x: 0, y: 0, z: layer },
+            origin: wgpu::Origin3d { x: 0, y: 0, z: layers.start },
             aspect: wgpu::TextureAspect::All,
         },
         wgpu::TexelCopyBufferInfo {
@@ -86,12 +88,12 @@ pub fn read_texture_rgba8(
                 rows_per_image: Some(height),
             },
         },
-        wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        wgpu::Extent3d { width, height, depth_or_array_layers: count },
     );
     ctx.queue.submit([enc.finish()]);
     let data = map_read(ctx, &buffer)?;
-    let mut out = Vec::with_capacity((row * height) as usize);
-    for y in 0..height as usize {
+    let mut out = Vec::with_capacity(row as usize * height as usize * count as usize);
+    for y in 0..height as usize * count as usize {
         let start = y * padded as usize;
         out.extend_from_slice(&data[start..start + row as usize]);
     }

@@ -62,6 +62,11 @@ impl PatchCache {
         if path.is_dir() {
             return Err(fail("is a directory; give a file path".into()));
         }
+        // The cache folder of a first run (or a `--library` in a new folder).
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty() && !d.exists()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| fail(format!("cannot create its folder {} ({e})", dir.display())))?;
+        }
         let how = if path.exists() {
             // Only a file that says it is a cache is ever replaced: anything else may be
             // someone's data.
@@ -193,6 +198,27 @@ impl PatchCache {
 /// hash of its executable), so that a cache of another world, data set or build is rebuilt.
 #[must_use]
 pub fn cache_identity(layout: &StreetLayout, build: &str) -> String {
-    let data = crate::pattern::stable_hash(format!("{:?}", layout.data).as_bytes());
-    format!("{:016x}|{data:016x}|{}|{build}", layout.fingerprint(), env!("CARGO_PKG_VERSION"))
+    format!("{:016x}|{:016x}|{}|{build}", layout.fingerprint(), data_hash(layout), env!("CARGO_PKG_VERSION"))
+}
+
+/// A hash of the data set `layout` generates from (patterns and templates).
+fn data_hash(layout: &StreetLayout) -> u64 {
+    crate::pattern::stable_hash(format!("{:?}", layout.data).as_bytes())
+}
+
+/// Where the patches of `layout`'s world persist when nobody names a file: the user's cache
+/// folder (`$XDG_CACHE_HOME/crowdpatch`, else `~/.cache/crowdpatch`), one file per world — its
+/// layout's fingerprint and data set — so that worlds of other seeds or recipes keep files of
+/// their own instead of rebuilding one in turn (a new build still rebuilds its world's file:
+/// the build is part of [`cache_identity`], not of the name). `None` where neither variable
+/// names an absolute folder (the XDG rule: a relative one is ignored).
+#[must_use]
+pub fn default_cache_path(layout: &StreetLayout) -> Option<PathBuf> {
+    let absolute = |v: std::ffi::OsString| Some(PathBuf::from(v)).filter(|p| p.is_absolute());
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .and_then(absolute)
+        .or_else(|| std::env::var_os("HOME").and_then(absolute).map(|h| h.join(".cache")))?;
+    let world =
+        crate::pattern::stable_hash(format!("{:016x}|{:016x}", layout.fingerprint(), data_hash(layout)).as_bytes());
+    Some(base.join("crowdpatch").join(format!("street-{world:016x}.db")))
 }

@@ -24,7 +24,7 @@ mod street;
 mod svg;
 mod view;
 
-pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache, cache_identity};
+pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache, cache_identity, default_cache_path};
 pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
 pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, overview_eye};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};

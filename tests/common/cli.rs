@@ -3,9 +3,21 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// Runs the binary with `args`, to its end.
+/// Runs the binary with `args`, to its end, with a user cache folder of its own (empty), so
+/// that no run reads what another left there.
 pub fn crowdpatch(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdpatch")).args(args).output().expect("the binary runs")
+    let cache = tempfile::tempdir().expect("a temporary folder");
+    crowdpatch_with_cache(args, cache.path())
+}
+
+/// Runs the binary with `args`, to its end, with `cache` as the user's cache folder
+/// (`XDG_CACHE_HOME`).
+pub fn crowdpatch_with_cache(args: &[&str], cache: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crowdpatch"))
+        .args(args)
+        .env("XDG_CACHE_HOME", cache)
+        .output()
+        .expect("the binary runs")
 }
 
 /// Everything the run printed, stdout then stderr.

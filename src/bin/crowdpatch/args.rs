@@ -292,9 +292,14 @@ pub(crate) struct StreetArgs {
     pub(crate) fast: bool,
     /// Keep the street's patches in this file between runs (the window's and the
     /// headless runs'): a warm start reads them instead of generating them. A file of
-    /// another world, data set or build, or a damaged one, is rebuilt.
-    #[arg(long)]
+    /// another world, data set or build, or a damaged one, is rebuilt. Default: a file per
+    /// world in the user's cache folder (`$XDG_CACHE_HOME/crowdpatch/`, else
+    /// `~/.cache/crowdpatch/`).
+    #[arg(long, conflicts_with = "no_library")]
     pub(crate) library: Option<PathBuf>,
+    /// Keep the patches in memory only: generate every one, read and write no file.
+    #[arg(long)]
+    pub(crate) no_library: bool,
     /// Print the report as one JSON object.
     #[arg(long)]
     pub(crate) json: bool,

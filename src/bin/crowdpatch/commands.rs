@@ -277,18 +277,46 @@ pub(crate) fn export(args: ExportArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// This build's identity for patch caches: a hash of the running executable (any rebuild
+/// This build's identity for the patch and impostor caches: a hash of the running executable (any rebuild
 /// gets a new one, so a cache never outlives the code that generated it).
-fn build_identity() -> Result<String> {
+pub(crate) fn build_identity() -> Result<String> {
     let exe = std::env::current_exe().context("finding the running executable")?;
     let bytes = std::fs::read(&exe).with_context(|| format!("reading {}", exe.display()))?;
     Ok(format!("{:08x}-{}", crc32fast::hash(&bytes), bytes.len()))
 }
 
-/// The street's patch library: in memory, or backed by the cache file at `path`.
-pub(crate) fn patch_library(layout: &StreetLayout, path: Option<&Path>, quiet: bool) -> Result<Arc<PatchLibrary>> {
-    use crowdpatch::world::{CacheOpen, PatchCache, cache_identity};
+/// Where the street's patches persist between runs.
+#[derive(Clone, Copy)]
+pub(crate) enum PatchStore<'a> {
+    /// Nowhere (`--no-library`).
+    Memory,
+    /// In this file (`--library FILE`).
+    File(&'a Path),
+    /// In the user's cache folder, one file per world (the default).
+    UserCache,
+}
+
+impl StreetArgs {
+    /// Where `--library` / `--no-library` say the patches persist.
+    pub(crate) fn store(&self) -> PatchStore<'_> {
+        match (&self.library, self.no_library) {
+            (Some(path), _) => PatchStore::File(path),
+            (None, true) => PatchStore::Memory,
+            (None, false) => PatchStore::UserCache,
+        }
+    }
+}
+
+/// The street's patch library: in memory, or backed by a cache file (see [`PatchStore`]).
+pub(crate) fn patch_library(layout: &StreetLayout, store: PatchStore<'_>, quiet: bool) -> Result<Arc<PatchLibrary>> {
+    use crowdpatch::world::{CacheOpen, PatchCache, cache_identity, default_cache_path};
+    let path = match store {
+        PatchStore::Memory => None,
+        PatchStore::File(path) => Some(path.to_owned()),
+        PatchStore::UserCache => default_cache_path(layout),
+    };
     let Some(path) = path else { return Ok(Arc::new(PatchLibrary::new())) };
+    let path = path.as_path();
     let (cache, how) = PatchCache::open(path, &cache_identity(layout, &build_identity()?))?;
     if !quiet {
         match how {
@@ -312,10 +340,11 @@ pub(crate) fn street_layout(data: DataSet, recipe: Option<&Path>, seed: u64) -> 
 /// `crowdpatch street --headless`: the headless run and its verdict (the window is
 /// `window::open_street`).
 pub(crate) fn street_headless(data: DataSet, args: StreetArgs) -> Result<ExitCode> {
-    let StreetArgs { duration, camera_speed, seed, view_distance, threads, recipe, fast, library, json, .. } = args;
+    let library_store = args.store();
+    let StreetArgs { duration, camera_speed, seed, view_distance, threads, ref recipe, fast, json, .. } = args;
     let layout = street_layout(data, recipe.as_deref(), seed)?;
     let street = StreetConfig { view_ahead: view_distance, threads, ..StreetConfig::default() };
-    let library = patch_library(&layout, library.as_deref(), json)?;
+    let library = patch_library(&layout, library_store, json)?;
     let opts =
         HeadlessOptions { duration, camera_speed, street, real_time: !fast, library, ..HeadlessOptions::default() };
     let bar = progress(0, "walking the street", "steps", json);

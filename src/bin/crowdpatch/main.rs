@@ -65,7 +65,7 @@ fn run() -> Result<ExitCode> {
     let data = load_data(cli.data.as_deref())?;
     let Some(command) = cli.command else {
         #[cfg(feature = "window")]
-        return window::open_street(&cli.window, data, None, 1, 0, None);
+        return window::open_street(&cli.window, data, None, 1, 0, commands::PatchStore::UserCache);
         #[cfg(not(feature = "window"))]
         anyhow::bail!("this build has no window (feature `window`); see `crowdpatch --help` for the headless commands");
     };
@@ -104,7 +104,7 @@ fn street(data: DataSet, a: args::StreetArgs) -> Result<ExitCode> {
         return commands::street_headless(data, a);
     }
     #[cfg(feature = "window")]
-    return window::open_street(&a.window, data, a.recipe.as_deref(), a.seed, a.threads, a.library.as_deref());
+    return window::open_street(&a.window, data, a.recipe.as_deref(), a.seed, a.threads, a.store());
     #[cfg(not(feature = "window"))]
     anyhow::bail!("this build has no window (feature `window`); run `crowdpatch street --headless`");
 }
@@ -144,7 +144,11 @@ fn error_line(e: &anyhow::Error) -> String {
     crowdpatch::text::one_line(&line)
 }
 
+/// When the program started (the window's time to first frame is measured from it).
+pub(crate) static STARTED: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+
 fn main() -> ExitCode {
+    STARTED.get_or_init(std::time::Instant::now);
     match run() {
         Ok(code) => code,
         Err(e) => {

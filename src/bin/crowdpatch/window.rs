@@ -29,6 +29,15 @@ pub(crate) fn open_assets(db: &std::path::Path) -> Result<Assets> {
     Ok(AssetDb::open_or_build(db)?.assets)
 }
 
+/// The impostor atlas cache beside the asset database `db` (`out/assets.db` →
+/// `out/assets.impostors/`).
+pub(crate) fn atlas_cache(db: &Path) -> Result<crowdpatch::render::AtlasCache> {
+    Ok(crowdpatch::render::AtlasCache {
+        folder: db.with_extension("impostors"),
+        build: crate::commands::build_identity()?,
+    })
+}
+
 /// Where deformable meshes are skinned.
 pub(crate) fn skinning(compute: bool) -> crowdpatch::render::Skinning {
     if compute { crowdpatch::render::Skinning::ComputePrepass } else { crowdpatch::render::Skinning::VertexShader }
@@ -50,7 +59,9 @@ pub(crate) fn render(args: crate::args::RenderArgs) -> Result<std::process::Exit
     let prepared = PreparedScene::new(&desc, &assets, time);
     let mut settings = prepared.settings.clone();
     settings.lod_debug |= lod_debug;
-    let mut h = Headless::new(&assets, &prepared.kits_in_use(), None, skinning(compute_skinning), (width, height))?;
+    let cache = atlas_cache(&db)?;
+    let bake = crowdpatch::render::BakeOptions { cache: Some(&cache), ..Default::default() };
+    let mut h = Headless::new(&assets, &prepared.kits_in_use(), &bake, skinning(compute_skinning), (width, height))?;
     let (img, stats) = h.shot(&assets, &prepared, &settings)?;
     if stats.compute_fallback {
         eprintln!(
@@ -107,7 +118,7 @@ pub(crate) fn open_street(
     recipe: Option<&Path>,
     seed: u64,
     threads: usize,
-    library: Option<&Path>,
+    library: crate::commands::PatchStore<'_>,
 ) -> Result<ExitCode> {
     use crowdpatch::app::WorldScene;
     use crowdpatch::world::StreetConfig;
@@ -169,6 +180,8 @@ fn run(
     let first = ViewerSettings::default();
     scene.step(eye, 0.0, 0.0, &first.effects, StepOptions { density: 1.0, view: None }, assets)?;
     spinner.finish_and_clear();
+    let started = *crate::STARTED.get_or_init(std::time::Instant::now);
+    let first_view_s = started.elapsed().as_secs_f64();
     let settings_path =
         if args.no_settings { None } else { Some(args.settings.clone().unwrap_or_else(ViewerSettings::default_path)) };
     let options = ViewerOptions {
@@ -184,6 +197,8 @@ fn run(
         title: title.into(),
         start,
         effects: args.effects.as_deref().map(crowdpatch::render::Effects::load).transpose()?,
+        started,
+        atlas_cache: Some(atlas_cache(&args.assets)?),
     };
     let report = run_viewer(options, assets, scene)?;
     // What was not measured (no frame interval, no street) prints "—", never 0. The line is
@@ -208,6 +223,23 @@ fn run(
         report.last.draw_calls,
         report.last.shadow_draw_calls
     );
+    if let Some(first) = report.first_frame_s {
+        use crowdpatch::render::AtlasCacheUse;
+        let u = &report.upload;
+        let atlases = format!("{} keyframes, {:.0} MB", u.impostor_keyframes, u.atlas_bytes as f64 / 1e6);
+        let how = match &u.atlas_cache {
+            AtlasCacheUse::Off => format!("baked ({atlases}), not cached"),
+            AtlasCacheUse::Read(path) => format!("read from {} ({atlases})", path.display()),
+            AtlasCacheUse::Written { path, why } => {
+                format!("baked ({atlases}) and cached in {} ({why})", path.display())
+            }
+            AtlasCacheUse::NotWritten { why, .. } => format!("baked ({atlases}), not cached: {why}"),
+        };
+        println!(
+            "first frame {first:.2} s after start: the first view ready at {first_view_s:.2} s, then the GPU set-up {:.2} s, of which the impostor atlases {:.2} s ({how})",
+            report.gpu_setup_s, u.bake_seconds
+        );
+    }
     if let Some(path) = &args.frames_json {
         write_atomic(path, serde_json::to_string(&report.frame_ms)?.as_bytes())?;
     }

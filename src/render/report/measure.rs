@@ -9,6 +9,7 @@ use crate::crowd::assets::{Action, ArmAction, SubAction};
 use crate::crowd::frame::LodConfig;
 use crate::render::context::RenderError;
 use crate::render::headless::{Headless, PreparedScene};
+use crate::render::humans::BakeOptions;
 use crate::render::metrics::{iou, mask_not, psnr};
 use crate::render::renderer::{FrameSettings, FrameStats, PassTimes, Skinning};
 use crate::render::scene::{CameraDesc, CrowdDesc, GroundDesc, SceneDesc, ShadowDesc};
@@ -178,7 +179,7 @@ pub fn run_render_report(
 ) -> Result<RenderReport, RenderError> {
     let walk = assets.kits.lookup(Action::Walk, SubAction::None, ArmAction::None, ArmAction::None).to_vec();
     progress("uploading the templates and baking the impostors");
-    let mut h = Headless::new(assets, &walk, None, opts.skinning, (opts.width, opts.height))?;
+    let mut h = Headless::new(assets, &walk, &BakeOptions::default(), opts.skinning, (opts.width, opts.height))?;
     let upload = h.renderer.assets.stats.clone();
     let rows = measure_rows(&mut h, assets, opts, &mut progress)?;
     let shadows = measure_shadows(&mut h, assets, opts, &mut progress)?;
@@ -298,7 +299,7 @@ fn measure_skinning(
         Skinning::ComputePrepass => Skinning::VertexShader,
     };
     progress("skinning: the other path");
-    let mut h2 = Headless::new(assets, walk, None, other, (opts.width, opts.height))?;
+    let mut h2 = Headless::new(assets, walk, &BakeOptions::default(), other, (opts.width, opts.height))?;
     let mut skinning = Vec::new();
     let largest = opts.counts.iter().copied().max().unwrap_or(0);
     let small = opts.counts.iter().copied().filter(|&c| c < largest).max().unwrap_or(largest);
