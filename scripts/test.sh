@@ -56,6 +56,8 @@ fi
 # tests below).
 log "cargo doc (core, warnings denied)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --no-default-features
+log "cargo doc (render and window, warnings denied)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
 
 # --- tests ------------------------------------------------------------------------------
 # Unit, integration and property tests of the core (1,000 property cases by default).

@@ -8,11 +8,15 @@
 //! [`patch`]es → [`library`] → world → crowd → render. The core is pure: it knows nothing of
 //! graphics.
 
+// Every public item says what it is (CI denies warnings, so an undocumented one fails it).
+#![warn(missing_docs)]
+
 #[cfg(feature = "render")]
 pub mod app;
 pub mod crowd;
 pub mod export;
 pub mod geom;
+pub mod glb;
 pub mod library;
 pub mod limits;
 pub mod output;

@@ -44,6 +44,7 @@ pub const PERIOD_MAX: f64 = 60.0;
 /// `PERIOD_MAX / STEP_MIN` steps, and the rounded step plus the crossing hold stays within
 /// [`CROSSING_HORIZON`] for every period in range.
 pub const STEP_MIN: f64 = 0.01;
+/// Coarsest phase-grid step h the command line accepts, seconds.
 pub const STEP_MAX: f64 = 0.5;
 /// Most worker threads any command starts.
 pub const MAX_THREADS: usize = 256;
@@ -55,7 +56,9 @@ pub const MAX_THREADS: usize = 256;
 pub struct FlagRange {
     /// What the value is, for the error ("the period must be a number in [2, 60] s").
     pub what: &'static str,
+    /// Smallest accepted value, inclusive, in `unit`.
     pub lo: f64,
+    /// Largest accepted value, inclusive, in `unit`.
     pub hi: f64,
     /// Empty for a count.
     pub unit: &'static str,
@@ -77,26 +80,47 @@ impl FlagRange {
 pub mod flags {
     use super::{FlagRange, MAX_THREADS, PERIOD_MAX, PERIOD_MIN, STEP_MAX, STEP_MIN};
 
+    /// `bake --period`: the period π, [`PERIOD_MIN`] to [`PERIOD_MAX`] seconds.
     pub const PERIOD: FlagRange = FlagRange::new("the period", PERIOD_MIN, PERIOD_MAX, "s");
+    /// `bake --step`: the phase-grid step h, [`STEP_MIN`] to [`STEP_MAX`] seconds.
     pub const STEP: FlagRange = FlagRange::new("the phase step", STEP_MIN, STEP_MAX, "s");
+    /// `--threads`: worker threads, 0 (one per core) to [`MAX_THREADS`].
     pub const THREADS: FlagRange = FlagRange::new("worker threads", 0.0, MAX_THREADS as f64, "");
+    /// `bake --count`: patches in the library, 1 to 1 000 000.
     pub const BAKE_COUNT: FlagRange = FlagRange::new("patches in the library", 1.0, 1e6, "");
+    /// `demo --count`: patches per template, 1 to 1000.
     pub const DEMO_COUNT: FlagRange = FlagRange::new("patches per template", 1.0, 1000.0, "");
+    /// `--sample-dt`: sampling step of exported trajectories and glTF keyframes, 0.001 to 60 s.
     pub const SAMPLE_DT: FlagRange = FlagRange::new("the sampling step", 0.001, 60.0, "s");
+    /// `--seconds` of the exports: recorded or animated time, 0 to 3600 s.
     pub const RECORDED: FlagRange = FlagRange::new("the recorded time", 0.0, 3600.0, "s");
+    /// `street --duration`: simulated seconds, 0 to 86 400 (a day).
     pub const STREET_DURATION: FlagRange = FlagRange::new("the duration", 0.0, 86_400.0, "s");
+    /// `street --camera-speed`: camera speed along the street, -1000 to 1000 m/s (negative: westward).
     pub const CAMERA_SPEED: FlagRange = FlagRange::new("the camera speed", -1000.0, 1000.0, "m/s");
+    /// `street --view-distance`: metres of street in view ahead of the camera, 8 to 10 000.
     pub const VIEW_DISTANCE: FlagRange = FlagRange::new("the view distance", 8.0, 10_000.0, "m");
+    /// `city --margin`: margin around the buildings when the map gives no boundary, 0 to 10 000 m.
     pub const MARGIN: FlagRange = FlagRange::new("the margin", 0.0, 10_000.0, "m");
+    /// `--from` / `--to` of the exports: a position along the street, ±1 000 000 m.
     pub const STREET_X: FlagRange = FlagRange::new("a position along the street", -1e6, 1e6, "m");
+    /// `--width` / `--height`: a window or image side, 16 to 8192 pixels.
     pub const PIXELS: FlagRange = FlagRange::new("a side in pixels", 16.0, 8192.0, "");
+    /// `render --time`: the animation clock, 0 to 86 400 s.
     pub const ANIMATION_CLOCK: FlagRange = FlagRange::new("the animation clock", 0.0, 86_400.0, "s");
+    /// `--screenshot-after`: frames rendered before the screenshot, 1 to 1 000 000.
     pub const SCREENSHOT_AFTER: FlagRange = FlagRange::new("frames before the screenshot", 1.0, 1e6, "");
+    /// `--frames` of the render and street reports: timed frames, 1 to 1000.
     pub const FRAMES: FlagRange = FlagRange::new("timed frames", 1.0, 1000.0, "");
+    /// `report render --counts`: each crowd size, 1 to 1 000 000 walkers.
     pub const CROWD_SIZE: FlagRange = FlagRange::new("a crowd size", 1.0, 1e6, "");
+    /// `report realism --seconds`: seconds each source is watched after the warm-up, 10 to 3600.
     pub const WATCH: FlagRange = FlagRange::new("the watch", 10.0, 3600.0, "s");
+    /// `--patches` of the accuracy and realism reports: inputs or patches drawn, 1 to 1000.
     pub const REPORT_PATCHES: FlagRange = FlagRange::new("inputs or patches", 1.0, 1000.0, "");
+    /// `report street --fly-seconds`: seconds of the fly-through, 1 to 3600.
     pub const FLY_SECONDS: FlagRange = FlagRange::new("the fly-through", 1.0, 3600.0, "s");
+    /// `report world --distance`: metres flown per variant count, 100 to 1 000 000.
     pub const WORLD_DISTANCE: FlagRange = FlagRange::new("the distance", 100.0, 1e6, "m");
 }
 

@@ -87,20 +87,59 @@ impl FileKind {
 /// what to do.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
+    /// The output path is an existing directory; give a file name inside it.
     #[error("{}: is a directory; give a file name inside it", .path.display())]
-    IsDirectory { path: PathBuf },
+    IsDirectory {
+        /// The refused output path.
+        path: PathBuf,
+    },
+    /// The output path is a symbolic link, which the atomic rename would replace by a file.
     #[error("{}: is a symbolic link; give the path of a regular file (the link would be replaced by a file)", .path.display())]
-    Symlink { path: PathBuf },
+    Symlink {
+        /// The refused output path.
+        path: PathBuf,
+    },
+    /// The output path is a device, pipe, socket or other non-regular file.
     #[error("{}: is not a regular file (a device, pipe or socket); give the path of a regular file", .path.display())]
-    NotAFile { path: PathBuf },
+    NotAFile {
+        /// The refused output path.
+        path: PathBuf,
+    },
+    /// The output is the same file as one of the command's inputs (also through a link or `..`).
     #[error("{}: is also an input of this command ({}); write the output to another file", .path.display(), .input.display())]
-    SameAsInput { path: PathBuf, input: PathBuf },
+    SameAsInput {
+        /// The refused output path.
+        path: PathBuf,
+        /// The input it names, as the command was given it.
+        input: PathBuf,
+    },
+    /// The output path holds a crowdpatch database of another kind; refused unless `force`.
     #[error("{}: already holds {}, which this would replace with {}; choose another path, or pass --force to replace it", .path.display(), .found.describe(), .writing.describe())]
-    WouldReplace { path: PathBuf, found: FileKind, writing: FileKind },
+    WouldReplace {
+        /// The refused output path.
+        path: PathBuf,
+        /// What the path holds now.
+        found: FileKind,
+        /// What the command was about to write there.
+        writing: FileKind,
+    },
+    /// The nearest existing ancestor of a new output path is a file, not a directory.
     #[error("{}: {} is not a directory; give a path inside a directory", .path.display(), .parent.display())]
-    ParentNotADirectory { path: PathBuf, parent: PathBuf },
+    ParentNotADirectory {
+        /// The refused output path.
+        path: PathBuf,
+        /// Its existing ancestor that is not a directory.
+        parent: PathBuf,
+    },
+    /// Inspecting, creating, writing, syncing or renaming the file failed (permissions, a full
+    /// disk, …); the target is left as it was.
     #[error("{}: cannot write: {source}; check the path, its permissions and the free disk space", .path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The target path (not the temporary file).
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
 }
 
 /// Checks, before any work, that `path` may receive a file of `writing`'s kind: see the

@@ -9,11 +9,28 @@ use serde::de::DeserializeOwned;
 /// A RON file that could not be read or parsed.
 #[derive(Debug, thiserror::Error)]
 pub enum RonFileError {
+    /// The file could not be read (missing, unreadable, not UTF-8); check the path.
     #[error("{}: cannot read: {source}", .path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file that was to be read.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
     /// `hint` says what to do (e.g. which shipped files show a working example).
     #[error("{}:{line}:{column}: {message} ({hint})", .path.display())]
-    Syntax { path: PathBuf, line: usize, column: usize, message: String, hint: &'static str },
+    Syntax {
+        /// The file that failed to parse.
+        path: PathBuf,
+        /// Line of the first error, counted from 1.
+        line: usize,
+        /// Column of the first error, counted from 1.
+        column: usize,
+        /// What RON's parser objected to (a syntax error or a field serde refused).
+        message: String,
+        /// What to do, e.g. which shipped files show a working example.
+        hint: &'static str,
+    },
 }
 
 /// Reads the file at `path` as text.

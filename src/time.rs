@@ -21,7 +21,9 @@ pub fn circular_difference(a: f64, b: f64, period: f64) -> f64 {
 /// The phase grid: `steps` samples per period.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhaseGrid {
+    /// The period π, seconds (> 0).
     pub period: f64,
+    /// Phase samples per period, `N` ≥ 1; the step is `h = π / N`.
     pub steps: u32,
 }
 
@@ -34,6 +36,7 @@ impl PhaseGrid {
         Self { period, steps }
     }
 
+    /// The grid step `h = π / N`, seconds.
     #[must_use]
     pub fn step(&self) -> f64 {
         self.period / f64::from(self.steps)

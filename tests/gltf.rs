@@ -189,3 +189,133 @@ fn export_gltf_refuses_what_it_cannot_write_with_one_line() {
         assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "{extra:?} wrote something");
     }
 }
+
+/// A human template as a rigged character (`export-gltf --template`): 0 validator errors, and
+/// read back with the `gltf` crate its skin is the template's skeleton (names, hierarchy), its
+/// inverse bind matrices invert the bind posture its node hierarchy gives, its mesh is the
+/// LOD's with weights summing to 1, and every animation, read at its keyframes, poses the
+/// skeleton as the project's own `evaluate` does (world joint positions within 0.1 mm) — the
+/// reader composes the node transforms itself, sharing no code with the writer.
+#[test]
+fn a_template_glb_is_a_rigged_character_that_moves_as_the_project_animates_it() {
+    use crowdpatch::crowd::assets::{AnimationCache, AssetDb, Detail, PoseOutput, evaluate};
+    use glam::{Mat4, Quat, Vec3};
+
+    let dir = tempfile::tempdir().unwrap();
+    let db = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-tests-assets.db");
+    let assets = AssetDb::open_or_build(&db).expect("asset database").assets;
+    let t = &assets.templates[1];
+    let name = &t.template.name;
+    let glb = dir.path().join("human.glb");
+    let o = crowdpatch(&["export-gltf", "--template", name, "--appearance", "2", "--db", s(&db), "--out", s(&glb)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (errors, messages) = validate(&glb);
+    assert_eq!(errors, 0, "{messages}");
+
+    let bytes = std::fs::read(&glb).unwrap();
+    let g = gltf::Gltf::from_slice(&bytes).expect("a GLB the gltf crate reads");
+    let blob = g.blob.clone().expect("a BIN chunk");
+    let skin = g.skins().next().expect("a skin");
+    let joints: Vec<usize> = skin.joints().map(|n| n.index()).collect();
+    let skeleton = &t.template.skeleton;
+    assert_eq!(joints.len(), skeleton.joints.len());
+    let mut parent = HashMap::new();
+    for n in g.nodes() {
+        for c in n.children() {
+            parent.insert(c.index(), n.index());
+        }
+    }
+    for (j, joint) in skeleton.joints.iter().enumerate() {
+        let node = g.nodes().nth(joints[j]).unwrap();
+        assert_eq!(node.name(), Some(joint.name.as_str()));
+        assert_eq!(parent.get(&joints[j]).copied(), joint.parent.map(|p| joints[usize::from(p)]), "{}", joint.name);
+    }
+    // World transforms of the joints from local ones, parents first (as glTF composes them).
+    let world_of = |local: &dyn Fn(usize) -> Mat4| -> Vec<Mat4> {
+        let mut world: Vec<Mat4> = Vec::with_capacity(joints.len());
+        for (j, joint) in skeleton.joints.iter().enumerate() {
+            let up = joint.parent.map_or(Mat4::IDENTITY, |p| world[usize::from(p)]);
+            world.push(up * local(j));
+        }
+        world
+    };
+    let rest: Vec<(Vec3, Quat)> = joints
+        .iter()
+        .map(|&n| {
+            let (t, r, _) = g.nodes().nth(n).unwrap().transform().decomposed();
+            (Vec3::from(t), Quat::from_array(r))
+        })
+        .collect();
+    let bind = world_of(&|j| Mat4::from_rotation_translation(rest[j].1, rest[j].0));
+    let reader = skin.reader(|_| Some(&blob[..]));
+    let inverse: Vec<Mat4> =
+        reader.read_inverse_bind_matrices().unwrap().map(|m| Mat4::from_cols_array_2d(&m)).collect();
+    for (j, (ib, w)) in inverse.iter().zip(&bind).enumerate() {
+        assert!((*ib * *w).abs_diff_eq(Mat4::IDENTITY, 1e-4), "joint {j}: inverse bind · bind is not the identity");
+    }
+
+    let mesh = &t.template.lods[0];
+    let prim = g.meshes().next().unwrap().primitives().next().unwrap();
+    let r = prim.reader(|_| Some(&blob[..]));
+    let positions: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
+    assert_eq!(positions.len(), mesh.positions.len());
+    assert!(positions.iter().zip(&mesh.positions).all(|(a, b)| Vec3::from(*a).distance(*b) < 1e-6));
+    let weights: Vec<[f32; 4]> = r.read_weights(0).unwrap().into_f32().collect();
+    assert!(weights.iter().all(|w| (w.iter().sum::<f32>() - 1.0).abs() < 1e-5));
+    let vj: Vec<[u16; 4]> = r.read_joints(0).unwrap().into_u16().collect();
+    assert_eq!(vj, mesh.joints);
+    let colours: Vec<[f32; 4]> = r.read_colors(0).unwrap().into_rgba_f32().collect();
+    let set = &t.template.appearances[2];
+    assert!(colours.iter().zip(&mesh.regions).all(|(c, &reg)| c[..3] == set.colours[usize::from(reg)]));
+
+    // Every clip an animation; each read at its keyframes poses the skeleton as `evaluate`.
+    let clips: Vec<_> = t.skeletal.iter().filter(|c| !c.keyframes.is_empty() && c.frequency > 0.0).collect();
+    assert_eq!(g.animations().count(), clips.len());
+    let (mut cache, mut pose) = (AnimationCache::new(skeleton), PoseOutput::default());
+    let mut worst = 0f32;
+    for (anim, clip) in g.animations().zip(&clips) {
+        assert_eq!(anim.name(), Some(clip.name.as_str()));
+        let mut rotations: HashMap<usize, Vec<Quat>> = HashMap::new();
+        let mut translations: HashMap<usize, Vec<Vec3>> = HashMap::new();
+        for ch in anim.channels() {
+            let r = ch.reader(|_| Some(&blob[..]));
+            let node = ch.target().node().index();
+            match r.read_outputs().unwrap() {
+                ReadOutputs::Rotations(q) => {
+                    rotations.insert(node, q.into_f32().map(Quat::from_array).collect());
+                }
+                ReadOutputs::Translations(p) => {
+                    translations.insert(node, p.map(Vec3::from).collect());
+                }
+                _ => panic!("{}: an unexpected channel", clip.name),
+            }
+        }
+        for k in [0, clip.keyframes.len() / 2, clip.keyframes.len() - 1] {
+            let world = world_of(&|j| {
+                let n = joints[j];
+                let q = rotations.get(&n).map_or(rest[j].1, |v| v[k]);
+                let p = translations.get(&n).map_or(rest[j].0, |v| v[k]);
+                Mat4::from_rotation_translation(q, p)
+            });
+            evaluate(skeleton, clip, k as f32 / clip.frequency, Detail::Full, &mut cache, &mut pose);
+            for (w, expected) in world.iter().zip(&pose.world) {
+                worst = worst.max(w.w_axis.truncate().distance(expected.translation));
+            }
+        }
+    }
+    assert!(worst < 1e-4, "{}: a joint {worst} m from where the project poses it", t.template.name);
+
+    // What cannot be exported is refused in one line, exit 2, nothing written.
+    for (extra, says) in [
+        (&["--template", "nobody"][..], "has no template \"nobody\""),
+        (&["--template", name, "--lod", "9"][..], "not 9"),
+        (&["--template", name, "--appearance", "999"][..], "not 999"),
+    ] {
+        let out = dir.path().join("refused.glb");
+        let o = crowdpatch(&[&["export-gltf", "--db", s(&db), "--out", s(&out)][..], extra].concat());
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {t}");
+        assert!(t.contains(says) && t.lines().count() == 1, "{extra:?}: {t}");
+        assert!(!out.exists(), "{extra:?} wrote a file");
+    }
+}

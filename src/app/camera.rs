@@ -19,9 +19,11 @@ pub enum CameraMode {
     AutoWalk,
 }
 
+/// Eye height when walking, metres above the ground.
 pub const EYE_HEIGHT: f64 = 1.7;
 pub const WALK_SPEED: f64 = 1.4;
 pub const RUN_SPEED: f64 = 4.0;
+/// Fastest flight, m/s (the run key's doubling included).
 pub const MAX_FLY_SPEED: f64 = 30.0;
 /// Easing rate of the velocity, 1/s.
 const EASE: f64 = 8.0;
@@ -62,11 +64,15 @@ pub struct CameraInput {
 /// The camera's state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CameraRig {
+    /// Walk, fly or auto-walk.
     pub mode: CameraMode,
+    /// Eye position, world metres (y = [`EYE_HEIGHT`] on foot, 0.5–400 m in flight).
     pub position: DVec3,
     /// Radians: yaw about +y (0 looks along +x), pitch up.
     pub yaw: f64,
+    /// Pitch, radians above the horizon, within ±1.45.
     pub pitch: f64,
+    /// Current velocity, m/s, eased towards the input's target velocity.
     pub velocity: DVec3,
     /// Fly speed at full stick, m/s (clamped to [`MAX_FLY_SPEED`]).
     pub fly_speed: f64,

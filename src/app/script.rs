@@ -23,6 +23,7 @@ pub struct ScriptKey {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlyScript {
+    /// Keyframes of eye and target, at least one, times strictly increasing.
     pub keys: Vec<ScriptKey>,
     /// Simulated seconds per frame; `None`: real time.
     #[serde(default)]
@@ -46,10 +47,13 @@ pub enum ScriptError {
 }
 
 impl FlyScript {
+    /// Reads and checks a script file (RON).
     pub fn load(path: &Path) -> Result<Self, ScriptError> {
         Self::parse(path, &ron_file::read_text(path)?)
     }
 
+    /// Parses and checks script text (`path` names it in errors): finite keys, eye apart from
+    /// target, increasing times, `fixed_step` in (0, 1] s.
     pub fn parse(path: &Path, text: &str) -> Result<Self, ScriptError> {
         let s: Self = ron_file::parse(path, text, "see templates/scripts/ for working scripts")?;
         let invalid = |why: String| ScriptError::Invalid { path: path.to_owned(), why };
@@ -84,6 +88,7 @@ impl FlyScript {
         Self { keys: vec![at(0.0), at(seconds)], fixed_step, exit_at_end: true }
     }
 
+    /// Seconds from the first key to the last.
     #[must_use]
     pub fn duration(&self) -> f64 {
         self.keys.last().map_or(0.0, |k| k.t) - self.keys.first().map_or(0.0, |k| k.t)

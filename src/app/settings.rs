@@ -17,17 +17,24 @@ use crate::ron_file::{self, RonFileError};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ViewerSettings {
+    /// What the frame draws: shadows, LOD tiers, endogenous people, accessories, objects, overlays.
     pub effects: Effects,
+    /// The LOD selector's thresholds, metres of score.
     pub lod: LodConfig,
     /// Metres of street shown ahead of the camera.
     pub view_distance: f64,
     /// Street density, 0..1: the fraction of walkers shown, chosen by id so the same people
     /// stay (the world still simulates all of them; endogenous people are not thinned).
     pub density: f32,
+    /// Simulated seconds per real second, 0..=100.
     pub time_scale: f64,
+    /// The world's clock stands still (the camera still moves).
     pub paused: bool,
+    /// Walk, fly or auto-walk, as the viewer starts.
     pub camera_mode: CameraMode,
+    /// Fly speed at full stick, m/s, 0..=[`crate::app::MAX_FLY_SPEED`].
     pub fly_speed: f64,
+    /// Radians of look per pixel of mouse motion, |s| ≤ 0.1 (negative: inverted).
     pub mouse_sensitivity: f32,
 }
 

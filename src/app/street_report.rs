@@ -31,10 +31,15 @@ use crate::world::{PatchLibrary, StreetConfig, StreetLayout};
 /// (JSON, read back as [`WindowStats`]).
 #[derive(Clone, Copy, Debug)]
 pub struct WindowJob<'a> {
+    /// Window width and height, pixels.
     pub size: (u32, u32),
+    /// The viewer settings file (RON) the window starts with.
     pub settings: &'a Path,
+    /// The fly-through script (RON) the window plays, then exits.
     pub script: &'a Path,
+    /// The asset database the window opens.
     pub assets: &'a Path,
+    /// Where the window writes its [`WindowStats`] (JSON).
     pub stats: &'a Path,
 }
 
@@ -53,20 +58,25 @@ pub enum WindowRunner<'a> {
 /// What the street report measures.
 #[derive(Clone, Debug)]
 pub struct StreetReportOptions {
+    /// Frame sizes (width, height), pixels; pacing runs at the last.
     pub sizes: Vec<(u32, u32)>,
     /// View distance of the book's scene, metres, and the walkers it shows.
     pub book_view: f64,
+    /// Walkers in view the book's scene is thinned to (the density is chosen to show them).
     pub book_walkers: u32,
     /// Measured headless frames per size (after warm-up).
     pub frames: u32,
     /// The fly-through: seconds and speed.
     pub fly_seconds: f64,
+    /// Speed of the fly-through, m/s.
     pub fly_speed: f64,
     /// The stress fly-through (generation falls behind): seconds and speed.
     pub stress_seconds: f64,
+    /// Speed of the stress fly-through, m/s.
     pub stress_speed: f64,
     /// The asset database the window opens.
     pub db: PathBuf,
+    /// The impostor view layout of the headless bakes (smaller than the templates' by default).
     pub impostor_layout: ViewLayout,
 }
 
@@ -154,15 +164,24 @@ pub struct WindowRun {
     pub summary: String,
 }
 
+/// What `crowdpatch report street` found (also written as JSON).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StreetReport {
+    /// The headless adapter: "name (backend, device type)".
     pub adapter: String,
+    /// Street density (fraction of walkers shown, 0..1) that shows the book's walker count.
     pub density: f32,
     /// Walkers in view at full density, and endogenous people in view (not thinned).
     pub walkers_in_view: u32,
+    /// Endogenous people in view (idle, talking, seated; density does not thin them).
     pub endogenous_in_view: u32,
+    /// The book's scene headless, one row per size.
     pub book: Vec<BookFrame>,
+    /// Headless frame pacing: the fly-through and the stress run, each with a world that
+    /// waits for its patches and one that never blocks.
     pub pacing: Vec<Pacing>,
+    /// The real window's runs: the book's scene at every size, then the fly-through (empty
+    /// when it was not measured).
     pub window: Vec<WindowRun>,
     /// Why the window was not measured, when it was not.
     pub window_note: Option<String>,

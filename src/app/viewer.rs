@@ -31,18 +31,30 @@ use crate::world::WorldError;
 /// Why the window could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewerError {
+    /// No display (neither `DISPLAY` nor `WAYLAND_DISPLAY`), or winit could not open the event
+    /// loop or the window; the text says why.
     #[error(
         "no display to open a window on ({0}); run it in a desktop session or under `xvfb-run -a`, or use the headless commands: `crowdpatch street --headless`, `crowdpatch render --scene FILE`, `crowdpatch report`"
     )]
     NoDisplay(String),
+    /// No adapter or surface for the window, or a GPU error while rendering.
     #[error(transparent)]
     Render(#[from] RenderError),
+    /// The street or city world refused a step or a view distance.
     #[error(transparent)]
     World(#[from] WorldError),
+    /// The viewer settings file could not be read or written.
     #[error(transparent)]
     Settings(#[from] SettingsError),
+    /// A screenshot (PNG) could not be encoded or written.
     #[error("{}: cannot write the screenshot: {source}", .path.display())]
-    Screenshot { path: PathBuf, source: image::ImageError },
+    Screenshot {
+        /// The screenshot's file.
+        path: PathBuf,
+        /// Why encoding or writing failed.
+        source: image::ImageError,
+    },
+    /// The window statistics asked for by [`STATS_ENV`] could not be written.
     #[error(transparent)]
     Stats(#[from] WindowStatsError),
 }
@@ -50,13 +62,17 @@ pub enum ViewerError {
 /// How the window runs.
 #[derive(Clone, Debug)]
 pub struct ViewerOptions {
+    /// Initial window width, pixels (at least 64).
     pub width: u32,
+    /// Initial window height, pixels (at least 64).
     pub height: u32,
     /// Where settings persist (`None`: not read, not written).
     pub settings_path: Option<PathBuf>,
+    /// A scripted camera path that replaces the user's camera (`None`: the camera rig).
     pub script: Option<FlyScript>,
     /// Render this many frames, then write `screenshot`.
     pub screenshot_after: Option<u32>,
+    /// The PNG file `screenshot_after` writes.
     pub screenshot: PathBuf,
     /// Close after the screenshot (or at the script's end).
     pub exit: bool,
@@ -64,6 +80,7 @@ pub struct ViewerOptions {
     pub lod_debug: bool,
     /// Absolute world time at start, seconds.
     pub start_time: f64,
+    /// The window's title.
     pub title: String,
     /// Where the camera starts (default: auto-walking the street, or the saved mode).
     pub start: Option<CameraRig>,
@@ -78,14 +95,19 @@ pub struct ViewerOptions {
 /// What a run did (printed by the binary).
 #[derive(Clone, Debug, Default)]
 pub struct ViewerReport {
+    /// The window's adapter: "name (backend, device type)".
     pub adapter: String,
+    /// Frames drawn.
     pub frames: u32,
     /// Interval between frames, ms (the first frame excluded).
     pub frame_ms: Vec<f64>,
+    /// What the last frame did.
     pub last: FrameStats,
+    /// Screenshots written, in order (`screenshot_after` and F12).
     pub screenshots: Vec<PathBuf>,
     /// Street steps that left a cell out because its patch was not generated yet.
     pub late_steps: u64,
+    /// Size of the last frame drawn, pixels.
     pub size: (u32, u32),
     /// Seconds from [`ViewerOptions::started`] to the end of the first frame (`None`: no
     /// frame was drawn).

@@ -13,8 +13,11 @@ pub const STATS_ENV: &str = "CROWDPATCH_WINDOW_STATS_JSON";
 /// What a window run measured.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WindowStats {
+    /// Frames the window drew.
     pub frames: u32,
+    /// Size of its last frame, pixels.
     pub size: (u32, u32),
+    /// The window's adapter: "name (backend, device type)".
     pub adapter: String,
     /// Interval between frames, ms (the first frame excluded).
     pub frame_ms: Vec<f64>,
@@ -30,12 +33,30 @@ pub struct WindowStats {
 /// Why the statistics could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum WindowStatsError {
+    /// The statistics could not be serialised or the file written.
     #[error("{}: cannot write the window's statistics: {source}", .path.display())]
-    Write { path: PathBuf, source: std::io::Error },
+    Write {
+        /// The statistics file.
+        path: PathBuf,
+        /// The I/O (or serialisation) error.
+        source: std::io::Error,
+    },
+    /// The file could not be read.
     #[error("{}: cannot read the window's statistics: {source}", .path.display())]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        /// The statistics file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not JSON of [`WindowStats`].
     #[error("{}: the window's statistics are not valid JSON: {source}", .path.display())]
-    Parse { path: PathBuf, source: serde_json::Error },
+    Parse {
+        /// The statistics file.
+        path: PathBuf,
+        /// Where and why the JSON does not parse.
+        source: serde_json::Error,
+    },
 }
 
 impl WindowStats {

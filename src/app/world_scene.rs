@@ -80,15 +80,23 @@ pub enum Source {
 
 /// A world, ready to be drawn.
 pub struct WorldScene {
+    /// The world the walkers come from: the streamed street or a city.
     pub source: Source,
+    /// The last step's bodies and patch cells (render frame), built from the walkers and the
+    /// patches' endogenous people.
     pub crowd: CrowdBodies,
+    /// The patches' ground and objects, render frame; rebuilt only when the loaded patches,
+    /// the origin or the effects asking for them change.
     pub statics: Statics,
+    /// The debug overlay's lines, rebuilt each step the effects ask for an overlay (else empty).
     pub overlay: Overlay,
     /// Render-frame origin in the world plane: positions handed on are relative to it.
     pub origin: DVec2,
     walkers: Vec<WalkerView>,
     statics_key: Option<u64>,
+    /// CPU milliseconds of the last step's stages.
     pub timings: SceneTimings,
+    /// Patches, walkers and endogenous people of the last step.
     pub counts: SceneCounts,
 }
 
@@ -162,6 +170,7 @@ impl WorldScene {
         &self.walkers
     }
 
+    /// The population of patches and walkers: the street world's, or the city's.
     pub fn population(&self) -> &Population {
         population_of(&self.source)
     }

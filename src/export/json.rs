@@ -20,12 +20,19 @@ pub const MAX_EXPORT_BYTES: u64 = 16 << 30;
 /// An export held in memory whole; [`ExportStream`] writes the same text one patch at a time.
 #[derive(Serialize)]
 pub struct ExportDocument {
+    /// Always `"crowdpatch-export"`: names the schema to a reader.
     pub format: &'static str,
+    /// Schema version, always 1.
     pub version: u32,
+    /// The period π in seconds, the same for every patch.
     pub period: f64,
+    /// Walker body radius in metres.
     pub walker_radius: f32,
+    /// Slowest and fastest walking speeds, m/s.
     pub limits: ExportLimits,
+    /// The patches, in the order given (in a world export a patch's index is its `id`).
     pub patches: Vec<ExportPatch>,
+    /// Trajectory hand-overs between patches of a world; empty for a library export.
     pub links: Vec<ExportLink>,
 }
 
@@ -33,7 +40,9 @@ pub struct ExportDocument {
 /// (patch = index in `patches`, which is also its `id` in a world export).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct ExportLink {
+    /// `[patch, exo]` of the trajectory that ends at the shared edge.
     pub from: [usize; 2],
+    /// `[patch, exo]` of the trajectory that starts there: the same walker, handed over.
     pub to: [usize; 2],
 }
 
@@ -239,8 +248,11 @@ pub fn export_world(
 /// Why a streamed export stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
+    /// The writer failed (disk full, closed pipe, …); the document written so far is cut short.
     #[error("writing the export: {0}")]
     Io(#[from] std::io::Error),
+    /// The next write would pass [`MAX_EXPORT_BYTES`]; nothing past the limit is written.
+    /// Raise `--sample-dt` or export fewer patches.
     #[error(
         "the export would be larger than {} GiB (the limit, MAX_EXPORT_BYTES); raise --sample-dt or export fewer patches (--patch)",
         MAX_EXPORT_BYTES >> 30

@@ -9,18 +9,22 @@ use glam::{DVec2, Vec2};
 /// A piecewise-linear motion: `points[i]` at `times[i]`, times strictly increasing.
 #[derive(Clone, Copy, Debug)]
 pub struct Motion<'a> {
+    /// Knot times, seconds, strictly increasing (before `shift` is added).
     pub times: &'a [f64],
+    /// Knot positions, patch-local metres: one per entry of `times`.
     pub points: &'a [Vec2],
     /// Added to every time of this motion (periodic copies of the same motion).
     pub shift: f64,
 }
 
 impl Motion<'_> {
+    /// Time of the first knot, shift included, seconds; NaN for a motion without knots.
     #[must_use]
     pub fn start(&self) -> f64 {
         self.times.first().map_or(f64::NAN, |t| t + self.shift)
     }
 
+    /// Time of the last knot, shift included, seconds; NaN for a motion without knots.
     #[must_use]
     pub fn end(&self) -> f64 {
         self.times.last().map_or(f64::NAN, |t| t + self.shift)
@@ -130,6 +134,8 @@ pub struct Chunks {
 const CHUNK: usize = 16;
 
 impl Chunks {
+    /// Cuts `m` into stretches of at most 16 segments each and boxes them; none for a motion
+    /// of fewer than 2 knots.
     #[must_use]
     pub fn new(m: &Motion<'_>) -> Self {
         let n = m.points.len();

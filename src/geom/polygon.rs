@@ -6,12 +6,22 @@ use serde::{Deserialize, Serialize};
 /// Why a list of points is not a usable convex polygon.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PolygonError {
+    /// Fewer than 3 vertices were given (how many it got).
     #[error("a polygon needs at least 3 vertices, got {0}")]
     TooFewVertices(usize),
+    /// The vertex at this index has a NaN or infinite coordinate.
     #[error("vertex {0} is not a finite number")]
     NotFinite(usize),
+    /// Two consecutive vertices are less than 0.1 mm apart (a repeated vertex).
     #[error("edge {index} is {length:.3e} m long: vertices must be distinct")]
-    DegenerateEdge { index: usize, length: f32 },
+    DegenerateEdge {
+        /// The edge, from vertex `index` to vertex `index + 1`.
+        index: usize,
+        /// Its length, metres (below 1e-4).
+        length: f32,
+    },
+    /// The boundary does not turn strictly left at this vertex: the vertices are clockwise,
+    /// the polygon is not convex, or three consecutive vertices are collinear.
     #[error("the polygon turns clockwise or reflex at vertex {0}: it must be convex and counter-clockwise")]
     NotConvexCcw(usize),
 }
@@ -76,16 +86,19 @@ impl ConvexPolygon {
             .expect("a rectangle with positive sides is convex")
     }
 
+    /// The vertices, counter-clockwise, patch-local metres.
     #[must_use]
     pub fn vertices(&self) -> &[Vec2] {
         &self.vertices
     }
 
+    /// Number of vertices, which is also the number of faces (≥ 3).
     #[must_use]
     pub fn len(&self) -> usize {
         self.vertices.len()
     }
 
+    /// Whether there are no vertices: never, for a polygon that passed [`ConvexPolygon::new`].
     #[must_use]
     pub fn is_empty(&self) -> bool {
         self.vertices.is_empty()
@@ -136,6 +149,7 @@ impl ConvexPolygon {
         0.5 * (0..n).map(|i| self.vertices[i].perp_dot(self.vertices[(i + 1) % n])).sum::<f32>()
     }
 
+    /// Mean of the vertices (not the area centroid); inside, as the polygon is convex.
     #[must_use]
     pub fn centroid(&self) -> Vec2 {
         self.vertices.iter().copied().sum::<Vec2>() / self.len() as f32

@@ -18,6 +18,7 @@ pub struct Audit {
     pub closest_walkers: f64,
     /// Whether the file's patches carry checksums (see [`LibraryStore::has_checksums`]).
     pub has_checksums: bool,
+    /// The file's schema version, 1 to [`SCHEMA_VERSION`](super::SCHEMA_VERSION) (schema 1 is read unchecked).
     pub schema_version: i32,
 }
 

@@ -17,11 +17,26 @@ use crate::time::PhaseGrid;
 #[derive(Clone, Debug, PartialEq)]
 pub enum Unfit {
     /// The patch is of another template than the library.
-    Template { patch: String, library: String },
+    Template {
+        /// Template name stored in the patch.
+        patch: String,
+        /// Template name of the library's meta.
+        library: String,
+    },
     /// The patch's phase grid is not the library's period and step.
-    Grid { patch: PhaseGrid, library: PhaseGrid },
+    Grid {
+        /// Phase grid stored in the patch.
+        patch: PhaseGrid,
+        /// Phase grid of the library's period and step h.
+        library: PhaseGrid,
+    },
     /// The patch was generated under other walker limits than the library's.
-    Limits { patch: WalkerLimits, library: WalkerLimits },
+    Limits {
+        /// Walker limits stored in the patch.
+        patch: WalkerLimits,
+        /// Walker limits of the library's generation config.
+        library: WalkerLimits,
+    },
     /// The patch breaks a condition of [`verify`].
     Violation(Violation),
 }
@@ -45,7 +60,9 @@ impl fmt::Display for Unfit {
 /// patch's measured extremes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PatchCheck {
+    /// Every problem found, settings first, then [`verify`]'s violations; empty when fit.
     pub problems: Vec<Unfit>,
+    /// The patch's measured extremes from [`verify`] (closest walkers, speeds, …).
     pub stats: VerifyStats,
 }
 

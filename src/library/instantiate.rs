@@ -24,15 +24,38 @@ pub const PATTERN_VARIANTS: u32 = 8;
 /// Why a template could not be instantiated.
 #[derive(Debug, thiserror::Error)]
 pub enum InstantiateError {
+    /// A face or portal pattern drawn for the template could not be generated for its edge
+    /// (edge too short, too dense, invalid spec); fix the pattern spec or the template's shape.
     #[error("template `{template}`: {source}")]
-    Pattern { template: String, source: PatternError },
+    Pattern {
+        /// Name of the template being instantiated.
+        template: String,
+        /// Why the pattern failed.
+        source: PatternError,
+    },
+    /// A face rule of the template names a pattern the data set does not define; fix the
+    /// name in the template or add the pattern spec.
     #[error("template `{template}`: unknown pattern `{name}`")]
-    UnknownPattern { template: String, name: String },
+    UnknownPattern {
+        /// Name of the template being instantiated.
+        template: String,
+        /// The pattern name its rule gives.
+        name: String,
+    },
+    /// 64 draws of face patterns never made Σ in = Σ out: the template's rules cannot balance
+    /// (give it two-way patterns or rules that can pair up).
     #[error("template `{template}`: no draw of its face patterns balances inputs and outputs")]
-    NoBalance { template: String },
+    NoBalance {
+        /// Name of the template being instantiated.
+        template: String,
+    },
+    /// The template's default polygon is not a valid convex counter-clockwise polygon; fix its
+    /// vertices in the data file.
     #[error("template `{template}`: {source}")]
     Polygon {
+        /// Name of the template being instantiated.
         template: String,
+        /// What is wrong with the polygon.
         #[source]
         source: crate::geom::PolygonError,
     },

@@ -20,32 +20,77 @@ const MERGE_BATCH: usize = 64;
 /// What a merge wrote.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MergeSummary {
+    /// Shards joined: the bake's `N`.
     pub shards: u64,
+    /// Patches written to the merged library.
     pub patches: u64,
     /// Ids of the bake that no shard holds (every draw failed there, as in a single bake).
     pub missing_ids: u64,
+    /// Size of the merged library file, bytes (0 if it could not be measured).
     pub file_bytes: u64,
 }
 
 /// Why shard files could not be merged. Each message names the file and says what to do.
 #[derive(Debug, thiserror::Error)]
 pub enum MergeError {
+    /// The list of shard files is empty.
     #[error("nothing to merge: give the shard files of one bake")]
     NoShards,
+    /// A file is a whole library, not a shard.
     #[error("{}: not a shard (it was baked without --shard); merge only the files of `bake --shard I/N`", .path.display())]
-    NotAShard { path: PathBuf },
+    NotAShard {
+        /// The file that is no shard.
+        path: PathBuf,
+    },
+    /// A shard belongs to another bake than the first file: another `N` or count, or another
+    /// template, seed, period or generation setting.
     #[error("{}: {what}; merge only the shards of one bake (same template, seed, period, settings, count and N)", .path.display())]
-    OtherBake { path: PathBuf, what: String },
+    OtherBake {
+        /// The shard that differs from the first file.
+        path: PathBuf,
+        /// Which setting differs, and how.
+        what: String,
+    },
+    /// Two files are the same shard index.
     #[error("{} and {}: both are shard {index}; give each shard once", .first.display(), .second.display())]
-    Twice { first: PathBuf, second: PathBuf, index: u64 },
+    Twice {
+        /// The file given first.
+        first: PathBuf,
+        /// The later file of the same index.
+        second: PathBuf,
+        /// The shard index both hold, from 0.
+        index: u64,
+    },
+    /// No file given is shard `index` of `of`.
     #[error("shard {index}/{of} is missing: bake it with `--shard {index}/{of}` and give it too")]
-    Missing { index: u64, of: u64 },
+    Missing {
+        /// The lowest missing shard index, from 0.
+        index: u64,
+        /// How many shards the bake is split into.
+        of: u64,
+    },
+    /// A shard file holds a patch whose id is not among its shard's ids: the file was changed
+    /// or is damaged.
     #[error("{}: patch {id} lies outside shard {shard}'s ids; the file was changed or is damaged: bake that shard again", .path.display())]
-    Stray { path: PathBuf, id: u64, shard: Shard },
+    Stray {
+        /// The shard file holding the patch.
+        path: PathBuf,
+        /// The stray patch's id.
+        id: u64,
+        /// The shard the file says it is.
+        shard: Shard,
+    },
+    /// The output path already exists; a merge never overwrites.
     #[error("{}: the file already exists; merge into a new file", .path.display())]
-    Exists { path: PathBuf },
+    Exists {
+        /// The output path given.
+        path: PathBuf,
+    },
+    /// A shard could not be opened or read (not a library, damaged patch, …), or the merged
+    /// library could not be written.
     #[error(transparent)]
     Library(#[from] LibraryError),
+    /// The temporary file beside the output could not be made, or moving it into place failed.
     #[error(transparent)]
     Output(#[from] OutputError),
 }

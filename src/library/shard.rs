@@ -10,8 +10,11 @@ use std::str::FromStr;
 /// Shard `index` of `of` of a bake of `count` ids (the bake's `--count`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// Which shard, from 0: `index < of`.
     pub index: u64,
+    /// How many shards the bake is split into, 1 to [`MAX_SHARDS`].
     pub of: u64,
+    /// Ids of the whole bake: the shards together hold `0..count`.
     pub count: u64,
 }
 
@@ -28,7 +31,9 @@ pub const MAX_SHARDS: u64 = 10_000;
 /// A shard's place without its bake's count: what `--shard I/N` says.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ShardSpec {
+    /// Which shard, from 0: `index < of`.
     pub index: u64,
+    /// How many shards the bake is split into, 1 to [`MAX_SHARDS`].
     pub of: u64,
 }
 

@@ -5,6 +5,8 @@ use crate::limits::WalkerLimits;
 /// Settings of patch generation. `Default` is what libraries are baked with.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GenerationConfig {
+    /// Walker radius, speed and acceleration limits the trajectories are made and verified
+    /// with; stored in the patch.
     pub limits: WalkerLimits,
     /// Phase-grid step h, seconds (rounded so that it divides the period). Default 0.1 s.
     pub step: f64,

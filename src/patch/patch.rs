@@ -35,7 +35,10 @@ use crate::time::{PhaseGrid, phase};
 pub struct Face {
     /// Start and end as the patch walks the face, interior (walkable side) on the left.
     pub a: Vec2,
+    /// End of the face as the patch walks it, patch-local metres.
     pub b: Vec2,
+    /// The face's pattern in its canonical direction (an edge's is shared with the neighbour
+    /// patch, see `reversed`), made for this face's length and the patch's period.
     pub pattern: Pattern,
     /// The pattern's canonical direction runs b → a (the neighbour owns the forward one):
     /// its `u` is mirrored and its sides swapped for this patch.
@@ -49,6 +52,7 @@ impl Face {
         (self.b - self.a).perp().normalize_or_zero()
     }
 
+    /// Length of the face, metres.
     #[must_use]
     pub fn length(&self) -> f32 {
         self.a.distance(self.b)
@@ -82,8 +86,11 @@ impl Face {
 /// A footprint in patch-local coordinates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Outline {
+    /// A disc.
     Circle {
+        /// Centre, patch-local metres.
         centre: Vec2,
+        /// Radius, metres.
         radius: f32,
     },
     /// Counter-clockwise polygon (convex or not).
@@ -93,7 +100,9 @@ pub enum Outline {
 /// An obstacle that never moves: bench, lamp, tree, bin, building.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StaticObject {
+    /// What it is: the catalogue's name for it, or the template's name of a fixed obstacle.
     pub kind: String,
+    /// Its footprint as placed: walkers keep a body radius from it.
     pub shape: Outline,
 }
 
@@ -101,9 +110,14 @@ pub struct StaticObject {
 /// `samples[j]` is its position at `j · π / samples.len()`; the loop closes by construction.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EndogenousObject {
+    /// Name of the object in the catalogue.
     pub kind: String,
+    /// Body radius, metres: walkers keep their own radius plus this from its position.
     pub radius: f32,
+    /// How many times the loop runs per period (≥ 1); `samples` already hold every lap.
     pub laps: u32,
+    /// Positions over one period, evenly spaced in time, patch-local metres (one for a
+    /// seated person).
     pub samples: Vec<Vec2>,
 }
 
@@ -141,27 +155,41 @@ impl EndogenousObject {
 /// period after its input), where and how fast.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WalkerState {
+    /// Index of its trajectory in [`Patch::trajectories`].
     pub trajectory: u32,
+    /// Whole periods added to the phase to reach its patch time: phase + lap · π.
     pub lap: u32,
+    /// Patch-local position, metres.
     pub position: Vec2,
+    /// Velocity, m/s (that of the trajectory segment it is on).
     pub velocity: Vec2,
 }
 
 /// A finished crowd patch.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Patch {
+    /// Name of the patch template it was generated from.
     pub template: String,
+    /// Seed of the input it was generated from.
     pub seed: u64,
+    /// The phase grid: period π and steps; interior trajectory knots lie on it.
     pub grid: PhaseGrid,
+    /// Walker limits it was generated with and is verified against.
     pub limits: WalkerLimits,
+    /// Its shape, patch-local metres.
     pub polygon: ConvexPolygon,
+    /// The polygon's faces in order (face `i` = vertex `i` → `i + 1`), then the portals.
     pub faces: Vec<Face>,
+    /// Obstacles that never move (fixed obstacles first).
     pub statics: Vec<StaticObject>,
+    /// Objects that move on closed loops inside the patch.
     pub endogenous: Vec<EndogenousObject>,
+    /// The exogenous trajectories: one per input crossing, each ending at an output crossing.
     pub trajectories: Vec<Trajectory>,
 }
 
 impl Patch {
+    /// The period π, seconds.
     #[must_use]
     pub fn period(&self) -> f64 {
         self.grid.period

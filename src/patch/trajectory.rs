@@ -21,7 +21,9 @@ pub const MAX_PERIODS: f64 = 5.0;
 /// Which crossing: face index and point index in that face's pattern.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct IoRef {
+    /// Index into [`Patch::faces`](super::Patch::faces) (portals follow the polygon's faces).
     pub face: u16,
+    /// Index into that face's pattern's crossings.
     pub point: u16,
 }
 
@@ -33,11 +35,20 @@ pub struct IoRef {
 /// once at a phase (the book's split into two humans at a waypoint).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Trajectory {
+    /// The input crossing it starts at.
     pub input: IoRef,
+    /// The output crossing it ends at, on another face.
     pub output: IoRef,
+    /// Patch time of the input crossing, seconds, in `[0, π)`.
     pub t_start: f64,
+    /// Patch time of the output crossing, seconds: after `t_start`, at most `MAX_PERIODS`
+    /// periods later, ≡ the output's `t` mod π.
     pub t_end: f64,
+    /// Phase-grid index of the first interior knot (`points[1]`); later knots follow one step
+    /// apart.
     pub first_knot: i64,
+    /// Knot positions, patch-local metres: the input crossing, the interior knots, then the
+    /// output crossing.
     pub points: Vec<Vec2>,
 }
 

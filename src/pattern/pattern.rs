@@ -16,6 +16,7 @@ pub struct Pattern {
     pub length: f32,
     /// Period π, seconds.
     pub period: f64,
+    /// The crossings of one period (as generated, sorted by `t`, then `u`).
     pub points: Vec<IoPoint>,
 }
 

@@ -11,11 +11,14 @@ use crate::limits::WalkerLimits;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Span {
+    /// Start, as a fraction in `[0, 1)`.
     pub from: f32,
+    /// End, as a fraction in `(from, 1]`.
     pub to: f32,
 }
 
 impl Span {
+    /// The whole edge, or the whole period: `0..1`.
     pub const FULL: Span = Span { from: 0.0, to: 1.0 };
 }
 
@@ -23,8 +26,11 @@ impl Span {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lane {
+    /// Where along the edge, as fractions of its length.
     pub span: Span,
+    /// The side every crossing of the lane goes toward.
     pub toward: Side,
+    /// Crossings per period.
     pub count: u32,
 }
 
@@ -35,14 +41,30 @@ pub enum PatternKind {
     /// No crossings: façades and walls.
     Empty,
     /// All crossings toward one side.
-    OneWay { count: u32, toward: Side },
+    OneWay {
+        /// Crossings per period.
+        count: u32,
+        /// The side they all go toward.
+        toward: Side,
+    },
     /// Crossings limited in space: doors (one narrow lane each way), lanes of a crowded street.
-    Space { lanes: Vec<Lane> },
+    Space {
+        /// The lanes, at most [`MAX_SPANS`].
+        lanes: Vec<Lane>,
+    },
     /// Crossings limited in time to windows of the period (a zebra crossing's green phase),
     /// `per_side` each way.
-    Time { windows: Vec<Span>, per_side: u32 },
+    Time {
+        /// The windows, as fractions of the period: 1 to [`MAX_SPANS`].
+        windows: Vec<Span>,
+        /// Crossings toward each side per period.
+        per_side: u32,
+    },
     /// Crossings anywhere, any time, `per_side` each way.
-    Random { per_side: u32 },
+    Random {
+        /// Crossings toward each side per period.
+        per_side: u32,
+    },
 }
 
 /// A pattern spec: one RON file in `patterns/`. Unknown fields are refused (here and in the
@@ -50,9 +72,13 @@ pub enum PatternKind {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PatternSpec {
+    /// Name templates and the data set know the spec by (unique among the pattern files); it
+    /// also seeds the generator.
     pub name: String,
+    /// What the pattern is for, in words (optional, empty by default).
     #[serde(default)]
     pub description: String,
+    /// The pattern type: where and when its crossings may lie.
     pub kind: PatternKind,
     /// Crossing speed range along the edge normal, m/s.
     #[serde(default = "default_speed")]
@@ -89,16 +115,46 @@ fn default_speed() -> (f32, f32) {
 /// Why a spec could not be turned into a pattern.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PatternError {
+    /// A lane (or the whole edge) has no room left once the end margins (at least a walker
+    /// radius) are kept from both ends: use a longer edge, a smaller `end_margin` or a wider span.
     #[error(
         "pattern `{name}`: an edge of {length:.2} m leaves no room for a walker of radius {radius} m in span {from:.2}..{to:.2}"
     )]
-    EdgeTooShort { name: String, length: f32, radius: f32, from: f32, to: f32 },
+    EdgeTooShort {
+        /// The spec's name.
+        name: String,
+        /// Edge length, metres.
+        length: f32,
+        /// Walker radius, metres.
+        radius: f32,
+        /// Start of the span, as a fraction of the edge.
+        from: f32,
+        /// End of the span, as a fraction of the edge.
+        to: f32,
+    },
+    /// A crossing found no place in 400 draws where its held walker keeps 2r + 10 cm from
+    /// those already placed: lower the count or lengthen the edge.
     #[error(
         "pattern `{name}`: only {placed} of {wanted} crossings fit on {length:.2} m without two walkers meeting; lower the count or lengthen the edge"
     )]
-    TooDense { name: String, placed: usize, wanted: usize, length: f32 },
+    TooDense {
+        /// The spec's name.
+        name: String,
+        /// Crossings placed before giving up.
+        placed: usize,
+        /// Crossings the spec asks for per period.
+        wanted: usize,
+        /// Edge length, metres.
+        length: f32,
+    },
+    /// The spec fails [`PatternSpec::validate`]: a field out of range; fix the RON file.
     #[error("pattern `{name}`: {what}")]
-    Invalid { name: String, what: String },
+    Invalid {
+        /// The spec's name.
+        name: String,
+        /// Which field is wrong, its value and the range it must lie in.
+        what: String,
+    },
 }
 
 /// Stable 64-bit FNV-1a, so seeds derived from names never change between builds.

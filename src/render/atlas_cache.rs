@@ -41,8 +41,11 @@ pub struct AtlasCache {
 /// The sizes of one bake: `layers` keyframes of two `width` × `height` RGBA8 atlases.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct AtlasSize {
+    /// Width of a layer in texels (the layout's azimuths × its view cell width).
     pub width: u32,
+    /// Height of a layer in texels (its elevations × the view cell height).
     pub height: u32,
+    /// Layers of each atlas: one per baked impostor keyframe.
     pub layers: u32,
 }
 
@@ -64,9 +67,19 @@ pub enum AtlasCacheUse {
     Read(PathBuf),
     /// Baked and written to this file; `why` says why the file was not read (missing,
     /// another bake's, damaged).
-    Written { path: PathBuf, why: String },
+    Written {
+        /// The cache file written.
+        path: PathBuf,
+        /// Why the file could not be read first (e.g. "not baked yet").
+        why: String,
+    },
     /// Baked, but the file could not be written (the next run bakes again).
-    NotWritten { path: PathBuf, why: String },
+    NotWritten {
+        /// The cache file that should have been written.
+        path: PathBuf,
+        /// Why reading back the bake or writing the file failed.
+        why: String,
+    },
 }
 
 impl AtlasCache {

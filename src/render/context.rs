@@ -6,16 +6,26 @@ use std::fmt;
 /// Why the renderer could not start or finish a frame.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
+    /// No usable adapter (or no surface or surface format for the window); the text says why.
     #[error(
         "no GPU adapter found ({0}); install a Vulkan driver (Debian: `apt-get install mesa-vulkan-drivers libvulkan1`) or use the headless commands that need no GPU"
     )]
     NoAdapter(String),
+    /// The adapter was found but refused to create a device with the requested features and limits.
     #[error("the GPU adapter `{adapter}` refused a device: {source}")]
-    Device { adapter: String, source: wgpu::RequestDeviceError },
+    Device {
+        /// The adapter's name, as wgpu reports it.
+        adapter: String,
+        /// wgpu's reason for refusing.
+        source: wgpu::RequestDeviceError,
+    },
+    /// Mapping or copying a texture or buffer back to the CPU failed.
     #[error("reading the frame back from the GPU failed: {0}")]
     Readback(String),
+    /// A wgpu validation or out-of-memory error, captured by [`RenderContext::checked`].
     #[error("the GPU reported an error: {0}")]
     Gpu(String),
+    /// A scene or report that cannot be measured or written; the text is the whole message.
     #[error("{0}")]
     Scene(String),
 }
@@ -23,10 +33,15 @@ pub enum RenderError {
 /// Adapter, device and queue. `timestamps` says whether GPU timestamp queries are available
 /// (they are requested when the adapter has them).
 pub struct RenderContext {
+    /// The wgpu instance the adapter (and a window's surface) came from.
     pub instance: wgpu::Instance,
+    /// The chosen adapter (high-performance preference).
     pub adapter: wgpu::Adapter,
+    /// The device, with the adapter's own storage-buffer, buffer and texture limits.
     pub device: wgpu::Device,
+    /// The device's queue.
     pub queue: wgpu::Queue,
+    /// Whether `TIMESTAMP_QUERY` is enabled, so GPU pass times can be measured.
     pub timestamps: bool,
 }
 

@@ -18,8 +18,11 @@ use crate::ron_file::{self, RonFileError};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tiers {
+    /// Deformable humans (skinned meshes, the LOD config's `deformable` tiers).
     pub deformable: bool,
+    /// Rigid humans (pre-deformed keyframe meshes).
     pub rigid: bool,
+    /// Impostors (baked atlas quads), the coarsest tier.
     pub impostor: bool,
 }
 
@@ -56,11 +59,14 @@ impl Tiers {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Overlays {
+    /// Each loaded patch's polygon, drawn closed in yellow just above the ground.
     pub patch_borders: bool,
+    /// Each patch trajectory's polyline, in a colour hashed from patch and trajectory.
     pub trajectories: bool,
 }
 
 impl Overlays {
+    /// Whether any overlay is on (off: no overlay lines are built or drawn).
     #[must_use]
     pub fn any(&self) -> bool {
         self.patch_borders || self.trajectories
@@ -73,6 +79,7 @@ impl Overlays {
 pub struct Effects {
     /// The sun's shadow map; `enabled: false` records no shadow pass.
     pub shadows: ShadowDesc,
+    /// Which LOD representations may be used.
     pub tiers: Tiers,
     /// The patches' endogenous people (idle, talking, seated).
     pub endogenous: bool,
@@ -81,6 +88,7 @@ pub struct Effects {
     pub accessories: f32,
     /// Static objects: buildings, benches, lamps, trees, bins.
     pub objects: bool,
+    /// The debug overlays (patch borders, trajectories).
     pub overlays: Overlays,
     /// Procedural ground materials (cobblestone, asphalt, grass, paving); off: plain colours.
     pub ground_detail: bool,
@@ -120,6 +128,7 @@ impl Effects {
         Self::parse(path, &ron_file::read_text(path)?)
     }
 
+    /// Parses and validates effects from RON `text`; `path` only names the file in errors.
     pub fn parse(path: &Path, text: &str) -> Result<Self, EffectsError> {
         let e: Self = ron_file::parse(path, text, "see templates/effects/street.ron")?;
         e.validate().map_err(|why| EffectsError::Invalid { path: path.to_owned(), why })?;

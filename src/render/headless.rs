@@ -16,10 +16,15 @@ use crate::crowd::frame::{Body, PatchCell};
 /// A scene made ready to render: bodies, cells, statics and the frame settings.
 #[derive(Clone, Debug)]
 pub struct PreparedScene {
+    /// The humans at the scene time, cell by cell.
     pub bodies: Vec<Body>,
+    /// The bodies sorted into [`crate::render::SCENE_CELL_SIZE`] cells (each a range of `bodies`).
     pub cells: Vec<PatchCell>,
+    /// The scene's grounds and objects.
     pub statics: Statics,
+    /// Debug lines to draw over the scene; empty for a scene file.
     pub overlay: Overlay,
+    /// Camera, lighting, shadows and LOD of the scene, every optional stage on.
     pub settings: FrameSettings,
 }
 
@@ -68,8 +73,11 @@ impl PreparedScene {
 
 /// A renderer with its target, for repeated frames of one size.
 pub struct Headless {
+    /// The windowless GPU context.
     pub ctx: RenderContext,
+    /// The renderer, holding the uploaded assets.
     pub renderer: CrowdRenderer,
+    /// The colour and depth target every frame is drawn into.
     pub target: OffscreenTarget,
 }
 

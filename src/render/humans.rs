@@ -85,12 +85,19 @@ pub struct TemplateGpu {
 /// Sizes and times of the upload, for the report.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct UploadStats {
+    /// Rigid animations uploaded, summed over templates (only those the kits in use play).
     pub rigid_animations: u32,
+    /// Rigid keyframes uploaded, summed over those animations.
     pub rigid_frames: u32,
+    /// Bytes of the rigid keyframe storage buffer (32 a vertex: position and normal).
     pub rigid_bytes: u64,
+    /// Impostor animations baked, summed over templates.
     pub impostor_animations: u32,
+    /// Impostor keyframes baked: the layers of each atlas.
     pub impostor_keyframes: u32,
+    /// Width of an atlas layer in texels.
     pub atlas_width: u32,
+    /// Height of an atlas layer in texels.
     pub atlas_height: u32,
     /// Both atlases of every keyframe, bytes on the GPU (RGBA8 each).
     pub atlas_bytes: u64,
@@ -113,17 +120,31 @@ pub struct BakeOptions<'a> {
 
 /// Everything human the renderer draws with.
 pub struct CrowdAssetsGpu {
+    /// Per template: its mesh LODs, rigid LOD, impostor extent and accessory meshes.
     pub templates: Vec<TemplateGpu>,
+    /// Where each uploaded rigid animation and impostor animation starts, and each template's
+    /// first appearance.
     pub table: AnimationTable,
+    /// Every template's appearance sets in one storage buffer (colours and print pattern).
     pub appearances: wgpu::Buffer,
+    /// Appearance sets in `appearances`, over all templates.
     pub appearance_count: u32,
+    /// Storage buffer of one record per template: impostor extent, joint and rigid vertex
+    /// counts, accessory colours.
     pub template_info: wgpu::Buffer,
+    /// The segmentation maps: an `R8Uint` array view, one layer per template.
     pub segmentation: wgpu::TextureView,
     /// All rigid keyframes of all templates: per vertex (position, 1), (normal, 0).
     pub rigid_frames: wgpu::Buffer,
+    /// The impostor normal atlas (array view, one layer per keyframe): normals in RGB, alpha
+    /// = coverage.
     pub normal_atlas: wgpu::TextureView,
+    /// The impostor UV atlas (array view, one layer per keyframe): body UVs in RG, alpha =
+    /// coverage.
     pub uv_atlas: wgpu::TextureView,
+    /// The impostor view layout the atlases were baked with.
     pub layout: ViewLayout,
+    /// Sizes and times of this upload.
     pub stats: UploadStats,
 }
 

@@ -16,14 +16,17 @@ pub struct LineVertex {
 /// Line segments to draw over the scene (a line list: vertices in pairs).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Overlay {
+    /// The segments' ends, two per segment.
     pub vertices: Vec<LineVertex>,
 }
 
 impl Overlay {
+    /// Removes every segment (keeps the allocation).
     pub fn clear(&mut self) {
         self.vertices.clear();
     }
 
+    /// Whether there is no segment to draw (an empty overlay records no draw).
     #[must_use]
     pub fn is_empty(&self) -> bool {
         self.vertices.is_empty()

@@ -72,6 +72,7 @@ pub const MAX_PCF_RADIUS: f32 = 16.0;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ShadowDesc {
+    /// Whether the sun casts shadows (off: no shadow pass is recorded).
     pub enabled: bool,
     /// Shadow-map side, texels.
     pub size: u32,
@@ -158,24 +159,33 @@ pub struct HumanDesc {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneDesc {
+    /// Eye, target and vertical field of view (eye and target finite and apart).
     pub camera: CameraDesc,
     /// Seconds (animation clock).
     #[serde(default)]
     pub time: f64,
+    /// The sun, the two fill lights and ambient (default: the book's three-light setup).
     #[serde(default)]
     pub lighting: LightingDesc,
+    /// Shadow-map quality: size 64..=8192 texels, 1–16 samples, radius 0 to `MAX_PCF_RADIUS` texels.
     #[serde(default)]
     pub shadows: ShadowDesc,
+    /// The LOD selector's thresholds, metres of score.
     #[serde(default)]
     pub lod: LodConfig,
+    /// Colour humans by their LOD level (book Fig. 7.5).
     #[serde(default)]
     pub lod_debug: bool,
+    /// Ground rectangles, each with its colour and material.
     #[serde(default)]
     pub grounds: Vec<GroundDesc>,
+    /// Static objects: blocks, benches, lamps and trees.
     #[serde(default)]
     pub objects: Vec<ObjectDesc>,
+    /// Random crowds, each in its rectangle (within ±`MAX_SCENE_EXTENT` m of the origin).
     #[serde(default)]
     pub crowds: Vec<CrowdDesc>,
+    /// Humans placed one by one (with the crowds, at most 1,000,000 humans).
     #[serde(default)]
     pub humans: Vec<HumanDesc>,
 }

@@ -8,10 +8,15 @@ use serde::{Deserialize, Serialize};
 /// Ground materials (procedural in `static.wgsl`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Material {
+    /// The instance's colour alone; with ground detail off every material is drawn so.
     Plain = 0,
+    /// Offset rows of rounded stones, 0.22 × 0.18 m, with dark joints.
     Cobblestone = 1,
+    /// Fine-grained noise.
     Asphalt = 2,
+    /// Blades at two scales of noise.
     Grass = 3,
+    /// Square slabs, 0.6 m, with joints.
     Paving = 4,
 }
 
@@ -32,11 +37,14 @@ pub const UNIT_MESHES: [UnitMesh; 3] = [UnitMesh::Box, UnitMesh::Sphere, UnitMes
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct StaticInstance {
+    /// Unit mesh → render frame, column-major.
     pub model: [f32; 16],
+    /// Linear RGB, and in `w` the [`Material`] as a float.
     pub colour: [f32; 4],
 }
 
 impl StaticInstance {
+    /// An instance of a unit mesh placed by `model`, coloured `colour` (linear RGB).
     #[must_use]
     pub fn new(model: Mat4, colour: [f32; 3], material: Material) -> Self {
         Self { model: model.to_cols_array(), colour: [colour[0], colour[1], colour[2], material as u32 as f32] }
@@ -46,12 +54,16 @@ impl StaticInstance {
 /// The static scene: instances per shape.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Statics {
+    /// Instances of the unit box: grounds, blocks, benches.
     pub boxes: Vec<StaticInstance>,
+    /// Instances of the unit sphere (lamp heads, tree crowns).
     pub spheres: Vec<StaticInstance>,
+    /// Instances of the unit cylinder (lamp poles, tree trunks).
     pub cylinders: Vec<StaticInstance>,
 }
 
 impl Statics {
+    /// The instances of one unit mesh.
     #[must_use]
     pub fn of(&self, shape: UnitMesh) -> &[StaticInstance] {
         match shape {
@@ -61,6 +73,7 @@ impl Statics {
         }
     }
 
+    /// Whether there is no instance of any shape (nothing static to draw).
     #[must_use]
     pub fn is_empty(&self) -> bool {
         self.boxes.is_empty() && self.spheres.is_empty() && self.cylinders.is_empty()

@@ -5,10 +5,15 @@ use super::gpu::{COLOUR_FORMAT, DEPTH_FORMAT};
 
 /// A colour (sRGB RGBA8) and depth target of a fixed size.
 pub struct OffscreenTarget {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// The colour texture (`Rgba8UnormSrgb`; render attachment, copy source and sampled).
     pub colour: wgpu::Texture,
+    /// The view of `colour` the passes render into.
     pub colour_view: wgpu::TextureView,
+    /// The view of the depth texture (`Depth32Float`, same size).
     pub depth_view: wgpu::TextureView,
 }
 

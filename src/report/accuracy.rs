@@ -24,13 +24,19 @@ const COMPARE_DT: f64 = 0.05;
 /// What to sweep.
 #[derive(Clone, Debug)]
 pub struct AccuracyOptions {
+    /// Name of the template whose patches are generated (default `street`).
     pub template: String,
+    /// Patch inputs drawn; every row solves the same ones (default 40).
     pub patches: usize,
+    /// Phase-grid steps h swept, seconds (default 0.4 down to 0.025).
     pub steps: Vec<f64>,
+    /// Iteration caps of the collision avoidance swept, rounds (default 10, the default cap, 150).
     pub caps: Vec<u32>,
     /// The step of the reference solution every row is compared with.
     pub reference_step: f64,
+    /// Seed of the inputs: the pattern set's, and input `i` is drawn from `seed + i`.
     pub seed: u64,
+    /// Period π of the patches, seconds (default 10).
     pub period: f64,
 }
 
@@ -52,9 +58,13 @@ impl Default for AccuracyOptions {
 /// rows of `report accuracy --json`; a value that was not measured is `null`.
 #[derive(Clone, Debug, Serialize)]
 pub struct AccuracyRow {
+    /// Phase-grid step h of this row, seconds.
     pub h: f64,
+    /// Iteration cap of this row, rounds.
     pub cap: u32,
+    /// Median time of one attempt per drawn input, ms.
     pub ms_p50: Option<f64>,
+    /// 99th percentile of the time of one attempt per drawn input, ms.
     pub ms_p99: Option<f64>,
     /// Every input asked for, drawn or not.
     pub inputs: usize,
@@ -64,10 +74,13 @@ pub struct AccuracyRow {
     pub errors: usize,
     /// Patches with no violation at all after one attempt.
     pub valid: usize,
+    /// Clearance violations over all patches: walker–walker (ghosts across faces included),
+    /// walker–obstacle, walker–face and walker–endogenous object.
     pub clearance_violations: usize,
     /// Deepest overlap below contact (2r between walkers, r to obstacles and faces), metres;
     /// `None` when there was none.
     pub deepest_overlap_m: Option<f64>,
+    /// Every other `verify` violation over all patches (speed, acceleration, boundary conditions, …).
     pub other_violations: usize,
     /// Largest acceleration over all patches, finite differences over [`ACCEL_WINDOW`], m/s².
     pub max_accel: Option<f64>,
@@ -78,19 +91,24 @@ pub struct AccuracyRow {
     /// Mean and largest distance to the reference solution over time, metres (trajectories
     /// with the same input, output and duration as the reference's).
     pub error_vs_reference_m: Option<f64>,
+    /// Largest distance to the reference solution over time, metres (see above).
     pub error_vs_reference_max_m: Option<f64>,
     /// Trajectories compared with the reference, and the trajectories of the patches made.
     pub compared: usize,
+    /// Trajectories of the patches this row made.
     pub trajectories: usize,
 }
 
 /// The reference solution of every input, made once at `reference_step`.
 pub struct Reference {
+    /// Phase-grid step h of the reference, seconds ([`AccuracyOptions::reference_step`]).
     pub step: f64,
+    /// Iteration cap of the reference: the largest cap swept.
     pub cap: u32,
     patches: Vec<Option<Patch>>,
     /// Reference patches that passed `verify`.
     pub valid: usize,
+    /// Reference patches made (inputs drawn whose generation gave no typed error).
     pub made: usize,
 }
 
@@ -350,26 +368,36 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
 /// full generation (every attempt) costs and how often it fails.
 #[derive(Clone, Debug, Serialize)]
 pub struct CrowdStats {
+    /// Name of the template measured.
     pub template: String,
     /// Inputs drawn, and those whose draw failed.
     pub drawn: usize,
+    /// Inputs whose random draw failed.
     pub not_drawn: usize,
     /// Drawn inputs that `generate` could not make in all its attempts (the share a bake
     /// draws again with other face patterns).
     pub failed: usize,
+    /// Patches generated: `drawn - failed`.
     pub patches: usize,
     /// Full generation time per drawn input (failures included), ms.
     pub ms_p50: Option<f64>,
+    /// 99th percentile of the same, ms.
     pub ms_p99: Option<f64>,
+    /// Walkers (exogenous trajectories) over all patches generated.
     pub walkers: usize,
     /// Mean speed of each walker (path length / duration), m/s.
     pub speed_p10: f64,
+    /// Median of the walkers' mean speeds, m/s (0 when no walker).
     pub speed_median: f64,
+    /// 90th percentile of the walkers' mean speeds, m/s.
     pub speed_p90: f64,
     /// Distance from each walker present to its nearest other walker, sampled every 0.25 s.
     pub nn_p01: f64,
+    /// Median nearest-neighbour distance, metres (0 when never two walkers at once).
     pub nn_median: f64,
+    /// Share of nearest-neighbour distances under 0.36 m, 0..1 (real crowds: under 0.01).
     pub nn_below_036: f64,
+    /// Mean over the patches of their mean number of walkers present (0 when none was made).
     pub mean_present: f64,
 }
 

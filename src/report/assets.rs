@@ -21,35 +21,52 @@ pub struct RepresentationStorage {
     pub db_mb_per_s: f64,
     /// MB per second of animation where it is used at run time (see `location`).
     pub memory_mb_per_s: f64,
+    /// Where the animation lives at run time and in what form (CPU → GPU buffer, GPU vertex
+    /// buffers, GPU texture atlases).
     pub location: String,
 }
 
 /// Triangles and vertices of one LOD of one template.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LodSize {
+    /// Name of the human template.
     pub template: String,
+    /// Level of detail, 0 = finest.
     pub lod: usize,
+    /// Triangles of that LOD's mesh.
     pub triangles: usize,
+    /// Vertices of that LOD's mesh.
     pub vertices: usize,
 }
 
 /// What the asset database holds and costs.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AssetsReport {
+    /// Table 7.1's rows: deformable (skeletal), rigid and impostor, in that order.
     pub representations: Vec<RepresentationStorage>,
+    /// Every LOD of every human template, template by template, finest first.
     pub lods: Vec<LodSize>,
+    /// Human templates in the database.
     pub templates: usize,
+    /// Motion kits: one per skeletal animation type.
     pub motion_kits: usize,
     /// Per template: skeletal, rigid and impostor animations.
     pub animations_per_template: [usize; 3],
+    /// Accessory meshes in the database.
     pub accessories: usize,
+    /// The LOD rigid animations pre-deform: the coarsest of the first template.
     pub rigid_lod: usize,
+    /// Points of view of an impostor keyframe: azimuths × elevations.
     pub impostor_views: u32,
+    /// Size of one impostor map (normal or UV) of one keyframe, texels, width × height.
     pub impostor_atlas: (u32, u32),
+    /// Size of the database file, bytes (0 when it cannot be read).
     pub db_bytes: u64,
     /// Seconds to read and decode the whole file (None when it was just built).
     pub load_seconds: Option<f64>,
+    /// Seconds to generate and write the file (None when it was opened as it was).
     pub build_seconds: Option<f64>,
+    /// Whether the file was opened as it was, or built or rebuilt (and why).
     pub origin: Origin,
 }
 

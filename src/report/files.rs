@@ -11,9 +11,11 @@ pub struct ReportPage<'a> {
     /// The report's kind, as in `crowdpatch report <kind>`; the page is `<kind>.md`, its plot
     /// `<kind>.png`.
     pub kind: &'a str,
+    /// The page's `# ` heading (the index replaces it by its own section title).
     pub title: &'a str,
     /// Said after "release build" (e.g. ", one thread"), or empty.
     pub conditions: &'a str,
+    /// Markdown after the "Measured by" line: the explanation and the tables.
     pub body: &'a str,
     /// Whether the page shows `<kind>.png`.
     pub plot: bool,

@@ -8,24 +8,33 @@ use plotters::prelude::*;
 
 use super::AccuracyRow;
 
+/// Why a chart could not be drawn: the PNG could not be written, or plotters failed.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot draw {path}: {why}")]
 pub struct PlotError {
+    /// The PNG path asked for, as text.
     pub path: String,
+    /// Plotters' (or the image writer's) reason.
     pub why: String,
 }
 
 /// One line of a chart.
 pub struct Series {
+    /// Its name in the chart's legend.
     pub label: String,
+    /// The points `(x, y)`, joined in this order (sort them by x); each is also marked by a dot.
     pub points: Vec<(f64, f64)>,
 }
 
 /// One chart: side by side with the others in the same PNG.
 pub struct Panel {
+    /// Caption above the chart.
     pub title: String,
+    /// Caption of the x axis (the y axis has none: say its quantity and unit in `title`).
     pub x_label: String,
+    /// Whether the x axis is logarithmic; the y axis is always linear from 0.
     pub log_x: bool,
+    /// The lines, coloured in turn from plotters' 99-colour palette.
     pub series: Vec<Series>,
 }
 

@@ -37,6 +37,7 @@ pub struct RealismOptions {
     pub dt: f64,
     /// Library patches generated for the library source (street template).
     pub patches: usize,
+    /// Seed of every source: the library's draws, the street's layout, the city's patches.
     pub seed: u64,
     /// The street's band around the standing camera, m each way.
     pub street_half_band: f64,
@@ -61,11 +62,17 @@ pub const GROUP_SECONDS: f64 = 8.0;
 /// Quantiles of one measure (`None`: nothing to measure).
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct Spread {
+    /// Values measured.
     pub count: usize,
+    /// 1st percentile, in the measure's unit.
     pub p01: Option<f64>,
+    /// 10th percentile.
     pub p10: Option<f64>,
+    /// Median.
     pub median: Option<f64>,
+    /// 90th percentile.
     pub p90: Option<f64>,
+    /// 99th percentile.
     pub p99: Option<f64>,
 }
 
@@ -80,13 +87,16 @@ impl Spread {
 /// One source's measures.
 #[derive(Clone, Debug, Serialize)]
 pub struct RealismRow {
+    /// What was watched, in words (`library: …`, `street: …`, `city: …`).
     pub source: String,
     /// Walkers seen, and walker-samples.
     pub walkers: usize,
+    /// Walker-samples: one per walker present per sampling step.
     pub samples: usize,
     /// Path length over straight-line displacement in consecutive windows of each walker's
     /// path (8 s and 30 s).
     pub straightness_8s: Spread,
+    /// The same over 30 s windows (`LONG_WINDOW`); 1 is a straight line.
     pub straightness_30s: Spread,
     /// Each walker's path length over the time it was seen (walkers seen ≥ 2 s), m/s.
     pub speed: Spread,
@@ -99,6 +109,8 @@ pub struct RealismRow {
     /// Cumulative distributions for the plot: (value, share ≤ value).
     #[serde(skip)]
     pub cdf_8s: Vec<(f64, f64)>,
+    /// Cumulative distribution of the nearest-neighbour distances (m, capped at 5 m), for the
+    /// plot; not serialised.
     #[serde(skip)]
     pub cdf_nearest: Vec<(f64, f64)>,
 }

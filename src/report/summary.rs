@@ -176,8 +176,11 @@ pub fn city_description(build: &CityBuild, links: &LinkCheck) -> String {
 /// when no interval was measured).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameTimes {
+    /// Median frame interval, ms.
     pub median: f64,
+    /// 99th percentile of the frame intervals, ms.
     pub p99: f64,
+    /// Longest frame interval, ms.
     pub worst: f64,
 }
 

@@ -15,9 +15,11 @@ use crate::world::{PatchLibrary, StreetConfig, StreetLayout, StreetRecipe, Stree
 /// What to sweep.
 #[derive(Clone, Debug)]
 pub struct WorldReportOptions {
+    /// Seed of the street layout, the same for every row (default 1).
     pub seed: u64,
     /// Metres of street flown (at 30 m/s) for each variant count.
     pub distance: f64,
+    /// Pattern variants per spec swept, one row each (default 1 to 4).
     pub variants: Vec<u32>,
     /// View distances ahead of the camera, metres.
     pub views: Vec<f64>,
@@ -40,24 +42,32 @@ impl Default for WorldReportOptions {
 /// One variant count: variety against reuse and time.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct VariantRow {
+    /// Pattern variants per spec the street drew from.
     pub variants: u32,
     /// Patches requested (cells that entered the prefetch band).
     pub requests: u64,
     /// Distinct patches generated (library misses): the variety the camera saw.
     pub generated: u64,
+    /// Share of requests the library already held, 0..1 (0 when nothing was requested).
     pub hit_rate: f64,
     /// CPU seconds spent generating, and its share per metre flown (ms/m).
     pub generation_s: f64,
+    /// Generation CPU time per metre of street flown, ms/m.
     pub generation_ms_per_m: f64,
 }
 
 /// One view distance: what a step costs with the library warm.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ViewRow {
+    /// View distance ahead of the camera, metres.
     pub view: f64,
+    /// Patches loaded after the last timed step.
     pub patches: usize,
+    /// Walkers present after the last timed step.
     pub walkers: usize,
+    /// Median time of one streaming step (band, loads, evictions, population), µs.
     pub step_us_median: f64,
+    /// 99th percentile of the streaming step time, µs.
     pub step_us_p99: f64,
 }
 

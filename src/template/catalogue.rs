@@ -5,7 +5,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum Footprint {
+    /// A circle of `radius` around the object's origin.
     Circle {
+        /// Radius, metres: positive, at most [`MAX_OBJECT_SIZE`].
         radius: f32,
     },
     /// Counter-clockwise polygon around the object's origin.
@@ -23,10 +25,13 @@ impl Footprint {
     }
 }
 
+/// A static obstacle of the catalogue (bench, lamp, tree…): what templates pick it by, and the ground it blocks.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StaticDef {
+    /// Name a template's [`Pick`](super::Pick) refers to the object by.
     pub name: String,
+    /// Ground the object blocks, in its own frame.
     pub footprint: Footprint,
 }
 
@@ -35,19 +40,46 @@ pub struct StaticDef {
 #[serde(deny_unknown_fields)]
 pub enum EndogenousBehaviour {
     /// A person standing, swaying by `sway` metres around a point.
-    Idle { radius: f32, sway: f32 },
+    Idle {
+        /// The person's radius, metres: positive, at most [`MAX_PERSON_RADIUS`].
+        radius: f32,
+        /// How far the person sways from the point, metres: 0 to [`MAX_PERSON_RADIUS`].
+        sway: f32,
+    },
     /// `members` people (a range) standing on a circle of `circle` metres, facing in.
-    Talking { radius: f32, members: (u32, u32), circle: f32 },
+    Talking {
+        /// Each member's radius, metres: positive, at most [`MAX_PERSON_RADIUS`].
+        radius: f32,
+        /// `(low, high)`: how many members to draw, inclusive, 1 ≤ low ≤ high ≤ 12.
+        members: (u32, u32),
+        /// Radius of the circle the members stand on, metres, in (0, 20].
+        circle: f32,
+    },
     /// A person sitting on the front edge of a bench (needs a `bench` in the patch).
-    Seated { radius: f32 },
+    Seated {
+        /// The person's radius, metres: positive, at most [`MAX_PERSON_RADIUS`].
+        radius: f32,
+    },
     /// Walks an elliptic circuit of semi-axes within `size`, `laps` (a range) per period.
-    Loop { radius: f32, size: (f32, f32), laps: (u32, u32) },
+    Loop {
+        /// The walker's radius, metres: positive, at most [`MAX_PERSON_RADIUS`].
+        radius: f32,
+        /// `(low, high)`: range the ellipse's two semi-axes are drawn from, metres, 0 < low ≤ high ≤ 100.
+        size: (f32, f32),
+        /// `(low, high)`: laps per pattern period, drawn inclusive, 1 ≤ low ≤ high ≤ 20 (a draw that
+        /// would walk too fast is drawn again).
+        laps: (u32, u32),
+    },
 }
 
+/// An endogenous object of the catalogue: a person (or a dog) that moves inside its patch by a behaviour of its own,
+/// periodic with the patch.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EndogenousDef {
+    /// Name a template's [`Pick`](super::Pick) refers to the object by.
     pub name: String,
+    /// How it moves, with its sizes.
     pub behaviour: EndogenousBehaviour,
 }
 
@@ -56,7 +88,9 @@ pub struct EndogenousDef {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Catalogue {
+    /// Static obstacles, found by name with [`Catalogue::static_def`].
     pub statics: Vec<StaticDef>,
+    /// Endogenous objects, found by name with [`Catalogue::endogenous_def`].
     pub endogenous: Vec<EndogenousDef>,
 }
 
@@ -127,11 +161,13 @@ impl Catalogue {
         Ok(())
     }
 
+    /// The first static object called `name`, if any.
     #[must_use]
     pub fn static_def(&self, name: &str) -> Option<&StaticDef> {
         self.statics.iter().find(|d| d.name == name)
     }
 
+    /// The first endogenous object called `name`, if any.
     #[must_use]
     pub fn endogenous_def(&self, name: &str) -> Option<&EndogenousDef> {
         self.endogenous.iter().find(|d| d.name == name)

@@ -9,12 +9,35 @@ use crate::pattern::PatternSpec;
 /// A data file that could not be read or understood: where, and what to do.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
+    /// The file or folder could not be read.
     #[error("{path}: cannot read: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The file is not valid RON for its type (a misspelt or unknown field included).
     #[error("{path}:{line}:{column}: {message}")]
-    Syntax { path: PathBuf, line: usize, column: usize, message: String },
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// Line of the error, from 1.
+        line: usize,
+        /// Column of the error, from 1.
+        column: usize,
+        /// What is wrong, with a hint on what to do.
+        message: String,
+    },
+    /// The file parses but its content is refused: a number out of range, a name defined twice, a
+    /// reference to an unknown pattern or object.
     #[error("{path}: {message}")]
-    Invalid { path: PathBuf, message: String },
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// How far from its origin a template's polygon, fixed obstacles and portals may reach, metres.
@@ -23,8 +46,11 @@ pub const MAX_TEMPLATE_COORDINATE: f32 = 1000.0;
 /// Everything a patch needs from data files: pattern specs, templates and the catalogue.
 #[derive(Clone, Debug, Default)]
 pub struct DataSet {
+    /// Pattern specs by name.
     pub patterns: BTreeMap<String, PatternSpec>,
+    /// Patch templates by name.
     pub templates: BTreeMap<String, PatchTemplate>,
+    /// The object catalogue (empty when no `catalogue.ron` was loaded).
     pub catalogue: Catalogue,
 }
 

@@ -7,14 +7,20 @@ use crate::pattern::{PatternKind, PatternSpec};
 /// The pattern types by name, for face rules.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum KindTag {
+    /// [`PatternKind::Empty`]: no crossings.
     Empty,
+    /// [`PatternKind::OneWay`]: all crossings toward one side.
     OneWay,
+    /// [`PatternKind::Space`]: crossings limited in space (lanes, doors).
     Space,
+    /// [`PatternKind::Time`]: crossings limited to time windows of the period.
     Time,
+    /// [`PatternKind::Random`]: crossings anywhere, any time.
     Random,
 }
 
 impl KindTag {
+    /// The tag of `kind`.
     #[must_use]
     pub fn of(kind: &PatternKind) -> Self {
         match kind {
@@ -31,7 +37,10 @@ impl KindTag {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaceRule {
+    /// Pattern kinds the face accepts.
     pub kinds: Vec<KindTag>,
+    /// Names of the pattern specs (`patterns/*.ron`) a bake draws the face's pattern from: at least one, each of
+    /// an accepted kind.
     pub patterns: Vec<String>,
     /// Orientation a bake gives the face's pattern (`true`: the patch walks the edge against
     /// the pattern's canonical direction); `None`: drawn at random.
@@ -40,6 +49,7 @@ pub struct FaceRule {
 }
 
 impl FaceRule {
+    /// Whether the face accepts `spec`, judged by its kind alone.
     #[must_use]
     pub fn accepts(&self, spec: &PatternSpec) -> bool {
         self.kinds.contains(&KindTag::of(&spec.kind))
@@ -51,8 +61,11 @@ impl FaceRule {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PortalSpec {
+    /// One end of the door, template coordinates, metres.
     pub a: Vec2,
+    /// The other end, metres; the walkable side is on the left going from `a` to `b`.
     pub b: Vec2,
+    /// Name of the pattern spec of the door's crossings.
     pub pattern: String,
 }
 
@@ -60,7 +73,9 @@ pub struct PortalSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Pick {
+    /// Name of the catalogue object (static or endogenous, as the list that holds the pick).
     pub object: String,
+    /// `(low, high)`: how many to draw, inclusive, 0 ≤ low ≤ high ≤ 100; one that finds no free spot is left out.
     pub count: (u32, u32),
 }
 
@@ -69,7 +84,9 @@ pub struct Pick {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PatchTemplate {
+    /// Name the template is looked up by, unique among a data set's templates.
     pub name: String,
+    /// Free text on the template for people (empty by default).
     #[serde(default)]
     pub description: String,
     /// Default shape (counter-clockwise), used when baking a library of this template.
@@ -81,10 +98,13 @@ pub struct PatchTemplate {
     /// Obstacles fixed in template coordinates (a building's block), as polygons.
     #[serde(default)]
     pub fixed: Vec<(String, Vec<Vec2>)>,
+    /// Doors inside the patch (none by default).
     #[serde(default)]
     pub portals: Vec<PortalSpec>,
+    /// Static obstacles drawn from the catalogue (none by default).
     #[serde(default)]
     pub statics: Vec<Pick>,
+    /// Endogenous objects drawn from the catalogue (none by default).
     #[serde(default)]
     pub endogenous: Vec<Pick>,
 }

@@ -30,9 +30,15 @@ pub enum CacheOpen {
     /// A new file.
     Created,
     /// A file of this identity, holding this many patches.
-    Reused { patches: u64 },
+    Reused {
+        /// Patches already stored in the file.
+        patches: u64,
+    },
     /// A file that could not be trusted, emptied: why.
-    Rebuilt { why: String },
+    Rebuilt {
+        /// Why it was not trusted: another identity or schema, or damaged.
+        why: String,
+    },
 }
 
 /// Patches by key in an SQLite file, for one identity.

@@ -44,8 +44,12 @@ use crate::template::{DataSet, PatchTemplate};
 /// How cells become patches.
 #[derive(Clone, Debug)]
 pub struct CityOptions {
+    /// The city seed: every pattern variant, door and cell seed is drawn from it and the
+    /// cell/edge indices.
     pub seed: u64,
+    /// Period π of every pattern and patch, seconds (default 10).
     pub period: f64,
+    /// Walker limits, phase step and solver settings of every cell's generation.
     pub config: GenerationConfig,
     /// Template of every cell (its `other_faces` rule applies).
     pub template: String,
@@ -56,6 +60,7 @@ pub struct CityOptions {
     /// Pattern of a façade with an entrance, and the share of façades (long enough) that
     /// have one.
     pub door_pattern: String,
+    /// Share of façades given `door_pattern`, in [0, 1] (default 0.3).
     pub door_share: f64,
     /// Pattern variants drawn from per spec.
     pub variants: u32,
@@ -80,14 +85,21 @@ impl Default for CityOptions {
 /// What building a city did.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct CityStats {
+    /// Cells of the partition.
     pub cells: usize,
+    /// Cells too narrow for a walker ([`super::city::THIN_WIDTH`]): empty edges, no objects.
     pub thin_cells: usize,
+    /// Patches placed: one per cell.
     pub patches: usize,
+    /// Exogenous trajectories over all patches.
     pub trajectories: usize,
     /// Mean walkers present at once, over the whole city.
     pub walkers: f64,
+    /// Edges between two cells, each counted once.
     pub shared_edges: usize,
+    /// Shared edges whose pattern has crossings (not emptied).
     pub shared_edges_with_walkers: usize,
+    /// Façades whose door pattern has crossings.
     pub doors: usize,
     /// Edges emptied because a pattern did not fit or a cell could not satisfy it.
     pub edges_emptied: usize,
@@ -97,13 +109,16 @@ pub struct CityStats {
     pub bare_cells: usize,
     /// Why cell generations failed (and edges were emptied), by error kind.
     pub failures: std::collections::BTreeMap<String, u64>,
+    /// Wall time of the whole build, milliseconds.
     pub generation_ms: f64,
 }
 
 /// A city's patches, placed, with links through `Placed::neighbours`.
 #[derive(Clone, Debug)]
 pub struct City {
+    /// One patch per cell, in cell order; a patch's id is its cell's index.
     pub patches: Vec<Placed>,
+    /// What building it did.
     pub stats: CityStats,
 }
 
@@ -432,9 +447,13 @@ fn edge_pattern(
 /// Time per stage of a city build (for `crowdpatch city`).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct CityTimings {
+    /// Reading and cleaning the map, milliseconds.
     pub read_ms: f64,
+    /// Partitioning the free space into cells, milliseconds.
     pub partition_ms: f64,
+    /// Generating every cell's patch, milliseconds.
     pub patches_ms: f64,
+    /// Writing the city file and its SVG drawing, milliseconds.
     pub write_ms: f64,
 }
 

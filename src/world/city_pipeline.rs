@@ -19,8 +19,11 @@ use crate::template::DataSet;
 /// stage took.
 #[derive(Clone, Debug)]
 pub struct CityBuild {
+    /// The cleaned map, in local metres.
     pub map: CityMap,
+    /// Its free space as convex cells.
     pub cells: Partition,
+    /// A patch per cell, placed and linked.
     pub city: City,
     /// `write_ms` is 0 until [`CityBuild::write`] ran.
     pub timings: CityTimings,
@@ -29,8 +32,10 @@ pub struct CityBuild {
 /// Why a built city could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum CityFileError {
+    /// The city file could not be written.
     #[error(transparent)]
     Store(#[from] CityStoreError),
+    /// The SVG drawing could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
 }

@@ -53,18 +53,50 @@ pub fn cell_checksum(id: i64, origin_x: f64, origin_y: f64, neighbours: &[u8], d
 /// Why a city file could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum CityStoreError {
+    /// The city file to open is missing or cannot be inspected; check the path.
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The city file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// SQLite could not open, read or write the file.
     #[error("{path}: SQLite: {source}")]
-    Sql { path: PathBuf, source: rusqlite::Error },
+    Sql {
+        /// The file SQLite worked on (when writing, the temporary file beside the target).
+        path: PathBuf,
+        /// SQLite's error.
+        source: rusqlite::Error,
+    },
+    /// The file is an SQLite database but not a city (another `application_id`).
     #[error("{path}: not a crowdpatch city (application id {found:#x}); build one with `crowdpatch city`")]
-    Foreign { path: PathBuf, found: i32 },
+    Foreign {
+        /// The file opened.
+        path: PathBuf,
+        /// Its `application_id`.
+        found: i32,
+    },
+    /// A city of a schema this build cannot read (not 1 to [`CITY_SCHEMA_VERSION`]).
     #[error(
         "{path}: city schema {found}, this build reads 1 to {CITY_SCHEMA_VERSION}; rebuild it with `crowdpatch city`"
     )]
-    Version { path: PathBuf, found: i32 },
+    Version {
+        /// The city file.
+        path: PathBuf,
+        /// Its schema version (SQLite `user_version`).
+        found: i32,
+    },
+    /// The city is damaged: an integrity-check finding, a cell whose checksum does not match,
+    /// that does not decode or fails verification, or a link that does not point back.
     #[error("{path}: corrupt: {why}; rebuild it with `crowdpatch city`")]
-    Corrupt { path: PathBuf, why: String },
+    Corrupt {
+        /// The city file (when writing, the temporary file beside the target).
+        path: PathBuf,
+        /// What is wrong, naming the cell where one is to blame.
+        why: String,
+    },
+    /// The output path was refused, or staging or committing the file failed.
     #[error(transparent)]
     Output(#[from] OutputError),
 }

@@ -53,7 +53,9 @@ pub const MAX_STRETCH: f64 = 20_000.0;
 /// How the camera travels while a stretch is streamed (the result must not depend on it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CameraPath {
+    /// West to east (the camera moves towards +x).
     Forward,
+    /// East to west (the camera moves towards −x).
     Backward,
 }
 

@@ -21,6 +21,7 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
 use super::population::Placed;
 use super::recording::{RecordingError, RecordingOptions, play_frames};
+use crate::glb::{ARRAY_BUFFER, GlbBuffer};
 use crate::patch::Outline;
 
 /// Most keyframe values (nodes × frames) one export holds: 24 bytes each, 1.2 GB at most.
@@ -44,22 +45,35 @@ fn static_height(kind: &str) -> f32 {
 /// What an export wrote.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct GltfSummary {
+    /// Animation keyframes per marker (the recording's frames).
     pub frames: u64,
+    /// Distinct walkers (by id) exported as animated markers.
     pub walkers: u64,
+    /// Endogenous people exported as animated markers.
     pub endogenous: u64,
+    /// Static objects exported as extruded outlines.
     pub statics: u64,
+    /// Size of the GLB written, bytes.
     pub bytes: u64,
 }
 
 /// Why a glTF export could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum GltfError {
+    /// The frames could not be played: out-of-range options, an empty world or patches of
+    /// different periods.
     #[error(transparent)]
     Recording(#[from] RecordingError),
+    /// More than [`MAX_KEYFRAMES`] keyframes; raise the frame step, shorten the time or export
+    /// a smaller stretch.
     #[error(
         "the export would hold {keyframes} keyframes (markers × frames), more than {MAX_KEYFRAMES}; raise the frame step, shorten the time or export a smaller stretch"
     )]
-    TooLarge { keyframes: u64 },
+    TooLarge {
+        /// Markers × frames the export would hold.
+        keyframes: u64,
+    },
+    /// Writing the GLB to its output failed.
     #[error("writing the glTF file: {0}")]
     Io(#[from] std::io::Error),
 }
@@ -70,67 +84,12 @@ struct Track {
     present: Vec<bool>,
 }
 
-/// Geometry and binary data being assembled.
-#[derive(Default)]
-struct Builder {
-    bin: Vec<u8>,
-    views: Vec<Value>,
-    accessors: Vec<Value>,
-}
-
-impl Builder {
-    /// Appends `bytes` as a buffer view (4-byte aligned) and returns its index.
-    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while !self.bin.len().is_multiple_of(4) {
-            self.bin.push(0);
-        }
-        let mut v = json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
-        if let Some(t) = target {
-            v["target"] = json!(t);
-        }
-        self.bin.extend_from_slice(bytes);
-        self.views.push(v);
-        self.views.len() - 1
-    }
-
-    fn vec3(&mut self, values: &[Vec3], target: Option<u32>) -> usize {
-        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
-        let view = self.view(&bytes, target);
-        let (lo, hi) =
-            values.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
-        self.accessors.push(json!({
-            "bufferView": view, "componentType": 5126, "count": values.len(), "type": "VEC3",
-            "min": lo.to_array(), "max": hi.to_array(),
-        }));
-        self.accessors.len() - 1
-    }
-
-    fn scalars(&mut self, values: &[f32]) -> usize {
-        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let view = self.view(&bytes, None);
-        let (lo, hi) = values.iter().fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
-        self.accessors.push(json!({
-            "bufferView": view, "componentType": 5126, "count": values.len(), "type": "SCALAR",
-            "min": [lo], "max": [hi],
-        }));
-        self.accessors.len() - 1
-    }
-
-    fn indices(&mut self, values: &[u32]) -> usize {
-        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let view = self.view(&bytes, Some(34963));
-        self.accessors
-            .push(json!({ "bufferView": view, "componentType": 5125, "count": values.len(), "type": "SCALAR" }));
-        self.accessors.len() - 1
-    }
-
-    /// A triangle-list primitive of `mesh` with material `material`.
-    fn primitive(&mut self, mesh: &Mesh, material: usize) -> Value {
-        let position = self.vec3(&mesh.positions, Some(34962));
-        let normal = self.vec3(&mesh.normals, Some(34962));
-        let indices = self.indices(&mesh.indices);
-        json!({ "attributes": { "POSITION": position, "NORMAL": normal }, "indices": indices, "material": material })
-    }
+/// A triangle-list primitive of `mesh` with material `material`.
+fn primitive(b: &mut GlbBuffer, mesh: &Mesh, material: usize) -> Value {
+    let position = b.vec3(&mesh.positions, Some(ARRAY_BUFFER));
+    let normal = b.vec3(&mesh.normals, Some(ARRAY_BUFFER));
+    let indices = b.indices(&mesh.indices);
+    json!({ "attributes": { "POSITION": position, "NORMAL": normal }, "indices": indices, "material": material })
 }
 
 /// Triangles with per-vertex normals.
@@ -234,7 +193,7 @@ pub fn write_glb_points<W: Write>(
     }
     let endogenous = endogenous_tracks(placed, opts, frames, &to_gltf);
 
-    let mut b = Builder::default();
+    let mut b = GlbBuffer::default();
     let materials = materials();
     let mut meshes = Vec::new();
     let mut nodes =
@@ -246,7 +205,7 @@ pub fn write_glb_points<W: Write>(
         if mesh.indices.is_empty() {
             continue;
         }
-        let primitive = b.primitive(mesh, mat);
+        let primitive = primitive(&mut b, mesh, mat);
         meshes.push(json!({ "name": name, "primitives": [primitive] }));
         nodes.push(json!({ "name": name, "mesh": meshes.len() - 1 }));
         children.push(nodes.len() - 1);
@@ -258,7 +217,7 @@ pub fn write_glb_points<W: Write>(
         if (k == 0 && walkers.is_empty()) || (k == 1 && endogenous.is_empty()) {
             continue; // an unused mesh is a validator hint
         }
-        let primitive = b.primitive(&marker, mat);
+        let primitive = primitive(&mut b, &marker, mat);
         meshes.push(json!({ "name": if k == 0 { "walker" } else { "endogenous" }, "primitives": [primitive] }));
         marker_meshes[k] = meshes.len() - 1;
     }
@@ -292,14 +251,11 @@ pub fn write_glb_points<W: Write>(
         "nodes": nodes,
         "meshes": meshes,
         "materials": materials,
-        "accessors": b.accessors,
-        "bufferViews": b.views,
-        "buffers": [{ "byteLength": b.bin.len() }],
     });
     if !channels.is_empty() {
         doc["animations"] = json!([{ "name": "crowd", "channels": channels, "samplers": samplers }]);
     }
-    let total = write_container(&mut out, &doc, b.bin)?;
+    let total = b.write(doc, &mut out)?;
     let summary = GltfSummary {
         frames,
         walkers: walkers.len() as u64,
@@ -407,29 +363,4 @@ fn marker_mesh() -> Mesh {
     marker.walls(&ring, MARKER_HEIGHT, local);
     marker.cap(&ring, MARKER_HEIGHT, local);
     marker
-}
-
-/// Writes the GLB container (header, JSON chunk, binary chunk, each padded to 4 bytes) of
-/// `doc` and `bin`; returns its length.
-fn write_container<W: Write>(out: &mut W, doc: &Value, mut bin: Vec<u8>) -> Result<usize, GltfError> {
-    let mut json_bytes = serde_json::to_vec(doc).map_err(std::io::Error::other)?;
-    while !json_bytes.len().is_multiple_of(4) {
-        json_bytes.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + 8 + bin.len();
-    let length = |n: usize| u32::try_from(n).map_err(|_| std::io::Error::other("a GLB is at most 4 GiB"));
-    out.write_all(b"glTF")?;
-    out.write_all(&2u32.to_le_bytes())?;
-    out.write_all(&length(total)?.to_le_bytes())?;
-    out.write_all(&length(json_bytes.len())?.to_le_bytes())?;
-    out.write_all(b"JSON")?;
-    out.write_all(&json_bytes)?;
-    out.write_all(&length(bin.len())?.to_le_bytes())?;
-    out.write_all(b"BIN\0")?;
-    out.write_all(&bin)?;
-    out.flush()?;
-    Ok(total)
 }

@@ -33,7 +33,9 @@ use crate::template::{DataSet, PatchTemplate};
 /// A cell of the street: column (any integer, along x) and row (across, from the south).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct CellId {
+    /// Column: the cell spans x from `col · cell_size` to `(col + 1) · cell_size` metres.
     pub col: i64,
+    /// Row across the street, 0 the southernmost, below [`StreetLayout::rows`].
     pub row: u32,
 }
 
@@ -48,11 +50,14 @@ impl CellId {
 /// What stands in a cell: everything needed to generate (or look up) its patch and to link it.
 #[derive(Clone, Debug)]
 pub struct CellPlan {
+    /// The cell planned.
     pub cell: CellId,
     /// The template (turned when its row is): `template.name` is what the patch records.
     pub template: Arc<PatchTemplate>,
     /// The recipe's name of the template (unturned), which edge rules speak of.
     pub base: String,
+    /// The patch input: local polygon, each face's pattern and orientation, portals, and the
+    /// seed derived from the key.
     pub input: PatchInput,
     /// Library key ([`crate::library::input_key`]).
     pub key: String,
@@ -72,9 +77,13 @@ const PATCH_TAG: u64 = 0x9a7c;
 /// The endless street of one recipe and seed.
 #[derive(Debug)]
 pub struct StreetLayout {
+    /// The street's recipe: rows, block of columns, edge rules, period, cell size.
     pub recipe: StreetRecipe,
+    /// Patterns and templates the recipe names.
     pub data: Arc<DataSet>,
+    /// The world seed: every lot, pattern variant and patch seed is drawn from it.
     pub seed: u64,
+    /// Walker limits, phase step and solver settings every patch is generated with.
     pub config: GenerationConfig,
     /// Every template the recipe uses, turned where its row is, by (name, turned).
     templates: BTreeMap<(String, bool), Arc<PatchTemplate>>,

@@ -35,6 +35,7 @@ pub struct PatchLibrary {
 }
 
 impl PatchLibrary {
+    /// An empty library with no cache, bound to no layout until its first [`Self::claim`].
     #[must_use]
     pub fn new() -> Self {
         Self::default()

@@ -16,7 +16,9 @@ use crate::time::circular_difference;
 /// the slice of placed patches the links were computed for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Link {
+    /// (patch index, trajectory index) of the trajectory ending at an output.
     pub from: (usize, u32),
+    /// (patch index, trajectory index) of the neighbour's trajectory starting at that point.
     pub to: (usize, u32),
 }
 
@@ -69,6 +71,7 @@ fn links_and_gaps(placed: &[Placed]) -> (Vec<Link>, usize) {
 /// Continuity of the links among a set of placed patches.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct LinkCheck {
+    /// Links measured.
     pub links: usize,
     /// Crossings of shared edges without a partner (must be 0).
     pub unlinked: usize,

@@ -30,7 +30,9 @@ pub const ENDLESS_STREET: (&str, &str) =
 /// What a column of the street is: a cross street or a lot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
 pub enum ColumnKind {
+    /// A cross-street column: each row holds its `cross` template.
     Cross,
+    /// A lot column: each row draws one of its `lots` templates by weight.
     Lot,
 }
 
@@ -38,7 +40,9 @@ pub enum ColumnKind {
 /// columns (going along it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Deserialize)]
 pub enum Axis {
+    /// An edge between two rows (parallel to the street): walkers cross it going across.
     Across,
+    /// An edge between two columns (across the street): walkers cross it going along.
     Along,
 }
 
@@ -46,6 +50,7 @@ pub enum Axis {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RowRecipe {
+    /// The row's name in error messages ("south buildings").
     pub name: String,
     /// The row's templates are turned half a turn (the south side faces north).
     #[serde(default)]
@@ -60,8 +65,11 @@ pub struct RowRecipe {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EdgeRule {
+    /// Which edges the rule covers: between rows or between columns.
     pub axis: Axis,
+    /// The two templates (recipe names, unturned) on either side, in either order.
     pub between: (String, String),
+    /// The pattern spec on those edges; it must be two-way balanced.
     pub pattern: String,
 }
 
@@ -71,7 +79,9 @@ pub struct EdgeRule {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StreetRecipe {
+    /// The recipe's name; part of the layout's fingerprint, so a renamed recipe gets patches of its own.
     pub name: String,
+    /// Free text for whoever reads the file; the world does not use it.
     #[serde(default)]
     pub description: String,
     /// Side of a cell (and of every template's square), metres.
@@ -84,6 +94,7 @@ pub struct StreetRecipe {
     pub block: Vec<ColumnKind>,
     /// Rows from south (y = 0) to north.
     pub rows: Vec<RowRecipe>,
+    /// The pattern on each kind of inner edge; every pair of templates that can meet needs one.
     pub edges: Vec<EdgeRule>,
     /// Pattern on a template's face on the band's two long sides.
     pub outer: Vec<(String, String)>,

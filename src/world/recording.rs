@@ -53,6 +53,7 @@ pub struct RecordingOptions {
 /// What a recording wrote.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct RecordingSummary {
+    /// Frames written.
     pub frames: u64,
     /// Walker rows (walkers summed over frames).
     pub rows: u64,
@@ -63,16 +64,42 @@ pub struct RecordingSummary {
 /// Why a recording could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
+    /// A [`RecordingOptions`] value is not finite or outside its range.
     #[error("{field} {value} is outside {lo}..={hi} {unit}")]
-    Range { field: &'static str, value: f64, lo: f64, hi: f64, unit: &'static str },
+    Range {
+        /// Which option: "the frame step", "the duration" or "the start time".
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// Smallest accepted value, inclusive.
+        lo: f64,
+        /// Largest accepted value, inclusive.
+        hi: f64,
+        /// The unit of the value and its range.
+        unit: &'static str,
+    },
+    /// More than [`MAX_FRAMES`] frames; raise the frame step or shorten the duration.
     #[error(
         "the recording would hold {frames} frames, more than {MAX_FRAMES}; raise the frame step or shorten the duration"
     )]
-    TooManyFrames { frames: u64 },
+    TooManyFrames {
+        /// Frames the options ask for.
+        frames: u64,
+    },
+    /// No placed patch was given.
     #[error("nothing to record: no patch was given")]
     Empty,
+    /// The patches do not all share one period π (one population plays one period).
     #[error("patch {id} has period {period} s where the first has {first} s: one recording plays one period")]
-    Period { id: u64, period: f64, first: f64 },
+    Period {
+        /// Id of the first patch whose period differs.
+        id: u64,
+        /// Its period, seconds.
+        period: f64,
+        /// The first patch's period, seconds.
+        first: f64,
+    },
+    /// Writing a frame to the output failed.
     #[error("writing the recording: {0}")]
     Io(#[from] std::io::Error),
 }

@@ -23,11 +23,13 @@ pub struct HeadlessOptions {
     pub audit_every: u32,
     /// Camera start (x, m) and absolute start time (s).
     pub start_x: f64,
+    /// Absolute time of the first step, seconds.
     pub start_time: f64,
     /// Pace the steps to the wall clock (60 steps/s is 60 steps per real second), as a frame
     /// loop would: only then does "a patch in view was not ready" mean what it says. Off, the
     /// run goes as fast as it can and the workers fall behind by design.
     pub real_time: bool,
+    /// How the street streams: bands, worker threads, waiting for the view.
     pub street: StreetConfig,
     /// Where patches come from: a new library by default; one backed by a
     /// [`super::PatchCache`] starts warm.
@@ -53,33 +55,61 @@ impl Default for HeadlessOptions {
 /// Everything a headless run measured.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct HeadlessReport {
+    /// Simulated seconds, as asked.
     pub duration: f64,
+    /// Camera speed along the street, m/s, as asked.
     pub camera_speed: f64,
+    /// Whether the steps were paced to the wall clock.
     pub real_time: bool,
+    /// Simulation steps: the duration times the steps per second, rounded.
     pub steps: u64,
+    /// Patches that entered the view (the population).
     pub patches_loaded: u64,
+    /// Patches generated (library misses, each key once).
     pub patches_generated: u64,
     /// Patches read from the library's cache on disk instead of generated.
     pub patches_from_cache: u64,
+    /// Patches that left the view (and the population).
     pub patches_evicted: u64,
+    /// Requests the library answered (or a generation already under way for the key).
     pub library_hits: u64,
+    /// Requests that started a generation.
     pub library_misses: u64,
+    /// `library_hits / (library_hits + library_misses)`, in [0, 1]; 0 with no request.
     pub hit_rate: f64,
+    /// Distinct patches (keys) the library holds at the end.
     pub library_patches: usize,
+    /// Median generation time of a miss, ms.
     pub generation_ms_p50: f64,
+    /// 99th percentile generation time of a miss, ms.
     pub generation_ms_p99: f64,
+    /// Walkers present at the end.
     pub walkers_alive: usize,
+    /// Most walkers present at any step.
     pub walkers_alive_max: usize,
+    /// Most patches in the population (the view band) at any step.
     pub patches_in_view_max: usize,
+    /// Most patches held in memory (view, prefetch and keep bands) at any step.
     pub patches_in_memory_max: usize,
+    /// Walkers handed to a neighbouring patch, keeping their id.
     pub handoffs: u64,
+    /// Walkers that appeared: through the region's boundary or with a loaded patch.
     pub walkers_entered: u64,
+    /// Walkers that disappeared: through the region's boundary or with an evicted patch.
     pub walkers_left: u64,
+    /// Trajectory instances present that no walker walks, summed over the audits (must be 0).
     pub walkers_lost: u64,
+    /// Walkers on an instance that is not present, or sharing an instance or an id, summed
+    /// over the audits (must be 0).
     pub walkers_duplicated: u64,
+    /// Outputs that pointed at a loaded neighbour without a matching input (must be 0).
     pub broken_links: u64,
+    /// Steps in which a patch entering the view was not ready and the step waited (must be 0
+    /// when paced to real time).
     pub not_ready_steps: u64,
+    /// Time bringing in the first view before the first step, ms.
     pub warm_up_ms: f64,
+    /// Wall-clock seconds of the whole run.
     pub wall_seconds: f64,
 }
 

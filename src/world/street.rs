@@ -85,9 +85,11 @@ pub struct StreetStats {
     pub loaded: u64,
     /// Patches generated (library misses, each key once).
     pub generated: u64,
+    /// Patches that left the view (and the population).
     pub evicted: u64,
     /// Requests answered by the library (or by a generation already under way for that key).
     pub hits: u64,
+    /// Requests that started a generation job (no patch and no job for the key yet).
     pub misses: u64,
     /// Steps in which a patch entering the view was not ready and the step waited.
     pub not_ready_steps: u64,
@@ -171,11 +173,13 @@ impl StreetWorld {
         })
     }
 
+    /// The layout the street streams.
     #[must_use]
     pub fn layout(&self) -> &StreetLayout {
         &self.layout
     }
 
+    /// The walkers of the view band's patches.
     #[must_use]
     pub fn population(&self) -> &Population {
         &self.population
@@ -211,11 +215,13 @@ impl StreetWorld {
         self.population.evaluate_parallel(out);
     }
 
+    /// The streaming counters so far.
     #[must_use]
     pub fn stats(&self) -> &StreetStats {
         &self.stats
     }
 
+    /// The patch library the street reads and fills (shared, maybe backed by a cache).
     #[must_use]
     pub fn library(&self) -> &PatchLibrary {
         &self.library

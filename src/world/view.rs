@@ -13,6 +13,8 @@ pub struct SimulationView {
     /// Camera position and view direction, world (x, y, z) with y up; the ground plane's
     /// (x, y) is the world's (x, −z).
     pub eye: DVec3,
+    /// View direction, world (x, y, z), any non-zero length; looking down by more than 45°
+    /// turns the cone test off.
     pub forward: DVec3,
     /// Half the horizontal field of view, radians, in [0, π/2].
     pub half_angle: f64,

@@ -377,9 +377,23 @@ pub(crate) struct ExportGltfArgs {
     pub(crate) patch: Vec<u64>,
     #[command(flatten)]
     pub(crate) source: WorldSource,
-    /// Walkers as animated markers (required: skinned humans are not exported yet).
+    /// Walkers as animated markers (required for a library, street or city: skinned crowds are
+    /// not exported yet; `--template` exports one skinned human).
     #[arg(long)]
     pub(crate) points: bool,
+    /// Export this human template of the asset database (`man`, `woman`, `child`, …) as a
+    /// rigged character: its skinned mesh, skeleton and every skeletal clip as an animation.
+    #[arg(long, conflicts_with_all = ["library", "street", "city", "points", "sample_dt", "seconds"])]
+    pub(crate) template: Option<String>,
+    /// With `--template`: the level of detail, 0 (finest) to 3.
+    #[arg(long, default_value_t = 0, requires = "template")]
+    pub(crate) lod: usize,
+    /// With `--template`: the appearance set whose colours the vertices carry (0: the first).
+    #[arg(long, default_value_t = 0, requires = "template")]
+    pub(crate) appearance: usize,
+    /// With `--template`: the asset database (built on first use).
+    #[arg(long, default_value = "out/assets.db")]
+    pub(crate) db: PathBuf,
     #[arg(long)]
     pub(crate) out: PathBuf,
     /// Time between animation keyframes, seconds, 0.001..=60.

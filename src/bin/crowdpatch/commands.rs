@@ -444,10 +444,14 @@ impl WorldSource {
 
 /// `crowdpatch export-gltf`.
 pub(crate) fn export_gltf(data: DataSet, args: ExportGltfArgs) -> Result<ExitCode> {
-    let ExportGltfArgs { library, patch, source, points, out, sample_dt, seconds } = args;
+    let ExportGltfArgs { library, patch, source, points, out, sample_dt, seconds, template, lod, appearance, db } =
+        args;
+    if let Some(name) = template {
+        return export_template_gltf(&name, lod, appearance, &db, &out);
+    }
     if !points {
         bail!(
-            "export-gltf writes walkers as animated markers only (skinned humans are not exported yet): add --points"
+            "export-gltf writes a crowd's walkers as animated markers only (skinned crowds are not exported yet): add --points, or export one skinned human with --template NAME"
         );
     }
     let opts = RecordingOptions { frame_dt: sample_dt, duration: seconds.unwrap_or(0.0), start: 0.0 };
@@ -477,6 +481,34 @@ pub(crate) fn export_gltf(data: DataSet, args: ExportGltfArgs) -> Result<ExitCod
         summary.frames,
         summary.statics,
         summary.bytes
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `crowdpatch export-gltf --template NAME`: one human template as a rigged, animated GLB.
+fn export_template_gltf(name: &str, lod: usize, appearance: usize, db: &Path, out: &Path) -> Result<ExitCode> {
+    use crowdpatch::crowd::assets::{AssetDb, write_template_glb};
+    check_output(out, FileKind::Other, &[db], false)?;
+    if !db.exists() {
+        eprintln!("building the asset database {} (first use)…", db.display());
+    }
+    let assets = AssetDb::open_or_build(db)?.assets;
+    let Some(t) = assets.templates.iter().find(|t| t.template.name == name) else {
+        let names: Vec<&str> = assets.templates.iter().map(|t| t.template.name.as_str()).collect();
+        bail!("{} has no template {name:?}; it has {}", db.display(), names.join(", "));
+    };
+    let mut file = OutputFile::create(out)?;
+    let s = write_template_glb(t, lod, appearance, &mut file)?;
+    file.commit()?;
+    println!(
+        "exported template {name} (LOD {lod}, appearance {appearance}) to {}: {} joints, {} vertices, {} triangles, {} animations{}, {} bytes",
+        out.display(),
+        s.joints,
+        s.vertices,
+        s.triangles,
+        s.animations,
+        if s.skipped_clips > 0 { format!(" ({} empty clips left out)", s.skipped_clips) } else { String::new() },
+        s.bytes
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -15,9 +15,11 @@ pub type AccessoryMesh = (Vec<Vec3>, Vec<Vec3>, Vec<u32>);
 /// A rigid accessory.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Accessory {
+    /// Name the accessory tables refer to it by (`"hat"`, `"glasses"`, `"backpack"`).
     pub name: String,
     /// Default colour (linear RGB) for previews.
     pub colour: [f32; 3],
+    /// Its rigid mesh, in its own frame, metres, sized for the man template.
     pub mesh: AccessoryMesh,
 }
 
@@ -25,8 +27,11 @@ pub struct Accessory {
 /// from the joint's frame to the accessory's frame (includes the scale for this template).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AccessoryMount {
+    /// Name of the [`Accessory`].
     pub accessory: String,
+    /// Index of the joint it rides on, in the template's skeleton.
     pub joint: u16,
+    /// Joint frame to accessory frame, the template's scale included.
     pub offset: Mat4,
 }
 

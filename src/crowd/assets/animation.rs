@@ -20,6 +20,7 @@ pub struct Keyframe {
     /// Pelvis (root) offset from the bind posture, in place: locomotion clips carry no forward
     /// travel, the crowd simulation moves the character at [`Clip::speed`].
     pub root: Vec3,
+    /// Local rotation per joint, in skeleton order, relative to the parent (it replaces the bind rotation).
     pub rotations: Vec<Quat>,
 }
 
@@ -34,6 +35,7 @@ impl Keyframe {
 /// A skeletal animation: keyframes sampled at a fixed rate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Clip {
+    /// Name, e.g. `walk_1.5ms` or `pocket_l`; the clips a template stores bear the motion-kit catalogue's names.
     pub name: String,
     /// Seconds; `(keyframes.len() - 1) / frequency`.
     pub duration: f32,
@@ -41,6 +43,7 @@ pub struct Clip {
     pub speed: f32,
     /// Keyframes per second.
     pub frequency: f32,
+    /// Postures at 0, 1/`frequency`, 2/`frequency`, … seconds; fewer than two give an empty span.
     pub keyframes: Vec<Keyframe>,
     /// Looping clips have their last keyframe equal to the first, so the cycle closes.
     pub looping: bool,
@@ -101,11 +104,14 @@ pub struct JointMask(pub Vec<bool>);
 /// The left or right side of the body (an arm, a leg).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum BodySide {
+    /// The character's left: +X, as it faces +Z.
     Left,
+    /// The character's right: -X.
     Right,
 }
 
 impl BodySide {
+    /// Suffix of the side's joint names: `_l` or `_r`.
     #[must_use]
     pub fn suffix(self) -> &'static str {
         match self {
@@ -140,6 +146,7 @@ impl JointMask {
         )
     }
 
+    /// Whether joint index `joint` is in the mask; `false` past the mask's end.
     #[must_use]
     pub fn contains(&self, joint: usize) -> bool {
         self.0.get(joint).copied().unwrap_or(false)
@@ -167,6 +174,7 @@ impl Default for Keyframe {
 }
 
 impl AnimationCache {
+    /// A cache with its buffers built for `skeleton`.
     #[must_use]
     pub fn new(skeleton: &Skeleton) -> Self {
         let mut c = Self::default();
@@ -337,7 +345,9 @@ pub fn evaluate_layered(
 
 /// A new clip: `base` with the joints of `mask` taken from `layer` (sampled at the base's
 /// keyframe times, looping layers wrap), e.g. "walk with the left hand in the pocket" as one
-/// skeletal animation of a motion kit (book 7.4: left and right arm actions).
+/// skeletal animation of a motion kit (book 7.4: left and right arm actions). A looping base
+/// gives a looping clip whose last keyframe is its first again, whatever the layer's span (a
+/// layer sampled at the base's end is in another phase than at its start).
 #[must_use]
 pub fn layer_clip(base: &Clip, layer: &Clip, mask: &JointMask, name: &str) -> Clip {
     let mut out = base.clone();
@@ -347,6 +357,11 @@ pub fn layer_clip(base: &Clip, layer: &Clip, mask: &JointMask, name: &str) -> Cl
     for (k, kf) in out.keyframes.iter_mut().enumerate() {
         sample(layer, k as f32 / freq, &mut sampled);
         layer_pose(kf, &sampled, mask);
+    }
+    if out.looping
+        && let [first, .., last] = out.keyframes.as_mut_slice()
+    {
+        last.clone_from(first);
     }
     out
 }
@@ -446,7 +461,8 @@ mod tests {
         assert!((rel.rotation.angle_between(Quat::IDENTITY) - 0.2).abs() < 1e-4);
         let mask = JointMask::arm(&s, BodySide::Left);
         assert_eq!(mask.0.iter().filter(|m| **m).count(), 4 + 15);
-        let layered = layer_clip(&a, &b, &mask, "layered");
+        let once = Clip { looping: false, ..a.clone() };
+        let layered = layer_clip(&once, &b, &mask, "layered");
         let last = layered.keyframes.last().unwrap();
         for (i, q) in last.rotations.iter().enumerate() {
             let moved = q.angle_between(Quat::IDENTITY) > 0.7;
@@ -456,6 +472,30 @@ mod tests {
         let h = usize::from(s.find("hand_l").unwrap());
         assert!(out.world[h].rotation.angle_between(Quat::IDENTITY) > 0.7);
         assert!(out.world[1].rotation.angle_between(Quat::IDENTITY) < 1e-6);
+    }
+
+    /// A looping base layered with a layer of another span still closes its cycle (found by
+    /// the glTF export's test: walk-with-pockets clips ended 5 mm away from where they begin).
+    #[test]
+    fn a_looping_layered_clip_ends_where_it_begins() {
+        let s = skeleton();
+        let mut base = Clip::bind("walk", s.len());
+        base.keyframes = vec![Keyframe::bind(s.len()); 7];
+        base.frequency = 6.0;
+        base.duration = 1.0;
+        let mut layer = Clip::bind("pocket", s.len());
+        layer.keyframes = (0..5)
+            .map(|k| {
+                let mut kf = Keyframe::bind(s.len());
+                kf.rotations.iter_mut().for_each(|r| *r = Quat::from_rotation_x(0.2 * k as f32));
+                kf
+            })
+            .collect();
+        layer.frequency = 5.0;
+        let mask = JointMask::arm(&s, BodySide::Left);
+        let layered = layer_clip(&base, &layer, &mask, "layered");
+        assert_eq!(layered.keyframes.first(), layered.keyframes.last());
+        assert!(layered.keyframes[3] != layered.keyframes[0], "the layer moves the arm between");
     }
 
     #[test]

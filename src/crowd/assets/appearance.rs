@@ -13,17 +13,24 @@ use super::skeleton::HumanKind;
 /// A pattern printed over one clothing region (TOP or BOTTOM), in that region's chart UVs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum PrintPattern {
+    /// No pattern: every region in its own colour.
     Plain,
     /// Horizontal stripes: `period` stripes per unit of v, in `colour`.
     Stripes {
+        /// Region label it is printed on: 2 (top) or 3 (bottom).
         region: u8,
+        /// Stripes per unit of v; each is half print colour, half base colour.
         period: f32,
+        /// Print colour, linear RGB in [0, 1].
         colour: [f32; 3],
     },
     /// A checkerboard of `period` cells per unit of u and v, in `colour`.
     Checks {
+        /// Region label it is printed on: 2 (top) or 3 (bottom).
         region: u8,
+        /// Cells per unit of u and of v.
         period: f32,
+        /// Colour of every other cell, linear RGB in [0, 1]; the others keep the region's colour.
         colour: [f32; 3],
     },
 }
@@ -31,9 +38,11 @@ pub enum PrintPattern {
 /// One appearance set: linear RGB colours in [0, 1] per region, and a pattern.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AppearanceSet {
+    /// Name, unique per template: the template's name and a two-digit number, e.g. `woman_03`.
     pub name: String,
     /// Indexed by region label (SKIN, HAIR, TOP, BOTTOM, SHOES).
     pub colours: [[f32; 3]; REGION_COUNT],
+    /// Print over one clothing region, or [`PrintPattern::Plain`].
     pub pattern: PrintPattern,
 }
 

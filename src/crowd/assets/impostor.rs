@@ -32,6 +32,7 @@ pub struct ViewLayout {
     pub elevations_deg: Vec<f32>,
     /// Texels of one view, width × height.
     pub cell_width: u32,
+    /// Texels of one view, height (`cell_width` is its width).
     pub cell_height: u32,
 }
 
@@ -42,6 +43,7 @@ impl Default for ViewLayout {
 }
 
 impl ViewLayout {
+    /// Number of views: azimuths × elevations.
     #[must_use]
     pub fn views(&self) -> u32 {
         self.azimuths * self.elevations_deg.len() as u32
@@ -120,6 +122,7 @@ pub struct ImpostorAnimation {
     pub frequency: f32,
     /// Indices into the skeletal clip's keyframes, ascending, no repeats.
     pub keyframes: Vec<u32>,
+    /// The views each kept keyframe is rendered from.
     pub layout: ViewLayout,
 }
 

@@ -13,26 +13,37 @@ use serde::{Deserialize, Serialize};
 /// The general kind of movement (book 7.4.1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Action {
+    /// Standing in place (speed 0).
     Stand,
+    /// Sitting on a bench (speed 0).
     Sit,
+    /// Walking (0.5 to 2.0 m/s in the default catalogue).
     Walk,
+    /// Running (2.5 to 4.0 m/s in the default catalogue).
     Run,
 }
 
 /// What the character does on top of its action; `None` when nothing more specific fits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum SubAction {
+    /// Nothing beyond the action: every walk and run.
     None,
+    /// Talking: jaw, head nods and hand gestures.
     Talk,
+    /// Dancing (no clip of the default catalogue).
     Dance,
+    /// At rest: weight shift, breathing, small head motion.
     Idle,
 }
 
 /// What one arm does, common to both arms.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum ArmAction {
+    /// Free: the arm follows the action (swings when walking).
     None,
+    /// Hand in the trouser pocket.
     Pocket,
+    /// Hand holding a phone, at the ear or before the chest.
     Phone,
 }
 
@@ -40,6 +51,7 @@ pub enum ArmAction {
 macro_rules! ids {
     ($t:ty, [$($v:ident => $name:literal),+]) => {
         impl $t {
+            /// Every value, in id order.
             pub const ALL: &'static [$t] = &[$(<$t>::$v),+];
             /// Number of values (a dimension of the kit table).
             pub const COUNT: usize = Self::ALL.len();
@@ -50,11 +62,13 @@ macro_rules! ids {
                 self as u8
             }
 
+            /// The value of database id `id`; `None` when out of range.
             #[must_use]
             pub fn from_id(id: i64) -> Option<Self> {
                 usize::try_from(id).ok().and_then(|i| Self::ALL.get(i).copied())
             }
 
+            /// Lower-case name, as in clip names (`walk`, `idle`, `pocket`, …).
             #[must_use]
             pub fn name(self) -> &'static str {
                 match self {
@@ -108,15 +122,21 @@ pub struct AnimSpec {
 /// The three animation lists, in the order every template stores them (book 7.4.2).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Catalogue {
+    /// Skeletal animations, one per motion kit, in kit id order.
     pub skeletal: Vec<AnimSpec>,
+    /// Rigid animations, each baked from the skeletal animation of its type and speed.
     pub rigid: Vec<AnimSpec>,
+    /// Impostor animations, each baked from the skeletal animation of its type and speed.
     pub impostor: Vec<AnimSpec>,
 }
 
 /// Speeds of the default catalogue, in cm/s (integers, so names and speeds are exact).
 pub const WALK_SKELETAL_CM: (u32, u32, u32) = (50, 200, 10);
+/// Skeletal runs: (lowest, highest, step), cm/s.
 pub const RUN_SKELETAL_CM: (u32, u32, u32) = (250, 400, 25);
+/// Rigid animations of walks (up to 200) and runs (from 250), cm/s.
 pub const RIGID_CM: [u32; 8] = [50, 100, 150, 200, 250, 300, 350, 400];
+/// Impostor animations of walks (up to 200) and runs (from 250), cm/s.
 pub const IMPOSTOR_CM: [u32; 6] = [50, 100, 150, 200, 300, 400];
 
 /// Arm variants of the walks (left, right); runs have free arms only.
@@ -212,19 +232,30 @@ impl Catalogue {
 pub struct MotionKit {
     /// Index in the table's kit list (= `skeletal`: kits and skeletal animations are 1:1).
     pub id: u32,
+    /// Name of its skeletal animation, e.g. `walk_1.5ms_pocket_pocket`.
     pub name: String,
+    /// Action: the table's first index.
     pub action: Action,
+    /// Subaction: the table's second index.
     pub subaction: SubAction,
+    /// What the left arm does: the table's third index.
     pub left: ArmAction,
+    /// What the right arm does: the table's fourth index.
     pub right: ArmAction,
+    /// Seconds of one cycle of its skeletal animation (of the whole clip when it does not loop); positive.
     pub duration: f32,
+    /// Speed of its skeletal animation, m/s; 0 for standing and sitting.
     pub speed: f32,
+    /// Index of its skeletal animation in every template's skeletal list.
     pub skeletal: u32,
+    /// Index of the rigid animation of its type nearest in speed, in every template's rigid list.
     pub rigid: u32,
+    /// Index of the impostor animation of its type nearest in speed, in every template's impostor list.
     pub impostor: u32,
 }
 
 impl MotionKit {
+    /// Its type: action, subaction and both arms.
     #[must_use]
     pub fn category(&self) -> Category {
         Category::new(self.action, self.subaction, self.left, self.right)
@@ -260,9 +291,13 @@ pub struct TemplateAnimations<'a> {
 /// What to choose: a cell of the table and, optionally, the speed to be nearest to.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KitQuery {
+    /// Action wanted.
     pub action: Action,
+    /// Subaction wanted.
     pub subaction: SubAction,
+    /// Left-arm action wanted.
     pub left: ArmAction,
+    /// Right-arm action wanted.
     pub right: ArmAction,
     /// m/s; `Some`: only the kits of the nearest speed (ties drawn at random); `None`: any.
     pub speed: Option<f32>,
@@ -423,11 +458,13 @@ impl MotionKitTable {
         Ok(())
     }
 
+    /// All kits, by id.
     #[must_use]
     pub fn kits(&self) -> &[MotionKit] {
         &self.kits
     }
 
+    /// The kit of id `id`, if any.
     #[must_use]
     pub fn get(&self, id: u32) -> Option<&MotionKit> {
         self.kits.get(id as usize)

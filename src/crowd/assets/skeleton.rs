@@ -11,13 +11,17 @@ use serde::{Deserialize, Serialize};
 /// GPU: two vec4 (the quaternion and the translation), as in the book.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Transform {
+    /// Rotation, a unit quaternion, applied first.
     pub rotation: Quat,
+    /// Translation, metres, applied after the rotation.
     pub translation: Vec3,
 }
 
 impl Transform {
+    /// No rotation, no translation.
     pub const IDENTITY: Self = Self { rotation: Quat::IDENTITY, translation: Vec3::ZERO };
 
+    /// A pure translation by `translation` metres.
     #[must_use]
     pub fn from_translation(translation: Vec3) -> Self {
         Self { rotation: Quat::IDENTITY, translation }
@@ -32,22 +36,26 @@ impl Transform {
         }
     }
 
+    /// The transform that undoes `self`.
     #[must_use]
     pub fn inverse(&self) -> Transform {
         let r = self.rotation.conjugate();
         Transform { rotation: r, translation: -(r * self.translation) }
     }
 
+    /// `p` rotated then translated.
     #[must_use]
     pub fn transform_point(&self, p: Vec3) -> Vec3 {
         self.rotation * p + self.translation
     }
 
+    /// `v` rotated only (a direction or a normal).
     #[must_use]
     pub fn transform_vector(&self, v: Vec3) -> Vec3 {
         self.rotation * v
     }
 
+    /// The same transform as a 4×4 matrix.
     #[must_use]
     pub fn to_mat4(&self) -> Mat4 {
         Mat4::from_rotation_translation(self.rotation, self.translation)
@@ -58,22 +66,30 @@ impl Transform {
 /// relative to the parent.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Joint {
+    /// Name, unique in the skeleton, e.g. `pelvis`, `spine_03`, `upper_arm_l`, `index_02_r`.
     pub name: String,
+    /// Index of the parent joint, lower than this joint's; `None` for the root (the pelvis).
     pub parent: Option<u16>,
+    /// Bind transform relative to the parent: its offset, metres (its rotation is the identity).
     pub bind: Transform,
 }
 
 /// The three human templates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum HumanKind {
+    /// The man template: 1.78 m.
     Man,
+    /// The woman template: 1.66 m.
     Woman,
+    /// The child template: 1.25 m, larger head and shorter legs for its height.
     Child,
 }
 
 impl HumanKind {
+    /// The three templates: man, woman, child.
     pub const ALL: [HumanKind; 3] = [HumanKind::Man, HumanKind::Woman, HumanKind::Child];
 
+    /// Lower-case name: `man`, `woman` or `child`.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
@@ -87,11 +103,13 @@ impl HumanKind {
 /// Body proportions, metres. The skeleton and the body mesh are both built from these.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Proportions {
+    /// Standing height, metres.
     pub height: f32,
     /// Half the distance between the shoulder joints.
     pub shoulder_half_width: f32,
     /// Half the distance between the hip joints.
     pub hip_half_width: f32,
+    /// Radius of the head, metres.
     pub head_radius: f32,
     /// Scales every limb's and the torso's thickness (the mesh's radii).
     pub girth: f32,
@@ -100,6 +118,7 @@ pub struct Proportions {
 }
 
 impl Proportions {
+    /// The proportions of the template `kind`.
     #[must_use]
     pub fn of(kind: HumanKind) -> Self {
         match kind {
@@ -135,6 +154,7 @@ impl Proportions {
 /// A joint hierarchy with a bind posture.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Skeleton {
+    /// Joints in hierarchy order: every parent before its children.
     pub joints: Vec<Joint>,
 }
 
@@ -258,11 +278,13 @@ impl Skeleton {
         self.joints.iter().position(|j| j.name == name).map(|i| i as u16)
     }
 
+    /// Number of joints (55 for the human skeleton).
     #[must_use]
     pub fn len(&self) -> usize {
         self.joints.len()
     }
 
+    /// Whether the skeleton has no joint.
     #[must_use]
     pub fn is_empty(&self) -> bool {
         self.joints.is_empty()

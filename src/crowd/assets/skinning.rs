@@ -115,6 +115,7 @@ fn skin_with(
 /// A rigid animation (book 7.2.3): every keyframe of a skeletal clip pre-deformed on the CPU.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RigidAnimation {
+    /// Name of the skeletal clip it is baked from, e.g. `walk_1.5ms`.
     pub clip_name: String,
     /// Keyframes per second (that of the source clip).
     pub frequency: f32,
@@ -125,9 +126,13 @@ pub struct RigidAnimation {
 /// The mesh data skinning needs, borrowed.
 #[derive(Clone, Copy, Debug)]
 pub struct SkinnedMesh<'a> {
+    /// Bind-posture vertex positions, model space, metres.
     pub positions: &'a [Vec3],
+    /// Bind-posture unit normals, one per vertex.
     pub normals: &'a [Vec3],
+    /// Up to four joint indices per vertex.
     pub joints: &'a [[u16; 4]],
+    /// The four joints' weights per vertex, summing to 1 (0 for an unused slot).
     pub weights: &'a [[f32; 4]],
 }
 

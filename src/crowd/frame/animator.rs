@@ -20,7 +20,9 @@ use crate::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Instance {
+    /// Feet position, metres, relative to the render origin.
     pub position: [f32; 3],
+    /// Facing, radians about +Y; 0 faces +Z.
     pub heading: f32,
     /// Deformable: first joint in the joint array. Rigid: the keyframe's first vertex in the
     /// rigid frame buffer. Impostor: atlas layer.
@@ -29,6 +31,7 @@ pub struct Instance {
     pub appearance: u32,
     /// [`Representation::level`], for the debug colouring.
     pub level: u32,
+    /// Template index.
     pub template: u32,
 }
 
@@ -43,6 +46,7 @@ pub struct AnimationTable {
     pub rigid_base: Vec<Vec<Option<u32>>>,
     /// Vertices per rigid keyframe, per template.
     pub rigid_vertices: Vec<u32>,
+    /// Per template, per impostor animation: the atlas layer of its first keyframe.
     pub impostor_base: Vec<Vec<Option<u32>>>,
     /// First global appearance index of each template.
     pub appearance_base: Vec<u32>,
@@ -57,9 +61,13 @@ pub struct AnimationTable {
 /// [`Animator::accessory_instances`] whose `data` is the wearer's palette.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct AccessoryGroup {
+    /// Template index of the wearers.
     pub template: u16,
+    /// Mount index in the template's accessory table, below [`MAX_MOUNTS`].
     pub mount: u8,
+    /// First instance of the range.
     pub start: u32,
+    /// Instances in the range: one per wearer.
     pub len: u32,
 }
 
@@ -86,10 +94,14 @@ pub struct Animator {
     pub accessories: bool,
     caches: Vec<AnimationCache>,
     pose: PoseOutput,
+    /// This frame's palettes back to back (each deformable human's, and one per rigid keyframe shown to
+    /// accessory wearers); an instance's `data` is where its palette starts.
     pub joints: Vec<GpuJoint>,
+    /// One instance per drawn human, in slot order (impostors sorted by atlas layer within their group).
     pub instances: Vec<Instance>,
     /// Accessory instances grouped by (template, mount), and the groups.
     pub accessory_instances: Vec<Instance>,
+    /// The ranges of `accessory_instances`, by (template, mount) ascending.
     pub accessory_groups: Vec<AccessoryGroup>,
     accessory_scratch: Vec<(u32, Instance)>,
     accessory_counts: Vec<u32>,
@@ -98,8 +110,11 @@ pub struct Animator {
     /// Counters of the last frame: deformable palettes evaluated, palettes of rigid keyframes
     /// evaluated for their wearers' accessories, rigid and impostor keyframes picked.
     pub palettes: u32,
+    /// Palettes of rigid keyframes evaluated for their wearers' accessories, last frame.
     pub accessory_palettes: u32,
+    /// Rigid humans drawn last frame, a keyframe picked for each.
     pub rigid: u32,
+    /// Impostors drawn last frame, a keyframe picked for each.
     pub impostors: u32,
     /// Impostor counting sort: instances of the current group with their layer, and a count
     /// per layer.
@@ -114,6 +129,7 @@ impl Default for Animator {
 }
 
 impl Animator {
+    /// An animator with empty buffers, accessories on.
     #[must_use]
     pub fn new() -> Self {
         Self {

@@ -29,6 +29,7 @@ pub struct PatchRef<'a> {
     pub id: u64,
     /// World position of the patch's local origin.
     pub origin: DVec2,
+    /// The patch itself (its polygon and endogenous objects are read).
     pub patch: &'a Patch,
 }
 
@@ -37,6 +38,7 @@ pub struct PatchRef<'a> {
 pub struct BodyOptions {
     /// Human templates and appearance sets to draw from.
     pub templates: u16,
+    /// How many appearance sets of each template to draw from (0 counts as 1).
     pub appearances: u16,
     /// Probability that a walker wears each accessory mount (0: nobody, and no work).
     pub accessories: f32,
@@ -47,6 +49,7 @@ pub struct BodyOptions {
 /// Why a behaviour recipe cannot be played with a motion-kit table.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum BodiesError {
+    /// The named behaviour (or still clip) has no kit of its type; holds its name.
     #[error("`{0}` has no motion kit in the motion-kit table; rebuild the asset database")]
     NoKit(String),
 }
@@ -115,9 +118,11 @@ pub struct CrowdBodies {
     assigned: HashMap<u64, Assigned>,
     frame: u32,
     stats: BehaviourStats,
+    /// One body per walker (and endogenous person), contiguous per cell.
     pub bodies: Vec<Body>,
     /// Per body: the walker's id (endogenous people: an id hashed from patch and object).
     pub ids: Vec<u64>,
+    /// One cell per patch, in the order the patches were given.
     pub cells: Vec<PatchCell>,
     order: Vec<u32>,
 }
@@ -218,6 +223,7 @@ impl CrowdBodies {
         used
     }
 
+    /// Counters of the behaviour stage since the crowd was made.
     #[must_use]
     pub fn stats(&self) -> BehaviourStats {
         self.stats

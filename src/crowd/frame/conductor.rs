@@ -30,12 +30,19 @@ pub struct StageTimes {
 /// What the stages read in one frame.
 #[derive(Clone, Copy)]
 pub struct StageInput<'a> {
+    /// LOD and LOS thresholds; they should pass [`LodConfig::validate`].
     pub lod: &'a LodConfig,
+    /// The camera.
     pub view: &'a View,
+    /// The patches' bounding spheres and body ranges.
     pub cells: &'a [PatchCell],
+    /// This frame's body entities; a body's index is its identity for the LOD hysteresis.
     pub bodies: &'a [Body],
+    /// The human templates with their animations, by template index.
     pub templates: &'a [TemplateAssets],
+    /// The motion kits the bodies' `kit` ids refer to.
     pub kits: &'a MotionKitTable,
+    /// Where the renderer uploaded each template's rigid and impostor animations.
     pub table: &'a AnimationTable,
     /// Draw the accessories people wear.
     pub accessories: bool,
@@ -48,6 +55,7 @@ impl Default for FrameConductor {
 }
 
 impl FrameConductor {
+    /// A conductor with empty buffers.
     #[must_use]
     pub fn new() -> Self {
         Self { selector: LodSelector::new(), slots: Slots::default(), animator: Animator::new() }

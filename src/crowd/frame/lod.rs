@@ -66,8 +66,11 @@ impl Representation {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LodConfig {
+    /// Upper score of each deformable mesh LOD, metres, finest first, non-decreasing; at most [`DEFORMABLE_LODS`].
     pub deformable: Vec<f32>,
+    /// Upper score of the rigid tier, metres (∞ allowed).
     pub rigid: f32,
+    /// Upper score of the impostor tier, metres (∞ allowed); beyond it a human is not drawn.
     pub impostor: f32,
     /// Half-width of the dead band around each threshold, metres: a human keeps its level
     /// until its score leaves the band, so one walking along a threshold does not flicker.
@@ -155,7 +158,9 @@ impl LodConfig {
 /// The camera as the selector sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
+    /// Camera position, metres, relative to the render origin.
     pub eye: Vec3,
+    /// Projection × view matrix: the frustum to cull with and the screen for eccentricity.
     pub view_proj: Mat4,
 }
 
@@ -167,7 +172,9 @@ pub struct Body {
     pub position: Vec3,
     /// Facing, radians about +Y; 0 faces +Z.
     pub heading: f32,
+    /// Template index.
     pub template: u16,
+    /// Appearance set index within its template.
     pub appearance: u16,
     /// Motion kit id: which skeletal, rigid and impostor animation it plays.
     pub kit: u32,
@@ -183,19 +190,26 @@ pub struct Body {
 /// the body array).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PatchCell {
+    /// Centre of the bounding sphere, metres, relative to the render origin.
     pub centre: Vec3,
+    /// Radius of the bounding sphere, metres.
     pub radius: f32,
+    /// The patch's bodies: indices into the body array.
     pub bodies: Range<u32>,
 }
 
 /// One slot: humans of the same template, representation and appearance set.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SlotGroup {
+    /// Template index.
     pub template: u16,
+    /// How its humans are drawn.
     pub representation: Representation,
+    /// Appearance set index within the template.
     pub appearance: u16,
     /// Range in [`Slots::order`].
     pub start: u32,
+    /// Number of humans.
     pub len: u32,
 }
 
@@ -205,11 +219,13 @@ pub struct SlotGroup {
 pub struct Slots {
     /// Body indices, grouped.
     pub order: Vec<u32>,
+    /// The slot groups by (template, level, appearance) ascending; their ranges tile `order`.
     pub groups: Vec<SlotGroup>,
     /// Occupied patches (index, LOS) sorted by LOS; invisible ones last with LOS = `los.len()`.
     pub cells_by_los: Vec<(u32, u8)>,
     /// Counters of the last selection.
     pub visible_cells: u32,
+    /// Occupied patches outside the frustum.
     pub culled_cells: u32,
     /// Humans per level (deformable 0–3, rigid, impostor).
     pub per_level: [u32; LEVELS],
@@ -238,6 +254,7 @@ pub struct LodSelector {
 }
 
 impl LodSelector {
+    /// A selector with no hysteresis state yet.
     #[must_use]
     pub fn new() -> Self {
         Self::default()

@@ -16,9 +16,13 @@ use crate::patch::GenerationConfig;
 /// What a library was baked from; the same for every patch in it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LibraryMeta {
+    /// Name of the template every patch is generated from: not empty, no `|`, no control character.
     pub template: String,
+    /// The bake's seed: patch id `i` is drawn from [`mix`](crate::library::mix)`(seed, i)`.
     pub seed: u64,
+    /// Period π of every pattern and patch, seconds, in [`PERIOD_MIN`]..=[`PERIOD_MAX`].
     pub period: f64,
+    /// The generation settings every patch was made with (stored as JSON).
     pub config: GenerationConfig,
     /// `Some` for one shard of a bake spread over machines (`bake --shard I/N`): the file
     /// holds only that shard's ids, and only [`crate::library::merge`] turns shards into a library.

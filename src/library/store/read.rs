@@ -14,8 +14,11 @@ use crate::patch::Patch;
 /// blob.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PatchEntry {
+    /// The patch's id: its bake id in `0..count` (ids whose every draw failed are absent).
     pub id: u64,
+    /// Template name stored in the row (the library's template: every write checks it).
     pub template: String,
+    /// Its library key ([`patch_key`]): the template and each face's pattern and direction.
     pub key: String,
     /// Mean number of walkers present.
     pub walkers: f64,
@@ -48,11 +51,13 @@ impl LibraryStore {
         })
     }
 
+    /// The path the library was opened or created at.
     #[must_use]
     pub fn path(&self) -> &Path {
         &self.path
     }
 
+    /// The settings the library was baked with (template, seed, period, generation config).
     #[must_use]
     pub fn meta(&self) -> &LibraryMeta {
         &self.meta

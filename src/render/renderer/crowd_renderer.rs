@@ -24,7 +24,9 @@ use crate::render::statics::Statics;
 
 /// The renderer: pipelines, per-frame buffers and the CPU stages' state.
 pub struct CrowdRenderer {
+    /// The uploaded templates, rigid keyframes and impostor atlases it draws with.
     pub assets: CrowdAssetsGpu,
+    /// Where deformable humans are skinned (vertex shader or compute pre-pass).
     pub skinning: Skinning,
     pipelines: Pipelines,
     overlay_lines: GrowBuffer,

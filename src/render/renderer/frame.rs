@@ -26,10 +26,15 @@ pub enum Skinning {
 /// The camera of a frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// Eye position, metres in the render frame.
     pub eye: Vec3,
+    /// The point looked at, metres in the render frame (up is +Y).
     pub target: Vec3,
+    /// Vertical field of view, radians.
     pub fov_y: f32,
+    /// Near clip distance, metres (at least 0.001).
     pub near: f32,
+    /// Far clip distance, metres (at least `near` + 1).
     pub far: f32,
 }
 
@@ -45,10 +50,15 @@ impl Camera {
 /// What one frame asks for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameSettings {
+    /// The camera the frame is seen from.
     pub camera: Camera,
+    /// The sun, the two fill lights and the ambient term.
     pub lighting: LightingDesc,
+    /// The sun's shadow map; `enabled: false` records no shadow pass.
     pub shadows: ShadowDesc,
+    /// The LOD selector's thresholds (metres of score) and hysteresis.
     pub lod: LodConfig,
+    /// Colour humans by their LOD level instead of their appearance (book Fig. 7.5).
     pub lod_debug: bool,
     /// Impostors cast shadows (beyond the book).
     pub impostor_shadows: bool,
@@ -67,12 +77,16 @@ pub struct FrameSettings {
 /// GPU time of each pass, milliseconds (`None`: the pass was not recorded).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PassTimes {
+    /// The compute skinning pre-pass.
     pub skinning: Option<f64>,
+    /// The shadow pass (into the shadow map).
     pub shadow: Option<f64>,
+    /// The main pass (humans, statics, accessories, overlay).
     pub main: Option<f64>,
 }
 
 impl PassTimes {
+    /// The recorded passes' times summed, milliseconds (a pass not recorded counts 0).
     #[must_use]
     pub fn total(&self) -> f64 {
         self.skinning.unwrap_or(0.0) + self.shadow.unwrap_or(0.0) + self.main.unwrap_or(0.0)
@@ -82,23 +96,32 @@ impl PassTimes {
 /// What a frame did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameStats {
+    /// Draws in the main pass: slot groups, static shapes, accessory groups and the overlay.
     pub draw_calls: u32,
+    /// Draws in the shadow pass (0: no shadow pass).
     pub shadow_draw_calls: u32,
+    /// Compute skinning dispatches: one per deformable slot group in compute mode.
     pub compute_dispatches: u32,
     /// Compute skinning was asked for but this frame's vertices exceed the device's buffer
     /// limit, so the vertex shader skinned them.
     pub compute_fallback: bool,
+    /// Humans selected per level: deformable LOD 0–3, rigid, impostor.
     pub per_level: [u32; LEVELS],
+    /// Occupied patch cells inside the view frustum.
     pub visible_cells: u32,
+    /// Occupied patch cells outside the view frustum (their humans are not drawn).
     pub culled_cells: u32,
+    /// Slot groups (template × representation × appearance): one draw each per pass.
     pub groups: u32,
     /// Deformable humans' palettes, and rigid keyframes' palettes evaluated for accessories.
     pub palettes: u32,
+    /// Palettes evaluated for rigid humans' accessories: one per rigid keyframe shown to a wearer.
     pub accessory_palettes: u32,
     /// Accessory instances drawn (hats, glasses, backpacks on deformable and rigid humans).
     pub accessories: u32,
     /// Their groups (template × mount worn): one draw each per pass.
     pub accessory_groups: u32,
+    /// The fitted shadow light box (`None`: shadows off or nothing to fit it to, no shadow pass).
     pub light_box: Option<LightBox>,
     /// Overlay line segments drawn.
     pub overlay_lines: u32,
@@ -108,29 +131,44 @@ pub struct FrameStats {
     pub uploads: Uploads,
     /// CPU seconds: LOD selection, animation, upload + recording.
     pub cpu_select: f64,
+    /// CPU seconds of the animation stage.
     pub cpu_animate: f64,
+    /// CPU seconds from the end of animation to the submit: light box, upload and recording.
     pub cpu_record: f64,
+    /// GPU time of each pass (`None`: `gpu_timing` off or no timestamp queries on the adapter).
     pub gpu: Option<PassTimes>,
 }
 
 /// Bytes a frame wrote to each of its buffers (0: that stage filled nothing).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Uploads {
+    /// The humans' instances (one per drawn human).
     pub instances: u64,
+    /// The accessories' instances (one per accessory worn by a deformable or rigid human).
     pub accessories: u64,
+    /// The joint palettes (deformable humans and accessory-wearing rigid keyframes).
     pub palettes: u64,
+    /// The ground and static object instances.
     pub statics: u64,
+    /// The overlay's line vertices.
     pub overlay: u64,
+    /// The compute pre-pass's skinning jobs.
     pub skin_jobs: u64,
 }
 
 /// What one frame draws.
 #[derive(Clone, Copy, Debug)]
 pub struct FrameInput<'a> {
+    /// The human templates, in the order the renderer's assets were uploaded from.
     pub templates: &'a [TemplateAssets],
+    /// The motion kits the bodies' `kit` ids name.
     pub kits: &'a MotionKitTable,
+    /// Every human of the frame, patch cell by patch cell.
     pub bodies: &'a [Body],
+    /// The patch cells: bounding spheres over contiguous ranges of `bodies`.
     pub cells: &'a [PatchCell],
+    /// The ground and static objects.
     pub statics: &'a Statics,
+    /// Debug lines drawn over the scene.
     pub overlay: &'a Overlay,
 }

@@ -13,7 +13,9 @@ pub const MEDIAN_MIN_FRAMES: usize = 5;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Statistic {
+    /// The median, for at least [`MEDIAN_MIN_FRAMES`] frames.
     Median,
+    /// The mean, for fewer frames.
     Mean,
 }
 

@@ -80,9 +80,11 @@ const MIN_TURN_HEIGHT: f64 = 1e-4;
 /// The free space as convex cells.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Partition {
+    /// The cells, indexed by [`CellEdge::Shared`]'s `cell`; their areas sum to `free_area` (to 10⁻⁶).
     pub cells: Vec<Cell>,
     /// Area (m²) of boundary minus buildings, by geo, independent of the triangulation.
     pub free_area: f64,
+    /// What partitioning did, and how long each stage took.
     pub stats: PartitionStats,
 }
 
@@ -103,9 +105,17 @@ pub struct Cell {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum CellEdge {
     /// Another cell, whose edge `edge` is this edge reversed.
-    Shared { cell: usize, edge: usize },
+    Shared {
+        /// Index of the other cell in [`Partition::cells`].
+        cell: usize,
+        /// Index of the edge in that cell's `edges`.
+        edge: usize,
+    },
     /// A facade of `CityMap::buildings[building]`.
-    Facade { building: usize },
+    Facade {
+        /// Index of the building in `CityMap::buildings`.
+        building: usize,
+    },
     /// The map's boundary.
     Boundary,
 }
@@ -129,18 +139,25 @@ pub struct PartitionStats {
     pub cells: usize,
     /// Thin triangles before merging, thin cells after.
     pub thin_triangles: usize,
+    /// Cells narrower than [`THIN_WIDTH`] after merging.
     pub thin_cells: usize,
     /// Buildings of the map, and buildings its reading dropped as outside the boundary
     /// (`MapStats::outside_dropped`): a city with none of the first but some of the second
     /// is refused by `build_city`.
     pub buildings: usize,
+    /// Buildings dropped while reading as entirely outside the boundary.
     pub buildings_outside: usize,
     /// Shortest cell edge (metres).
     pub min_edge: f64,
+    /// Time computing, cleaning and welding the free space (boundary minus buildings).
     pub time_free_space: Duration,
+    /// Time in the constrained Delaunay triangulation and its refinement.
     pub time_triangulate: Duration,
+    /// Time classifying triangles as free or not.
     pub time_classify: Duration,
+    /// Time merging free triangles into convex cells (Hertel–Mehlhorn).
     pub time_merge: Duration,
+    /// Time labelling cell edges (shared, facade, boundary).
     pub time_label: Duration,
 }
 

@@ -45,16 +45,19 @@ impl<'a> Played<'a> {
         (0..self.walkers.len()).map(move |i| lanes[i / MotionLanes::LANES].get(i % MotionLanes::LANES))
     }
 
+    /// The walkers played, in the order of the motions.
     #[must_use]
     pub fn walkers(&self) -> &'a [Walker] {
         self.walkers
     }
 
+    /// Number of walkers played.
     #[must_use]
     pub fn len(&self) -> usize {
         self.walkers.len()
     }
 
+    /// Whether no walker was played.
     #[must_use]
     pub fn is_empty(&self) -> bool {
         self.walkers.is_empty()

@@ -91,16 +91,20 @@ impl Population {
         }
     }
 
+    /// Absolute time the population stands at, seconds (from [`Population::new`], moved on by
+    /// [`Population::advance`]).
     #[must_use]
     pub fn time(&self) -> f64 {
         self.time
     }
 
+    /// What happened to walkers so far.
     #[must_use]
     pub fn stats(&self) -> PopulationStats {
         self.stats
     }
 
+    /// The walkers present now, in the order [`Population::play`] writes their motions.
     #[must_use]
     pub fn walkers(&self) -> &[Walker] {
         &self.walkers

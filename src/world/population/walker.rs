@@ -11,6 +11,7 @@ use crate::patch::Patch;
 pub struct Placed {
     /// World-unique id of the patch (a street cell's key, a city cell's index).
     pub id: u64,
+    /// The patch, shared: every street cell of one key holds the same one.
     pub patch: Arc<Patch>,
     /// World position of the patch's local origin.
     pub origin: DVec2,
@@ -31,9 +32,13 @@ impl Placed {
 /// One walker: a stable id and the trajectory instance it is walking now.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Walker {
+    /// Stable id, kept across hand-offs; never reused by the population.
     pub id: u64,
     pub(super) slot: u32,
+    /// Index of the trajectory in its patch's `trajectories`.
     pub trajectory: u32,
+    /// Lap `n` of the instance: present on `[nπ + t_start, nπ + t_end)` of absolute time, its
+    /// patch time is `T − nπ`.
     pub lap: i64,
 }
 
@@ -46,6 +51,7 @@ pub struct Walker {
 pub struct WalkerMotion {
     /// Patch-local position (f32): world = the patch's origin + local.
     pub local: Vec2,
+    /// Velocity, m/s (patch axes are world axes: only the origin differs).
     pub velocity: Vec2,
 }
 
@@ -58,9 +64,11 @@ pub struct WalkerMotion {
 pub struct MotionLanes {
     /// Patch-local positions.
     pub x: [f32; MotionLanes::LANES],
+    /// Patch-local y, metres, lane by lane.
     pub y: [f32; MotionLanes::LANES],
     /// Velocities.
     pub vx: [f32; MotionLanes::LANES],
+    /// Velocity along y, m/s, lane by lane.
     pub vy: [f32; MotionLanes::LANES],
 }
 
@@ -85,13 +93,19 @@ impl MotionLanes {
 /// A walker's state at a time, in world and patch coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WalkerView {
+    /// The walker's stable id ([`Walker::id`]).
     pub id: u64,
+    /// Id of the patch it walks now ([`Placed::id`]).
     pub patch: u64,
+    /// Index of the trajectory in that patch.
     pub trajectory: u32,
+    /// Lap of the instance ([`Walker::lap`]).
     pub lap: i64,
     /// Patch-local position (f32) and the patch's origin (f64): world = origin + local.
     pub local: Vec2,
+    /// World position of the patch's local origin (f64).
     pub origin: DVec2,
+    /// Velocity, m/s.
     pub velocity: Vec2,
 }
 
@@ -113,6 +127,7 @@ pub struct PopulationStats {
     pub left: u64,
     /// Walkers that came with a patch as it was loaded / went with one as it was evicted.
     pub loaded_with_patch: u64,
+    /// Walkers that went with a patch as it was evicted.
     pub evicted_with_patch: u64,
     /// Walkers handed to the neighbouring patch, keeping their id.
     pub handoffs: u64,

@@ -14,8 +14,11 @@ pub const SEGMENTATION_SIZE: u32 = 256;
 /// A skinned body mesh in the bind posture (model space, metres).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BodyMesh {
+    /// Vertex positions, model space, metres.
     pub positions: Vec<Vec3>,
+    /// Unit outward normal per vertex (the distance field's gradient).
     pub normals: Vec<Vec3>,
+    /// Texture coordinates per vertex in [0, 1]², one chart per body part; seam vertices are split.
     pub uvs: Vec<Vec2>,
     /// Up to four joint influences per vertex; unused slots have weight 0 (joint 0).
     pub joints: Vec<[u16; 4]>,
@@ -23,10 +26,12 @@ pub struct BodyMesh {
     pub weights: Vec<[f32; 4]>,
     /// Region label per vertex (SKIN, HAIR, TOP, BOTTOM, SHOES).
     pub regions: Vec<u8>,
+    /// Triangles, three vertex indices each, counter-clockwise seen from outside.
     pub indices: Vec<u32>,
 }
 
 impl BodyMesh {
+    /// Number of triangles.
     #[must_use]
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
@@ -83,8 +88,11 @@ impl BodyMesh {
 /// Region labels in texture space (R8), row-major, row 0 at v = 0.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SegmentationMap {
+    /// Width, texels.
     pub width: u32,
+    /// Height, texels.
     pub height: u32,
+    /// `width × height` region labels, row-major.
     pub labels: Vec<u8>,
 }
 

@@ -30,13 +30,21 @@ pub const LOD_TRIANGLES: [usize; 4] = [6000, 3000, 1500, 1000];
 /// the accessories it can wear.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HumanTemplate {
+    /// Which of the three templates.
     pub kind: HumanKind,
+    /// The kind's name: `man`, `woman` or `child`.
     pub name: String,
+    /// Body proportions the skeleton and the meshes are built from.
     pub proportions: Proportions,
+    /// The 55-joint skeleton in its bind posture.
     pub skeleton: Skeleton,
+    /// Deformable meshes of decreasing detail, LOD 0 first: LOD `i` has about [`LOD_TRIANGLES`]`[i]` triangles.
     pub lods: Vec<BodyMesh>,
+    /// Region labels in texture space, rasterised from LOD 0; every LOD maps its UVs through the same charts.
     pub segmentation: SegmentationMap,
+    /// Appearance sets: colourings of this body, pairwise distinct.
     pub appearances: Vec<AppearanceSet>,
+    /// The accessory table: each accessory on its joint, with this template's offset.
     pub accessories: Vec<AccessoryMount>,
 }
 

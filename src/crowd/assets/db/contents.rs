@@ -10,21 +10,28 @@ use crate::crowd::assets::skinning::RigidAnimation;
 /// One template with its three animation lists, in the catalogue's order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TemplateAssets {
+    /// The template: skeleton, LOD meshes, appearance sets, accessory table.
     pub template: HumanTemplate,
+    /// Its skeletal animations, one per motion kit, in the catalogue's skeletal order.
     pub skeletal: Vec<Clip>,
+    /// Its rigid animations (keyframed meshes), in the catalogue's rigid order.
     pub rigid: Vec<RigidAnimation>,
+    /// Its impostor animations (views per keyframe), in the catalogue's impostor order.
     pub impostor: Vec<ImpostorAnimation>,
 }
 
 /// Everything the database holds, decoded.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Assets {
+    /// The motion kits and their 4-D table.
     pub kits: MotionKitTable,
     /// The animation lists every template holds (derived from the kits and the rows).
     pub catalogue: Catalogue,
+    /// The human templates with their animations, in template id order.
     pub templates: Vec<TemplateAssets>,
     /// The accessory meshes; an accessory's id is its index here.
     pub accessories: Vec<Accessory>,
+    /// How the views of every impostor keyframe are laid out.
     pub impostor_layout: ViewLayout,
 }
 

@@ -28,8 +28,11 @@ pub enum Origin {
 /// An opened (or freshly built) asset database, read whole.
 #[derive(Debug)]
 pub struct AssetDb {
+    /// The database file.
     pub path: PathBuf,
+    /// Everything it holds, decoded and validated.
     pub assets: Assets,
+    /// Whether it was opened as it was, or built, and why.
     pub origin: Origin,
     /// Seconds to read and decode the file (0 when just built).
     pub load_seconds: f64,

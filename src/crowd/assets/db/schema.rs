@@ -12,7 +12,7 @@ pub const SCHEMA_VERSION: i32 = 2;
 
 /// Version of the generated content; bump whenever a generator (bodies, clips, kits, rigid
 /// or impostor baking, accessories) changes its output, so cached files are rebuilt.
-pub const CONTENT_VERSION: u32 = 2;
+pub const CONTENT_VERSION: u32 = 3;
 
 /// SQLite `application_id` of crowdpatch asset databases ("CPAS"; declared with the others in
 /// [`crate::output`], which reads a file's kind from it).

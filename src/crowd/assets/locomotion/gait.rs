@@ -40,6 +40,7 @@ pub struct Gait {
     pub stride: f32,
     /// Fraction of the cycle a foot is on the ground.
     pub stance: f32,
+    /// `true` for a run (a flight phase: stance under half the cycle), `false` for a walk (double support).
     pub running: bool,
 }
 

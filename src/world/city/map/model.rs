@@ -60,6 +60,7 @@ pub struct CityMap {
     pub boundary: Vec<DVec2>,
     /// The lon/lat (degrees) of the local origin, when the input was lon/lat.
     pub origin_lonlat: Option<(f64, f64)>,
+    /// What cleaning did to the input.
     pub stats: MapStats,
 }
 
