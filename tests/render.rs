@@ -811,3 +811,62 @@ fn cached_impostor_atlases_draw_what_the_bake_draws_and_a_damaged_cache_is_baked
     let (_, how) = shot(&BakeOptions { cache: Some(&other), ..cached });
     assert!(matches!(&how, AtlasCacheUse::Written { why, .. } if why == "not baked yet"), "{how:?}");
 }
+
+/// `import-human` end to end: the built-in woman exported (`export-gltf --template`) and
+/// imported back as a new template walks like her — the same silhouette (IoU ≥ 0.97) at the
+/// same time of the same walk, in her colours — through the clips, kits and renderer the
+/// database builds for the import, and a scene draws it by its index after the built-ins.
+#[test]
+fn an_imported_character_walks_like_the_template_it_came_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let shared = Path::new(env!("CARGO_TARGET_TMPDIR")).join("render-tests-assets.db");
+    let a = assets();
+    let woman = a.templates.iter().position(|t| t.template.name == "woman").expect("a woman template");
+    let glb = dir.path().join("woman.glb");
+    let db = dir.path().join("assets.db");
+    let s = |p: &Path| p.to_str().unwrap().to_owned();
+    let o = crowdpatch(&["export-gltf", "--template", "woman", "--db", &s(&shared), "--out", &s(&glb)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = crowdpatch(&["import-human", &s(&glb), "--name", "walker", "--kind", "woman", "--db", &s(&db)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let imported = a.templates.len();
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("holds {} templates", imported + 1)));
+    let shot = |template: usize| {
+        let scene = dir.path().join(format!("one{template}.ron"));
+        std::fs::write(
+            &scene,
+            format!(
+                "(camera: (eye: (0.0, 1.2, 3.5), target: (0.0, 0.9, 0.0), fov_y_deg: 50.0), time: 0.4, \
+                 shadows: (enabled: false, size: 512, samples: 4, radius: 1.5), \
+                 lod: (deformable: [20.0, 30.0, 40.0, 50.0], rigid: 60.0, impostor: 300.0, hysteresis: 0.5, eccentricity: 0.3, los: [20.0, 60.0]), \
+                 humans: [(at: (0.0, 0.0, 0.0), template: {template}, appearance: 0)])"
+            ),
+        )
+        .unwrap();
+        let out = dir.path().join(format!("one{template}.png"));
+        let o = crowdpatch(&[
+            "render",
+            "--scene",
+            &s(&scene),
+            "--out",
+            &s(&out),
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--db",
+            &s(&db),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        image::open(&out).unwrap().to_rgba8()
+    };
+    let (original, copy) = (shot(woman), shot(imported));
+    let sky = *original.get_pixel(0, 0);
+    let (m0, m1) = (mask_not(&original, [sky[0], sky[1], sky[2]], 8), mask_not(&copy, [sky[0], sky[1], sky[2]], 8));
+    assert!(m0.iter().filter(|&&x| x).count() > 500, "the woman is drawn");
+    let i = iou(&m0, &m1);
+    assert!(i >= 0.97, "the imported character's silhouette: IoU {i:.3} with the original's");
+    let p = psnr(&original, &copy);
+    eprintln!("imported vs original: IoU {i:.3}, PSNR {p:.1} dB");
+    assert!(p > 25.0, "drawn in her colours: PSNR {p:.1} dB");
+}

@@ -90,8 +90,13 @@ pub(crate) enum Command {
     ExportWorld(ExportWorldArgs),
     /// Export a library's patches, a street stretch or a city as glTF 2.0 (GLB): the ground,
     /// static objects, and every walker and endogenous person as an animated marker
-    /// (`--points`; skinned humans are not exported yet).
+    /// (`--points`; skinned crowds are not exported yet); or one human template as a rigged
+    /// character (`--template`).
     ExportGltf(ExportGltfArgs),
+    /// Import a skinned glTF character (GLB) as a human template of the asset database: its
+    /// joints mapped onto the project's rig, four LODs, appearance sets from its materials;
+    /// the crowd then walks with it like the built-in templates.
+    ImportHuman(ImportHumanArgs),
     /// Render a scene file headless into a PNG (the three-LOD renderer with shadows; needs a
     /// GPU adapter — Mesa's lavapipe will do).
     #[cfg(feature = "render")]
@@ -364,6 +369,34 @@ pub(crate) struct ExportWorldArgs {
     /// Recorded time of a `csv` or `jsonl` file, seconds, 0..=3600 (default: one period).
     #[arg(long, allow_negative_numbers = true, value_parser = f64_in(&flags::RECORDED))]
     pub(crate) seconds: Option<f64>,
+}
+
+// Options of `ImportHuman`.
+#[derive(clap::Args)]
+pub(crate) struct ImportHumanArgs {
+    /// The character: a GLB with one skin (Blender: File → Export → glTF Binary).
+    pub(crate) file: PathBuf,
+    /// The template's name (default: the file's name).
+    #[arg(long)]
+    pub(crate) name: Option<String>,
+    /// The built-in template whose rig places the joints the file lacks (fingers, jaw, eyes).
+    #[arg(long, value_enum, default_value_t = KindArg::Man)]
+    pub(crate) kind: KindArg,
+    /// A RON file mapping the file's joint names onto the project's (`(joints: {"Hips":
+    /// "pelvis", …})`); default: the project's own names and Mixamo's.
+    #[arg(long)]
+    pub(crate) rig: Option<PathBuf>,
+    /// The asset database (built on first use; rebuilt with the character).
+    #[arg(long, default_value = "out/assets.db")]
+    pub(crate) db: PathBuf,
+}
+
+/// The built-in kinds, on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum KindArg {
+    Man,
+    Woman,
+    Child,
 }
 
 // Options of `ExportGltf`.

@@ -513,6 +513,47 @@ fn export_template_gltf(name: &str, lod: usize, appearance: usize, db: &Path, ou
     Ok(ExitCode::SUCCESS)
 }
 
+/// `crowdpatch import-human`: checks the character imports, keeps it beside the asset
+/// database and rebuilds the database with it.
+pub(crate) fn import_human(args: crate::args::ImportHumanArgs) -> Result<ExitCode> {
+    use crate::args::KindArg;
+    use crowdpatch::crowd::assets::{AssetDb, HumanKind, ImportRecord, RigMapping, import_human_glb, keep_import};
+    let crate::args::ImportHumanArgs { file, name, kind, rig, db } = args;
+    let name = match name {
+        Some(n) => n,
+        None => file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+    };
+    if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-') {
+        bail!("the template name {name:?} must be letters, digits, '_' or '-'; give one with --name");
+    }
+    let kind = match kind {
+        KindArg::Man => HumanKind::Man,
+        KindArg::Woman => HumanKind::Woman,
+        KindArg::Child => HumanKind::Child,
+    };
+    if HumanKind::ALL.iter().any(|k| k.name() == name) {
+        bail!("{name} is a built-in template; give the character another --name");
+    }
+    let rig = rig.as_deref().map(RigMapping::load).transpose()?.unwrap_or_else(RigMapping::shipped);
+    let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
+    let template =
+        import_human_glb(&bytes, &name, kind, &rig).with_context(|| format!("importing {}", file.display()))?;
+    let record = ImportRecord { name: name.clone(), kind, rig };
+    keep_import(&db, &bytes, &record)?;
+    let built = AssetDb::rebuild(&db)?;
+    let count = built.assets.templates.len();
+    println!(
+        "imported {} as template {name}: {} joints, LODs of {} triangles, {} appearance sets; {} now holds {count} templates ({:.1} s)",
+        file.display(),
+        template.skeleton.len(),
+        template.lods.iter().map(|m| m.triangle_count().to_string()).collect::<Vec<_>>().join("/"),
+        template.appearances.len(),
+        db.display(),
+        built.build_seconds
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `crowdpatch export-world`.
 pub(crate) fn export_world(data: DataSet, args: ExportWorldArgs) -> Result<ExitCode> {
     let ExportWorldArgs { source, out, sample_dt, format, seconds } = args;

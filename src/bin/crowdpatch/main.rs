@@ -87,6 +87,7 @@ fn run() -> Result<ExitCode> {
             }
         },
         Command::ExportGltf(a) => commands::export_gltf(data, a),
+        Command::ImportHuman(a) => commands::import_human(a),
         Command::ExportWorld(a) => commands::export_world(data, a),
         #[cfg(feature = "render")]
         Command::Render(a) => window::render(a),

@@ -37,6 +37,7 @@ mod animation;
 mod appearance;
 pub mod body;
 pub mod db;
+mod gltf_import;
 mod gltf_template;
 mod impostor;
 mod landmarks;
@@ -60,6 +61,9 @@ pub use self::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, build_template};
 #[cfg(test)]
 pub(crate) use self::db::small_assets;
 pub use self::db::{AssetDb, AssetDbError, Assets, Origin, TemplateAssets, build_assets, rigid_lod, write_atomic};
+pub use self::gltf_import::{
+    ImportError, ImportRecord, RigMapping, import_human_glb, imported_templates, imports_folder, keep_import,
+};
 pub use self::gltf_template::{TemplateGlbError, TemplateGlbSummary, write_template_glb};
 pub use self::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};
 pub use self::motion_kit::{

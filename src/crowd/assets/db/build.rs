@@ -99,7 +99,18 @@ pub fn impostor_animation(clip: &Clip, layout: &ViewLayout) -> ImpostorAnimation
 /// If the generated kits break the book's rules (a generator bug; tests catch it).
 #[must_use]
 pub fn build_default_assets() -> Assets {
-    build_assets(&HumanKind::ALL, &Catalogue::default_set(|_, _| 1.0))
+    build_default_assets_with(Vec::new())
+}
+
+/// [`build_default_assets`] with `imported` templates after the built-in ones.
+///
+/// # Panics
+/// As [`build_default_assets`].
+#[must_use]
+pub fn build_default_assets_with(imported: Vec<HumanTemplate>) -> Assets {
+    let mut templates: Vec<HumanTemplate> = HumanKind::ALL.par_iter().map(|&k| build_template(k)).collect();
+    templates.extend(imported);
+    build_assets_from(templates, &Catalogue::default_set(|_, _| 1.0))
 }
 
 /// Generates the assets of `kinds` for `catalogue` (its durations are replaced by the first

@@ -51,6 +51,15 @@ pub enum AssetDbError {
         /// What SQLite said.
         source: rusqlite::Error,
     },
+    /// A character imported into this database (`import-human`) can no longer be read: its
+    /// file beside the database was changed or removed.
+    #[error("{}: imported character {why}; import it again, or delete its files to drop it", .path.display())]
+    Import {
+        /// The imported file (in the folder beside the database).
+        path: PathBuf,
+        /// What failed.
+        why: String,
+    },
     /// The assets to write break a rule (a kit without its source, an unknown accessory, a
     /// value that does not serialize): a generator bug, found before anything is renamed into place.
     #[error("{}: the generated assets break a rule ({why}); this is a bug in the generators: report it", .path.display())]

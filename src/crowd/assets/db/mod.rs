@@ -47,8 +47,8 @@ mod write;
 #[cfg(test)]
 pub(crate) use self::build::small::small_assets;
 pub use self::build::{
-    RIGID_FREQUENCY, build_assets, build_assets_from, build_default_assets, impostor_animation, resample,
-    rigid_animation, rigid_lod, skeletal_clip,
+    RIGID_FREQUENCY, build_assets, build_assets_from, build_default_assets, build_default_assets_with,
+    impostor_animation, resample, rigid_animation, rigid_lod, skeletal_clip,
 };
 pub use self::contents::{Assets, TemplateAssets, template_names};
 pub use self::error::AssetDbError;

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::build::build_default_assets;
+use super::build::build_default_assets_with;
 use super::contents::Assets;
 use super::error::AssetDbError;
 use super::read::read;
@@ -44,8 +44,31 @@ impl AssetDb {
     /// Opens the database at `path`, building it first if there is none, and rebuilding it if
     /// it is outdated or damaged (see [`AssetDb::origin`]). A foreign file is an error and is
     /// not touched.
+    ///
+    /// A build includes the characters imported into it (`import-human`: the files in
+    /// [`imports_folder`](crate::crowd::assets::imports_folder)), read first so that one that
+    /// no longer imports is an error before anything is built.
     pub fn open_or_build(path: &Path) -> Result<AssetDb, AssetDbError> {
-        Self::open_or_build_with(path, build_default_assets)
+        let imported = crate::crowd::assets::imported_templates(path)?;
+        Self::open_or_build_with(path, || build_default_assets_with(imported))
+    }
+
+    /// Builds the database at `path` again (with its imported characters) and replaces it.
+    ///
+    /// # Errors
+    /// An imported character that no longer imports, or the write failing.
+    pub fn rebuild(path: &Path) -> Result<AssetDb, AssetDbError> {
+        let imported = crate::crowd::assets::imported_templates(path)?;
+        let start = Instant::now();
+        let assets = build_default_assets_with(imported);
+        write_atomic(path, &assets)?;
+        Ok(AssetDb {
+            path: path.to_owned(),
+            assets,
+            origin: Origin::BuiltMissing,
+            load_seconds: 0.0,
+            build_seconds: start.elapsed().as_secs_f64(),
+        })
     }
 
     /// [`Self::open_or_build`] with another generator (tests: a small catalogue).

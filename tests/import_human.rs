@@ -1,0 +1,183 @@
+//! glTF import of a human template (`crowd::assets::import_human_glb`): a built-in template
+//! exported (`write_template_glb`) and imported back has the same skeleton and mesh within
+//! 1 mm; bad files (no skin, two skins, lines, a missing attribute, a hierarchy loop, a NaN)
+//! each get their own error.
+
+use std::path::Path;
+
+use crowdpatch::crowd::assets::{AssetDb, HumanKind, ImportError, RigMapping, import_human_glb, write_template_glb};
+use serde_json::Value;
+
+fn exported(template: usize) -> (Vec<u8>, crowdpatch::crowd::assets::HumanTemplate) {
+    let db = Path::new(env!("CARGO_TARGET_TMPDIR")).join("import-tests-assets.db");
+    let assets = AssetDb::open_or_build(&db).expect("asset database").assets;
+    let t = &assets.templates[template];
+    let mut glb = Vec::new();
+    write_template_glb(t, 0, 0, &mut glb).unwrap();
+    (glb, t.template.clone())
+}
+
+/// The GLB's JSON chunk and binary chunk.
+fn split(glb: &[u8]) -> (Value, Vec<u8>) {
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let doc = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    (doc, glb[20 + json_len + 8..].to_vec())
+}
+
+/// A GLB of `doc` and `bin` (the container written by hand: the test shares no writer code).
+fn join(doc: &Value, bin: &[u8]) -> Vec<u8> {
+    let mut json = serde_json::to_vec(doc).unwrap();
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(bin);
+    out
+}
+
+#[test]
+fn an_exported_template_imports_back_with_the_same_skeleton_and_mesh() {
+    for template in [0, 2] {
+        let (glb, original) = exported(template);
+        // Imported as another kind: its reference rig must not show through where the file
+        // has the joints (all of them here).
+        let kind = if original.kind == HumanKind::Child { HumanKind::Man } else { HumanKind::Child };
+        let back = import_human_glb(&glb, "again", kind, &RigMapping::shipped()).unwrap();
+        let (a, b) = (&original.skeleton.joints, &back.skeleton.joints);
+        assert_eq!(a.len(), b.len());
+        for (a, b) in a.iter().zip(b) {
+            assert_eq!((&a.name, a.parent), (&b.name, b.parent));
+            let d = a.bind.translation.distance(b.bind.translation);
+            assert!(d < 1e-3, "{}: bind offset {d} m away", a.name);
+        }
+        let (m0, m1) = (&original.lods[0], &back.lods[0]);
+        assert_eq!(m0.positions.len(), m1.positions.len());
+        let worst = m0.positions.iter().zip(&m1.positions).map(|(p, q)| p.distance(*q)).fold(0f32, f32::max);
+        assert!(worst < 1e-3, "{}: a vertex {worst} m away", original.name);
+        assert_eq!(m0.indices, m1.indices);
+        // The same skin: weights on the same joints (the writer renormalises the sums to 1).
+        for ((j0, w0), (j1, w1)) in m0.joints.iter().zip(&m0.weights).zip(m1.joints.iter().zip(&m1.weights)) {
+            let weight_on = |js: &[u16; 4], ws: &[f32; 4], j: u16| -> f32 {
+                js.iter().zip(ws).filter(|(k, _)| **k == j).map(|(_, w)| w).sum()
+            };
+            for &j in j0.iter().chain(j1) {
+                let (x, y) = (weight_on(j0, w0, j), weight_on(j1, w1, j));
+                assert!((x - y).abs() < 1e-4, "joint {j}: weight {x} exported, {y} imported");
+            }
+        }
+        // The regions come back from the vertex colours: one imported region per original one
+        // (two of the same colour merge), drawn in the exported colour by appearance set 0.
+        let exported_set = &original.appearances[0];
+        let mut region_map = std::collections::BTreeMap::new();
+        for (&r0, &r1) in m0.regions.iter().zip(&m1.regions) {
+            assert_eq!(*region_map.entry(r0).or_insert(r1), r1, "region {r0} split on import");
+            let (c0, c1) = (exported_set.colours[usize::from(r0)], back.appearances[0].colours[usize::from(r1)]);
+            assert!(c0.iter().zip(c1).all(|(a, b)| (a - b).abs() < 2e-3), "{c0:?} came back as {c1:?}");
+        }
+        // Four LODs, each coarser, every weight summing to 1; ten distinct appearance sets.
+        assert_eq!(back.lods.len(), 4);
+        assert!(back.lods.windows(2).all(|w| w[1].triangle_count() < w[0].triangle_count()));
+        assert!(back.lods.iter().flat_map(|m| &m.weights).all(|w| (w.iter().sum::<f32>() - 1.0).abs() < 1e-5));
+        assert_eq!(back.appearances.len(), 10);
+        assert!((back.proportions.height - original.proportions.height).abs() < 0.05);
+    }
+}
+
+#[test]
+fn bad_characters_get_their_own_error() {
+    let (glb, original) = exported(0);
+    let (doc, bin) = split(&glb);
+    let import =
+        |doc: &Value, bin: &[u8]| import_human_glb(&join(doc, bin), "x", original.kind, &RigMapping::shipped());
+    assert!(import(&doc, &bin).is_ok(), "the unedited file imports");
+
+    let mut d = doc.clone();
+    d.as_object_mut().unwrap().remove("skins");
+    d["nodes"][0].as_object_mut().unwrap().remove("skin");
+    assert!(matches!(import(&d, &bin), Err(ImportError::Skins(0))));
+
+    let mut d = doc.clone();
+    let skin = d["skins"][0].clone();
+    d["skins"].as_array_mut().unwrap().push(skin);
+    assert!(matches!(import(&d, &bin), Err(ImportError::Skins(2))));
+
+    let mut d = doc.clone();
+    d["meshes"][0]["primitives"][0]["mode"] = 1.into();
+    assert!(matches!(import(&d, &bin), Err(ImportError::NotTriangles { .. })));
+
+    for attribute in ["NORMAL", "JOINTS_0", "WEIGHTS_0"] {
+        let mut d = doc.clone();
+        d["meshes"][0]["primitives"][0]["attributes"].as_object_mut().unwrap().remove(attribute);
+        match import(&d, &bin) {
+            Err(ImportError::MissingAttribute { attribute: a, .. }) => assert_eq!(a, attribute),
+            other => panic!("without {attribute}: {other:?}"),
+        }
+    }
+
+    // The pelvis (node 1) made a child of its own child: a loop.
+    let mut d = doc.clone();
+    let child = d["nodes"][1]["children"][0].as_u64().unwrap() as usize;
+    d["nodes"][child]["children"].as_array_mut().unwrap().push(1.into());
+    assert!(matches!(import(&d, &bin), Err(ImportError::HierarchyLoop(_))), "{:?}", import(&d, &bin).err());
+
+    // A NaN in the first vertex's position.
+    let position = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize;
+    let view = doc["accessors"][position]["bufferView"].as_u64().unwrap() as usize;
+    let at = doc["bufferViews"][view]["byteOffset"].as_u64().unwrap() as usize;
+    let mut b = bin.clone();
+    b[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    assert!(matches!(import(&doc, &b), Err(ImportError::NotFinite(_))));
+
+    // Not glTF at all; a mapping that names no pelvis; one naming a joint the rig lacks.
+    assert!(matches!(
+        import_human_glb(b"notes", "x", HumanKind::Man, &RigMapping::shipped()),
+        Err(ImportError::Gltf(_))
+    ));
+    let none = RigMapping::default();
+    assert!(matches!(import_human_glb(&glb, "x", HumanKind::Man, &none), Err(ImportError::NoPelvis { mapped: 0 })));
+    let mut wrong = RigMapping::shipped();
+    wrong.joints.insert("pelvis".into(), "tail".into());
+    assert!(matches!(import_human_glb(&glb, "x", HumanKind::Man, &wrong), Err(ImportError::UnknownJoint { .. })));
+}
+
+/// A source without fingers (its mapping leaves them out): the fingers' weight goes to the
+/// hands, and the finger joints, still in the rig for the clips, carry no vertex.
+#[test]
+fn joints_the_source_lacks_are_in_the_rig_but_move_no_vertex() {
+    let (glb, original) = exported(0);
+    let mut mapping = RigMapping::shipped();
+    let fingers = ["thumb", "index", "middle", "ring", "pinky"];
+    mapping.joints.retain(|from, _| !fingers.iter().any(|f| from.starts_with(f)));
+    let back = import_human_glb(&glb, "no fingers", original.kind, &mapping).unwrap();
+    assert_eq!(back.skeleton.joints.len(), original.skeleton.joints.len());
+    let finger_joints: Vec<u16> = (0..back.skeleton.joints.len() as u16)
+        .filter(|&j| fingers.iter().any(|f| back.skeleton.joints[usize::from(j)].name.starts_with(f)))
+        .collect();
+    assert_eq!(finger_joints.len(), 30);
+    let m = &back.lods[0];
+    for (js, ws) in m.joints.iter().zip(&m.weights) {
+        for (j, w) in js.iter().zip(ws) {
+            assert!(*w == 0.0 || !finger_joints.contains(j), "a vertex weighs {w} on finger joint {j}");
+        }
+    }
+    let hand_l = back.skeleton.find("hand_l").unwrap();
+    let on = |mesh: &crowdpatch::crowd::assets::BodyMesh, j: u16| -> f32 {
+        mesh.joints
+            .iter()
+            .zip(&mesh.weights)
+            .flat_map(|(js, ws)| js.iter().zip(ws))
+            .filter(|(k, _)| **k == j)
+            .map(|(_, w)| w)
+            .sum()
+    };
+    assert!(on(m, hand_l) > on(&original.lods[0], hand_l) + 1.0, "the left fingers' weight went to the left hand");
+}
