@@ -176,9 +176,11 @@ fn library_and_city_glbs_validate() {
 fn export_gltf_refuses_what_it_cannot_write_with_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.glb");
+    let db = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-tests-assets.db");
     let street = ["export-gltf", "--street", "--from", "0", "--to", "32", "--out", s(&out)];
     for (extra, says) in [
-        (&[][..], "--points"),
+        (&["--lod", "9", "--db", s(&db)][..], "no template with LOD 9"),
+        (&["--points", "--lod", "1"][..], "cannot be used with"),
         (&["--points", "--seconds", "5000"][..], "[0, 3600] s"),
         (&["--points", "--sample-dt", "0.001", "--seconds", "3600"][..], "more than 1000000"),
     ] {
@@ -318,4 +320,97 @@ fn a_template_glb_is_a_rigged_character_that_moves_as_the_project_animates_it() 
         assert!(t.contains(says) && t.lines().count() == 1, "{extra:?}: {t}");
         assert!(!out.exists(), "{extra:?} wrote a file");
     }
+}
+
+/// A world stretch with its crowd as skinned humans (`export-gltf` without `--points`): 0
+/// validator errors; every walker's root node plays exactly the positions and presence of the
+/// marker export (itself checked against the CSV trajectory file above); one skin per body
+/// with the template's 55 joints; and, composed by this reader from the node transforms, every
+/// shown walker stands on the ground with its head at a human height above its root.
+#[test]
+fn a_street_glb_of_skinned_humans_walks_where_the_markers_walk() {
+    use glam::{Mat4, Quat, Vec3};
+    let dir = tempfile::tempdir().unwrap();
+    let db = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-tests-assets.db");
+    let (skinned, points) = (dir.path().join("skinned.glb"), dir.path().join("points.glb"));
+    let stretch = ["--street", "--from", "0", "--to", "32", "--sample-dt", "0.25", "--seconds", "4"];
+    let o = crowdpatch(&[&["export-gltf", "--db", s(&db)][..], &stretch, &["--out", s(&skinned)]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("(skinned humans)"), "{}", text(&o));
+    let o = crowdpatch(&[&["export-gltf", "--points"][..], &stretch, &["--out", s(&points)]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    let (errors, messages) = validate(&skinned);
+    assert_eq!(errors, 0, "{messages}");
+
+    let markers = read(&points).walkers;
+    let bytes = std::fs::read(&skinned).unwrap();
+    let g = gltf::Gltf::from_slice(&bytes).unwrap();
+    let blob = g.blob.clone().unwrap();
+    let by_name: HashMap<String, usize> = g.nodes().map(|n| (n.name().unwrap_or("").to_string(), n.index())).collect();
+    // Every channel's outputs, by (node, path).
+    let mut rotations: HashMap<usize, Vec<Quat>> = HashMap::new();
+    let mut translations: HashMap<usize, Vec<Vec3>> = HashMap::new();
+    let mut scales: HashMap<usize, Vec<Vec3>> = HashMap::new();
+    for anim in g.animations() {
+        for ch in anim.channels() {
+            let node = ch.target().node().index();
+            match ch.reader(|_| Some(&blob[..])).read_outputs().unwrap() {
+                ReadOutputs::Rotations(q) => drop(rotations.insert(node, q.into_f32().map(Quat::from_array).collect())),
+                ReadOutputs::Translations(p) => drop(translations.insert(node, p.map(Vec3::from).collect())),
+                ReadOutputs::Scales(p) => drop(scales.insert(node, p.map(Vec3::from).collect())),
+                ReadOutputs::MorphTargetWeights(_) => panic!("no morph targets"),
+            }
+        }
+    }
+    assert_eq!(g.skins().count(), g.nodes().filter(|n| n.skin().is_some()).count());
+    assert!(g.skins().all(|s| s.joints().count() == 55), "every body's skeleton has the rig's 55 joints");
+    let children: HashMap<usize, Vec<usize>> =
+        g.nodes().map(|n| (n.index(), n.children().map(|c| c.index()).collect())).collect();
+    let (mut shown, mut strides) = (0, 0);
+    for (id, (positions, present)) in &markers {
+        let root = by_name[&format!("walker {id}")];
+        let (t, sc) = (&translations[&root], &scales[&root]);
+        assert_eq!(t.len(), positions.len());
+        for k in 0..positions.len() {
+            assert!(
+                Vec3::from(positions[k]).distance(t[k]) < 1e-4,
+                "walker {id} frame {k}: {:?} vs {:?}",
+                t[k],
+                positions[k]
+            );
+            assert_eq!(sc[k].to_array(), present[k], "walker {id} frame {k}: shown as the marker is");
+        }
+        // Pose: compose the skeleton in the walker's own frame at every shown frame.
+        let pelvis = children[&root][0];
+        let mut stride = (f32::MAX, f32::MIN);
+        let frames_shown = present.iter().filter(|p| **p == [1.0; 3]).count();
+        for k in (0..positions.len()).filter(|&k| present[k] == [1.0; 3]) {
+            let mut world: HashMap<usize, Mat4> = HashMap::new();
+            let mut stack = vec![(pelvis, Mat4::IDENTITY)];
+            while let Some((n, up)) = stack.pop() {
+                let (rest_t, rest_r, _) = g.nodes().nth(n).unwrap().transform().decomposed();
+                let tr = translations.get(&n).map_or(Vec3::from(rest_t), |v| v[k]);
+                let r = rotations.get(&n).map_or(Quat::from_array(rest_r), |v| v[k]);
+                let m = up * Mat4::from_rotation_translation(r, tr);
+                world.insert(n, m);
+                stack.extend(children[&n].iter().map(|&c| (c, m)));
+            }
+            let at = |joint: &str| world[&by_name[&format!("walker {id} {joint}")]].w_axis.truncate();
+            let (head, feet) = (at("head"), [at("foot_l"), at("foot_r")]);
+            // The head joint (the base of the skull) of a child (1.25 m) is at about 1.0 m.
+            assert!((0.75..2.0).contains(&head.y), "walker {id} frame {k}: head at {head}");
+            assert!(head.x.hypot(head.z) < 0.5, "walker {id} frame {k}: head {head} not over its root");
+            assert!(feet.iter().all(|f| (-0.05..0.3).contains(&f.y)), "walker {id} frame {k}: feet at {feet:?}");
+            stride = (stride.0.min(feet[0].z), stride.1.max(feet[0].z));
+            shown += 1;
+        }
+        // Walking: over two seconds shown, the left foot swings back and forth (a pose that
+        // did not play its clip would hold it still).
+        if frames_shown >= 8 {
+            assert!(stride.1 - stride.0 > 0.2, "walker {id}: the left foot moves {} m", stride.1 - stride.0);
+            strides += 1;
+        }
+    }
+    assert!(strides > 10, "{strides} walkers seen walking");
+    assert!(shown > 200, "{shown} walker-frames posed");
 }

@@ -12,3 +12,6 @@
 
 pub mod assets;
 pub mod frame;
+mod gltf_crowd;
+
+pub use gltf_crowd::{CrowdGltfError, write_glb_skinned};

@@ -161,17 +161,94 @@ fn outline(shape: &Outline) -> Vec<Vec2> {
     }
 }
 
+/// A world stretch's glTF document being assembled: the ground, the static objects and (with
+/// markers) the walkers and endogenous people, to which a caller may add its own nodes and
+/// animation channels (the crowd layer's skinned humans) before [`GltfScene::write`].
+pub struct GltfScene {
+    /// The document so far (its buffer, views and accessors are added by `write`).
+    pub doc: Value,
+    /// The binary data.
+    pub buffer: GlbBuffer,
+    /// The scene's origin, world metres: world `(x, y)` is glTF `(x − ox, 0, −(y − oy))` under
+    /// the root node `world` (node 0), which is translated by it.
+    pub origin: DVec2,
+    /// The accessor of the frame times, seconds from the first frame: every channel's input.
+    pub times: usize,
+    /// The number of frames.
+    pub frames: u64,
+    /// What the scene holds so far (`bytes` is set by `write`).
+    pub summary: GltfSummary,
+    channels: Vec<Value>,
+    samplers: Vec<Value>,
+}
+
+impl GltfScene {
+    /// Adds `node` to the document; returns its index.
+    pub fn add_node(&mut self, node: Value) -> usize {
+        let nodes = self.doc["nodes"].as_array_mut().expect("nodes");
+        nodes.push(node);
+        nodes.len() - 1
+    }
+
+    /// Makes node `child` a child of the root node `world` (so it is placed relative to the
+    /// scene's origin).
+    pub fn add_to_world(&mut self, child: usize) {
+        self.doc["nodes"][0]["children"].as_array_mut().expect("children").push(json!(child));
+    }
+
+    /// Adds node `node` to the scene's root nodes (what a skinned mesh's node should be).
+    pub fn add_root(&mut self, node: usize) {
+        self.doc["scenes"][0]["nodes"].as_array_mut().expect("scene nodes").push(json!(node));
+    }
+
+    /// Adds `mesh` to the document; returns its index.
+    pub fn add_mesh(&mut self, mesh: Value) -> usize {
+        let meshes = self.doc["meshes"].as_array_mut().expect("meshes");
+        meshes.push(mesh);
+        meshes.len() - 1
+    }
+
+    /// Animates `path` ("translation", "rotation", "scale") of `node` with the values of
+    /// accessor `output`, one per frame.
+    pub fn animate(&mut self, node: usize, path: &str, output: usize, interpolation: &str) {
+        self.samplers.push(json!({ "input": self.times, "output": output, "interpolation": interpolation }));
+        self.channels.push(json!({ "sampler": self.samplers.len() - 1, "target": { "node": node, "path": path } }));
+    }
+
+    /// Writes the GLB to `out`.
+    ///
+    /// # Errors
+    /// A write error.
+    pub fn write<W: Write>(self, mut out: W) -> Result<(W, GltfSummary), GltfError> {
+        let Self { mut doc, buffer, channels, samplers, summary, .. } = self;
+        if !channels.is_empty() {
+            doc["animations"] = json!([{ "name": "crowd", "channels": channels, "samplers": samplers }]);
+        }
+        let total = buffer.write(doc, &mut out)?;
+        Ok((out, GltfSummary { bytes: total as u64, ..summary }))
+    }
+}
+
 /// Writes `placed` (its ground, static objects, walkers and endogenous people over the frames
 /// `opts` asks for) as a GLB to `out`.
 ///
 /// # Errors
-/// The recording's ranges ([`RecordingOptions::frames`]), an empty world or patches of
-/// different periods ([`RecordingError`]), [`GltfError::TooLarge`], or a write error.
+/// As [`gltf_scene`], or a write error.
 pub fn write_glb_points<W: Write>(
     placed: &[Placed],
     opts: &RecordingOptions,
-    mut out: W,
+    out: W,
 ) -> Result<(W, GltfSummary), GltfError> {
+    gltf_scene(placed, opts, true)?.write(out)
+}
+
+/// The glTF scene of `placed` over the frames `opts` asks for: its ground and static objects,
+/// and with `markers` every walker and endogenous person as an animated marker.
+///
+/// # Errors
+/// The recording's ranges ([`RecordingOptions::frames`]), an empty world or patches of
+/// different periods ([`RecordingError`]), [`GltfError::TooLarge`].
+pub fn gltf_scene(placed: &[Placed], opts: &RecordingOptions, markers: bool) -> Result<GltfScene, GltfError> {
     let frames = opts.frames()?;
     let endogenous_count: u64 = placed.iter().map(|p| p.patch.endogenous.len() as u64).sum();
     let origin = scene_origin(placed);
@@ -180,9 +257,15 @@ pub fn write_glb_points<W: Write>(
         Vec3::new(d.x as f32, y, -(d.y as f32))
     };
 
-    let (mut walkers, times) = record_walkers(placed, opts, frames, &to_gltf)?;
-    let markers = walkers.len() as u64 + endogenous_count;
-    let keyframes = markers.saturating_mul(frames);
+    let (mut walkers, times) = if markers {
+        record_walkers(placed, opts, frames, &to_gltf)?
+    } else {
+        // Checked as a recording would check them.
+        play_frames(placed, opts, |_, _, _| Ok(()))?;
+        (BTreeMap::new(), (0..frames).map(|k| (opts.time(k) - opts.start) as f32).collect())
+    };
+    let markers_count = if markers { walkers.len() as u64 + endogenous_count } else { 0 };
+    let keyframes = markers_count.saturating_mul(frames);
     if keyframes > MAX_KEYFRAMES {
         return Err(GltfError::TooLarge { keyframes });
     }
@@ -191,7 +274,7 @@ pub fn write_glb_points<W: Write>(
         track.positions.resize(frames as usize, last);
         track.present.resize(frames as usize, false);
     }
-    let endogenous = endogenous_tracks(placed, opts, frames, &to_gltf);
+    let endogenous = if markers { endogenous_tracks(placed, opts, frames, &to_gltf) } else { Vec::new() };
 
     let mut b = GlbBuffer::default();
     let materials = materials();
@@ -240,7 +323,7 @@ pub fn write_glb_points<W: Write>(
     }
     nodes[0]["children"] = json!(children);
 
-    let mut doc = json!({
+    let doc = json!({
         "asset": {
             "version": "2.0",
             "generator": concat!("crowdpatch ", env!("CARGO_PKG_VERSION")),
@@ -252,18 +335,14 @@ pub fn write_glb_points<W: Write>(
         "meshes": meshes,
         "materials": materials,
     });
-    if !channels.is_empty() {
-        doc["animations"] = json!([{ "name": "crowd", "channels": channels, "samplers": samplers }]);
-    }
-    let total = b.write(doc, &mut out)?;
     let summary = GltfSummary {
         frames,
         walkers: walkers.len() as u64,
         endogenous: endogenous.len() as u64,
         statics: static_count,
-        bytes: total as u64,
+        bytes: 0,
     };
-    Ok((out, summary))
+    Ok(GltfScene { doc, buffer: b, origin, times: input, frames, summary, channels, samplers })
 }
 
 /// The scene's origin: whole metres at the middle of the patches' origins.

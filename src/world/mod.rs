@@ -30,7 +30,7 @@ pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, overview_
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
 pub use error::WorldError;
 pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
-pub use gltf::{GltfError, GltfSummary, MAX_KEYFRAMES, write_glb_points};
+pub use gltf::{GltfError, GltfScene, GltfSummary, MAX_KEYFRAMES, gltf_scene, write_glb_points};
 pub use layout::{CellId, CellPlan, StreetLayout};
 pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};
 pub use links::{Link, LinkCheck, check_links, cross_border_clearance, links};

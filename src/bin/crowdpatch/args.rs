@@ -410,21 +410,22 @@ pub(crate) struct ExportGltfArgs {
     pub(crate) patch: Vec<u64>,
     #[command(flatten)]
     pub(crate) source: WorldSource,
-    /// Walkers as animated markers (required for a library, street or city: skinned crowds are
-    /// not exported yet; `--template` exports one skinned human).
+    /// Walkers and endogenous people as animated markers (default: skinned humans of the asset
+    /// database, as the renderer draws them).
     #[arg(long)]
     pub(crate) points: bool,
     /// Export this human template of the asset database (`man`, `woman`, `child`, …) as a
     /// rigged character: its skinned mesh, skeleton and every skeletal clip as an animation.
     #[arg(long, conflicts_with_all = ["library", "street", "city", "points", "sample_dt", "seconds"])]
     pub(crate) template: Option<String>,
-    /// With `--template`: the level of detail, 0 (finest) to 3.
-    #[arg(long, default_value_t = 0, requires = "template")]
-    pub(crate) lod: usize,
+    /// The skinned humans' level of detail, 0 (finest) to 3 (default: 0 for `--template`, 2
+    /// for a crowd).
+    #[arg(long, conflicts_with = "points")]
+    pub(crate) lod: Option<usize>,
     /// With `--template`: the appearance set whose colours the vertices carry (0: the first).
     #[arg(long, default_value_t = 0, requires = "template")]
     pub(crate) appearance: usize,
-    /// With `--template`: the asset database (built on first use).
+    /// The asset database of the skinned humans (built on first use).
     #[arg(long, default_value = "out/assets.db")]
     pub(crate) db: PathBuf,
     #[arg(long)]

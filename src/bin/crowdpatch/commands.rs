@@ -447,18 +447,19 @@ pub(crate) fn export_gltf(data: DataSet, args: ExportGltfArgs) -> Result<ExitCod
     let ExportGltfArgs { library, patch, source, points, out, sample_dt, seconds, template, lod, appearance, db } =
         args;
     if let Some(name) = template {
-        return export_template_gltf(&name, lod, appearance, &db, &out);
-    }
-    if !points {
-        bail!(
-            "export-gltf writes a crowd's walkers as animated markers only (skinned crowds are not exported yet): add --points, or export one skinned human with --template NAME"
-        );
+        return export_template_gltf(&name, lod.unwrap_or(0), appearance, &db, &out);
     }
     let opts = RecordingOptions { frame_dt: sample_dt, duration: seconds.unwrap_or(0.0), start: 0.0 };
     opts.frames()?;
     let mut inputs = source.inputs();
     inputs.extend(library.as_deref());
     check_output(&out, FileKind::Other, &inputs, false)?;
+    // Skinned humans behave as the street's recipe says (or the one given).
+    let behaviour = match (&source.recipe, points) {
+        (_, true) => None,
+        (Some(p), false) => Some(StreetRecipe::load(p, &data)?.behaviour),
+        (None, false) => Some(StreetRecipe::endless_street(&data)?.behaviour),
+    };
     let placed = match &library {
         Some(lib) => {
             let store = LibraryStore::open_read_only(lib)?;
@@ -469,15 +470,22 @@ pub(crate) fn export_gltf(data: DataSet, args: ExportGltfArgs) -> Result<ExitCod
     let period = placed[0].patch.period();
     let opts = RecordingOptions { duration: seconds.unwrap_or(period), ..opts };
     let mut file = OutputFile::create(&out)?;
-    let (_, summary) =
-        write_glb_points(&placed, &opts, &mut file).with_context(|| format!("writing {}", out.display()))?;
+    let (_, summary) = match &behaviour {
+        None => write_glb_points(&placed, &opts, &mut file).with_context(|| format!("writing {}", out.display()))?,
+        Some(behaviour) => {
+            let assets = crowdpatch::crowd::assets::AssetDb::open_or_build(&db)?.assets;
+            crowdpatch::crowd::write_glb_skinned(&placed, &opts, &assets, behaviour, lod.unwrap_or(2), &mut file)
+                .with_context(|| format!("writing {}", out.display()))?
+        }
+    };
     file.commit()?;
     println!(
-        "exported {} patches to {}: {} walkers and {} endogenous people over {} frames, {} static objects, {} bytes",
+        "exported {} patches to {}: {} walkers and {} endogenous people ({}) over {} frames, {} static objects, {} bytes",
         placed.len(),
         out.display(),
         summary.walkers,
         summary.endogenous,
+        if points { "markers" } else { "skinned humans" },
         summary.frames,
         summary.statics,
         summary.bytes

@@ -14,8 +14,8 @@ use std::io::Write;
 use glam::{Mat4, Quat, Vec3};
 use serde_json::{Value, json};
 
-use super::TemplateAssets;
 use super::regions::REGION_COUNT;
+use super::{AppearanceSet, BodyMesh, Keyframe, Skeleton, TemplateAssets};
 use crate::glb::{ARRAY_BUFFER, GlbBuffer};
 
 /// What a template export wrote.
@@ -90,26 +90,8 @@ pub fn write_template_glb<W: Write>(
 
     // Node 0 is the skinned mesh; joint j is node 1 + j.
     let node = |j: usize| 1 + j;
-    let colours: Vec<[f32; 4]> = mesh
-        .regions
-        .iter()
-        .map(|&r| {
-            let [r, g, b] = set.colours[usize::from(r).min(REGION_COUNT - 1)];
-            [r, g, b, 1.0]
-        })
-        .collect();
-    let weights: Vec<[f32; 4]> = mesh.weights.iter().map(|w| normalised(*w)).collect();
-    let attributes = json!({
-        "POSITION": buf.vec3(&mesh.positions, Some(ARRAY_BUFFER)),
-        "NORMAL": buf.vec3(&mesh.normals, Some(ARRAY_BUFFER)),
-        "TEXCOORD_0": buf.vec2(&mesh.uvs, Some(ARRAY_BUFFER)),
-        "COLOR_0": buf.vec4(&colours, Some(ARRAY_BUFFER)),
-        "JOINTS_0": buf.u16x4(&mesh.joints, Some(ARRAY_BUFFER)),
-        "WEIGHTS_0": buf.vec4(&weights, Some(ARRAY_BUFFER)),
-    });
-    let indices = buf.indices(&mesh.indices);
-    let inverse_bind: Vec<Mat4> = template.skeleton.bind_world().iter().map(|w| w.inverse().to_mat4()).collect();
-    let inverse_bind = buf.mat4(&inverse_bind);
+    let primitive = skinned_primitive(&mut buf, mesh, set, 0);
+    let inverse_bind = inverse_binds(&mut buf, &template.skeleton);
 
     let mut nodes = vec![json!({ "name": template.name, "mesh": 0, "skin": 0 })];
     for (j, joint) in joints.iter().enumerate() {
@@ -141,20 +123,7 @@ pub fn write_template_glb<W: Write>(
             channels.push(json!({ "sampler": samplers.len() - 1, "target": { "node": node(j), "path": path } }));
         };
         for (j, joint) in joints.iter().enumerate() {
-            // A keyframe without this joint keeps its bind rotation (as `evaluate` does).
-            let mut previous = Quat::IDENTITY;
-            let rotations: Vec<Quat> = clip
-                .keyframes
-                .iter()
-                .map(|k| {
-                    let q = k.rotations.get(j).copied().unwrap_or(joint.bind.rotation).normalize();
-                    // The same rotation on the short way round from the previous key.
-                    let q = if q.dot(previous) < 0.0 { -q } else { q };
-                    previous = q;
-                    q
-                })
-                .collect();
-            let output = buf.quats(&rotations);
+            let output = buf.quats(&joint_rotations(clip.keyframes.iter(), j, joint.bind.rotation));
             channel(output, j, "rotation");
             if joint.parent.is_none() {
                 let offsets: Vec<Vec3> = clip.keyframes.iter().map(|k| joint.bind.translation + k.root).collect();
@@ -170,13 +139,8 @@ pub fn write_template_glb<W: Write>(
         "scene": 0,
         "scenes": [{ "name": template.name, "nodes": std::iter::once(0).chain(roots).collect::<Vec<_>>() }],
         "nodes": nodes,
-        "meshes": [{ "name": format!("{} LOD {lod}", template.name), "primitives": [{
-            "attributes": attributes, "indices": indices, "material": 0, "mode": 4,
-        }]}],
-        "materials": [{
-            "name": set.name,
-            "pbrMetallicRoughness": { "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
-        }],
+        "meshes": [{ "name": format!("{} LOD {lod}", template.name), "primitives": [primitive] }],
+        "materials": [skin_material(&set.name)],
         "skins": [{
             "name": format!("{} skeleton", template.name),
             "inverseBindMatrices": inverse_bind,
@@ -196,6 +160,59 @@ pub fn write_template_glb<W: Write>(
     };
     let bytes = buf.write(doc, out)?;
     Ok(TemplateGlbSummary { bytes, ..summary })
+}
+
+/// The triangles of `mesh` with its skin (joints and weights) and the colours of appearance
+/// set `set` per vertex (`COLOR_0`), drawn with material `material`.
+pub(crate) fn skinned_primitive(buf: &mut GlbBuffer, mesh: &BodyMesh, set: &AppearanceSet, material: usize) -> Value {
+    let colours: Vec<[f32; 4]> = mesh
+        .regions
+        .iter()
+        .map(|&r| {
+            let [r, g, b] = set.colours[usize::from(r).min(REGION_COUNT - 1)];
+            [r, g, b, 1.0]
+        })
+        .collect();
+    let weights: Vec<[f32; 4]> = mesh.weights.iter().map(|w| normalised(*w)).collect();
+    let attributes = json!({
+        "POSITION": buf.vec3(&mesh.positions, Some(ARRAY_BUFFER)),
+        "NORMAL": buf.vec3(&mesh.normals, Some(ARRAY_BUFFER)),
+        "TEXCOORD_0": buf.vec2(&mesh.uvs, Some(ARRAY_BUFFER)),
+        "COLOR_0": buf.vec4(&colours, Some(ARRAY_BUFFER)),
+        "JOINTS_0": buf.u16x4(&mesh.joints, Some(ARRAY_BUFFER)),
+        "WEIGHTS_0": buf.vec4(&weights, Some(ARRAY_BUFFER)),
+    });
+    let indices = buf.indices(&mesh.indices);
+    json!({ "attributes": attributes, "indices": indices, "material": material, "mode": 4 })
+}
+
+/// The accessor of `skeleton`'s inverse bind matrices (one per joint, in joint order).
+pub(crate) fn inverse_binds(buf: &mut GlbBuffer, skeleton: &Skeleton) -> usize {
+    let inverse_bind: Vec<Mat4> = skeleton.bind_world().iter().map(|w| w.inverse().to_mat4()).collect();
+    buf.mat4(&inverse_bind)
+}
+
+/// A material that shows the vertex colours as they are (white base colour, matte).
+pub(crate) fn skin_material(name: &str) -> Value {
+    json!({
+        "name": name,
+        "pbrMetallicRoughness": { "baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.8 },
+    })
+}
+
+/// Joint `j`'s rotation in each of `poses` — a pose without this joint keeps `bind`, as
+/// `evaluate` does — each on the short way round from the previous one (the same rotations;
+/// LINEAR interpolation then turns the way the project's slerp does).
+pub(crate) fn joint_rotations<'a>(poses: impl Iterator<Item = &'a Keyframe>, j: usize, bind: Quat) -> Vec<Quat> {
+    let mut previous = Quat::IDENTITY;
+    poses
+        .map(|k| {
+            let q = k.rotations.get(j).copied().unwrap_or(bind).normalize();
+            let q = if q.dot(previous) < 0.0 { -q } else { q };
+            previous = q;
+            q
+        })
+        .collect()
 }
 
 /// Skin weights summing to 1 (glTF requires it within its tolerance; the asset pipeline's

@@ -38,7 +38,7 @@ mod appearance;
 pub mod body;
 pub mod db;
 mod gltf_import;
-mod gltf_template;
+pub(crate) mod gltf_template;
 mod impostor;
 mod landmarks;
 pub mod locomotion;

@@ -113,7 +113,8 @@ pub struct FrameStats {
     pub culled_cells: u32,
     /// Slot groups (template × representation × appearance): one draw each per pass.
     pub groups: u32,
-    /// Deformable humans' palettes, and rigid keyframes' palettes evaluated for accessories.
+    /// Deformable humans' palettes (the accessory palettes of rigid humans are counted in
+    /// `accessory_palettes`).
     pub palettes: u32,
     /// Palettes evaluated for rigid humans' accessories: one per rigid keyframe shown to a wearer.
     pub accessory_palettes: u32,

@@ -118,7 +118,8 @@ pub enum CityError {
         /// What to change (narrow the boundary, lower the margin, split the map, check units).
         hint: &'static str,
     },
-    /// More ring vertices than [`super::MAX_VERTICES`].
+    /// More vertices than a limit: the map's or the free space's ([`super::MAX_VERTICES`]),
+    /// or one ring's (`MAX_RING_VERTICES`).
     #[error(
         "{what} has {vertices} vertices, beyond the limit of {limit}; narrow --boundary, or simplify the footprints (or split the map into districts)"
     )]
