@@ -181,3 +181,35 @@ fn joints_the_source_lacks_are_in_the_rig_but_move_no_vertex() {
     };
     assert!(on(m, hand_l) > on(&original.lods[0], hand_l) + 1.0, "the left fingers' weight went to the left hand");
 }
+
+/// A material's embedded base-colour texture tints its region: its mean colour (linear, by
+/// alpha) times the factor.
+#[test]
+fn a_base_colour_texture_tints_its_region() {
+    let (glb, original) = exported(0);
+    let (mut doc, mut bin) = split(&glb);
+    doc["meshes"][0]["primitives"][0]["attributes"].as_object_mut().unwrap().remove("COLOR_0");
+    // A 4 × 4 PNG: half red (sRGB 255, 0, 0), half blue (0, 0, 255), opaque.
+    let img = image::RgbaImage::from_fn(4, 4, |x, _| {
+        if x < 2 { image::Rgba([255, 0, 0, 255]) } else { image::Rgba([0, 0, 255, 255]) }
+    });
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let offset = bin.len();
+    bin.extend_from_slice(&png);
+    let views = doc["bufferViews"].as_array_mut().unwrap();
+    views.push(serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": png.len() }));
+    let view = views.len() - 1;
+    doc["buffers"][0]["byteLength"] = bin.len().into();
+    doc["images"] = serde_json::json!([{ "bufferView": view, "mimeType": "image/png" }]);
+    doc["textures"] = serde_json::json!([{ "source": 0 }]);
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 0 });
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = serde_json::json!([1.0, 0.5, 1.0, 1.0]);
+    let back = import_human_glb(&join(&doc, &bin), "tinted", original.kind, &RigMapping::shipped()).unwrap();
+    let c = back.appearances[0].colours[0];
+    assert!((c[0] - 0.5).abs() < 1e-3 && c[1].abs() < 1e-3 && (c[2] - 0.5).abs() < 1e-3, "{c:?}");
+    assert!(back.lods[0].regions.iter().all(|&r| r == 0), "one material: one region");
+}

@@ -16,7 +16,9 @@
 //!   first LOD is the source, the others simplified with meshopt to the built-in templates'
 //!   triangle budgets. Each material — or, where the file has vertex colours, each colour (a
 //!   template the project exported carries its regions so) — is a region, up to five (the
-//!   renderer's SKIN…SHOES slots); the appearance sets are those colours and tints of them.
+//!   renderer's SKIN…SHOES slots), coloured by its base-colour factor times the mean of its
+//!   base-colour texture (where the file embeds one as PNG); the appearance sets are those
+//!   colours and tints of them.
 //!
 //! Bad files get a typed error naming what is wrong ([`ImportError`]); nothing is imported in
 //! part.
@@ -365,7 +367,9 @@ fn read_mesh(
             // A vertex's region: its colour's where the primitive has vertex colours (a
             // template exported by the project carries its regions so), else its material's.
             let material = p.material();
-            let [mr, mg, mb, _] = material.pbr_metallic_roughness().base_color_factor();
+            let [fr, fg, fb, _] = material.pbr_metallic_roughness().base_color_factor();
+            let [tr, tg, tb] = texture_mean(&material, blob);
+            let [mr, mg, mb] = [fr * tr, fg * tg, fb * tb];
             let colours: Option<Vec<[f32; 3]>> = r.read_colors(0).map(|c| c.into_rgb_f32().collect());
             let mut region_of = |key: Surface, colour: [f32; 3]| -> u8 {
                 let i = materials.iter().position(|(k, _)| *k == key).unwrap_or_else(|| {
@@ -430,6 +434,28 @@ fn read_mesh(
         }
     }
     Ok((mesh, materials.into_iter().map(|(_, c)| c).collect()))
+}
+
+/// The mean colour (linear RGB) of `material`'s base-colour texture where the file embeds one
+/// as PNG, weighted by its alpha; white otherwise (the factor alone colours the material). The
+/// template's appearance sets colour regions, not texels, so a texture tints its region.
+fn texture_mean(material: &gltf::Material<'_>, blob: &[u8]) -> [f32; 3] {
+    let white = [1.0; 3];
+    let Some(info) = material.pbr_metallic_roughness().base_color_texture() else { return white };
+    let gltf::image::Source::View { view, .. } = info.texture().source().source() else { return white };
+    let Some(bytes) = blob.get(view.offset()..view.offset() + view.length()) else { return white };
+    let Ok(img) = image::load_from_memory(bytes) else { return white };
+    let img = img.to_rgba8();
+    let linear = |c: u8| (f32::from(c) / 255.0).powf(2.2);
+    let (mut sum, mut weight) = ([0f64; 3], 0f64);
+    for p in img.pixels() {
+        let a = f64::from(p[3]) / 255.0;
+        for c in 0..3 {
+            sum[c] += a * f64::from(linear(p[c]));
+        }
+        weight += a;
+    }
+    if weight <= 0.0 { white } else { sum.map(|s| (s / weight) as f32) }
 }
 
 /// LOD 0 is the source; each next LOD simplifies it (meshopt) to the built-in templates'
