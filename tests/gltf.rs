@@ -169,6 +169,26 @@ fn library_and_city_glbs_validate() {
         let (errors, messages) = validate(&glb);
         assert_eq!(errors, 0, "{name}: {messages}");
         assert!(!read(&glb).walkers.is_empty(), "{name}: walkers");
+        // And with the crowd as skinned humans.
+        let db = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-tests-assets.db");
+        let skinned = d.join(format!("skinned-{name}"));
+        let o = crowdpatch(
+            &[
+                &["export-gltf", "--sample-dt", "0.5", "--seconds", "4", "--db", s(&db)][..],
+                &source,
+                &["--out", s(&skinned)],
+            ]
+            .concat(),
+        );
+        assert!(o.status.success(), "skinned {name}: {}", text(&o));
+        // The validator takes minutes on the city's 2,895 skinned bodies (93 MB): it checks the
+        // library's, the street test above the street's; the city's is read back.
+        if name == "lib.glb" {
+            let (errors, messages) = validate(&skinned);
+            assert_eq!(errors, 0, "skinned {name}: {messages}");
+        }
+        let g = gltf::Gltf::from_slice(&std::fs::read(&skinned).unwrap()).unwrap();
+        assert!(g.skins().count() > 0, "skinned {name}: bodies");
     }
 }
 
