@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let desc = SceneDesc::load(&scene)?;
     std::fs::create_dir_all(root.join("out"))?;
     let assets = AssetDb::open_or_build(&root.join("out/assets.db"))?.assets;
-    let prepared = PreparedScene::new(&desc, &assets, None); // None: the scene's own clock
+    let prepared = PreparedScene::new(&desc, &assets, None)?; // None: the scene's own clock
     let mut headless =
         Headless::new(&assets, &prepared.kits_in_use(), &BakeOptions::default(), Skinning::VertexShader, (640, 360))?;
     let (image, stats) = headless.shot(&assets, &prepared, &prepared.settings)?;

@@ -251,7 +251,7 @@ fn the_fitted_light_box_contains_every_drawn_human_and_draws_grow_with_groups() 
     let a = assets();
     let desc =
         SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
-    let scene = PreparedScene::new(&desc, a, None);
+    let scene = PreparedScene::new(&desc, a, None).unwrap();
     let mut h = Headless::new(a, &scene.kits_in_use(), &small_bake(), Skinning::VertexShader, (160, 90)).unwrap();
     let stats = h.frame(a, &scene, &scene.settings).unwrap();
     let lb = stats.light_box.expect("shadows are on");
@@ -304,7 +304,7 @@ fn the_three_lod_scene_matches_its_reference_image() {
     let a = assets();
     let desc =
         SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
-    let scene = PreparedScene::new(&desc, a, None);
+    let scene = PreparedScene::new(&desc, a, None).unwrap();
     let mut h =
         Headless::new(a, &scene.kits_in_use(), &BakeOptions::default(), Skinning::VertexShader, (320, 180)).unwrap();
     let (img, _) = h.shot(a, &scene, &scene.settings).unwrap();
@@ -480,7 +480,7 @@ fn the_cpu_stages_do_not_allocate_once_warm() {
     let a = assets();
     let desc =
         SceneDesc::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/scenes/three_lods.ron"))).unwrap();
-    let scene = PreparedScene::new(&desc, a, None);
+    let scene = PreparedScene::new(&desc, a, None).unwrap();
     let h = Headless::new(a, &scene.kits_in_use(), &small_bake(), Skinning::VertexShader, (16, 16)).unwrap();
     let table = &h.renderer.assets.table;
     let view = View { eye: scene.settings.camera.eye, view_proj: scene.settings.camera.view_proj(16.0 / 9.0) };
@@ -815,7 +815,8 @@ fn cached_impostor_atlases_draw_what_the_bake_draws_and_a_damaged_cache_is_baked
 /// `import-human` end to end: the built-in woman exported (`export-gltf --template`) and
 /// imported back as a new template walks like her — the same silhouette (IoU ≥ 0.97) at the
 /// same time of the same walk, in her colours — through the clips, kits and renderer the
-/// database builds for the import, and a scene draws it by its index after the built-ins.
+/// database builds for the import; a scene draws it by its index after the built-ins or by
+/// its name, and an unknown name is refused.
 #[test]
 fn an_imported_character_walks_like_the_template_it_came_from() {
     let dir = tempfile::tempdir().unwrap();
@@ -831,8 +832,8 @@ fn an_imported_character_walks_like_the_template_it_came_from() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let imported = a.templates.len();
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("holds {} templates", imported + 1)));
-    let shot = |template: usize| {
-        let scene = dir.path().join(format!("one{template}.ron"));
+    let shot = |template: &str| {
+        let scene = dir.path().join(format!("one{}.ron", template.replace('"', "")));
         std::fs::write(
             &scene,
             format!(
@@ -843,7 +844,7 @@ fn an_imported_character_walks_like_the_template_it_came_from() {
             ),
         )
         .unwrap();
-        let out = dir.path().join(format!("one{template}.png"));
+        let out = dir.path().join(format!("one{}.png", template.replace('"', "")));
         let o = crowdpatch(&[
             "render",
             "--scene",
@@ -857,10 +858,20 @@ fn an_imported_character_walks_like_the_template_it_came_from() {
             "--db",
             &s(&db),
         ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        image::open(&out).unwrap().to_rgba8()
+        (
+            o.status.success().then(|| image::open(&out).unwrap().to_rgba8()),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
     };
-    let (original, copy) = (shot(woman), shot(imported));
+    let drawn = |template: &str| {
+        let (image, err) = shot(template);
+        image.unwrap_or_else(|| panic!("template {template}: {err}"))
+    };
+    let (original, copy) = (drawn(&woman.to_string()), drawn(&imported.to_string()));
+    // A scene names it by its name as well as by its index; an unknown name is refused.
+    assert!(drawn("\"walker\"") == copy, "template: \"walker\" is template {imported}");
+    let (none, err) = shot("\"nobody\"");
+    assert!(none.is_none() && err.contains("names template \"nobody\"") && err.contains("walker"), "{err}");
     let sky = *original.get_pixel(0, 0);
     let (m0, m1) = (mask_not(&original, [sky[0], sky[1], sky[2]], 8), mask_not(&copy, [sky[0], sky[1], sky[2]], 8));
     assert!(m0.iter().filter(|&&x| x).count() > 500, "the woman is drawn");

@@ -7,7 +7,7 @@ use super::context::{RenderContext, RenderError};
 use super::humans::{BakeOptions, CrowdAssetsGpu};
 use super::overlay::Overlay;
 use super::renderer::{Camera, CrowdRenderer, FrameInput, FrameSettings, FrameStats, Skinning};
-use super::scene::SceneDesc;
+use super::scene::{SceneDesc, SceneError};
 use super::statics::Statics;
 use super::target::OffscreenTarget;
 use crate::crowd::assets::Assets;
@@ -30,14 +30,17 @@ pub struct PreparedScene {
 
 impl PreparedScene {
     /// `time` overrides the scene's clock (seconds) when given.
-    #[must_use]
-    pub fn new(scene: &SceneDesc, assets: &Assets, time: Option<f64>) -> Self {
+    ///
+    /// # Errors
+    /// A placed human names a template `assets` does not hold.
+    pub fn new(scene: &SceneDesc, assets: &Assets, time: Option<f64>) -> Result<Self, SceneError> {
         let mut scene = scene.clone();
         if let Some(t) = time {
             scene.time = t;
         }
         let appearances = assets.templates.iter().map(|t| t.template.appearances.len()).min().unwrap_or(1);
-        let (bodies, cells) = scene.crowd(&assets.kits, assets.templates.len(), appearances);
+        let names: Vec<&str> = assets.templates.iter().map(|t| t.template.name.as_str()).collect();
+        let (bodies, cells) = scene.crowd(&assets.kits, &names, appearances)?;
         let camera = Camera {
             eye: Vec3::from(scene.camera.eye),
             target: Vec3::from(scene.camera.target),
@@ -58,7 +61,7 @@ impl PreparedScene {
             clear: [0.55, 0.68, 0.85],
             gpu_timing: false,
         };
-        Self { bodies, cells, statics: scene.statics(), overlay: Overlay::default(), settings }
+        Ok(Self { bodies, cells, statics: scene.statics(), overlay: Overlay::default(), settings })
     }
 
     /// The distinct motion kits the bodies play (what the GPU upload is limited to).

@@ -82,6 +82,6 @@ pub use self::report::{
     Displayable, MEDIAN_MIN_FRAMES, RenderReport, RenderReportOptions, RenderRow, ShadowRow, SkinningRow, Statistic,
     attach_storage, render_markdown, render_panels, run_render_report,
 };
-pub use self::scene::{SCENE_CELL_SIZE, SceneDesc, ShadowDesc, bin_cells};
+pub use self::scene::{SCENE_CELL_SIZE, SceneDesc, SceneError, ShadowDesc, TemplateRef, bin_cells};
 pub use self::statics::{Material, StaticInstance, Statics};
 pub use self::target::OffscreenTarget;

@@ -20,8 +20,40 @@ pub enum SceneError {
     /// Unreadable, or not RON (`file:line:column`).
     #[error(transparent)]
     File(#[from] RonFileError),
+    /// A value out of its range (a negative size, an empty crowd box, …).
     #[error("{}: {why}", .path.display())]
-    Invalid { path: PathBuf, why: String },
+    Invalid {
+        /// The scene file.
+        path: PathBuf,
+        /// What is wrong and where.
+        why: String,
+    },
+    /// A placed human names a template the asset database does not hold.
+    #[error("the scene names template {name:?}, which the asset database does not hold; it has {known}")]
+    UnknownTemplate {
+        /// The name the scene gives.
+        name: String,
+        /// The templates there are, comma-separated.
+        known: String,
+    },
+}
+
+/// Which template a placed human is: its index in the asset database (`template: 3`; an index
+/// past the last template is the last), or its name (`template: "dancer"`, e.g. a character
+/// `import-human` brought in).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum TemplateRef {
+    /// The template's index (built-ins first, imported characters after).
+    Index(u16),
+    /// The template's name.
+    Name(String),
+}
+
+impl Default for TemplateRef {
+    fn default() -> Self {
+        Self::Index(0)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -141,7 +173,7 @@ pub struct HumanDesc {
     #[serde(default)]
     pub heading: f32,
     #[serde(default)]
-    pub template: u16,
+    pub template: TemplateRef,
     #[serde(default)]
     pub appearance: u16,
     /// Motion kit id (default: the first walk kit).
@@ -282,17 +314,33 @@ impl SceneDesc {
     }
 
     /// The bodies at the scene time, sorted into [`SCENE_CELL_SIZE`] cells. Deterministic in the
-    /// seeds. `templates` and `appearances` bound the random draws (≥ 1).
-    #[must_use]
-    pub fn crowd(&self, kits: &MotionKitTable, templates: usize, appearances: usize) -> (Vec<Body>, Vec<PatchCell>) {
-        let (templates, appearances) = (templates.max(1) as u16, appearances.max(1) as u16);
+    /// seeds. `templates` (the asset database's template names, in order) resolve the placed
+    /// humans' templates and bound the random draws with `appearances` (≥ 1).
+    ///
+    /// # Errors
+    /// [`SceneError::UnknownTemplate`] for a name `templates` lacks.
+    pub fn crowd(
+        &self,
+        kits: &MotionKitTable,
+        names: &[&str],
+        appearances: usize,
+    ) -> Result<(Vec<Body>, Vec<PatchCell>), SceneError> {
+        let (templates, appearances) = (names.len().clamp(1, usize::from(u16::MAX)) as u16, appearances.max(1) as u16);
         let walk = kits.lookup(Action::Walk, SubAction::None, ArmAction::None, ArmAction::None).first().copied();
         let mut bodies = Vec::new();
         for h in &self.humans {
+            let template = match &h.template {
+                TemplateRef::Index(i) => (*i).min(templates - 1),
+                TemplateRef::Name(name) => names
+                    .iter()
+                    .position(|n| n == name)
+                    .map(|i| i as u16)
+                    .ok_or_else(|| SceneError::UnknownTemplate { name: name.clone(), known: names.join(", ") })?,
+            };
             bodies.push(Body {
                 position: Vec3::from(h.at),
                 heading: h.heading,
-                template: h.template.min(templates - 1),
+                template,
                 appearance: h.appearance.min(appearances - 1),
                 kit: h.kit.or(walk).unwrap_or(0),
                 time: h.time + self.time as f32,
@@ -336,7 +384,7 @@ impl SceneDesc {
                 });
             }
         }
-        bin_cells(bodies)
+        Ok(bin_cells(bodies))
     }
 }
 

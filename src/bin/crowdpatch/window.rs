@@ -56,7 +56,7 @@ pub(crate) fn render(args: crate::args::RenderArgs) -> Result<std::process::Exit
     )?;
     let desc = crowdpatch::render::SceneDesc::load(&scene)?;
     let assets = open_assets(&db)?;
-    let prepared = PreparedScene::new(&desc, &assets, time);
+    let prepared = PreparedScene::new(&desc, &assets, time)?;
     let mut settings = prepared.settings.clone();
     settings.lod_debug |= lod_debug;
     let cache = atlas_cache(&db)?;

@@ -213,7 +213,7 @@ fn measure_rows(
     let mut rows = Vec::new();
     for &n in &opts.counts {
         let desc = crowd_scene(n);
-        let scene = PreparedScene::new(&desc, assets, None);
+        let scene = PreparedScene::new(&desc, assets, None).map_err(|e| RenderError::Scene(e.to_string()))?;
         let mut reference: Option<(image::RgbaImage, Vec<bool>)> = None;
         for (mode, scale, lod) in modes(&opts.sweep) {
             progress(&format!("{n} humans, {mode}"));
@@ -259,7 +259,7 @@ fn measure_shadows(
     progress: &mut impl FnMut(&str),
 ) -> Result<Vec<ShadowRow>, RenderError> {
     let desc = crowd_scene(opts.shadow_humans);
-    let scene = PreparedScene::new(&desc, assets, None);
+    let scene = PreparedScene::new(&desc, assets, None).map_err(|e| RenderError::Scene(e.to_string()))?;
     let max_size = opts.shadow_sizes.iter().copied().max().unwrap_or(2048);
     let max_samples = opts.shadow_samples.iter().copied().max().unwrap_or(16);
     let mut configs: Vec<(u32, u32)> =
@@ -306,7 +306,7 @@ fn measure_skinning(
     for (n, mode, scale) in
         [(small, "deformable", None), (largest, "mix ×1", Some(1.0f32)), (largest, "mix ×2", Some(2.0))]
     {
-        let scene = PreparedScene::new(&crowd_scene(n), assets, None);
+        let scene = PreparedScene::new(&crowd_scene(n), assets, None).map_err(|e| RenderError::Scene(e.to_string()))?;
         let lod =
             modes(&opts.sweep).into_iter().find(|m| m.0 == mode).map_or_else(|| scaled(scale.unwrap_or(1.0)), |m| m.2);
         let mut settings = scene.settings.clone();
