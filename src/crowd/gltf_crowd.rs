@@ -12,7 +12,9 @@ use std::io::Write;
 use glam::{Quat, Vec3};
 use serde_json::json;
 
-use super::assets::gltf_template::{inverse_binds, joint_rotations, skin_material, skinned_primitive};
+use super::assets::gltf_template::{
+    continuous, inverse_binds, joint_nodes, joint_rotations, skin_material, skinned_primitive,
+};
 use super::assets::{Assets, Keyframe, sample};
 use super::frame::{BodiesError, BodyOptions, CrowdBodies, PatchRef};
 use crate::world::{
@@ -151,26 +153,14 @@ pub fn write_glb_skinned<W: Write>(
         scene.add_to_world(root);
         let translation = scene.buffer.vec3(&track.positions, None);
         scene.animate(root, "translation", translation, "LINEAR");
-        let rotation = scene.buffer.quats(&continuous(&track.headings));
+        let rotation = scene.buffer.quats(&continuous(track.headings.iter().copied()));
         scene.animate(root, "rotation", rotation, "LINEAR");
         let scales: Vec<Vec3> = track.present.iter().map(|&on| if on { Vec3::ONE } else { Vec3::ZERO }).collect();
         let scale = scene.buffer.vec3(&scales, None);
         scene.animate(root, "scale", scale, "STEP");
         // The skeleton: joint j is node first + j.
         let first = scene.doc["nodes"].as_array().map_or(0, Vec::len);
-        for (j, joint) in t.skeleton.joints.iter().enumerate() {
-            let children: Vec<usize> = (0..t.skeleton.joints.len())
-                .filter(|&c| t.skeleton.joints[c].parent == Some(j as u16))
-                .map(|c| first + c)
-                .collect();
-            let mut n = json!({
-                "name": format!("{name} {}", joint.name),
-                "translation": joint.bind.translation.to_array(),
-                "rotation": joint.bind.rotation.to_array(),
-            });
-            if !children.is_empty() {
-                n["children"] = json!(children);
-            }
+        for n in joint_nodes(&t.skeleton, first, &format!("{name} ")) {
             scene.add_node(n);
         }
         for (j, joint) in t.skeleton.joints.iter().enumerate() {
@@ -196,16 +186,4 @@ pub fn write_glb_skinned<W: Write>(
     scene.summary.walkers = walkers;
     scene.summary.endogenous = endogenous;
     Ok(scene.write(out)?)
-}
-
-/// Quaternions on the short way round from each to the next (the same rotations).
-fn continuous(q: &[Quat]) -> Vec<Quat> {
-    let mut previous = Quat::IDENTITY;
-    q.iter()
-        .map(|&q| {
-            let q = if q.dot(previous) < 0.0 { -q } else { q };
-            previous = q;
-            q
-        })
-        .collect()
 }

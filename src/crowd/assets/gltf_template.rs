@@ -94,19 +94,7 @@ pub fn write_template_glb<W: Write>(
     let inverse_bind = inverse_binds(&mut buf, &template.skeleton);
 
     let mut nodes = vec![json!({ "name": template.name, "mesh": 0, "skin": 0 })];
-    for (j, joint) in joints.iter().enumerate() {
-        let children: Vec<usize> =
-            (0..joints.len()).filter(|&c| joints[c].parent == Some(j as u16)).map(node).collect();
-        let mut n = json!({
-            "name": joint.name,
-            "translation": joint.bind.translation.to_array(),
-            "rotation": joint.bind.rotation.to_array(),
-        });
-        if !children.is_empty() {
-            n["children"] = json!(children);
-        }
-        nodes.push(n);
-    }
+    nodes.extend(joint_nodes(&template.skeleton, node(0), ""));
     let roots: Vec<usize> = (0..joints.len()).filter(|&j| joints[j].parent.is_none()).map(node).collect();
 
     let (mut animations, mut skipped) = (Vec::new(), 0);
@@ -200,19 +188,46 @@ pub(crate) fn skin_material(name: &str) -> Value {
     })
 }
 
-/// Joint `j`'s rotation in each of `poses` — a pose without this joint keeps `bind`, as
-/// `evaluate` does — each on the short way round from the previous one (the same rotations;
-/// LINEAR interpolation then turns the way the project's slerp does).
-pub(crate) fn joint_rotations<'a>(poses: impl Iterator<Item = &'a Keyframe>, j: usize, bind: Quat) -> Vec<Quat> {
+/// The skeleton's joints as glTF nodes in its bind posture, joint j to be node `first + j`,
+/// each named `prefix` + its name.
+pub(crate) fn joint_nodes(skeleton: &Skeleton, first: usize, prefix: &str) -> Vec<Value> {
+    let joints = &skeleton.joints;
+    joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| {
+            let children: Vec<usize> =
+                (0..joints.len()).filter(|&c| joints[c].parent == Some(j as u16)).map(|c| first + c).collect();
+            let mut n = json!({
+                "name": format!("{prefix}{}", joint.name),
+                "translation": joint.bind.translation.to_array(),
+                "rotation": joint.bind.rotation.to_array(),
+            });
+            if !children.is_empty() {
+                n["children"] = json!(children);
+            }
+            n
+        })
+        .collect()
+}
+
+/// `rotations` each on the short way round from the previous one (the same rotations; LINEAR
+/// interpolation then turns the way the project's slerp does).
+pub(crate) fn continuous(rotations: impl Iterator<Item = Quat>) -> Vec<Quat> {
     let mut previous = Quat::IDENTITY;
-    poses
-        .map(|k| {
-            let q = k.rotations.get(j).copied().unwrap_or(bind).normalize();
+    rotations
+        .map(|q| {
             let q = if q.dot(previous) < 0.0 { -q } else { q };
             previous = q;
             q
         })
         .collect()
+}
+
+/// Joint `j`'s rotation in each of `poses` — a pose without this joint keeps `bind`, as
+/// `evaluate` does — made [`continuous`].
+pub(crate) fn joint_rotations<'a>(poses: impl Iterator<Item = &'a Keyframe>, j: usize, bind: Quat) -> Vec<Quat> {
+    continuous(poses.map(|k| k.rotations.get(j).copied().unwrap_or(bind).normalize()))
 }
 
 /// Skin weights summing to 1 (glTF requires it within its tolerance; the asset pipeline's
