@@ -219,8 +219,8 @@ fn a_crossing_used_twice_or_never_is_caught() {
     }
 }
 
-/// Guards the boundary position check: an end of a trajectory 0.1 mm off its crossing. The
-/// knots of the first (last) half second move with it, so that no velocity changes beyond
+/// Guards the boundary position check: an end of a trajectory 0.1 mm off its crossing, along
+/// its face. The knots of the first (last) half second move with it, so that no velocity changes beyond
 /// its tolerance and the hold stays on its line to within 1 mm: only the position is wrong.
 #[test]
 fn an_end_off_its_crossing_is_caught() {
@@ -228,11 +228,15 @@ fn an_end_off_its_crossing_is_caught() {
         for end in [0, 1] {
             let mut p = patch.clone();
             let times = knot_times(&p.trajectories[0], &p.grid);
+            // Along the crossing's face, so that the end stays on the patch's edge.
+            let face = usize::from(if end == 0 { p.trajectories[0].input.face } else { p.trajectories[0].output.face });
+            let v = p.polygon.vertices();
+            let along = if face < v.len() { (v[(face + 1) % v.len()] - v[face]).normalize() } else { Vec2::X };
             let tr = &mut p.trajectories[0];
             let (t_start, t_end) = (tr.t_start, tr.t_end);
             for (k, t) in times.into_iter().enumerate() {
                 if (end == 0 && t <= t_start + 0.5) || (end == 1 && t >= t_end - 0.5) {
-                    tr.points[k] += Vec2::new(1e-4, 0.0);
+                    tr.points[k] += along * 1e-4;
                 }
             }
             let report = verify(&p);

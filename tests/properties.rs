@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use crowdpatch::geom::ConvexPolygon;
 use crowdpatch::patch::{GenerationConfig, PatchInput, generate, verify};
-use crowdpatch::pattern::{IoPoint, Pattern, PatternKind, PatternSpec, Side, Span};
+use crowdpatch::pattern::{IoPoint, Pattern, PatternKind, PatternSpec, Side, Span, Timing};
 use crowdpatch::template::{PatchTemplate, Pick};
 use glam::Vec2;
 use proptest::prelude::*;
@@ -38,7 +38,16 @@ fn spec(kind_pick: u8, count: u32) -> PatternSpec {
         },
         _ => PatternKind::Random { per_side: count.min(1) },
     };
-    PatternSpec { name: "street_random".into(), description: String::new(), kind, speed: (1.0, 1.5), end_margin: 0.8 }
+    // Steady headways on half the kinds that allow them.
+    let timing = if count.is_multiple_of(2) && kind_pick % 5 != 2 { Timing::Steady } else { Timing::Random };
+    PatternSpec {
+        name: "street_random".into(),
+        description: String::new(),
+        kind,
+        speed: (1.0, 1.5),
+        end_margin: 0.8,
+        timing,
+    }
 }
 
 fn template_with_objects(statics: u32, endogenous: u32) -> PatchTemplate {

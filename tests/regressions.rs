@@ -7,7 +7,7 @@ use common::*;
 use crowdpatch::geom::ConvexPolygon;
 use crowdpatch::library::random_input;
 use crowdpatch::patch::{GenerateError, GenerationConfig, PatchInput, generate};
-use crowdpatch::pattern::{PatternError, PatternKind, PatternSpec, Side};
+use crowdpatch::pattern::{PatternError, PatternKind, PatternSpec, Side, Timing};
 use glam::{DVec2, Vec2};
 
 #[test]
@@ -41,6 +41,7 @@ fn edge_shorter_than_a_walker_diameter() {
         kind: PatternKind::Random { per_side: 1 },
         speed: (1.1, 1.5),
         end_margin: 0.3,
+        timing: Timing::Random,
     };
     let err = spec.generate(0.5, PERIOD, 1, 0, 0.3).unwrap_err();
     assert!(matches!(err, PatternError::EdgeTooShort { .. }), "{err}");
@@ -77,6 +78,7 @@ fn forty_walkers_in_an_8_m_square() {
         kind: PatternKind::Random { per_side: 10 },
         speed: (1.1, 1.5),
         end_margin: 0.8,
+        timing: Timing::Random,
     };
     let sq = ConvexPolygon::rectangle(8.0, 8.0);
     let mut outcomes = Vec::new();
@@ -309,6 +311,7 @@ fn cross_border_random_patterns_keep_apart() {
         kind: PatternKind::Random { per_side },
         speed: (1.1, 1.5),
         end_margin: 0.8,
+        timing: Timing::Random,
     };
     let sq = ConvexPolygon::rectangle(8.0, 8.0);
     let (mut tested, mut closest) = (0, f64::INFINITY);

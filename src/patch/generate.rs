@@ -28,7 +28,7 @@ use super::objects::place_objects;
 use super::pairing::pair;
 use super::patch::{EndogenousObject, Outline, Patch};
 use super::trajectory::{IoRef, Trajectory};
-use super::velocity::{Plan, detour, lay_out, plan};
+use super::velocity::{Plan, detour, lay_out, pairing_cost, plan, slowest_cruise};
 use super::verify::{VerifyReport, verify, verify_first};
 use crate::geom::ConvexPolygon;
 use crate::limits::WalkerLimits;
@@ -114,13 +114,18 @@ fn generate_inner(
         ins.iter().map(|ci| outs.iter().map(|co| plan(ci, co, &grid, v_cap, 0)).collect()).collect();
 
     let scene = Scene { grid, limits, polygon, obstacles, ins, outs, plans, v_cap };
+    // Pairs whose velocity adaptation failed in an earlier attempt (later pairings avoid
+    // them), and how often a pair's walker was named by a violation (each time costs 0.5).
+    let mut refused = vec![false; scene.ins.len() * scene.outs.len()];
+    let mut blamed = vec![0u8; scene.ins.len() * scene.outs.len()];
     for attempt in 0..config.attempts.max(1) {
-        let Some((prefs, pairing)) = scene.pair(&mut rng) else {
+        let Some((prefs, pairing)) = scene.pair(attempt, &refused, &blamed, &mut rng) else {
             return Err(GenerateError::NoWayOut { face: 0, inputs: scene.ins.len(), outputs_elsewhere: 0 });
         };
         let chains = match scene.adapt(&pairing, &prefs, &mut rng) {
             Ok(chains) => chains,
-            Err(e) => {
+            Err((i, e)) => {
+                refused[i * scene.outs.len() + pairing[i]] = true;
                 last_error = Some(e);
                 continue;
             }
@@ -151,6 +156,16 @@ fn generate_inner(
         if report.is_ok() || keep_violations {
             return Ok((patch, report));
         }
+        let mut named = vec![false; pairing.len()];
+        for i in report.violations.iter().flat_map(|v| v.trajectories()).flatten() {
+            if let Some(n) = named.get_mut(i) {
+                *n = true;
+            }
+        }
+        for (i, _) in named.iter().enumerate().filter(|(_, n)| **n) {
+            let b = &mut blamed[i * scene.outs.len() + pairing[i]];
+            *b = b.saturating_add(1);
+        }
         last_error = Some(GenerateError::Unresolved {
             attempts: attempt + 1,
             violations: report.violations.len(),
@@ -161,35 +176,51 @@ fn generate_inner(
 }
 
 impl Scene<'_> {
-    /// Step 1: initialization — a preferred speed drawn for every input, then pairing across
-    /// different faces. Returns the preferences and the output of each input.
-    fn pair(&self, rng: &mut ChaCha8Rng) -> Option<(Vec<f32>, Vec<usize>)> {
+    /// Step 1: initialization — a preferred speed drawn for every input, then the pairing
+    /// across different faces of least cost (`pairing_cost`: turns, detours, speed away from
+    /// the preferred one). Attempts after the first add a seeded jitter to every cost, up to 0.3
+    /// per attempt, so that retries try near-optimal pairings, then ever more different ones; a pair `refused` (its velocity
+    /// adaptation failed before) costs as much as an impossible one, and a pair costs 0.5 more
+    /// for each time a violation of an earlier attempt named its walker (`blamed`). Returns the preferences
+    /// and the output of each input.
+    fn pair(
+        &self,
+        attempt: u32,
+        refused: &[bool],
+        blamed: &[u8],
+        rng: &mut ChaCha8Rng,
+    ) -> Option<(Vec<f32>, Vec<usize>)> {
         let (limits, ins, outs, plans) = (self.limits, &self.ins, &self.outs, &self.plans);
         let prefs: Vec<f32> = ins.iter().map(|_| limits.v_pref + rng.random_range(-0.2..0.2f32)).collect();
-        // Scored on the held ends before they are rounded to the grid, so that the same
-        // input is paired the same way at every phase step.
-        let cost = |i: usize, o: usize| match &plans[i][o] {
-            Some(p) => {
-                let (ci, co) = (&ins[i], &outs[o]);
-                let a = ci.position + ci.velocity * ci.hold as f32;
-                let b = co.position - co.velocity * co.hold as f32;
-                let span = (p.t_end - co.hold - ci.t - ci.hold) as f32;
-                let chord_speed = if span > 1e-3 { a.distance(b) / span } else { p.chord_speed };
-                let dv = chord_speed - prefs[i];
-                dv * dv + if chord_speed < limits.v_min { 4.0 } else { 0.0 }
-            }
-            None => 1e6,
+        let jitter: Vec<f32> = if attempt == 0 {
+            Vec::new()
+        } else {
+            let amplitude = 0.3 * attempt as f32;
+            (0..ins.len() * outs.len()).map(|_| rng.random_range(0.0..amplitude)).collect()
         };
-        let pairing = pair(ins, outs, &cost, rng)?;
+        let cost = |i: usize, o: usize| {
+            let c = match &plans[i][o] {
+                Some(p) if !refused[i * outs.len() + o] => pairing_cost(&ins[i], &outs[o], p, prefs[i], &limits),
+                _ => 1e6,
+            };
+            let k = i * outs.len() + o;
+            c + jitter.get(k).copied().unwrap_or(0.0) + 0.5 * f32::from(blamed[k])
+        };
+        let pairing = pair(ins, outs, &cost)?;
         Some((prefs, pairing))
     }
 
     /// Step 2: velocity adaptation of every paired walker; the first that finds no way
-    /// within the limits fails the attempt.
-    fn adapt(&self, pairing: &[usize], prefs: &[f32], rng: &mut ChaCha8Rng) -> Result<Vec<Walk>, GenerateError> {
+    /// within the limits fails the attempt (returned with its input).
+    fn adapt(
+        &self,
+        pairing: &[usize],
+        prefs: &[f32],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<Walk>, (usize, GenerateError)> {
         let mut chains = Vec::with_capacity(self.ins.len());
         for (i, &o) in pairing.iter().enumerate() {
-            chains.push(self.adapt_one(i, o, prefs[i], rng)?);
+            chains.push(self.adapt_one(i, o, prefs[i], rng).map_err(|e| (i, e))?);
         }
         Ok(chains)
     }
@@ -209,12 +240,16 @@ impl Scene<'_> {
                 why: "faster than v_max even over four periods".into(),
             });
         };
-        let slow = (pref - 0.3).max(limits.v_min * 1.6);
+        let slow = slowest_cruise(pref, &limits);
         let mut p = p;
         let (mut knots, cruise) = loop {
             let span = (grid.time(p.g_b) - grid.time(p.g_a)) as f32;
-            let target_speed = if p.chord_speed < slow { slow } else { p.chord_speed };
-            let waypoints = detour(p.p_a, p.p_b, target_speed * span, polygon, obstacles, r, rng).unwrap_or_default();
+            // Waypoints only for a walk slower than the slowest cruise: a faster one goes straight.
+            let waypoints = if p.chord_speed < slow {
+                detour(p.p_a, p.p_b, slow * span, polygon, obstacles, r, rng).unwrap_or_default()
+            } else {
+                Vec::new()
+            };
             let mut pts = vec![p.p_a];
             pts.extend(&waypoints);
             pts.push(p.p_b);

@@ -10,6 +10,6 @@ mod spec;
 pub use io_point::{IoPoint, Side};
 pub use pattern::{Pattern, crossings_conflict};
 pub use spec::{
-    Lane, MAX_CROSSINGS, MAX_END_MARGIN, MAX_SPANS, PatternError, PatternKind, PatternSpec, SPEED_RANGE, Span,
+    Lane, MAX_CROSSINGS, MAX_END_MARGIN, MAX_SPANS, PatternError, PatternKind, PatternSpec, SPEED_RANGE, Span, Timing,
     stable_hash,
 };

@@ -67,6 +67,22 @@ pub enum PatternKind {
     },
 }
 
+/// When in the period a pattern's crossings lie.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Timing {
+    /// Any time (the book's patterns): each crossing's time drawn on its own.
+    #[default]
+    Random,
+    /// A steady headway: the crossings of each lane (of each side, for `Random` and `OneWay`
+    /// kinds) are evenly spaced over the period, from a seeded start. Two such edges of a
+    /// patch then offer every walker of a lane the same time to cross the patch, so a patch
+    /// can send a whole lane straight on at one speed, and a row of patches carries a
+    /// straight flow instead of walkers who must dawdle or detour. Where a short edge has no
+    /// room at a crossing's time, it gives way (after 20 draws; from 200 on, by up to half the headway, i.e. any time). Not for
+    /// `Time` kinds.
+    Steady,
+}
+
 /// A pattern spec: one RON file in `patterns/`. Unknown fields are refused (here and in the
 /// types it holds): a misspelt optional field would otherwise fall back to its default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -87,6 +103,9 @@ pub struct PatternSpec {
     /// walkers crossing the two faces of a corner at once would meet there.
     #[serde(default = "default_end_margin")]
     pub end_margin: f32,
+    /// When in the period the crossings lie (default [`Timing::Random`]).
+    #[serde(default)]
+    pub timing: Timing,
 }
 
 fn default_end_margin() -> f32 {
@@ -217,6 +236,12 @@ impl PatternSpec {
             }
             _ => {}
         }
+        if self.timing == Timing::Steady && matches!(self.kind, PatternKind::Time { .. }) {
+            return bad(
+                "field `timing` = Steady is for Random, Space and OneWay kinds; a Time kind's windows fix its times"
+                    .into(),
+            );
+        }
         Ok(())
     }
 
@@ -269,6 +294,16 @@ impl PatternSpec {
                 wanted.push((Span::FULL, vec![Span::FULL], Side::Right, *per_side));
             }
         }
+        // A steady lane's start; drawn only for steady patterns, so that random ones keep
+        // their draws (and their patches) as they were.
+        let starts: Vec<f64> = match self.timing {
+            Timing::Random => Vec::new(),
+            Timing::Steady => {
+                let mut shared = ChaCha8Rng::seed_from_u64(seed ^ stable_hash(self.name.as_bytes()));
+                wanted.iter().map(|w| shared.random_range(0.0..period / f64::from(w.3.max(1)))).collect()
+            }
+        };
+        let mut placed_in = vec![0u32; wanted.len()];
         let total: usize = wanted.iter().map(|w| w.3 as usize).sum();
         let min_distance = 2.0 * f64::from(radius) + 0.1;
         let mut points: Vec<IoPoint> = Vec::with_capacity(total);
@@ -297,10 +332,19 @@ impl PatternSpec {
                 });
             }
             let mut placed = false;
-            for _attempt in 0..400 {
+            for attempt in 0..400u32 {
                 let u = rng.random_range(lo..hi);
-                let window = windows[rng.random_range(0..windows.len())];
-                let t = period * f64::from(rng.random_range(window.from..window.to));
+                let t = if let Some(&start) = starts.get(w) {
+                    // On a short, crowded edge a steady crossing gives way, up to half the
+                    // headway (any time), the more the longer it finds no room.
+                    let headway = period / f64::from(wanted[w].3);
+                    let give = 0.5 * headway * (f64::from(attempt.saturating_sub(20)) / 180.0).min(1.0);
+                    let slot = start + headway * f64::from(placed_in[w]) + rng.random_range(-1.0..=1.0) * give;
+                    slot.rem_euclid(period)
+                } else {
+                    let window = windows[rng.random_range(0..windows.len())];
+                    period * f64::from(rng.random_range(window.from..window.to))
+                };
                 let t = if t >= period { 0.0 } else { t };
                 let speed = if self.speed.0 < self.speed.1 {
                     rng.random_range(self.speed.0..self.speed.1)
@@ -310,6 +354,7 @@ impl PatternSpec {
                 let candidate = IoPoint { u, t, toward: *side, speed };
                 if points.iter().all(|p| !crossings_conflict(p, &candidate, period, min_distance)) {
                     points.push(candidate);
+                    placed_in[w] += 1;
                     placed = true;
                     break;
                 }
@@ -333,7 +378,14 @@ mod tests {
     use super::*;
 
     fn spec(kind: PatternKind) -> PatternSpec {
-        PatternSpec { name: "test".into(), description: String::new(), kind, speed: (1.1, 1.5), end_margin: 0.3 }
+        PatternSpec {
+            name: "test".into(),
+            description: String::new(),
+            kind,
+            speed: (1.1, 1.5),
+            end_margin: 0.3,
+            timing: Timing::Random,
+        }
     }
 
     #[test]
@@ -371,5 +423,52 @@ mod tests {
         assert!(matches!(s.generate(0.5, 10.0, 1, 0, 0.3), Err(PatternError::EdgeTooShort { .. })));
         let s = spec(PatternKind::Random { per_side: 200 });
         assert!(matches!(s.generate(2.0, 10.0, 1, 0, 0.3), Err(PatternError::TooDense { .. })));
+    }
+
+    /// Times of one side's crossings of `lane` (a span of u), sorted.
+    fn lane_times(p: &Pattern, toward: Side, from: f32, to: f32) -> Vec<f64> {
+        let mut t: Vec<f64> = p
+            .points
+            .iter()
+            .filter(|q| q.toward == toward && (from * p.length..=to * p.length).contains(&q.u))
+            .map(|q| q.t)
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t
+    }
+
+    #[test]
+    fn steady_lanes_keep_an_even_headway_shared_by_every_variant() {
+        let lanes = vec![
+            Lane { span: Span { from: 0.05, to: 0.45 }, toward: Side::Left, count: 3 },
+            Lane { span: Span { from: 0.55, to: 0.95 }, toward: Side::Right, count: 4 },
+        ];
+        let mut s = spec(PatternKind::Space { lanes });
+        s.timing = Timing::Steady;
+        let (a, b) = (s.generate(8.0, 10.0, 7, 0, 0.3).unwrap(), s.generate(8.0, 10.0, 7, 1, 0.3).unwrap());
+        for (toward, from, to, n) in [(Side::Left, 0.05, 0.45, 3), (Side::Right, 0.55, 0.95, 4)] {
+            let times = lane_times(&a, toward, from, to);
+            assert_eq!(times.len(), n);
+            // Consecutive gaps, the last one around the period's end, all the headway.
+            for k in 0..n {
+                let gap = (times[(k + 1) % n] - times[k]).rem_euclid(10.0);
+                assert!((gap - 10.0 / n as f64).abs() < 1e-9, "{toward:?}: gap {gap} in {times:?}");
+            }
+            assert_eq!(times, lane_times(&b, toward, from, to), "variants share the times");
+        }
+        assert_ne!(a.points, b.points, "variants differ in place and speed");
+        // A random pattern of the same spec does not keep a headway (the check above can fail).
+        s.timing = Timing::Random;
+        let r = s.generate(8.0, 10.0, 7, 0, 0.3).unwrap();
+        let t = lane_times(&r, Side::Left, 0.05, 0.45);
+        assert!((0..3).any(|k| ((t[(k + 1) % 3] - t[k]).rem_euclid(10.0) - 10.0 / 3.0).abs() > 1e-3));
+    }
+
+    #[test]
+    fn a_steady_time_window_is_refused_by_name() {
+        let mut s = spec(PatternKind::Time { windows: vec![Span { from: 0.0, to: 0.3 }], per_side: 2 });
+        s.timing = Timing::Steady;
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("`timing`") && e.contains("Time"), "{e}");
     }
 }

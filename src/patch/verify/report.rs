@@ -341,6 +341,39 @@ pub struct VerifyReport {
     pub stats: VerifyStats,
 }
 
+impl Violation {
+    /// The trajectories the violation names (indices into
+    /// [`Patch::trajectories`](crate::patch::Patch::trajectories)): none, one, or the two of a
+    /// walker clearance (the same one twice when a trajectory meets itself a period apart).
+    #[must_use]
+    pub fn trajectories(&self) -> [Option<usize>; 2] {
+        match *self {
+            Self::WalkerClearance { a, b, .. } => [Some(a), Some(b)],
+            Self::BadReference { trajectory, .. }
+            | Self::WrongDirection { trajectory, .. }
+            | Self::SameFace { trajectory, .. }
+            | Self::BoundaryPosition { trajectory, .. }
+            | Self::BoundaryTime { trajectory, .. }
+            | Self::BoundaryVelocity { trajectory, .. }
+            | Self::KnotLayout { trajectory, .. }
+            | Self::ObstacleClearance { trajectory, .. }
+            | Self::EndogenousClearance { trajectory, .. }
+            | Self::Speed { trajectory, .. }
+            | Self::Acceleration { trajectory, .. }
+            | Self::Outside { trajectory, .. }
+            | Self::HeldCrossing { trajectory, .. }
+            | Self::FaceClearance { trajectory, .. }
+            | Self::GhostClearance { trajectory, .. } => [Some(trajectory), None],
+            Self::Structure { .. }
+            | Self::CrossingUse { .. }
+            | Self::Periodicity { .. }
+            | Self::EndogenousOutside { .. }
+            | Self::EndogenousSpeed { .. }
+            | Self::EndogenousOpen { .. } => [None, None],
+        }
+    }
+}
+
 impl VerifyReport {
     /// Whether the patch passed: no violations.
     #[must_use]

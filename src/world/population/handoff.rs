@@ -198,14 +198,22 @@ mod tests {
             pop.load(Placed { neighbours: vec![None; p.neighbours.len()], ..p.clone() });
         }
         pop.load(a.clone());
+        // Play until someone went on into a neighbour while others are still walking in `a`
+        // (walkers of `a` who would leave it into an evicted neighbour later).
         let period = pop.period;
-        pop.advance(period);
+        let in_a = |pop: &Population| pop.walkers().iter().filter(|w| pop.places[w.slot as usize].id == a.id).count();
+        let mut t = 0.0;
+        while t < 4.0 * period && (pop.stats().handoffs == 0 || in_a(&pop) == 0) {
+            t += 0.25;
+            pop.advance(t);
+        }
         assert!(pop.stats().handoffs > 0, "{:?}: nobody went on while the neighbours were there", pop.stats());
+        assert!(in_a(&pop) > 0, "nobody left in the patch to test");
         for &t in &targets {
             pop.evict(t);
         }
         let before = pop.stats();
-        pop.advance(4.0 * period);
+        pop.advance(t + 4.0 * period);
         let after = pop.stats();
         assert_eq!(after.handoffs, before.handoffs, "walkers went on into evicted patches");
         assert!(after.left > before.left, "{after:?}: nobody left");
