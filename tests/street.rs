@@ -269,6 +269,34 @@ fn loading_a_neighbour_at_a_hand_over_instant_loses_no_walker() {
     assert!(checked > 1000, "{checked}");
 }
 
+/// Plays the street of `layout(5)` (walking at 1.4 m/s, 0.1 s steps) for `steps` steps and
+/// builds its bodies each step; `each` sees the crowd and the walkers it was built from.
+fn play_bodies(
+    crowd: &mut crowdpatch::crowd::frame::CrowdBodies,
+    options: &crowdpatch::crowd::frame::BodyOptions,
+    steps: usize,
+    mut each: impl FnMut(&crowdpatch::crowd::frame::CrowdBodies, &[crowdpatch::world::WalkerView]),
+) {
+    use crowdpatch::crowd::frame::PatchRef;
+
+    let l = layout(5);
+    let mut w = world(&l, 2, 64.0);
+    let mut views = Vec::new();
+    for step in 0..steps {
+        let t = step as f64 * 0.1;
+        w.update(1.4 * t, 1.4, t).unwrap();
+        w.evaluate(&mut views);
+        let pop = w.population();
+        let patches = w.ready_cells().filter(|(c, _, _)| pop.contains(c.key())).map(|(c, plan, patch)| PatchRef {
+            id: c.key(),
+            origin: plan.origin,
+            patch,
+        });
+        crowd.update(&views, patches, glam::DVec2::ZERO, t, options);
+        each(crowd, &views);
+    }
+}
+
 /// The behaviour stage (book's last pipeline stage): a walker's behaviour (what its arms do)
 /// changes only at a hand-off, with the recipe's probability; its walk clip always follows
 /// its trajectory's speed.
@@ -277,33 +305,20 @@ fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
     use std::collections::HashMap;
 
     use crowdpatch::crowd::assets::{Action, Catalogue, MotionKitTable};
-    use crowdpatch::crowd::frame::{BodyOptions, CrowdBodies, PatchRef};
+    use crowdpatch::crowd::frame::{BodyOptions, CrowdBodies, TemplateMix};
     use crowdpatch::world::{BehaviourRecipe, WalkerView};
-    use glam::DVec2;
 
     let kits = MotionKitTable::build(&Catalogue::default_set(|_, _| 1.0)).unwrap();
     let run = |change: f32| {
-        let l = layout(5);
-        let mut w = world(&l, 2, 64.0);
         let recipe = BehaviourRecipe { change, ..BehaviourRecipe::default() };
         let mut crowd = CrowdBodies::new(&recipe, &kits).unwrap();
-        let options = BodyOptions { templates: 3, appearances: 4, accessories: 0.0, endogenous: false };
-        let mut views: Vec<WalkerView> = Vec::new();
+        let options =
+            BodyOptions { templates: TemplateMix::uniform(3), appearances: 4, accessories: 0.0, endogenous: false };
         // id → (trajectory instance, arms) last seen.
         type Seen = ((u64, u32, i64), (u8, u8));
         let mut last: HashMap<u64, Seen> = HashMap::new();
         let (mut changes, mut handoffs, mut off_handoff) = (0u32, 0u32, 0u32);
-        for step in 0..400 {
-            let t = step as f64 * 0.1;
-            w.update(1.4 * t, 1.4, t).unwrap();
-            w.evaluate(&mut views);
-            let pop = w.population();
-            let patches = w.ready_cells().filter(|(c, _, _)| pop.contains(c.key())).map(|(c, plan, patch)| PatchRef {
-                id: c.key(),
-                origin: plan.origin,
-                patch,
-            });
-            crowd.update(&views, patches, DVec2::ZERO, t, &options);
+        play_bodies(&mut crowd, &options, 400, |crowd, views| {
             let by_id: HashMap<u64, &WalkerView> = views.iter().map(|v| (v.id, v)).collect();
             for (body, id) in crowd.bodies.iter().zip(&crowd.ids) {
                 let v = by_id[id];
@@ -327,7 +342,7 @@ fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
                 }
             }
             last.retain(|id, _| by_id.contains_key(id));
-        }
+        });
         (changes, handoffs, off_handoff, crowd.stats())
     };
     let (changes, handoffs, off, stats) = run(0.3);
@@ -341,4 +356,34 @@ fn behaviour_changes_only_at_hand_offs_with_the_recipes_probability() {
     assert!(stats.changes > 0 && stats.handoffs >= u64::from(handoffs));
     let (changes, handoffs, _, _) = run(0.0);
     assert_eq!(changes, 0, "probability 0: nobody ever changes ({handoffs} hand-offs)");
+}
+
+/// The street's template mix (`street --mix man=1,child=3`): each template's share of the
+/// walkers drawn, counted over distinct walkers of a played street; a template not named gets
+/// nobody, and a walker keeps its template from step to step.
+#[test]
+fn the_template_mix_sets_each_templates_share_of_the_street() {
+    use std::collections::HashMap;
+
+    use crowdpatch::crowd::assets::{Catalogue, MotionKitTable};
+    use crowdpatch::crowd::frame::{BodyOptions, CrowdBodies, TemplateMix};
+    use crowdpatch::world::BehaviourRecipe;
+
+    let kits = MotionKitTable::build(&Catalogue::default_set(|_, _| 1.0)).unwrap();
+    let mut crowd = CrowdBodies::new(&BehaviourRecipe::default(), &kits).unwrap();
+    let mix = TemplateMix::parse("man=1,child=3", &["man", "woman", "child"]).unwrap();
+    let options = BodyOptions { templates: mix, appearances: 4, accessories: 0.0, endogenous: false };
+    let mut template_of: HashMap<u64, u16> = HashMap::new();
+    play_bodies(&mut crowd, &options, 200, |crowd, _| {
+        for (body, id) in crowd.bodies.iter().zip(&crowd.ids) {
+            let before = template_of.insert(*id, body.template);
+            assert!(before.is_none_or(|b| b == body.template), "walker {id} changed template");
+        }
+    });
+    let n = template_of.len() as f64;
+    let share = |t: u16| template_of.values().filter(|&&x| x == t).count() as f64 / n;
+    assert!(n > 300.0, "{n} walkers");
+    assert_eq!(share(1), 0.0, "the woman template is not in the mix");
+    assert!((share(2) - 0.75).abs() < 0.06, "child share {:.3} of {n} walkers (asked 0.75)", share(2));
+    assert!((share(0) - 0.25).abs() < 0.06, "man share {:.3}", share(0));
 }

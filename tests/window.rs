@@ -107,6 +107,17 @@ fn the_window_walks_the_street_screenshots_follows_a_script_and_exits_cleanly() 
     assert_eq!(temporaries.count(), 0, "no temporary file is left beside the settings");
 }
 
+/// `--mix` names templates of the asset database; an unknown name is refused before the
+/// window opens, in one line that lists the templates there are, exit 2.
+#[test]
+fn a_template_mix_naming_no_template_is_refused_in_one_line() {
+    let out = in_xvfb(320, 200).args(["--mix", "man=2,robot=1", "--no-settings"]).output().expect("xvfb-run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--mix: no human template is called `robot`; there are: man, woman, child"), "{stderr}");
+    assert_eq!(stderr.lines().filter(|l| l.starts_with("error")).count(), 1, "{stderr}");
+}
+
 #[test]
 fn without_a_display_the_window_says_so_in_one_line() {
     let out = Command::new(env!("CARGO_BIN_EXE_crowdpatch"))

@@ -10,7 +10,7 @@ use std::time::Instant;
 use glam::{DVec2, DVec3, Vec2, Vec3};
 
 use crate::crowd::assets::Assets;
-use crate::crowd::frame::{BodiesError, BodyOptions, CrowdBodies, PatchRef, to_render};
+use crate::crowd::frame::{BodiesError, BodyOptions, CrowdBodies, PatchRef, TemplateMix, to_render};
 use crate::patch::{Outline, Patch};
 use crate::render::Effects;
 use crate::render::FrameInput;
@@ -98,6 +98,8 @@ pub struct WorldScene {
     pub timings: SceneTimings,
     /// Patches, walkers and endogenous people of the last step.
     pub counts: SceneCounts,
+    /// Each human template's share of the people (`None`: every template alike).
+    template_mix: Option<TemplateMix>,
 }
 
 /// Render origins snap to this grid (m), so f32 positions stay small and only jump rarely.
@@ -152,7 +154,16 @@ impl WorldScene {
             statics_key: None,
             timings: SceneTimings::default(),
             counts: SceneCounts::default(),
+            template_mix: None,
         }
+    }
+
+    /// Draws people from the templates by `mix` (made against the assets' template names, in
+    /// their order, e.g. with [`TemplateMix::parse`]) instead of every template alike. A mix of
+    /// another number of templates than the assets a step is given hold is not used there
+    /// (every template alike), so a template index never points past the assets.
+    pub fn set_template_mix(&mut self, mix: TemplateMix) {
+        self.template_mix = Some(mix);
     }
 
     /// The streamed street, when this is one.
@@ -232,7 +243,10 @@ impl WorldScene {
         let patches = in_population.iter().map(|&(id, origin, _, patch)| PatchRef { id, origin, patch });
         let appearances = assets.templates.iter().map(|t| t.template.appearances.len()).min().unwrap_or(1);
         let body_options = BodyOptions {
-            templates: assets.templates.len().min(usize::from(u16::MAX)) as u16,
+            templates: match &self.template_mix {
+                Some(mix) if mix.len() == assets.templates.len() => mix.clone(),
+                _ => TemplateMix::uniform(assets.templates.len()),
+            },
             appearances: appearances.min(usize::from(u16::MAX)) as u16,
             accessories: effects.accessories,
             endogenous: effects.endogenous,

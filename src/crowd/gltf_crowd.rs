@@ -16,7 +16,7 @@ use super::assets::gltf_template::{
     continuous, inverse_binds, joint_nodes, joint_rotations, skin_material, skinned_primitive,
 };
 use super::assets::{Assets, Keyframe, sample};
-use super::frame::{BodiesError, BodyOptions, CrowdBodies, PatchRef};
+use super::frame::{BodiesError, BodyOptions, CrowdBodies, PatchRef, TemplateMix};
 use crate::world::{
     BehaviourRecipe, GltfError, GltfSummary, MAX_KEYFRAMES, Placed, RecordingOptions, gltf_scene, play_frames,
 };
@@ -69,7 +69,7 @@ pub fn write_glb_skinned<W: Write>(
     let patches: Vec<PatchRef<'_>> =
         placed.iter().map(|p| PatchRef { id: p.id, origin: p.origin, patch: &p.patch }).collect();
     let options = BodyOptions {
-        templates: assets.templates.len().min(usize::from(u16::MAX)) as u16,
+        templates: TemplateMix::uniform(assets.templates.len()),
         appearances: assets.templates.iter().map(|t| t.template.appearances.len()).min().unwrap_or(1).max(1) as u16,
         accessories: 0.0,
         endogenous: true,

@@ -63,6 +63,11 @@ pub(crate) struct WindowArgs {
     /// The asset database (built on first use).
     #[arg(long, default_value = "out/assets.db")]
     pub(crate) assets: PathBuf,
+    /// Each human template's share of the people, by name: `man=2,woman=2,child=1,dancer=1`
+    /// (an imported template too; a bare name is a share of 1; shares 0–1000; templates not
+    /// named get nobody). Default: every template alike.
+    #[arg(long)]
+    pub(crate) mix: Option<String>,
 }
 
 #[derive(Subcommand)]

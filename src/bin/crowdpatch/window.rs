@@ -128,7 +128,8 @@ pub(crate) fn open_street(
     let layout = crate::commands::street_layout(data, recipe, seed)?;
     let config = StreetConfig { view_ahead: 160.0, threads, wait_for_view: false, ..StreetConfig::default() };
     let library = crate::commands::patch_library(&layout, library, false)?;
-    let scene = WorldScene::street(layout, library, config, 0.0, &assets)?;
+    let mut scene = WorldScene::street(layout, library, config, 0.0, &assets)?;
+    apply_mix(args, &assets, &mut scene)?;
     run(args, &assets, scene, "crowdpatch — the endless street", None)
 }
 
@@ -151,8 +152,25 @@ pub(crate) fn open_city(data: DataSet, args: crate::args::CityArgs) -> Result<Ex
     let start = CameraRig { mode: CameraMode::Fly, position, yaw: 0.0, pitch, ..CameraRig::default() };
     println!("{}: {} cells, {} buildings", map.display(), build.city.patches.len(), build.map.buildings.len());
     let period = crowdpatch::world::CityOptions { seed, ..Default::default() }.period;
-    let scene = WorldScene::city(build.city.patches, build.map.buildings, period, 0.0, &behaviour, &assets)?;
+    let mut scene = WorldScene::city(build.city.patches, build.map.buildings, period, 0.0, &behaviour, &assets)?;
+    apply_mix(&window, &assets, &mut scene)?;
     run(&window, &assets, scene, &format!("crowdpatch — {}", map.display()), Some(start))
+}
+
+/// `--mix`: each template's share of the people, by the asset database's template names.
+#[cfg(feature = "window")]
+fn apply_mix(
+    args: &WindowArgs,
+    assets: &crowdpatch::crowd::assets::Assets,
+    scene: &mut crowdpatch::app::WorldScene,
+) -> Result<()> {
+    if let Some(spec) = &args.mix {
+        let names: Vec<&str> = assets.templates.iter().map(|t| t.template.name.as_str()).collect();
+        let mix =
+            crowdpatch::crowd::frame::TemplateMix::parse(spec, &names).map_err(|e| anyhow::anyhow!("--mix: {e}"))?;
+        scene.set_template_mix(mix);
+    }
+    Ok(())
 }
 
 /// Runs the window on `scene` and prints what it measured.

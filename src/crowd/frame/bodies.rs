@@ -17,6 +17,7 @@ use std::collections::HashMap;
 use glam::{DVec2, Vec2, Vec3};
 
 use super::lod::{Body, PatchCell};
+use super::template_mix::TemplateMix;
 use crate::crowd::assets::{Action, ArmAction, MotionKitTable, SubAction};
 use crate::patch::Patch;
 use crate::seed::mix;
@@ -34,10 +35,10 @@ pub struct PatchRef<'a> {
 }
 
 /// What the crowd is asked to produce (the scene's effects that concern it).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct BodyOptions {
-    /// Human templates and appearance sets to draw from.
-    pub templates: u16,
+    /// The human templates people are drawn from, with their shares.
+    pub templates: TemplateMix,
     /// How many appearance sets of each template to draw from (0 counts as 1).
     pub appearances: u16,
     /// Probability that a walker wears each accessory mount (0: nobody, and no work).
@@ -292,7 +293,7 @@ impl CrowdBodies {
         }
         // Animation clocks wrap each hour: f32 seconds stay exact to ~0.2 ms.
         let clock = time.rem_euclid(3600.0) as f32;
-        let templates = options.templates.max(1);
+        let templates = &options.templates;
         let appearances = options.appearances.max(1);
         let accessories = options.accessories.clamp(0.0, 1.0);
         self.bodies.clear();
@@ -344,7 +345,7 @@ impl CrowdBodies {
         origin: DVec2,
         time: f64,
         clock: f32,
-        templates: u16,
+        templates: &TemplateMix,
         appearances: u16,
     ) {
         let period = p.patch.period();
@@ -401,7 +402,7 @@ fn looks(
     heading: f32,
     kit: u32,
     clock: f32,
-    templates: u16,
+    templates: &TemplateMix,
     appearances: u16,
     accessories: f32,
 ) -> Body {
@@ -417,7 +418,7 @@ fn looks(
     Body {
         position,
         heading,
-        template: (h % u64::from(templates)) as u16,
+        template: templates.pick(h),
         appearance: ((h >> 16) % u64::from(appearances)) as u16,
         kit,
         // A per-person phase, so neighbours do not step in unison.
@@ -452,12 +453,13 @@ mod tests {
 
     #[test]
     fn looks_depend_on_the_id_only() {
-        let a = looks(42, Vec3::ZERO, 0.0, 1, 0.0, 3, 8, 0.5);
-        let b = looks(42, Vec3::ONE, 1.0, 2, 0.0, 3, 8, 0.5);
+        let mix = TemplateMix::uniform(3);
+        let a = looks(42, Vec3::ZERO, 0.0, 1, 0.0, &mix, 8, 0.5);
+        let b = looks(42, Vec3::ONE, 1.0, 2, 0.0, &mix, 8, 0.5);
         assert_eq!(
             (a.template, a.appearance, a.accessories, a.time),
             (b.template, b.appearance, b.accessories, b.time)
         );
-        assert_eq!(looks(42, Vec3::ZERO, 0.0, 1, 0.0, 3, 8, 0.0).accessories, 0);
+        assert_eq!(looks(42, Vec3::ZERO, 0.0, 1, 0.0, &mix, 8, 0.0).accessories, 0);
     }
 }

@@ -28,6 +28,7 @@ mod bodies;
 mod conductor;
 mod frustum;
 mod lod;
+mod template_mix;
 
 // The face: what the rest of the crate and its users reach.
 pub use self::animator::{AccessoryGroup, AnimationTable, Animator, Instance, MAX_MOUNTS};
@@ -36,3 +37,4 @@ pub use self::conductor::{FrameConductor, StageInput};
 pub use self::lod::{
     Body, DEFORMABLE_LODS, LEVELS, LodConfig, LodSelector, PatchCell, Representation, SlotGroup, Slots, View, bin_cells,
 };
+pub use self::template_mix::{MAX_TEMPLATES, MixError, TemplateMix};
