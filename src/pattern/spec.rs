@@ -74,10 +74,12 @@ pub enum Timing {
     #[default]
     Random,
     /// A steady headway: the crossings of each lane (of each side, for `Random` and `OneWay`
-    /// kinds) are evenly spaced over the period, from a seeded start. Two such edges of a
-    /// patch then offer every walker of a lane the same time to cross the patch, so a patch
-    /// can send a whole lane straight on at one speed, and a row of patches carries a
-    /// straight flow instead of walkers who must dawdle or detour. Where a short edge has no
+    /// kinds) are evenly spaced over the period, from a seeded start (each variant its own).
+    /// Two such edges of a patch then offer a lane's walkers crossing times spaced one
+    /// headway apart, all with the same offset: with a headway shorter than the spread of
+    /// comfortable crossing times, every walker of the lane can go straight on at a walking
+    /// speed, and a row of patches carries a straight flow instead of walkers who must dawdle
+    /// or detour. Where a short edge has no
     /// room at a crossing's time, it gives way (after 20 draws; from 200 on, by up to half the headway, i.e. any time). Not for
     /// `Time` kinds.
     Steady,
@@ -294,14 +296,13 @@ impl PatternSpec {
                 wanted.push((Span::FULL, vec![Span::FULL], Side::Right, *per_side));
             }
         }
-        // A steady lane's start; drawn only for steady patterns, so that random ones keep
-        // their draws (and their patches) as they were.
+        // A steady lane's start, the variant's own (a start shared by every variant fits
+        // the cells exactly but makes a row's lanes cross every edge at the same instants;
+        // measured, it was no straighter). Drawn only for steady patterns, so that random
+        // ones keep their draws (and their patches) as they were.
         let starts: Vec<f64> = match self.timing {
             Timing::Random => Vec::new(),
-            Timing::Steady => {
-                let mut shared = ChaCha8Rng::seed_from_u64(seed ^ stable_hash(self.name.as_bytes()));
-                wanted.iter().map(|w| shared.random_range(0.0..period / f64::from(w.3.max(1)))).collect()
-            }
+            Timing::Steady => wanted.iter().map(|w| rng.random_range(0.0..period / f64::from(w.3.max(1)))).collect(),
         };
         let mut placed_in = vec![0u32; wanted.len()];
         let total: usize = wanted.iter().map(|w| w.3 as usize).sum();
@@ -438,7 +439,7 @@ mod tests {
     }
 
     #[test]
-    fn steady_lanes_keep_an_even_headway_shared_by_every_variant() {
+    fn steady_lanes_keep_an_even_headway_in_every_variant() {
         let lanes = vec![
             Lane { span: Span { from: 0.05, to: 0.45 }, toward: Side::Left, count: 3 },
             Lane { span: Span { from: 0.55, to: 0.95 }, toward: Side::Right, count: 4 },
@@ -454,7 +455,11 @@ mod tests {
                 let gap = (times[(k + 1) % n] - times[k]).rem_euclid(10.0);
                 assert!((gap - 10.0 / n as f64).abs() < 1e-9, "{toward:?}: gap {gap} in {times:?}");
             }
-            assert_eq!(times, lane_times(&b, toward, from, to), "variants share the times");
+            let other = lane_times(&b, toward, from, to);
+            for k in 0..n {
+                let gap = (other[(k + 1) % n] - other[k]).rem_euclid(10.0);
+                assert!((gap - 10.0 / n as f64).abs() < 1e-9, "variant 1, {toward:?}: gap {gap} in {other:?}");
+            }
         }
         assert_ne!(a.points, b.points, "variants differ in place and speed");
         // A random pattern of the same spec does not keep a headway (the check above can fail).
