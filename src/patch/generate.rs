@@ -156,13 +156,11 @@ fn generate_inner(
         if report.is_ok() || keep_violations {
             return Ok((patch, report));
         }
-        let mut named = vec![false; pairing.len()];
-        for i in report.violations.iter().flat_map(|v| v.trajectories()).flatten() {
-            if let Some(n) = named.get_mut(i) {
-                *n = true;
-            }
-        }
-        for (i, _) in named.iter().enumerate().filter(|(_, n)| **n) {
+        // Each walker a violation names, once per attempt.
+        let mut named: Vec<usize> = report.violations.iter().flat_map(|v| v.trajectories()).flatten().collect();
+        named.sort_unstable();
+        named.dedup();
+        for i in named.into_iter().filter(|&i| i < pairing.len()) {
             let b = &mut blamed[i * scene.outs.len() + pairing[i]];
             *b = b.saturating_add(1);
         }
@@ -178,11 +176,12 @@ fn generate_inner(
 impl Scene<'_> {
     /// Step 1: initialization — a preferred speed drawn for every input, then the pairing
     /// across different faces of least cost (`pairing_cost`: turns, detours, speed away from
-    /// the preferred one). Attempts after the first add a seeded jitter to every cost, up to 0.3
-    /// per attempt, so that retries try near-optimal pairings, then ever more different ones; a pair `refused` (its velocity
-    /// adaptation failed before) costs as much as an impossible one, and a pair costs 0.5 more
-    /// for each time a violation of an earlier attempt named its walker (`blamed`). Returns the preferences
-    /// and the output of each input.
+    /// the preferred one). Attempts after the first add a seeded jitter to every cost, up to
+    /// 0.3 per attempt, so that retries try near-optimal pairings, then ever more different
+    /// ones; a pair `refused` (its velocity adaptation failed before) costs as much as an
+    /// impossible one, and a pair costs 0.5 more for each time a violation of an earlier
+    /// attempt named its walker (`blamed`). Returns the preferences and the output of each
+    /// input.
     fn pair(
         &self,
         attempt: u32,
@@ -199,11 +198,11 @@ impl Scene<'_> {
             (0..ins.len() * outs.len()).map(|_| rng.random_range(0.0..amplitude)).collect()
         };
         let cost = |i: usize, o: usize| {
+            let k = i * outs.len() + o;
             let c = match &plans[i][o] {
-                Some(p) if !refused[i * outs.len() + o] => pairing_cost(&ins[i], &outs[o], p, prefs[i], &limits),
+                Some(p) if !refused[k] => pairing_cost(&ins[i], &outs[o], p, prefs[i], &limits),
                 _ => 1e6,
             };
-            let k = i * outs.len() + o;
             c + jitter.get(k).copied().unwrap_or(0.0) + 0.5 * f32::from(blamed[k])
         };
         let pairing = pair(ins, outs, &cost)?;

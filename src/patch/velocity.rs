@@ -7,8 +7,8 @@
 //! that would be slower than the slowest cruise (`slowest_cruise`: the preferred speed − 0.5,
 //! at least 0.8 m/s) gets waypoints that lengthen the path: one on the ellipse of the right
 //! string length, else two scaled toward the corners. Real pedestrians walk slowly rather
-//! than in loops, so the bar is low; pairing (`pairing_cost`) avoids detours where it can. An extra period is the book's "two humans meeting at a waypoint at t = π and
-//! t = 0". The path is a clamped cubic spline (least acceleration, see `spline`) leaving and
+//! than in loops, so the bar is low; pairing (`pairing_cost`) avoids detours where it can.
+//! An extra period is the book's "two humans meeting at a waypoint at t = π and t = 0". The path is a clamped cubic spline (least acceleration, see `spline`) leaving and
 //! arriving along the held normals, walked with a speed profile that ramps from the crossing
 //! speeds to a cruise speed.
 
@@ -84,6 +84,7 @@ const TURN_WEIGHT: f32 = 3.0;
 ///   velocity adaptation to the slowest cruise ([`slowest_cruise`]) when the crossings leave
 ///   too much time;
 /// * [`TURN_WEIGHT`] × the turn between entering and leaving, (1 − cos θ) / 2;
+/// * [`PERIOD_WEIGHT`] × the extra periods the walk takes;
 /// * 4 when even the straight line is slower than `v_min`.
 ///
 /// Scored on the held ends before they are rounded to the grid (`plan`'s ends are), so that
@@ -97,8 +98,8 @@ pub(super) fn pairing_cost(ci: &Crossing, co: &Crossing, p: &Plan, pref: f32, li
     }
     let chord = a.distance(b);
     let (d_in, d_out) = (ci.velocity.normalize_or_zero(), co.velocity.normalize_or_zero());
-    let at: Vec<f64> = (0..=8).map(|k| f64::from(k) / 8.0).collect();
-    let curve = clamped_spline(&[0.0, 1.0], &[a, b], d_in * chord, d_out * chord, &at);
+    const AT: [f64; 9] = [0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0];
+    let curve = clamped_spline(&[0.0, 1.0], &[a, b], d_in * chord, d_out * chord, &AT);
     let curve_length: f32 = curve.windows(2).map(|w| w[0].distance(w[1])).sum();
     let length = curve_length.max(slowest_cruise(pref, limits) * span);
     let dv = length / span - pref;
