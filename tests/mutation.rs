@@ -733,3 +733,27 @@ fn periodicity_is_not_broken_by_any_damage() {
         }
     }
 }
+
+/// Guards the face clearance *while held*: a walker held at its input keeps a body radius
+/// from the other faces' lines (not only their segments). The patch's bottom side bends by
+/// 5° at (8, 0), a flat vertex where two neighbours below would meet; its crossing, made
+/// 4 m from that vertex, is moved (with the whole walk) to 1.5 m, where the held walker is
+/// 1.5 m from the next face's segment but 0.13 m from its line.
+#[test]
+fn a_walker_held_next_to_a_flat_vertex_is_caught() {
+    let bend = 5f32.to_radians();
+    let poly = bent_cell(Vec2::new(8.0 + 8.0 * bend.cos(), 8.0 * bend.sin()));
+    let faces = one_walker_faces(&poly, 4.0, 4.0);
+    let valid = generate_checked(&input(poly, faces, 1), &open_template(), &data()).expect("4 m from the vertex");
+    let mut p = valid.clone();
+    p.faces[0].pattern.points[0].u += 2.5;
+    p.faces[3].pattern.points[0].u -= 2.5;
+    for q in &mut p.trajectories[0].points {
+        q.x += 2.5;
+    }
+    assert_reports(
+        &p,
+        "held 1.5 m from a 175° vertex",
+        |v| matches!(v, Violation::FaceClearance { trajectory: 0, face: 1, distance, .. } if *distance < 0.2),
+    );
+}

@@ -119,6 +119,20 @@ fn run_counted<S: Strategy>(
     assert!(w * 10 >= t * min_tenths, "only {w} of {t} {what} cases generated walkers: the property would test little");
 }
 
+/// How far beyond the spec's 0.3 m end margin face `i`'s crossings keep from its start and
+/// end: a walker held `s` from a vertex of interior angle θ is `s · sin θ` from the next face's
+/// line (less `0.6 m · cos θ` deeper in at an acute one) and must keep a body radius from it.
+fn corner_insets(poly: &ConvexPolygon, i: usize) -> [f32; 2] {
+    let v = poly.vertices();
+    let n = v.len();
+    let need = |k: usize| {
+        let (a, b) = ((v[(k + n - 1) % n] - v[k]).normalize_or_zero(), (v[(k + 1) % n] - v[k]).normalize_or_zero());
+        let (sin, cos) = (a.perp_dot(b).abs(), a.dot(b));
+        if sin <= 1e-3 { 1e4 } else { ((0.3 + 0.6 * cos.max(0.0)) / sin - 0.3).max(0.0) }
+    };
+    [need(i), need((i + 1) % n)]
+}
+
 /// Random convex patches, run with an explicit runner so the outcomes can be counted: a
 /// property test where every case ends in an early error would test nothing.
 #[test]
@@ -145,8 +159,15 @@ fn random_convex_patches_verify_or_fail_typed() {
             for i in 0..poly.len() {
                 let (a, b) = poly.face(i);
                 let len = a.distance(b);
+                // Crossings kept clear of the corners the way the city keeps them (a held
+                // walker a body radius from the other faces' lines), so that most cases get
+                // past the crossing check; the adversarial cases below sit at corners.
+                // A reversed face's pattern runs from the face's end: the insets swap.
+                let [start, end] = corner_insets(&poly, i);
+                let [start, end] = if flips[i] { [end, start] } else { [start, end] };
                 let p = spec(kinds[i], count)
-                    .generate(len, PERIOD, seed ^ i as u64, 0, 0.3)
+                    .generate(len - start - end, PERIOD, seed ^ i as u64, 0, 0.3)
+                    .map(|p| p.inset(start, end))
                     .unwrap_or_else(|_| Pattern::empty(len, PERIOD));
                 faces.push((p, flips[i]));
             }

@@ -483,35 +483,39 @@ fn a_walker_moved_onto_a_ghost_is_reported() {
 }
 
 /// A crossing 0.25 m from a 135° corner: held there, the walker is closer than a body radius
-/// to the next face (its end at the corner), which it is not exempt from; deeper in it is
-/// farther, so only the crossing itself shows it. A typed error. 0.4 m from the corner is
-/// fine: 0.28 m from the next face's line, but that line passes the face's end, 0.4 m away.
+/// to the next face, which it is not exempt from; deeper in it is farther, so only the
+/// crossing itself shows it. A typed error. 0.4 m from the corner is one too: only 0.4 m from
+/// the next face's segment, but 0.28 m from its line, and the neighbour across that face
+/// keeps its walkers only a body radius beyond the line (the three-patch gap). 0.6 m (0.42 m
+/// from the line) is fine.
 #[test]
 fn held_crossing_near_an_obtuse_corner_is_a_typed_error() {
     let data = data();
-    let poly = ConvexPolygon::new(vec![
-        Vec2::new(0.0, 0.0),
-        Vec2::new(8.0, 0.0),
-        Vec2::new(11.0, 3.0),
-        Vec2::new(11.0, 8.0),
-        Vec2::new(0.0, 8.0),
-    ])
-    .unwrap();
-    let len = |i: usize| {
-        let (a, b) = poly.face(i);
-        a.distance(b)
-    };
-    let faces = |u: f32| {
-        vec![
-            pattern(len(0), &[(u, 1.0, Side::Left)]),
-            empty(len(1)),
-            empty(len(2)),
-            pattern(len(3), &[(5.0, 7.0, Side::Right)]),
-            empty(len(4)),
-        ]
-    };
-    let err = generate_checked(&input(poly.clone(), faces(7.75), 1), &open_template(), &data).unwrap_err();
+    let poly = bent_cell(Vec2::new(11.0, 3.0));
+    for u in [7.75, 7.6] {
+        let err = generate_checked(&input(poly.clone(), one_walker_faces(&poly, u, 5.0), 1), &open_template(), &data)
+            .unwrap_err();
+        assert!(matches!(err, GenerateError::CrossingLeavesPatch { face: 0, point: 0, .. }), "{u}: {err}");
+    }
+    let patch =
+        generate_checked(&input(poly.clone(), one_walker_faces(&poly, 7.4, 5.0), 1), &open_template(), &data).unwrap();
+    assert_eq!(patch.trajectories.len(), 1);
+}
+
+/// Three patches at a flat vertex: a cell whose bottom side bends by 5° at (8, 0), where two
+/// neighbours below meet. A crossing 1.5 m from that vertex is 1.5 m from the next face's
+/// segment but 0.13 m from its line, beyond which the neighbour's walkers keep only a body
+/// radius: a held walker there could touch one of them. A typed error; 4 m from the vertex
+/// (0.35 m from the line) is fine.
+#[test]
+fn held_crossing_near_a_flat_vertex_is_a_typed_error() {
+    let data = data();
+    let bend = 5f32.to_radians();
+    let poly = bent_cell(Vec2::new(8.0 + 8.0 * bend.cos(), 8.0 * bend.sin()));
+    let err = generate_checked(&input(poly.clone(), one_walker_faces(&poly, 6.5, 8.0), 1), &open_template(), &data)
+        .unwrap_err();
     assert!(matches!(err, GenerateError::CrossingLeavesPatch { face: 0, point: 0, .. }), "{err}");
-    let patch = generate_checked(&input(poly.clone(), faces(7.6), 1), &open_template(), &data).unwrap();
+    let patch =
+        generate_checked(&input(poly.clone(), one_walker_faces(&poly, 4.0, 8.0), 1), &open_template(), &data).unwrap();
     assert_eq!(patch.trajectories.len(), 1);
 }

@@ -6,9 +6,9 @@
 //! crossing for at least `crossing_hold` (default 0.2 s) and a body radius (+ 5 cm) deep, up to
 //! the next grid knot. The neighbour's trajectory holds the same line on its side, so position
 //! *and* velocity are continuous across the border (the book only asks C⁰). A hold must stay
-//! inside the patch and a body radius from every other face along its whole stretch (next to
-//! an obtuse corner it is closest at the crossing), so a crossing next to an acute corner
-//! cannot be used (`GenerateError::CrossingLeavesPatch`). Held walkers cannot dodge, so no
+//! inside the patch and a body radius from every other face's *line* along its whole stretch,
+//! so a crossing next to an acute corner, or nearer a flat vertex than r / sin θ, cannot be
+//! used (`GenerateError::CrossingLeavesPatch`). Held walkers cannot dodge, so no
 //! two held crossings of the patch may meet, nor a held crossing another one's ghost (across
 //! corners too): `GenerateError::CrossingsCollide`.
 
@@ -18,7 +18,7 @@ use super::config::GenerationConfig;
 use super::error::GenerateError;
 use super::patch::Face;
 use super::trajectory::IoRef;
-use crate::geom::{ConvexPolygon, Motion, closest_approach, segment_segment_distance};
+use crate::geom::{ConvexPolygon, Motion, closest_approach};
 use crate::time::PhaseGrid;
 
 /// A crossing seen from the patch: where, when, with which velocity.
@@ -44,8 +44,8 @@ pub(super) fn ghost_time(r: f32, speed: f32) -> f64 {
 /// Crossings, with how long each is held on the normal: long enough to be a body radius
 /// deep, and never leaving the patch (a crossing next to an acute corner cannot be used).
 /// Held, a walker is exempt from its own face's clearance only: it keeps a body radius
-/// from every other face's segment all along the hold (next to an obtuse corner it is
-/// closest at the crossing), and from their lines at both possible ends of the hold.
+/// from every other face's line all along the hold (checked at the crossing and at both
+/// possible ends of the hold: the distance to a line is linear along it).
 /// Returns the inputs and the outputs.
 pub(super) fn crossings(
     faces: &[Face],
@@ -61,27 +61,20 @@ pub(super) fn crossings(
             let hold = config.crossing_hold.max(f64::from(r + 0.05) / f64::from(p.speed));
             let position = f.position(p);
             let inward = f.inward_normal();
-            for depth_time in [hold, hold + grid.step()] {
+            // The distance to a line is linear along the hold: its ends are exact. Other
+            // faces' *lines*, not segments: next to a flat vertex a segment's end is far
+            // while its line — beyond which the neighbour's walkers keep a body radius —
+            // passes within reach (three patches at an obtuse vertex).
+            for depth_time in [0.0, hold, hold + grid.step()] {
                 let end = position + inward * (p.speed * depth_time as f32);
                 let others = (0..polygon.len())
                     .filter(|&j| j != fi)
                     .map(|j| polygon.face_distance(j, end))
                     .fold(f32::INFINITY, f32::min);
-                let own_ok = fi >= polygon.len() || polygon.face_distance(fi, end) >= r - 1e-4;
+                let own_ok = depth_time == 0.0 || fi >= polygon.len() || polygon.face_distance(fi, end) >= r - 1e-4;
                 if others < r || !own_ok {
                     return Err(GenerateError::CrossingLeavesPatch { face: fi, point: pi, hold });
                 }
-            }
-            let deepest = position + inward * (p.speed * (hold + grid.step()) as f32);
-            let along_hold = (0..polygon.len())
-                .filter(|&j| j != fi)
-                .map(|j| {
-                    let (a, b) = polygon.face(j);
-                    segment_segment_distance(position.as_dvec2(), deepest.as_dvec2(), a.as_dvec2(), b.as_dvec2())
-                })
-                .fold(f64::INFINITY, f64::min);
-            if along_hold < f64::from(r) {
-                return Err(GenerateError::CrossingLeavesPatch { face: fi, point: pi, hold });
             }
             let c = Crossing {
                 at: IoRef { face: fi as u16, point: pi as u16 },

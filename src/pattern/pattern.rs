@@ -35,9 +35,24 @@ impl Pattern {
 
     /// Stable identifier used in library keys: `name#variant@length`. The length is part of
     /// it because the same variant of a spec on edges of other lengths has other points.
+    /// It does not record an [`inset`](Pattern::inset): only the top-down city insets
+    /// patterns, and it keys its cells by index, never by pattern ids.
     #[must_use]
     pub fn id(&self) -> String {
         format!("{}#{}@{:.2}", self.name, self.variant, self.length)
+    }
+
+    /// This pattern (made for an edge shorter by `start + end`) on the whole edge: every
+    /// crossing moved `start` metres along, `start` and `end` kept free at the ends. For an
+    /// edge whose end is a flat vertex of a patch, where a held walker would come within a
+    /// body radius of the next face's line (`r / sin θ` from the vertex).
+    #[must_use]
+    pub fn inset(mut self, start: f32, end: f32) -> Self {
+        for p in &mut self.points {
+            p.u += start;
+        }
+        self.length += start + end;
+        self
     }
 }
 

@@ -3,7 +3,8 @@
 //! empty or door patterns, the map's boundary lets walkers enter and leave.
 //!
 //! Hard cases get a defined treatment, never a crash:
-//! * an edge too short for its pattern (crossings keep `end_margin` from the ends) → empty;
+//! * an edge too short for its pattern (crossings keep `end_margin` from the ends, more next to
+//!   a flat vertex: [`vertex_insets`]) or for all its crossings → empty;
 //! * a thin cell (no walker fits through) → all its edges empty, no objects;
 //! * a cell whose patterns cannot be satisfied (a dead end: Hall's condition, crossings meeting
 //!   at a sharp corner, an unresolved avoidance after every seed) → its edges are emptied and
@@ -418,7 +419,9 @@ fn cell_input(
             }
         };
         let p = match name {
-            Some(name) if !emptied.contains(&id) => edge_pattern(data, name, variant, length, opts)?,
+            Some(name) if !emptied.contains(&id) => {
+                edge_pattern(data, name, variant, length, vertex_insets(partition, id, name, data, opts), opts)?
+            }
             _ => Pattern::empty(length, opts.period),
         };
         // The lower cell walks the edge in the pattern's canonical direction.
@@ -427,19 +430,66 @@ fn cell_input(
     Ok(PatchInput { polygon, faces, portals: Vec::new(), seed: mix(opts.seed, i as u64) })
 }
 
-/// `name` on an edge of `length`, or the empty pattern where it does not fit or would not be
-/// two-way balanced (a short edge may hold fewer crossings one way).
+/// Hold depth allowed for next to an acute vertex, metres: a held walker goes deeper than a
+/// body radius (+ 5 cm) only by its last grid step.
+const HOLD_DEPTH: f64 = 0.6;
+
+/// How far (metres, beyond the spec's own end margin) the crossings of edge `id` keep from
+/// its canonical start and end. A walker held at a crossing `s` from a vertex of interior
+/// angle θ is `s · sin θ` from the next face's line (less `depth · cos θ` deeper in, at an
+/// acute vertex), and it must keep a body radius from it (`GenerateError::CrossingLeavesPatch`
+/// otherwise): next to a flat vertex, where a third cell meets the two, that is several
+/// metres. Both cells of the edge count.
+fn vertex_insets(partition: &Partition, id: EdgeId, name: &str, data: &DataSet, opts: &CityOptions) -> [f32; 2] {
+    let r = f64::from(opts.config.limits.radius);
+    let own = data.patterns.get(name).map_or(r, |spec| f64::from(spec.end_margin).max(r));
+    // Interior angle's (sin, cos) of `cell` at vertex `k`.
+    let angle = |cell: usize, k: usize| {
+        let v = &partition.cells[cell].vertices;
+        let n = v.len();
+        let (a, b) = ((v[(k + n - 1) % n] - v[k]).normalize_or_zero(), (v[(k + 1) % n] - v[k]).normalize_or_zero());
+        (a.perp_dot(b).abs(), a.dot(b))
+    };
+    let need = |(sin, cos): (f64, f64)| {
+        if sin <= 1e-3 { f64::INFINITY } else { (r + 0.01 + HOLD_DEPTH * cos.max(0.0)) / sin }
+    };
+    let (cell, edge) = id;
+    let n = partition.cells[cell].vertices.len();
+    let mut at = [need(angle(cell, edge)), need(angle(cell, (edge + 1) % n))];
+    if let CellEdge::Shared { cell: other, edge: e } = partition.cells[cell].edges[edge] {
+        // The same edge reversed: its start is this edge's end.
+        let m = partition.cells[other].vertices.len();
+        at[0] = at[0].max(need(angle(other, (e + 1) % m)));
+        at[1] = at[1].max(need(angle(other, e)));
+    }
+    at.map(|x| (x - own).clamp(0.0, 1e4) as f32)
+}
+
+/// `name` on an edge of `length` with `insets` kept free at its ends (see [`vertex_insets`]),
+/// or the empty pattern where it does not fit or would not be two-way balanced (a short edge
+/// may hold fewer crossings one way).
 fn edge_pattern(
     data: &DataSet,
     name: &str,
     variant: u32,
     length: f32,
+    insets: [f32; 2],
     opts: &CityOptions,
 ) -> Result<Pattern, WorldError> {
-    let made = pattern(data, name, variant, length, opts.period, seed_of_world(opts.seed), opts.config.limits.radius);
+    let inner = length - insets[0] - insets[1];
+    if inner <= 0.0 {
+        return Ok(Pattern::empty(length, opts.period));
+    }
+    let made = pattern(data, name, variant, inner, opts.period, seed_of_world(opts.seed), opts.config.limits.radius)
+        .map(|p| if insets == [0.0; 2] { p } else { p.inset(insets[0], insets[1]) });
     Ok(match made {
         Ok(p) if p.count_toward(Side::Left) == p.count_toward(Side::Right) => p,
-        Ok(_) | Err(crate::pattern::PatternError::EdgeTooShort { .. }) => Pattern::empty(length, opts.period),
+        // Too short for the pattern, or for all its crossings (found by the random-partition
+        // property test: a 2.6 m edge failed the whole city).
+        Ok(_)
+        | Err(crate::pattern::PatternError::EdgeTooShort { .. } | crate::pattern::PatternError::TooDense { .. }) => {
+            Pattern::empty(length, opts.period)
+        }
         Err(source) => return Err(WorldError::Pattern { name: name.to_owned(), source }),
     })
 }

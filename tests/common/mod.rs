@@ -63,3 +63,27 @@ pub fn generate_checked(input: &PatchInput, template: &PatchTemplate, data: &Dat
     }
     result
 }
+
+/// A five-sided cell: its bottom side (face 0, from the origin) turns at (8, 0) into face 1,
+/// which ends at `corner`; then (16 or `corner.x`, 8) and (0, 8). For crossings next to an
+/// obtuse or a flat vertex.
+pub fn bent_cell(corner: Vec2) -> ConvexPolygon {
+    let top = Vec2::new(corner.x, 8.0);
+    ConvexPolygon::new(vec![Vec2::ZERO, Vec2::new(8.0, 0.0), corner, top, Vec2::new(0.0, 8.0)]).expect("convex")
+}
+
+/// One walker's faces for [`bent_cell`]: an input at `u_in` on face 0 (t = 1 s), an output at
+/// `u_out` on face 3 (t = 7 s), every other face empty.
+pub fn one_walker_faces(poly: &ConvexPolygon, u_in: f32, u_out: f32) -> Vec<Pattern> {
+    let len = |i: usize| {
+        let (a, b) = poly.face(i);
+        a.distance(b)
+    };
+    (0..poly.len())
+        .map(|i| match i {
+            0 => pattern(len(0), &[(u_in, 1.0, Side::Left)]),
+            3 => pattern(len(3), &[(u_out, 7.0, Side::Right)]),
+            _ => empty(len(i)),
+        })
+        .collect()
+}

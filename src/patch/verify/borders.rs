@@ -6,24 +6,29 @@
 //! walkers never overlap across a shared edge, because of two per-patch guarantees checked
 //! here: (1) every walker keeps `r − 5 mm` from the *line* of every polygon face at all times
 //! (exact along segments), except while held, for `(r + 5 cm) / speed` after its input (before
-//! its output): then it is exempt on that crossing's face and keeps `r − 5 mm` from the other
-//! faces' *segments* (next to an obtuse corner the next face's line passes closer than the
-//! face); (2) every walker keeps `2r − 1 cm` from every **ghost**: for each crossing of a
-//! polygon face, the crossing walker's held stretch on the *other* side of the edge
-//! (`(r + 5 cm) / speed` before an input, after an output, along the crossing velocity, every
-//! period), except the walker whose own crossing it is.
+//! its output): then it is exempt on that crossing's face only; (2) every walker keeps
+//! `2r − 1 cm` from every **ghost**: for each crossing of a polygon face, the crossing
+//! walker's held stretch on the *other* side of the edge (`(r + 5 cm) / speed` before an
+//! input, after an output, along the crossing velocity, every period), except the walker
+//! whose own crossing it is.
 //!
-//! Why it suffices: take walkers `a` of A and `b` of B across edge `e` at some time. If neither
-//! is held, they lie on opposite sides of its line, each `r − 5 mm` from it: `2r − 1 cm` apart.
-//! If `b` is held at `e` within `r` of it, it is exactly on its crossing's normal at the
-//! pattern's speed — A's ghost of that crossing, which `a` keeps clear of by (2) (or `a` is
-//! the same person). Both held at `e`: the pattern's own guarantee (two crossings of one
-//! pattern keep 2r + 10 cm while held on the normal, ±1 s); a held walker of A meeting a ghost
-//! of another face across a corner is ruled out by assembly. Not covered: a walker held on
-//! *another* face of A next to a shared vertex of `e`, seen from B (three patches at an obtuse
-//! vertex; patterns keep crossings `end_margin` ≥ r, default 1.2 m, from edge ends, and on the
-//! shipped rectangles line and segment distances agree). Portals have no neighbour: no ghosts,
-//! no face clearance.
+//! Why it suffices (each check within `r − 5 mm`, each pair within `2r − 1 cm`): a *free*
+//! walker's disk of radius r lies inside its own patch, since it keeps r from every face
+//! line of a convex polygon; the disks of two free walkers of different patches lie in
+//! disjoint interiors. A walker of A *held* at face `e` keeps r from A's other face lines
+//! too, so its disk leaves A only across `e`, and only within the disk of radius r around
+//! the crossing point `c` (the walker is on `c`'s normal). B, across `e`, checks the same
+//! crossing against *its* other face lines at `c` itself (`crossings` in generation), so that
+//! part lies in B: the held walker can meet walkers of A and B only. B's walkers keep clear of
+//! it by (2): it is B's ghost of `c` (or the same person); a walker of A, held at another
+//! face, by assembly (held crossings never meet each other nor a ghost, across corners
+//! too); two walkers held at `e`, by the pattern (two crossings of one pattern keep
+//! 2r + 10 cm while held on the normal, ±1 s). This closes the old gap of a walker held next
+//! to a flat vertex where three patches meet: it was only kept from the other faces'
+//! *segments*, and a segment's end may be far while its line passes close. The property
+//! test over random convex partitions (`tests/city_clearance.rs`) checks the whole claim with
+//! an oracle of its own: every pair of walkers of different cells, sampled every 5 ms.
+//! Portals have no neighbour: no ghosts, no face clearance.
 //!
 //! The held stretches are recomputed as `(r + 5 cm) / speed` from the pattern: beyond that
 //! depth the face rule holds anyway, so the generator's rounding to the grid needs no slack.
@@ -100,23 +105,23 @@ pub(super) fn held_crossings(patch: &Patch, i: usize, tr: &Trajectory, times: &[
 /// Every walker keeps `r − FACE_SLACK` from the line of every polygon face (signed: a walker
 /// outside is a negative distance), along every segment, except while held: on the face of
 /// its own input during the held stretch after `t_start` (on its output face during the one
-/// before `t_end`) it is exempt, and from the other faces it then keeps that distance to the
-/// face *segment* (next to an obtuse corner the next face's line passes closer than its
-/// segment). The distance to a line is linear along a segment, its ends are exact; the
-/// distance between segments is exact. Portals (doors inside the patch) are no faces of the
-/// polygon and are not checked here.
+/// before `t_end`) it is exempt. From the other faces' *lines* it keeps that distance even
+/// then: next to a flat vertex a held walker may be far from the next face's segment yet
+/// within r of its line, beyond which the neighbour's walkers keep only r. The distance to
+/// a line is linear along a segment, its ends are exact. Portals (doors inside the patch) are
+/// no faces of the polygon and are not checked here.
 pub(super) fn face_clearance(patch: &Patch, motions: &[OwnedMotion], v: &mut Vec<Violation>) {
     let r = f64::from(patch.limits.radius);
     let need = r - FACE_SLACK;
-    // Each face as (start, end, inward unit normal), from the polygon itself.
-    let faces: Vec<Option<(DVec2, DVec2, DVec2)>> = (0..patch.polygon.len())
+    // Each face as (start, inward unit normal), from the polygon itself.
+    let faces: Vec<Option<(DVec2, DVec2)>> = (0..patch.polygon.len())
         .map(|f| {
             let (a, b) = patch.polygon.face(f);
             let (a, b) = (a.as_dvec2(), b.as_dvec2());
             let len = a.distance(b);
             (len > 0.0).then(|| {
                 let along = (b - a) / len;
-                (a, b, DVec2::new(-along.y, along.x))
+                (a, DVec2::new(-along.y, along.x))
             })
         })
         .collect();
@@ -130,7 +135,7 @@ pub(super) fn face_clearance(patch: &Patch, motions: &[OwnedMotion], v: &mut Vec
         let free_from = m.times[0] + hold(tr.input);
         let free_until = m.times[n - 1] - hold(tr.output);
         for (f, face) in faces.iter().enumerate() {
-            let Some((a, b, inward)) = *face else { continue };
+            let Some((a, inward)) = *face else { continue };
             let own_in = usize::from(tr.input.face) == f;
             let own_out = usize::from(tr.output.face) == f;
             let mut worst: Option<(f64, f64)> = None;
@@ -158,19 +163,8 @@ pub(super) fn face_clearance(patch: &Patch, motions: &[OwnedMotion], v: &mut Vec
                         continue;
                     }
                     let (q0, q1) = (at(u0), at(u1));
-                    let (s0, s1) = (inward.dot(q0 - a), inward.dot(q1 - a));
-                    if held_in || held_out {
-                        // Outside the line is outside the patch: a negative distance.
-                        let d = if s0.min(s1) < 0.0 {
-                            s0.min(s1)
-                        } else {
-                            crate::geom::segment_segment_distance(q0, q1, a, b)
-                        };
-                        note(d, u0);
-                    } else {
-                        note(s0, u0);
-                        note(s1, u1);
-                    }
+                    note(inward.dot(q0 - a), u0);
+                    note(inward.dot(q1 - a), u1);
                 }
             }
             if let Some((distance, time)) = worst
