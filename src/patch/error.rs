@@ -161,5 +161,8 @@ pub enum GenerateError {
         violations: usize,
         /// The first of them, as [`super::Violation`] displays it.
         first: String,
+        /// The polygon faces the walkers those violations name cross, most named first (what
+        /// a caller that may empty faces, like the top-down city, should empty first).
+        faces: Vec<usize>,
     },
 }

@@ -168,9 +168,31 @@ fn generate_inner(
             attempts: attempt + 1,
             violations: report.violations.len(),
             first: report.violations[0].to_string(),
+            faces: blamed_faces(&report, &pairing, &scene, polygon.len()),
         });
     }
-    Err(last_error.unwrap_or(GenerateError::Unresolved { attempts: 0, violations: 0, first: String::new() }))
+    Err(last_error.unwrap_or(GenerateError::Unresolved {
+        attempts: 0,
+        violations: 0,
+        first: String::new(),
+        faces: Vec::new(),
+    }))
+}
+
+/// The polygon faces (portals left out) crossed by the walkers that `report`'s violations
+/// name, most named first (ties by index).
+fn blamed_faces(report: &VerifyReport, pairing: &[usize], scene: &Scene<'_>, polygon_faces: usize) -> Vec<usize> {
+    let mut count = vec![0usize; polygon_faces];
+    for i in report.violations.iter().flat_map(|v| v.trajectories()).flatten().filter(|&i| i < pairing.len()) {
+        for face in [scene.ins[i].at.face, scene.outs[pairing[i]].at.face].map(usize::from) {
+            if face < polygon_faces {
+                count[face] += 1;
+            }
+        }
+    }
+    let mut faces: Vec<usize> = (0..polygon_faces).filter(|&f| count[f] > 0).collect();
+    faces.sort_by_key(|&f| std::cmp::Reverse(count[f]));
+    faces
 }
 
 impl Scene<'_> {

@@ -301,14 +301,23 @@ impl Rounds {
         stats: &mut CityStats,
     ) -> Result<(), WorldError> {
         // The faces the failure names, where it names some (a crossing too close
-        // to an acute corner, two crossings meeting, a face with no way out);
-        // every face otherwise.
+        // to an acute corner, two crossings meeting, a face with no way out, the face most
+        // crossed by walkers still in conflict); every face otherwise.
         let named: Vec<usize> = match source {
             GenerateError::CrossingLeavesPatch { face, .. } | GenerateError::NoWayOut { face, .. } => {
                 vec![*face]
             }
             GenerateError::CrossingsCollide { a, b, .. } => vec![a.0, b.0],
             GenerateError::InfeasibleTrajectory { face_in, face_out, .. } => vec![*face_in, *face_out],
+            // The face most crossed by the walkers still in conflict, of those not empty yet
+            // (emptying every face cut four or five routes for one conflict).
+            GenerateError::Unresolved { faces, .. }
+                if let Some(&f) = faces
+                    .iter()
+                    .find(|&&f| f < c.edges.len() && !self.emptied.contains(&edge_id(i, f, &c.edges[f]))) =>
+            {
+                vec![f]
+            }
             _ => (0..c.edges.len()).collect(),
         };
         let named: Vec<(usize, EdgeId)> =
