@@ -182,34 +182,65 @@ fn joints_the_source_lacks_are_in_the_rig_but_move_no_vertex() {
     assert!(on(m, hand_l) > on(&original.lods[0], hand_l) + 1.0, "the left fingers' weight went to the left hand");
 }
 
+/// `glb` with `image` (encoded as `mime`) embedded as the first material's base-colour
+/// texture, the factor (1, 0.5, 1) and no vertex colours.
+fn with_texture(glb: &[u8], image: &[u8], mime: &str) -> Vec<u8> {
+    let (mut doc, mut bin) = split(glb);
+    doc["meshes"][0]["primitives"][0]["attributes"].as_object_mut().unwrap().remove("COLOR_0");
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let offset = bin.len();
+    bin.extend_from_slice(image);
+    let views = doc["bufferViews"].as_array_mut().unwrap();
+    views.push(serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": image.len() }));
+    let view = views.len() - 1;
+    doc["buffers"][0]["byteLength"] = bin.len().into();
+    doc["images"] = serde_json::json!([{ "bufferView": view, "mimeType": mime }]);
+    doc["textures"] = serde_json::json!([{ "source": 0 }]);
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 0 });
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = serde_json::json!([1.0, 0.5, 1.0, 1.0]);
+    join(&doc, &bin)
+}
+
+fn encoded(img: &image::RgbaImage, format: image::ImageFormat) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    match format {
+        // JPEG has no alpha channel.
+        image::ImageFormat::Jpeg => image::DynamicImage::ImageRgba8(img.clone())
+            .to_rgb8()
+            .write_to(&mut std::io::Cursor::new(&mut bytes), format),
+        _ => img.write_to(&mut std::io::Cursor::new(&mut bytes), format),
+    }
+    .unwrap();
+    bytes
+}
+
 /// A material's embedded base-colour texture tints its region: its mean colour (linear, by
 /// alpha) times the factor.
 #[test]
 fn a_base_colour_texture_tints_its_region() {
     let (glb, original) = exported(0);
-    let (mut doc, mut bin) = split(&glb);
-    doc["meshes"][0]["primitives"][0]["attributes"].as_object_mut().unwrap().remove("COLOR_0");
     // A 4 × 4 PNG: half red (sRGB 255, 0, 0), half blue (0, 0, 255), opaque.
     let img = image::RgbaImage::from_fn(4, 4, |x, _| {
         if x < 2 { image::Rgba([255, 0, 0, 255]) } else { image::Rgba([0, 0, 255, 255]) }
     });
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let offset = bin.len();
-    bin.extend_from_slice(&png);
-    let views = doc["bufferViews"].as_array_mut().unwrap();
-    views.push(serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": png.len() }));
-    let view = views.len() - 1;
-    doc["buffers"][0]["byteLength"] = bin.len().into();
-    doc["images"] = serde_json::json!([{ "bufferView": view, "mimeType": "image/png" }]);
-    doc["textures"] = serde_json::json!([{ "source": 0 }]);
-    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({ "index": 0 });
-    doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = serde_json::json!([1.0, 0.5, 1.0, 1.0]);
-    let back = import_human_glb(&join(&doc, &bin), "tinted", original.kind, &RigMapping::shipped()).unwrap();
+    let glb = with_texture(&glb, &encoded(&img, image::ImageFormat::Png), "image/png");
+    let back = import_human_glb(&glb, "tinted", original.kind, &RigMapping::shipped()).unwrap();
     let c = back.appearances[0].colours[0];
     assert!((c[0] - 0.5).abs() < 1e-3 && c[1].abs() < 1e-3 && (c[2] - 0.5).abs() < 1e-3, "{c:?}");
     assert!(back.lods[0].regions.iter().all(|&r| r == 0), "one material: one region");
+}
+
+/// The same with a JPEG texture (what Blender and most scanned characters embed): a uniform
+/// sRGB (255, 128, 0) is linear (1, 0.216, 0), times the factor; JPEG is lossy, so 2 % of slack.
+#[test]
+fn a_jpeg_base_colour_texture_tints_its_region() {
+    let (glb, original) = exported(0);
+    let img = image::RgbaImage::from_pixel(16, 16, image::Rgba([255, 128, 0, 255]));
+    let glb = with_texture(&glb, &encoded(&img, image::ImageFormat::Jpeg), "image/jpeg");
+    let back = import_human_glb(&glb, "tinted", original.kind, &RigMapping::shipped()).unwrap();
+    let c = back.appearances[0].colours[0];
+    let want = [1.0, 0.5 * (128.0f32 / 255.0).powf(2.2), 0.0];
+    assert!(c.iter().zip(want).all(|(c, w)| (c - w).abs() < 0.02), "{c:?} vs {want:?}");
 }

@@ -17,7 +17,7 @@
 //!   triangle budgets. Each material — or, where the file has vertex colours, each colour (a
 //!   template the project exported carries its regions so) — is a region, up to five (the
 //!   renderer's SKIN…SHOES slots), coloured by its base-colour factor times the mean of its
-//!   base-colour texture (where the file embeds one as PNG); the appearance sets are those
+//!   base-colour texture (where the file embeds one as PNG or JPEG); the appearance sets are those
 //!   colours and tints of them.
 //!
 //! Bad files get a typed error naming what is wrong ([`ImportError`]); nothing is imported in
@@ -437,7 +437,7 @@ fn read_mesh(
 }
 
 /// The mean colour (linear RGB) of `material`'s base-colour texture where the file embeds one
-/// as PNG, weighted by its alpha; white otherwise (the factor alone colours the material). The
+/// as PNG or JPEG, weighted by its alpha; white otherwise (the factor alone colours the material). The
 /// template's appearance sets colour regions, not texels, so a texture tints its region.
 fn texture_mean(material: &gltf::Material<'_>, blob: &[u8]) -> [f32; 3] {
     let white = [1.0; 3];
