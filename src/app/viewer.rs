@@ -15,7 +15,7 @@ use winit::window::{Window, WindowId};
 
 use super::camera::{CameraInput, CameraMode, CameraRig};
 use super::script::FlyScript;
-use super::settings::{SettingsError, ViewerSettings};
+use super::settings::ViewerSettings;
 use super::ui::{self, FrameRecord, UiState};
 use super::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
 use super::world_scene::WorldScene;
@@ -43,9 +43,6 @@ pub enum ViewerError {
     /// The street or city world refused a step or a view distance.
     #[error(transparent)]
     World(#[from] WorldError),
-    /// The viewer settings file could not be read or written.
-    #[error(transparent)]
-    Settings(#[from] SettingsError),
     /// A screenshot (PNG) could not be encoded or written.
     #[error("{}: cannot write the screenshot: {source}", .path.display())]
     Screenshot {
@@ -159,7 +156,9 @@ struct Viewer<'a> {
     prev_eye: Option<DVec3>,
 }
 
-/// Opens the window and runs until it is closed (or the script / screenshot ends it).
+/// Opens the window and runs until it is closed (or the script / screenshot ends it). A
+/// settings file that cannot be read or written is a warning on stderr, never an error: the
+/// run goes on with the defaults and leaves a broken file as it is.
 pub fn run_viewer(mut options: ViewerOptions, assets: &Assets, scene: WorldScene) -> Result<ViewerReport, ViewerError> {
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()));

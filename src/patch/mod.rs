@@ -21,7 +21,7 @@ mod trajectory;
 mod velocity;
 mod verify;
 
-pub use avoidance::STALL_ROUNDS;
+pub use avoidance::{RELAX_AFTER, STALL_ROUNDS};
 pub use config::GenerationConfig;
 pub use error::GenerateError;
 pub use generate::{generate, generate_unchecked};

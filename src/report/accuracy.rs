@@ -305,8 +305,9 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
     let d = GenerationConfig::default();
     let mut s = format!(
         "### Collision avoidance: phase step × iteration cap (template `{}`, {} inputs, one attempt each)\n\n\
-         Defaults: h = {} s, cap {} rounds; an attempt also ends after {} rounds in which the violation left \
-         (integrated over time) fell by less than 2 %; `generate` then tries up to {} pairings. \
+         Defaults: h = {} s, cap {} rounds; after {} rounds in which the violation left (integrated over \
+         time) fell by less than 2 % the pushes are under-relaxed, and after {} more such rounds the attempt \
+         ends; `generate` then tries up to {} pairings. \
          *valid*: patches that pass `verify()` after this one attempt, of the inputs asked for \
          (*not drawn*: inputs whose random draw failed, *errors*: typed errors before avoidance). \
          *deepest overlap*: the worst residual overlap, checked between samples too. \
@@ -318,6 +319,7 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
         opts.patches,
         d.step,
         d.max_iterations,
+        crate::patch::RELAX_AFTER,
         crate::patch::STALL_ROUNDS,
         d.attempts,
         ACCEL_WINDOW,

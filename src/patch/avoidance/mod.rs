@@ -31,7 +31,8 @@
 //! off — a round's own count proves nothing, since a later push, whose window spans many phase
 //! intervals at a fine step, can undo an earlier fix), after `max_iterations` rounds (default
 //! 60), or after [`STALL_ROUNDS`] rounds in which the violation left, integrated over time (not
-//! counted in knots), fell by less than 2 %. The caller then verifies, and tries another
+//! counted in knots), fell by less than 2 % — counted anew once the pushes are under-relaxed,
+//! which happens after [`RELAX_AFTER`] such rounds. The caller then verifies, and tries another
 //! pairing if needed.
 //!
 //! **Convergence in h.** Everything that shapes a path is written in seconds, not in
@@ -64,6 +65,13 @@ use solver::{Round, Solver};
 /// Measured on the street template at h = 0.1 s: 8 rounds gave 31/40 patches valid after one
 /// attempt, 20 rounds 34/40 (slow, not stalled, convergence in crowded patches).
 pub const STALL_ROUNDS: u32 = 20;
+
+/// Rounds without a 2 % fall after which the pushes are under-relaxed (× 0.5 instead of × 2)
+/// and the stall count starts again. Measured on 200 street inputs, one attempt, valid at
+/// h = 0.4 / 0.1 / 0.025 s: 183 / 165 / 154 without, 186 / 175 / 160 with (after 5 rounds or
+/// × 0.3 the same within 1; × 1 gave 169 / 159 at 0.1 / 0.025; two stages, × 0.5 then × 0.25,
+/// no better).
+pub const RELAX_AFTER: u32 = 3;
 
 /// Sharp turns are spread over about this many seconds by the global smoothing. It damps a
 /// bend of period T by 1 / (1 + (2π·SMOOTHING_TIME / T)⁴): 0.2 s leaves a 1.2 s dodge at 93 %
@@ -133,11 +141,16 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
         if it >= 2 && solver.clean(chains) {
             break;
         }
-        // No progress for a while: stop, the caller tries another pairing.
+        // No progress for a while: under-relax once, then stop (the caller tries another
+        // pairing).
         if round.excess < fewest * 0.98 {
             (fewest, stalled) = (round.excess, 0);
         } else {
             stalled += 1;
+            if stalled >= RELAX_AFTER && solver.omega.get() != solver::UNDER_RELAXATION {
+                solver.omega.set(solver::UNDER_RELAXATION);
+                (fewest, stalled) = (f64::INFINITY, 0);
+            }
             if stalled >= STALL_ROUNDS {
                 break;
             }

@@ -12,6 +12,10 @@ use crate::time::PhaseGrid;
 /// Over-relaxation of contact pushes (measured: 2.0 resolves crowded patches in fewer rounds
 /// than 1.0 or 1.5 at every step; the stall rule catches an oscillation).
 const OVER_RELAXATION: f32 = 2.0;
+/// What pushes are scaled by once progress stalls ([`RELAX_AFTER`](super::RELAX_AFTER)
+/// rounds without a 2 % fall): near the end over-relaxed pushes overshoot into the next
+/// contact or speed limit, and a walker is thrown back and forth.
+pub(super) const UNDER_RELAXATION: f32 = 0.5;
 
 /// Gauss–Seidel sweeps of the acceleration projection per round at h = 0.1 s; scaled by
 /// 0.1 / h for finer steps, so that a sweep set spreads a turn over the same time.
@@ -92,7 +96,7 @@ pub(super) struct Solver<'e, 'a> {
     /// half the walker–walker slack there).
     face_slack: f32,
     /// Over-relaxation of contact pushes.
-    omega: f32,
+    pub(super) omega: std::cell::Cell<f32>,
     /// Gauss–Seidel sweeps of the acceleration projection per round.
     sweeps: u32,
     /// Set while [`Solver::clean`] checks the state: contacts are counted, not pushed.
@@ -121,7 +125,7 @@ impl<'e, 'a> Solver<'e, 'a> {
             ghost_buckets: ghost_buckets(&env.ghosts, &env.grid),
             face_slack: 0.0025,
             sweeps: ((ACCELERATION_SWEEPS * (0.1 / h).max(1.0)).ceil() as u32).clamp(1, 100),
-            omega: OVER_RELAXATION,
+            omega: std::cell::Cell::new(OVER_RELAXATION),
             dry: std::cell::Cell::new(false),
         }
     }
@@ -160,7 +164,7 @@ impl<'e, 'a> Solver<'e, 'a> {
         }
         let m = ch.mobility(k, u, &self.window);
         if m > 0.0 {
-            ch.push_segment(k, u, n * (self.omega * pen / m.max(MIN_MOBILITY)), &self.window);
+            ch.push_segment(k, u, n * (self.omega.get() * pen / m.max(MIN_MOBILITY)), &self.window);
         }
     }
 
@@ -196,7 +200,7 @@ impl<'e, 'a> Solver<'e, 'a> {
                     if self.dry.get() {
                         continue;
                     }
-                    let lambda = self.omega * pen / (ma + mb).max(MIN_MOBILITY);
+                    let lambda = self.omega.get() * pen / (ma + mb).max(MIN_MOBILITY);
                     chains[ca].push_segment(ka, u, n * lambda, &self.window);
                     chains[cb].push_segment(kb, u, -n * lambda, &self.window);
                     starts[i] = chains[ca].x[ka];
