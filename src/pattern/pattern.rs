@@ -112,4 +112,25 @@ mod tests {
     fn conflict_wraps_around_the_period() {
         assert!(crossings_conflict(&p(2.0, 9.9, Side::Left), &p(2.0, 0.05, Side::Right), 10.0, 0.6));
     }
+
+    #[test]
+    fn an_inset_pattern_keeps_its_ends_free_and_its_crossings_as_they_were() {
+        let made = Pattern {
+            name: "street_random".into(),
+            variant: 3,
+            length: 6.0,
+            period: 10.0,
+            points: vec![p(0.3, 1.0, Side::Left), p(5.7, 4.0, Side::Right)],
+        };
+        let inset = made.clone().inset(2.5, 1.0);
+        assert_eq!(inset.length, 9.5);
+        let us: Vec<f32> = inset.points.iter().map(|q| q.u).collect();
+        assert_eq!(us, [2.8, 8.2]);
+        assert!(us.iter().all(|&u| (2.5..=9.5 - 1.0).contains(&u)));
+        // Times, sides and speeds are the made pattern's.
+        for (a, b) in made.points.iter().zip(&inset.points) {
+            assert_eq!((a.t, a.toward, a.speed), (b.t, b.toward, b.speed));
+        }
+        assert_eq!(made.clone().inset(0.0, 0.0), made);
+    }
 }

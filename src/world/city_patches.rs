@@ -523,3 +523,36 @@ impl CityTimings {
         d.as_secs_f64() * 1e3
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::city::PartitionStats;
+
+    /// One cell whose bottom side bends by 5° at (8, 0): a flat vertex where two neighbours
+    /// below would meet; every other corner is square.
+    fn bent_cell() -> Partition {
+        let bend = 5f64.to_radians();
+        let corner = DVec2::new(8.0 + 8.0 * bend.cos(), 8.0 * bend.sin());
+        let vertices = vec![DVec2::ZERO, DVec2::new(8.0, 0.0), corner, DVec2::new(corner.x, 8.0), DVec2::new(0.0, 8.0)];
+        let cell = Cell { edges: vec![CellEdge::Boundary; vertices.len()], vertices, width: 8.0, thin: false };
+        Partition { cells: vec![cell], free_area: 0.0, stats: PartitionStats::default() }
+    }
+
+    #[test]
+    fn crossings_keep_r_over_sin_theta_from_a_flat_vertex() {
+        let data = DataSet::embedded().expect("embedded data");
+        let opts = CityOptions::default();
+        let r = f64::from(opts.config.limits.radius);
+        let own = f64::from(data.patterns["street_sparse"].end_margin).max(r);
+        let part = bent_cell();
+        // Edge 0 ends at the 175° vertex: (r + 1 cm) / sin 5°, less the spec's own margin.
+        let [start, end] = vertex_insets(&part, (0, 0), "street_sparse", &data, &opts);
+        assert_eq!(start, 0.0);
+        let want = (r + 0.01) / 5f64.to_radians().sin() - own;
+        assert!((f64::from(end) - want).abs() < 1e-4, "{end} vs {want}");
+        // Edge 1 starts there; edge 4 has square corners at both ends.
+        assert!((f64::from(vertex_insets(&part, (0, 1), "street_sparse", &data, &opts)[0]) - want).abs() < 1e-4);
+        assert_eq!(vertex_insets(&part, (0, 4), "street_sparse", &data, &opts), [0.0, 0.0]);
+    }
+}
