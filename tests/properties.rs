@@ -7,7 +7,7 @@ mod common;
 
 use common::*;
 use crowdpatch::geom::ConvexPolygon;
-use crowdpatch::patch::{GenerationConfig, PatchInput, generate, verify};
+use crowdpatch::patch::{GenerationConfig, PatchInput, corner_margin, generate, verify};
 use crowdpatch::pattern::{IoPoint, Pattern, PatternKind, PatternSpec, Side, Span, Timing};
 use crowdpatch::template::{PatchTemplate, Pick};
 use glam::Vec2;
@@ -120,15 +120,13 @@ fn run_counted<S: Strategy>(
 }
 
 /// How far beyond the spec's 0.3 m end margin face `i`'s crossings keep from its start and
-/// end: a walker held `s` from a vertex of interior angle θ is `s · sin θ` from the next face's
-/// line (less `0.6 m · cos θ` deeper in at an acute one) and must keep a body radius from it.
+/// end: the library's `corner_margin` at each, as the city keeps them.
 fn corner_insets(poly: &ConvexPolygon, i: usize) -> [f32; 2] {
     let v = poly.vertices();
     let n = v.len();
     let need = |k: usize| {
-        let (a, b) = ((v[(k + n - 1) % n] - v[k]).normalize_or_zero(), (v[(k + 1) % n] - v[k]).normalize_or_zero());
-        let (sin, cos) = (a.perp_dot(b).abs(), a.dot(b));
-        if sin <= 1e-3 { 1e4 } else { ((0.3 + 0.6 * cos.max(0.0)) / sin - 0.3).max(0.0) }
+        let m = corner_margin((v[(k + n - 1) % n] - v[k]).as_dvec2(), (v[(k + 1) % n] - v[k]).as_dvec2(), 0.3);
+        (m - 0.3).clamp(0.0, 1e4) as f32
     };
     [need(i), need((i + 1) % n)]
 }

@@ -12,7 +12,7 @@
 //! two held crossings of the patch may meet, nor a held crossing another one's ghost (across
 //! corners too): `GenerateError::CrossingsCollide`.
 
-use glam::Vec2;
+use glam::{DVec2, Vec2};
 
 use super::config::GenerationConfig;
 use super::error::GenerateError;
@@ -20,6 +20,23 @@ use super::patch::Face;
 use super::trajectory::IoRef;
 use crate::geom::{ConvexPolygon, Motion, closest_approach};
 use crate::time::PhaseGrid;
+
+/// How far from a patch vertex a crossing must lie for generation to accept it (else
+/// `GenerateError::CrossingLeavesPatch`): a walker held `s` from a vertex of interior angle θ
+/// (between `to_prev` and `to_next`, the directions to the neighbouring vertices) is `s · sin θ`
+/// from the next face's line, less `depth · cos θ` deeper in at an acute vertex (a hold
+/// reaches at most 0.6 m deep), and must keep a body radius `radius` (+ 1 cm) from it.
+/// Infinite for a vertex that does not turn.
+#[must_use]
+pub fn corner_margin(to_prev: DVec2, to_next: DVec2, radius: f64) -> f64 {
+    let (a, b) = (to_prev.normalize_or_zero(), to_next.normalize_or_zero());
+    let (sin, cos) = (a.perp_dot(b).abs(), a.dot(b));
+    if sin <= 1e-3 { f64::INFINITY } else { (radius + 0.01 + HOLD_DEPTH * cos.max(0.0)) / sin }
+}
+
+/// How deep a hold reaches for [`corner_margin`], metres: a body radius (+ 5 cm), then at
+/// most one grid step.
+const HOLD_DEPTH: f64 = 0.6;
 
 /// A crossing seen from the patch: where, when, with which velocity.
 #[derive(Clone, Copy, Debug)]

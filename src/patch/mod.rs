@@ -23,6 +23,7 @@ mod verify;
 
 pub use avoidance::{RELAX_AFTER, STALL_ROUNDS};
 pub use config::GenerationConfig;
+pub use crossings::corner_margin;
 pub use error::GenerateError;
 pub use generate::{generate, generate_unchecked};
 pub use input::PatchInput;

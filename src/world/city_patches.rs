@@ -37,7 +37,7 @@ use super::library::generate_key;
 use super::population::Placed;
 use crate::geom::{ConvexPolygon, localize};
 use crate::library::{pattern, seed_of_world, variant_name};
-use crate::patch::{GenerateError, GenerationConfig, Patch, PatchInput};
+use crate::patch::{GenerateError, GenerationConfig, Patch, PatchInput, corner_margin};
 use crate::pattern::{Pattern, Side};
 use crate::seed::mix;
 use crate::template::{DataSet, PatchTemplate};
@@ -439,37 +439,27 @@ fn cell_input(
     Ok(PatchInput { polygon, faces, portals: Vec::new(), seed: mix(opts.seed, i as u64) })
 }
 
-/// Hold depth allowed for next to an acute vertex, metres: a held walker goes deeper than a
-/// body radius (+ 5 cm) only by its last grid step.
-const HOLD_DEPTH: f64 = 0.6;
-
 /// How far (metres, beyond the spec's own end margin) the crossings of edge `id` keep from
-/// its canonical start and end. A walker held at a crossing `s` from a vertex of interior
-/// angle θ is `s · sin θ` from the next face's line (less `depth · cos θ` deeper in, at an
-/// acute vertex), and it must keep a body radius from it (`GenerateError::CrossingLeavesPatch`
-/// otherwise): next to a flat vertex, where a third cell meets the two, that is several
-/// metres. Both cells of the edge count.
+/// its canonical start and end: [`corner_margin`] at each end, for both cells of the edge
+/// (`GenerateError::CrossingLeavesPatch` otherwise). Next to a flat vertex, where a third cell
+/// meets the two, that is several metres.
 fn vertex_insets(partition: &Partition, id: EdgeId, name: &str, data: &DataSet, opts: &CityOptions) -> [f32; 2] {
     let r = f64::from(opts.config.limits.radius);
     let own = data.patterns.get(name).map_or(r, |spec| f64::from(spec.end_margin).max(r));
-    // Interior angle's (sin, cos) of `cell` at vertex `k`.
-    let angle = |cell: usize, k: usize| {
+    // The margin at vertex `k` of `cell`.
+    let need = |cell: usize, k: usize| {
         let v = &partition.cells[cell].vertices;
         let n = v.len();
-        let (a, b) = ((v[(k + n - 1) % n] - v[k]).normalize_or_zero(), (v[(k + 1) % n] - v[k]).normalize_or_zero());
-        (a.perp_dot(b).abs(), a.dot(b))
-    };
-    let need = |(sin, cos): (f64, f64)| {
-        if sin <= 1e-3 { f64::INFINITY } else { (r + 0.01 + HOLD_DEPTH * cos.max(0.0)) / sin }
+        corner_margin(v[(k + n - 1) % n] - v[k], v[(k + 1) % n] - v[k], r)
     };
     let (cell, edge) = id;
     let n = partition.cells[cell].vertices.len();
-    let mut at = [need(angle(cell, edge)), need(angle(cell, (edge + 1) % n))];
+    let mut at = [need(cell, edge), need(cell, (edge + 1) % n)];
     if let CellEdge::Shared { cell: other, edge: e } = partition.cells[cell].edges[edge] {
         // The same edge reversed: its start is this edge's end.
         let m = partition.cells[other].vertices.len();
-        at[0] = at[0].max(need(angle(other, (e + 1) % m)));
-        at[1] = at[1].max(need(angle(other, e)));
+        at[0] = at[0].max(need(other, (e + 1) % m));
+        at[1] = at[1].max(need(other, e));
     }
     at.map(|x| (x - own).clamp(0.0, 1e4) as f32)
 }
@@ -490,7 +480,7 @@ fn edge_pattern(
         return Ok(Pattern::empty(length, opts.period));
     }
     let made = pattern(data, name, variant, inner, opts.period, seed_of_world(opts.seed), opts.config.limits.radius)
-        .map(|p| if insets == [0.0; 2] { p } else { p.inset(insets[0], insets[1]) });
+        .map(|p| p.inset(insets[0], insets[1]));
     Ok(match made {
         Ok(p) if p.count_toward(Side::Left) == p.count_toward(Side::Right) => p,
         // Too short for the pattern, or for all its crossings (found by the random-partition
