@@ -89,3 +89,53 @@ fn a_messy_map_builds_a_valid_city() {
         assert!(crowdpatch::patch::verify(&p.patch).is_ok(), "cell {}", p.id);
     }
 }
+
+/// The district fixture is what the project's generator makes (so anyone can make it again,
+/// or a larger one), and reads as a map whose buildings have heights and courtyards.
+#[test]
+fn the_district_fixture_is_the_generators_output_and_has_heights_and_courtyards() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/district.geojson");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        text == crowdpatch::world::city::synthetic_district(60, 1),
+        "maps/district.geojson is not synthetic_district(60, 1): make it again"
+    );
+    let map = read_map(&path, None, &MapOptions::default()).unwrap();
+    assert!(map.stats.courtyards >= 3, "{:?}", map.stats);
+    let with_height = map.details.iter().filter(|d| d.height.is_some()).count();
+    assert!(with_height * 2 > map.buildings.len(), "{with_height} of {} buildings have a height", map.buildings.len());
+}
+
+/// The city window's first view looks down at a street with walkers from above the roofs,
+/// and does not stand over a building: checked against the map's rings by a plain
+/// crossing count, and against the patches' own walker counts.
+#[test]
+fn the_first_view_looks_down_at_a_busy_street_from_over_free_space() {
+    let map = example();
+    let city = city_of(&map, 1);
+    let (eye, yaw, pitch) = crowdpatch::world::first_view(&map, &city.patches);
+    assert!(eye.is_finite() && yaw.is_finite() && pitch < -0.3 && pitch > -1.2, "{eye} {yaw} {pitch}");
+    assert!((20.0..=60.0).contains(&eye.y), "eye {} m up", eye.y);
+    let ground = glam::DVec2::new(eye.x, -eye.z);
+    // Where the view's centre meets the ground.
+    let spot = ground + glam::DVec2::from_angle(yaw) * (eye.y / (-pitch).tan());
+    let inside = |ring: &[glam::DVec2], p: glam::DVec2| {
+        let crossings = (0..ring.len())
+            .filter(|&i| {
+                let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+                (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x)
+            })
+            .count();
+        crossings % 2 == 1
+    };
+    assert!(!map.buildings.iter().any(|b| inside(b, ground)), "the eye stands over a building at {ground}");
+    let near_facade = map.buildings.iter().flatten().any(|v| v.distance(spot) < 40.0);
+    assert!(near_facade, "the view's centre {spot} is far from every building");
+    let walkers_near: usize = city
+        .patches
+        .iter()
+        .filter(|p| (p.origin + p.patch.polygon.vertices()[0].as_dvec2()).distance(spot) < 30.0)
+        .map(|p| p.patch.trajectories.len())
+        .sum();
+    assert!(walkers_near >= 20, "{walkers_near} walkers' trajectories within 30 m of the view's centre");
+}

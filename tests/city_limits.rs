@@ -112,7 +112,13 @@ fn a_long_thin_region_fails_on_its_side() {
 #[test]
 fn a_hand_made_map_is_checked_by_partition_too() {
     let square = |s: f64| vec![DVec2::ZERO, DVec2::new(s, 0.0), DVec2::new(s, s), DVec2::new(0.0, s)];
-    let map = CityMap { buildings: vec![], boundary: square(1e6), origin_lonlat: None, stats: Default::default() };
+    let map = CityMap {
+        buildings: vec![],
+        boundary: square(1e6),
+        origin_lonlat: None,
+        details: vec![],
+        stats: Default::default(),
+    };
     let t = Instant::now();
     let e = partition(&map).unwrap_err();
     assert_region_too_large(&e, t.elapsed());

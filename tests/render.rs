@@ -618,6 +618,7 @@ fn each_effect_off_skips_its_stage_and_leaves_the_rest_of_the_image_unchanged() 
             boxes: s.boxes.iter().filter(|i| !ground(i)).copied().collect(),
             spheres: s.spheres.clone(),
             cylinders: s.cylinders.clone(),
+            meshes: s.meshes.clone(),
         };
         (grounds, objects)
     };

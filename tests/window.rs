@@ -132,25 +132,62 @@ fn without_a_display_the_window_says_so_in_one_line() {
     assert!(stderr.contains("no display") && stderr.contains("--headless"), "{stderr}");
 }
 
+/// What share of a screenshot is sky (the clear colour's blue), buildings (the warm façade
+/// and roof colours: red well above blue) and ground (the neutral greys of pavement, road
+/// and square). People and trees are small or fall in none of the three.
+fn picture_shares(img: &image::RgbaImage) -> (f64, f64, f64) {
+    let n = f64::from(img.width() * img.height()).max(1.0);
+    let (mut sky, mut building, mut ground) = (0u32, 0u32, 0u32);
+    for p in img.pixels() {
+        let [r, g, b, _] = p.0.map(i32::from);
+        if b > r + 25 && b > g + 5 {
+            sky += 1;
+        } else if r > b + 30 && r >= g {
+            building += 1;
+        } else if (r - b).abs() <= 20 && (r - g).abs() <= 20 && (g - b).abs() <= 20 {
+            ground += 1;
+        }
+    }
+    (f64::from(sky) / n, f64::from(building) / n, f64::from(ground) / n)
+}
+
+/// `city --map` on the district fixture (lon/lat footprints turned off the axes, courtyards,
+/// heights from `building:levels` and `height`): the first screenshot shows the ground, the
+/// extruded buildings and at least 100 people, not the sky. The same view with objects and
+/// people off (nothing but ground) has no building pixels: the picture's building share comes
+/// from buildings, not from clothes or the ground's texture.
 #[test]
-fn a_city_from_a_map_opens_in_the_window_the_same_way() {
+fn a_city_from_a_map_opens_on_its_streets_with_ground_buildings_and_people_in_sight() {
     let dir = tempfile::tempdir().unwrap();
-    let shot = dir.path().join("city.png");
-    let map = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/blocks.geojson");
-    let out = in_xvfb_running(&["city", "--map", map], 480, 270)
-        .arg("--no-settings")
-        .args(["--screenshot-after", "2", "--exit", "--screenshot"])
-        .arg(&shot)
-        .output()
-        .expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "stdout: {stdout}\nstderr: {}", String::from_utf8_lossy(&out.stderr));
+    let map = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/district.geojson");
+    let shoot = |name: &str, effects: Option<&str>| {
+        let shot = dir.path().join(format!("{name}.png"));
+        let mut c = in_xvfb_running(&["city", "--map", map], 640, 360);
+        c.arg("--no-settings").args(["--screenshot-after", "2", "--exit", "--screenshot"]).arg(&shot);
+        if let Some(text) = effects {
+            let path = dir.path().join(format!("{name}.ron"));
+            std::fs::write(&path, text).unwrap();
+            c.arg("--effects").arg(path);
+        }
+        let out = c.output().expect("xvfb-run must be installed (scripts/test.sh installs xvfb)");
+        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+        assert!(out.status.success(), "stdout: {stdout}\nstderr: {}", String::from_utf8_lossy(&out.stderr));
+        (image::open(&shot).expect("a PNG").to_rgba8(), stdout)
+    };
+    let (img, stdout) = shoot("city", None);
     assert!(stdout.contains("cells") && stdout.contains("buildings"), "{stdout}");
     let drawn = humans_drawn(&stdout);
-    assert!(drawn > 10, "{drawn} humans drawn in the city\n{stdout}");
-    let img = image::open(&shot).expect("a PNG").to_rgba8();
-    let distinct: std::collections::HashSet<[u8; 4]> = img.pixels().map(|p| p.0).collect();
-    assert!(distinct.len() > 300, "{} colours", distinct.len());
+    assert!(drawn >= 100, "{drawn} humans drawn in the city's first view\n{stdout}");
+    let (sky, building, ground) = picture_shares(&img);
+    let shares = format!("sky {sky:.3}, buildings {building:.3}, ground {ground:.3}");
+    assert!(sky < 0.35, "the first view is mostly sky: {shares}");
+    assert!(building > 0.04, "no buildings in sight: {shares}");
+    assert!(ground > 0.2, "no ground in sight: {shares}");
+
+    let (bare, _) = shoot("bare", Some("(objects: false, tiers: (deformable: false, rigid: false, impostor: false))"));
+    let (_, bare_building, bare_ground) = picture_shares(&bare);
+    assert!(bare_building < 0.01, "building pixels without buildings: {bare_building:.3} (with: {building:.3})");
+    assert!(bare_ground > ground, "the ground the buildings hid shows: {bare_ground:.3} vs {ground:.3}");
 }
 
 #[test]

@@ -18,6 +18,7 @@ use crate::render::Overlay;
 use crate::render::{Material, Statics};
 use crate::seed::mix;
 pub use crate::world::SimulationView;
+use crate::world::city::{CityDrawing, GroundKind};
 use crate::world::{PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetWorld, WalkerView, WorldError};
 
 /// Why a street scene could not be made.
@@ -63,12 +64,11 @@ pub struct StepOptions {
 }
 
 /// A city: every patch placed and loaded at once (the top-down world), with the map's
-/// building footprints.
+/// look (footprints, heights, courtyards, the ground of each cell).
 pub struct CityWorld {
     pub population: Population,
     pub placed: Vec<Placed>,
-    /// Counter-clockwise footprints, world metres.
-    pub buildings: Vec<Vec<DVec2>>,
+    pub drawing: CityDrawing,
 }
 
 /// Where the walkers come from.
@@ -119,11 +119,11 @@ impl WorldScene {
         Ok(Self::with(Source::Street(Box::new(world)), crowd))
     }
 
-    /// A city of `placed` patches (period `period`), with its buildings; walkers behave as the
-    /// shipped street recipe says.
+    /// A city of `placed` patches (period `period`) drawn as `drawing` says; walkers behave
+    /// as the shipped street recipe says.
     pub fn city(
         placed: Vec<Placed>,
-        buildings: Vec<Vec<DVec2>>,
+        drawing: CityDrawing,
         period: f64,
         time: f64,
         behaviour: &crate::world::BehaviourRecipe,
@@ -140,7 +140,7 @@ impl WorldScene {
         for p in &placed {
             population.load(p.clone());
         }
-        Ok(Self::with(Source::City(Box::new(CityWorld { population, placed, buildings })), crowd))
+        Ok(Self::with(Source::City(Box::new(CityWorld { population, placed, drawing })), crowd))
     }
 
     fn with(source: Source, crowd: CrowdBodies) -> Self {
@@ -306,28 +306,7 @@ impl WorldScene {
         let origin = self.origin;
         let frame = |p: Vec2, patch_origin: DVec2| to_render(patch_origin + p.as_dvec2(), origin);
         if let Source::City(c) = &self.source {
-            // One ground under the whole city, the buildings from the map's footprints.
-            let (lo, hi) = c
-                .placed
-                .iter()
-                .flat_map(|p| p.patch.polygon.vertices().iter().map(move |v| p.origin + v.as_dvec2()))
-                .chain(c.buildings.iter().flatten().copied())
-                .fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(p), hi.max(p)));
-            if lo.x <= hi.x {
-                let (a, b) = (to_render(lo, origin), to_render(hi, origin));
-                let material = if effects.ground_detail { Material::Cobblestone } else { Material::Plain };
-                s.ground([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], [0.55, 0.52, 0.48], material);
-            }
-            if effects.objects {
-                for (i, footprint) in c.buildings.iter().enumerate() {
-                    let (lo, hi) =
-                        footprint.iter().fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-                    let (a, b) = (to_render(lo, origin), to_render(hi, origin));
-                    let u = (mix(i as u64, 0xb1d9) >> 40) as f32 / (1u64 << 24) as f32;
-                    let colour = [0.55 + 0.3 * u, 0.5 + 0.2 * u, 0.45 + 0.1 * (1.0 - u)];
-                    s.block([a.x.min(b.x), a.z.min(b.z)], [a.x.max(b.x), a.z.max(b.z)], 8.0 + 12.0 * u, colour);
-                }
-            }
+            draw_city(&mut s, &c.drawing, origin, effects);
         }
         let street = matches!(self.source, Source::Street(_));
         for (id, patch_origin, base, patch) in loaded(&self.source) {
@@ -395,6 +374,66 @@ impl WorldScene {
             }
         }
         self.overlay = overlay;
+    }
+}
+
+/// Building colours (linear RGB): brick, ochre, sand, terracotta, cream, red-brown. A few,
+/// so that a city's buildings are a few merged meshes.
+const FACADES: [[f32; 3]; 6] = [
+    [0.55, 0.27, 0.2],
+    [0.7, 0.52, 0.3],
+    [0.76, 0.68, 0.52],
+    [0.66, 0.38, 0.26],
+    [0.82, 0.76, 0.62],
+    [0.48, 0.25, 0.2],
+];
+
+/// Height (m) of a building the map gives none: 2 to 6 storeys, seeded by its index.
+fn default_height(i: usize) -> f64 {
+    let u = (mix(i as u64, 0x6e16) >> 40) as f64 / (1u64 << 24) as f64;
+    crate::world::city::STOREY_HEIGHT * (2.0 + (5.0 * u).floor())
+}
+
+/// The city's look into `s`: a ground beyond the map (so the horizon is not sky), every cell's
+/// ground by its kind, the courtyards' ground, and (with objects on) the buildings extruded.
+/// A ring the triangulator refuses is left out, never a panic.
+fn draw_city(s: &mut Statics, drawing: &CityDrawing, origin: DVec2, effects: &Effects) {
+    let plan = |ring: &[DVec2]| -> Vec<Vec2> {
+        ring.iter()
+            .map(|p| {
+                let r = to_render(*p, origin);
+                Vec2::new(r.x, r.z)
+            })
+            .collect()
+    };
+    let material = |m: Material| if effects.ground_detail { m } else { Material::Plain };
+    let (lo, hi) = drawing.boundary.iter().fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    if lo.x <= hi.x {
+        let (lo, hi) = (lo - 400.0, hi + 400.0);
+        let around = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
+        // 3 cm below the cells: no depth fight where they overlap.
+        let _ = s.ground_polygon(&plan(&around), &[], -0.03, [0.36, 0.4, 0.3], Material::Plain);
+    }
+    for (ring, kind) in &drawing.grounds {
+        let (colour, m) = match kind {
+            GroundKind::Pavement => ([0.62, 0.6, 0.56], Material::Paving),
+            GroundKind::Road => ([0.32, 0.32, 0.34], Material::Asphalt),
+            GroundKind::Square => ([0.55, 0.52, 0.48], Material::Cobblestone),
+        };
+        let _ = s.ground_polygon(&plan(ring), &[], 0.0, colour, material(m));
+    }
+    for b in &drawing.buildings {
+        for yard in &b.detail.courtyards {
+            let _ = s.ground_polygon(&plan(yard), &[], 0.0, [0.3, 0.5, 0.22], material(Material::Grass));
+        }
+    }
+    if effects.objects {
+        for (i, b) in drawing.buildings.iter().enumerate() {
+            let height = b.detail.height.unwrap_or_else(|| default_height(i)) as f32;
+            let colour = FACADES[(mix(i as u64, 0xb1d9) % FACADES.len() as u64) as usize];
+            let yards: Vec<Vec<Vec2>> = b.detail.courtyards.iter().map(|y| plan(y)).collect();
+            let _ = s.extruded(&plan(&b.footprint), &yards, height, colour);
+        }
     }
 }
 

@@ -1,9 +1,11 @@
 //! Planar geometry used by patches: convex polygons, segments and exact closest-approach
-//! queries between linearly moving points. Pure; knows nothing of patterns or crowds.
+//! queries between linearly moving points; and the triangles of a footprint with holes, for
+//! drawing a map. Pure; knows nothing of patterns or crowds.
 
 mod motion;
 mod polygon;
 mod segment;
+mod triangulate;
 
 pub use motion::{Chunks, Motion, closest_approach, closest_approach_below};
 
@@ -19,4 +21,7 @@ pub fn localize(world: &[DVec2]) -> (DVec2, Vec<Vec2>) {
     (origin, world.iter().map(|p| (*p - origin).as_vec2()).collect())
 }
 pub use polygon::{ConvexPolygon, PolygonError};
-pub use segment::{point_in_polygon, point_segment_distance, segment_polygon_distance, segment_segment_distance};
+pub use segment::{
+    point_in_polygon, point_segment_distance, ring_contains, segment_polygon_distance, segment_segment_distance,
+};
+pub use triangulate::{TriangulateError, triangulate_polygon};

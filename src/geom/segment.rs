@@ -67,9 +67,44 @@ pub fn point_in_polygon(p: DVec2, polygon: &[Vec2]) -> bool {
     inside
 }
 
+/// Whether `p` lies inside `ring` (f64, either orientation, unclosed) by the even–odd rule;
+/// points on the ring may go either way.
+#[must_use]
+pub fn ring_contains(ring: &[DVec2], p: DVec2) -> bool {
+    let mut inside = false;
+    let mut j = ring.len().wrapping_sub(1);
+    for i in 0..ring.len() {
+        let (a, b) = (ring[i], ring[j]);
+        // Divides by (a.y − b.y) only when the edge straddles p.y, so never by 0.
+        if (a.y > p.y) != (b.y > p.y) && p.x < b.x + (p.y - b.y) * (a.x - b.x) / (a.y - b.y) {
+            inside = !inside;
+        }
+        j = i;
+    }
+    inside
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A concave ring (a U) in both orientations against points found by hand.
+    #[test]
+    fn ring_contains_follows_even_odd_in_a_concave_ring() {
+        let mut u: Vec<DVec2> =
+            [(0.0, 0.0), (9.0, 0.0), (9.0, 9.0), (6.0, 9.0), (6.0, 3.0), (3.0, 3.0), (3.0, 9.0), (0.0, 9.0)]
+                .iter()
+                .map(|&(x, y)| DVec2::new(x, y))
+                .collect();
+        for _ in 0..2 {
+            assert!(ring_contains(&u, DVec2::new(1.5, 8.0)));
+            assert!(ring_contains(&u, DVec2::new(4.5, 1.5)));
+            assert!(!ring_contains(&u, DVec2::new(4.5, 6.0)), "inside the U's notch");
+            assert!(!ring_contains(&u, DVec2::new(10.0, 1.0)));
+            assert!(!ring_contains(&[], DVec2::ZERO));
+            u.reverse();
+        }
+    }
 
     #[test]
     fn crossing_segments_touch() {

@@ -111,13 +111,62 @@ impl CityBuild {
     }
 }
 
-/// Where a camera overlooking the whole of `map` stands (x east, y up, z south, metres) and
-/// how far it looks down (pitch, radians): back from the middle by 0.6 of the map's larger
-/// side, as high as 0.45 of it.
+/// Side (m) of the squares [`first_view`] counts walkers in.
+const VIEW_BIN: f64 = 20.0;
+/// The first view looks at a spot within this distance (m) of a façade: a street, not the
+/// middle of a square.
+const VIEW_STREET: f64 = 15.0;
+/// How far back and up (m) the first view stands from the spot it looks at.
+const VIEW_BACK: f64 = 50.0;
+const VIEW_UP: f64 = 30.0;
+
+/// Where the city window's camera starts: its eye (x east, y up, z south, metres), yaw
+/// (radians about +y, 0 looks east) and pitch (radians, negative looks down). It looks down at
+/// the busiest street of the map's middle — the 20 m square whose 3 × 3 neighbourhood holds
+/// the most walkers' trajectories, among those within a quarter of the map's larger side of
+/// its centre and `VIEW_STREET` of a façade (ties to the nearest the centre) — from `VIEW_BACK` away and `VIEW_UP` high, so that the first
+/// view shows streets, buildings and people from above the roofs. Of the eight compass
+/// directions (east first) it looks along the first whose eye and half-way point stand over
+/// free space, not over a building. With no walker anywhere it looks at the map's centre.
 #[must_use]
-pub fn overview_eye(map: &CityMap) -> (DVec3, f64) {
+pub fn first_view(map: &CityMap, placed: &[super::Placed]) -> (DVec3, f64, f64) {
     let (lo, hi) = map.boundary.iter().fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-    let centre = (lo + hi) * 0.5;
-    let size = (hi - lo).max_element().max(20.0);
-    (DVec3::new(centre.x - 0.6 * size, 0.45 * size, -centre.y), -0.55)
+    let centre = if lo.x <= hi.x { (lo + hi) * 0.5 } else { DVec2::ZERO };
+    let reach = 0.25 * (hi - lo).max_element().max(VIEW_BIN);
+    let bin = |p: DVec2| ((p.x / VIEW_BIN).floor() as i64, (p.y / VIEW_BIN).floor() as i64);
+    let mut walkers: std::collections::BTreeMap<(i64, i64), usize> = std::collections::BTreeMap::new();
+    for p in placed {
+        let v = p.patch.polygon.vertices();
+        let c = p.origin + v.iter().map(|q| q.as_dvec2()).sum::<DVec2>() / v.len().max(1) as f64;
+        *walkers.entry(bin(c)).or_default() += p.patch.trajectories.len();
+    }
+    let middle = |&(x, y): &(i64, i64)| DVec2::new((x as f64 + 0.5) * VIEW_BIN, (y as f64 + 0.5) * VIEW_BIN);
+    let score = |&(x, y): &(i64, i64)| {
+        let mut n = 0;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                n += walkers.get(&(x + dx, y + dy)).copied().unwrap_or(0);
+            }
+        }
+        n
+    };
+    let boxes = super::city::building_boxes(map);
+    let on_a_street = |p: DVec2| super::city::facade_distance(map, &boxes, p, VIEW_STREET) < VIEW_STREET;
+    let best = walkers
+        .keys()
+        .filter(|b| middle(b).distance(centre) <= reach && on_a_street(middle(b)))
+        .map(|b| (score(b), b))
+        .filter(|(n, _)| *n > 0)
+        .max_by(|(na, a), (nb, b)| na.cmp(nb).then(middle(b).distance(centre).total_cmp(&middle(a).distance(centre))));
+    let target = best.map_or(centre, |(_, b)| middle(b));
+    let over_building = |p: DVec2| map.buildings.iter().any(|b| crate::geom::ring_contains(b, p));
+    let yaw = (0..8)
+        .map(|k| f64::from(k) * std::f64::consts::FRAC_PI_4)
+        .find(|&yaw| {
+            let back = DVec2::from_angle(yaw) * VIEW_BACK;
+            !over_building(target - back) && !over_building(target - 0.5 * back)
+        })
+        .unwrap_or(0.0);
+    let eye = target - DVec2::from_angle(yaw) * VIEW_BACK;
+    (DVec3::new(eye.x, VIEW_UP, -eye.y), yaw, -(VIEW_UP / VIEW_BACK).atan())
 }

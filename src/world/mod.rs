@@ -26,7 +26,7 @@ mod view;
 
 pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache, cache_identity, default_cache_path};
 pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
-pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, overview_eye};
+pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, first_view};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
 pub use error::WorldError;
 pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};

@@ -139,8 +139,9 @@ pub(crate) fn open_street(
 pub(crate) fn open_city(data: DataSet, args: crate::args::CityArgs) -> Result<ExitCode> {
     use crowdpatch::app::WorldScene;
     use crowdpatch::app::{CameraMode, CameraRig};
+    use crowdpatch::world::city::CityDrawing;
     use crowdpatch::world::city::MapOptions;
-    use crowdpatch::world::{StreetRecipe, overview_eye};
+    use crowdpatch::world::{StreetRecipe, first_view};
 
     let crate::args::CityArgs { map, boundary, metres, margin, seed, window, .. } = args;
     check_window(&window)?;
@@ -148,11 +149,12 @@ pub(crate) fn open_city(data: DataSet, args: crate::args::CityArgs) -> Result<Ex
     let map_opts = MapOptions { metres, margin, ..MapOptions::default() };
     let build = crate::commands::build_city(&data, &map, boundary.as_deref(), &map_opts, seed, false)?;
     let behaviour = StreetRecipe::endless_street(&data)?.behaviour;
-    let (position, pitch) = overview_eye(&build.map);
-    let start = CameraRig { mode: CameraMode::Fly, position, yaw: 0.0, pitch, ..CameraRig::default() };
+    let (position, yaw, pitch) = first_view(&build.map, &build.city.patches);
+    let start = CameraRig { mode: CameraMode::Fly, position, yaw, pitch, ..CameraRig::default() };
     println!("{}: {} cells, {} buildings", map.display(), build.city.patches.len(), build.map.buildings.len());
     let period = crowdpatch::world::CityOptions { seed, ..Default::default() }.period;
-    let mut scene = WorldScene::city(build.city.patches, build.map.buildings, period, 0.0, &behaviour, &assets)?;
+    let drawing = CityDrawing::new(&build.map, &build.cells);
+    let mut scene = WorldScene::city(build.city.patches, drawing, period, 0.0, &behaviour, &assets)?;
     apply_mix(&window, &assets, &mut scene)?;
     run(&window, &assets, scene, &format!("crowdpatch — {}", map.display()), Some(start))
 }

@@ -10,7 +10,7 @@ use super::passes::Recorder;
 use super::pipelines::Pipelines;
 use super::prepare::{PreparedFrame, frame_light_box};
 use super::skinning::ComputeSkinning;
-use super::static_meshes::{StaticMesh, static_meshes, upload_statics};
+use super::static_meshes::{StaticSet, static_meshes, upload_statics};
 use super::timing::Timing;
 use super::uniform::{FrameUniform, frame_uniform};
 use crate::crowd::frame::Instance;
@@ -44,7 +44,7 @@ pub struct CrowdRenderer {
     palette_group: wgpu::BindGroup,
     rigid_group: wgpu::BindGroup,
     atlas_group: wgpu::BindGroup,
-    static_meshes: Vec<StaticMesh>,
+    static_meshes: StaticSet,
     compute: ComputeSkinning,
     timing: Option<Timing>,
     /// The CPU stages (LOD selection, animation) this renderer consumes; after a frame its
@@ -304,7 +304,7 @@ impl CrowdRenderer {
     fn recorder<'p>(&'p self, compute_mode: bool, timing: Option<&'p Timing>) -> Recorder<'p> {
         Recorder {
             pipelines: &self.pipelines,
-            static_meshes: &self.static_meshes,
+            static_meshes: &self.static_meshes.meshes,
             templates: &self.assets.templates,
             groups: &self.conductor.slots.groups,
             accessory_groups: &self.conductor.animator.accessory_groups,

@@ -10,14 +10,23 @@
 //! first), each edge labelled shared, façade or boundary. `limits` bounds every size the
 //! input controls (region, vertices, cells), checked before the work it bounds; a boundary
 //! that keeps no building, or leaves no free space a walker fits in, is an error, never an
-//! empty city.
+//! empty city. `drawing` says what the city looks like (footprints, heights, courtyards, the
+//! ground of each cell) for a renderer.
 
+mod drawing;
 mod error;
 mod limits;
 mod map;
 mod partition;
+mod synthetic;
 
+pub use drawing::{CityDrawing, DrawnBuilding, GroundKind, PAVEMENT_WIDTH, SQUARE_OPENNESS, ground_kind};
+pub(crate) use drawing::{building_boxes, facade_distance};
 pub use error::CityError;
 pub use limits::{MAX_CELLS, MAX_REGION_AREA, MAX_REGION_SIDE, MAX_RING_VERTICES, MAX_VERTICES};
-pub use map::{CityMap, EARTH_RADIUS, MapOptions, MapStats, free_space, parse_map, project_lonlat, read_map};
+pub use map::{
+    BuildingDetail, CityMap, EARTH_RADIUS, MapOptions, MapStats, STOREY_HEIGHT, free_space, parse_map, project_lonlat,
+    read_map,
+};
 pub use partition::{Cell, CellEdge, MAX_CELL_DIAMETER, Partition, PartitionStats, THIN_WIDTH, partition};
+pub use synthetic::synthetic_district;

@@ -585,7 +585,7 @@ mod tests {
     }
 
     fn map(buildings: Vec<Vec<DVec2>>, boundary: Vec<DVec2>) -> CityMap {
-        CityMap { buildings, boundary, origin_lonlat: None, stats: Default::default() }
+        CityMap { buildings, boundary, origin_lonlat: None, details: vec![], stats: Default::default() }
     }
 
     #[test]

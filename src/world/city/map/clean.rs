@@ -7,6 +7,7 @@ use geo::algorithm::buffer::{BufferStyle, LineJoin};
 use geo::{Area, BooleanOps, Buffer, Contains, Intersects, MultiPolygon, Polygon, unary_union};
 use glam::DVec2;
 
+use super::details::{Storeys, attach, holes_of, point_inside};
 use super::geojson::{RawPolygon, check_lonlat, read_polygons};
 use super::model::{CityMap, MapOptions, MapStats, check_options};
 use super::project::project_lonlat;
@@ -51,6 +52,19 @@ pub fn parse_map(
     };
 
     let polygons = snap_buildings(&raw, &project, opts, &mut stats);
+    // For drawing: each input footprint's height and every input courtyard, projected.
+    let heights: Vec<Storeys> = raw
+        .iter()
+        .filter_map(|r| {
+            let ring: Vec<DVec2> = r.exterior.iter().map(|p| project(*p)).collect();
+            Some(Storeys { inside: point_inside(&ring)?, height: r.height? })
+        })
+        .collect();
+    let mut courtyards: Vec<Vec<DVec2>> = raw
+        .iter()
+        .flat_map(|r| r.holes.iter())
+        .filter_map(|h| snap_ring(&h.iter().map(|p| project(*p)).collect::<Vec<_>>(), opts.snap, &mut 0))
+        .collect();
 
     let boundary_ring = match &raw_boundary {
         Some((b, bsource)) => boundary_from(b, bsource, &project, opts)?,
@@ -63,11 +77,13 @@ pub fn parse_map(
 
     let inside = unite_inside(&polygons, &boundary_poly, &mut stats);
     let kept = inside.len();
-    let filled = close_and_fill(inside, &boundary_ring, &boundary_poly, opts, &mut stats);
+    let filled = close_and_fill(inside, &boundary_ring, &boundary_poly, opts, &mut courtyards, &mut stats);
     let out = weld_and_order(&filled, &boundary_ring, opts, &mut stats);
     stats.gap_merged = kept.saturating_sub(out.len());
     stats.buildings = out.len();
-    Ok(CityMap { buildings: out, boundary: boundary_ring, origin_lonlat, stats })
+    let (details, kept_courtyards) = attach(&out, &heights, courtyards);
+    stats.courtyards = kept_courtyards;
+    Ok(CityMap { buildings: out, boundary: boundary_ring, details, origin_lonlat, stats })
 }
 
 /// The boundary file's polygons as read, and its name.
@@ -139,7 +155,7 @@ fn snap_buildings(
     // A self-intersecting ring (a bow tie) is made valid by the non-zero rule.
     let mut polygons = Vec::new();
     for r in raw {
-        stats.holes_filled += r.holes;
+        stats.holes_filled += r.holes.len();
         let ring: Vec<DVec2> = r.exterior.iter().map(|p| project(*p)).collect();
         let repaired =
             snap_ring(&ring, opts.snap, &mut stats.vertices_snapped).map(|r| repair(&to_polygon(&r), opts.snap));
@@ -188,12 +204,14 @@ fn unite_inside(polygons: &[Polygon], boundary_poly: &Polygon, stats: &mut MapSt
 }
 
 /// The buildings with gaps narrower than a walker closed (to each other and to the
-/// boundary), clipped to the boundary, their holes filled and united once more.
+/// boundary), clipped to the boundary, their holes filled (and added to `yards`) and united
+/// once more.
 fn close_and_fill(
     inside: Vec<Polygon>,
     boundary_ring: &[DVec2],
     boundary_poly: &Polygon,
     opts: &MapOptions,
+    yards: &mut Vec<Vec<DVec2>>,
     stats: &mut MapStats,
 ) -> MultiPolygon {
     // Closing: gaps narrower than a walker, between buildings or to the boundary, are filled.
@@ -216,6 +234,7 @@ fn close_and_fill(
         .into_iter()
         .map(|p| {
             stats.holes_filled += p.interiors().len();
+            yards.extend(holes_of(&p));
             Polygon::new(p.exterior().clone(), vec![])
         })
         .collect();

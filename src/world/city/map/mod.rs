@@ -15,6 +15,8 @@
 //!   of area are dropped (counted in [`MapStats::degenerate_dropped`]).
 //! * **Holes** (courtyards) are filled: a courtyard is not reachable from the street, so it
 //!   is not walkable space. The same holds for free space that buildings enclose completely.
+//!   Both are kept in [`BuildingDetail::courtyards`] for drawing, with each building's height
+//!   from the map's `height` or `building:levels` properties ([`STOREY_HEIGHT`] a storey).
 //! * **Overlapping or touching buildings** are united (geo's `BooleanOps`), so buildings are
 //!   disjoint.
 //! * **Gaps narrower than a walker** (`min_gap`, 0.6 m by default) between two buildings, or
@@ -36,6 +38,7 @@
 //! the partition) uses, [`model`] holds the options, counts and the cleaned map.
 
 mod clean;
+mod details;
 mod geojson;
 pub(super) mod model;
 mod project;
@@ -43,6 +46,7 @@ pub(super) mod ring;
 pub(super) mod weld;
 
 pub use clean::{parse_map, read_map};
-pub use model::{CityMap, MapOptions, MapStats};
+pub use geojson::STOREY_HEIGHT;
+pub use model::{BuildingDetail, CityMap, MapOptions, MapStats};
 pub use project::{EARTH_RADIUS, project_lonlat};
 pub use ring::free_space;

@@ -48,6 +48,22 @@ pub struct MapStats {
     pub outside_dropped: usize,
     /// Buildings in the cleaned map.
     pub buildings: usize,
+    /// Features whose `height` or `building:levels` is not a positive number up to 1 km:
+    /// their buildings get the default height.
+    pub heights_unreadable: usize,
+    /// Courtyards (input holes and yards that buildings enclose) kept for drawing.
+    pub courtyards: usize,
+}
+
+/// What the map says of one building beyond the ring walkers avoid, for drawing it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BuildingDetail {
+    /// Metres: the tallest `height` (or `building:levels` × 3 m) of the input footprints
+    /// inside this building; `None` where the map gives none.
+    pub height: Option<f64>,
+    /// Counter-clockwise rings inside the building ring: its courtyards and the yards that
+    /// buildings enclose. Filled for walking (no street reaches them), drawn as open ground.
+    pub courtyards: Vec<Vec<DVec2>>,
 }
 
 /// A cleaned city map in local metres.
@@ -58,6 +74,9 @@ pub struct CityMap {
     pub buildings: Vec<Vec<DVec2>>,
     /// The walkable area's outer limit, counter-clockwise.
     pub boundary: Vec<DVec2>,
+    /// One per building, in order (heights and courtyards for drawing); empty for a map
+    /// made in code.
+    pub details: Vec<BuildingDetail>,
     /// The lon/lat (degrees) of the local origin, when the input was lon/lat.
     pub origin_lonlat: Option<(f64, f64)>,
     /// What cleaning did to the input.
