@@ -113,7 +113,7 @@ fn the_district_fixture_is_the_generators_output_and_has_heights_and_courtyards(
 fn the_first_view_looks_down_at_a_busy_street_from_over_free_space() {
     let map = example();
     let city = city_of(&map, 1);
-    let (eye, yaw, pitch) = crowdpatch::world::first_view(&map, &city.patches);
+    let (eye, yaw, pitch) = crowdpatch::world::first_view(&map, &crowdpatch::world::walker_spots(&city.patches));
     assert!(eye.is_finite() && yaw.is_finite() && pitch < -0.3 && pitch > -1.2, "{eye} {yaw} {pitch}");
     assert!((20.0..=60.0).contains(&eye.y), "eye {} m up", eye.y);
     let ground = glam::DVec2::new(eye.x, -eye.z);

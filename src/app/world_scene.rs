@@ -4,6 +4,7 @@
 //! by the window, the headless measurements and the effects test, so all three draw the same
 //! thing.
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -19,7 +20,9 @@ use crate::render::{Material, Statics};
 use crate::seed::mix;
 pub use crate::world::SimulationView;
 use crate::world::city::{CityDrawing, GroundKind};
-use crate::world::{PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetWorld, WalkerView, WorldError};
+use crate::world::{
+    CityStream, PatchLibrary, Placed, Population, StreetConfig, StreetLayout, StreetWorld, WalkerView, WorldError,
+};
 
 /// Why a street scene could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -67,9 +70,21 @@ pub struct StepOptions {
 /// look (footprints, heights, courtyards, the ground of each cell).
 pub struct CityWorld {
     pub population: Population,
-    pub placed: Vec<Placed>,
+    /// The loaded patches, by id.
+    pub placed: BTreeMap<u64, Placed>,
     pub drawing: CityDrawing,
+    /// The streaming worker of a streamed city (`None`: every patch was loaded at once).
+    pub stream: Option<CityStream>,
 }
+
+/// A streamed city lets a loaded patch go when the spot the camera looks at is this much
+/// (m) farther from it than the stream's radius: hysteresis against loading and letting go
+/// the same cells as the camera turns.
+pub const CITY_KEEP_MARGIN: f64 = 80.0;
+
+/// Where a streamed city generates around: this far (m) ahead of the eye along its view,
+/// on the ground, so that the cells the camera looks at come first.
+pub const CITY_LOOK_AHEAD: f64 = 60.0;
 
 /// Where the walkers come from.
 pub enum Source {
@@ -129,6 +144,24 @@ impl WorldScene {
         behaviour: &crate::world::BehaviourRecipe,
         assets: &Assets,
     ) -> Result<Self, SceneBuildError> {
+        Self::streamed_city(placed, None, drawing, period, time, behaviour, assets)
+    }
+
+    /// A city streamed around the camera by `stream` (`None`: `placed` is the whole city),
+    /// starting with `placed` loaded.
+    ///
+    /// # Errors
+    /// A period or time that is not finite (or a period ≤ 0), or a behaviour the motion kits
+    /// cannot play.
+    pub fn streamed_city(
+        placed: Vec<Placed>,
+        stream: Option<CityStream>,
+        drawing: CityDrawing,
+        period: f64,
+        time: f64,
+        behaviour: &crate::world::BehaviourRecipe,
+        assets: &Assets,
+    ) -> Result<Self, SceneBuildError> {
         if !(period.is_finite() && period > 0.0 && time.is_finite()) {
             return Err(WorldError::Recipe(format!(
                 "city period {period} s and time {time} s must be finite, period > 0"
@@ -140,7 +173,8 @@ impl WorldScene {
         for p in &placed {
             population.load(p.clone());
         }
-        Ok(Self::with(Source::City(Box::new(CityWorld { population, placed, drawing })), crowd))
+        let placed = placed.into_iter().map(|p| (p.id, p)).collect();
+        Ok(Self::with(Source::City(Box::new(CityWorld { population, placed, drawing, stream })), crowd))
     }
 
     fn with(source: Source, crowd: CrowdBodies) -> Self {
@@ -217,6 +251,28 @@ impl WorldScene {
             Source::City(c) => {
                 if !time.is_finite() {
                     return Err(WorldError::Recipe(format!("time {time} s must be finite")));
+                }
+                if let Some(stream) = &mut c.stream {
+                    let ahead = options.view.map_or(DVec2::ZERO, |v| {
+                        let f = DVec2::new(v.forward.x, -v.forward.z);
+                        f.try_normalize().unwrap_or(DVec2::ZERO) * CITY_LOOK_AHEAD
+                    });
+                    let at = DVec2::new(eye.x, -eye.z) + ahead;
+                    for p in stream.take_ready()? {
+                        // Made again (a neighbour's failure emptied an edge): replaced.
+                        c.population.evict(p.id);
+                        c.population.load(p.clone());
+                        c.placed.insert(p.id, p);
+                    }
+                    let keep = stream.radius + CITY_KEEP_MARGIN;
+                    let far: Vec<u64> =
+                        c.placed.values().filter(|p| p.bounding_circle().0.distance(at) > keep).map(|p| p.id).collect();
+                    for id in far {
+                        c.population.evict(id);
+                        c.placed.remove(&id);
+                        stream.release(id);
+                    }
+                    stream.request(at);
                 }
                 c.population.advance(time);
             }
@@ -455,7 +511,7 @@ fn loaded(source: &Source) -> Vec<(u64, DVec2, &str, &Patch)> {
                 .collect()
         }
         Source::City(c) => {
-            c.placed.iter().map(|p| (p.id, p.origin, p.patch.template.as_str(), p.patch.as_ref())).collect()
+            c.placed.values().map(|p| (p.id, p.origin, p.patch.template.as_str(), p.patch.as_ref())).collect()
         }
     }
 }

@@ -59,6 +59,7 @@ pub fn write_report_index(out: &Path) -> Result<PathBuf, OutputError> {
             Some("accuracy.png"),
         ),
         ("world.md", "Worlds: pattern variety and view distance, against streaming cost", Some("world.png")),
+        ("city-scale.md", "The city at scale: streamed and built", None),
         ("assets.md", "Virtual humans: Table 7.1 on our data", None),
         (
             "render.md",

@@ -3,6 +3,7 @@
 
 mod accuracy;
 mod assets;
+mod city_scale;
 mod files;
 mod plot;
 mod realism;
@@ -15,6 +16,7 @@ pub use accuracy::{
     crowd_statistics, max_acceleration_over, run_accuracy,
 };
 pub use assets::{AssetsReport, LodSize, RepresentationStorage, assets_markdown, assets_report};
+pub use city_scale::{CityScaleOptions, CityScaleRow, city_scale_markdown, run_city_scale};
 pub use files::{ReportPage, anchor, ensure_dir, write_page, write_report_index};
 pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 pub use realism::{

@@ -159,86 +159,207 @@ pub fn build_city_with_progress(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<City, WorldError> {
     let started = Instant::now();
-    refuse(partition)?;
-    let template = data.template(&opts.template).map_err(WorldError::Recipe)?;
-    let bare = PatchTemplate { statics: Vec::new(), endogenous: Vec::new(), ..template.clone() };
-    let cells = &partition.cells;
-    let locals = localize_cells(cells)?;
-    let mut stats =
-        CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
-    let mut rounds = Rounds {
-        emptied: thin_edges(cells),
-        patches: vec![None; cells.len()],
-        todo: (0..cells.len()).collect(),
-        bare_cells: BTreeSet::new(),
-    };
-    let total = cells.len();
-    // The most cells ever reported done. Reports are made under the lock, so that a thread
-    // never delivers an older count after a newer one.
-    let reported = Mutex::new(0usize);
-    let report = |done: usize| {
-        let mut last = reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        if done > *last {
-            *last = done;
-            progress(done, total);
+    if partition.cells.len() > MAX_CELLS {
+        return Err(CityError::TooManyCells {
+            cells: partition.cells.len(),
+            limit: MAX_CELLS,
+            free_area: partition.free_area,
         }
-    };
-    while !rounds.todo.is_empty() {
-        stats.rounds += 1;
-        let list: Vec<usize> = rounds.todo.iter().copied().collect();
-        // Cells outside `todo` hold a patch; each success this round adds one.
-        let done_this_round = AtomicUsize::new(total - list.len());
-        // Failures are judged against the edges as this round generated them: an edge another
-        // cell emptied meanwhile already changed this cell's input.
-        let round_emptied = rounds.emptied.clone();
-        let inputs: Vec<(usize, PatchInput)> = list
-            .iter()
-            .map(|&i| Ok((i, cell_input(partition, &locals, i, &rounds.emptied, data, opts)?)))
-            .collect::<Result<_, WorldError>>()?;
-        let results: Vec<(usize, Result<Patch, WorldError>)> = inputs
-            .par_iter()
-            .map(|(i, input)| {
-                let use_bare = cells[*i].thin || rounds.bare_cells.contains(i);
-                let t = if use_bare { &bare } else { template };
-                let made = generate_key(&format!("city cell {i}"), input, t, data, &opts.config).map(|(p, _)| p);
-                if made.is_ok() {
-                    report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
-                }
-                (*i, made)
-            })
-            .collect();
-        rounds.todo.clear();
-        for (i, result) in results {
-            match result {
-                Ok(p) => rounds.patches[i] = Some(Arc::new(p)),
-                Err(WorldError::Generate { source, .. }) => {
-                    *stats.failures.entry(variant_name(&source)).or_insert(0) += 1;
-                    rounds.retry(i, &cells[i], &source, &round_emptied, &mut stats)?;
-                }
-                Err(e) => return Err(e),
-            }
-        }
+        .into());
     }
-    stats.bare_cells = rounds.bare_cells.len() + stats.thin_cells;
-    let placed = place_cells(cells, &mut rounds.patches, &locals, &mut stats)?;
-    stats.patches = placed.len();
-    stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
-    // Every cell holds a patch now; the final report, whatever was reported before (an
+    let mut generator = CityGenerator::new(Arc::new(partition.clone()), Arc::new(data.clone()), opts.clone())?;
+    let total = partition.cells.len();
+    generator.generate_with_progress(0..total, progress)?;
+    // Every cell holds its patch now; the final report, whatever was reported before (an
     // empty partition included).
-    let last = *reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let last = generator.reported;
     if last < total || total == 0 {
         progress(total, total);
     }
+    let mut stats = generator.stats.clone();
+    stats.bare_cells = generator.rounds.bare_cells.len() + stats.thin_cells;
+    let cells = &generator.partition.cells;
+    let placed = place_cells(cells, &mut generator.rounds.patches, &generator.locals, &mut stats)?;
+    stats.patches = placed.len();
+    stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
     Ok(City { patches: placed, stats })
 }
 
-/// Refuses, before any patch, a city too large (a partition not made by `partition`,
-/// which refuses it), one without free space, one whose buildings all fell outside its
-/// boundary (the free space is a valid plaza, but the map was surely not meant so).
+/// A city's patches made on demand, cell by cell: the offline build asks for every cell at
+/// once; the streamed city asks for the cells around the camera as it moves, so that cells
+/// nobody comes near are never generated (book 7.7: levels of simulation).
+///
+/// Each call runs generation rounds over the cells asked for and those that already hold a
+/// patch: a failure empties edges (as the module doc says), the cells across them that hold a patch
+/// are made again, those that hold none get the empty edge when they are first asked for.
+/// Given the same sequence of calls the result is the same whatever the thread count; which
+/// edges a failure empties can depend on the order cells were asked for (a cell fails or not
+/// given the edges emptied so far), so a streamed city may differ from the offline build
+/// of the same map at a few edges (measured by `report city-scale`).
+pub struct CityGenerator {
+    partition: Arc<Partition>,
+    data: Arc<DataSet>,
+    opts: CityOptions,
+    template: PatchTemplate,
+    /// The template without objects, for thin cells and cells too small for objects.
+    bare: PatchTemplate,
+    locals: Vec<(DVec2, ConvexPolygon)>,
+    rounds: Rounds,
+    stats: CityStats,
+    /// The most cells ever reported done.
+    reported: usize,
+}
+
+impl CityGenerator {
+    /// A generator for `partition`'s cells; no patch is generated yet.
+    ///
+    /// # Errors
+    /// No cell a walker fits in, a map whose buildings all lie outside its boundary, a cell
+    /// that is not a usable convex polygon, or a template `data` does not hold.
+    pub fn new(partition: Arc<Partition>, data: Arc<DataSet>, opts: CityOptions) -> Result<Self, WorldError> {
+        refuse(&partition)?;
+        let template = data.template(&opts.template).map_err(WorldError::Recipe)?.clone();
+        let bare = PatchTemplate { statics: Vec::new(), endogenous: Vec::new(), ..template.clone() };
+        let cells = &partition.cells;
+        let locals = localize_cells(cells)?;
+        let stats =
+            CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
+        let rounds = Rounds {
+            emptied: thin_edges(cells),
+            patches: vec![None; cells.len()],
+            todo: BTreeSet::new(),
+            bare_cells: BTreeSet::new(),
+        };
+        Ok(Self { partition, data, opts, template, bare, locals, rounds, stats, reported: 0 })
+    }
+
+    /// The partition whose cells this generates.
+    #[must_use]
+    pub fn partition(&self) -> &Partition {
+        &self.partition
+    }
+
+    /// What generating did so far (rounds, failures, edges emptied; the per-patch counts are
+    /// filled in by the offline build only).
+    #[must_use]
+    pub fn stats(&self) -> &CityStats {
+        &self.stats
+    }
+
+    /// Cells that hold a patch.
+    #[must_use]
+    pub fn generated(&self) -> usize {
+        self.rounds.patches.iter().filter(|p| p.is_some()).count()
+    }
+
+    /// Cell `i`'s patch placed at its origin with its neighbours, once generated.
+    #[must_use]
+    pub fn placed(&self, i: usize) -> Option<Placed> {
+        let patch = self.rounds.patches.get(i)?.clone()?;
+        Some(placed_cell(&self.partition.cells, i, patch, &self.locals))
+    }
+
+    /// Generates `wanted` cells that hold no patch yet, and every cell a failure invalidates
+    /// among those that hold one; returns the cells whose patch is new or made again, in
+    /// order.
+    ///
+    /// # Errors
+    /// A cell that cannot hold even an empty patch without objects, or a pattern or template
+    /// the data set does not hold.
+    pub fn generate(&mut self, wanted: impl IntoIterator<Item = usize>) -> Result<Vec<usize>, WorldError> {
+        self.generate_with_progress(wanted, &|_, _| {})
+    }
+
+    /// [`CityGenerator::generate`], calling `progress(done, cells)` from the workers as cells
+    /// get their patch (`done` never decreases).
+    ///
+    /// # Errors
+    /// As [`CityGenerator::generate`].
+    pub fn generate_with_progress(
+        &mut self,
+        wanted: impl IntoIterator<Item = usize>,
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Result<Vec<usize>, WorldError> {
+        let n = self.partition.cells.len();
+        let wanted: BTreeSet<usize> = wanted.into_iter().filter(|&i| i < n).collect();
+        self.rounds.todo.extend(wanted.iter().copied().filter(|&i| self.rounds.patches[i].is_none()));
+        let mut changed = BTreeSet::new();
+        // Cells that held a patch before this call: a failure next to one makes it again.
+        let live: Vec<bool> = (0..n).map(|i| self.rounds.patches[i].is_some() || wanted.contains(&i)).collect();
+        let reported = Mutex::new(self.reported);
+        let report = |done: usize| {
+            // Reports are made under the lock, so that a thread never delivers an older count
+            // after a newer one.
+            let mut last = reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            if done > *last {
+                *last = done;
+                progress(done, n);
+            }
+        };
+        let cells = &self.partition.cells;
+        while !self.rounds.todo.is_empty() {
+            // A cell nobody asked for and that held no patch waits until it is asked for.
+            self.rounds.todo.retain(|&i| live[i]);
+            if self.rounds.todo.is_empty() {
+                break;
+            }
+            self.stats.rounds += 1;
+            let list: Vec<usize> = self.rounds.todo.iter().copied().collect();
+            // Done: the cells holding a patch that this round does not make again (a cell made
+            // earlier in the last round and then queued again by a neighbour still holds its
+            // old patch).
+            let held = (0..n).filter(|&i| self.rounds.patches[i].is_some() && !self.rounds.todo.contains(&i)).count();
+            let done_this_round = AtomicUsize::new(held);
+            // Failures are judged against the edges as this round generated them: an edge another
+            // cell emptied meanwhile already changed this cell's input.
+            let round_emptied = self.rounds.emptied.clone();
+            let inputs: Vec<(usize, PatchInput)> = list
+                .iter()
+                .map(|&i| {
+                    Ok((i, cell_input(&self.partition, &self.locals, i, &self.rounds.emptied, &self.data, &self.opts)?))
+                })
+                .collect::<Result<_, WorldError>>()?;
+            let rounds = &self.rounds;
+            let (template, bare, data, config) = (&self.template, &self.bare, &*self.data, &self.opts.config);
+            let results: Vec<(usize, Result<Patch, WorldError>)> = inputs
+                .par_iter()
+                .map(|(i, input)| {
+                    let use_bare = cells[*i].thin || rounds.bare_cells.contains(i);
+                    let t = if use_bare { bare } else { template };
+                    let made = generate_key(&format!("city cell {i}"), input, t, data, config).map(|(p, _)| p);
+                    if made.is_ok() {
+                        report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
+                    }
+                    (*i, made)
+                })
+                .collect();
+            self.rounds.todo.clear();
+            for (i, result) in results {
+                match result {
+                    Ok(p) => {
+                        self.rounds.patches[i] = Some(Arc::new(p));
+                        changed.insert(i);
+                    }
+                    Err(WorldError::Generate { source, .. }) => {
+                        *self.stats.failures.entry(variant_name(&source)).or_insert(0) += 1;
+                        self.rounds.retry(i, &cells[i], &source, &round_emptied, &mut self.stats)?;
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+        }
+        self.reported = *reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        // A cell made and then taken back (a neighbour emptied its edge) and not made again
+        // has no patch: it is not among the changed.
+        Ok(changed.into_iter().filter(|&i| self.rounds.patches[i].is_some()).collect())
+    }
+}
+
+/// Refuses, before any patch, a city without free space, or one whose buildings all fell
+/// outside its boundary (the free space is a valid plaza, but the map was surely not meant
+/// so).
 fn refuse(partition: &Partition) -> Result<(), WorldError> {
-    let refused = if partition.cells.len() > MAX_CELLS {
-        Some(CityError::TooManyCells { cells: partition.cells.len(), limit: MAX_CELLS, free_area: partition.free_area })
-    } else if partition.cells.iter().all(|c| c.thin) {
+    let refused = if partition.cells.iter().all(|c| c.thin) {
         Some(CityError::NoFreeSpace { free_area: partition.free_area })
     } else if partition.stats.buildings == 0 && partition.stats.buildings_outside > 0 {
         Some(CityError::NoBuildingInside { buildings: partition.stats.buildings_outside })
@@ -376,14 +497,8 @@ fn place_cells(
     for (i, c) in cells.iter().enumerate() {
         // Every cell left the loop with a patch.
         let patch = patches[i].take().ok_or_else(|| WorldError::Recipe(format!("city cell {i} has no patch")))?;
-        let neighbours = c
-            .edges
-            .iter()
-            .map(|a| match *a {
-                CellEdge::Shared { cell, edge } => Some((cell as u64, edge as u16)),
-                _ => None,
-            })
-            .collect();
+        let p = placed_cell(cells, i, patch, locals);
+        let patch = &p.patch;
         stats.trajectories += patch.trajectories.len();
         stats.walkers += patch.mean_walkers_present();
         for (e, a) in c.edges.iter().enumerate() {
@@ -397,9 +512,22 @@ fn place_cells(
                 _ => {}
             }
         }
-        placed.push(Placed { id: i as u64, patch, origin: locals[i].0, neighbours });
+        placed.push(p);
     }
     Ok(placed)
+}
+
+/// Cell `i`'s `patch` at its origin, with the neighbours across its shared edges.
+fn placed_cell(cells: &[Cell], i: usize, patch: Arc<Patch>, locals: &[(DVec2, ConvexPolygon)]) -> Placed {
+    let neighbours = cells[i]
+        .edges
+        .iter()
+        .map(|a| match *a {
+            CellEdge::Shared { cell, edge } => Some((cell as u64, edge as u16)),
+            _ => None,
+        })
+        .collect();
+    Placed { id: i as u64, patch, origin: locals[i].0, neighbours }
 }
 
 /// The patch input of cell `i`: its polygon (local), one pattern per edge, a seed.

@@ -113,6 +113,22 @@ impl CityBuild {
 
 /// Side (m) of the squares [`first_view`] counts walkers in.
 const VIEW_BIN: f64 = 20.0;
+
+/// A built city's patches as [`first_view`]'s spots: each patch's centre, weighted by its
+/// walkers' trajectories.
+#[must_use]
+pub fn walker_spots(placed: &[super::Placed]) -> Vec<(DVec2, usize)> {
+    placed
+        .iter()
+        .map(|p| {
+            let v = p.patch.polygon.vertices();
+            (
+                p.origin + v.iter().map(|q| q.as_dvec2()).sum::<DVec2>() / v.len().max(1) as f64,
+                p.patch.trajectories.len(),
+            )
+        })
+        .collect()
+}
 /// The first view looks at a spot within this distance (m) of a façade: a street, not the
 /// middle of a square.
 const VIEW_STREET: f64 = 15.0;
@@ -123,22 +139,22 @@ const VIEW_UP: f64 = 30.0;
 /// Where the city window's camera starts: its eye (x east, y up, z south, metres), yaw
 /// (radians about +y, 0 looks east) and pitch (radians, negative looks down). It looks down at
 /// the busiest street of the map's middle — the 20 m square whose 3 × 3 neighbourhood holds
-/// the most walkers' trajectories, among those within a quarter of the map's larger side of
+/// the most weight of `spots` (a built city's patch centres weighted by their trajectories,
+/// or a streamed city's cell centres weighted 1: cells are small where streets are narrow),
+/// among those within a quarter of the map's larger side of
 /// its centre and `VIEW_STREET` of a façade (ties to the nearest the centre) — from `VIEW_BACK` away and `VIEW_UP` high, so that the first
 /// view shows streets, buildings and people from above the roofs. Of the eight compass
 /// directions (east first) it looks along the first whose eye and half-way point stand over
 /// free space, not over a building. With no walker anywhere it looks at the map's centre.
 #[must_use]
-pub fn first_view(map: &CityMap, placed: &[super::Placed]) -> (DVec3, f64, f64) {
+pub fn first_view(map: &CityMap, spots: &[(DVec2, usize)]) -> (DVec3, f64, f64) {
     let (lo, hi) = map.boundary.iter().fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
     let centre = if lo.x <= hi.x { (lo + hi) * 0.5 } else { DVec2::ZERO };
     let reach = 0.25 * (hi - lo).max_element().max(VIEW_BIN);
     let bin = |p: DVec2| ((p.x / VIEW_BIN).floor() as i64, (p.y / VIEW_BIN).floor() as i64);
     let mut walkers: std::collections::BTreeMap<(i64, i64), usize> = std::collections::BTreeMap::new();
-    for p in placed {
-        let v = p.patch.polygon.vertices();
-        let c = p.origin + v.iter().map(|q| q.as_dvec2()).sum::<DVec2>() / v.len().max(1) as f64;
-        *walkers.entry(bin(c)).or_default() += p.patch.trajectories.len();
+    for &(at, weight) in spots {
+        *walkers.entry(bin(at)).or_default() += weight;
     }
     let middle = |&(x, y): &(i64, i64)| DVec2::new((x as f64 + 0.5) * VIEW_BIN, (y as f64 + 0.5) * VIEW_BIN);
     let score = |&(x, y): &(i64, i64)| {

@@ -10,6 +10,7 @@ pub mod city;
 mod city_patches;
 mod city_pipeline;
 mod city_store;
+mod city_stream;
 mod error;
 mod export;
 mod gltf;
@@ -25,9 +26,14 @@ mod svg;
 mod view;
 
 pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache, cache_identity, default_cache_path};
-pub use city_patches::{City, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress};
-pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, first_view};
+pub use city_patches::{
+    City, CityGenerator, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress,
+};
+pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, first_view, walker_spots};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};
+pub use city_stream::{
+    CityStream, FIRST_VIEW_RADIUS, STREAM_CHUNK, STREAM_RADIUS, cell_centres, cells_near, generate_around,
+};
 pub use error::WorldError;
 pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
 pub use gltf::{GltfError, GltfScene, GltfSummary, MAX_KEYFRAMES, gltf_scene, write_glb_points};

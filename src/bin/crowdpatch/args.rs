@@ -139,6 +139,21 @@ pub(crate) enum ReportKind {
     /// Pattern variants against library reuse and generation time; view distance against
     /// the cost of a streaming step.
     World(ReportWorldArgs),
+    /// The city at scale: made-up districts of 50 to 5,000 buildings read, partitioned,
+    /// streamed (first view, a walk) and, within a built city's limits, built offline; cells
+    /// per second and memory.
+    CityScale(ReportCityScaleArgs),
+}
+
+// Options of `report city-scale`.
+#[derive(clap::Args)]
+pub(crate) struct ReportCityScaleArgs {
+    /// Folder for city-scale.md.
+    #[arg(long, default_value = "report")]
+    pub(crate) out: PathBuf,
+    /// Print the rows as JSON too.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 // Options of `Demo`.

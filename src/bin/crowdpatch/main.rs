@@ -118,6 +118,7 @@ fn report(data: DataSet, what: Option<ReportKind>) -> Result<ExitCode> {
         Some(ReportKind::Render(a)) => reports::render(a),
         Some(ReportKind::Assets(a)) => reports::assets(a),
         Some(ReportKind::World(a)) => reports::world(&data, a),
+        Some(ReportKind::CityScale(a)) => reports::city_scale(&data, a),
         Some(ReportKind::Realism(a)) => reports::realism(data, a),
         Some(ReportKind::Accuracy(a)) => reports::accuracy(&data, a),
         #[cfg(feature = "render")]

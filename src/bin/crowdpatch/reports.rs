@@ -17,7 +17,7 @@ use crowdpatch::report::{
 use crowdpatch::report::{assets_markdown, assets_report};
 use crowdpatch::template::DataSet;
 
-use crate::args::{ReportAccuracyArgs, ReportAssetsArgs, ReportRealismArgs, ReportWorldArgs};
+use crate::args::{ReportAccuracyArgs, ReportAssetsArgs, ReportCityScaleArgs, ReportRealismArgs, ReportWorldArgs};
 #[cfg(feature = "render")]
 use crate::args::{ReportRenderArgs, ReportStreetArgs};
 
@@ -105,6 +105,23 @@ pub(crate) fn world(data: &DataSet, args: ReportWorldArgs) -> Result<ExitCode> {
     let page = write_page(&out, &ReportPage { kind: "world", title, conditions: "", body: &md, plot: true })?;
     println!("{md}");
     println!("wrote {} and {}", page.display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `report city-scale`.
+pub(crate) fn city_scale(data: &DataSet, args: ReportCityScaleArgs) -> Result<ExitCode> {
+    use crowdpatch::report::{CityScaleOptions, city_scale_markdown, run_city_scale};
+    let ReportCityScaleArgs { out, json } = args;
+    let opts = CityScaleOptions::default();
+    let rows = run_city_scale(data, &opts, &|line| eprintln!("{line}…"))?;
+    let md = city_scale_markdown(&rows, &opts);
+    let title = "The city at scale: streamed and built";
+    let page = write_page(&out, &ReportPage { kind: "city-scale", title, conditions: "", body: &md, plot: false })?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    }
+    println!("{md}");
+    println!("wrote {}", page.display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -261,6 +278,8 @@ pub(crate) fn all(data: DataSet) -> Result<ExitCode> {
     accuracy(&data, ReportAccuracyArgs { template: "street".into(), patches: 40, out: out.clone(), json: false })?;
     step("world: pattern variants and view distance");
     world(&data, ReportWorldArgs { distance: 3000.0, out: out.clone() })?;
+    step("city-scale: districts of 50 to 5,000 buildings, streamed and built");
+    city_scale(&data, ReportCityScaleArgs { out: out.clone(), json: false })?;
     step("realism: the walkers against real pedestrians");
     let r = RealismOptions::default();
     let map = PathBuf::from("maps/blocks.geojson");

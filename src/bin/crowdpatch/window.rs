@@ -133,28 +133,58 @@ pub(crate) fn open_street(
     run(args, &assets, scene, "crowdpatch — the endless street", None)
 }
 
-/// Opens a city built from a map in a window: every cell's patch, the map's buildings, a
-/// camera flying over the middle.
+/// Opens a city from a map in a window, streamed: the map read and cut into cells, the cells
+/// around the first view generated before the window opens, the rest generated around the
+/// camera on the worker as it moves (`world::CityStream`); cells nobody comes near are never
+/// generated, so any map the partition takes opens in seconds.
 #[cfg(feature = "window")]
 pub(crate) fn open_city(data: DataSet, args: crate::args::CityArgs) -> Result<ExitCode> {
+    use std::sync::Arc;
+
+    use anyhow::Context as _;
     use crowdpatch::app::WorldScene;
     use crowdpatch::app::{CameraMode, CameraRig};
-    use crowdpatch::world::city::CityDrawing;
-    use crowdpatch::world::city::MapOptions;
-    use crowdpatch::world::{StreetRecipe, first_view};
+    use crowdpatch::world::city::{CityDrawing, MapOptions, RegionLimits, partition_within, read_map};
+    use crowdpatch::world::{
+        CityGenerator, CityOptions, CityStream, FIRST_VIEW_RADIUS, STREAM_RADIUS, StreetRecipe, cell_centres,
+        cells_near, first_view, generate_around,
+    };
 
     let crate::args::CityArgs { map, boundary, metres, margin, seed, window, .. } = args;
     check_window(&window)?;
     let assets = open_assets(&window.assets)?;
-    let map_opts = MapOptions { metres, margin, ..MapOptions::default() };
-    let build = crate::commands::build_city(&data, &map, boundary.as_deref(), &map_opts, seed, false)?;
+    let map_opts = MapOptions { metres, margin, limits: RegionLimits::STREAMED, ..MapOptions::default() };
+    let spinner = crate::commands::spinner("reading the map and generating the first view…");
+    let city_map =
+        read_map(&map, boundary.as_deref(), &map_opts).with_context(|| format!("reading {}", map.display()))?;
+    let cells = partition_within(&city_map, &RegionLimits::STREAMED)
+        .with_context(|| format!("cutting the free space of {} into cells", map.display()))?;
+    let drawing = CityDrawing::new(&city_map, &cells);
     let behaviour = StreetRecipe::endless_street(&data)?.behaviour;
-    let (position, yaw, pitch) = first_view(&build.map, &build.city.patches);
+    let opts = CityOptions { seed, ..CityOptions::default() };
+    let period = opts.period;
+    let total = cells.cells.len();
+    let mut generator = CityGenerator::new(Arc::new(cells), Arc::new(data), opts)?;
+    let centres = cell_centres(&generator);
+    let spots: Vec<(glam::DVec2, usize)> = centres.iter().map(|c| (*c, 1)).collect();
+    let (position, yaw, pitch) = first_view(&city_map, &spots);
     let start = CameraRig { mode: CameraMode::Fly, position, yaw, pitch, ..CameraRig::default() };
-    println!("{}: {} cells, {} buildings", map.display(), build.city.patches.len(), build.map.buildings.len());
-    let period = crowdpatch::world::CityOptions { seed, ..Default::default() }.period;
-    let drawing = CityDrawing::new(&build.map, &build.cells);
-    let mut scene = WorldScene::city(build.city.patches, drawing, period, 0.0, &behaviour, &assets)?;
+    // The spot the first view looks at, on the ground.
+    let look = glam::DVec2::new(position.x, -position.z)
+        + glam::DVec2::from_angle(yaw) * (position.y / (-pitch).tan().max(1e-3));
+    let first = cells_near(&centres, look, FIRST_VIEW_RADIUS);
+    generate_around(&mut generator, &centres, look, FIRST_VIEW_RADIUS, |_, _, _| true)?;
+    let placed: Vec<crowdpatch::world::Placed> = first.iter().filter_map(|&i| generator.placed(i)).collect();
+    spinner.finish_and_clear();
+    println!(
+        "{}: {total} cells, {} buildings; {} cells generated for the first view, the rest streamed around the camera",
+        map.display(),
+        city_map.buildings.len(),
+        placed.len()
+    );
+    let ids: Vec<usize> = placed.iter().map(|p| p.id as usize).collect();
+    let stream = CityStream::spawn(generator, STREAM_RADIUS, ids);
+    let mut scene = WorldScene::streamed_city(placed, Some(stream), drawing, period, 0.0, &behaviour, &assets)?;
     apply_mix(&window, &assets, &mut scene)?;
     run(&window, &assets, scene, &format!("crowdpatch — {}", map.display()), Some(start))
 }

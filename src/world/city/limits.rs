@@ -53,25 +53,49 @@ pub const MAX_RING_VERTICES: usize = 10_000;
 /// generated.
 pub const MAX_CELLS: usize = 50_000;
 
+/// How large a map may be: its region's area and its cells. A built city generates every
+/// cell, so its limits are [`MAX_REGION_AREA`] and [`MAX_CELLS`]; a streamed city generates
+/// only the cells around the camera, so only the partition (≈ 0.4 kB a cell) bounds it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RegionLimits {
+    /// Largest area of the region, m².
+    pub max_area: f64,
+    /// Most cells of the partition.
+    pub max_cells: usize,
+}
+
+impl RegionLimits {
+    /// Every cell is generated: [`MAX_REGION_AREA`], [`MAX_CELLS`].
+    pub const BUILT: Self = Self { max_area: MAX_REGION_AREA, max_cells: MAX_CELLS };
+    /// Cells are generated around the camera: a 6 km × 6 km town, 1 000 000 cells (measured in
+    /// `report city-scale`: a 5 000-building town partitions into ~240 000 cells).
+    pub const STREAMED: Self = Self { max_area: 36.0e6, max_cells: 1_000_000 };
+}
+
+impl Default for RegionLimits {
+    fn default() -> Self {
+        Self::BUILT
+    }
+}
+
 /// What to change when the region is too large.
 pub(crate) const REGION_HINT: &str = "narrow --boundary, lower --margin, or split the map into districts and build each one; projected input must be in metres (--metres), lon/lat input in degrees";
 
-/// Checks the region's area and bounding box against [`MAX_REGION_AREA`] and
-/// [`MAX_REGION_SIDE`].
-pub(crate) fn check_region(ring: &[DVec2]) -> Result<(), CityError> {
+/// Checks the region's area and bounding box against `limits` and [`MAX_REGION_SIDE`].
+pub(crate) fn check_region(ring: &[DVec2], limits: &RegionLimits) -> Result<(), CityError> {
     let (lo, hi) = ring.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
     let size = (hi - lo).max(DVec2::ZERO);
     let area = signed_area(ring).abs();
     // NaN never passes: a ring that is not finite is reported as too large, not let through.
     let fits = |v: f64, max: f64| v.is_finite() && v <= max;
-    if fits(area, MAX_REGION_AREA) && fits(size.x, MAX_REGION_SIDE) && fits(size.y, MAX_REGION_SIDE) {
+    if fits(area, limits.max_area) && fits(size.x, MAX_REGION_SIDE) && fits(size.y, MAX_REGION_SIDE) {
         return Ok(());
     }
     Err(CityError::RegionTooLarge {
         width: size.x,
         height: size.y,
         area,
-        max_area: MAX_REGION_AREA,
+        max_area: limits.max_area,
         max_side: MAX_REGION_SIDE,
         hint: REGION_HINT,
     })
@@ -95,9 +119,13 @@ pub(crate) fn check_ring_vertices(longest: usize) -> Result<(), CityError> {
     }
 }
 
-/// Checks a cell count against [`MAX_CELLS`].
-pub(crate) fn check_cells(cells: usize, free_area: f64) -> Result<(), CityError> {
-    if cells <= MAX_CELLS { Ok(()) } else { Err(CityError::TooManyCells { cells, limit: MAX_CELLS, free_area }) }
+/// Checks a cell count against `limits`.
+pub(crate) fn check_cells(cells: usize, free_area: f64, limits: &RegionLimits) -> Result<(), CityError> {
+    if cells <= limits.max_cells {
+        Ok(())
+    } else {
+        Err(CityError::TooManyCells { cells, limit: limits.max_cells, free_area })
+    }
 }
 
 #[cfg(test)]
@@ -110,13 +138,24 @@ mod tests {
 
     #[test]
     fn a_region_at_the_limits_passes_and_beyond_them_fails() {
-        assert!(check_region(&rect(2000.0, 2000.0)).is_ok());
-        assert!(matches!(check_region(&rect(2000.0, 2001.0)), Err(CityError::RegionTooLarge { .. })));
+        assert!(check_region(&rect(2000.0, 2000.0), &RegionLimits::BUILT).is_ok());
+        assert!(matches!(
+            check_region(&rect(2000.0, 2001.0), &RegionLimits::BUILT),
+            Err(CityError::RegionTooLarge { .. })
+        ));
         // A thin strip: small area, too long.
-        assert!(matches!(check_region(&rect(10_001.0, 1.0)), Err(CityError::RegionTooLarge { .. })));
-        assert!(check_region(&rect(10_000.0, 1.0)).is_ok());
+        assert!(matches!(
+            check_region(&rect(10_001.0, 1.0), &RegionLimits::BUILT),
+            Err(CityError::RegionTooLarge { .. })
+        ));
+        assert!(check_region(&rect(10_000.0, 1.0), &RegionLimits::BUILT).is_ok());
         let nan = vec![DVec2::ZERO, DVec2::new(f64::NAN, 0.0), DVec2::ONE];
-        assert!(check_region(&nan).is_err());
+        assert!(check_region(&nan, &RegionLimits::BUILT).is_err());
+        // A streamed city takes a 6 km square, a built one does not.
+        assert!(check_region(&rect(6000.0, 6000.0), &RegionLimits::STREAMED).is_ok());
+        assert!(check_region(&rect(6000.0, 6001.0), &RegionLimits::STREAMED).is_err());
+        assert!(check_region(&rect(6000.0, 6000.0), &RegionLimits::BUILT).is_err());
+        assert!(check_cells(MAX_CELLS + 1, 1.0, &RegionLimits::STREAMED).is_ok());
     }
 
     #[test]
@@ -125,7 +164,7 @@ mod tests {
         assert!(check_vertices(MAX_VERTICES + 1, "x").is_err());
         assert!(check_ring_vertices(MAX_RING_VERTICES).is_ok());
         assert!(check_ring_vertices(MAX_RING_VERTICES + 1).is_err());
-        assert!(check_cells(MAX_CELLS, 1.0).is_ok());
-        assert!(check_cells(MAX_CELLS + 1, 1.0).is_err());
+        assert!(check_cells(MAX_CELLS, 1.0, &RegionLimits::BUILT).is_ok());
+        assert!(check_cells(MAX_CELLS + 1, 1.0, &RegionLimits::BUILT).is_err());
     }
 }

@@ -15,7 +15,7 @@
 
 mod drawing;
 mod error;
-mod limits;
+pub(crate) mod limits;
 mod map;
 mod partition;
 mod synthetic;
@@ -23,10 +23,12 @@ mod synthetic;
 pub use drawing::{CityDrawing, DrawnBuilding, GroundKind, PAVEMENT_WIDTH, SQUARE_OPENNESS, ground_kind};
 pub(crate) use drawing::{building_boxes, facade_distance};
 pub use error::CityError;
-pub use limits::{MAX_CELLS, MAX_REGION_AREA, MAX_REGION_SIDE, MAX_RING_VERTICES, MAX_VERTICES};
+pub use limits::{MAX_CELLS, MAX_REGION_AREA, MAX_REGION_SIDE, MAX_RING_VERTICES, MAX_VERTICES, RegionLimits};
 pub use map::{
     BuildingDetail, CityMap, EARTH_RADIUS, MapOptions, MapStats, STOREY_HEIGHT, free_space, parse_map, project_lonlat,
     read_map,
 };
-pub use partition::{Cell, CellEdge, MAX_CELL_DIAMETER, Partition, PartitionStats, THIN_WIDTH, partition};
+pub use partition::{
+    Cell, CellEdge, MAX_CELL_DIAMETER, Partition, PartitionStats, THIN_WIDTH, partition, partition_within,
+};
 pub use synthetic::synthetic_district;

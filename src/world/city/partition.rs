@@ -48,7 +48,7 @@ use glam::DVec2;
 use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
 
 use super::error::CityError;
-use super::limits::{MAX_REGION_AREA, MAX_VERTICES, check_cells, check_region, check_vertices};
+use super::limits::{MAX_VERTICES, RegionLimits, check_cells, check_region, check_vertices};
 use super::map::model::CityMap;
 use super::map::ring::{clean_ring, free_space, from_line_string, ring_distance, signed_area};
 use super::map::weld::weld;
@@ -169,8 +169,14 @@ struct Tri {
     constraint: [bool; 3],
 }
 
-/// Partitions the free space of `map` into convex cells.
+/// Partitions the free space of `map` into convex cells, within the limits of a built city
+/// ([`RegionLimits::BUILT`]).
 pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
+    partition_within(map, &RegionLimits::BUILT)
+}
+
+/// [`partition`] within `limits` (a streamed city's are wider: [`RegionLimits::STREAMED`]).
+pub fn partition_within(map: &CityMap, limits: &RegionLimits) -> Result<Partition, CityError> {
     let mut stats = PartitionStats {
         buildings: map.buildings.len(),
         buildings_outside: map.stats.outside_dropped,
@@ -184,7 +190,7 @@ pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
         ));
     }
     // read_map checked these; a hand-made map is checked here, before any geometry.
-    check_region(&map.boundary)?;
+    check_region(&map.boundary, limits)?;
     check_vertices(map.boundary.len() + map.buildings.iter().map(Vec::len).sum::<usize>(), "the map")?;
 
     let t = Instant::now();
@@ -211,7 +217,7 @@ pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
     stats.time_free_space = t.elapsed();
 
     let t = Instant::now();
-    let (pos, tris) = triangulate(&rings, free_area)?;
+    let (pos, tris) = triangulate(&rings, free_area, limits)?;
     stats.vertices = pos.len();
     stats.triangles = tris.len();
     stats.time_triangulate = t.elapsed();
@@ -225,7 +231,7 @@ pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
     let polys = merge(&pos, &tris, &free_tri, &mut stats);
     stats.time_merge = t.elapsed();
     // Before labelling (a search over the buildings per edge) and before any patch.
-    check_cells(polys.len(), free_area)?;
+    check_cells(polys.len(), free_area, limits)?;
 
     let t = Instant::now();
     let cells = label(map, &pos, polys, &mut stats)?;
@@ -241,7 +247,11 @@ pub fn partition(map: &CityMap) -> Result<Partition, CityError> {
 
 /// The constrained Delaunay triangulation of the rings (enclosing `free_area` m²), as plain
 /// arrays. spade is guarded against panics: a panic inside it becomes a typed error.
-fn triangulate(rings: &[Vec<DVec2>], free_area: f64) -> Result<(Vec<DVec2>, Vec<Tri>), CityError> {
+fn triangulate(
+    rings: &[Vec<DVec2>],
+    free_area: f64,
+    limits: &RegionLimits,
+) -> Result<(Vec<DVec2>, Vec<Tri>), CityError> {
     let built = std::panic::catch_unwind(AssertUnwindSafe(|| {
         let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
         let mut handles = Vec::with_capacity(rings.len());
@@ -263,9 +273,9 @@ fn triangulate(rings: &[Vec<DVec2>], free_area: f64) -> Result<(Vec<DVec2>, Vec<
         // Room for the refinement: a few Steiner points per REFINE_MAX_AREA of free space
         // (spade's default, 10 × the input vertices, runs out on large open squares; an open
         // square takes ~1 vertex per 50 m², so 4 per 40 m² leaves room for streets). The free
-        // area is inside MAX_REGION_AREA and the per-vertex share at most MAX_VERTICES: that
+        // area is inside the region's limit and the per-vertex share at most MAX_VERTICES: that
         // bounds the triangulation's memory whatever the input.
-        let per_area = (4.0 * free_area.min(MAX_REGION_AREA) / REFINE_MAX_AREA) as usize;
+        let per_area = (4.0 * free_area.min(limits.max_area) / REFINE_MAX_AREA) as usize;
         let budget = (10 * cdt.num_vertices()).min(MAX_VERTICES) + per_area;
         let params = RefinementParameters::<f64>::new()
             .with_max_additional_vertices(budget)

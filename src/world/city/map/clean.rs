@@ -72,7 +72,7 @@ pub fn parse_map(
     };
     // The region bounds everything after this: the closing, the welding grid, the
     // triangulation and the number of cells. Check it before any of them runs.
-    check_region(&boundary_ring)?;
+    check_region(&boundary_ring, &opts.limits)?;
     let boundary_poly = to_polygon(&boundary_ring);
 
     let inside = unite_inside(&polygons, &boundary_poly, &mut stats);

@@ -15,11 +15,13 @@ pub struct MapOptions {
     pub snap: f64,
     /// Gaps and notches narrower than this (metres) are not walkable: a walker's width.
     pub min_gap: f64,
+    /// How large the region may be (a built city's limits by default).
+    pub limits: crate::world::city::limits::RegionLimits,
 }
 
 impl Default for MapOptions {
     fn default() -> Self {
-        Self { metres: false, margin: 20.0, snap: 0.05, min_gap: 0.6 }
+        Self { metres: false, margin: 20.0, snap: 0.05, min_gap: 0.6, limits: Default::default() }
     }
 }
 
