@@ -219,3 +219,57 @@ fn a_fine_export_is_streamed_not_held_in_memory() {
     assert!(peak_kib > 0, "the peak was read");
     assert!(peak_kib < size_kib / 2, "peak resident {peak_kib} KiB for a {size_kib} KiB document");
 }
+
+/// A city build killed half way resumes from its journal and writes the city an unbroken
+/// build writes (every cell's patch, compared cell by cell); the journal is gone after.
+fn city_command() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_crowdpatch"));
+    c.env("XDG_CACHE_HOME", std::env::temp_dir());
+    c
+}
+
+#[test]
+fn a_killed_city_build_resumes_from_its_journal_and_writes_the_same_city() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = concat!(env!("CARGO_MANIFEST_DIR"), "/maps/district.geojson");
+    let (whole, broken) = (dir.path().join("whole.db"), dir.path().join("broken.db"));
+    let out = city_command().args(["city", "--map", map, "--out"]).arg(&whole).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!crowdpatch::world::CityJournal::path_for(&whole).exists(), "the journal goes once the city is written");
+
+    // Killed once the journal holds some cells (polled read-only while the build writes).
+    let journal = crowdpatch::world::CityJournal::path_for(&broken);
+    let mut child = city_command()
+        .args(["city", "--map", map, "--out"])
+        .arg(&broken)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let saved = loop {
+        let n = rusqlite::Connection::open_with_flags(&journal, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+            .and_then(|c| c.query_row("SELECT count(*) FROM done", [], |r| r.get::<_, i64>(0)))
+            .unwrap_or(0);
+        if n >= 256 || std::time::Instant::now() > deadline {
+            break n;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(saved >= 256, "the journal held {saved} cells before the kill");
+    assert!(!broken.exists(), "a killed build writes no city");
+
+    let out = city_command().args(["city", "--map", map, "--out"]).arg(&broken).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("resumed an interrupted build:"), "{stderr}");
+    assert!(!journal.exists());
+    let (a, b) = (crowdpatch::world::open_city(&whole).unwrap(), crowdpatch::world::open_city(&broken).unwrap());
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!((x.id, x.origin, &x.neighbours), (y.id, y.origin, &y.neighbours));
+        assert!(x.patch == y.patch, "cell {} differs after the resume", x.id);
+    }
+}

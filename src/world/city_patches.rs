@@ -23,7 +23,7 @@
 //! are generated in parallel but collected in order. [`build_city_with_progress`] reports
 //! (done, total) cells from the workers; `done` never decreases.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -32,6 +32,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use super::city::{Cell, CellEdge, CityError, MAX_CELLS, Partition};
+use super::city_journal::{CityJournal, RoundStart};
 use super::error::WorldError;
 use super::library::generate_key;
 use super::population::Placed;
@@ -84,7 +85,7 @@ impl Default for CityOptions {
 }
 
 /// What building a city did.
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct CityStats {
     /// Cells of the partition.
     pub cells: usize,
@@ -123,8 +124,7 @@ pub struct City {
     pub stats: CityStats,
 }
 
-/// An edge of the city: the lower (cell, edge) of its sides.
-type EdgeId = (usize, usize);
+use super::city_journal::EdgeId;
 
 fn edge_id(cell: usize, edge: usize, across: &CellEdge) -> EdgeId {
     match *across {
@@ -158,6 +158,23 @@ pub fn build_city_with_progress(
     opts: &CityOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<City, WorldError> {
+    build_city_journaled(partition, data, opts, progress, None).map(|(city, _)| city)
+}
+
+/// [`build_city_with_progress`], keeping what it has done in the journal at `journal`
+/// (inputs named by `identity`): a build killed before it ends resumes from there, and
+/// makes the city the build that was not killed makes. Returns the city, and the journal with
+/// how many cells it took from it; the journal's file stays until the city is written.
+///
+/// # Errors
+/// As [`build_city_with_progress`], and the journal's file errors.
+pub fn build_city_journaled(
+    partition: &Partition,
+    data: &DataSet,
+    opts: &CityOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    journal: Option<(&std::path::Path, &str)>,
+) -> Result<(City, Option<(CityJournal, usize)>), WorldError> {
     let started = Instant::now();
     if partition.cells.len() > MAX_CELLS {
         return Err(CityError::TooManyCells {
@@ -168,6 +185,10 @@ pub fn build_city_with_progress(
         .into());
     }
     let mut generator = CityGenerator::new(Arc::new(partition.clone()), Arc::new(data.clone()), opts.clone())?;
+    let mut resumed = 0;
+    if let Some((path, identity)) = journal {
+        resumed = generator.keep_journal(path, identity)?;
+    }
     let total = partition.cells.len();
     generator.generate_with_progress(0..total, progress)?;
     // Every cell holds its patch now; the final report, whatever was reported before (an
@@ -182,8 +203,12 @@ pub fn build_city_with_progress(
     let placed = place_cells(cells, &mut generator.rounds.patches, &generator.locals, &mut stats)?;
     stats.patches = placed.len();
     stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
-    Ok(City { patches: placed, stats })
+    let journal = generator.journal.take().map(|j| (j, resumed));
+    Ok((City { patches: placed, stats }, journal))
 }
+
+/// Cells generated between two saves of a build's journal.
+const JOURNAL_CHUNK: usize = 256;
 
 /// A city's patches made on demand, cell by cell: the offline build asks for every cell at
 /// once; the streamed city asks for the cells around the camera as it moves, so that cells
@@ -208,6 +233,10 @@ pub struct CityGenerator {
     stats: CityStats,
     /// The most cells ever reported done.
     reported: usize,
+    /// Where an offline build keeps what it has done, and what its interrupted round had
+    /// made when it was resumed.
+    journal: Option<CityJournal>,
+    resumed_round: Option<(usize, BTreeMap<usize, Arc<Patch>>)>,
 }
 
 impl CityGenerator {
@@ -230,7 +259,46 @@ impl CityGenerator {
             todo: BTreeSet::new(),
             bare_cells: BTreeSet::new(),
         };
-        Ok(Self { partition, data, opts, template, bare, locals, rounds, stats, reported: 0 })
+        Ok(Self {
+            partition,
+            data,
+            opts,
+            template,
+            bare,
+            locals,
+            rounds,
+            stats,
+            reported: 0,
+            journal: None,
+            resumed_round: None,
+        })
+    }
+
+    /// Keeps what generating does in the journal at `path` (for inputs named by `identity`);
+    /// when the journal holds an interrupted build of the same inputs, takes up its state.
+    /// Returns the cells taken from it.
+    ///
+    /// # Errors
+    /// The journal could not be opened or read, or holds a cell this partition does not have.
+    pub fn keep_journal(&mut self, path: &std::path::Path, identity: &str) -> Result<usize, WorldError> {
+        let (journal, resume) = CityJournal::open(path, identity).map_err(|e| WorldError::Recipe(e.to_string()))?;
+        self.journal = Some(journal);
+        let Some(r) = resume else { return Ok(0) };
+        let n = self.partition.cells.len();
+        if r.held.iter().chain(&r.this_round).any(|(i, _)| *i >= n) || r.start.todo.iter().any(|&i| i >= n) {
+            return Err(WorldError::Recipe(format!("{}: holds cells this map does not have", path.display())));
+        }
+        let taken = r.held.len() + r.this_round.len();
+        for (i, p) in r.held {
+            self.rounds.patches[i] = Some(p);
+        }
+        self.rounds.emptied = r.start.emptied;
+        self.rounds.bare_cells = r.start.bare;
+        self.rounds.todo = r.start.todo;
+        self.stats = r.start.stats;
+        self.reported = self.rounds.patches.iter().filter(|p| p.is_some()).count();
+        self.resumed_round = Some((r.start.round, r.this_round.into_iter().collect()));
+        Ok(taken)
     }
 
     /// The partition whose cells this generates.
@@ -303,7 +371,24 @@ impl CityGenerator {
             if self.rounds.todo.is_empty() {
                 break;
             }
+            if let Some(j) = &mut self.journal {
+                let start = RoundStart {
+                    round: self.stats.rounds + 1,
+                    emptied: self.rounds.emptied.clone(),
+                    bare: self.rounds.bare_cells.clone(),
+                    todo: self.rounds.todo.clone(),
+                    stats: self.stats.clone(),
+                };
+                let taken_back: Vec<usize> =
+                    self.rounds.todo.iter().copied().filter(|&i| self.rounds.patches[i].is_none()).collect();
+                j.round_start(&start, &taken_back).map_err(|e| WorldError::Recipe(e.to_string()))?;
+            }
             self.stats.rounds += 1;
+            // What the interrupted round of a resumed build had made already.
+            let made_before = match self.resumed_round.take() {
+                Some((round, made)) if round == self.stats.rounds => made,
+                _ => BTreeMap::new(),
+            };
             let list: Vec<usize> = self.rounds.todo.iter().copied().collect();
             // Done: the cells holding a patch that this round does not make again (a cell made
             // earlier in the last round and then queued again by a neighbour still holds its
@@ -321,23 +406,40 @@ impl CityGenerator {
                 .collect::<Result<_, WorldError>>()?;
             let rounds = &self.rounds;
             let (template, bare, data, config) = (&self.template, &self.bare, &*self.data, &self.opts.config);
-            let results: Vec<(usize, Result<Patch, WorldError>)> = inputs
-                .par_iter()
-                .map(|(i, input)| {
-                    let use_bare = cells[*i].thin || rounds.bare_cells.contains(i);
-                    let t = if use_bare { bare } else { template };
-                    let made = generate_key(&format!("city cell {i}"), input, t, data, config).map(|(p, _)| p);
-                    if made.is_ok() {
-                        report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
-                    }
-                    (*i, made)
-                })
-                .collect();
+            let mut results: Vec<(usize, Result<Arc<Patch>, WorldError>)> = Vec::with_capacity(inputs.len());
+            // In chunks, so that a journal saves each chunk's patches; the results are what one
+            // parallel pass over the whole list gives (each is a pure function of its input).
+            let chunk = if self.journal.is_some() { JOURNAL_CHUNK } else { inputs.len().max(1) };
+            for part in inputs.chunks(chunk) {
+                let made: Vec<(usize, Result<Arc<Patch>, WorldError>)> = part
+                    .par_iter()
+                    .map(|(i, input)| {
+                        if let Some(p) = made_before.get(i) {
+                            report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
+                            return (*i, Ok(Arc::clone(p)));
+                        }
+                        let use_bare = cells[*i].thin || rounds.bare_cells.contains(i);
+                        let t = if use_bare { bare } else { template };
+                        let made = generate_key(&format!("city cell {i}"), input, t, data, config).map(|(p, _)| p);
+                        if made.is_ok() {
+                            report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
+                        }
+                        (*i, made.map(Arc::new))
+                    })
+                    .collect();
+                if let Some(j) = &mut self.journal {
+                    // Taken-up patches too: the round's start took their rows back.
+                    let new: Vec<(usize, &Patch)> =
+                        made.iter().filter_map(|(i, r)| r.as_ref().ok().map(|p| (*i, p.as_ref()))).collect();
+                    j.made(&new).map_err(|e| WorldError::Recipe(e.to_string()))?;
+                }
+                results.extend(made);
+            }
             self.rounds.todo.clear();
             for (i, result) in results {
                 match result {
                     Ok(p) => {
-                        self.rounds.patches[i] = Some(Arc::new(p));
+                        self.rounds.patches[i] = Some(p);
                         changed.insert(i);
                     }
                     Err(WorldError::Generate { source, .. }) => {

@@ -8,7 +8,7 @@ use std::time::Instant;
 use glam::{DVec2, DVec3};
 
 use super::city::{CityMap, MapOptions, Partition, partition, read_map};
-use super::city_patches::{City, CityOptions, CityTimings, build_city_with_progress};
+use super::city_patches::{City, CityOptions, CityTimings, build_city_journaled};
 use super::city_store::{CityStoreError, save_city};
 use super::links::{LinkCheck, check_links};
 use super::svg::world_svg;
@@ -27,6 +27,9 @@ pub struct CityBuild {
     pub city: City,
     /// `write_ms` is 0 until [`CityBuild::write`] ran.
     pub timings: CityTimings,
+    /// The build's journal file, and how many cells it resumed from it (when one was asked
+    /// for). [`CityBuild::write`] removes the file once the city is written.
+    pub journal: Option<(std::path::PathBuf, usize)>,
 }
 
 /// Why a built city could not be written.
@@ -41,7 +44,10 @@ pub enum CityFileError {
 }
 
 /// Reads the map at `map_path` (with its optional `boundary` file), partitions its free space
-/// and generates every cell's patch; `progress(done, total)` counts cells.
+/// and generates every cell's patch; `progress(done, total)` counts cells. With `journal`,
+/// what the build does is kept there as it goes and a build of the same inputs that was
+/// killed is resumed from it ([`CityBuild::journal`]; [`CityBuild::write`] removes it once the
+/// city is written).
 ///
 /// # Errors
 /// The map's or partition's [`super::city::CityError`], or a cell's generation error, as a
@@ -53,13 +59,18 @@ pub fn build_city_from_map(
     data: &DataSet,
     opts: &CityOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
+    journal: Option<&Path>,
 ) -> Result<CityBuild, super::WorldError> {
     let t0 = Instant::now();
     let map = read_map(map_path, boundary, map_opts)?;
     let t1 = Instant::now();
     let cells = partition(&map)?;
     let t2 = Instant::now();
-    let city = build_city_with_progress(&cells, data, opts, progress)?;
+    let identity = match journal {
+        Some(_) => build_identity(map_path, boundary, map_opts, data, opts)?,
+        None => String::new(),
+    };
+    let (city, journal) = build_city_journaled(&cells, data, opts, progress, journal.map(|j| (j, identity.as_str())))?;
     let t3 = Instant::now();
     let timings = CityTimings {
         read_ms: CityTimings::ms(t1 - t0),
@@ -67,12 +78,45 @@ pub fn build_city_from_map(
         patches_ms: CityTimings::ms(t3 - t2),
         write_ms: 0.0,
     };
-    Ok(CityBuild { map, cells, city, timings })
+    let journal = journal.map(|(j, resumed)| (j.close(), resumed));
+    Ok(CityBuild { map, cells, city, timings, journal })
+}
+
+/// What names a build's inputs for its journal: CRC-32s of the map and boundary files' bytes
+/// and of every option, the template and this build of crowdpatch. A journal of other inputs
+/// is started over, never taken up.
+fn build_identity(
+    map_path: &Path,
+    boundary: Option<&Path>,
+    map_opts: &MapOptions,
+    data: &DataSet,
+    opts: &CityOptions,
+) -> Result<String, super::WorldError> {
+    let read = |p: &Path| {
+        std::fs::read(p)
+            .map_err(|source| super::WorldError::from(super::city::CityError::Io { path: p.to_path_buf(), source }))
+    };
+    let mut h = crc32fast::Hasher::new();
+    let mut g = crc32fast::Hasher::new();
+    let mut feed = |bytes: &[u8]| {
+        h.update(&(bytes.len() as u64).to_le_bytes());
+        h.update(bytes);
+        g.update(bytes);
+        g.update(&(bytes.len() as u64).to_le_bytes());
+    };
+    feed(&read(map_path)?);
+    if let Some(b) = boundary {
+        feed(&read(b)?);
+    }
+    let template = data.template(&opts.template).map_err(super::WorldError::Recipe)?;
+    feed(format!("{map_opts:?}|{opts:?}|{template:?}|{}", env!("CARGO_PKG_VERSION")).as_bytes());
+    Ok(format!("{:08x}{:08x}", h.finalize(), g.finalize()))
 }
 
 impl CityBuild {
     /// Writes the city file `out` (with `meta` rows: the map's name, the seed, …) and its SVG
-    /// drawing `svg` titled after `map_name`, each replaced atomically; records the write time.
+    /// drawing `svg` titled after `map_name`, each replaced atomically, then removes the
+    /// build's journal; records the write time.
     ///
     /// # Errors
     /// What stopped either file; a file already written stays whole.
@@ -86,6 +130,10 @@ impl CityBuild {
         save_city(out, &self.city.patches, &meta)?;
         let title = format!("{map_name}: {} cells, {} buildings", self.city.patches.len(), self.map.buildings.len());
         write_atomic(svg, world_svg(&self.city.patches, &self.map.buildings, &title, 4.0).as_bytes())?;
+        // Both written: the build's journal has done its job.
+        if let Some((journal, _)) = &self.journal {
+            std::fs::remove_file(journal).map_err(|source| OutputError::Io { path: journal.clone(), source })?;
+        }
         self.timings.write_ms = CityTimings::ms(started.elapsed());
         Ok(())
     }

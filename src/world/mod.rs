@@ -7,6 +7,7 @@
 
 mod cache;
 pub mod city;
+mod city_journal;
 mod city_patches;
 mod city_pipeline;
 mod city_store;
@@ -26,8 +27,10 @@ mod svg;
 mod view;
 
 pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache, cache_identity, default_cache_path};
+pub use city_journal::{CityJournal, JOURNAL_APPLICATION_ID};
 pub use city_patches::{
-    City, CityGenerator, CityOptions, CityStats, CityTimings, build_city, build_city_with_progress,
+    City, CityGenerator, CityOptions, CityStats, CityTimings, build_city, build_city_journaled,
+    build_city_with_progress,
 };
 pub use city_pipeline::{CityBuild, CityFileError, build_city_from_map, first_view, walker_spots};
 pub use city_store::{CITY_APPLICATION_ID, CITY_SCHEMA_VERSION, CityStoreError, open_city, save_city};

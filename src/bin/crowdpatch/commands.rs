@@ -374,15 +374,21 @@ pub(crate) fn build_city(
     map_opts: &MapOptions,
     seed: u64,
     quiet: bool,
+    journal: Option<&Path>,
 ) -> Result<CityBuild> {
     let bar = progress(0, "generating the city's patches", "cells", quiet);
     let report = |done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let build =
-        build_city_from_map(map, boundary, map_opts, data, &CityOptions { seed, ..CityOptions::default() }, &report)?;
+    let opts = CityOptions { seed, ..CityOptions::default() };
+    let build = build_city_from_map(map, boundary, map_opts, data, &opts, &report, journal)?;
     bar.finish_and_clear();
+    if let Some((path, resumed)) = &build.journal
+        && *resumed > 0
+    {
+        eprintln!("resumed an interrupted build: {resumed} cells taken from {}", path.display());
+    }
     Ok(build)
 }
 
@@ -400,7 +406,9 @@ pub(crate) fn city_file(data: &DataSet, args: CityArgs, out: &Path) -> Result<Ex
     }
     check_output(&svg, FileKind::Other, &[inputs.as_slice(), &[out]].concat(), force)?;
     let map_opts = MapOptions { metres, margin, ..MapOptions::default() };
-    let mut build = build_city(data, &map, boundary.as_deref(), &map_opts, seed, json)?;
+    // What the build does is kept beside the output as it goes: a killed build resumes.
+    let journal = crowdpatch::world::CityJournal::path_for(out);
+    let mut build = build_city(data, &map, boundary.as_deref(), &map_opts, seed, json, Some(&journal))?;
     build.write(out, &svg, &map.display().to_string(), seed)?;
     let links = build.links();
     if json {
