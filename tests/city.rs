@@ -139,3 +139,28 @@ fn the_first_view_looks_down_at_a_busy_street_from_over_free_space() {
         .sum();
     assert!(walkers_near >= 20, "{walkers_near} walkers' trajectories within 30 m of the view's centre");
 }
+
+/// A grid of equal blocks on whole metres: many cells have the same shape.
+fn grid_map(n: usize) -> crowdpatch::world::city::CityMap {
+    let text = crowdpatch::report::grid_geojson(n);
+    parse_map(&text, "grid", None, &MapOptions { metres: true, margin: 12.0, ..MapOptions::default() }).unwrap()
+}
+
+/// Cells of the same input take one patch: the city is the same cell for cell whether each
+/// is made or the library serves the repeats, and a grid has repeats (38 of its 414 cells
+/// when this was written: the four pattern variants and the doors make most edges differ).
+#[test]
+fn cells_of_the_same_shape_and_patterns_reuse_one_patch_and_change_nothing() {
+    let map = grid_map(5);
+    let data = DataSet::embedded().unwrap();
+    let cells = partition(&map).unwrap();
+    let with = build_city(&cells, &data, &CityOptions::default()).unwrap();
+    let without = build_city(&cells, &data, &CityOptions { reuse: false, ..CityOptions::default() }).unwrap();
+    assert_eq!(without.stats.reused, 0);
+    assert!(with.stats.reused > 0, "{} of {} cells reused", with.stats.reused, cells.cells.len());
+    assert_eq!(with.patches.len(), without.patches.len());
+    for (a, b) in with.patches.iter().zip(&without.patches) {
+        assert!(a.patch == b.patch, "cell {} differs with reuse", a.id);
+    }
+    assert_eq!(with.stats.edges_emptied, without.stats.edges_emptied);
+}

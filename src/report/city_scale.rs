@@ -30,11 +30,13 @@ pub struct CityScaleOptions {
     pub offline_cells: usize,
     /// Seed of the districts and their patches.
     pub seed: u64,
+    /// Blocks a side of the grid city built with and without reuse.
+    pub grid: usize,
 }
 
 impl Default for CityScaleOptions {
     fn default() -> Self {
-        Self { sizes: vec![50, 500, 2170, 5000], walk: 400.0, step: 50.0, offline_cells: 20_000, seed: 1 }
+        Self { sizes: vec![50, 500, 2170, 5000], walk: 400.0, step: 50.0, offline_cells: 20_000, seed: 1, grid: 20 }
     }
 }
 
@@ -69,6 +71,59 @@ pub struct CityScaleRow {
     pub offline_note: String,
     /// Resident memory after the offline build, MB.
     pub rss_offline_mb: Option<f64>,
+}
+
+/// The grid city built with and without reuse ([`CityOptions::reuse`]).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct GridReuse {
+    /// Blocks a side, and the partition's cells.
+    pub side: usize,
+    /// Cells of the partition.
+    pub cells: usize,
+    /// Cells that took another's patch.
+    pub reused: usize,
+    /// Seconds to build with reuse, and without.
+    pub with_s: f64,
+    /// Seconds without reuse.
+    pub without_s: f64,
+    /// Whether both builds gave the same patch to every cell.
+    pub same: bool,
+}
+
+/// A `side` × `side` grid of 20 m blocks on whole metres, 12 m streets, as GeoJSON in metres.
+#[must_use]
+pub fn grid_geojson(side: usize) -> String {
+    let mut features = Vec::new();
+    for i in 0..side {
+        for j in 0..side {
+            let (x, y) = (i as f64 * 32.0, j as f64 * 32.0);
+            let (x1, y1) = (x + 20.0, y + 20.0);
+            features.push(format!(
+                r#"{{"type": "Feature", "properties": {{}}, "geometry": {{"type": "Polygon", "coordinates": [[[{x}, {y}], [{x1}, {y}], [{x1}, {y1}], [{x}, {y1}], [{x}, {y}]]]}}}}"#
+            ));
+        }
+    }
+    format!(r#"{{"type": "FeatureCollection", "features": [{}]}}"#, features.join(","))
+}
+
+/// Builds the grid city with and without reuse.
+///
+/// # Errors
+/// The grid's partition or a cell's generation failed.
+pub fn run_grid_reuse(data: &DataSet, opts: &CityScaleOptions) -> Result<GridReuse, WorldError> {
+    let map_opts = MapOptions { metres: true, margin: 12.0, ..MapOptions::default() };
+    let map = parse_map(&grid_geojson(opts.grid), "grid", None, &map_opts)?;
+    let cells = crate::world::city::partition(&map)?;
+    let city_opts = CityOptions { seed: opts.seed, ..CityOptions::default() };
+    let t = Instant::now();
+    let with = build_city(&cells, data, &city_opts)?;
+    let with_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let without = build_city(&cells, data, &CityOptions { reuse: false, ..city_opts })?;
+    let without_s = t.elapsed().as_secs_f64();
+    let same = with.patches.len() == without.patches.len()
+        && with.patches.iter().zip(&without.patches).all(|(a, b)| a.patch == b.patch);
+    Ok(GridReuse { side: opts.grid, cells: cells.cells.len(), reused: with.stats.reused, with_s, without_s, same })
 }
 
 /// The process's resident memory, MB, from `/proc/self/status` (Linux).
@@ -158,9 +213,9 @@ pub fn run_city_scale(
     Ok(rows)
 }
 
-/// The report's table and how to read it.
+/// The report's tables and how to read them.
 #[must_use]
-pub fn city_scale_markdown(rows: &[CityScaleRow], opts: &CityScaleOptions) -> String {
+pub fn city_scale_markdown(rows: &[CityScaleRow], grid: &GridReuse, opts: &CityScaleOptions) -> String {
     let dash = || "—".to_string();
     let mb = |v: Option<f64>| v.map_or_else(dash, |v| format!("{v:.0}"));
     let rate = |cells: usize, s: f64| if s > 0.0 && cells > 0 { format!("{:.0}", cells as f64 / s) } else { dash() };
@@ -206,12 +261,27 @@ then a walk of {walk:.0} m along the view, generating every cell within {radius:
 spot every {step:.0} m. Districts within a built city's limits of at most {offline} cells are \
 also built offline (every cell, what `city --out` does). Memory is the process's resident set \
 after each stage, in one process run from the smallest district up (so it includes what the \
-earlier rows left to the allocator). Cells per second count every cell generated in the stage.\n\n{table}",
+earlier rows left to the allocator). Cells per second count every cell generated in the stage.\n\n{table}\n\n\
+**Reuse.** A {side} × {side} grid of 20 m blocks on whole metres (12 m streets) built offline \
+with reuse (cells of the same shape and patterns take one patch) and without, in this run: \
+{cells} cells, {reused} reused ({share:.1} %), {with_s:.1} s with, {without_s:.1} s without \
+(×{ratio:.2}); the two cities are {same} cell for cell. Congruent cells repeat only where \
+their edges drew the same of 4 pattern variants and the same door or none (empty and thin \
+cells repeat most); on a lon/lat map, whose cells never lie on the same whole-metre offsets, \
+nothing repeats.",
         seed = opts.seed,
         first = FIRST_VIEW_RADIUS,
         walk = opts.walk,
         radius = STREAM_RADIUS,
         step = opts.step,
         offline = opts.offline_cells,
+        side = grid.side,
+        cells = grid.cells,
+        reused = grid.reused,
+        share = 100.0 * grid.reused as f64 / grid.cells.max(1) as f64,
+        with_s = grid.with_s,
+        without_s = grid.without_s,
+        ratio = grid.without_s / grid.with_s.max(1e-9),
+        same = if grid.same { "the same" } else { "NOT the same" },
     )
 }

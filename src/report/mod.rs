@@ -16,7 +16,9 @@ pub use accuracy::{
     crowd_statistics, max_acceleration_over, run_accuracy,
 };
 pub use assets::{AssetsReport, LodSize, RepresentationStorage, assets_markdown, assets_report};
-pub use city_scale::{CityScaleOptions, CityScaleRow, city_scale_markdown, run_city_scale};
+pub use city_scale::{
+    CityScaleOptions, CityScaleRow, GridReuse, city_scale_markdown, grid_geojson, run_city_scale, run_grid_reuse,
+};
 pub use files::{ReportPage, anchor, ensure_dir, write_page, write_report_index};
 pub use plot::{Panel, PlotError, Series, plot_accuracy, plot_panels};
 pub use realism::{

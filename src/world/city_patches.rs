@@ -23,7 +23,7 @@
 //! are generated in parallel but collected in order. [`build_city_with_progress`] reports
 //! (done, total) cells from the workers; `done` never decreases.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -66,6 +66,10 @@ pub struct CityOptions {
     pub door_share: f64,
     /// Pattern variants drawn from per spec.
     pub variants: u32,
+    /// Cells of the same shape and patterns (the same patch input, up to where the cell
+    /// lies) take one patch, generated once (default on). A cell's seed is drawn from its
+    /// input, not its index, so the patch is the same either way; off, every cell is generated.
+    pub reuse: bool,
 }
 
 impl Default for CityOptions {
@@ -80,6 +84,7 @@ impl Default for CityOptions {
             door_pattern: "door".into(),
             door_share: 0.3,
             variants: 4,
+            reuse: true,
         }
     }
 }
@@ -111,6 +116,8 @@ pub struct CityStats {
     pub bare_cells: usize,
     /// Why cell generations failed (and edges were emptied), by error kind.
     pub failures: std::collections::BTreeMap<String, u64>,
+    /// Cells whose patch was another cell's of the same input ([`CityOptions::reuse`]).
+    pub reused: usize,
     /// Wall time of the whole build, milliseconds.
     pub generation_ms: f64,
 }
@@ -207,6 +214,9 @@ pub fn build_city_journaled(
     Ok((City { patches: placed, stats }, journal))
 }
 
+/// A cell's generation: its patch, or why it failed.
+type Made = Result<Arc<Patch>, WorldError>;
+
 /// Cells generated between two saves of a build's journal.
 const JOURNAL_CHUNK: usize = 256;
 
@@ -237,6 +247,8 @@ pub struct CityGenerator {
     /// made when it was resumed.
     journal: Option<CityJournal>,
     resumed_round: Option<(usize, BTreeMap<usize, Arc<Patch>>)>,
+    /// The patches made so far by input ([`input_key`]), for [`CityOptions::reuse`].
+    library: HashMap<Vec<u8>, Arc<Patch>>,
 }
 
 impl CityGenerator {
@@ -271,6 +283,7 @@ impl CityGenerator {
             reported: 0,
             journal: None,
             resumed_round: None,
+            library: HashMap::new(),
         })
     }
 
@@ -405,28 +418,98 @@ impl CityGenerator {
                 })
                 .collect::<Result<_, WorldError>>()?;
             let rounds = &self.rounds;
+            let use_bare = |i: usize| cells[i].thin || rounds.bare_cells.contains(&i);
+            // Each input's key; of the cells with the same key this round, the first is made
+            // and the others take its patch (as do cells whose key was made before).
+            let keys: Vec<Vec<u8>> = if self.opts.reuse {
+                inputs.iter().map(|(i, input)| input_key(input, use_bare(*i))).collect()
+            } else {
+                vec![Vec::new(); inputs.len()]
+            };
+            let mut first_of: HashMap<&[u8], usize> = HashMap::new();
+            let mut makes = vec![true; inputs.len()];
+            if self.opts.reuse {
+                for (k, key) in keys.iter().enumerate() {
+                    if key.is_empty() {
+                        continue; // no key: made
+                    }
+                    let seen = self.library.contains_key(key) || first_of.contains_key(key.as_slice());
+                    makes[k] = !seen && !made_before.contains_key(&inputs[k].0);
+                    first_of.entry(key.as_slice()).or_insert(k);
+                }
+            }
             let (template, bare, data, config) = (&self.template, &self.bare, &*self.data, &self.opts.config);
-            let mut results: Vec<(usize, Result<Arc<Patch>, WorldError>)> = Vec::with_capacity(inputs.len());
+            let mut results: Vec<(usize, Made)> = Vec::with_capacity(inputs.len());
             // In chunks, so that a journal saves each chunk's patches; the results are what one
             // parallel pass over the whole list gives (each is a pure function of its input).
             let chunk = if self.journal.is_some() { JOURNAL_CHUNK } else { inputs.len().max(1) };
-            for part in inputs.chunks(chunk) {
-                let made: Vec<(usize, Result<Arc<Patch>, WorldError>)> = part
+            for (c, part) in inputs.chunks(chunk).enumerate() {
+                let offset = c * chunk;
+                let mut made: Vec<(usize, Option<Made>)> = part
                     .par_iter()
-                    .map(|(i, input)| {
+                    .enumerate()
+                    .map(|(k, (i, input))| {
                         if let Some(p) = made_before.get(i) {
                             report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
-                            return (*i, Ok(Arc::clone(p)));
+                            return (*i, Some(Ok(Arc::clone(p))));
                         }
-                        let use_bare = cells[*i].thin || rounds.bare_cells.contains(i);
-                        let t = if use_bare { bare } else { template };
+                        if !makes[offset + k] {
+                            return (*i, None);
+                        }
+                        let t = if use_bare(*i) { bare } else { template };
                         let made = generate_key(&format!("city cell {i}"), input, t, data, config).map(|(p, _)| p);
                         if made.is_ok() {
                             report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
                         }
-                        (*i, made.map(Arc::new))
+                        (*i, Some(made.map(Arc::new)))
                     })
                     .collect();
+                // The cells that take another's patch: from the library, or from the first cell
+                // of their key (made this round, in this chunk or an earlier one).
+                for k in 0..made.len() {
+                    if made[k].1.is_some() {
+                        continue;
+                    }
+                    let key = keys[offset + k].as_slice();
+                    let shared = self.library.get(key).cloned().or_else(|| {
+                        let f = first_of.get(key).copied()?;
+                        let first = if f >= offset { made[f - offset].1.as_ref() } else { Some(&results[f].1) };
+                        match first {
+                            Some(Ok(p)) => Some(Arc::clone(p)),
+                            _ => None,
+                        }
+                    });
+                    let result = match shared {
+                        Some(p) => {
+                            self.stats.reused += 1;
+                            report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
+                            Ok(p)
+                        }
+                        // The first of this input failed: made here for its own error (the same).
+                        None => {
+                            let (i, input) = &part[k];
+                            let t = if use_bare(*i) { bare } else { template };
+                            let made = generate_key(&format!("city cell {i}"), input, t, data, config);
+                            made.map(|(p, _)| Arc::new(p))
+                        }
+                    };
+                    made[k].1 = Some(result);
+                }
+                let made: Vec<(usize, Made)> = made
+                    .into_iter()
+                    .map(|(i, r)| {
+                        (i, r.unwrap_or_else(|| Err(WorldError::Recipe(format!("city cell {i}: no result")))))
+                    })
+                    .collect();
+                if self.opts.reuse {
+                    for (k, (_, r)) in made.iter().enumerate() {
+                        if let Ok(p) = r
+                            && !keys[offset + k].is_empty()
+                        {
+                            self.library.entry(keys[offset + k].clone()).or_insert_with(|| Arc::clone(p));
+                        }
+                    }
+                }
                 if let Some(j) = &mut self.journal {
                     // Taken-up patches too: the round's start took their rows back.
                     let new: Vec<(usize, &Patch)> =
@@ -666,7 +749,27 @@ fn cell_input(
         // The lower cell walks the edge in the pattern's canonical direction.
         faces.push((p, id != (i, e)));
     }
-    Ok(PatchInput { polygon, faces, portals: Vec::new(), seed: mix(opts.seed, i as u64) })
+    let mut input = PatchInput { polygon, faces, portals: Vec::new(), seed: 0 };
+    // Drawn from the input, not the cell's index: cells of the same input get the same patch,
+    // whether it is made for each or once ([`CityOptions::reuse`]).
+    input.seed = mix(opts.seed, key_seed(&input_key(&input, cell.thin)));
+    Ok(input)
+}
+
+/// What names a cell's patch: its input (shape, patterns, portals; not its seed, which is
+/// drawn from this) and whether it is made without objects, as bytes.
+fn input_key(input: &PatchInput, bare: bool) -> Vec<u8> {
+    // Encoding plain data into a Vec cannot fail; an empty key would only turn reuse off.
+    postcard::to_stdvec(&(&input.polygon, &input.faces, &input.portals, bare)).unwrap_or_default()
+}
+
+/// A 64-bit seed from key bytes (SplitMix64 over 8-byte words).
+fn key_seed(key: &[u8]) -> u64 {
+    key.chunks(8).fold(key.len() as u64, |h, w| {
+        let mut b = [0u8; 8];
+        b[..w.len()].copy_from_slice(w);
+        mix(h, u64::from_le_bytes(b))
+    })
 }
 
 /// How far (metres, beyond the spec's own end margin) the crossings of edge `id` keep from

@@ -110,15 +110,17 @@ pub(crate) fn world(data: &DataSet, args: ReportWorldArgs) -> Result<ExitCode> {
 
 /// `report city-scale`.
 pub(crate) fn city_scale(data: &DataSet, args: ReportCityScaleArgs) -> Result<ExitCode> {
-    use crowdpatch::report::{CityScaleOptions, city_scale_markdown, run_city_scale};
+    use crowdpatch::report::{CityScaleOptions, city_scale_markdown, run_city_scale, run_grid_reuse};
     let ReportCityScaleArgs { out, json } = args;
     let opts = CityScaleOptions::default();
     let rows = run_city_scale(data, &opts, &|line| eprintln!("{line}…"))?;
-    let md = city_scale_markdown(&rows, &opts);
+    eprintln!("a {0} × {0} grid, with and without reuse…", opts.grid);
+    let grid = run_grid_reuse(data, &opts)?;
+    let md = city_scale_markdown(&rows, &grid, &opts);
     let title = "The city at scale: streamed and built";
     let page = write_page(&out, &ReportPage { kind: "city-scale", title, conditions: "", body: &md, plot: false })?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "districts": rows, "grid": grid }))?);
     }
     println!("{md}");
     println!("wrote {}", page.display());
