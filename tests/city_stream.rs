@@ -31,7 +31,8 @@ fn centre(cells: &Partition, i: usize) -> DVec2 {
 fn a_streamed_city_generates_the_cells_near_the_spot_and_no_other() {
     let cells = district();
     let at = DVec2::new(10.0, -20.0);
-    let radius = 60.0;
+    // More cells than one chunk: `finish` waits for the whole request, not its first chunk.
+    let radius = 90.0;
     let mut stream = CityStream::spawn(generator(&cells), radius, []);
     stream.request(at);
     let placed = stream.finish().unwrap();
@@ -40,7 +41,12 @@ fn a_streamed_city_generates_the_cells_near_the_spot_and_no_other() {
     got.dedup();
     // Counted by brute force over the partition: every cell whose centre is within reach.
     let want: Vec<usize> = (0..cells.cells.len()).filter(|&i| centre(&cells, i).distance(at) <= radius).collect();
-    assert!(!want.is_empty() && want.len() * 5 < cells.cells.len(), "{} of {}", want.len(), cells.cells.len());
+    assert!(
+        want.len() > crowdpatch::world::STREAM_CHUNK && want.len() * 3 < cells.cells.len(),
+        "{} of {}",
+        want.len(),
+        cells.cells.len()
+    );
     assert_eq!(got, want, "the cells sent are exactly those within {radius} m");
     for p in &placed {
         let ring = &cells.cells[p.id as usize].vertices;

@@ -115,6 +115,8 @@ pub struct WorldScene {
     pub counts: SceneCounts,
     /// Each human template's share of the people (`None`: every template alike).
     template_mix: Option<TemplateMix>,
+    /// A city's map meshes and the key (origin, effects) they were made for.
+    city_meshes: Option<(u64, Arc<Vec<crate::render::PolyMesh>>)>,
 }
 
 /// Render origins snap to this grid (m), so f32 positions stay small and only jump rarely.
@@ -189,6 +191,7 @@ impl WorldScene {
             timings: SceneTimings::default(),
             counts: SceneCounts::default(),
             template_mix: None,
+            city_meshes: None,
         }
     }
 
@@ -362,7 +365,23 @@ impl WorldScene {
         let origin = self.origin;
         let frame = |p: Vec2, patch_origin: DVec2| to_render(patch_origin + p.as_dvec2(), origin);
         if let Source::City(c) = &self.source {
-            draw_city(&mut s, &c.drawing, origin, effects);
+            // The map's meshes depend on the origin and the effects only, not on which cells
+            // are loaded (a streamed city loads cells all the time): made once per key and
+            // shared, so the renderer uploads them once.
+            let key = mix(
+                mix(origin.x.to_bits(), origin.y.to_bits()),
+                u64::from(effects.objects) | u64::from(effects.ground_detail) << 1,
+            );
+            let meshes = match &self.city_meshes {
+                Some((k, m)) if *k == key => Arc::clone(m),
+                _ => {
+                    let mut drawn = Statics::default();
+                    draw_city(&mut drawn, &c.drawing, origin, effects);
+                    drawn.meshes
+                }
+            };
+            self.city_meshes = Some((key, Arc::clone(&meshes)));
+            s.meshes = meshes;
         }
         let street = matches!(self.source, Source::Street(_));
         for (id, patch_origin, base, patch) in loaded(&self.source) {

@@ -83,5 +83,5 @@ pub use self::report::{
     attach_storage, render_markdown, render_panels, run_render_report,
 };
 pub use self::scene::{SCENE_CELL_SIZE, SceneDesc, SceneError, ShadowDesc, TemplateRef, bin_cells};
-pub use self::statics::{Material, StaticInstance, Statics};
+pub use self::statics::{Material, PolyMesh, StaticInstance, Statics};
 pub use self::target::OffscreenTarget;

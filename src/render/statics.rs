@@ -62,10 +62,13 @@ impl StaticInstance {
 /// normal (the unit meshes' layout), triangles counter-clockwise seen from outside.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PolyMesh {
+    /// Position (render frame) and normal of each vertex.
     pub vertices: Vec<[f32; 6]>,
+    /// Three vertex indices per triangle.
     pub indices: Vec<u32>,
     /// Linear RGB.
     pub colour: [f32; 3],
+    /// The ground's procedural texture (plain for buildings).
     pub material: Material,
 }
 

@@ -53,6 +53,8 @@ pub struct CityScaleRow {
     pub area_km2: f64,
     /// Reading and partitioning, seconds.
     pub read_partition_s: f64,
+    /// Making the city's drawing (each cell's ground kind, the buildings), seconds.
+    pub drawing_s: f64,
     /// Resident memory after partitioning, MB (`None`: not measured on this system).
     pub rss_partition_mb: Option<f64>,
     /// The first view's cells (generated before the window opens).
@@ -152,7 +154,9 @@ pub fn run_city_scale(
         let map = parse_map(&text, &format!("synthetic_district({n})"), None, &map_opts)?;
         let cells = partition_within(&map, &RegionLimits::STREAMED)?;
         let read_partition_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
         let drawing = CityDrawing::new(&map, &cells);
+        let drawing_s = t.elapsed().as_secs_f64();
         let (lo, hi) = map.boundary.iter().fold((DVec2::MAX, DVec2::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
         let mut row = CityScaleRow {
             buildings_asked: n,
@@ -160,6 +164,7 @@ pub fn run_city_scale(
             cells: cells.cells.len(),
             area_km2: (hi - lo).x * (hi - lo).y / 1e6,
             read_partition_s,
+            drawing_s,
             rss_partition_mb: resident_mb(),
             ..CityScaleRow::default()
         };
@@ -225,6 +230,7 @@ pub fn city_scale_markdown(rows: &[CityScaleRow], grid: &GridReuse, opts: &CityS
             "cells",
             "region km²",
             "read + partition s",
+            "drawing s",
             "MB after",
             "first view: cells, s",
             "walk: cells, s",
@@ -241,6 +247,7 @@ pub fn city_scale_markdown(rows: &[CityScaleRow], grid: &GridReuse, opts: &CityS
                 r.cells.to_string(),
                 format!("{:.2}", r.area_km2),
                 format!("{:.2}", r.read_partition_s),
+                format!("{:.2}", r.drawing_s),
                 mb(r.rss_partition_mb),
                 format!("{}, {:.2}", r.first_cells, r.first_s),
                 format!("{}, {:.2}", r.walk_cells, r.walk_s),
@@ -255,7 +262,8 @@ pub fn city_scale_markdown(rows: &[CityScaleRow], grid: &GridReuse, opts: &CityS
     format!(
         "Made-up districts (`world::city::synthetic_district(N, {seed})`: lon/lat, a street grid \
 turned 17°, perimeter blocks, rows of houses, slabs, squares). Each is read and cut into \
-cells within a streamed city's limits, then streamed as `city --map` streams it: the cells \
+cells within a streamed city's limits, its drawing made (each cell's ground kind: the window \
+does this before it opens), then streamed as `city --map` streams it: the cells \
 within {first:.0} m of the first view's spot (what is generated before the window opens), \
 then a walk of {walk:.0} m along the view, generating every cell within {radius:.0} m of a \
 spot every {step:.0} m. Districts within a built city's limits of at most {offline} cells are \

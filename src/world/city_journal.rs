@@ -3,8 +3,9 @@
 //! current generation round (the edges emptied, the cells without objects, the cells the round
 //! makes, the counts) and every patch made, with the round that made it. One SQLite file,
 //! written in a transaction per round start and per chunk of cells: a kill loses at most the
-//! chunk in flight. A resumed build is the build that was not killed, bit for bit: the rounds
-//! are the same, and a patch is a pure function of its cell's input. A journal of other inputs
+//! chunk in flight. A resumed build makes the city the build that was not killed makes, cell
+//! for cell: the rounds are the same, and a patch is a pure function of its cell's input (only
+//! the count of patches served from the reuse library is of the resumed run alone). A journal of other inputs
 //! (another map, seed, option or build) is started over.
 
 use std::collections::BTreeSet;

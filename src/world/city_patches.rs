@@ -116,7 +116,9 @@ pub struct CityStats {
     pub bare_cells: usize,
     /// Why cell generations failed (and edges were emptied), by error kind.
     pub failures: std::collections::BTreeMap<String, u64>,
-    /// Cells whose patch was another cell's of the same input ([`CityOptions::reuse`]).
+    /// Patches served from the library instead of made ([`CityOptions::reuse`]), in this run:
+    /// a cell made again in a later round counts again, and a resumed build counts only what
+    /// it served after resuming.
     pub reused: usize,
     /// Wall time of the whole build, milliseconds.
     pub generation_ms: f64,
@@ -384,6 +386,11 @@ impl CityGenerator {
             if self.rounds.todo.is_empty() {
                 break;
             }
+            // What the interrupted round of a resumed build had made already.
+            let made_before = match self.resumed_round.take() {
+                Some((round, made)) if round == self.stats.rounds + 1 => made,
+                _ => BTreeMap::new(),
+            };
             if let Some(j) = &mut self.journal {
                 let start = RoundStart {
                     round: self.stats.rounds + 1,
@@ -392,16 +399,18 @@ impl CityGenerator {
                     todo: self.rounds.todo.clone(),
                     stats: self.stats.clone(),
                 };
-                let taken_back: Vec<usize> =
-                    self.rounds.todo.iter().copied().filter(|&i| self.rounds.patches[i].is_none()).collect();
+                // Not the cells the resumed round had made: their rows stay (a second kill
+                // keeps them).
+                let taken_back: Vec<usize> = self
+                    .rounds
+                    .todo
+                    .iter()
+                    .copied()
+                    .filter(|&i| self.rounds.patches[i].is_none() && !made_before.contains_key(&i))
+                    .collect();
                 j.round_start(&start, &taken_back).map_err(|e| WorldError::Recipe(e.to_string()))?;
             }
             self.stats.rounds += 1;
-            // What the interrupted round of a resumed build had made already.
-            let made_before = match self.resumed_round.take() {
-                Some((round, made)) if round == self.stats.rounds => made,
-                _ => BTreeMap::new(),
-            };
             let list: Vec<usize> = self.rounds.todo.iter().copied().collect();
             // Done: the cells holding a patch that this round does not make again (a cell made
             // earlier in the last round and then queued again by a neighbour still holds its

@@ -44,9 +44,10 @@ pub enum CityFileError {
 }
 
 /// Reads the map at `map_path` (with its optional `boundary` file), partitions its free space
-/// and generates every cell's patch; `progress(done, total)` counts cells. With `journal`,
-/// what the build does is kept there as it goes and a build of the same inputs that was
-/// killed is resumed from it ([`CityBuild::journal`]; [`CityBuild::write`] removes it once the
+/// and generates every cell's patch; `progress(done, total)` counts cells. With `journal`
+/// (its path, and a name of the running build, e.g. a hash of the executable), what the build
+/// does is kept there as it goes and a build of the same inputs that was killed is resumed
+/// from it ([`CityBuild::journal`]; [`CityBuild::write`] removes it once the
 /// city is written).
 ///
 /// # Errors
@@ -59,7 +60,7 @@ pub fn build_city_from_map(
     data: &DataSet,
     opts: &CityOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
-    journal: Option<&Path>,
+    journal: Option<(&Path, &str)>,
 ) -> Result<CityBuild, super::WorldError> {
     let t0 = Instant::now();
     let map = read_map(map_path, boundary, map_opts)?;
@@ -67,10 +68,11 @@ pub fn build_city_from_map(
     let cells = partition(&map)?;
     let t2 = Instant::now();
     let identity = match journal {
-        Some(_) => build_identity(map_path, boundary, map_opts, data, opts)?,
+        Some((_, build)) => build_identity(map_path, boundary, map_opts, data, opts, build)?,
         None => String::new(),
     };
-    let (city, journal) = build_city_journaled(&cells, data, opts, progress, journal.map(|j| (j, identity.as_str())))?;
+    let (city, journal) =
+        build_city_journaled(&cells, data, opts, progress, journal.map(|(j, _)| (j, identity.as_str())))?;
     let t3 = Instant::now();
     let timings = CityTimings {
         read_ms: CityTimings::ms(t1 - t0),
@@ -82,15 +84,16 @@ pub fn build_city_from_map(
     Ok(CityBuild { map, cells, city, timings, journal })
 }
 
-/// What names a build's inputs for its journal: CRC-32s of the map and boundary files' bytes
-/// and of every option, the template and this build of crowdpatch. A journal of other inputs
-/// is started over, never taken up.
+/// What names a build's inputs for its journal: CRC-32s of the map and boundary files' bytes,
+/// every option, the whole data set (patterns, templates, catalogue) and `build` (the running
+/// executable). A journal of other inputs is started over, never taken up.
 fn build_identity(
     map_path: &Path,
     boundary: Option<&Path>,
     map_opts: &MapOptions,
     data: &DataSet,
     opts: &CityOptions,
+    build: &str,
 ) -> Result<String, super::WorldError> {
     let read = |p: &Path| {
         std::fs::read(p)
@@ -108,8 +111,7 @@ fn build_identity(
     if let Some(b) = boundary {
         feed(&read(b)?);
     }
-    let template = data.template(&opts.template).map_err(super::WorldError::Recipe)?;
-    feed(format!("{map_opts:?}|{opts:?}|{template:?}|{}", env!("CARGO_PKG_VERSION")).as_bytes());
+    feed(format!("{map_opts:?}|{opts:?}|{data:?}|{}|{build}", env!("CARGO_PKG_VERSION")).as_bytes());
     Ok(format!("{:08x}{:08x}", h.finalize(), g.finalize()))
 }
 

@@ -7,6 +7,8 @@
 //! needs again is sent again (its patch stays in the generator: it is not made twice).
 
 use std::collections::BTreeSet;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 
@@ -80,6 +82,8 @@ pub fn cell_centres(generator: &CityGenerator) -> Vec<DVec2> {
 /// The streaming worker and its channels.
 pub struct CityStream {
     requests: Option<Sender<Request>>,
+    /// Set on drop: the worker stops after its current chunk.
+    stop: Arc<AtomicBool>,
     results: Receiver<Result<Vec<Placed>, WorldError>>,
     worker: Option<JoinHandle<()>>,
     last: Option<DVec2>,
@@ -96,6 +100,8 @@ impl CityStream {
         let (requests, inbox) = mpsc::channel::<Request>();
         let (outbox, results) = mpsc::channel();
         let mut delivered: BTreeSet<usize> = delivered.into_iter().collect();
+        let stop = Arc::new(AtomicBool::new(false));
+        let stopping = Arc::clone(&stop);
         let worker = std::thread::Builder::new()
             .name("city stream".into())
             .spawn(move || {
@@ -122,16 +128,18 @@ impl CityStream {
                                 gone = true;
                                 return false;
                             }
+                            if stopping.load(Ordering::Relaxed) {
+                                gone = true;
+                                return false;
+                            }
                             match inbox.try_recv() {
                                 Ok(newer) => {
                                     pending = Some(newer);
                                     false
                                 }
-                                Err(TryRecvError::Empty) => true,
-                                Err(TryRecvError::Disconnected) => {
-                                    gone = true;
-                                    false
-                                }
+                                // No newer spot, or no more to come (`finish`): this request is answered to
+                                // its end.
+                                Err(TryRecvError::Empty | TryRecvError::Disconnected) => true,
                             }
                         });
                     if let Err(e) = stepped {
@@ -144,7 +152,7 @@ impl CityStream {
                 }
             })
             .ok();
-        Self { requests: Some(requests), results, worker, last: None, released: Vec::new(), radius }
+        Self { requests: Some(requests), stop, results, worker, last: None, released: Vec::new(), radius }
     }
 
     /// Asks for the cells around `at` (nothing when it moved less than a few metres since the
@@ -206,7 +214,8 @@ impl CityStream {
 
 impl Drop for CityStream {
     fn drop(&mut self) {
-        // Closing the channel ends the worker after its current chunk.
+        // The worker ends after its current chunk.
+        self.stop.store(true, Ordering::Relaxed);
         self.requests = None;
         if let Some(w) = self.worker.take() {
             let _ = w.join();

@@ -374,7 +374,7 @@ pub(crate) fn build_city(
     map_opts: &MapOptions,
     seed: u64,
     quiet: bool,
-    journal: Option<&Path>,
+    journal: Option<(&Path, &str)>,
 ) -> Result<CityBuild> {
     let bar = progress(0, "generating the city's patches", "cells", quiet);
     let report = |done: usize, total: usize| {
@@ -408,7 +408,8 @@ pub(crate) fn city_file(data: &DataSet, args: CityArgs, out: &Path) -> Result<Ex
     let map_opts = MapOptions { metres, margin, ..MapOptions::default() };
     // What the build does is kept beside the output as it goes: a killed build resumes.
     let journal = crowdpatch::world::CityJournal::path_for(out);
-    let mut build = build_city(data, &map, boundary.as_deref(), &map_opts, seed, json, Some(&journal))?;
+    let build_name = build_identity()?;
+    let mut build = build_city(data, &map, boundary.as_deref(), &map_opts, seed, json, Some((&journal, &build_name)))?;
     build.write(out, &svg, &map.display().to_string(), seed)?;
     let links = build.links();
     if json {

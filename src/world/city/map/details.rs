@@ -104,12 +104,17 @@ mod tests {
             feature(r#""height": "12.5 m""#, &[&[(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]]),
             feature(r#""building:levels": 4"#, &[&[(30.0, 0.0), (40.0, 0.0), (40.0, 10.0), (30.0, 10.0)]]),
             feature(r#""height": "tall""#, &[&[(60.0, 0.0), (70.0, 0.0), (70.0, 10.0), (60.0, 10.0)]]),
+            feature(
+                r#""height": "tall", "building:levels": 2"#,
+                &[&[(75.0, 0.0), (85.0, 0.0), (85.0, 10.0), (75.0, 10.0)]],
+            ),
             feature("", &[&[(90.0, 0.0), (100.0, 0.0), (100.0, 10.0), (90.0, 10.0)]]),
         ]);
         let heights: Vec<Option<f64>> = m.details.iter().map(|d| d.height).collect();
         // Ordered by lowest-left vertex: left to right.
-        assert_eq!(heights, vec![Some(12.5), Some(4.0 * super::super::STOREY_HEIGHT), None, None]);
-        assert_eq!(m.stats.heights_unreadable, 1);
+        let storey = super::super::STOREY_HEIGHT;
+        assert_eq!(heights, vec![Some(12.5), Some(4.0 * storey), None, Some(2.0 * storey), None]);
+        assert_eq!(m.stats.heights_unreadable, 2);
     }
 
     #[test]

@@ -26,7 +26,8 @@ pub(super) struct RawPolygon {
 /// A building's height from its feature's properties: `height` in metres (a number, or a
 /// string such as "12", "12 m" or "12.5m"), else `building:levels` × [`STOREY_HEIGHT`].
 /// `Err(())` when a present value is not a positive number up to 1 km: the map is still
-/// read (the building gets the default height) and the value is counted.
+/// read and the value is counted (the building then gets its levels where they are readable,
+/// else the default height).
 pub(super) fn height_of(properties: Option<&serde_json::Map<String, Value>>) -> Result<Option<f64>, ()> {
     let Some(props) = properties else { return Ok(None) };
     let number = |v: &Value| -> Result<f64, ()> {
@@ -67,7 +68,10 @@ pub(super) fn read_polygons(text: &str, source: &str, stats: &mut MapStats) -> R
     let mut take = |feature: usize, f: geojson::Feature, stats: &mut MapStats| {
         let height = height_of(f.properties.as_ref()).unwrap_or_else(|()| {
             stats.heights_unreadable += 1;
-            None
+            // A bad `height` does not hide good `building:levels`.
+            let levels = f.properties.as_ref().and_then(|p| p.get("building:levels")).cloned();
+            let only_levels = levels.map(|l| serde_json::Map::from_iter([("building:levels".to_string(), l)]));
+            height_of(only_levels.as_ref()).ok().flatten()
         });
         match f.geometry {
             Some(g) => collect_geometry(&g.value, feature, height, source, &mut out, stats),
