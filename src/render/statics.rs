@@ -182,11 +182,9 @@ impl Statics {
         height: f32,
         colour: [f32; 3],
     ) -> Result<(), TriangulateError> {
-        let tris = plan_triangles(outer, holes)?;
+        // The roof: the footprint as a plain ground polygon at the building's height.
+        self.ground_polygon(outer, holes, height, colour, Material::Plain)?;
         let mesh = self.mesh(colour, Material::Plain);
-        for t in tris {
-            mesh.triangle(t.map(|p| Vec3::new(p.x, height, p.y)), Vec3::Y);
-        }
         for (k, ring) in std::iter::once(outer).chain(holes.iter().map(Vec::as_slice)).enumerate() {
             // The solid lies left of an outer ring walked counter-clockwise in (x, z) seen from
             // above (+y), right of a hole's: walk each ring so that the solid is on its left.
