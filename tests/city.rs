@@ -164,3 +164,81 @@ fn cells_of_the_same_shape_and_patterns_reuse_one_patch_and_change_nothing() {
     }
     assert_eq!(with.stats.edges_emptied, without.stats.edges_emptied);
 }
+
+/// How much walkers in corridor cells move along the corridor: the mean |cos| between their
+/// velocity and the cell's axis, over walkers present every 0.5 s of a period (0.64 for
+/// directions at random), and the number of samples.
+fn along_corridors(city: &City, net: &crowdpatch::world::city::StreetNetwork) -> (f64, usize) {
+    use crowdpatch::world::city::CellPlace;
+    let (mut sum, mut n) = (0.0, 0usize);
+    let mut out = Vec::new();
+    for p in &city.patches {
+        let CellPlace::Corridor { axis } = net.places[p.id as usize] else { continue };
+        for k in 0..20 {
+            p.patch.walkers_at(f64::from(k) * 0.5, &mut out);
+            for w in &out {
+                let v = w.velocity.as_dvec2();
+                if v.length() > 0.3 {
+                    sum += (v.normalize().dot(axis)).abs();
+                    n += 1;
+                }
+            }
+        }
+    }
+    (sum / n.max(1) as f64, n)
+}
+
+/// Flows along streets: edge patterns follow the street network (lanes across corridors, a
+/// trickle along them, crossings where they meet, balanced so that every face has a way
+/// out), so walkers in corridors walk along them, and few shared edges are cut. Counted on
+/// the placed patches' faces, not on the build's own counts; the same map with flows off is
+/// the baseline (every shared edge one pattern, as before).
+#[test]
+fn walkers_flow_along_the_streets_and_few_edges_are_cut() {
+    let data = DataSet::embedded().unwrap();
+    let district = crowdpatch::world::city::synthetic_district(60, 1);
+    for (name, map) in
+        [("blocks", example()), ("district", parse_map(&district, "district", None, &MapOptions::default()).unwrap())]
+    {
+        let cells = partition(&map).unwrap();
+        let net = crowdpatch::world::city::StreetNetwork::new(&cells);
+        let city = build_city(&cells, &data, &CityOptions::default()).unwrap();
+        let flat = build_city(&cells, &data, &CityOptions { flows: false, ..CityOptions::default() }).unwrap();
+        // Shared edges and through-route edges without a walker, from the patches.
+        let (mut shared, mut cut, mut lanes, mut lanes_cut) = (0, 0, 0, 0);
+        for (i, c) in cells.cells.iter().enumerate() {
+            for (e, a) in c.edges.iter().enumerate() {
+                let crowdpatch::world::city::CellEdge::Shared { cell, edge } = *a else { continue };
+                if cell < i {
+                    continue;
+                }
+                let empty = city.patches[i].patch.faces[e].pattern.points.is_empty();
+                // Both sides agree (the link check sees crossings on one side only otherwise).
+                assert_eq!(empty, city.patches[cell].patch.faces[edge].pattern.points.is_empty());
+                shared += 1;
+                cut += usize::from(empty);
+                if net.flow(i, e) == Some(crowdpatch::world::city::EdgeFlow::Lane) {
+                    lanes += 1;
+                    lanes_cut += usize::from(empty);
+                }
+            }
+        }
+        let (along, samples) = along_corridors(&city, &net);
+        let (along_flat, _) = along_corridors(&flat, &net);
+        eprintln!(
+            "{name}: {cut} of {shared} shared edges cut, {lanes_cut} of {lanes} through-route edges; \
+             along corridors {along:.3} (flows off {along_flat:.3}, {samples} samples)"
+        );
+        assert_eq!(city.stats.lane_edges_empty, lanes_cut);
+        assert!(cut * 100 <= shared * 3, "{name}: {cut} of {shared} shared edges cut (target ≤ 3 %)");
+        assert_eq!(lanes_cut, 0, "{name}: {lanes_cut} of {lanes} through-route edges cut");
+        assert!(samples > 1000, "{name}: {samples}");
+        assert!(along >= along_flat + 0.03, "{name}: along corridors {along:.3} vs {along_flat:.3} with flows off");
+        assert!(links_ok(&city), "{name}");
+    }
+}
+
+fn links_ok(city: &City) -> bool {
+    let c = check_links(&city.patches);
+    c.unlinked == 0 && c.position <= 1e-4 && c.time <= 1e-9
+}

@@ -210,7 +210,13 @@ fn merging_is_maximal() {
             let all: Vec<DVec2> = cell.vertices.iter().chain(&other.vertices).copied().collect();
             let diameter = all.iter().flat_map(|a| all.iter().map(move |b| a.distance(*b))).fold(0.0, f64::max);
             let too_big = diameter > crowdpatch::world::city::MAX_CELL_DIAMETER;
-            assert!(at_u <= 1e-3 || at_v <= 1e-3 || too_big, "cells {c} and {d} could merge");
+            // The turn a merge needs (sin 15°; 10⁻³ where either cell is a sliver).
+            let need = if cell.thin || other.thin {
+                crowdpatch::world::city::MIN_SLIVER_TURN_SINE
+            } else {
+                crowdpatch::world::city::MIN_TURN_SINE
+            };
+            assert!(at_u <= need || at_v <= need || too_big, "cells {c} and {d} could merge");
         }
     }
 }

@@ -73,6 +73,13 @@ pub struct CityScaleRow {
     pub offline_note: String,
     /// Resident memory after the offline build, MB.
     pub rss_offline_mb: Option<f64>,
+    /// Shared edges between two streamed cells, and of them those without a walker.
+    pub streamed_edges: (usize, usize),
+    /// Of the shared edges between two streamed cells, those that carry walkers in one city
+    /// and none in the other, streamed and built (`None`: not built offline).
+    pub edges_differ: Option<usize>,
+    /// Streamed cells whose patch is not the built city's (`None`: not built offline).
+    pub cells_differ: Option<usize>,
 }
 
 /// The grid city built with and without reuse ([`CityOptions::reuse`]).
@@ -197,6 +204,22 @@ pub fn run_city_scale(
         row.walk_s = t.elapsed().as_secs_f64();
         row.walk_cells = generator.generated() - row.first_cells;
         row.rss_walk_mb = resident_mb();
+        // What the walk streamed: each cell's patch, each shared edge between two of them
+        // (counted once) and whether it carries walkers.
+        let streamed: Vec<Option<crate::world::Placed>> = (0..row.cells).map(|i| generator.placed(i)).collect();
+        let empty_face = |p: &crate::world::Placed, e: usize| p.patch.faces[e].pattern.points.is_empty();
+        let mut edges = Vec::new();
+        for (i, c) in generator.partition().cells.iter().enumerate() {
+            for (e, a) in c.edges.iter().enumerate() {
+                if let crate::world::city::CellEdge::Shared { cell, .. } = *a
+                    && cell > i
+                    && let (Some(p), Some(_)) = (&streamed[i], &streamed[cell])
+                {
+                    edges.push((i, e, empty_face(p, e)));
+                }
+            }
+        }
+        row.streamed_edges = (edges.len(), edges.iter().filter(|x| x.2).count());
         drop(generator);
 
         match offline_partition {
@@ -206,6 +229,15 @@ pub fn run_city_scale(
                 let city = build_city(&p, data, &city_opts)?;
                 row.offline_s = Some(t.elapsed().as_secs_f64());
                 row.rss_offline_mb = resident_mb();
+                row.edges_differ =
+                    Some(edges.iter().filter(|&&(i, e, empty)| empty != empty_face(&city.patches[i], e)).count());
+                row.cells_differ = Some(
+                    streamed
+                        .iter()
+                        .zip(&city.patches)
+                        .filter(|(s, b)| s.as_ref().is_some_and(|s| s.patch != b.patch))
+                        .count(),
+                );
                 row.offline_note = format!("{} patches", city.patches.len());
             }
             None if row.area_km2 * 1e6 > RegionLimits::BUILT.max_area || row.cells > RegionLimits::BUILT.max_cells => {
@@ -239,6 +271,8 @@ pub fn city_scale_markdown(rows: &[CityScaleRow], grid: &GridReuse, opts: &CityS
             "offline build s",
             "offline cells/s",
             "MB after",
+            "streamed edges: cut",
+            "streamed vs built: edges, cells differ",
         ],
         1,
         rows.iter().map(|r| {
@@ -256,6 +290,16 @@ pub fn city_scale_markdown(rows: &[CityScaleRow], grid: &GridReuse, opts: &CityS
                 r.offline_s.map_or_else(|| r.offline_note.clone(), |s| format!("{s:.1}")),
                 r.offline_s.map_or_else(dash, |s| rate(r.cells, s)),
                 mb(r.rss_offline_mb),
+                format!(
+                    "{} of {} ({:.1} %)",
+                    r.streamed_edges.1,
+                    r.streamed_edges.0,
+                    100.0 * r.streamed_edges.1 as f64 / r.streamed_edges.0.max(1) as f64
+                ),
+                match (r.edges_differ, r.cells_differ) {
+                    (Some(e), Some(c)) => format!("{e}, {c}"),
+                    _ => dash(),
+                },
             ]
         }),
     );
@@ -269,7 +313,12 @@ then a walk of {walk:.0} m along the view, generating every cell within {radius:
 spot every {step:.0} m. Districts within a built city's limits of at most {offline} cells are \
 also built offline (every cell, what `city --out` does). Memory is the process's resident set \
 after each stage, in one process run from the smallest district up (so it includes what the \
-earlier rows left to the allocator). Cells per second count every cell generated in the stage.\n\n{table}\n\n\
+earlier rows left to the allocator). Cells per second count every cell generated in the stage. \
+*Streamed edges: cut* counts the shared edges between two streamed cells that carry no walker; \
+where the district was also built offline, the last column counts those of them that carry \
+walkers in one city and not in the other, and the streamed cells whose patch is not the \
+built one's (a cell fails or not given the edges stepped down so far, which depends on the \
+order cells were asked for).\n\n{table}\n\n\
 **Reuse.** A {side} × {side} grid of 20 m blocks on whole metres (12 m streets) built offline \
 with reuse (cells of the same shape and patterns take one patch) and without, in this run: \
 {cells} cells, {reused} reused ({share:.1} %), {with_s:.1} s with, {without_s:.1} s without \

@@ -59,6 +59,7 @@ const EMBEDDED: &[(&str, &str)] = &[
     ("patterns/empty.ron", include_str!("../../patterns/empty.ron")),
     ("patterns/street_random.ron", include_str!("../../patterns/street_random.ron")),
     ("patterns/street_sparse.ron", include_str!("../../patterns/street_sparse.ron")),
+    ("patterns/street_trickle.ron", include_str!("../../patterns/street_trickle.ron")),
     ("patterns/street_dense.ron", include_str!("../../patterns/street_dense.ron")),
     ("patterns/lanes_two_way.ron", include_str!("../../patterns/lanes_two_way.ron")),
     ("patterns/sidewalk_lanes.ron", include_str!("../../patterns/sidewalk_lanes.ron")),

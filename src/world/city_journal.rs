@@ -8,7 +8,7 @@
 //! the count of patches served from the reuse library is of the resumed run alone). A journal of other inputs
 //! (another map, seed, option or build) is started over.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -26,6 +26,8 @@ const SCHEMA: &str = "
         id INTEGER PRIMARY KEY CHECK (id = 1),
         round INTEGER NOT NULL,
         emptied BLOB NOT NULL,
+        lowered BLOB NOT NULL,
+        doors BLOB NOT NULL,
         bare BLOB NOT NULL,
         todo BLOB NOT NULL,
         stats TEXT NOT NULL
@@ -40,6 +42,8 @@ pub(crate) type EdgeId = (usize, usize);
 pub(crate) struct RoundStart {
     pub(crate) round: usize,
     pub(crate) emptied: BTreeSet<EdgeId>,
+    pub(crate) lowered: BTreeMap<EdgeId, u8>,
+    pub(crate) doors: BTreeSet<EdgeId>,
     pub(crate) bare: BTreeSet<usize>,
     pub(crate) todo: BTreeSet<usize>,
     pub(crate) stats: super::CityStats,
@@ -53,8 +57,9 @@ pub(crate) struct Resume {
     pub(crate) this_round: Vec<(usize, Arc<Patch>)>,
 }
 
-/// The `state` row as stored: round, emptied edges, bare cells, the round's cells, counts.
-type StateRow = (i64, Vec<u8>, Vec<u8>, Vec<u8>, String);
+/// The `state` row as stored: round, emptied and lowered edges, doors, bare cells, the round's cells,
+/// counts.
+type StateRow = (i64, Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>, String);
 
 /// An open journal.
 #[derive(Debug)]
@@ -100,16 +105,18 @@ impl CityJournal {
         }
         let row: Option<StateRow> = journal
             .conn
-            .query_row("SELECT round, emptied, bare, todo, stats FROM state WHERE id = 1", [], |r| {
-                Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+            .query_row("SELECT round, emptied, lowered, doors, bare, todo, stats FROM state WHERE id = 1", [], |r| {
+                Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?, r.get(6)?))
             })
             .optional()
             .map_err(sql)?;
-        let Some((round, emptied, bare, todo, stats)) = row else { return Ok((journal, None)) };
+        let Some((round, emptied, lowered, doors, bare, todo, stats)) = row else { return Ok((journal, None)) };
         let decode = |what: &str, e: postcard::Error| corrupt(format!("{what}: {e}"));
         let start = RoundStart {
             round: round as usize,
             emptied: postcard::from_bytes(&emptied).map_err(|e| decode("emptied edges", e))?,
+            lowered: postcard::from_bytes(&lowered).map_err(|e| decode("lowered edges", e))?,
+            doors: postcard::from_bytes(&doors).map_err(|e| decode("doors", e))?,
             bare: postcard::from_bytes(&bare).map_err(|e| decode("bare cells", e))?,
             todo: postcard::from_bytes(&todo).map_err(|e| decode("round cells", e))?,
             stats: serde_json::from_str(&stats).map_err(|e| corrupt(format!("counts: {e}")))?,
@@ -134,7 +141,10 @@ impl CityJournal {
     fn reset(&mut self, identity: &str) -> Result<(), CityStoreError> {
         let sql = |source| CityStoreError::Sql { path: self.path.clone(), source };
         let tx = self.conn.transaction().map_err(sql)?;
-        tx.execute_batch("DELETE FROM meta; DELETE FROM state; DELETE FROM done;").map_err(sql)?;
+        // Made again, not emptied: a journal of an older build may have another layout.
+        tx.execute_batch("DROP TABLE IF EXISTS meta; DROP TABLE IF EXISTS state; DROP TABLE IF EXISTS done;")
+            .map_err(sql)?;
+        tx.execute_batch(SCHEMA).map_err(sql)?;
         tx.execute("INSERT INTO meta (key, value) VALUES ('identity', ?1)", params![identity]).map_err(sql)?;
         tx.commit().map_err(sql)
     }
@@ -146,6 +156,8 @@ impl CityJournal {
         let sql = |source| CityStoreError::Sql { path: path.clone(), source };
         let encode = |e: postcard::Error| CityStoreError::Corrupt { path: path.clone(), why: e.to_string() };
         let emptied = postcard::to_stdvec(&start.emptied).map_err(encode)?;
+        let lowered = postcard::to_stdvec(&start.lowered).map_err(encode)?;
+        let doors = postcard::to_stdvec(&start.doors).map_err(encode)?;
         let bare = postcard::to_stdvec(&start.bare).map_err(encode)?;
         let todo = postcard::to_stdvec(&start.todo).map_err(encode)?;
         let stats = serde_json::to_string(&start.stats)
@@ -155,8 +167,9 @@ impl CityJournal {
             tx.execute("DELETE FROM done WHERE cell = ?1", params![*cell as i64]).map_err(sql)?;
         }
         tx.execute(
-            "INSERT OR REPLACE INTO state (id, round, emptied, bare, todo, stats) VALUES (1, ?1, ?2, ?3, ?4, ?5)",
-            params![start.round as i64, emptied, bare, todo, stats],
+            "INSERT OR REPLACE INTO state (id, round, emptied, lowered, doors, bare, todo, stats) \
+             VALUES (1, ?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+            params![start.round as i64, emptied, lowered, doors, bare, todo, stats],
         )
         .map_err(sql)?;
         tx.commit().map_err(sql)?;
@@ -196,6 +209,8 @@ mod tests {
         RoundStart {
             round,
             emptied: [(0, 1), (2, 3)].into_iter().collect(),
+            lowered: [((4, 0), 1)].into_iter().collect(),
+            doors: [(5, 2)].into_iter().collect(),
             bare: [4].into_iter().collect(),
             todo: [1, 5].into_iter().collect(),
             stats: super::super::CityStats { rounds: round - 1, edges_emptied: 2, ..Default::default() },
@@ -229,6 +244,8 @@ mod tests {
         let r = resume.expect("the same inputs resume");
         assert_eq!(r.start.round, 2);
         assert_eq!(r.start.emptied, start(2).emptied);
+        assert_eq!(r.start.lowered, start(2).lowered);
+        assert_eq!(r.start.doors, start(2).doors);
         assert_eq!(r.start.stats.rounds, 1);
         let cells = |v: &[(usize, Arc<Patch>)]| v.iter().map(|(i, _)| *i).collect::<Vec<_>>();
         assert_eq!(cells(&r.held), vec![0], "cell 3 was taken back at round 2's start");

@@ -2,22 +2,24 @@
 //! (book 7.7.5). Patterns lie on shared edges (one per edge, seen by both cells), façades get
 //! empty or door patterns, the map's boundary lets walkers enter and leave.
 //!
+//! Patterns follow the street network ([`StreetNetwork`]): an edge across a corridor (its
+//! through-route) carries lanes both ways, an edge along one a trickle, an edge where
+//! junctions and squares meet a sparse crossing flow ([`CityOptions`] names them). Every edge
+//! has a ladder of patterns, heavy to light ([`pattern_ladder`]); before any patch the flows
+//! are balanced so that no face of a cell brings more walkers than the others take away
+//! ([`balance_flows`]: the heaviest face steps down, a dead end gets a door).
+//!
 //! Hard cases get a defined treatment, never a crash:
-//! * an edge too short for its pattern (crossings keep `end_margin` from the ends, more next to
-//!   a flat vertex: [`vertex_insets`]) or for all its crossings → empty;
+//! * an edge too short for a pattern (crossings keep `end_margin` from the ends, more next to
+//!   a flat vertex: [`vertex_insets`]) takes the next that fits, or the empty one;
 //! * a thin cell (no walker fits through) → all its edges empty, no objects;
 //! * a cell whose patterns cannot be satisfied (a dead end: Hall's condition, crossings meeting
-//!   at a sharp corner, an unresolved avoidance after every seed) → its edges are emptied and
-//!   its neighbours regenerated, until every cell has a patch (each round empties at least one
-//!   edge, so this ends);
+//!   at a sharp corner, an unresolved avoidance after every seed) → the faces its
+//!   `GenerateError` names (all faces otherwise) step one rung down their ladders, past the
+//!   last to empty, and the neighbours across them are regenerated, until every cell has a
+//!   patch (each round steps at least one edge down, so this ends). A through-route on its
+//!   last rung is emptied only after the cell's other edges, its objects and a door;
 //! * a cell too small even for its objects → generated without objects.
-//!
-//! Failures have one treatment: the faces a `GenerateError` names (a crossing too near an
-//! acute corner, crossings meeting, a face with no way out, an infeasible walk) — all faces
-//! otherwise — get the empty pattern and the neighbours across them are regenerated.
-//!
-//! Patterns: every shared edge gets one pattern, which the lower (cell, edge) walks in the
-//! canonical direction; façades get a door or nothing; the boundary a random pattern.
 //!
 //! Deterministic: every choice is seeded from the city seed and cell/edge indices, and cells
 //! are generated in parallel but collected in order. [`build_city_with_progress`] reports
@@ -31,7 +33,7 @@ use std::time::{Duration, Instant};
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::city::{Cell, CellEdge, CityError, MAX_CELLS, Partition};
+use super::city::{Cell, CellEdge, CityError, EdgeFlow, MAX_CELLS, Partition, StreetNetwork};
 use super::city_journal::{CityJournal, RoundStart};
 use super::error::WorldError;
 use super::library::generate_key;
@@ -55,8 +57,19 @@ pub struct CityOptions {
     pub config: GenerationConfig,
     /// Template of every cell (its `other_faces` rule applies).
     pub template: String,
-    /// Pattern of edges between two cells.
+    /// Pattern of an edge across a corridor ([`EdgeFlow::Lane`], the street's through-route):
+    /// lanes both ways.
+    pub lane_pattern: String,
+    /// Pattern of an edge where flows cross ([`EdgeFlow::Crossing`], between junction and
+    /// open cells), and of every shared edge when `flows` is off.
     pub shared_pattern: String,
+    /// Pattern of an edge along a corridor ([`EdgeFlow::Side`], between strips of one street),
+    /// and the last a heavier pattern falls back to before its edge is emptied.
+    pub side_pattern: String,
+    /// Patterns follow the street network ([`StreetNetwork`]): lanes across corridors, a trickle
+    /// along them, crossings where they meet (default on). Off, every shared edge starts with
+    /// `shared_pattern`.
+    pub flows: bool,
     /// Pattern of the map's boundary (walkers enter and leave the city there).
     pub boundary_pattern: String,
     /// Pattern of a façade with an entrance, and the share of façades (long enough) that
@@ -79,7 +92,10 @@ impl Default for CityOptions {
             period: 10.0,
             config: GenerationConfig::default(),
             template: "city_cell".into(),
+            lane_pattern: "lanes_two_way".into(),
             shared_pattern: "street_sparse".into(),
+            side_pattern: "street_trickle".into(),
+            flows: true,
             boundary_pattern: "street_sparse".into(),
             door_pattern: "door".into(),
             door_share: 0.3,
@@ -108,8 +124,18 @@ pub struct CityStats {
     pub shared_edges_with_walkers: usize,
     /// Façades whose door pattern has crossings.
     pub doors: usize,
-    /// Edges emptied because a pattern did not fit or a cell could not satisfy it.
+    /// Edges emptied because a cell could not satisfy even their lightest pattern.
     pub edges_emptied: usize,
+    /// Times a failing cell's edge stepped down to a lighter pattern (its ladder: lanes →
+    /// sparse → trickle) instead of being emptied.
+    pub edges_lowered: usize,
+    /// Shared edges across a corridor ([`EdgeFlow::Lane`]: its through-route), each counted once.
+    pub lane_edges: usize,
+    /// Of those, the ones that carry no walker.
+    pub lane_edges_empty: usize,
+    /// Shared edges of each flow (lane, crossing, side), each counted once (all `Crossing`
+    /// with flows off).
+    pub flow_edges: [usize; 3],
     /// Generation rounds (1 when no cell needed its edges emptied).
     pub rounds: usize,
     /// Cells generated without objects (too small for them).
@@ -210,6 +236,7 @@ pub fn build_city_journaled(
     stats.bare_cells = generator.rounds.bare_cells.len() + stats.thin_cells;
     let cells = &generator.partition.cells;
     let placed = place_cells(cells, &mut generator.rounds.patches, &generator.locals, &mut stats)?;
+    count_flows(&generator, &placed, &mut stats);
     stats.patches = placed.len();
     stats.generation_ms = started.elapsed().as_secs_f64() * 1e3;
     let journal = generator.journal.take().map(|j| (j, resumed));
@@ -227,11 +254,11 @@ const JOURNAL_CHUNK: usize = 256;
 /// nobody comes near are never generated (book 7.7: levels of simulation).
 ///
 /// Each call runs generation rounds over the cells asked for and those that already hold a
-/// patch: a failure empties edges (as the module doc says), the cells across them that hold a patch
-/// are made again, those that hold none get the empty edge when they are first asked for.
+/// patch: a failure steps edges down (as the module doc says), the cells across them that hold
+/// a patch are made again, those that hold none get the lighter edge when first asked for.
 /// Given the same sequence of calls the result is the same whatever the thread count; which
-/// edges a failure empties can depend on the order cells were asked for (a cell fails or not
-/// given the edges emptied so far), so a streamed city may differ from the offline build
+/// edges a failure steps down can depend on the order cells were asked for (a cell fails or not
+/// given the edges stepped down so far), so a streamed city may differ from the offline build
 /// of the same map at a few edges (measured by `report city-scale`).
 pub struct CityGenerator {
     partition: Arc<Partition>,
@@ -241,6 +268,8 @@ pub struct CityGenerator {
     /// The template without objects, for thin cells and cells too small for objects.
     bare: PatchTemplate,
     locals: Vec<(DVec2, ConvexPolygon)>,
+    /// The street network of the partition: the flow every shared edge carries.
+    network: StreetNetwork,
     rounds: Rounds,
     stats: CityStats,
     /// The most cells ever reported done.
@@ -265,10 +294,15 @@ impl CityGenerator {
         let bare = PatchTemplate { statics: Vec::new(), endogenous: Vec::new(), ..template.clone() };
         let cells = &partition.cells;
         let locals = localize_cells(cells)?;
+        let network = StreetNetwork::new(&partition);
+        let emptied = thin_edges(cells);
+        let (lowered, doors) = balance_flows(&partition, &network, &emptied, &data, &opts);
         let stats =
             CityStats { cells: cells.len(), thin_cells: cells.iter().filter(|c| c.thin).count(), ..Default::default() };
         let rounds = Rounds {
-            emptied: thin_edges(cells),
+            emptied,
+            lowered,
+            doors,
             patches: vec![None; cells.len()],
             todo: BTreeSet::new(),
             bare_cells: BTreeSet::new(),
@@ -280,6 +314,7 @@ impl CityGenerator {
             template,
             bare,
             locals,
+            network,
             rounds,
             stats,
             reported: 0,
@@ -308,6 +343,8 @@ impl CityGenerator {
             self.rounds.patches[i] = Some(p);
         }
         self.rounds.emptied = r.start.emptied;
+        self.rounds.lowered = r.start.lowered;
+        self.rounds.doors = r.start.doors;
         self.rounds.bare_cells = r.start.bare;
         self.rounds.todo = r.start.todo;
         self.stats = r.start.stats;
@@ -320,6 +357,12 @@ impl CityGenerator {
     #[must_use]
     pub fn partition(&self) -> &Partition {
         &self.partition
+    }
+
+    /// The street network its edge patterns follow.
+    #[must_use]
+    pub fn network(&self) -> &StreetNetwork {
+        &self.network
     }
 
     /// What generating did so far (rounds, failures, edges emptied; the per-patch counts are
@@ -395,6 +438,8 @@ impl CityGenerator {
                 let start = RoundStart {
                     round: self.stats.rounds + 1,
                     emptied: self.rounds.emptied.clone(),
+                    lowered: self.rounds.lowered.clone(),
+                    doors: self.rounds.doors.clone(),
                     bare: self.rounds.bare_cells.clone(),
                     todo: self.rounds.todo.clone(),
                     stats: self.stats.clone(),
@@ -419,11 +464,13 @@ impl CityGenerator {
             let done_this_round = AtomicUsize::new(held);
             // Failures are judged against the edges as this round generated them: an edge another
             // cell emptied meanwhile already changed this cell's input.
-            let round_emptied = self.rounds.emptied.clone();
+            let round_edges = (self.rounds.emptied.clone(), self.rounds.lowered.clone());
             let inputs: Vec<(usize, PatchInput)> = list
                 .iter()
                 .map(|&i| {
-                    Ok((i, cell_input(&self.partition, &self.locals, i, &self.rounds.emptied, &self.data, &self.opts)?))
+                    let edges = (&self.rounds.emptied, &self.rounds.lowered);
+                    let (net, doors) = (&self.network, &self.rounds.doors);
+                    Ok((i, cell_input(&self.partition, (net, doors), &self.locals, i, edges, &self.data, &self.opts)?))
                 })
                 .collect::<Result<_, WorldError>>()?;
             let rounds = &self.rounds;
@@ -536,7 +583,12 @@ impl CityGenerator {
                     }
                     Err(WorldError::Generate { source, .. }) => {
                         *self.stats.failures.entry(variant_name(&source)).or_insert(0) += 1;
-                        self.rounds.retry(i, &cells[i], &source, &round_emptied, &mut self.stats)?;
+                        let (partition, network, opts) = (&self.partition, &self.network, &self.opts);
+                        let rungs = |id: EdgeId, doors: &BTreeSet<EdgeId>| {
+                            let lane = opts.flows && network.flow(id.0, id.1) == Some(EdgeFlow::Lane);
+                            (pattern_ladder(partition, network, doors, id, opts).len(), lane)
+                        };
+                        self.rounds.retry(i, &cells[i], &source, &round_edges, &rungs, &mut self.stats)?;
                     }
                     Err(e) => return Err(e),
                 }
@@ -594,6 +646,11 @@ fn thin_edges(cells: &[Cell]) -> BTreeSet<EdgeId> {
 struct Rounds {
     /// Edges given the empty pattern.
     emptied: BTreeSet<EdgeId>,
+    /// Edges stepped down their [`pattern_ladder`]: how many rungs (absent: none).
+    lowered: BTreeMap<EdgeId, u8>,
+    /// Façades given a door so that a dead end has a way out ([`balance_flows`], and a cell
+    /// whose through-route would be cut otherwise).
+    doors: BTreeSet<EdgeId>,
     /// Per cell, its patch once generated (taken back when a neighbour's edge is emptied).
     patches: Vec<Option<Arc<Patch>>>,
     /// Cells to generate in the next round.
@@ -602,17 +659,69 @@ struct Rounds {
     bare_cells: BTreeSet<usize>,
 }
 
+/// An edge's ladder given the doors: how many patterns long, and whether it is a corridor's
+/// through-route.
+type Ladder<'a> = dyn Fn(EdgeId, &BTreeSet<EdgeId>) -> (usize, bool) + 'a;
+
+/// The edges' state a round generated with: the emptied edges and the lowered ones.
+type RoundEdges = (BTreeSet<EdgeId>, BTreeMap<EdgeId, u8>);
+
 impl Rounds {
-    /// After cell `i` failed with `source`: empties the edges the failure names (or, when
-    /// they are empty already, the rest; or, with nothing left to empty, drops the cell's
-    /// objects), queueing the cell and the neighbours whose edges changed. A cell that fails
-    /// even empty and bare is an error.
+    /// Gives cell `i` a door on its longest façade (of 2 m or more) that has none and was not
+    /// emptied: a dead end's walkers then come out of a building. False when there is none.
+    fn add_door(&mut self, i: usize, c: &Cell) -> bool {
+        let n = c.vertices.len();
+        let door = (0..n)
+            .filter(|&e| matches!(c.edges[e], CellEdge::Facade { .. }))
+            .filter(|&e| !self.doors.contains(&(i, e)) && !self.emptied.contains(&(i, e)))
+            .map(|e| (c.vertices[e].distance(c.vertices[(e + 1) % n]), e))
+            .filter(|&(length, _)| length >= 2.0)
+            .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+        door.is_some_and(|(_, e)| self.doors.insert((i, e)))
+    }
+
+    /// Edge `id`'s state: emptied, and rungs lowered.
+    fn state(&self, id: &EdgeId) -> (bool, u8) {
+        (self.emptied.contains(id), self.lowered.get(id).copied().unwrap_or(0))
+    }
+
+    /// Steps edge `id` (of cell `i`, across `across`) one rung down its ladder of `rungs`
+    /// patterns, or empties it past the last; takes back the patch across it. False when it
+    /// was empty already (emptied, or a façade without a door: no rungs).
+    fn step_down(&mut self, id: EdgeId, across: &CellEdge, rungs: usize, stats: &mut CityStats) -> bool {
+        if rungs == 0 || self.emptied.contains(&id) {
+            return false;
+        }
+        let level = self.lowered.entry(id).or_insert(0);
+        if usize::from(*level) + 1 < rungs {
+            *level += 1;
+            stats.edges_lowered += 1;
+        } else {
+            self.lowered.remove(&id);
+            self.emptied.insert(id);
+            stats.edges_emptied += 1;
+        }
+        if let CellEdge::Shared { cell, .. } = *across {
+            self.patches[cell] = None;
+            self.todo.insert(cell);
+        }
+        true
+    }
+
+    /// After cell `i` failed with `source`: steps the edges the failure names down their
+    /// ladders (`ladder(id)`: how many patterns long, and whether it is a corridor's
+    /// through-route) — or, when they are empty already, the rest; or, with nothing left to
+    /// empty, drops the cell's objects — queueing the cell and the neighbours whose edges
+    /// changed. A through-route edge on its last rung is emptied only when the cell has no
+    /// other edge left to step down: those go first. A cell that fails even empty and bare is
+    /// an error.
     fn retry(
         &mut self,
         i: usize,
         c: &Cell,
         source: &GenerateError,
-        round_emptied: &BTreeSet<EdgeId>,
+        round: &RoundEdges,
+        ladder: &Ladder<'_>,
         stats: &mut CityStats,
     ) -> Result<(), WorldError> {
         // The faces the failure names, where it names some (a crossing too close
@@ -637,42 +746,59 @@ impl Rounds {
         };
         let named: Vec<(usize, EdgeId)> =
             named.into_iter().filter(|&e| e < c.edges.len()).map(|e| (e, edge_id(i, e, &c.edges[e]))).collect();
-        if named.iter().any(|(_, id)| !round_emptied.contains(id) && self.emptied.contains(id)) {
-            // A neighbour emptied a named edge this round: try again with that.
+        let then = |id: &EdgeId| (round.0.contains(id), round.1.get(id).copied().unwrap_or(0));
+        if named.iter().any(|(_, id)| self.state(id) != then(id)) {
+            // A neighbour changed a named edge this round: try again with that.
             self.todo.insert(i);
             return Ok(());
         }
-        let carried: Vec<(usize, EdgeId)> = named.into_iter().filter(|(_, id)| !self.emptied.contains(id)).collect();
+        let carried: Vec<(usize, EdgeId)> =
+            named.into_iter().filter(|(_, id)| !self.emptied.contains(id) && ladder(*id, &self.doors).0 > 0).collect();
+        // A through-route on its last rung keeps it while another edge can give way.
+        let last_lane = |rounds: &Self, id: &EdgeId| {
+            let (rungs, lane) = ladder(*id, &rounds.doors);
+            lane && usize::from(rounds.state(id).1) + 1 >= rungs
+        };
+        let others: Vec<(usize, EdgeId)> = (0..c.edges.len())
+            .map(|e| (e, edge_id(i, e, &c.edges[e])))
+            .filter(|(_, id)| !self.emptied.contains(id) && ladder(*id, &self.doors).0 > 0 && !last_lane(self, id))
+            .collect();
         if carried.is_empty() {
-            if c.edges.iter().enumerate().any(|(e, a)| !self.emptied.contains(&edge_id(i, e, a))) {
-                // The named faces are empty already: empty the rest.
-                for (e, a) in c.edges.iter().enumerate() {
-                    if self.emptied.insert(edge_id(i, e, a)) {
-                        stats.edges_emptied += 1;
-                        if let CellEdge::Shared { cell, .. } = *a {
-                            self.patches[cell] = None;
-                            self.todo.insert(cell);
-                        }
-                    }
-                }
-                self.todo.insert(i);
-                return Ok(());
+            let mut changed = false;
+            // The named faces are empty already: step the rest down (through-routes on their
+            // last rung only when nothing else is left).
+            for &(e, id) in &others {
+                changed |= self.step_down(id, &c.edges[e], ladder(id, &self.doors).0, stats);
             }
-            // Nothing left to empty: the objects are what does not fit.
-            if !self.bare_cells.insert(i) {
-                return Err(WorldError::Recipe(format!("city cell {i} cannot hold even an empty patch: {source}")));
+            // Then the objects; then a door (a dead end's way out); then the through-routes.
+            if !changed && !self.bare_cells.insert(i) && !self.add_door(i, c) {
+                for (e, a) in c.edges.iter().enumerate() {
+                    let id = edge_id(i, e, a);
+                    changed |= self.step_down(id, a, ladder(id, &self.doors).0, stats);
+                }
+                if !changed {
+                    // Nothing left to empty, and the objects are gone already.
+                    return Err(WorldError::Recipe(format!("city cell {i} cannot hold even an empty patch: {source}")));
+                }
             }
             self.todo.insert(i);
             return Ok(());
         }
-        for (e, id) in carried {
-            if !self.emptied.insert(id) {
-                continue;
-            }
-            stats.edges_emptied += 1;
-            if let CellEdge::Shared { cell, .. } = c.edges[e] {
-                self.patches[cell] = None;
-                self.todo.insert(cell);
+        let (lanes, rest): (Vec<_>, Vec<_>) = carried.into_iter().partition(|(_, id)| last_lane(self, id));
+        for &(e, id) in &rest {
+            self.step_down(id, &c.edges[e], ladder(id, &self.doors).0, stats);
+        }
+        // Through-routes on their last rung: the cell's other edges give way first, then its
+        // objects; only then are they emptied.
+        if !lanes.is_empty() && rest.is_empty() {
+            if !others.is_empty() {
+                for &(f, other) in &others {
+                    self.step_down(other, &c.edges[f], ladder(other, &self.doors).0, stats);
+                }
+            } else if !self.bare_cells.insert(i) && !self.add_door(i, c) {
+                for (e, id) in lanes {
+                    self.step_down(id, &c.edges[e], ladder(id, &self.doors).0, stats);
+                }
             }
         }
         self.todo.insert(i);
@@ -724,12 +850,15 @@ fn placed_cell(cells: &[Cell], i: usize, patch: Arc<Patch>, locals: &[(DVec2, Co
     Placed { id: i as u64, patch, origin: locals[i].0, neighbours }
 }
 
-/// The patch input of cell `i`: its polygon (local), one pattern per edge, a seed.
+/// The patch input of cell `i`: its polygon (local), one pattern per edge, a seed. An edge
+/// takes the first pattern of its [`pattern_ladder`], from the rungs it was lowered by
+/// (`edges.1`), that fits it; none, or an emptied edge (`edges.0`), is empty.
 fn cell_input(
     partition: &Partition,
+    (network, doors): (&StreetNetwork, &BTreeSet<EdgeId>),
     locals: &[(DVec2, ConvexPolygon)],
     i: usize,
-    emptied: &BTreeSet<EdgeId>,
+    edges: (&BTreeSet<EdgeId>, &BTreeMap<EdgeId, u8>),
     data: &DataSet,
     opts: &CityOptions,
 ) -> Result<PatchInput, WorldError> {
@@ -741,20 +870,21 @@ fn cell_input(
         let length = cell.vertices[e].distance(cell.vertices[(e + 1) % cell.vertices.len()]) as f32;
         let variant =
             (mix(mix(opts.seed ^ VARIANT_TAG, id.0 as u64), id.1 as u64) % u64::from(opts.variants.max(1))) as u32;
-        let name = match across {
-            CellEdge::Shared { .. } => Some(opts.shared_pattern.as_str()),
-            CellEdge::Boundary => Some(opts.boundary_pattern.as_str()),
-            CellEdge::Facade { .. } => {
-                let u = (mix(mix(opts.seed ^ DOOR_TAG, id.0 as u64), id.1 as u64) >> 11) as f64 / (1u64 << 53) as f64;
-                (u < opts.door_share).then_some(opts.door_pattern.as_str())
+        let mut p = Pattern::empty(length, opts.period);
+        if !edges.0.contains(&id) {
+            let from = usize::from(edges.1.get(&id).copied().unwrap_or(0));
+            for (rung, name) in pattern_ladder(partition, network, doors, id, opts).into_iter().enumerate().skip(from) {
+                let insets = vertex_insets(partition, id, name, data, opts);
+                // Each rung its own variant: the repeated last rungs of a through-route draw
+                // other crossing times.
+                let variant = (variant + rung as u32) % opts.variants.max(1);
+                let q = edge_pattern(data, name, variant, length, insets, opts)?;
+                if !q.points.is_empty() {
+                    p = q;
+                    break;
+                }
             }
-        };
-        let p = match name {
-            Some(name) if !emptied.contains(&id) => {
-                edge_pattern(data, name, variant, length, vertex_insets(partition, id, name, data, opts), opts)?
-            }
-            _ => Pattern::empty(length, opts.period),
-        };
+        }
         // The lower cell walks the edge in the pattern's canonical direction.
         faces.push((p, id != (i, e)));
     }
@@ -763,6 +893,143 @@ fn cell_input(
     // whether it is made for each or once ([`CityOptions::reuse`]).
     input.seed = mix(opts.seed, key_seed(&input_key(&input, cell.thin)));
     Ok(input)
+}
+
+/// The patterns edge `id` may carry, heaviest first. A cell that cannot satisfy its edges
+/// steps the one its failure names a rung down ([`Rounds::step_down`]); past the last rung
+/// the edge is emptied. A shared edge starts at its flow's pattern (lane, shared or side:
+/// [`EdgeFlow`]) and falls back along that order, so a street's through-route loses its
+/// lanes before its walkers; the boundary carries its pattern, then the side pattern; a
+/// façade its door (a seeded share of them) or nothing.
+fn pattern_ladder<'a>(
+    partition: &Partition,
+    network: &StreetNetwork,
+    doors: &BTreeSet<EdgeId>,
+    id: EdgeId,
+    opts: &'a CityOptions,
+) -> Vec<&'a str> {
+    let (cell, edge) = id;
+    match partition.cells[cell].edges[edge] {
+        CellEdge::Shared { .. } => {
+            let all = [opts.lane_pattern.as_str(), opts.shared_pattern.as_str(), opts.side_pattern.as_str()];
+            let from = match network.flow(cell, edge) {
+                Some(EdgeFlow::Lane) if opts.flows => 0,
+                Some(EdgeFlow::Side) if opts.flows => 2,
+                _ => 1,
+            };
+            let mut ladder = all[from..].to_vec();
+            if from == 0 {
+                // A through-route tries its last pattern in every other variant before it is cut.
+                ladder.extend(std::iter::repeat_n(opts.side_pattern.as_str(), opts.variants.max(1) as usize - 1));
+            }
+            ladder
+        }
+        CellEdge::Boundary => vec![opts.boundary_pattern.as_str(), opts.side_pattern.as_str()],
+        CellEdge::Facade { .. } => {
+            let u = (mix(mix(opts.seed ^ DOOR_TAG, id.0 as u64), id.1 as u64) >> 11) as f64 / (1u64 << 53) as f64;
+            if u < opts.door_share || doors.contains(&id) { vec![opts.door_pattern.as_str()] } else { Vec::new() }
+        }
+    }
+}
+
+/// Walkers each way per period a pattern spec asks for (the most of its two sides).
+fn per_side(data: &DataSet, name: &str) -> u32 {
+    use crate::pattern::PatternKind;
+    let Some(spec) = data.patterns.get(name) else { return 0 };
+    match &spec.kind {
+        PatternKind::Empty => 0,
+        PatternKind::OneWay { count, .. } => *count,
+        PatternKind::Random { per_side } | PatternKind::Time { per_side, .. } => *per_side,
+        PatternKind::Space { lanes } => [Side::Left, Side::Right]
+            .map(|side| lanes.iter().filter(|l| l.toward == side).map(|l| l.count).sum::<u32>())
+            .into_iter()
+            .max()
+            .unwrap_or(0),
+    }
+}
+
+/// Every cell's flows made to balance before any patch (Hall's condition for the pairing:
+/// no face may bring more walkers than all the others take away): while a cell's heaviest
+/// face asks for more walkers than its other faces together, that face steps a rung down its
+/// [`pattern_ladder`]; a face already on its last rung (a dead end: one street in, walls
+/// around) gets a door on the cell's longest façade without one, so that its walkers come out
+/// of a building rather than the street being cut. Returns the rungs lowered and the doors
+/// added. Counts are the specs' nominal ones (a pattern that does not fit its edge falls back
+/// further when the cell is made). Deterministic: cells in order until nothing changes.
+fn balance_flows(
+    partition: &Partition,
+    network: &StreetNetwork,
+    emptied: &BTreeSet<EdgeId>,
+    data: &DataSet,
+    opts: &CityOptions,
+) -> (BTreeMap<EdgeId, u8>, BTreeSet<EdgeId>) {
+    let mut lowered: BTreeMap<EdgeId, u8> = BTreeMap::new();
+    let mut doors: BTreeSet<EdgeId> = BTreeSet::new();
+    // Each pass either lowers a rung or adds a door, both finitely many: this ends.
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for (i, c) in partition.cells.iter().enumerate() {
+            if c.thin {
+                continue;
+            }
+            let ids: Vec<EdgeId> = c.edges.iter().enumerate().map(|(e, a)| edge_id(i, e, a)).collect();
+            let count = |id: &EdgeId, lowered: &BTreeMap<EdgeId, u8>, doors: &BTreeSet<EdgeId>| {
+                if emptied.contains(id) {
+                    return 0;
+                }
+                let rung = usize::from(lowered.get(id).copied().unwrap_or(0));
+                pattern_ladder(partition, network, doors, *id, opts).get(rung).map_or(0, |name| per_side(data, name))
+            };
+            let counts: Vec<u32> = ids.iter().map(|id| count(id, &lowered, &doors)).collect();
+            let total: u32 = counts.iter().sum();
+            let Some((heavy, &most)) = counts.iter().enumerate().max_by_key(|&(e, &n)| (n, std::cmp::Reverse(e)))
+            else {
+                continue;
+            };
+            if most == 0 || most <= total - most {
+                continue;
+            }
+            let id = ids[heavy];
+            let rungs = pattern_ladder(partition, network, &doors, id, opts).len();
+            let level = lowered.get(&id).copied().unwrap_or(0);
+            if usize::from(level) + 1 < rungs {
+                lowered.insert(id, level + 1);
+                changed = true;
+                continue;
+            }
+            // A dead end: a door on the longest façade that has none.
+            let n = c.vertices.len();
+            let door = (0..n)
+                .filter(|&e| matches!(c.edges[e], CellEdge::Facade { .. }) && counts[e] == 0)
+                .map(|e| (c.vertices[e].distance(c.vertices[(e + 1) % n]), e))
+                .filter(|&(length, _)| length >= 2.0)
+                .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
+            if let Some((_, e)) = door {
+                changed |= doors.insert(ids[e]);
+            }
+        }
+    }
+    (lowered, doors)
+}
+
+/// The city's shared edges by flow, and its through-route edges that carry nobody, counted
+/// on the placed patches' faces.
+fn count_flows(generator: &CityGenerator, placed: &[Placed], stats: &mut CityStats) {
+    for (i, c) in generator.partition.cells.iter().enumerate() {
+        for (e, a) in c.edges.iter().enumerate() {
+            let (CellEdge::Shared { cell, .. }, Some(flow)) = (*a, generator.network.flow(i, e)) else { continue };
+            if cell < i {
+                continue;
+            }
+            let flow = if generator.opts.flows { flow } else { EdgeFlow::Crossing };
+            stats.flow_edges[flow as usize] += 1;
+            if flow == EdgeFlow::Lane {
+                stats.lane_edges += 1;
+                stats.lane_edges_empty += usize::from(placed[i].patch.faces[e].pattern.points.is_empty());
+            }
+        }
+    }
 }
 
 /// What names a cell's patch: its input (shape, patterns, portals; not its seed, which is

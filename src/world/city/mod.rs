@@ -11,13 +11,15 @@
 //! input controls (region, vertices, cells), checked before the work it bounds; a boundary
 //! that keeps no building, or leaves no free space a walker fits in, is an error, never an
 //! empty city. `drawing` says what the city looks like (footprints, heights, courtyards, the
-//! ground of each cell) for a renderer.
+//! ground of each cell) for a renderer. `streets` reads the street network the cells make
+//! (corridors and their axes, junctions, squares) and the flow each shared edge carries.
 
 mod drawing;
 mod error;
 pub(crate) mod limits;
 mod map;
 mod partition;
+mod streets;
 mod synthetic;
 
 pub use drawing::{CityDrawing, DrawnBuilding, GroundKind, PAVEMENT_WIDTH, SQUARE_OPENNESS, ground_kind};
@@ -29,6 +31,8 @@ pub use map::{
     read_map,
 };
 pub use partition::{
-    Cell, CellEdge, MAX_CELL_DIAMETER, Partition, PartitionStats, THIN_WIDTH, partition, partition_within,
+    Cell, CellEdge, MAX_CELL_DIAMETER, MIN_SLIVER_TURN_SINE, MIN_TURN_SINE, Partition, PartitionStats, THIN_WIDTH,
+    partition, partition_within,
 };
+pub use streets::{CORRIDOR_COHERENCE, CellPlace, EdgeFlow, FACADE_PIECE, FACADE_REACH, OPEN_WEIGHT, StreetNetwork};
 pub use synthetic::synthetic_district;

@@ -23,12 +23,19 @@
 //!    between two free triangles), longest diagonal first — except that diagonals of thin
 //!    triangles go first, so slivers get the first chance to join a neighbour — whenever
 //!    the union stays *clearly* convex: the turn at both ends of the removed diagonal must
-//!    have a sine above 10⁻³ and a height above 0.1 mm, and the merged polygon must pass
+//!    be at least 15° (a sine above 0.2588; a flatter vertex would keep every crossing of
+//!    its edges metres away from it, `patch::corner_margin`; 10⁻³ where either cell is a
+//!    sliver, whose only way to be walked is to join a neighbour) with a height above 0.1 mm — or
+//!    run straight on between two wall edges at a vertex only the two cells hold (a point the
+//!    refinement put on a wall: it goes, so a street is not cut at every such point) — and
+//!    the merged polygon must pass
 //!    [`ConvexPolygon::new`] after [`localize`] and stay at most [`MAX_CELL_DIAMETER`]
 //!    across (a patch is a local piece of crowd, and local f32 coordinates stay small).
 //!    A diagonal once kept can never be removed later (cells only grow, so angles at its
-//!    ends and diameters only grow), so one pass is maximal: no two adjacent output cells
-//!    have a convex union within that diameter.
+//!    ends, diameters and widths only grow), so one pass is maximal under the turn rule: no
+//!    two adjacent output cells have a union that turns by enough at both ends within that
+//!    diameter. (A wall point is dropped only if the two cells hold it alone when their
+//!    diagonal comes up; it is not looked at again.)
 //! 4. **Slivers**: a cell narrower than [`THIN_WIDTH`] (its minimum width, exact for convex
 //!    polygons) is marked `thin`; the pattern layer gives such cells no walkers.
 //! 5. **Edges** are labelled: shared with another cell (mutual, identical endpoints: both are
@@ -72,8 +79,14 @@ const REFINE_MIN_AREA: f64 = 0.5;
 /// Cells are merged only up to this diameter (metres): a patch is a local piece of crowd,
 /// and local f32 coordinates stay small.
 pub const MAX_CELL_DIAMETER: f64 = 20.0;
-/// A merge keeps a vertex only if the sine of its turn is above this.
-const MIN_TURN_SINE: f64 = 1e-3;
+/// A merge keeps a vertex only if the sine of its turn is above this (sin 15°): next to a
+/// flatter vertex a crossing must keep `(r + 1 cm) / sin θ` from it (over 1 m), and the
+/// edges of a street's cells were too short for their patterns (the district lost 6 % of its
+/// shared edges to it).
+pub const MIN_TURN_SINE: f64 = 0.258_819;
+/// ... or above this when either cell is a sliver ([`THIN_WIDTH`]): a sliver carries nobody,
+/// and joining a neighbour is its only way to be walked.
+pub const MIN_SLIVER_TURN_SINE: f64 = 1e-3;
 /// ... and the vertex lies at least this far (metres) from the line through its neighbours.
 const MIN_TURN_HEIGHT: f64 = 1e-4;
 
@@ -444,14 +457,38 @@ fn merge(pos: &[DVec2], tris: &[Tri], free: &[bool], stats: &mut PartitionStats)
     }
     // Thin first, then longest first; vertex indices break ties, so the order is total.
     diagonals.sort_by(|a, b| b.0.cmp(&a.0).then(b.1.total_cmp(&a.1)).then(a.2.cmp(&b.2)).then(a.3.cmp(&b.3)));
+    // Wall edges (constraints: façades and the boundary), as vertex pairs, and the free
+    // triangles at each vertex.
+    let pair = |p: usize, q: usize| (p.min(q), p.max(q));
+    let mut walls: std::collections::HashSet<(usize, usize)> = std::collections::HashSet::new();
+    let mut fan: Vec<Vec<usize>> = vec![Vec::new(); pos.len()];
+    for (k, t) in tris.iter().enumerate().filter(|(k, _)| free[*k]) {
+        for i in 0..3 {
+            fan[t.v[i]].push(k);
+            if t.constraint[i] {
+                walls.insert(pair(t.v[i], t.v[(i + 1) % 3]));
+            }
+        }
+    }
 
     for &(_, _, _, _, u, v, k, g) in &diagonals {
         let (ca, cb) = (find(&mut parent, k), find(&mut parent, g));
         if ca == cb {
             continue;
         }
+        // A vertex the two cells alone hold (every free triangle at it is theirs): if the
+        // union runs straight on there between two wall edges, the vertex can go.
+        let mut alone = |w: usize| fan[w].iter().all(|&t| matches!(find(&mut parent, t), r if r == ca || r == cb));
+        let alone = [alone(u), alone(v)];
         let (Some(a), Some(b)) = (&cells[ca], &cells[cb]) else { continue };
-        if let Some(m) = merged(pos, a, b, u, v) {
+        let droppable = |w: usize, p: usize, q: usize| {
+            let side = if w == u { alone[0] } else { alone[1] };
+            side && walls.contains(&pair(p, w)) && walls.contains(&pair(w, q))
+        };
+        if let Some((m, dropped)) = merged(pos, a, b, u, v, &droppable) {
+            for (p, q) in dropped {
+                walls.insert(pair(p, q));
+            }
             cells[ca] = Some(m);
             cells[cb] = None;
             parent[cb] = ca;
@@ -468,30 +505,65 @@ fn find(parent: &mut [usize], mut k: usize) -> usize {
     k
 }
 
-/// The union of cells `a` (holding edge u → v) and `b` (holding v → u), if clearly convex.
-fn merged(pos: &[DVec2], a: &[usize], b: &[usize], u: usize, v: usize) -> Option<Vec<usize>> {
+/// A merge's result: the union's vertices, and the wall edges (p, q) it made by dropping a
+/// vertex between two collinear wall edges.
+type Merged = (Vec<usize>, Vec<(usize, usize)>);
+
+/// The union of cells `a` (holding edge u → v) and `b` (holding v → u), if clearly convex —
+/// or if it runs straight on at u or v between two wall edges where `droppable(w, p, q)`
+/// says the vertex w (between p and q) may go: then it goes, and p → q is one wall edge.
+/// Without that, a street's walls split at every point the refinement put on them would cut
+/// the street into cells one wall piece long.
+fn merged(
+    pos: &[DVec2],
+    a: &[usize],
+    b: &[usize],
+    u: usize,
+    v: usize,
+    droppable: &dyn Fn(usize, usize, usize) -> bool,
+) -> Option<Merged> {
     let (na, nb) = (a.len(), b.len());
     let ia = (0..na).find(|&i| a[i] == u && a[(i + 1) % na] == v)?;
     let ib = (0..nb).find(|&i| b[i] == v && b[(i + 1) % nb] == u)?;
     // At u: from a's vertex before u to b's vertex after u. At v: from b's before v to a's after v.
-    let ok_u = clearly_convex(pos[a[(ia + na - 1) % na]], pos[u], pos[b[(ib + 2) % nb]]);
-    let ok_v = clearly_convex(pos[b[(ib + nb - 1) % nb]], pos[v], pos[a[(ia + 2) % na]]);
-    if !(ok_u && ok_v) {
+    let ends = [(a[(ia + na - 1) % na], u, b[(ib + 2) % nb]), (b[(ib + nb - 1) % nb], v, a[(ia + 2) % na])];
+    let sliver = min_width(pos, a) < THIN_WIDTH || min_width(pos, b) < THIN_WIDTH;
+    let min_sine = if sliver { MIN_SLIVER_TURN_SINE } else { MIN_TURN_SINE };
+    let mut drop = Vec::new();
+    for (p, w, q) in ends {
+        if clearly_convex(pos[p], pos[w], pos[q], min_sine) {
+            continue;
+        }
+        if straight_on(pos[p], pos[w], pos[q]) && droppable(w, p, q) {
+            drop.push((p, w, q));
+            continue;
+        }
         return None;
     }
     let mut m = Vec::with_capacity(na + nb - 2);
     m.extend((1..=na).map(|k| a[(ia + k) % na])); // v, ..., u
     m.extend((2..nb).map(|k| b[(ib + k) % nb])); // after u, ..., before v
+    m.retain(|w| !drop.iter().any(|d| d.1 == *w));
+    if m.len() < 3 {
+        return None;
+    }
     let world: Vec<DVec2> = m.iter().map(|&i| pos[i]).collect();
     let small = world.iter().all(|p| world.iter().all(|q| p.distance(*q) <= MAX_CELL_DIAMETER));
-    (small && valid_f32(&world)).then_some(m)
+    (small && valid_f32(&world)).then(|| (m, drop.into_iter().map(|(p, _, q)| (p, q)).collect()))
 }
 
-/// The turn a → b → c is counter-clockwise by a margin that survives rounding.
-fn clearly_convex(a: DVec2, b: DVec2, c: DVec2) -> bool {
+/// a → b → c goes straight on: b lies on the segment a–c (to 10⁻⁹ of the lengths).
+fn straight_on(a: DVec2, b: DVec2, c: DVec2) -> bool {
+    let (e1, e2) = (b - a, c - b);
+    e1.perp_dot(e2).abs() <= 1e-9 * e1.length() * e2.length() && e1.dot(e2) > 0.0
+}
+
+/// The turn a → b → c is counter-clockwise with a sine above `min_sine` and by a height that
+/// survives rounding.
+fn clearly_convex(a: DVec2, b: DVec2, c: DVec2, min_sine: f64) -> bool {
     let (e1, e2) = (b - a, c - b);
     let cross = e1.perp_dot(e2);
-    cross > MIN_TURN_SINE * e1.length() * e2.length() && cross > MIN_TURN_HEIGHT * (c - a).length()
+    cross > min_sine * e1.length() * e2.length() && cross > MIN_TURN_HEIGHT * (c - a).length()
 }
 
 fn valid_f32(world: &[DVec2]) -> bool {
@@ -647,12 +719,62 @@ mod tests {
     }
 
     #[test]
-    fn clearly_convex_rejects_straight_and_reflex_turns() {
+    fn clearly_convex_rejects_straight_flat_and_reflex_turns() {
         let (a, b) = (DVec2::new(0.0, 0.0), DVec2::new(10.0, 0.0));
-        assert!(clearly_convex(a, b, DVec2::new(20.0, 1.0)));
-        assert!(!clearly_convex(a, b, DVec2::new(20.0, 0.0)));
-        assert!(!clearly_convex(a, b, DVec2::new(20.0, 1e-5)));
-        assert!(!clearly_convex(a, b, DVec2::new(20.0, -1.0)));
+        // 16.7° turns; 5.7° (flatter than 15°) does not.
+        assert!(clearly_convex(a, b, DVec2::new(20.0, 3.0), MIN_TURN_SINE));
+        assert!(!clearly_convex(a, b, DVec2::new(20.0, 1.0), MIN_TURN_SINE));
+        assert!(clearly_convex(a, b, DVec2::new(20.0, 1.0), MIN_SLIVER_TURN_SINE));
+        for sine in [MIN_TURN_SINE, MIN_SLIVER_TURN_SINE] {
+            assert!(!clearly_convex(a, b, DVec2::new(20.0, 0.0), sine));
+            assert!(!clearly_convex(a, b, DVec2::new(20.0, 1e-5), sine));
+            assert!(!clearly_convex(a, b, DVec2::new(20.0, -1.0), sine));
+        }
+        assert!(straight_on(a, b, DVec2::new(20.0, 0.0)));
+        assert!(!straight_on(a, b, DVec2::new(20.0, 1e-3)));
+        assert!(!straight_on(a, b, DVec2::new(5.0, 0.0)));
+    }
+
+    /// A 2 m alley between two 40 m buildings: the refinement puts points on its walls, and a
+    /// cell may drop a point where its wall runs straight on, so the alley is cut into cells
+    /// as long as the diameter allows, not into 2 m squares (by hand: its 40 m need at least
+    /// two cells, none shorter than 5 m along it), and no cell vertex is flatter than 15°
+    /// unless it holds no shared edge.
+    #[test]
+    fn an_alley_is_not_cut_at_every_point_on_its_walls() {
+        let walls = vec![
+            vec![DVec2::new(0.0, 0.0), DVec2::new(40.0, 0.0), DVec2::new(40.0, 10.0), DVec2::new(0.0, 10.0)],
+            vec![DVec2::new(0.0, 12.0), DVec2::new(40.0, 12.0), DVec2::new(40.0, 22.0), DVec2::new(0.0, 22.0)],
+        ];
+        let p = partition(&map(
+            walls,
+            vec![DVec2::new(0.0, 0.0), DVec2::new(40.0, 0.0), DVec2::new(40.0, 22.0), DVec2::new(0.0, 22.0)],
+        ))
+        .unwrap();
+        let alley: Vec<&Cell> =
+            p.cells.iter().filter(|c| c.vertices.iter().all(|v| (10.0..=12.0).contains(&v.y))).collect();
+        let area: f64 = alley.iter().map(|c| signed_area(&c.vertices)).sum();
+        assert!((area - 80.0).abs() < 1e-6, "the alley's cells cover {area} m², not 80");
+        for c in &alley {
+            let (lo, hi) =
+                c.vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v.x), h.max(v.x)));
+            assert!(hi - lo >= 5.0, "an alley cell {:.2} m long: {:?}", hi - lo, c.vertices);
+        }
+        assert!(alley.len() >= 2 && alley.len() <= 8, "{} alley cells", alley.len());
+        for c in &p.cells {
+            let n = c.vertices.len();
+            for k in 0..n {
+                let (a, b, d) = (c.vertices[(k + n - 1) % n], c.vertices[k], c.vertices[(k + 1) % n]);
+                let sine = (b - a).perp_dot(d - b) / ((b - a).length() * (d - b).length());
+                let shared = matches!(c.edges[(k + n - 1) % n], CellEdge::Shared { .. })
+                    || matches!(c.edges[k], CellEdge::Shared { .. });
+                assert!(
+                    !shared || sine > 0.2588,
+                    "a {:.1}° turn at {b} next to a shared edge",
+                    sine.asin().to_degrees()
+                );
+            }
+        }
     }
 
     #[test]
