@@ -165,32 +165,48 @@ fn cells_of_the_same_shape_and_patterns_reuse_one_patch_and_change_nothing() {
     assert_eq!(with.stats.edges_emptied, without.stats.edges_emptied);
 }
 
-/// How much walkers in corridor cells move along the corridor: the mean |cos| between their
-/// velocity and the cell's axis, over walkers present every 0.5 s of a period (0.64 for
-/// directions at random), and the number of samples.
-fn along_corridors(city: &City, net: &crowdpatch::world::city::StreetNetwork) -> (f64, usize) {
+/// How walkers in corridor cells move, over walkers present every 0.5 s of a period: the mean
+/// |cos| between their velocity and the cell's axis (0.64 for directions at random); of those
+/// walking along it (|cos| ≥ 0.7, more than 0.2 m off the cell's centre line), the share on the
+/// left of their direction of motion (two-way lanes as `lanes_two_way` draws them; 0.5 without
+/// lanes); and the number of samples.
+fn along_corridors(
+    city: &City,
+    cells: &crowdpatch::world::city::Partition,
+    net: &crowdpatch::world::city::StreetNetwork,
+) -> (f64, f64, usize) {
     use crowdpatch::world::city::CellPlace;
-    let (mut sum, mut n) = (0.0, 0usize);
+    let (mut sum, mut n, mut left, mut lateral_n) = (0.0, 0usize, 0usize, 0usize);
     let mut out = Vec::new();
     for p in &city.patches {
         let CellPlace::Corridor { axis } = net.places[p.id as usize] else { continue };
+        let c = &cells.cells[p.id as usize];
+        let centre = c.vertices.iter().copied().sum::<glam::DVec2>() / c.vertices.len() as f64 - p.origin;
         for k in 0..20 {
             p.patch.walkers_at(f64::from(k) * 0.5, &mut out);
             for w in &out {
                 let v = w.velocity.as_dvec2();
-                if v.length() > 0.3 {
-                    sum += (v.normalize().dot(axis)).abs();
-                    n += 1;
+                if v.length() <= 0.3 {
+                    continue;
+                }
+                let cos = v.normalize().dot(axis);
+                sum += cos.abs();
+                n += 1;
+                let lateral = (w.position.as_dvec2() - centre).dot((axis * cos.signum()).perp());
+                if cos.abs() >= 0.7 && lateral.abs() > 0.2 {
+                    lateral_n += 1;
+                    left += usize::from(lateral > 0.0);
                 }
             }
         }
     }
-    (sum / n.max(1) as f64, n)
+    (sum / n.max(1) as f64, left as f64 / lateral_n.max(1) as f64, n)
 }
 
 /// Flows along streets: edge patterns follow the street network (lanes across corridors, a
 /// trickle along them, crossings where they meet, balanced so that every face has a way
-/// out), so walkers in corridors walk along them, and few shared edges are cut. Counted on
+/// out), so walkers in corridors walk along them, each direction on its own side, and few
+/// shared edges are cut. Counted on
 /// the placed patches' faces, not on the build's own counts; the same map with flows off is
 /// the baseline (every shared edge one pattern, as before).
 #[test]
@@ -223,17 +239,20 @@ fn walkers_flow_along_the_streets_and_few_edges_are_cut() {
                 }
             }
         }
-        let (along, samples) = along_corridors(&city, &net);
-        let (along_flat, _) = along_corridors(&flat, &net);
+        let (along, keep, samples) = along_corridors(&city, &cells, &net);
+        let (along_flat, keep_flat, _) = along_corridors(&flat, &cells, &net);
         eprintln!(
             "{name}: {cut} of {shared} shared edges cut, {lanes_cut} of {lanes} through-route edges; \
-             along corridors {along:.3} (flows off {along_flat:.3}, {samples} samples)"
+             along corridors {along:.3}, on their lane's side {keep:.3} (flows off {along_flat:.3}, \
+             {keep_flat:.3}; {samples} samples)"
         );
         assert_eq!(city.stats.lane_edges_empty, lanes_cut);
         assert!(cut * 100 <= shared * 3, "{name}: {cut} of {shared} shared edges cut (target ≤ 3 %)");
         assert_eq!(lanes_cut, 0, "{name}: {lanes_cut} of {lanes} through-route edges cut");
         assert!(samples > 1000, "{name}: {samples}");
         assert!(along >= along_flat + 0.03, "{name}: along corridors {along:.3} vs {along_flat:.3} with flows off");
+        // Lanes both ways: walkers keep to their side (measured 0.68 and 0.72; 0.47 and 0.46 off).
+        assert!(keep >= 0.6 && keep >= keep_flat + 0.15, "{name}: {keep:.3} on their side vs {keep_flat:.3} off");
         assert!(links_ok(&city), "{name}");
     }
 }
