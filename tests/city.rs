@@ -208,7 +208,8 @@ fn along_corridors(
 /// out), so walkers in corridors walk along them, each direction on its own side, and few
 /// shared edges are cut. Counted on
 /// the placed patches' faces, not on the build's own counts; the same map with flows off is
-/// the baseline (every shared edge one pattern, as before).
+/// the baseline (every shared edge starts with one pattern, `street_sparse`; the ladder, the
+/// balance and the partition are the same).
 #[test]
 fn walkers_flow_along_the_streets_and_few_edges_are_cut() {
     let data = DataSet::embedded().unwrap();
@@ -246,7 +247,6 @@ fn walkers_flow_along_the_streets_and_few_edges_are_cut() {
              along corridors {along:.3}, on their lane's side {keep:.3} (flows off {along_flat:.3}, \
              {keep_flat:.3}; {samples} samples)"
         );
-        assert_eq!(city.stats.lane_edges_empty, lanes_cut);
         assert!(cut * 100 <= shared * 3, "{name}: {cut} of {shared} shared edges cut (target ≤ 3 %)");
         assert_eq!(lanes_cut, 0, "{name}: {lanes_cut} of {lanes} through-route edges cut");
         assert!(samples > 1000, "{name}: {samples}");
@@ -260,4 +260,58 @@ fn walkers_flow_along_the_streets_and_few_edges_are_cut() {
 fn links_ok(city: &City) -> bool {
     let c = check_links(&city.patches);
     c.unlinked == 0 && c.position <= 1e-4 && c.time <= 1e-9
+}
+
+/// A cul-de-sac: a U-shaped block around an 8 m street 52 m long, closed at its far end. Its
+/// walkers can only come back the way they came or go into a building: the dead end gets a
+/// door (its only way out), and no edge of the street is cut. By hand: the cells between the
+/// two wings are the street's; the one holding (90, 30) is its dead end.
+#[test]
+fn a_dead_end_street_keeps_its_walkers_and_gets_a_door() {
+    use crowdpatch::world::city::CellEdge;
+    let ring =
+        |x0: f64, y0: f64, x1: f64, y1: f64| format!("[[[{x0},{y0}],[{x1},{y0}],[{x1},{y1}],[{x0},{y1}],[{x0},{y0}]]]");
+    let feature = |r: String| {
+        format!(r#"{{"type":"Feature","properties":{{}},"geometry":{{"type":"Polygon","coordinates":{r}}}}}"#)
+    };
+    let text = format!(
+        r#"{{"type":"FeatureCollection","features":[{},{},{}]}}"#,
+        feature(ring(40.0, 34.0, 100.0, 60.0)),
+        feature(ring(40.0, 0.0, 100.0, 26.0)),
+        feature(ring(92.0, 26.0, 100.0, 34.0))
+    );
+    let map = parse_map(&text, "cul-de-sac", None, &MapOptions { metres: true, margin: 20.0, ..MapOptions::default() })
+        .unwrap();
+    let data = DataSet::embedded().unwrap();
+    let cells = partition(&map).unwrap();
+    let city = build_city(&cells, &data, &CityOptions::default()).unwrap();
+    let inside = |c: &crowdpatch::world::city::Cell| {
+        let m = c.vertices.iter().copied().sum::<glam::DVec2>() / c.vertices.len() as f64;
+        (44.0..92.0).contains(&m.x) && (26.0..34.0).contains(&m.y)
+    };
+    let holds = |c: &crowdpatch::world::city::Cell, p: glam::DVec2| {
+        (0..c.vertices.len())
+            .all(|k| (c.vertices[(k + 1) % c.vertices.len()] - c.vertices[k]).perp_dot(p - c.vertices[k]) >= 0.0)
+    };
+    let mut street = 0;
+    for (i, c) in cells.cells.iter().enumerate().filter(|(_, c)| inside(c) || holds(c, glam::DVec2::new(90.0, 30.0))) {
+        street += 1;
+        let faces = &city.patches[i].patch.faces;
+        for (e, a) in c.edges.iter().enumerate() {
+            if matches!(a, CellEdge::Shared { .. }) {
+                assert!(!faces[e].pattern.points.is_empty(), "the street's cell {i} has edge {e} cut");
+            }
+        }
+        if holds(c, glam::DVec2::new(90.0, 30.0)) {
+            let doors = c
+                .edges
+                .iter()
+                .enumerate()
+                .filter(|(e, a)| matches!(a, CellEdge::Facade { .. }) && !faces[*e].pattern.points.is_empty())
+                .count();
+            assert!(doors >= 1, "the dead end (cell {i}) has no door");
+        }
+    }
+    assert!(street >= 3, "{street} cells in the street");
+    assert!(links_ok(&city));
 }

@@ -136,11 +136,11 @@ pub struct CityStats {
     /// Shared edges of each flow (lane, crossing, side), each counted once (all `Crossing`
     /// with flows off).
     pub flow_edges: [usize; 3],
-    /// Generation rounds (1 when no cell needed its edges emptied).
+    /// Generation rounds (1 when no cell needed an edge stepped down).
     pub rounds: usize,
     /// Cells generated without objects (too small for them).
     pub bare_cells: usize,
-    /// Why cell generations failed (and edges were emptied), by error kind.
+    /// Why cell generations failed (and edges were stepped down), by error kind.
     pub failures: std::collections::BTreeMap<String, u64>,
     /// Patches served from the library instead of made ([`CityOptions::reuse`]), in this run:
     /// a cell made again in a later round counts again, and a resumed build counts only what
@@ -169,6 +169,8 @@ fn edge_id(cell: usize, edge: usize, across: &CellEdge) -> EdgeId {
 }
 
 const DOOR_TAG: u64 = 0xd002;
+/// Variants of its last pattern a through-route tries before it is cut.
+const THROUGH_ROUTE_RETRIES: usize = 3;
 const VARIANT_TAG: u64 = 0x7a61;
 
 /// Builds a patch for every cell of `partition`; [`build_city_with_progress`] without the
@@ -463,7 +465,7 @@ impl CityGenerator {
             let held = (0..n).filter(|&i| self.rounds.patches[i].is_some() && !self.rounds.todo.contains(&i)).count();
             let done_this_round = AtomicUsize::new(held);
             // Failures are judged against the edges as this round generated them: an edge another
-            // cell emptied meanwhile already changed this cell's input.
+            // cell stepped down meanwhile already changed this cell's input.
             let round_edges = (self.rounds.emptied.clone(), self.rounds.lowered.clone());
             let inputs: Vec<(usize, PatchInput)> = list
                 .iter()
@@ -527,23 +529,27 @@ impl CityGenerator {
                         continue;
                     }
                     let key = keys[offset + k].as_slice();
-                    let shared = self.library.get(key).cloned().or_else(|| {
+                    // What the first of this input gave: its patch, or its generation error (a
+                    // patch is a pure function of its input, so the error is the same here).
+                    let shared = self.library.get(key).cloned().map(Ok).or_else(|| {
                         let f = first_of.get(key).copied()?;
                         let first = if f >= offset { made[f - offset].1.as_ref() } else { Some(&results[f].1) };
                         match first {
-                            Some(Ok(p)) => Some(Arc::clone(p)),
+                            Some(Ok(p)) => Some(Ok(Arc::clone(p))),
+                            Some(Err(WorldError::Generate { source, .. })) => Some(Err(source.clone())),
                             _ => None,
                         }
                     });
+                    let (i, input) = &part[k];
                     let result = match shared {
-                        Some(p) => {
+                        Some(Ok(p)) => {
                             self.stats.reused += 1;
                             report(done_this_round.fetch_add(1, Ordering::Relaxed) + 1);
                             Ok(p)
                         }
-                        // The first of this input failed: made here for its own error (the same).
+                        Some(Err(source)) => Err(WorldError::Generate { key: format!("city cell {i}"), source }),
+                        // The first of this input failed otherwise: made here for its own error.
                         None => {
-                            let (i, input) = &part[k];
                             let t = if use_bare(*i) { bare } else { template };
                             let made = generate_key(&format!("city cell {i}"), input, t, data, config);
                             made.map(|(p, _)| Arc::new(p))
@@ -595,7 +601,7 @@ impl CityGenerator {
             }
         }
         self.reported = *reported.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        // A cell made and then taken back (a neighbour emptied its edge) and not made again
+        // A cell made and then taken back (a neighbour stepped its edge down) and not made again
         // has no patch: it is not among the changed.
         Ok(changed.into_iter().filter(|&i| self.rounds.patches[i].is_some()).collect())
     }
@@ -648,10 +654,10 @@ struct Rounds {
     emptied: BTreeSet<EdgeId>,
     /// Edges stepped down their [`pattern_ladder`]: how many rungs (absent: none).
     lowered: BTreeMap<EdgeId, u8>,
-    /// Façades given a door so that a dead end has a way out ([`balance_flows`], and a cell
-    /// whose through-route would be cut otherwise).
+    /// Façades given a door so that a dead end has a way out: by [`balance_flows`], and by a
+    /// failing cell with nothing else left to give way ([`Rounds::add_door`]).
     doors: BTreeSet<EdgeId>,
-    /// Per cell, its patch once generated (taken back when a neighbour's edge is emptied).
+    /// Per cell, its patch once generated (taken back when a neighbour's edge steps down).
     patches: Vec<Option<Arc<Patch>>>,
     /// Cells to generate in the next round.
     todo: BTreeSet<usize>,
@@ -667,17 +673,11 @@ type Ladder<'a> = dyn Fn(EdgeId, &BTreeSet<EdgeId>) -> (usize, bool) + 'a;
 type RoundEdges = (BTreeSet<EdgeId>, BTreeMap<EdgeId, u8>);
 
 impl Rounds {
-    /// Gives cell `i` a door on its longest façade (of 2 m or more) that has none and was not
-    /// emptied: a dead end's walkers then come out of a building. False when there is none.
-    fn add_door(&mut self, i: usize, c: &Cell) -> bool {
-        let n = c.vertices.len();
-        let door = (0..n)
-            .filter(|&e| matches!(c.edges[e], CellEdge::Facade { .. }))
-            .filter(|&e| !self.doors.contains(&(i, e)) && !self.emptied.contains(&(i, e)))
-            .map(|e| (c.vertices[e].distance(c.vertices[(e + 1) % n]), e))
-            .filter(|&(length, _)| length >= 2.0)
-            .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
-        door.is_some_and(|(_, e)| self.doors.insert((i, e)))
+    /// Gives cell `i` a door ([`door_for`]): a dead end's walkers then come out of a building.
+    /// False when no façade can take one.
+    fn add_door(&mut self, i: usize, c: &Cell, ladder: &Ladder<'_>) -> bool {
+        let door = door_for(i, c, |id| ladder(id, &self.doors).0 == 0 && !self.emptied.contains(&id));
+        door.is_some_and(|id| self.doors.insert(id))
     }
 
     /// Edge `id`'s state: emptied, and rungs lowered.
@@ -713,7 +713,8 @@ impl Rounds {
     /// through-route) — or, when they are empty already, the rest; or, with nothing left to
     /// empty, drops the cell's objects — queueing the cell and the neighbours whose edges
     /// changed. A through-route edge on its last rung is emptied only when the cell has no
-    /// other edge left to step down: those go first. A cell that fails even empty and bare is
+    /// other edge left to step down (façades aside), its objects are gone and no façade can
+    /// take a door. A cell that fails even empty and bare is
     /// an error.
     fn retry(
         &mut self,
@@ -761,7 +762,13 @@ impl Rounds {
         };
         let others: Vec<(usize, EdgeId)> = (0..c.edges.len())
             .map(|e| (e, edge_id(i, e, &c.edges[e])))
-            .filter(|(_, id)| !self.emptied.contains(id) && ladder(*id, &self.doors).0 > 0 && !last_lane(self, id))
+            .filter(|(_, id)| {
+                // Not a door given as a dead end's way out: it would only be given again.
+                !self.doors.contains(id)
+                    && !self.emptied.contains(id)
+                    && ladder(*id, &self.doors).0 > 0
+                    && !last_lane(self, id)
+            })
             .collect();
         if carried.is_empty() {
             let mut changed = false;
@@ -771,7 +778,7 @@ impl Rounds {
                 changed |= self.step_down(id, &c.edges[e], ladder(id, &self.doors).0, stats);
             }
             // Then the objects; then a door (a dead end's way out); then the through-routes.
-            if !changed && !self.bare_cells.insert(i) && !self.add_door(i, c) {
+            if !changed && !self.bare_cells.insert(i) && !self.add_door(i, c, ladder) {
                 for (e, a) in c.edges.iter().enumerate() {
                     let id = edge_id(i, e, a);
                     changed |= self.step_down(id, a, ladder(id, &self.doors).0, stats);
@@ -795,7 +802,7 @@ impl Rounds {
                 for &(f, other) in &others {
                     self.step_down(other, &c.edges[f], ladder(other, &self.doors).0, stats);
                 }
-            } else if !self.bare_cells.insert(i) && !self.add_door(i, c) {
+            } else if !self.bare_cells.insert(i) && !self.add_door(i, c, ladder) {
                 for (e, id) in lanes {
                     self.step_down(id, &c.edges[e], ladder(id, &self.doors).0, stats);
                 }
@@ -919,8 +926,10 @@ fn pattern_ladder<'a>(
             };
             let mut ladder = all[from..].to_vec();
             if from == 0 {
-                // A through-route tries its last pattern in every other variant before it is cut.
-                ladder.extend(std::iter::repeat_n(opts.side_pattern.as_str(), opts.variants.max(1) as usize - 1));
+                // A through-route tries its last pattern in other variants before it is cut
+                // (at most three more: the rungs count in a u8).
+                let more = (opts.variants.max(1) as usize - 1).min(THROUGH_ROUTE_RETRIES);
+                ladder.extend(std::iter::repeat_n(opts.side_pattern.as_str(), more));
             }
             ladder
         }
@@ -930,6 +939,18 @@ fn pattern_ladder<'a>(
             if u < opts.door_share || doors.contains(&id) { vec![opts.door_pattern.as_str()] } else { Vec::new() }
         }
     }
+}
+
+/// The façade of cell `i` a door goes on: its longest façade of 2 m or more that `free` (no
+/// door yet, not emptied), the first of equal ones.
+fn door_for(i: usize, c: &Cell, free: impl Fn(EdgeId) -> bool) -> Option<EdgeId> {
+    let n = c.vertices.len();
+    (0..n)
+        .filter(|&e| matches!(c.edges[e], CellEdge::Facade { .. }) && free((i, e)))
+        .map(|e| (c.vertices[e].distance(c.vertices[(e + 1) % n]), e))
+        .filter(|&(length, _)| length >= 2.0)
+        .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)))
+        .map(|(_, e)| (i, e))
 }
 
 /// Walkers each way per period a pattern spec asks for (the most of its two sides).
@@ -991,22 +1012,21 @@ fn balance_flows(
                 continue;
             }
             let id = ids[heavy];
-            let rungs = pattern_ladder(partition, network, &doors, id, opts).len();
+            let ladder = pattern_ladder(partition, network, &doors, id, opts);
             let level = lowered.get(&id).copied().unwrap_or(0);
-            if usize::from(level) + 1 < rungs {
+            // Down a rung while the next is lighter (the repeated last rungs are not: they are
+            // kept for generation's retries).
+            let next = ladder.get(usize::from(level) + 1).map(|name| per_side(data, name));
+            if next.is_some_and(|n| n < most) {
                 lowered.insert(id, level + 1);
                 changed = true;
                 continue;
             }
-            // A dead end: a door on the longest façade that has none.
-            let n = c.vertices.len();
-            let door = (0..n)
-                .filter(|&e| matches!(c.edges[e], CellEdge::Facade { .. }) && counts[e] == 0)
-                .map(|e| (c.vertices[e].distance(c.vertices[(e + 1) % n]), e))
-                .filter(|&(length, _)| length >= 2.0)
-                .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
-            if let Some((_, e)) = door {
-                changed |= doors.insert(ids[e]);
+            // A dead end: a door on a façade that has none.
+            let free =
+                |id: EdgeId| !emptied.contains(&id) && pattern_ladder(partition, network, &doors, id, opts).is_empty();
+            if let Some(door) = door_for(i, c, free) {
+                changed |= doors.insert(door);
             }
         }
     }
