@@ -713,9 +713,8 @@ impl Rounds {
     /// through-route) — or, when they are empty already, the rest; or, with nothing left to
     /// empty, drops the cell's objects — queueing the cell and the neighbours whose edges
     /// changed. A through-route edge on its last rung is emptied only when the cell has no
-    /// other edge left to step down (façades aside), its objects are gone and no façade can
-    /// take a door. A cell that fails even empty and bare is
-    /// an error.
+    /// other edge left to step down (the doors given as a way out aside), its objects are gone
+    /// and no façade can take a door. A cell that fails even empty and bare is an error.
     fn retry(
         &mut self,
         i: usize,
