@@ -975,7 +975,8 @@ fn per_side(data: &DataSet, name: &str) -> u32 {
 /// around) gets a door on the cell's longest façade without one, so that its walkers come out
 /// of a building rather than the street being cut. Returns the rungs lowered and the doors
 /// added. Counts are the specs' nominal ones (a pattern that does not fit its edge falls back
-/// further when the cell is made). Deterministic: cells in order until nothing changes.
+/// further when the cell is made). Deterministic: passes over the cells in order until
+/// nothing changes.
 fn balance_flows(
     partition: &Partition,
     network: &StreetNetwork,
@@ -985,48 +986,61 @@ fn balance_flows(
 ) -> (BTreeMap<EdgeId, u8>, BTreeSet<EdgeId>) {
     let mut lowered: BTreeMap<EdgeId, u8> = BTreeMap::new();
     let mut doors: BTreeSet<EdgeId> = BTreeSet::new();
-    // Each pass either lowers a rung or adds a door, both finitely many: this ends.
-    let mut changed = true;
-    while changed {
-        changed = false;
-        for (i, c) in partition.cells.iter().enumerate() {
-            if c.thin {
-                continue;
+    // Walkers each way of every pattern a ladder may name, looked up once.
+    let names =
+        [&opts.lane_pattern, &opts.shared_pattern, &opts.side_pattern, &opts.boundary_pattern, &opts.door_pattern];
+    let counts_of: HashMap<&str, u32> = names.iter().map(|n| (n.as_str(), per_side(data, n))).collect();
+    let per_side = |name: &str| counts_of.get(name).copied().unwrap_or(0);
+    // Passes over the cells in order, until one changes nothing; a cell whose edges did not
+    // change since its last look would do nothing, so each pass looks only at the cells an
+    // edge change touched (the pass order kept: those after the cursor in this pass, the rest
+    // in the next). Each change lowers a rung or adds a door, both finitely many: this ends.
+    let mut dirty: BTreeSet<usize> = (0..partition.cells.len()).collect();
+    let mut cursor = 0;
+    while let Some(i) = dirty.range(cursor..).next().copied().or_else(|| dirty.first().copied()) {
+        dirty.remove(&i);
+        cursor = i + 1;
+        let c = &partition.cells[i];
+        if c.thin {
+            continue;
+        }
+        let ids: Vec<EdgeId> = c.edges.iter().enumerate().map(|(e, a)| edge_id(i, e, a)).collect();
+        let count = |id: &EdgeId, lowered: &BTreeMap<EdgeId, u8>, doors: &BTreeSet<EdgeId>| {
+            if emptied.contains(id) {
+                return 0;
             }
-            let ids: Vec<EdgeId> = c.edges.iter().enumerate().map(|(e, a)| edge_id(i, e, a)).collect();
-            let count = |id: &EdgeId, lowered: &BTreeMap<EdgeId, u8>, doors: &BTreeSet<EdgeId>| {
-                if emptied.contains(id) {
-                    return 0;
-                }
-                let rung = usize::from(lowered.get(id).copied().unwrap_or(0));
-                pattern_ladder(partition, network, doors, *id, opts).get(rung).map_or(0, |name| per_side(data, name))
-            };
-            let counts: Vec<u32> = ids.iter().map(|id| count(id, &lowered, &doors)).collect();
-            let total: u32 = counts.iter().sum();
-            let Some((heavy, &most)) = counts.iter().enumerate().max_by_key(|&(e, &n)| (n, std::cmp::Reverse(e)))
-            else {
-                continue;
-            };
-            if most == 0 || most <= total - most {
-                continue;
+            let rung = usize::from(lowered.get(id).copied().unwrap_or(0));
+            pattern_ladder(partition, network, doors, *id, opts).get(rung).map_or(0, |name| per_side(name))
+        };
+        let counts: Vec<u32> = ids.iter().map(|id| count(id, &lowered, &doors)).collect();
+        let total: u32 = counts.iter().sum();
+        let Some((heavy, &most)) = counts.iter().enumerate().max_by_key(|&(e, &n)| (n, std::cmp::Reverse(e))) else {
+            continue;
+        };
+        if most == 0 || most <= total - most {
+            continue;
+        }
+        let id = ids[heavy];
+        let ladder = pattern_ladder(partition, network, &doors, id, opts);
+        let level = lowered.get(&id).copied().unwrap_or(0);
+        // Down a rung while the next is lighter (the repeated last rungs are not: they are
+        // kept for generation's retries).
+        let next = ladder.get(usize::from(level) + 1).map(|name| per_side(name));
+        if next.is_some_and(|n| n < most) {
+            lowered.insert(id, level + 1);
+            dirty.insert(i);
+            if let CellEdge::Shared { cell, .. } = c.edges[heavy] {
+                dirty.insert(cell);
             }
-            let id = ids[heavy];
-            let ladder = pattern_ladder(partition, network, &doors, id, opts);
-            let level = lowered.get(&id).copied().unwrap_or(0);
-            // Down a rung while the next is lighter (the repeated last rungs are not: they are
-            // kept for generation's retries).
-            let next = ladder.get(usize::from(level) + 1).map(|name| per_side(data, name));
-            if next.is_some_and(|n| n < most) {
-                lowered.insert(id, level + 1);
-                changed = true;
-                continue;
-            }
-            // A dead end: a door on a façade that has none.
-            let free =
-                |id: EdgeId| !emptied.contains(&id) && pattern_ladder(partition, network, &doors, id, opts).is_empty();
-            if let Some(door) = door_for(i, c, free) {
-                changed |= doors.insert(door);
-            }
+            continue;
+        }
+        // A dead end: a door on a façade that has none.
+        let free =
+            |id: EdgeId| !emptied.contains(&id) && pattern_ladder(partition, network, &doors, id, opts).is_empty();
+        if let Some(door) = door_for(i, c, free)
+            && doors.insert(door)
+        {
+            dirty.insert(i);
         }
     }
     (lowered, doors)
