@@ -1046,19 +1046,24 @@ fn balance_flows(
     (lowered, doors)
 }
 
-/// The city's shared edges by flow, and its through-route edges that carry nobody, counted
-/// on the placed patches' faces.
+/// The city's shared edges by flow ([`StreetNetwork::counts`]), and its through-route edges
+/// that carry nobody, counted on the placed patches' faces.
 fn count_flows(generator: &CityGenerator, placed: &[Placed], stats: &mut CityStats) {
-    for (i, c) in generator.partition.cells.iter().enumerate() {
+    let (partition, network) = (&*generator.partition, &generator.network);
+    if !generator.opts.flows {
+        // Every shared edge starts on the crossing pattern: none is a through-route.
+        let [lane, crossing, side] = network.counts(partition);
+        stats.flow_edges = [0, lane + crossing + side, 0];
+        return;
+    }
+    stats.flow_edges = network.counts(partition);
+    stats.lane_edges = stats.flow_edges[EdgeFlow::Lane as usize];
+    for (i, c) in partition.cells.iter().enumerate() {
         for (e, a) in c.edges.iter().enumerate() {
-            let (CellEdge::Shared { cell, .. }, Some(flow)) = (*a, generator.network.flow(i, e)) else { continue };
-            if cell < i {
-                continue;
-            }
-            let flow = if generator.opts.flows { flow } else { EdgeFlow::Crossing };
-            stats.flow_edges[flow as usize] += 1;
-            if flow == EdgeFlow::Lane {
-                stats.lane_edges += 1;
+            if let CellEdge::Shared { cell, .. } = *a
+                && cell > i
+                && network.flow(i, e) == Some(EdgeFlow::Lane)
+            {
                 stats.lane_edges_empty += usize::from(placed[i].patch.faces[e].pattern.points.is_empty());
             }
         }
