@@ -244,3 +244,197 @@ fn a_jpeg_base_colour_texture_tints_its_region() {
     let want = [1.0, 0.5 * (128.0f32 / 255.0).powf(2.2), 0.0];
     assert!(c.iter().zip(want).all(|(c, w)| (c - w).abs() < 0.02), "{c:?} vs {want:?}");
 }
+
+/// A character re-bound by [`rebound`].
+struct Rebound {
+    /// The GLB.
+    glb: Vec<u8>,
+    /// Each joint's bind position in it, by name.
+    bind: std::collections::BTreeMap<String, glam::Vec3>,
+    /// Its mesh turned back by the test's own skinning (the inverse turns, the same weights):
+    /// what the importer should make of it.
+    turned_back: Vec<glam::Vec3>,
+}
+
+/// `glb` (a template the project exported, bound in the rig's posture) re-bound the way a
+/// character from another tool comes: its upper arms raised to the horizontal (a T-pose) and
+/// its legs `leg_degrees` apart, the mesh posed there by its own skin weights, new inverse
+/// bind matrices and joint nodes. Written with the test's own skinning and glam, sharing no
+/// code with the importer.
+fn rebound(glb: &[u8], leg_degrees: f32) -> Rebound {
+    use glam::{Mat4, Quat, Vec3};
+    let (mut doc, mut bin) = split(glb);
+    let g = gltf::Gltf::from_slice(glb).unwrap();
+    let skin = g.skins().next().unwrap();
+    let read_blob = |_: gltf::Buffer<'_>| Some(&bin[..]);
+    let slots: Vec<usize> = skin.joints().map(|n| n.index()).collect();
+    let ibm: Vec<Mat4> =
+        skin.reader(read_blob).read_inverse_bind_matrices().unwrap().map(|m| Mat4::from_cols_array_2d(&m)).collect();
+    let at: Vec<Vec3> = ibm.iter().map(|m| m.inverse().w_axis.truncate()).collect();
+    let names: Vec<String> = slots.iter().map(|&n| g.nodes().nth(n).unwrap().name().unwrap().to_owned()).collect();
+    let slot = |name: &str| names.iter().position(|n| n == name).unwrap();
+    let mut parent = vec![None; g.nodes().count()];
+    for n in g.nodes() {
+        for c in n.children() {
+            parent[c.index()] = Some(n.index());
+        }
+    }
+    // Each slot's rotation about its pivot: the whole subtree of a raised bone turns with it.
+    let mut turn: Vec<(Quat, Vec3)> = vec![(Quat::IDENTITY, Vec3::ZERO); slots.len()];
+    let mut raise = |joint: &str, child: &str, to: Vec3| {
+        let (j, c) = (slot(joint), slot(child));
+        let q = Quat::from_rotation_arc((at[c] - at[j]).normalize(), to.normalize());
+        for s in 0..slots.len() {
+            let mut node = Some(slots[s]);
+            while let Some(n) = node {
+                if n == slots[j] {
+                    turn[s] = (q, at[j]);
+                }
+                node = parent[n];
+            }
+        }
+    };
+    for (side, x) in [("l", 1.0f32), ("r", -1.0)] {
+        raise(&format!("upper_arm_{side}"), &format!("lower_arm_{side}"), Vec3::new(x, 0.0, 0.0));
+        let (s, c) = (leg_degrees.to_radians().sin(), leg_degrees.to_radians().cos());
+        raise(&format!("thigh_{side}"), &format!("calf_{side}"), Vec3::new(x * s, -c, 0.0));
+    }
+    let moved = |s: usize, p: Vec3| turn[s].0 * (p - turn[s].1) + turn[s].1;
+    let unmoved = |s: usize, p: Vec3| turn[s].0.inverse() * (p - turn[s].1) + turn[s].1;
+    let prim = g.meshes().next().unwrap().primitives().next().unwrap();
+    let r = prim.reader(read_blob);
+    let joints: Vec<[u16; 4]> = r.read_joints(0).unwrap().into_u16().collect();
+    let weights: Vec<[f32; 4]> = r.read_weights(0).unwrap().into_f32().collect();
+    let skinned = |p: Vec3, i: usize, point: bool| -> Vec3 {
+        (0..4)
+            .map(|k| {
+                let s = usize::from(joints[i][k]);
+                weights[i][k] * if point { moved(s, p) } else { turn[s].0 * p }
+            })
+            .sum()
+    };
+    let positions: Vec<Vec3> =
+        r.read_positions().unwrap().enumerate().map(|(i, p)| skinned(p.into(), i, true)).collect();
+    let normals: Vec<Vec3> =
+        r.read_normals().unwrap().enumerate().map(|(i, n)| skinned(n.into(), i, false).normalize()).collect();
+    let turned_back: Vec<Vec3> = positions
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| (0..4).map(|k| weights[i][k] * unmoved(usize::from(joints[i][k]), p)).sum())
+        .collect();
+    let world: Vec<Mat4> =
+        (0..slots.len()).map(|s| Mat4::from_rotation_translation(turn[s].0, moved(s, at[s]))).collect();
+
+    // The new data appended to the binary chunk, the accessors pointed at it.
+    let mut append = |doc: &mut Value, accessor: usize, floats: Vec<f32>| {
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        let offset = bin.len();
+        bin.extend(floats.iter().flat_map(|f| f.to_le_bytes()));
+        let views = doc["bufferViews"].as_array_mut().unwrap();
+        views.push(serde_json::json!({ "buffer": 0, "byteOffset": offset, "byteLength": floats.len() * 4 }));
+        let view = views.len() - 1;
+        doc["accessors"][accessor]["bufferView"] = view.into();
+        doc["accessors"][accessor].as_object_mut().unwrap().remove("byteOffset");
+        doc["buffers"][0]["byteLength"] = bin.len().into();
+    };
+    let attribute =
+        |doc: &Value, name: &str| doc["meshes"][0]["primitives"][0]["attributes"][name].as_u64().unwrap() as usize;
+    let (pa, na) = (attribute(&doc, "POSITION"), attribute(&doc, "NORMAL"));
+    let ia = doc["skins"][0]["inverseBindMatrices"].as_u64().unwrap() as usize;
+    append(&mut doc, pa, positions.iter().flat_map(|p| p.to_array()).collect());
+    let (lo, hi) = positions.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    doc["accessors"][pa]["min"] = serde_json::json!(lo.to_array());
+    doc["accessors"][pa]["max"] = serde_json::json!(hi.to_array());
+    append(&mut doc, na, normals.iter().flat_map(|n| n.to_array()).collect());
+    append(&mut doc, ia, world.iter().flat_map(|m| m.inverse().to_cols_array()).collect());
+    // Joint nodes as a tool writes them: local rotation and translation of the new bind.
+    for (s, &node) in slots.iter().enumerate() {
+        let local = match parent[node].and_then(|p| slots.iter().position(|&n| n == p)) {
+            Some(ps) => world[ps].inverse() * world[s],
+            None => world[s],
+        };
+        let (_, q, t) = local.to_scale_rotation_translation();
+        doc["nodes"][node]["translation"] = serde_json::json!(t.to_array());
+        doc["nodes"][node]["rotation"] = serde_json::json!(q.to_array());
+    }
+    // Its clips were made for the old bind.
+    doc.as_object_mut().unwrap().remove("animations");
+    let bind = names.iter().cloned().zip((0..slots.len()).map(|s| world[s].w_axis.truncate())).collect();
+    Rebound { glb: join(&doc, &bin), bind, turned_back }
+}
+
+/// A character bound in a T-pose (arms out, legs 12° apart) is turned onto the rig's posture:
+/// its skeleton and mesh come back where the template it was made from has them, and it walks
+/// like that template — checked against the original template, not against the importer.
+#[test]
+fn a_character_bound_in_a_t_pose_is_turned_onto_the_rigs_posture() {
+    use crowdpatch::crowd::assets::{AnimationCache, Detail, PoseOutput, evaluate, import_human, locomotion};
+    for template in [0, 2] {
+        let (glb, original) = exported(template);
+        let plain = import_human(&glb, "plain", original.kind, &RigMapping::shipped()).unwrap();
+        assert!(plain.reposed.is_empty(), "a file bound in the rig's posture is taken as it is: {:?}", plain.reposed);
+
+        let Rebound { glb: tposed, bind, turned_back } = rebound(&glb, 12.0);
+        // The file really is a T-pose: hands level with the shoulders, ankles apart.
+        for side in ["l", "r"] {
+            let (shoulder, hand) = (bind[&format!("upper_arm_{side}")], bind[&format!("hand_{side}")]);
+            assert!((hand.y - shoulder.y).abs() < 0.01, "{side}: hand at {hand}, shoulder at {shoulder}");
+        }
+        let back = import_human(&tposed, "tposed", original.kind, &RigMapping::shipped()).unwrap();
+        let turned: Vec<&str> = back.reposed.iter().map(|r| r.joint.as_str()).collect();
+        assert_eq!(turned, ["upper_arm_l", "upper_arm_r", "thigh_l", "thigh_r"], "{:?}", back.reposed);
+        for r in &back.reposed {
+            let want = if r.joint.starts_with("thigh") { 12.0 } else { 82.0 };
+            assert!((r.degrees - want).abs() < 1.0, "{}: turned {}°, raised {want}°", r.joint, r.degrees);
+        }
+
+        // The skeleton where the original's is.
+        let (w0, w1) = (original.skeleton.bind_world(), back.template.skeleton.bind_world());
+        for (j, (a, b)) in w0.iter().zip(&w1).enumerate() {
+            let d = a.translation.distance(b.translation);
+            assert!(d < 2e-3, "{}: {d} m from the original's bind position", original.skeleton.joints[j].name);
+        }
+        // The mesh: every vertex where the test's own skinning turns it back, and a vertex on
+        // one joint where the original has it (a rigid turn undone). A blended vertex near a
+        // shoulder or hip does not come back: blended skinning there does not invert.
+        let (m0, m1) = (&original.lods[0], &back.template.lods[0]);
+        for (i, (q, want)) in m1.positions.iter().zip(&turned_back).enumerate() {
+            assert!(q.distance(*want) < 2e-3, "vertex {i}: {q}, turned back by the test {want}");
+            if m0.weights[i].iter().copied().fold(0.0, f32::max) > 0.999 {
+                let d = q.distance(m0.positions[i]);
+                assert!(d < 2e-3, "rigid vertex {i} {d} m from the original's");
+            }
+        }
+        let mut off: Vec<f32> = m0.positions.iter().zip(&m1.positions).map(|(p, q)| p.distance(*q)).collect();
+        off.sort_by(f32::total_cmp);
+        let q = |f: usize| off[off.len() * f / 100] * 1e3;
+        eprintln!(
+            "{}: T-pose re-bound and turned back, vertices off the original's p50 {:.2} mm, p90 {:.1}, p99 {:.1}, worst {:.1}",
+            original.name,
+            q(50),
+            q(90),
+            q(99),
+            off[off.len() - 1] * 1e3
+        );
+
+        // It walks like the original: the same walk on both rigs puts every joint within 1 cm.
+        let walk = |s: &crowdpatch::crowd::assets::Skeleton, p| locomotion::walk(s, p, 1.3);
+        let (c0, c1) = (
+            walk(&original.skeleton, &original.proportions),
+            walk(&back.template.skeleton, &back.template.proportions),
+        );
+        let (mut cache, mut o0, mut o1) = (AnimationCache::default(), PoseOutput::default(), PoseOutput::default());
+        for k in 0..10 {
+            let phase = k as f32 / 10.0;
+            let t = c0.time_of_phase(phase);
+            evaluate(&original.skeleton, &c0, t, Detail::Body, &mut cache, &mut o0);
+            evaluate(&back.template.skeleton, &c1, c1.time_of_phase(phase), Detail::Body, &mut cache, &mut o1);
+            for (j, (a, b)) in o0.world.iter().zip(&o1.world).enumerate() {
+                let d = a.translation.distance(b.translation);
+                assert!(d < 0.01, "t = {t}: {} {d} m from the original's", original.skeleton.joints[j].name);
+            }
+        }
+    }
+}

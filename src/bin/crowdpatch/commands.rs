@@ -534,7 +534,7 @@ fn export_template_gltf(name: &str, lod: usize, appearance: usize, db: &Path, ou
 /// database and rebuilds the database with it.
 pub(crate) fn import_human(args: crate::args::ImportHumanArgs) -> Result<ExitCode> {
     use crate::args::KindArg;
-    use crowdpatch::crowd::assets::{AssetDb, HumanKind, ImportRecord, RigMapping, import_human_glb, keep_import};
+    use crowdpatch::crowd::assets::{AssetDb, HumanKind, ImportRecord, RigMapping, import_human, keep_import};
     let crate::args::ImportHumanArgs { file, name, kind, rig, db } = args;
     let name = match name {
         Some(n) => n,
@@ -553,8 +553,8 @@ pub(crate) fn import_human(args: crate::args::ImportHumanArgs) -> Result<ExitCod
     }
     let rig = rig.as_deref().map(RigMapping::load).transpose()?.unwrap_or_else(RigMapping::shipped);
     let bytes = std::fs::read(&file).with_context(|| format!("reading {}", file.display()))?;
-    let template =
-        import_human_glb(&bytes, &name, kind, &rig).with_context(|| format!("importing {}", file.display()))?;
+    let imported = import_human(&bytes, &name, kind, &rig).with_context(|| format!("importing {}", file.display()))?;
+    let template = &imported.template;
     let record = ImportRecord { name: name.clone(), kind, rig };
     keep_import(&db, &bytes, &record)?;
     let built = AssetDb::rebuild(&db)?;
@@ -568,6 +568,10 @@ pub(crate) fn import_human(args: crate::args::ImportHumanArgs) -> Result<ExitCod
         db.display(),
         built.build_seconds
     );
+    if !imported.reposed.is_empty() {
+        let bones: Vec<String> = imported.reposed.iter().map(|r| format!("{} {:.0}°", r.joint, r.degrees)).collect();
+        println!("bound in another posture: turned onto the rig's {}", bones.join(", "));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -9,6 +9,9 @@
 //! * **Bind posture**: a mapped joint's bind position is the source's (the inverse of its
 //!   inverse bind matrix, else its node's world transform); as the project's rig, bind
 //!   rotations are the identity, so a joint's bind transform is its offset from its parent.
+//!   The clips assume the rig's posture (arms hanging 8° out): a source bound in another —
+//!   a T-pose, a 45° A-pose, legs apart — has its limb bones turned onto the rig's directions
+//!   and its mesh posed there by its own skin weights ([`import_human`]).
 //! * **Skin weights**: a source joint that maps to nothing gives its weight to its nearest
 //!   mapped ancestor; weights on the same project joint are merged, the four largest kept and
 //!   renormalised to 1.
@@ -26,7 +29,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use glam::{Mat4, Vec2, Vec3};
+use glam::{Mat4, Quat, Vec2, Vec3};
 
 use super::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, SegmentationMap};
 use super::regions::REGION_COUNT;
@@ -172,6 +175,64 @@ pub fn import_human_glb(
     kind: HumanKind,
     mapping: &RigMapping,
 ) -> Result<HumanTemplate, ImportError> {
+    import_human(bytes, name, kind, mapping).map(|imported| imported.template)
+}
+
+/// A character imported by [`import_human`]: its template, and the bones its bind posture
+/// turned to the rig's.
+#[derive(Clone, Debug)]
+pub struct ImportedHuman {
+    /// The template, bound in the rig's posture.
+    pub template: HumanTemplate,
+    /// The bones turned onto the reference rig's direction, parents first (empty for a source
+    /// bound in the rig's own posture).
+    pub reposed: Vec<Reposed>,
+}
+
+/// One bone of a source bound in another posture, turned onto the reference rig's direction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reposed {
+    /// The project joint that was turned (`upper_arm_l`, …).
+    pub joint: String,
+    /// By how much, in degrees.
+    pub degrees: f32,
+}
+
+/// The bones whose direction the clips assume (the joint and the child its bone points at):
+/// a source bound with its arms out (a T-pose) or at 45° (Blender's and Mixamo's A-pose), or
+/// with its legs apart, is turned onto the reference rig's posture bone by bone, parents
+/// first. Joints with several children of their own (pelvis, chest) keep their rotation.
+const POSTURE_BONES: [(&str, &str); 6] = [
+    ("clavicle", "upper_arm"),
+    ("upper_arm", "lower_arm"),
+    ("lower_arm", "hand"),
+    ("hand", "middle_01"),
+    ("thigh", "calf"),
+    ("calf", "foot"),
+];
+
+/// A bone within this of the reference rig's direction keeps the source's: the kinds' rigs
+/// and a source's own proportions differ by a few degrees (turning them would only blur the
+/// source's shape), a posture that the clips would draw wrong differs by tens.
+pub const REPOSE_MIN_DEGREES: f32 = 5.0;
+
+/// [`import_human_glb`], with the bones that were turned to the rig's posture.
+///
+/// **Bind posture.** The project's clips replace each joint's rotation, and assume the
+/// reference rig's bind posture (arms hanging 8° out, legs straight). A source bound
+/// otherwise is turned onto it: each limb bone (clavicle, upper arm, forearm, hand, thigh,
+/// calf) more than [`REPOSE_MIN_DEGREES`] off the reference direction is turned by the shortest arc about its
+/// joint (its children follow), and the mesh is posed there by its own skin weights (linear
+/// blend skinning) and taken as the bind mesh.
+///
+/// # Errors
+/// See [`ImportError`].
+pub fn import_human(
+    bytes: &[u8],
+    name: &str,
+    kind: HumanKind,
+    mapping: &RigMapping,
+) -> Result<ImportedHuman, ImportError> {
     let g = gltf::Gltf::from_slice(bytes).map_err(|e| ImportError::Gltf(e.to_string()))?;
     let blob = g.blob.as_deref().unwrap_or(&[]);
     if let Some(b) = g.buffers().find(|b| !matches!(b.source(), gltf::buffer::Source::Bin)) {
@@ -231,37 +292,27 @@ pub fn import_human_glb(
         return Err(ImportError::NoPelvis { mapped: target.iter().flatten().count() });
     };
 
-    let mesh = read_mesh(&g, blob, skin.index(), &effective)?;
-    let (lo, hi) = mesh.0.bounds();
-    let height = (hi.y - lo.y).max(0.1);
-    let scale = height / Proportions::of(kind).height;
-    let reference_world = reference.bind_world();
+    let (mut lod0, materials) = read_mesh(&g, blob, skin.index(), &effective)?;
+    let (lo, hi) = lod0.bounds();
+    let scale = (hi.y - lo.y).max(0.1) / Proportions::of(kind).height;
+    let posture = Posture::new(&reference, &world_pos, pelvis, scale);
+    posture.pose_mesh(&mut lod0);
     let mut skeleton = Skeleton { joints: Vec::with_capacity(reference.joints.len()) };
-    let mut placed: Vec<Vec3> = Vec::with_capacity(reference.joints.len());
     for (j, joint) in reference.joints.iter().enumerate() {
-        let here = match (world_pos[j], joint.parent) {
-            (Some(p), _) => p,
-            (None, Some(parent)) => {
-                let p = usize::from(parent);
-                placed[p] + (reference_world[j].translation - reference_world[p].translation) * scale
-            }
-            (None, None) => pelvis,
-        };
-        let offset = joint.parent.map_or(here, |p| here - placed[usize::from(p)]);
-        placed.push(here);
+        let offset = joint.parent.map_or(posture.posed[j], |p| posture.posed[j] - posture.posed[usize::from(p)]);
         skeleton.joints.push(Joint {
             name: joint.name.clone(),
             parent: joint.parent,
             bind: Transform::from_translation(offset),
         });
     }
-
-    let (lod0, materials) = mesh;
+    let (lo, hi) = lod0.bounds();
+    let height = (hi.y - lo.y).max(0.1);
     let lods = lods_of(lod0);
     let proportions = proportions_of(kind, &skeleton, height);
     let segmentation = segmentation_of(&lods[0]);
     let appearances = appearances_of(&materials, name);
-    Ok(HumanTemplate {
+    let template = HumanTemplate {
         kind,
         name: name.to_owned(),
         proportions,
@@ -270,7 +321,92 @@ pub fn import_human_glb(
         lods,
         segmentation,
         appearances,
-    })
+    };
+    Ok(ImportedHuman { template, reposed: posture.reposed })
+}
+
+/// The source's bind posture turned onto the reference rig's (see [`import_human`]): per
+/// project joint, where it is in the source (`source`), where it goes (`posed`) and the
+/// rotation about it that carries the source there (`rotation`, inherited by children).
+struct Posture {
+    source: Vec<Vec3>,
+    posed: Vec<Vec3>,
+    rotation: Vec<Quat>,
+    reposed: Vec<Reposed>,
+}
+
+impl Posture {
+    /// `mapped`: each project joint's source position, where the source has it. A joint the
+    /// source lacks is placed where the reference rig has it relative to its parent (scaled
+    /// by `scale`), in the posed frame: it carries no weight, and its children's clips
+    /// expect the reference's posture.
+    fn new(reference: &Skeleton, mapped: &[Option<Vec3>], pelvis: Vec3, scale: f32) -> Self {
+        let n = reference.joints.len();
+        let reference_world = reference.bind_world();
+        let reference_at = |j: usize| reference_world[j].translation;
+        let mut p = Self {
+            source: Vec::with_capacity(n),
+            posed: Vec::with_capacity(n),
+            rotation: Vec::with_capacity(n),
+            reposed: Vec::new(),
+        };
+        let bone_child: Vec<Option<usize>> = reference
+            .joints
+            .iter()
+            .map(|joint| {
+                let (stem, side) = joint.name.rsplit_once('_')?;
+                let (_, child) = POSTURE_BONES.iter().find(|(j, _)| *j == stem)?;
+                reference.find(&format!("{child}_{side}")).map(usize::from)
+            })
+            .collect();
+        for (j, joint) in reference.joints.iter().enumerate() {
+            let (source, posed, rotation) = match (joint.parent.map(usize::from), mapped[j]) {
+                (None, at) => (at.unwrap_or(pelvis), at.unwrap_or(pelvis), Quat::IDENTITY),
+                (Some(q), Some(at)) => {
+                    let r = p.rotation[q];
+                    (at, p.posed[q] + r * (at - p.source[q]), r)
+                }
+                (Some(q), None) => {
+                    let r = p.rotation[q];
+                    let posed = p.posed[q] + (reference_at(j) - reference_at(q)) * scale;
+                    (p.source[q] + r.inverse() * (posed - p.posed[q]), posed, r)
+                }
+            };
+            p.source.push(source);
+            p.posed.push(posed);
+            p.rotation.push(rotation);
+            // The bone from j to its child, as posed so far, against the reference's.
+            let Some(c) = bone_child[j] else { continue };
+            let (Some(at), Some(child)) = (mapped[j], mapped[c]) else { continue };
+            let (from, to) = (rotation * (child - at), reference_at(c) - reference_at(j));
+            let (Some(from), Some(to)) = (from.try_normalize(), to.try_normalize()) else { continue };
+            let degrees = from.angle_between(to).to_degrees();
+            if degrees > REPOSE_MIN_DEGREES {
+                p.rotation[j] = (Quat::from_rotation_arc(from, to) * rotation).normalize();
+                p.reposed.push(Reposed { joint: joint.name.clone(), degrees });
+            }
+        }
+        p
+    }
+
+    /// Poses `mesh` (bound in the source's posture) in the rig's by its skin weights.
+    fn pose_mesh(&self, mesh: &mut BodyMesh) {
+        if self.reposed.is_empty() {
+            return;
+        }
+        for ((position, normal), (joints, weights)) in
+            mesh.positions.iter_mut().zip(&mut mesh.normals).zip(mesh.joints.iter().zip(&mesh.weights))
+        {
+            let (mut p, mut n) = (Vec3::ZERO, Vec3::ZERO);
+            for (&j, &w) in joints.iter().zip(weights) {
+                let j = usize::from(j);
+                p += (self.posed[j] + self.rotation[j] * (*position - self.source[j])) * w;
+                n += self.rotation[j] * *normal * w;
+            }
+            *position = p;
+            *normal = n.normalize_or(*normal);
+        }
+    }
 }
 
 /// Each node's parent, once the hierarchy is checked to be a forest.

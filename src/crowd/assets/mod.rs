@@ -62,7 +62,8 @@ pub use self::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, build_template};
 pub(crate) use self::db::small_assets;
 pub use self::db::{AssetDb, AssetDbError, Assets, Origin, TemplateAssets, build_assets, rigid_lod, write_atomic};
 pub use self::gltf_import::{
-    ImportError, ImportRecord, RigMapping, import_human_glb, imported_templates, imports_folder, keep_import,
+    ImportError, ImportRecord, ImportedHuman, REPOSE_MIN_DEGREES, Reposed, RigMapping, import_human, import_human_glb,
+    imported_templates, imports_folder, keep_import,
 };
 pub use self::gltf_template::{TemplateGlbError, TemplateGlbSummary, write_template_glb};
 pub use self::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};

@@ -11,8 +11,9 @@ use super::error::AssetDbError;
 pub const SCHEMA_VERSION: i32 = 2;
 
 /// Version of the generated content; bump whenever a generator (bodies, clips, kits, rigid
-/// or impostor baking, accessories) changes its output, so cached files are rebuilt.
-pub const CONTENT_VERSION: u32 = 3;
+/// or impostor baking, accessories) changes its output, so cached files are rebuilt (4: an
+/// imported character bound in another posture is turned onto the rig's).
+pub const CONTENT_VERSION: u32 = 4;
 
 /// SQLite `application_id` of crowdpatch asset databases ("CPAS"; declared with the others in
 /// [`crate::output`], which reads a file's kind from it).
