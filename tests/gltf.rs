@@ -181,8 +181,9 @@ fn library_and_city_glbs_validate() {
             .concat(),
         );
         assert!(o.status.success(), "skinned {name}: {}", text(&o));
-        // The validator takes minutes on the city's 2,895 skinned bodies (93 MB): it checks the
-        // library's, the street test above the street's; the city's is read back.
+        // The validator takes minutes on this city's 2,895 skinned bodies (93 MB): it checks the
+        // library's here, the street test above the street's, and a small city's below; this
+        // city's is read back.
         if name == "lib.glb" {
             let (errors, messages) = validate(&skinned);
             assert_eq!(errors, 0, "skinned {name}: {messages}");
@@ -190,6 +191,43 @@ fn library_and_city_glbs_validate() {
         let g = gltf::Gltf::from_slice(&std::fs::read(&skinned).unwrap()).unwrap();
         assert!(g.skins().count() > 0, "skinned {name}: bodies");
     }
+
+    // A small city (three buildings, about 600 skinned bodies, 21 MB), validated: the city's
+    // skinned export goes through the validator too.
+    let (lat, lon) = (46.5195f64, 6.632f64);
+    let (per_m_lat, per_m_lon) = (1.0 / 111_320.0, 1.0 / (111_320.0 * lat.to_radians().cos()));
+    let building = |x: f64, y: f64, w: f64, h: f64| {
+        let ring: Vec<[f64; 2]> = [(x, y), (x + w, y), (x + w, y + h), (x, y + h), (x, y)]
+            .iter()
+            .map(|&(x, y)| [lon + x * per_m_lon, lat + y * per_m_lat])
+            .collect();
+        serde_json::json!({ "type": "Feature", "properties": {}, "geometry": { "type": "Polygon", "coordinates": [ring] } })
+    };
+    let features = [building(0.0, 0.0, 15.0, 12.0), building(24.0, 0.0, 15.0, 12.0), building(0.0, 20.0, 39.0, 10.0)];
+    let map = d.join("small.geojson");
+    std::fs::write(&map, serde_json::json!({ "type": "FeatureCollection", "features": features }).to_string()).unwrap();
+    let (small, glb) = (d.join("small.db"), d.join("skinned-small-city.glb"));
+    let o = crowdpatch(&["city", "--map", s(&map), "--out", s(&small)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let db = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gltf-tests-assets.db");
+    let o = crowdpatch(&[
+        "export-gltf",
+        "--city",
+        s(&small),
+        "--sample-dt",
+        "0.5",
+        "--seconds",
+        "4",
+        "--db",
+        s(&db),
+        "--out",
+        s(&glb),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (errors, messages) = validate(&glb);
+    assert_eq!(errors, 0, "skinned small city: {messages}");
+    let g = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap();
+    assert!(g.skins().count() > 100, "skinned small city: {} bodies", g.skins().count());
 }
 
 #[test]

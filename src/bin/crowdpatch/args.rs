@@ -94,8 +94,8 @@ pub(crate) enum Command {
     /// Export a placed world (patches with origins, and their links) as JSON.
     ExportWorld(ExportWorldArgs),
     /// Export a library's patches, a street stretch or a city as glTF 2.0 (GLB): the ground,
-    /// static objects, and every walker and endogenous person as an animated marker
-    /// (`--points`; skinned crowds are not exported yet); or one human template as a rigged
+    /// static objects, and every walker and endogenous person as a skinned human of the asset
+    /// database (or as an animated marker with `--points`); or one human template as a rigged
     /// character (`--template`).
     ExportGltf(ExportGltfArgs),
     /// Import a skinned glTF character (GLB) as a human template of the asset database: its
