@@ -15,10 +15,11 @@ use serde_json::json;
 use super::assets::gltf_template::{
     continuous, inverse_binds, joint_nodes, joint_rotations, skin_material, skinned_primitive,
 };
-use super::assets::{Assets, Keyframe, sample};
+use super::assets::{Assets, Keyframe, Skeleton, sample};
 use super::frame::{BodiesError, BodyOptions, CrowdBodies, PatchRef, TemplateMix};
 use crate::world::{
-    BehaviourRecipe, GltfError, GltfSummary, MAX_KEYFRAMES, Placed, RecordingOptions, gltf_scene, play_frames,
+    BehaviourRecipe, GltfError, GltfScene, GltfSummary, MAX_KEYFRAMES, Placed, RecordingOptions, gltf_scene,
+    play_frames,
 };
 
 /// Why a skinned crowd could not be exported.
@@ -149,41 +150,48 @@ pub fn write_glb_skinned<W: Write>(
         } else {
             endogenous += 1;
         }
-        let root = scene.add_node(json!({ "name": name, "children": [] }));
-        scene.add_to_world(root);
-        let translation = scene.buffer.vec3(&track.positions, None);
-        scene.animate(root, "translation", translation, "LINEAR");
-        let rotation = scene.buffer.quats(&continuous(track.headings.iter().copied()));
-        scene.animate(root, "rotation", rotation, "LINEAR");
-        let scales: Vec<Vec3> = track.present.iter().map(|&on| if on { Vec3::ONE } else { Vec3::ZERO }).collect();
-        let scale = scene.buffer.vec3(&scales, None);
-        scene.animate(root, "scale", scale, "STEP");
-        // The skeleton: joint j is node first + j.
-        let first = scene.doc["nodes"].as_array().map_or(0, Vec::len);
-        for n in joint_nodes(&t.skeleton, first, &format!("{name} ")) {
-            scene.add_node(n);
-        }
-        for (j, joint) in t.skeleton.joints.iter().enumerate() {
-            let output = scene.buffer.quats(&joint_rotations(track.poses.iter(), j, joint.bind.rotation));
-            scene.animate(first + j, "rotation", output, "LINEAR");
-            if joint.parent.is_none() {
-                scene.doc["nodes"][root]["children"].as_array_mut().expect("children").push(json!(first + j));
-                let offsets: Vec<Vec3> = track.poses.iter().map(|p| joint.bind.translation + p.root).collect();
-                let output = scene.buffer.vec3(&offsets, None);
-                scene.animate(first + j, "translation", output, "LINEAR");
-            }
-        }
-        let skin = scene.doc.get("skins").and_then(|s| s.as_array()).map_or(0, Vec::len);
-        let joints: Vec<usize> = (0..t.skeleton.joints.len()).map(|j| first + j).collect();
-        let skins = scene.doc.as_object_mut().expect("doc").entry("skins").or_insert_with(|| json!([]));
-        skins
-            .as_array_mut()
-            .expect("skins")
-            .push(json!({ "inverseBindMatrices": ib, "joints": joints, "skeleton": first }));
-        let body = scene.add_node(json!({ "name": format!("{name} body"), "mesh": mesh, "skin": skin }));
-        scene.add_root(body);
+        add_skinned_body(&mut scene, &name, track, &t.skeleton, mesh, ib);
     }
     scene.summary.walkers = walkers;
     scene.summary.endogenous = endogenous;
     Ok(scene.write(out)?)
+}
+
+/// Adds one body of the skinned crowd: a root node placed, turned and shown (scale 0/1) as
+/// `track` plays, its own skeleton of nodes posed by the track's keyframes, and the body's
+/// skinned `mesh` (inverse bind matrices accessor `ib`).
+fn add_skinned_body(scene: &mut GltfScene, name: &str, track: &Track, skeleton: &Skeleton, mesh: usize, ib: usize) {
+    let root = scene.add_node(json!({ "name": name, "children": [] }));
+    scene.add_to_world(root);
+    let translation = scene.buffer.vec3(&track.positions, None);
+    scene.animate(root, "translation", translation, "LINEAR");
+    let rotation = scene.buffer.quats(&continuous(track.headings.iter().copied()));
+    scene.animate(root, "rotation", rotation, "LINEAR");
+    let scales: Vec<Vec3> = track.present.iter().map(|&on| if on { Vec3::ONE } else { Vec3::ZERO }).collect();
+    let scale = scene.buffer.vec3(&scales, None);
+    scene.animate(root, "scale", scale, "STEP");
+    // The skeleton: joint j is node first + j.
+    let first = scene.doc["nodes"].as_array().map_or(0, Vec::len);
+    for n in joint_nodes(skeleton, first, &format!("{name} ")) {
+        scene.add_node(n);
+    }
+    for (j, joint) in skeleton.joints.iter().enumerate() {
+        let output = scene.buffer.quats(&joint_rotations(track.poses.iter(), j, joint.bind.rotation));
+        scene.animate(first + j, "rotation", output, "LINEAR");
+        if joint.parent.is_none() {
+            scene.doc["nodes"][root]["children"].as_array_mut().expect("children").push(json!(first + j));
+            let offsets: Vec<Vec3> = track.poses.iter().map(|p| joint.bind.translation + p.root).collect();
+            let output = scene.buffer.vec3(&offsets, None);
+            scene.animate(first + j, "translation", output, "LINEAR");
+        }
+    }
+    let skin = scene.doc.get("skins").and_then(|s| s.as_array()).map_or(0, Vec::len);
+    let joints: Vec<usize> = (0..skeleton.joints.len()).map(|j| first + j).collect();
+    let skins = scene.doc.as_object_mut().expect("doc").entry("skins").or_insert_with(|| json!([]));
+    skins
+        .as_array_mut()
+        .expect("skins")
+        .push(json!({ "inverseBindMatrices": ib, "joints": joints, "skeleton": first }));
+    let body = scene.add_node(json!({ "name": format!("{name} body"), "mesh": mesh, "skin": skin }));
+    scene.add_root(body);
 }

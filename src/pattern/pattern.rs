@@ -1,7 +1,7 @@
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use super::{IoPoint, Side};
+use super::io_point::{IoPoint, Side};
 use crate::geom::{Motion, closest_approach};
 use crate::limits::CROSSING_HORIZON;
 

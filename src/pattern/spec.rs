@@ -4,7 +4,8 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::{IoPoint, Pattern, Side, crossings_conflict};
+use super::io_point::{IoPoint, Side};
+use super::pattern::{Pattern, crossings_conflict};
 use crate::limits::WalkerLimits;
 
 /// A sub-range given as fractions (0..1) of an edge's length or of the period.

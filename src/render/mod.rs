@@ -58,6 +58,7 @@ mod effects;
 mod gpu;
 mod headless;
 mod humans;
+mod impostor_bake;
 mod metrics;
 mod overlay;
 mod present;
@@ -67,6 +68,7 @@ mod scene;
 mod shadow;
 mod statics;
 mod target;
+mod template_gpu;
 
 // The face: what the rest of the crate and its users reach.
 pub use self::atlas_cache::{AtlasCache, AtlasCacheUse, AtlasSize, bake_key, is_atlas_cache};

@@ -6,10 +6,10 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::quantile;
 use super::table::markdown_table;
 use crate::library::random_input;
 use crate::patch::{GenerationConfig, Patch, PatchInput, VerifyReport, Violation, generate_unchecked};
+use crate::stats::quantile;
 use crate::template::{DataSet, PatchTemplate};
 
 /// The finite-difference window of the acceleration column, s: the coarsest step swept, so

@@ -6,7 +6,7 @@ use std::sync::Once;
 
 use plotters::prelude::*;
 
-use super::AccuracyRow;
+use super::accuracy::AccuracyRow;
 
 /// Why a chart could not be drawn: the PNG could not be written, or plotters failed.
 #[derive(Debug, thiserror::Error)]

@@ -24,7 +24,7 @@ use crate::world::{
     build_city,
 };
 
-use super::{Panel, Series};
+use super::plot::{Panel, Series};
 
 /// What a realism report measures.
 #[derive(Clone, Debug)]

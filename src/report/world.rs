@@ -5,8 +5,8 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use super::plot::{Panel, Series};
 use super::table::markdown_table;
-use super::{Panel, Series};
 use crate::patch::GenerationConfig;
 use crate::stats::quantile;
 use crate::template::DataSet;

@@ -3,7 +3,8 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 
-use super::{Catalogue, PatchTemplate};
+use super::catalogue::Catalogue;
+use super::template::PatchTemplate;
 use crate::pattern::PatternSpec;
 
 /// A data file that could not be read or understood: where, and what to do.

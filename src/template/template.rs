@@ -1,7 +1,7 @@
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
-use super::Footprint;
+use super::catalogue::Footprint;
 use crate::pattern::{PatternKind, PatternSpec};
 
 /// The pattern types by name, for face rules.

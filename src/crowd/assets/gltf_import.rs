@@ -31,10 +31,12 @@ use std::path::Path;
 
 use glam::{Mat4, Quat, Vec2, Vec3};
 
+use super::accessory;
+use super::appearance::{AppearanceSet, PrintPattern};
 use super::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, SegmentationMap};
+use super::db::AssetDbError;
 use super::regions::REGION_COUNT;
 use super::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
-use super::{AppearanceSet, AssetDbError, PrintPattern, accessory};
 
 /// Source joint names → the project's joint names.
 #[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -14,8 +14,12 @@ use std::io::Write;
 use glam::{Mat4, Quat, Vec3};
 use serde_json::{Value, json};
 
+use super::animation::Keyframe;
+use super::appearance::AppearanceSet;
+use super::body::BodyMesh;
+use super::db::TemplateAssets;
 use super::regions::REGION_COUNT;
-use super::{AppearanceSet, BodyMesh, Keyframe, Skeleton, TemplateAssets};
+use super::skeleton::Skeleton;
 use crate::glb::{ARRAY_BUFFER, GlbBuffer};
 
 /// What a template export wrote.

@@ -8,7 +8,7 @@ use super::static_meshes::StaticMesh;
 use super::timing::Timing;
 use crate::crowd::frame::AccessoryGroup;
 use crate::crowd::frame::{Representation, SlotGroup};
-use crate::render::humans::TemplateGpu;
+use crate::render::template_gpu::TemplateGpu;
 
 /// What the passes of one frame draw with (borrowed from the renderer after the upload).
 pub(super) struct Recorder<'p> {

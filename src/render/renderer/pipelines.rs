@@ -3,8 +3,8 @@
 
 use super::bindings::Layouts;
 use crate::render::gpu::{self, COLOUR_FORMAT, DEPTH_FORMAT, instance_layout};
-use crate::render::humans::MESH_ATTRIBUTES;
 use crate::render::overlay::LineVertex;
+use crate::render::template_gpu::MESH_ATTRIBUTES;
 
 pub(super) struct PassPipelines {
     pub main: wgpu::RenderPipeline,

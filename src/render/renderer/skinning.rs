@@ -11,8 +11,8 @@ use crate::crowd::frame::Instance;
 use crate::crowd::frame::{Representation, SlotGroup};
 use crate::render::context::{RenderContext, RenderError};
 use crate::render::gpu::{self, GrowBuffer};
-use crate::render::humans::TemplateGpu;
 use crate::render::target::map_read;
+use crate::render::template_gpu::TemplateGpu;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]

@@ -5,9 +5,9 @@
 
 use glam::DVec2;
 
+use super::cells::Partition;
 use super::map::model::{BuildingDetail, CityMap};
 use super::map::ring::ring_distance;
-use super::partition::Partition;
 
 /// A cell whose centre lies within this distance (m) of a façade is pavement.
 pub const PAVEMENT_WIDTH: f64 = 3.0;

@@ -14,6 +14,7 @@
 //! ground of each cell) for a renderer. `streets` reads the street network the cells make
 //! (corridors and their axes, junctions, squares) and the flow each shared edge carries.
 
+mod cells;
 mod drawing;
 mod error;
 pub(crate) mod limits;
@@ -22,6 +23,7 @@ mod partition;
 mod streets;
 mod synthetic;
 
+pub use cells::{Cell, CellEdge, Partition, PartitionStats, THIN_WIDTH};
 pub use drawing::{CityDrawing, DrawnBuilding, GroundKind, PAVEMENT_WIDTH, SQUARE_OPENNESS, ground_kind};
 pub(crate) use drawing::{building_boxes, facade_distance};
 pub use error::CityError;
@@ -30,9 +32,6 @@ pub use map::{
     BuildingDetail, CityMap, EARTH_RADIUS, MapOptions, MapStats, STOREY_HEIGHT, free_space, parse_map, project_lonlat,
     read_map,
 };
-pub use partition::{
-    Cell, CellEdge, MAX_CELL_DIAMETER, MIN_SLIVER_TURN_SINE, MIN_TURN_SINE, Partition, PartitionStats, THIN_WIDTH,
-    partition, partition_within,
-};
+pub use partition::{MAX_CELL_DIAMETER, MIN_SLIVER_TURN_SINE, MIN_TURN_SINE, partition, partition_within};
 pub use streets::{CORRIDOR_COHERENCE, CellPlace, EdgeFlow, FACADE_PIECE, FACADE_REACH, OPEN_WEIGHT, StreetNetwork};
 pub use synthetic::synthetic_district;

@@ -26,7 +26,7 @@ use std::collections::HashMap;
 
 use glam::DVec2;
 
-use super::partition::{CellEdge, Partition};
+use super::cells::{CellEdge, Partition};
 
 /// Façades are cut into pieces of at most this (metres) before they vote.
 pub const FACADE_PIECE: f64 = 2.0;
@@ -251,7 +251,7 @@ mod tests {
         CityMap { buildings, boundary, details: vec![], origin_lonlat: None, stats: Default::default() }
     }
 
-    fn centre(c: &super::super::partition::Cell) -> DVec2 {
+    fn centre(c: &super::super::cells::Cell) -> DVec2 {
         c.vertices.iter().copied().sum::<DVec2>() / c.vertices.len() as f64
     }
 
