@@ -216,8 +216,8 @@ pub fn first_view(map: &CityMap, spots: &[(DVec2, usize)]) -> (DVec3, f64, f64) 
         }
         n
     };
-    let boxes = super::city::building_boxes(map);
-    let on_a_street = |p: DVec2| super::city::facade_distance(map, &boxes, p, VIEW_STREET) < VIEW_STREET;
+    let index = super::city::BuildingIndex::new(map);
+    let on_a_street = |p: DVec2| index.facade_distance(p, VIEW_STREET) < VIEW_STREET;
     let best = walkers
         .keys()
         .filter(|b| middle(b).distance(centre) <= reach && on_a_street(middle(b)))

@@ -3,15 +3,15 @@
 //! last stage that makes them: each merged polygon checked to be a usable convex,
 //! counter-clockwise cell, its width measured, its edges labelled.
 
-use std::collections::BTreeMap;
-
 use std::time::Duration;
 
 use glam::DVec2;
+use rustc_hash::FxHashMap;
 
 use super::error::CityError;
 use super::map::model::CityMap;
-use super::map::ring::{ring_distance, signed_area};
+use super::map::ring::signed_area;
+use super::nearest::BuildingIndex;
 use crate::geom::{ConvexPolygon, localize};
 
 /// Cells narrower than this (metres, a walker's width) are `thin`.
@@ -124,17 +124,14 @@ pub(super) fn label(
     polys: Vec<Vec<usize>>,
     stats: &mut PartitionStats,
 ) -> Result<Vec<Cell>, CityError> {
-    let mut edge_of: BTreeMap<(usize, usize), (usize, usize)> = BTreeMap::new();
+    // Looked up only, never iterated: a hash map's order cannot reach the output.
+    let mut edge_of: FxHashMap<(usize, usize), (usize, usize)> = FxHashMap::default();
     for (c, p) in polys.iter().enumerate() {
         for i in 0..p.len() {
             edge_of.insert((p[i], p[(i + 1) % p.len()]), (c, i));
         }
     }
-    let boxes: Vec<(DVec2, DVec2)> = map
-        .buildings
-        .iter()
-        .map(|b| b.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p))))
-        .collect();
+    let index = BuildingIndex::new(map);
     stats.min_edge = f64::INFINITY;
     let mut cells = Vec::with_capacity(polys.len());
     for p in &polys {
@@ -159,7 +156,9 @@ pub(super) fn label(
             stats.min_edge = stats.min_edge.min(pos[a].distance(pos[b]));
             let e = match edge_of.get(&(b, a)) {
                 Some(&(cell, edge)) => CellEdge::Shared { cell, edge },
-                None => nearest_ring(map, &boxes, (pos[a] + pos[b]) * 0.5),
+                None => index
+                    .nearest_ring((pos[a] + pos[b]) * 0.5)
+                    .map_or(CellEdge::Boundary, |building| CellEdge::Facade { building }),
             };
             edges.push(e);
         }
@@ -167,22 +166,4 @@ pub(super) fn label(
         cells.push(Cell { vertices, edges, width, thin: width < THIN_WIDTH });
     }
     Ok(cells)
-}
-
-/// The ring nearest to `m`: a building's facade or the boundary (ties go to the building).
-fn nearest_ring(map: &CityMap, boxes: &[(DVec2, DVec2)], m: DVec2) -> CellEdge {
-    let mut best = ring_distance(&map.boundary, m);
-    let mut label = CellEdge::Boundary;
-    for (k, (lo, hi)) in boxes.iter().enumerate() {
-        let outside = (*lo - m).max(m - *hi).max(DVec2::ZERO);
-        if outside.length() > best {
-            continue;
-        }
-        let d = ring_distance(&map.buildings[k], m);
-        if d <= best {
-            best = d;
-            label = CellEdge::Facade { building: k };
-        }
-    }
-    label
 }

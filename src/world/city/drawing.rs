@@ -7,7 +7,7 @@ use glam::DVec2;
 
 use super::cells::Partition;
 use super::map::model::{BuildingDetail, CityMap};
-use super::map::ring::ring_distance;
+use super::nearest::BuildingIndex;
 
 /// A cell whose centre lies within this distance (m) of a façade is pavement.
 pub const PAVEMENT_WIDTH: f64 = 3.0;
@@ -59,13 +59,13 @@ impl CityDrawing {
                 detail: map.details.get(i).cloned().unwrap_or_default(),
             })
             .collect();
-        let boxes = building_boxes(map);
+        let index = BuildingIndex::new(map);
         let grounds = partition
             .cells
             .iter()
             .map(|c| {
                 let centre = c.vertices.iter().copied().sum::<DVec2>() / c.vertices.len().max(1) as f64;
-                (c.vertices.clone(), ground_kind(facade_distance(map, &boxes, centre, SQUARE_OPENNESS)))
+                (c.vertices.clone(), ground_kind(index.facade_distance(centre, SQUARE_OPENNESS)))
             })
             .collect();
         Self { buildings, grounds, boundary: map.boundary.clone() }
@@ -82,26 +82,6 @@ pub fn ground_kind(d: f64) -> GroundKind {
     } else {
         GroundKind::Square
     }
-}
-
-/// Each building's bounding box (lowest, highest corner), for [`facade_distance`].
-pub(crate) fn building_boxes(map: &CityMap) -> Vec<(DVec2, DVec2)> {
-    map.buildings
-        .iter()
-        .map(|b| b.iter().fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p))))
-        .collect()
-}
-
-/// Distance from `p` to the nearest building ring, at most `cap` (buildings whose bounding
-/// box `boxes` is farther are not looked at).
-pub(crate) fn facade_distance(map: &CityMap, boxes: &[(DVec2, DVec2)], p: DVec2, cap: f64) -> f64 {
-    let mut best = cap;
-    for (k, (lo, hi)) in boxes.iter().enumerate() {
-        if (*lo - p).max(p - *hi).max(DVec2::ZERO).length() < best {
-            best = best.min(ring_distance(&map.buildings[k], p));
-        }
-    }
-    best
 }
 
 #[cfg(test)]

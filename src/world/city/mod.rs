@@ -19,19 +19,20 @@ mod drawing;
 mod error;
 pub(crate) mod limits;
 mod map;
+mod nearest;
 mod partition;
 mod streets;
 mod synthetic;
 
 pub use cells::{Cell, CellEdge, Partition, PartitionStats, THIN_WIDTH};
 pub use drawing::{CityDrawing, DrawnBuilding, GroundKind, PAVEMENT_WIDTH, SQUARE_OPENNESS, ground_kind};
-pub(crate) use drawing::{building_boxes, facade_distance};
 pub use error::CityError;
 pub use limits::{MAX_CELLS, MAX_REGION_AREA, MAX_REGION_SIDE, MAX_RING_VERTICES, MAX_VERTICES, RegionLimits};
 pub use map::{
     BuildingDetail, CityMap, EARTH_RADIUS, MapOptions, MapStats, STOREY_HEIGHT, free_space, parse_map, project_lonlat,
     read_map,
 };
+pub(crate) use nearest::BuildingIndex;
 pub use partition::{MAX_CELL_DIAMETER, MIN_SLIVER_TURN_SINE, MIN_TURN_SINE, partition, partition_within};
 pub use streets::{CORRIDOR_COHERENCE, CellPlace, EdgeFlow, FACADE_PIECE, FACADE_REACH, OPEN_WEIGHT, StreetNetwork};
 pub use synthetic::synthetic_district;
