@@ -425,12 +425,14 @@ fn a_character_bound_in_a_t_pose_is_turned_onto_the_rigs_posture() {
             walk(&original.skeleton, &original.proportions),
             walk(&back.template.skeleton, &back.template.proportions),
         );
-        let (mut cache, mut o0, mut o1) = (AnimationCache::default(), PoseOutput::default(), PoseOutput::default());
+        // One cache per skeleton: a cache keeps its skeleton's inverse binds.
+        let (mut k0, mut k1) = (AnimationCache::default(), AnimationCache::default());
+        let (mut o0, mut o1) = (PoseOutput::default(), PoseOutput::default());
         for k in 0..10 {
             let phase = k as f32 / 10.0;
             let t = c0.time_of_phase(phase);
-            evaluate(&original.skeleton, &c0, t, Detail::Body, &mut cache, &mut o0);
-            evaluate(&back.template.skeleton, &c1, c1.time_of_phase(phase), Detail::Body, &mut cache, &mut o1);
+            evaluate(&original.skeleton, &c0, t, Detail::Body, &mut k0, &mut o0);
+            evaluate(&back.template.skeleton, &c1, c1.time_of_phase(phase), Detail::Body, &mut k1, &mut o1);
             for (j, (a, b)) in o0.world.iter().zip(&o1.world).enumerate() {
                 let d = a.translation.distance(b.translation);
                 assert!(d < 0.01, "t = {t}: {} {d} m from the original's", original.skeleton.joints[j].name);

@@ -21,6 +21,14 @@ pub fn localize(world: &[DVec2]) -> (DVec2, Vec<Vec2>) {
     (origin, world.iter().map(|p| (*p - origin).as_vec2()).collect())
 }
 pub use polygon::{ConvexPolygon, PolygonError};
+
+/// The signed area of a ring of world points (shoelace): positive for counter-clockwise
+/// rings. The ring is not closed (its last point is not its first again).
+#[must_use]
+pub fn signed_area(ring: &[glam::DVec2]) -> f64 {
+    let n = ring.len();
+    0.5 * (0..n).map(|i| ring[i].perp_dot(ring[(i + 1) % n])).sum::<f64>()
+}
 pub use segment::{
     point_in_polygon, point_segment_distance, ring_contains, segment_polygon_distance, segment_segment_distance,
 };

@@ -1,7 +1,8 @@
 //! The human templates on the GPU (book Fig. 7.3, shared resources): deformable mesh LODs with
-//! skin weights, the rigid LOD's texture coordinates and indices with every pre-deformed
-//! keyframe in one storage buffer, appearance sets, segmentation maps, and the impostor atlases
-//! baked on the GPU. Only the animations of the motion kits a scene uses are uploaded and baked.
+//! skin weights (their types in `template_gpu`), the rigid LOD's texture coordinates and
+//! indices with every pre-deformed keyframe in one storage buffer, appearance sets,
+//! segmentation maps, and the impostor atlases (baked by `impostor_bake`, or read from the
+//! atlas cache). Only the animations of the motion kits a scene uses are uploaded and baked.
 
 use std::time::Instant;
 

@@ -256,7 +256,7 @@ pub fn city_scale_markdown(rows: &[CityScaleRow], grid: &GridReuse, opts: &CityS
     let dash = || "—".to_string();
     let mb = |v: Option<f64>| v.map_or_else(dash, |v| format!("{v:.0}"));
     let rate = |cells: usize, s: f64| if s > 0.0 && cells > 0 { format!("{:.0}", cells as f64 / s) } else { dash() };
-    let table = super::markdown_table(
+    let table = super::table::markdown_table(
         &[
             "buildings (asked → kept)",
             "cells",

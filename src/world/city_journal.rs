@@ -46,7 +46,7 @@ pub(crate) struct RoundStart {
     pub(crate) doors: BTreeSet<EdgeId>,
     pub(crate) bare: BTreeSet<usize>,
     pub(crate) todo: BTreeSet<usize>,
-    pub(crate) stats: super::CityStats,
+    pub(crate) stats: super::city_patches::options::CityStats,
 }
 
 /// What a journal held when it was opened: the round to resume, the patches made before it
@@ -213,7 +213,11 @@ mod tests {
             doors: [(5, 2)].into_iter().collect(),
             bare: [4].into_iter().collect(),
             todo: [1, 5].into_iter().collect(),
-            stats: super::super::CityStats { rounds: round - 1, edges_emptied: 2, ..Default::default() },
+            stats: super::super::city_patches::options::CityStats {
+                rounds: round - 1,
+                edges_emptied: 2,
+                ..Default::default()
+            },
         }
     }
 

@@ -61,7 +61,7 @@ pub fn build_city_from_map(
     opts: &CityOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
     journal: Option<(&Path, &str)>,
-) -> Result<CityBuild, super::WorldError> {
+) -> Result<CityBuild, super::error::WorldError> {
     let t0 = Instant::now();
     let map = read_map(map_path, boundary, map_opts)?;
     let t1 = Instant::now();
@@ -94,10 +94,11 @@ fn build_identity(
     data: &DataSet,
     opts: &CityOptions,
     build: &str,
-) -> Result<String, super::WorldError> {
+) -> Result<String, super::error::WorldError> {
     let read = |p: &Path| {
-        std::fs::read(p)
-            .map_err(|source| super::WorldError::from(super::city::CityError::Io { path: p.to_path_buf(), source }))
+        std::fs::read(p).map_err(|source| {
+            super::error::WorldError::from(super::city::CityError::Io { path: p.to_path_buf(), source })
+        })
     };
     let mut h = crc32fast::Hasher::new();
     let mut g = crc32fast::Hasher::new();
@@ -167,7 +168,7 @@ const VIEW_BIN: f64 = 20.0;
 /// A built city's patches as [`first_view`]'s spots: each patch's centre, weighted by its
 /// walkers' trajectories.
 #[must_use]
-pub fn walker_spots(placed: &[super::Placed]) -> Vec<(DVec2, usize)> {
+pub fn walker_spots(placed: &[super::population::Placed]) -> Vec<(DVec2, usize)> {
     placed
         .iter()
         .map(|p| {

@@ -7,11 +7,12 @@
 //!   A project joint the source lacks (fingers, jaw, eyes) sits where the reference rig has it,
 //!   scaled to the source's height, and is simply not animated: no vertex weighs on it.
 //! * **Bind posture**: a mapped joint's bind position is the source's (the inverse of its
-//!   inverse bind matrix, else its node's world transform); as the project's rig, bind
-//!   rotations are the identity, so a joint's bind transform is its offset from its parent.
-//!   The clips assume the rig's posture (arms hanging 8° out): a source bound in another —
-//!   a T-pose, a 45° A-pose, legs apart — has its limb bones turned onto the rig's directions
-//!   and its mesh posed there by its own skin weights ([`import_human`]).
+//!   inverse bind matrix, else its node's world transform) — turned with its limb where the
+//!   limb was bound otherwise than the rig, see below; as the project's rig, bind rotations
+//!   are the identity, so a joint's bind transform is its offset from its parent. The clips
+//!   assume the rig's posture (arms hanging 8° out): a source bound in another — a T-pose, a
+//!   45° A-pose, legs apart — has its limb bones turned onto the rig's directions and its mesh
+//!   posed there by its own skin weights ([`import_human`]).
 //! * **Skin weights**: a source joint that maps to nothing gives its weight to its nearest
 //!   mapped ancestor; weights on the same project joint are merged, the four largest kept and
 //!   renormalised to 1.
@@ -34,7 +35,7 @@ use glam::{Mat4, Quat, Vec2, Vec3};
 use super::accessory;
 use super::appearance::{AppearanceSet, PrintPattern};
 use super::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, SegmentationMap};
-use super::db::AssetDbError;
+use super::db::error::AssetDbError;
 use super::regions::REGION_COUNT;
 use super::skeleton::{HumanKind, Joint, Proportions, Skeleton, Transform};
 
@@ -167,7 +168,9 @@ pub enum ImportError {
 }
 
 /// Imports the skinned character of the GLB `bytes` as template `name` of `kind` (whose
-/// reference rig places the joints the source lacks and whose accessory mounts it gets).
+/// reference rig places the joints the source lacks and whose accessory mounts it gets),
+/// its limbs turned onto the rig's posture where the source was bound otherwise
+/// ([`import_human`], which also says which bones were turned).
 ///
 /// # Errors
 /// See [`ImportError`].
@@ -202,16 +205,13 @@ pub struct Reposed {
 
 /// The bones whose direction the clips assume (the joint and the child its bone points at):
 /// a source bound with its arms out (a T-pose) or at 45° (Blender's and Mixamo's A-pose), or
-/// with its legs apart, is turned onto the reference rig's posture bone by bone, parents
-/// first. Joints with several children of their own (pelvis, chest) keep their rotation.
-const POSTURE_BONES: [(&str, &str); 6] = [
-    ("clavicle", "upper_arm"),
-    ("upper_arm", "lower_arm"),
-    ("lower_arm", "hand"),
-    ("hand", "middle_01"),
-    ("thigh", "calf"),
-    ("calf", "foot"),
-];
+/// with its legs apart or a knee or elbow bent, is turned onto the reference rig's posture
+/// bone by bone, parents first. The limbs only: where a rig puts its clavicle, its hand's
+/// knuckles or its spine is a matter of its joint placement, not of posture, and turning them
+/// would only bend a character bound as the rig is. Joints with several children of their
+/// own (pelvis, chest) keep their rotation.
+const POSTURE_BONES: [(&str, &str); 4] =
+    [("upper_arm", "lower_arm"), ("lower_arm", "hand"), ("thigh", "calf"), ("calf", "foot")];
 
 /// A bone within this of the reference rig's direction keeps the source's: the kinds' rigs
 /// and a source's own proportions differ by a few degrees (turning them would only blur the
@@ -222,8 +222,8 @@ pub const REPOSE_MIN_DEGREES: f32 = 5.0;
 ///
 /// **Bind posture.** The project's clips replace each joint's rotation, and assume the
 /// reference rig's bind posture (arms hanging 8° out, legs straight). A source bound
-/// otherwise is turned onto it: each limb bone (clavicle, upper arm, forearm, hand, thigh,
-/// calf) more than [`REPOSE_MIN_DEGREES`] off the reference direction is turned by the shortest arc about its
+/// otherwise is turned onto it: each limb bone (upper arm, forearm, thigh, calf) more than
+/// [`REPOSE_MIN_DEGREES`] off the reference direction is turned by the shortest arc about its
 /// joint (its children follow), and the mesh is posed there by its own skin weights (linear
 /// blend skinning) and taken as the bind mesh.
 ///
@@ -364,6 +364,10 @@ impl Posture {
         for (j, joint) in reference.joints.iter().enumerate() {
             let (source, posed, rotation) = match (joint.parent.map(usize::from), mapped[j]) {
                 (None, at) => (at.unwrap_or(pelvis), at.unwrap_or(pelvis), Quat::IDENTITY),
+                // Below no turned bone a joint stays exactly where the source has it.
+                (Some(q), Some(at)) if p.rotation[q] == Quat::IDENTITY && p.posed[q] == p.source[q] => {
+                    (at, at, Quat::IDENTITY)
+                }
                 (Some(q), Some(at)) => {
                     let r = p.rotation[q];
                     (at, p.posed[q] + r * (at - p.source[q]), r)

@@ -10,8 +10,8 @@ use rustc_hash::FxHashMap;
 
 use super::error::CityError;
 use super::map::model::CityMap;
-use super::map::ring::signed_area;
 use super::nearest::BuildingIndex;
+use crate::geom::signed_area;
 use crate::geom::{ConvexPolygon, localize};
 
 /// Cells narrower than this (metres, a walker's width) are `thin`.

@@ -14,7 +14,7 @@
 use glam::DVec2;
 
 use super::error::CityError;
-use super::map::ring::signed_area;
+use crate::geom::signed_area;
 
 /// Largest area (m²) of the map's region: the boundary polygon, or the buildings' bounding
 /// box grown by the margin. 4 km² is a 2 km × 2 km district; at the ~70 m² of free space a

@@ -7,7 +7,8 @@
 //! overlaps, narrow gaps, the boundary); `partition` triangulates the free space (spade CDT,
 //! refined: angles ≥ 20°, triangles ≤ 40 m²) and merges triangles into strictly convex cells
 //! of at most 20 m across (Hertel–Mehlhorn, diagonals of thin triangles first, then longest
-//! first), each edge labelled shared, façade or boundary. `limits` bounds every size the
+//! first); `cells` holds what a partition is and labels each cell edge shared, façade or
+//! boundary (the nearest façade from `nearest`, a grid of building boxes). `limits` bounds every size the
 //! input controls (region, vertices, cells), checked before the work it bounds; a boundary
 //! that keeps no building, or leaves no free space a walker fits in, is an error, never an
 //! empty city. `drawing` says what the city looks like (footprints, heights, courtyards, the

@@ -1,6 +1,6 @@
 //! The nearest façade to a point, for the partition's edge labels and the drawing's ground
-//! kinds: a uniform grid over the map's boundary whose buckets list the buildings whose
-//! bounding box overlaps them. A query looks at the buckets in square rings around the point's
+//! kinds: a uniform grid over the map's boundary and buildings whose buckets list the
+//! buildings whose bounding box overlaps them. A query looks at the buckets in square rings around the point's
 //! bucket, nearest first, and stops once the next ring lies farther than the best distance
 //! found, so it reads the few buildings around the point instead of all of them (a
 //! 5,000-building town has 183,585 cells, each asking for its centre and every edge).
@@ -85,8 +85,9 @@ impl<'m> BuildingIndex<'m> {
         let rings = self.size[0].max(self.size[1]);
         for r in 0..=rings {
             // Every bucket of ring r lies at least (r − 1) buckets from p's.
+            // (Less a nanometre, so that a rounding of the bucket index never skips a tie.)
             let near = (r as f64 - 1.0).max(0.0) * self.side;
-            if near.max(outside) > within() {
+            if near.max(outside) - 1e-9 > within() {
                 break;
             }
             let (x0, x1) = (cx.saturating_sub(r), (cx + r).min(self.size[0] - 1));

@@ -38,7 +38,7 @@
 //!    diagonal comes up; it is not looked at again.)
 //! 4. **Slivers**: a cell narrower than [`THIN_WIDTH`] (its minimum width, exact for convex
 //!    polygons) is marked `thin`; the pattern layer gives such cells no walkers.
-//! 5. **Edges** are labelled: shared with another cell (mutual, identical endpoints: both are
+//! 5. **Edges** are labelled (in `cells`, the nearest façade by `nearest`'s grid): shared with another cell (mutual, identical endpoints: both are
 //!    the same spade vertices), a building facade (the nearest ring to the edge's midpoint is
 //!    that building) or the boundary.
 //!
@@ -489,8 +489,8 @@ fn valid_f32(world: &[DVec2]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::super::cells::{Cell, CellEdge};
-    use super::super::map::ring::signed_area;
     use super::*;
+    use crate::geom::signed_area;
 
     fn square(x0: f64, y0: f64, s: f64) -> Vec<DVec2> {
         vec![DVec2::new(x0, y0), DVec2::new(x0 + s, y0), DVec2::new(x0 + s, y0 + s), DVec2::new(x0, y0 + s)]

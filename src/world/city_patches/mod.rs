@@ -5,13 +5,13 @@
 //! Patterns follow the street network ([`StreetNetwork`](crate::world::city::StreetNetwork)): an edge across a corridor (its
 //! through-route) carries lanes both ways, an edge along one a trickle, an edge where
 //! junctions and squares meet a sparse crossing flow ([`CityOptions`] names them). Every edge
-//! has a ladder of patterns, heavy to light ([`pattern_ladder`]); before any patch the flows
+//! has a ladder of patterns, heavy to light ([`pattern_ladder`](edges::pattern_ladder)); before any patch the flows
 //! are balanced so that no face of a cell brings more walkers than the others take away
-//! ([`balance_flows`]: the heaviest face steps down, a dead end gets a door).
+//! ([`balance_flows`](edges::balance_flows): the heaviest face steps down, a dead end gets a door).
 //!
 //! Hard cases get a defined treatment, never a crash:
 //! * an edge too short for a pattern (crossings keep `end_margin` from the ends, more next to
-//!   a flat vertex: [`vertex_insets`]) takes the next that fits, or the empty one;
+//!   a flat vertex: [`vertex_insets`](edges::vertex_insets)) takes the next that fits, or the empty one;
 //! * a thin cell (no walker fits through) → all its edges empty, no objects;
 //! * a cell whose patterns cannot be satisfied (a dead end: Hall's condition, crossings meeting
 //!   at a sharp corner, an unresolved avoidance after every seed) → the faces its
@@ -28,7 +28,7 @@
 mod build;
 mod edges;
 mod generator;
-mod options;
+pub(crate) mod options;
 mod rounds;
 
 pub use build::{build_city, build_city_journaled, build_city_with_progress};

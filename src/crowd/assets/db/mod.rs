@@ -38,7 +38,7 @@
 
 mod build;
 mod contents;
-mod error;
+pub(super) mod error;
 mod open;
 mod read;
 mod schema;

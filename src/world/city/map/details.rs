@@ -5,7 +5,8 @@ use geo::{Area, BoundingRect, Contains, InteriorPoint, Point, Polygon};
 use glam::DVec2;
 
 use super::model::BuildingDetail;
-use super::ring::{from_line_string, signed_area, to_polygon};
+use super::ring::{from_line_string, to_polygon};
+use crate::geom::signed_area;
 
 /// Courtyards smaller than this (m²) are not worth a wall: left filled.
 const MIN_COURTYARD_AREA: f64 = 4.0;

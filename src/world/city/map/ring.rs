@@ -4,6 +4,8 @@
 use geo::{BooleanOps, Coord, LineString, MultiPolygon, Polygon};
 use glam::DVec2;
 
+use crate::geom::signed_area;
+
 use super::model::CityMap;
 
 /// Rounds to the snap grid and cleans (see [`clean_ring`]); the ring may still cross itself.
@@ -72,13 +74,6 @@ pub(crate) fn clean_ring(
         pts.reverse();
     }
     Some(pts)
-}
-
-/// Twice-free shoelace area, halved: positive for counter-clockwise rings.
-#[must_use]
-pub(crate) fn signed_area(ring: &[DVec2]) -> f64 {
-    let n = ring.len();
-    0.5 * (0..n).map(|i| ring[i].perp_dot(ring[(i + 1) % n])).sum::<f64>()
 }
 
 /// Distance from `p` to the segment `a`–`b`.

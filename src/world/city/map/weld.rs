@@ -4,7 +4,8 @@ use std::collections::HashMap;
 
 use glam::DVec2;
 
-use super::ring::{segment_distance, signed_area};
+use super::ring::segment_distance;
+use crate::geom::signed_area;
 
 /// Welds rings where they (nearly) touch, so that the triangulation never
 /// sees two vertices, or a vertex and an edge, closer than `tol` (they would make needle
