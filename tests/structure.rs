@@ -162,6 +162,14 @@ fn code_only(text: &str) -> String {
     out
 }
 
+/// `text` (trimmed at its start) without a leading visibility: `pub`, `pub(crate)`, `pub(in …)`.
+fn without_visibility(text: &str) -> &str {
+    text.strip_prefix("pub").map_or(text, |a| {
+        let a = a.trim_start();
+        if a.starts_with('(') { a.find(')').map_or(a, |k| a[k + 1..].trim_start()) } else { a }
+    })
+}
+
 /// The code of `text` before its first top-level test module (`#[cfg(test)]` then
 /// `mod`, `pub mod` or `pub(…) mod`): test modules may import what they like.
 fn before_tests(code: &str) -> &str {
@@ -169,10 +177,7 @@ fn before_tests(code: &str) -> &str {
     while let Some(at) = code[from..].find("\n#[cfg(test)]") {
         let start = from + at + 1;
         let after = code[start + "#[cfg(test)]".len()..].trim_start();
-        let after = after.strip_prefix("pub").map_or(after, |a| {
-            let a = a.trim_start();
-            if a.starts_with('(') { a.find(')').map_or(a, |k| a[k + 1..].trim_start()) } else { a }
-        });
+        let after = without_visibility(after);
         if after.starts_with("mod ") {
             return &code[..start];
         }
@@ -192,10 +197,7 @@ fn use_paths(text: &str) -> Vec<Vec<String>> {
     let mut offset = 0;
     for line in code.split_inclusive('\n') {
         let t = line.trim_start();
-        let t = t.strip_prefix("pub").map_or(t, |a| {
-            let a = a.trim_start();
-            if a.starts_with('(') { a.find(')').map_or(a, |k| a[k + 1..].trim_start()) } else { a }
-        });
+        let t = without_visibility(t);
         if let Some(rest) = t.strip_prefix("use ") {
             let start = offset + (line.len() - rest.len());
             if let Some(end) = code[start..].find(';') {
