@@ -13,6 +13,7 @@
 
 #[cfg(feature = "render")]
 pub mod app;
+pub mod cli;
 pub mod crowd;
 pub mod export;
 pub mod geom;

@@ -35,17 +35,19 @@ mod street_report;
 mod ui;
 #[cfg(feature = "window")]
 mod viewer;
+mod viewer_report;
 mod window_stats;
 mod world_scene;
 
 // The face: what the rest of the crate and its users reach.
 pub use self::camera::{CLEAR, CameraMode, CameraRig, EYE_HEIGHT, MAX_FLY_SPEED};
-pub use self::script::FlyScript;
+pub use self::script::{FlyScript, ScriptError};
 pub use self::settings::ViewerSettings;
 pub use self::street_report::{
     StreetReport, StreetReportOptions, WindowJob, WindowRunner, run_street_report, street_markdown,
 };
 #[cfg(feature = "window")]
-pub use self::viewer::{ViewerError, ViewerOptions, ViewerReport, run_viewer, street_impostor_layout};
+pub use self::viewer::{ViewerError, ViewerOptions, run_viewer, street_impostor_layout};
+pub use self::viewer_report::ViewerReport;
 pub use self::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
-pub use self::world_scene::{StepOptions, WorldScene};
+pub use self::world_scene::{SceneBuildError, StepOptions, WorldScene};

@@ -37,13 +37,20 @@ fn yes() -> bool {
     true
 }
 
+/// A fly-through script that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ScriptError {
     /// Unreadable, or not RON (`file:line:column`).
     #[error(transparent)]
     File(#[from] RonFileError),
+    /// Read, but not a script this viewer can play.
     #[error("{}: {why}", .path.display())]
-    Invalid { path: PathBuf, why: String },
+    Invalid {
+        /// The script file.
+        path: PathBuf,
+        /// What is wrong, and what to do.
+        why: String,
+    },
 }
 
 impl FlyScript {

@@ -17,6 +17,7 @@ use super::camera::{CameraInput, CameraMode, CameraRig};
 use super::script::FlyScript;
 use super::settings::ViewerSettings;
 use super::ui::{self, FrameRecord, UiState};
+use super::viewer_report::ViewerReport;
 use super::window_stats::{STATS_ENV, WindowStats, WindowStatsError};
 use super::world_scene::WorldScene;
 use crate::crowd::assets::Assets;
@@ -87,32 +88,6 @@ pub struct ViewerOptions {
     pub started: std::time::Instant,
     /// Where the impostor atlases are kept between runs (`None`: baked every run).
     pub atlas_cache: Option<crate::render::AtlasCache>,
-}
-
-/// What a run did (printed by the binary).
-#[derive(Clone, Debug, Default)]
-pub struct ViewerReport {
-    /// The window's adapter: "name (backend, device type)".
-    pub adapter: String,
-    /// Frames drawn.
-    pub frames: u32,
-    /// Interval between frames, ms (the first frame excluded).
-    pub frame_ms: Vec<f64>,
-    /// What the last frame did.
-    pub last: FrameStats,
-    /// Screenshots written, in order (`screenshot_after` and F12).
-    pub screenshots: Vec<PathBuf>,
-    /// Street steps that left a cell out because its patch was not generated yet.
-    pub late_steps: u64,
-    /// Size of the last frame drawn, pixels.
-    pub size: (u32, u32),
-    /// Seconds from [`ViewerOptions::started`] to the end of the first frame (`None`: no
-    /// frame was drawn).
-    pub first_frame_s: Option<f64>,
-    /// Seconds the window's GPU set-up took: the assets' upload and the impostor bake.
-    pub gpu_setup_s: f64,
-    /// The upload's sizes and times, and whether the impostor atlases came from the cache.
-    pub upload: crate::render::UploadStats,
 }
 
 struct Gfx {

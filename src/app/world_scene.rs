@@ -27,8 +27,10 @@ use crate::world::{
 /// Why a street scene could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneBuildError {
+    /// The world behind the scene (street, city).
     #[error(transparent)]
     World(#[from] WorldError),
+    /// The crowd's bodies (templates, motion kits).
     #[error(transparent)]
     Bodies(#[from] BodiesError),
 }

@@ -117,8 +117,14 @@ pub enum EffectsError {
     /// Unreadable, or not RON (`file:line:column`).
     #[error(transparent)]
     File(#[from] RonFileError),
+    /// Read, but not effects this renderer can apply.
     #[error("{}: {why}", .path.display())]
-    Invalid { path: PathBuf, why: String },
+    Invalid {
+        /// The effects file.
+        path: PathBuf,
+        /// What is wrong, and what to do.
+        why: String,
+    },
 }
 
 impl Effects {

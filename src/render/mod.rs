@@ -73,7 +73,7 @@ mod template_gpu;
 // The face: what the rest of the crate and its users reach.
 pub use self::atlas_cache::{AtlasCache, AtlasCacheUse, AtlasSize, bake_key, is_atlas_cache};
 pub use self::context::{RenderContext, RenderError};
-pub use self::effects::{Effects, Overlays, Tiers};
+pub use self::effects::{Effects, EffectsError, Overlays, Tiers};
 pub use self::headless::{Headless, PreparedScene};
 pub use self::humans::{BakeOptions, CrowdAssetsGpu, UploadStats};
 pub use self::metrics::{iou, mask_not, psnr};

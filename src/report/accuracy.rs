@@ -403,6 +403,9 @@ pub struct CrowdStats {
     pub mean_present: f64,
 }
 
+/// The templates whose generation statistics `report accuracy` tables ([`crowd_statistics`]).
+pub const CROWD_TEMPLATES: [&str; 5] = ["street", "street_dense", "crossing", "building", "plaza"];
+
 /// Measures [`CrowdStats`] over `inputs` random inputs generated with the default settings.
 pub fn crowd_statistics(
     data: &DataSet,

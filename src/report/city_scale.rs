@@ -13,8 +13,7 @@ use glam::DVec2;
 use crate::template::DataSet;
 use crate::world::city::{CityDrawing, MapOptions, RegionLimits, parse_map, partition_within, synthetic_district};
 use crate::world::{
-    CityGenerator, CityOptions, FIRST_VIEW_RADIUS, STREAM_RADIUS, WorldError, build_city, cell_centres, first_view,
-    generate_around,
+    CityOptions, FIRST_VIEW_RADIUS, STREAM_RADIUS, StreamedCity, WorldError, build_city, generate_around,
 };
 
 /// What the report measures.
@@ -181,17 +180,14 @@ pub fn run_city_scale(
             && row.area_km2 * 1e6 <= RegionLimits::BUILT.max_area
             && cells.cells.len() <= RegionLimits::BUILT.max_cells;
         let offline_partition = built_fits.then(|| cells.clone());
-        let mut generator = CityGenerator::new(Arc::new(cells), Arc::new(data.clone()), city_opts.clone())?;
-        let centres = cell_centres(&generator);
-        let spots: Vec<(DVec2, usize)> = centres.iter().map(|c| (*c, 1)).collect();
-        let (eye, yaw, pitch) = first_view(&map, &spots);
-        let dir = DVec2::from_angle(yaw);
-        let look = DVec2::new(eye.x, -eye.z) + dir * (eye.y / (-pitch).tan().max(1e-3));
+        let mut city = StreamedCity::from_cells(map, cells, Arc::new(data.clone()), city_opts.clone())?;
+        let (dir, look) = (DVec2::from_angle(city.yaw), city.look);
 
         progress(&format!("{n} buildings: the first view"));
         let t = Instant::now();
-        generate_around(&mut generator, &centres, look, FIRST_VIEW_RADIUS, |_, _, _| true)?;
+        city.generate_first_view()?;
         row.first_s = t.elapsed().as_secs_f64();
+        let StreamedCity { mut generator, centres, .. } = city;
         row.first_cells = generator.generated();
 
         progress(&format!("{n} buildings: walking {:.0} m", opts.walk));

@@ -12,8 +12,8 @@ mod table;
 mod world;
 
 pub use accuracy::{
-    ACCEL_WINDOW, AccuracyOptions, AccuracyRow, CrowdStats, Reference, accuracy_markdown, crowd_markdown,
-    crowd_statistics, max_acceleration_over, run_accuracy,
+    ACCEL_WINDOW, AccuracyOptions, AccuracyRow, CROWD_TEMPLATES, CrowdStats, Reference, accuracy_markdown,
+    crowd_markdown, crowd_statistics, max_acceleration_over, run_accuracy,
 };
 pub use assets::{AssetsReport, LodSize, RepresentationStorage, assets_markdown, assets_report};
 pub use city_scale::{

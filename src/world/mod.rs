@@ -7,6 +7,7 @@
 
 mod cache;
 pub mod city;
+mod city_first_view;
 mod city_journal;
 mod city_patches;
 mod city_pipeline;
@@ -27,6 +28,7 @@ mod svg;
 mod view;
 
 pub use cache::{CACHE_APPLICATION_ID, CacheOpen, PatchCache, cache_identity, default_cache_path};
+pub use city_first_view::StreamedCity;
 pub use city_journal::{CityJournal, JOURNAL_APPLICATION_ID};
 pub use city_patches::{
     City, CityGenerator, CityOptions, CityStats, CityTimings, build_city, build_city_journaled,

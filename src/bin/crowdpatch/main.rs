@@ -1,57 +1,22 @@
 //! The crowdpatch command line: bake, verify, inspect and export patch libraries, walk the
 //! endless street, build cities, render, and measure what accuracy costs. This file parses
-//! the arguments and hands each command to its function (`commands`, `reports`, `window`),
-//! each one library call whose result it prints.
-
-mod args;
-mod commands;
-mod reports;
-#[cfg(feature = "render")]
-mod window;
+//! the arguments, hands each command to its one function of [`crowdpatch::cli`] (which
+//! prints its result) and turns an error into one line and exit status 2. It also runs the
+//! real window of `report street` under `xvfb-run`: the library spawns no process.
 
 use std::path::Path;
+#[cfg(feature = "render")]
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
+use crowdpatch::cli::{self, Command, ReportArgs, ReportKind};
 use crowdpatch::output::{FileKind, check_output};
 use crowdpatch::template::DataSet;
 
-use args::{Cli, Command, ReportArgs, ReportKind};
-
-fn load_data(dir: Option<&Path>) -> Result<DataSet> {
-    match dir {
-        Some(d) => DataSet::load_dir(d).with_context(|| format!("loading data from {}", d.display())),
-        None => DataSet::embedded().context("loading the embedded data"),
-    }
-}
-
-/// The arguments; the window's flags before a command are refused (they belong after the
-/// command that opens a window: `crowdpatch city --map F --width 640`).
-fn parse() -> std::result::Result<Cli, clap::Error> {
-    use clap::{CommandFactory, FromArgMatches};
-    let matches = Cli::command().try_get_matches()?;
-    #[cfg(feature = "window")]
-    if let Some((name, _)) = matches.subcommand() {
-        use clap::parser::ValueSource;
-        let window_ids = <args::WindowArgs as clap::Args>::augment_args(clap::Command::new("window"));
-        for arg in window_ids.get_arguments() {
-            if matches.value_source(arg.get_id().as_str()) == Some(ValueSource::CommandLine) {
-                let flag = arg.get_long().unwrap_or_default();
-                return Err(Cli::command().error(
-                    clap::error::ErrorKind::ArgumentConflict,
-                    format!(
-                        "--{flag} is a window option: give it after `{name}`, e.g. `crowdpatch {name} … --{flag} …`"
-                    ),
-                ));
-            }
-        }
-    }
-    Cli::from_arg_matches(&matches)
-}
-
 fn run() -> Result<ExitCode> {
-    let cli = match parse() {
+    let cli = match cli::parse(std::env::args_os()) {
         Ok(cli) => cli,
         // A value out of range: one line naming the flag, the value and the range (clap
         // would add a usage hint below it).
@@ -62,69 +27,131 @@ fn run() -> Result<ExitCode> {
         }
         Err(e) => e.exit(),
     };
-    let data = load_data(cli.data.as_deref())?;
+    let data = cli::load_data(cli.data.as_deref())?;
     let Some(command) = cli.command else {
         #[cfg(feature = "window")]
-        return window::open_street(&cli.window, data, None, 1, 0, commands::PatchStore::UserCache);
+        return Ok(cli::open_street(&cli.window, data, None, 1, 0, cli::PatchStore::UserCache)?);
         #[cfg(not(feature = "window"))]
         anyhow::bail!("this build has no window (feature `window`); see `crowdpatch --help` for the headless commands");
     };
-    match command {
-        Command::Demo(a) => commands::demo(&data, a),
-        Command::Bake(a) => commands::bake_library(&data, a),
-        Command::Verify(a) => commands::verify(a),
-        Command::Inspect(a) => commands::inspect(a),
-        Command::Merge(a) => commands::merge_shards(a),
-        Command::Export(a) => commands::export(a),
-        Command::Street(a) => street(data, a),
+    Ok(match command {
+        Command::Demo(a) => cli::demo(&data, a)?,
+        Command::Bake(a) => cli::bake_library(&data, a)?,
+        Command::Verify(a) => cli::verify(a)?,
+        Command::Inspect(a) => cli::inspect(a)?,
+        Command::Merge(a) => cli::merge_shards(a)?,
+        Command::Export(a) => cli::export(a)?,
+        Command::Street(a) => return street(data, a),
         Command::City(a) => match a.out.clone() {
-            Some(out) => commands::city_file(&data, a, &out),
+            Some(out) => cli::city_file(&data, a, &out)?,
             #[cfg(feature = "window")]
-            None => window::open_city(data, a),
+            None => cli::open_city(data, a)?,
             #[cfg(not(feature = "window"))]
             None => {
                 anyhow::bail!("this build has no window (feature `window`); give --out city.db to build the city file")
             }
         },
-        Command::ExportGltf(a) => commands::export_gltf(data, a),
-        Command::ImportHuman(a) => commands::import_human(a),
-        Command::ExportWorld(a) => commands::export_world(data, a),
+        Command::ExportGltf(a) => cli::export_gltf(data, a)?,
+        Command::ImportHuman(a) => cli::import_human(a)?,
+        Command::ExportWorld(a) => cli::export_world(data, a)?,
         #[cfg(feature = "render")]
-        Command::Render(a) => window::render(a),
-        Command::Report(ReportArgs { what }) => report(data, what),
-    }
+        Command::Render(a) => cli::render(a)?,
+        Command::Report(ReportArgs { what }) => return report(data, what),
+    })
 }
 
 /// `crowdpatch street`: headless, or in the window.
-fn street(data: DataSet, a: args::StreetArgs) -> Result<ExitCode> {
+fn street(data: DataSet, a: cli::StreetArgs) -> Result<ExitCode> {
     if let Some(path) = &a.library {
         let inputs: Vec<&Path> = a.recipe.iter().map(std::path::PathBuf::as_path).collect();
         check_output(path, FileKind::Cache, &inputs, false)?;
     }
     if a.headless {
-        return commands::street_headless(data, a);
+        return Ok(cli::street_headless(data, a)?);
     }
     #[cfg(feature = "window")]
-    return window::open_street(&a.window, data, a.recipe.as_deref(), a.seed, a.threads, a.store());
+    return Ok(cli::open_street(&a.window, data, a.recipe.as_deref(), a.seed, a.threads, a.store())?);
     #[cfg(not(feature = "window"))]
     anyhow::bail!("this build has no window (feature `window`); run `crowdpatch street --headless`");
 }
 
 /// `crowdpatch report [kind]`.
 fn report(data: DataSet, what: Option<ReportKind>) -> Result<ExitCode> {
-    match what {
-        None => reports::all(data),
+    #[cfg(feature = "render")]
+    let exe = std::env::current_exe()?;
+    #[cfg(feature = "render")]
+    let mut launch = xvfb_window(exe.clone());
+    Ok(match what {
         #[cfg(feature = "render")]
-        Some(ReportKind::Render(a)) => reports::render(a),
-        Some(ReportKind::Assets(a)) => reports::assets(a),
-        Some(ReportKind::World(a)) => reports::world(&data, a),
-        Some(ReportKind::CityScale(a)) => reports::city_scale(&data, a),
-        Some(ReportKind::Realism(a)) => reports::realism(data, a),
-        Some(ReportKind::Accuracy(a)) => reports::accuracy(&data, a),
+        None => cli::report_all(data, window_runner(false, &exe, &mut launch))?,
+        #[cfg(not(feature = "render"))]
+        None => cli::report_all(data)?,
         #[cfg(feature = "render")]
-        Some(ReportKind::Street(a)) => reports::street(data, a),
-        Some(ReportKind::Index(a)) => reports::index(&a.out),
+        Some(ReportKind::Render(a)) => cli::report_render(a)?,
+        Some(ReportKind::Assets(a)) => cli::report_assets(a)?,
+        Some(ReportKind::World(a)) => cli::report_world(&data, a)?,
+        Some(ReportKind::CityScale(a)) => cli::report_city_scale(&data, a)?,
+        Some(ReportKind::Realism(a)) => cli::report_realism(data, a)?,
+        Some(ReportKind::Accuracy(a)) => cli::report_accuracy(&data, a)?,
+        #[cfg(feature = "render")]
+        Some(ReportKind::Street(a)) => {
+            let runner = window_runner(a.no_window, &exe, &mut launch);
+            cli::report_street(data, a, runner)?
+        }
+        Some(ReportKind::Index(a)) => cli::report_index(&a.out)?,
+    })
+}
+
+/// How `report street` runs the real window: not at all (`--no-window`), not here (no
+/// `xvfb-run`), or by `launch`.
+#[cfg(feature = "render")]
+fn window_runner<'a>(
+    no_window: bool,
+    exe: &Path,
+    launch: &'a mut dyn FnMut(&crowdpatch::app::WindowJob<'_>) -> Result<String, String>,
+) -> crowdpatch::app::WindowRunner<'a> {
+    use crowdpatch::app::WindowRunner;
+    if no_window {
+        WindowRunner::NotAsked
+    } else if which("xvfb-run").is_none() {
+        WindowRunner::Unavailable(format!("`xvfb-run` not found; {} not run in a window", exe.display()))
+    } else {
+        WindowRunner::Run(launch)
     }
+}
+
+/// Runs this executable's window for one job of `report street`, under `xvfb-run` with a
+/// screen of the job's size; returns what the window printed.
+#[cfg(feature = "render")]
+fn xvfb_window(exe: PathBuf) -> impl FnMut(&crowdpatch::app::WindowJob<'_>) -> Result<String, String> {
+    move |job| {
+        let (w, h) = job.size;
+        let out = std::process::Command::new("xvfb-run")
+            .args(["-a", "-s", &format!("-screen 0 {w}x{h}x24")])
+            .arg(&exe)
+            .args(["--width", &w.to_string(), "--height", &h.to_string()])
+            .arg("--settings")
+            .arg(job.settings)
+            .arg("--script")
+            .arg(job.script)
+            .arg("--assets")
+            .arg(job.assets)
+            .env(crowdpatch::app::STATS_ENV, job.stats)
+            .output()
+            .map_err(|e| format!("running the window: {e}"))?;
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        if !out.status.success() {
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            return Err(format!("the window failed ({}): {stdout}{stderr}", out.status));
+        }
+        Ok(stdout)
+    }
+}
+
+/// The first `program` on `PATH`.
+#[cfg(feature = "render")]
+fn which(program: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH")?.to_str()?.split(':').map(|d| Path::new(d).join(program)).find(|p| p.is_file())
 }
 
 /// The error and its causes on one line, each said once: a typed error usually quotes its
@@ -146,11 +173,8 @@ fn error_line(e: &anyhow::Error) -> String {
     crowdpatch::text::one_line(&line)
 }
 
-/// When the program started (the window's time to first frame is measured from it).
-pub(crate) static STARTED: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-
 fn main() -> ExitCode {
-    STARTED.get_or_init(std::time::Instant::now);
+    cli::STARTED.get_or_init(std::time::Instant::now);
     match run() {
         Ok(code) => code,
         Err(e) => {

@@ -151,6 +151,14 @@ pub enum ImportError {
         /// The skin's joint count.
         joints: usize,
     },
+    /// The name cannot name an imported template.
+    #[error("the template name {name:?} {why}")]
+    BadName {
+        /// The name given.
+        name: String,
+        /// What is wrong with it, and what to do.
+        why: &'static str,
+    },
     /// The mapping names a project joint that does not exist.
     #[error("the rig mapping sends {from:?} to {to:?}, which is not a joint of the project's rig")]
     UnknownJoint {
@@ -722,6 +730,24 @@ pub struct ImportRecord {
     pub kind: HumanKind,
     /// The joint mapping used.
     pub rig: RigMapping,
+}
+
+impl ImportRecord {
+    /// Whether `name` can name an imported template: letters, digits, `_` or `-` (it names
+    /// the files kept beside the database), and no built-in template's name.
+    ///
+    /// # Errors
+    /// [`ImportError::BadName`], saying what to give instead.
+    pub fn check_name(name: &str) -> Result<(), ImportError> {
+        let bad = |why| Err(ImportError::BadName { name: name.to_owned(), why });
+        if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-') {
+            return bad("must be letters, digits, '_' or '-'; give one with --name");
+        }
+        if HumanKind::ALL.iter().any(|k| k.name() == name) {
+            return bad("is a built-in template's; give the character another --name");
+        }
+        Ok(())
+    }
 }
 
 /// The folder of the characters imported into the asset database `db` (`out/assets.db` →

@@ -1,46 +1,45 @@
 //! `crowdpatch report <kind>`: each measurement run by its library function, its page and
-//! plot written by `crowdpatch::report`'s one page writer, its tables printed.
+//! plot written by `crate::report`'s one page writer, its tables printed.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use super::error::{Context, Result};
 
-use crowdpatch::crowd::assets::AssetDb;
-use crowdpatch::output::write_atomic;
-use crowdpatch::report::{
+use crate::crowd::assets::AssetDb;
+use crate::output::write_atomic;
+use crate::report::{
     AccuracyOptions, RealismOptions, ReportPage, WorldReportOptions, accuracy_markdown, city_row, crowd_markdown,
     crowd_statistics, library_row, plot_accuracy, plot_panels, realism_markdown, realism_panels, run_accuracy,
     run_world_report, street_row, world_markdown, world_panels, write_page, write_report_index,
 };
-use crowdpatch::report::{assets_markdown, assets_report};
-use crowdpatch::template::DataSet;
+use crate::report::{assets_markdown, assets_report};
+use crate::template::DataSet;
 
-use crate::args::{ReportAccuracyArgs, ReportAssetsArgs, ReportCityScaleArgs, ReportRealismArgs, ReportWorldArgs};
+use super::report_args::{
+    ReportAccuracyArgs, ReportAssetsArgs, ReportCityScaleArgs, ReportRealismArgs, ReportWorldArgs,
+};
 #[cfg(feature = "render")]
-use crate::args::{ReportRenderArgs, ReportStreetArgs};
-
-/// The templates whose generation statistics `report accuracy` tables.
-const CROWD_TEMPLATES: [&str; 5] = ["street", "street_dense", "crossing", "building", "plaza"];
+use super::report_args::{ReportRenderArgs, ReportStreetArgs};
 
 /// `report render`.
 #[cfg(feature = "render")]
-pub(crate) fn render(args: ReportRenderArgs) -> Result<ExitCode> {
-    use crowdpatch::render::{RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report};
+pub fn report_render(args: ReportRenderArgs) -> Result<ExitCode> {
+    use crate::render::{RenderReportOptions, attach_storage, render_markdown, render_panels, run_render_report};
     let ReportRenderArgs { width, height, counts, frames, compute_skinning, db, out, images } = args;
     // Each count is in 1..=1000000 (clap checked them); how many there are is checked here.
     if !(1..=16).contains(&counts.len()) {
-        anyhow::bail!("--counts: {} crowd sizes given; give 1 to 16, e.g. --counts 200,2000,20000", counts.len());
+        super::error::bail!("--counts: {} crowd sizes given; give 1 to 16, e.g. --counts 200,2000,20000", counts.len());
     }
-    let assets = crate::window::open_assets(&db)?;
+    let assets = super::window::open_assets(&db)?;
     let storage = assets_report(&AssetDb::open(&db)?).representations;
     let opts = RenderReportOptions {
         width,
         height,
         counts,
         frames,
-        skinning: crate::window::skinning(compute_skinning),
+        skinning: super::window::skinning(compute_skinning),
         images,
         ..RenderReportOptions::default()
     };
@@ -49,7 +48,7 @@ pub(crate) fn render(args: ReportRenderArgs) -> Result<ExitCode> {
         eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
     })?;
     attach_storage(&mut report, &storage);
-    crowdpatch::report::ensure_dir(&out)?;
+    crate::report::ensure_dir(&out)?;
     let md = render_markdown(&report);
     write_atomic(&out.join("render.md"), md.as_bytes())?;
     write_atomic(&out.join("render.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
@@ -59,10 +58,10 @@ pub(crate) fn render(args: ReportRenderArgs) -> Result<ExitCode> {
 }
 
 /// `report assets`.
-pub(crate) fn assets(args: ReportAssetsArgs) -> Result<ExitCode> {
+pub fn report_assets(args: ReportAssetsArgs) -> Result<ExitCode> {
     let ReportAssetsArgs { db, out, json } = args;
     if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
-        crowdpatch::report::ensure_dir(dir)?;
+        crate::report::ensure_dir(dir)?;
     }
     let built = AssetDb::open_or_build(&db)?;
     // Reopened when just built, so the load time is always in the report.
@@ -92,13 +91,13 @@ pub(crate) fn assets(args: ReportAssetsArgs) -> Result<ExitCode> {
 }
 
 /// `report world`.
-pub(crate) fn world(data: &DataSet, args: ReportWorldArgs) -> Result<ExitCode> {
+pub fn report_world(data: &DataSet, args: ReportWorldArgs) -> Result<ExitCode> {
     let ReportWorldArgs { distance, out } = args;
     let opts = WorldReportOptions { distance, ..WorldReportOptions::default() };
     eprintln!("flying {distance:.0} m for each of {} variant counts…", opts.variants.len());
     let (variants, views) = run_world_report(data, &opts)?;
     let md = world_markdown(&variants, &views, &opts);
-    crowdpatch::report::ensure_dir(&out)?;
+    crate::report::ensure_dir(&out)?;
     let png = out.join("world.png");
     plot_panels(&world_panels(&variants, &views), &png)?;
     let title = "Worlds: what variety and view distance cost";
@@ -109,8 +108,8 @@ pub(crate) fn world(data: &DataSet, args: ReportWorldArgs) -> Result<ExitCode> {
 }
 
 /// `report city-scale`.
-pub(crate) fn city_scale(data: &DataSet, args: ReportCityScaleArgs) -> Result<ExitCode> {
-    use crowdpatch::report::{CityScaleOptions, city_scale_markdown, run_city_scale, run_grid_reuse};
+pub fn report_city_scale(data: &DataSet, args: ReportCityScaleArgs) -> Result<ExitCode> {
+    use crate::report::{CityScaleOptions, city_scale_markdown, run_city_scale, run_grid_reuse};
     let ReportCityScaleArgs { out, json } = args;
     let opts = CityScaleOptions::default();
     let rows = run_city_scale(data, &opts, &|line| eprintln!("{line}…"))?;
@@ -128,20 +127,20 @@ pub(crate) fn city_scale(data: &DataSet, args: ReportCityScaleArgs) -> Result<Ex
 }
 
 /// `report realism`.
-pub(crate) fn realism(data: DataSet, args: ReportRealismArgs) -> Result<ExitCode> {
+pub fn report_realism(data: DataSet, args: ReportRealismArgs) -> Result<ExitCode> {
     let ReportRealismArgs { seconds, patches, map, out, json } = args;
     let opts = RealismOptions { seconds, patches, ..RealismOptions::default() };
     let data = std::sync::Arc::new(data);
     eprintln!("watching {patches} library patches, the street and a city for {seconds:.0} s each…");
     let rows = vec![
-        library_row(&data, &opts).map_err(anyhow::Error::msg)?,
-        street_row(&data, &opts).map_err(anyhow::Error::msg)?,
+        library_row(&data, &opts).map_err(super::error::CommandError::Message)?,
+        street_row(&data, &opts).map_err(super::error::CommandError::Message)?,
         city_row(&data, &map, &opts)
-            .map_err(anyhow::Error::msg)
+            .map_err(super::error::CommandError::Message)
             .with_context(|| format!("the city of {}", map.display()))?,
     ];
     let md = realism_markdown(&rows, &opts);
-    crowdpatch::report::ensure_dir(&out)?;
+    crate::report::ensure_dir(&out)?;
     let png = out.join("realism.png");
     plot_panels(&realism_panels(&rows), &png)?;
     let title = "Realism: the walkers against real pedestrians";
@@ -158,7 +157,7 @@ pub(crate) fn realism(data: DataSet, args: ReportRealismArgs) -> Result<ExitCode
 }
 
 /// `report accuracy`.
-pub(crate) fn accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitCode> {
+pub fn report_accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitCode> {
     let ReportAccuracyArgs { template, patches, out, json } = args;
     let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
     eprintln!(
@@ -167,11 +166,13 @@ pub(crate) fn accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitC
         opts.patches,
         opts.reference_step
     );
-    let (rows, reference) = run_accuracy(data, &opts).map_err(anyhow::Error::msg)?;
+    let (rows, reference) = run_accuracy(data, &opts).map_err(super::error::CommandError::Message)?;
     let mut md = accuracy_markdown(&rows, &reference, &opts);
-    let crowd = CROWD_TEMPLATES
+    let crowd = crate::report::CROWD_TEMPLATES
         .iter()
-        .map(|t| crowd_statistics(data, t, patches, opts.seed, opts.period).map_err(anyhow::Error::msg))
+        .map(|t| {
+            crowd_statistics(data, t, patches, opts.seed, opts.period).map_err(super::error::CommandError::Message)
+        })
         .collect::<Result<Vec<_>>>()?;
     if json {
         let value = serde_json::json!({ "rows": rows, "templates": crowd });
@@ -179,7 +180,7 @@ pub(crate) fn accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitC
     }
     md.push('\n');
     md.push_str(&crowd_markdown(&crowd));
-    crowdpatch::report::ensure_dir(&out)?;
+    crate::report::ensure_dir(&out)?;
     let png = out.join("accuracy.png");
     plot_accuracy(&rows, &png)?;
     let title = "Accuracy against time";
@@ -192,34 +193,26 @@ pub(crate) fn accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitC
     Ok(ExitCode::SUCCESS)
 }
 
-/// `report street`: the window's scene measured (see `crowdpatch::app::street_report`), or
-/// with `--from-json` its page written again from `OUT/street.json`.
+/// `report street`: the window's scene measured (see `crate::app::street_report`), the real
+/// window run by `window` (the binary runs it under `xvfb-run`: the library spawns no
+/// process), or with `--from-json` its page written again from `OUT/street.json`.
 #[cfg(feature = "render")]
-pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> {
-    use crowdpatch::app::{StreetReport, StreetReportOptions, WindowRunner, run_street_report, street_markdown};
-    let ReportStreetArgs { db, out, fly_seconds, frames, no_window, from_json } = args;
+pub fn report_street(data: DataSet, args: ReportStreetArgs, window: crate::app::WindowRunner<'_>) -> Result<ExitCode> {
+    use crate::app::{StreetReport, StreetReportOptions, run_street_report, street_markdown};
+    let ReportStreetArgs { db, out, fly_seconds, frames, no_window: _, from_json } = args;
     let report = if from_json {
         let json = out.join("street.json");
         let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
         serde_json::from_str::<StreetReport>(&text).with_context(|| format!("parsing {}", json.display()))?
     } else {
-        let assets = crate::window::open_assets(&db)?;
-        let layout = crate::commands::street_layout(data, None, 1)?;
-        let exe = std::env::current_exe().context("locating this executable")?;
-        let mut launch = xvfb_window(exe.clone());
-        let window = if no_window {
-            WindowRunner::NotAsked
-        } else if which("xvfb-run").is_none() {
-            WindowRunner::Unavailable(format!("`xvfb-run` not found; {} not run in a window", exe.display()))
-        } else {
-            WindowRunner::Run(&mut launch)
-        };
+        let assets = super::window::open_assets(&db)?;
+        let layout = super::world_commands::street_layout(data, None, 1)?;
         let opts = StreetReportOptions { fly_seconds, frames, db, ..StreetReportOptions::default() };
         let started = Instant::now();
         let report = run_street_report(&layout, &assets, &opts, window, |what| {
             eprintln!("[{:6.1} s] {what}", started.elapsed().as_secs_f64());
         })
-        .map_err(anyhow::Error::msg)?;
+        .map_err(super::error::CommandError::Message)?;
         write_atomic(&out.join("street.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
         report
     };
@@ -231,61 +224,30 @@ pub(crate) fn street(data: DataSet, args: ReportStreetArgs) -> Result<ExitCode> 
     Ok(ExitCode::SUCCESS)
 }
 
-/// Runs this executable's window for one job of `report street`, under `xvfb-run` with a
-/// screen of the job's size; returns what the window printed.
-#[cfg(feature = "render")]
-fn xvfb_window(exe: PathBuf) -> impl FnMut(&crowdpatch::app::WindowJob<'_>) -> Result<String, String> {
-    move |job| {
-        let (w, h) = job.size;
-        let out = std::process::Command::new("xvfb-run")
-            .args(["-a", "-s", &format!("-screen 0 {w}x{h}x24")])
-            .arg(&exe)
-            .args(["--width", &w.to_string(), "--height", &h.to_string()])
-            .arg("--settings")
-            .arg(job.settings)
-            .arg("--script")
-            .arg(job.script)
-            .arg("--assets")
-            .arg(job.assets)
-            .env(crowdpatch::app::STATS_ENV, job.stats)
-            .output()
-            .map_err(|e| format!("running the window: {e}"))?;
-        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-        if !out.status.success() {
-            let stderr = String::from_utf8_lossy(&out.stderr);
-            return Err(format!("the window failed ({}): {stdout}{stderr}", out.status));
-        }
-        Ok(stdout)
-    }
-}
-
-/// The first `program` on `PATH`.
-#[cfg(feature = "render")]
-fn which(program: &str) -> Option<PathBuf> {
-    std::env::var_os("PATH")?.to_str()?.split(':').map(|d| Path::new(d).join(program)).find(|p| p.is_file())
-}
-
 /// `report index`.
-pub(crate) fn index(out: &Path) -> Result<ExitCode> {
+pub fn report_index(out: &Path) -> Result<ExitCode> {
     println!("wrote {}", write_report_index(out)?.display());
     Ok(ExitCode::SUCCESS)
 }
 
 /// `report` alone: every measurement with its defaults, then `report/index.md`.
-pub(crate) fn all(data: DataSet) -> Result<ExitCode> {
+pub fn report_all(data: DataSet, #[cfg(feature = "render")] window: crate::app::WindowRunner<'_>) -> Result<ExitCode> {
     let out = PathBuf::from("report");
     let started = Instant::now();
     let step = |what: &str| eprintln!("== [{:6.0} s] {what}", started.elapsed().as_secs_f64());
     step("accuracy: avoidance phase step (trajectory sampling) × iteration cap");
-    accuracy(&data, ReportAccuracyArgs { template: "street".into(), patches: 40, out: out.clone(), json: false })?;
+    report_accuracy(
+        &data,
+        ReportAccuracyArgs { template: "street".into(), patches: 40, out: out.clone(), json: false },
+    )?;
     step("world: pattern variants and view distance");
-    world(&data, ReportWorldArgs { distance: 3000.0, out: out.clone() })?;
+    report_world(&data, ReportWorldArgs { distance: 3000.0, out: out.clone() })?;
     step("city-scale: districts of 50 to 5,000 buildings, streamed and built");
-    city_scale(&data, ReportCityScaleArgs { out: out.clone(), json: false })?;
+    report_city_scale(&data, ReportCityScaleArgs { out: out.clone(), json: false })?;
     step("realism: the walkers against real pedestrians");
     let r = RealismOptions::default();
     let map = PathBuf::from("maps/blocks.geojson");
-    realism(
+    report_realism(
         data.clone(),
         ReportRealismArgs { seconds: r.seconds, patches: r.patches, map, out: out.clone(), json: false },
     )?;
@@ -293,9 +255,9 @@ pub(crate) fn all(data: DataSet) -> Result<ExitCode> {
     {
         let db = PathBuf::from("out/assets.db");
         step("assets: Table 7.1");
-        assets(ReportAssetsArgs { db: db.clone(), out: Some(out.clone()), json: false })?;
+        report_assets(ReportAssetsArgs { db: db.clone(), out: Some(out.clone()), json: false })?;
         step("render: LOD distances, representations, shadow quality, skinning");
-        render(ReportRenderArgs {
+        report_render(ReportRenderArgs {
             width: 640,
             height: 360,
             counts: vec![200, 2000, 20000],
@@ -314,9 +276,9 @@ pub(crate) fn all(data: DataSet) -> Result<ExitCode> {
             no_window: false,
             from_json: false,
         };
-        street(data, fly)?;
+        report_street(data, fly, window)?;
     }
-    index(&out)?;
+    report_index(&out)?;
     println!("({:.0} s)", started.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }
