@@ -22,8 +22,8 @@ pub struct ViewerReport {
     pub late_steps: u64,
     /// Size of the last frame drawn, pixels.
     pub size: (u32, u32),
-    /// Seconds from [`ViewerOptions::started`](super::ViewerOptions::started) to the end of
-    /// the first frame (`None`: no frame was drawn).
+    /// Seconds from the viewer options' `started` to the end of the first frame (`None`: no
+    /// frame was drawn).
     pub first_frame_s: Option<f64>,
     /// Seconds the window's GPU set-up took: the assets' upload and the impostor bake.
     pub gpu_setup_s: f64,

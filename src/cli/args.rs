@@ -1,5 +1,6 @@
-//! The command line's arguments: every subcommand, flag and range (clap derive). Parsing
-//! only; what each command does is in `commands`, `reports` and `window`.
+//! The command line's arguments: every subcommand and its flags (clap derive; `report`'s
+//! kinds in `report_args`, the range-checked parsers in `flag_parsers`). Parsing only; what
+//! each command does is in `library_commands`, `world_commands`, `reports` and `window`.
 
 use std::path::PathBuf;
 
@@ -113,7 +114,7 @@ pub enum Command {
     #[cfg(feature = "render")]
     Render(RenderArgs),
     /// Measure accuracy against time. With no kind: every measurement (accuracy, world,
-    /// realism, assets, render, street), then `report/index.md` joining their tables and plots.
+    /// city-scale, realism, assets, render, street), then `report/index.md` joining them.
     Report(ReportArgs),
 }
 
@@ -511,73 +512,5 @@ impl ExportFormat {
             Self::Csv => Some(RecordingFormat::Csv),
             Self::Jsonl => Some(RecordingFormat::Jsonl),
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use clap::CommandFactory;
-
-    use super::Cli;
-
-    /// Every subcommand, nested ones too, with its path (`report accuracy`).
-    fn subcommands(cmd: &clap::Command, path: &str, out: &mut Vec<(String, clap::Command)>) {
-        for sub in cmd.get_subcommands() {
-            let name = format!("{path} {}", sub.get_name()).trim().to_owned();
-            out.push((name.clone(), sub.clone()));
-            subcommands(sub, &name, out);
-        }
-    }
-
-    #[test]
-    fn the_declarations_are_consistent_and_every_option_says_what_it_is() {
-        Cli::command().debug_assert();
-        let mut all = Vec::new();
-        subcommands(&Cli::command(), "", &mut all);
-        assert!(all.len() >= 20, "only {} subcommands found", all.len());
-        for (name, cmd) in &all {
-            for arg in cmd.get_arguments() {
-                let id = arg.get_id().as_str();
-                if id == "help" || id == "version" {
-                    continue;
-                }
-                assert!(arg.get_help().is_some(), "`crowdpatch {name}`: --{id} has no help text");
-            }
-        }
-    }
-
-    #[cfg(feature = "window")]
-    #[test]
-    fn only_the_commands_that_open_a_window_take_the_window_options() {
-        let mut all = Vec::new();
-        subcommands(&Cli::command(), "", &mut all);
-        for (name, cmd) in &all {
-            let has = |flag: &str| cmd.get_arguments().any(|a| a.get_long() == Some(flag));
-            let windowed = matches!(name.as_str(), "street" | "city");
-            for flag in ["screenshot-after", "mix", "frames-json", "lod-debug-colours"] {
-                assert_eq!(has(flag), windowed, "`crowdpatch {name} --help` and --{flag}");
-            }
-        }
-        // Given before a command, a window option is refused, naming where it goes.
-        let e = crate::cli::parse([
-            "crowdpatch",
-            "--width",
-            "640",
-            "export-world",
-            "--street",
-            "--from",
-            "0",
-            "--to",
-            "8",
-            "--out",
-            "a.json",
-        ])
-        .err()
-        .unwrap();
-        assert!(e.to_string().contains("--width is a window option: give it after `export-world`"), "{e}");
-        // After `city`, it is the city window's.
-        let cli = crate::cli::parse(["crowdpatch", "city", "--map", "m.geojson", "--width", "640"]).unwrap();
-        let Some(super::Command::City(city)) = cli.command else { panic!("not parsed as `city`") };
-        assert_eq!(city.window.width, 640);
     }
 }

@@ -194,12 +194,14 @@ pub fn report_accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitC
 }
 
 /// `report street`: the window's scene measured (see `crate::app::street_report`), the real
-/// window run by `window` (the binary runs it under `xvfb-run`: the library spawns no
-/// process), or with `--from-json` its page written again from `OUT/street.json`.
+/// window run by `window` unless `--no-window` (the binary runs it under `xvfb-run`: the
+/// library spawns no process), or with `--from-json` its page written again from
+/// `OUT/street.json`.
 #[cfg(feature = "render")]
 pub fn report_street(data: DataSet, args: ReportStreetArgs, window: crate::app::WindowRunner<'_>) -> Result<ExitCode> {
     use crate::app::{StreetReport, StreetReportOptions, run_street_report, street_markdown};
-    let ReportStreetArgs { db, out, fly_seconds, frames, no_window: _, from_json } = args;
+    let ReportStreetArgs { db, out, fly_seconds, frames, no_window, from_json } = args;
+    let window = if no_window { crate::app::WindowRunner::NotAsked } else { window };
     let report = if from_json {
         let json = out.join("street.json");
         let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;

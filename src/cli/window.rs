@@ -2,7 +2,6 @@
 //! asset database opened, the scene built by the library, the viewer run, what it measured
 //! printed.
 
-#[cfg(feature = "window")]
 use std::path::Path;
 #[cfg(feature = "window")]
 use std::process::ExitCode;
@@ -44,7 +43,7 @@ pub(crate) fn skinning(compute: bool) -> crate::render::Skinning {
 }
 
 /// `crowdpatch render`: one frame of a scene file, headless, into a PNG.
-pub fn render(args: super::args::RenderArgs) -> Result<std::process::ExitCode> {
+pub fn render_scene(args: super::args::RenderArgs) -> Result<std::process::ExitCode> {
     use super::error::Context;
     use crate::render::{Headless, PreparedScene};
     let super::args::RenderArgs { scene, out, width, height, time, lod_debug, compute_skinning, db } = args;
@@ -107,7 +106,7 @@ fn check_window(args: &WindowArgs) -> Result<()> {
 
 /// Opens the endless street in a window (the assets are built on first use).
 #[cfg(feature = "window")]
-pub fn open_street(
+pub fn street_window(
     args: &WindowArgs,
     data: DataSet,
     recipe: Option<&Path>,
@@ -133,7 +132,7 @@ pub fn open_street(
 /// camera on the worker as it moves (`world::CityStream`); cells nobody comes near are never
 /// generated, so any map the partition takes opens in seconds.
 #[cfg(feature = "window")]
-pub fn open_city(data: DataSet, args: super::args::CityArgs) -> Result<ExitCode> {
+pub fn city_window(data: DataSet, args: super::args::CityArgs) -> Result<ExitCode> {
     use std::sync::Arc;
 
     use super::error::Context as _;

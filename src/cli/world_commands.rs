@@ -15,8 +15,8 @@ use crate::template::DataSet;
 use crate::world::city::MapOptions;
 use crate::world::{
     CameraPath, CityBuild, CityOptions, HeadlessOptions, PatchLibrary, Placed, RecordingOptions, StreetConfig,
-    StreetLayout, StreetRecipe, build_city_from_map, open_city, run_headless_with_progress, street_stretch,
-    write_glb_points, write_placed,
+    StreetLayout, StreetRecipe, build_city_from_map, check_stretch, open_city, run_headless_with_progress,
+    street_stretch, write_glb_points, write_placed,
 };
 
 use super::args::{CityArgs, ExportGltfArgs, ExportWorldArgs, StreetArgs, WorldSource};
@@ -83,7 +83,7 @@ pub(crate) fn street_layout(data: DataSet, recipe: Option<&Path>, seed: u64) -> 
 }
 
 /// `crowdpatch street --headless`: the headless run and its verdict (the window is
-/// `window::open_street`).
+/// `window::street_window`).
 pub fn street_headless(data: DataSet, args: StreetArgs) -> Result<ExitCode> {
     let library_store = args.store();
     let StreetArgs { duration, camera_speed, seed, view_distance, threads, ref recipe, fast, json, .. } = args;
@@ -110,8 +110,8 @@ pub fn street_headless(data: DataSet, args: StreetArgs) -> Result<ExitCode> {
     Ok(if problems.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
-/// Builds the city of `map` behind a progress bar of its cells (the window's and
-/// `city --out`'s one pipeline).
+/// Builds the whole city of `map` behind a progress bar of its cells (`city --out`; the
+/// window streams it instead, through `world::StreamedCity`).
 pub(crate) fn build_city(
     data: &DataSet,
     map: &Path,
@@ -138,7 +138,7 @@ pub(crate) fn build_city(
 }
 
 /// `crowdpatch city --out`: the city file and its drawing (without `--out`, the window:
-/// `window::open_city`).
+/// `window::city_window`).
 pub fn city_file(data: &DataSet, args: CityArgs, out: &Path) -> Result<ExitCode> {
     let CityArgs { map, boundary, metres, margin, seed, svg, json, force, .. } = args;
     let svg = svg.unwrap_or_else(|| out.with_extension("svg"));
@@ -176,11 +176,12 @@ impl WorldSource {
     fn placed(&self, data: DataSet) -> Result<Vec<Placed>> {
         let placed = match (self.street, &self.city) {
             (true, None) => {
-                // The stretch's bounds are world's rule (it names them); here, which flags.
+                // The stretch's bounds are world's rule; here, which flags gave them, checked
+                // before any work.
                 let (from, to) = (self.from.unwrap_or(0.0), self.to.unwrap_or(0.0));
+                check_stretch(from, to).with_context(|| format!("--from {from} --to {to}"))?;
                 let layout = street_layout(data, self.recipe.as_deref(), self.seed)?;
-                street_stretch(layout, from, to, self.threads, CameraPath::Forward)
-                    .with_context(|| format!("--from {from} --to {to}"))?
+                street_stretch(layout, from, to, self.threads, CameraPath::Forward)?
             }
             (false, Some(db)) => open_city(db)?,
             _ => bail!("say what to export: `--street --from X0 --to X1` or `--city city.db`"),

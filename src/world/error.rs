@@ -38,6 +38,17 @@ pub enum WorldError {
     /// The city's map could not be read, or its free space partitioned or refused.
     #[error(transparent)]
     City(#[from] CityError),
+    /// A street stretch asked for that is not one: it must run west to east, be finite and
+    /// at most `most` metres long.
+    #[error("the stretch {x0} .. {x1} must run west to east (x0 < x1) and be at most {most} m long; narrow it")]
+    Stretch {
+        /// West end asked for, metres.
+        x0: f64,
+        /// East end asked for, metres.
+        x1: f64,
+        /// The longest stretch, metres (`world::MAX_STRETCH`).
+        most: f64,
+    },
     /// The patch cache file can be neither opened nor replaced.
     #[error("{}: the patch cache cannot be used: {why}", .path.display())]
     Cache {

@@ -59,6 +59,19 @@ pub enum CameraPath {
     Backward,
 }
 
+/// Whether `x0 .. x1` is a stretch [`street_stretch`] takes: finite, west to east, at most
+/// [`MAX_STRETCH`] m long (and within ±1e15 m, where f64 still resolves a cell).
+///
+/// # Errors
+/// [`WorldError::Stretch`] otherwise.
+pub fn check_stretch(x0: f64, x1: f64) -> Result<(), WorldError> {
+    if x0.is_finite() && x1.is_finite() && x0 < x1 && x1 - x0 <= MAX_STRETCH && x0.abs().max(x1.abs()) <= 1e15 {
+        Ok(())
+    } else {
+        Err(WorldError::Stretch { x0, x1, most: MAX_STRETCH })
+    }
+}
+
 /// The patches of the street between `x0` and `x1` (every row), streamed by a
 /// [`StreetWorld`] whose camera travels the stretch along `path`, in cell order.
 pub fn street_stretch(
@@ -68,11 +81,7 @@ pub fn street_stretch(
     threads: usize,
     path: CameraPath,
 ) -> Result<Vec<Placed>, WorldError> {
-    if !(x0.is_finite() && x1.is_finite() && x0 < x1 && x1 - x0 <= MAX_STRETCH && x0.abs().max(x1.abs()) <= 1e15) {
-        return Err(WorldError::Recipe(format!(
-            "the stretch {x0} .. {x1} must be finite, with x0 < x1 and at most {MAX_STRETCH} m long"
-        )));
-    }
+    check_stretch(x0, x1)?;
     let size = layout.cell_size();
     // The last column starting before x1.
     let (c0, c1) = (layout.column_at(x0), ((x1 / size).ceil() as i64 - 1).max(layout.column_at(x0)));

@@ -40,7 +40,7 @@ pub use city_stream::{
     CityStream, FIRST_VIEW_RADIUS, STREAM_CHUNK, STREAM_RADIUS, cell_centres, cells_near, generate_around,
 };
 pub use error::WorldError;
-pub use export::{CameraPath, MAX_STRETCH, export_placed, street_stretch, write_placed};
+pub use export::{CameraPath, MAX_STRETCH, check_stretch, export_placed, street_stretch, write_placed};
 pub use gltf::{GltfError, GltfScene, GltfSummary, MAX_KEYFRAMES, gltf_scene, write_glb_points};
 pub use layout::{CellId, CellPlan, StreetLayout};
 pub use library::{PatchLibrary, SEEDS_PER_KEY, generate_key};

@@ -9,6 +9,8 @@ use std::path::Path;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+#[cfg(feature = "render")]
+use anyhow::Context;
 use anyhow::Result;
 
 use crowdpatch::cli::{self, Command, ReportArgs, ReportKind};
@@ -30,7 +32,7 @@ fn run() -> Result<ExitCode> {
     let data = cli::load_data(cli.data.as_deref())?;
     let Some(command) = cli.command else {
         #[cfg(feature = "window")]
-        return Ok(cli::open_street(&cli.window, data, None, 1, 0, cli::PatchStore::UserCache)?);
+        return Ok(cli::street_window(&cli.window, data, None, 1, 0, cli::PatchStore::UserCache)?);
         #[cfg(not(feature = "window"))]
         anyhow::bail!("this build has no window (feature `window`); see `crowdpatch --help` for the headless commands");
     };
@@ -45,7 +47,7 @@ fn run() -> Result<ExitCode> {
         Command::City(a) => match a.out.clone() {
             Some(out) => cli::city_file(&data, a, &out)?,
             #[cfg(feature = "window")]
-            None => cli::open_city(data, a)?,
+            None => cli::city_window(data, a)?,
             #[cfg(not(feature = "window"))]
             None => {
                 anyhow::bail!("this build has no window (feature `window`); give --out city.db to build the city file")
@@ -55,7 +57,7 @@ fn run() -> Result<ExitCode> {
         Command::ImportHuman(a) => cli::import_human(a)?,
         Command::ExportWorld(a) => cli::export_world(data, a)?,
         #[cfg(feature = "render")]
-        Command::Render(a) => cli::render(a)?,
+        Command::Render(a) => cli::render_scene(a)?,
         Command::Report(ReportArgs { what }) => return report(data, what),
     })
 }
@@ -70,20 +72,19 @@ fn street(data: DataSet, a: cli::StreetArgs) -> Result<ExitCode> {
         return Ok(cli::street_headless(data, a)?);
     }
     #[cfg(feature = "window")]
-    return Ok(cli::open_street(&a.window, data, a.recipe.as_deref(), a.seed, a.threads, a.store())?);
+    return Ok(cli::street_window(&a.window, data, a.recipe.as_deref(), a.seed, a.threads, a.store())?);
     #[cfg(not(feature = "window"))]
     anyhow::bail!("this build has no window (feature `window`); run `crowdpatch street --headless`");
 }
 
 /// `crowdpatch report [kind]`.
 fn report(data: DataSet, what: Option<ReportKind>) -> Result<ExitCode> {
-    #[cfg(feature = "render")]
-    let exe = std::env::current_exe()?;
-    #[cfg(feature = "render")]
-    let mut launch = xvfb_window(exe.clone());
     Ok(match what {
         #[cfg(feature = "render")]
-        None => cli::report_all(data, window_runner(false, &exe, &mut launch))?,
+        None => {
+            let exe = std::env::current_exe().context("locating this executable")?;
+            cli::report_all(data, window_runner(&exe, &mut xvfb_window(exe.clone())))?
+        }
         #[cfg(not(feature = "render"))]
         None => cli::report_all(data)?,
         #[cfg(feature = "render")]
@@ -95,25 +96,22 @@ fn report(data: DataSet, what: Option<ReportKind>) -> Result<ExitCode> {
         Some(ReportKind::Accuracy(a)) => cli::report_accuracy(&data, a)?,
         #[cfg(feature = "render")]
         Some(ReportKind::Street(a)) => {
-            let runner = window_runner(a.no_window, &exe, &mut launch);
-            cli::report_street(data, a, runner)?
+            let exe = std::env::current_exe().context("locating this executable")?;
+            cli::report_street(data, a, window_runner(&exe, &mut xvfb_window(exe.clone())))?
         }
         Some(ReportKind::Index(a)) => cli::report_index(&a.out)?,
     })
 }
 
-/// How `report street` runs the real window: not at all (`--no-window`), not here (no
-/// `xvfb-run`), or by `launch`.
+/// How `report street` runs the real window here: by `launch`, or not at all when there is
+/// no `xvfb-run` (the report says why).
 #[cfg(feature = "render")]
 fn window_runner<'a>(
-    no_window: bool,
     exe: &Path,
     launch: &'a mut dyn FnMut(&crowdpatch::app::WindowJob<'_>) -> Result<String, String>,
 ) -> crowdpatch::app::WindowRunner<'a> {
     use crowdpatch::app::WindowRunner;
-    if no_window {
-        WindowRunner::NotAsked
-    } else if which("xvfb-run").is_none() {
+    if which("xvfb-run").is_none() {
         WindowRunner::Unavailable(format!("`xvfb-run` not found; {} not run in a window", exe.display()))
     } else {
         WindowRunner::Run(launch)

@@ -39,6 +39,7 @@ pub mod body;
 pub mod db;
 mod gltf_import;
 pub(crate) mod gltf_template;
+mod imported;
 mod impostor;
 mod landmarks;
 pub mod locomotion;
@@ -62,10 +63,10 @@ pub use self::body::{BodyMesh, HumanTemplate, LOD_TRIANGLES, build_template};
 pub(crate) use self::db::small_assets;
 pub use self::db::{AssetDb, AssetDbError, Assets, Origin, TemplateAssets, build_assets, rigid_lod, write_atomic};
 pub use self::gltf_import::{
-    ImportError, ImportRecord, ImportedHuman, REPOSE_MIN_DEGREES, Reposed, RigMapping, import_human, import_human_glb,
-    imported_templates, imports_folder, keep_import,
+    ImportError, ImportedHuman, REPOSE_MIN_DEGREES, Reposed, RigMapping, import_human, import_human_glb,
 };
 pub use self::gltf_template::{TemplateGlbError, TemplateGlbSummary, write_template_glb};
+pub use self::imported::{ImportRecord, imported_templates, imports_folder, keep_import};
 pub use self::impostor::{IMPOSTOR_FREQUENCY, ImpostorAnimation, ViewLayout};
 pub use self::motion_kit::{
     Action, ArmAction, Catalogue, IMPOSTOR_CM, KitQuery, MotionKit, MotionKitTable, RIGID_CM, RUN_SKELETAL_CM, STILL,

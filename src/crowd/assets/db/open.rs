@@ -49,7 +49,7 @@ impl AssetDb {
     /// [`imports_folder`](crate::crowd::assets::imports_folder)), read first so that one that
     /// no longer imports is an error before anything is built.
     pub fn open_or_build(path: &Path) -> Result<AssetDb, AssetDbError> {
-        let imported = crate::crowd::assets::gltf_import::imported_templates(path)?;
+        let imported = crate::crowd::assets::imported::imported_templates(path)?;
         Self::open_or_build_with(path, || build_default_assets_with(imported))
     }
 
@@ -58,7 +58,7 @@ impl AssetDb {
     /// # Errors
     /// An imported character that no longer imports, or the write failing.
     pub fn rebuild(path: &Path) -> Result<AssetDb, AssetDbError> {
-        let imported = crate::crowd::assets::gltf_import::imported_templates(path)?;
+        let imported = crate::crowd::assets::imported::imported_templates(path)?;
         let start = Instant::now();
         let assets = build_default_assets_with(imported);
         write_atomic(path, &assets)?;
