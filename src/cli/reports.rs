@@ -232,55 +232,70 @@ pub fn report_index(out: &Path) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// One report kind's options as `crowdpatch report <kind> EXTRA…` gives them: its declared
+/// defaults, so that `report` alone measures exactly what each kind does by default.
+fn declared_defaults<T: clap::Args + clap::FromArgMatches>(extra: &[&str]) -> Result<T> {
+    let command = T::augment_args(clap::Command::new("report"));
+    let matches = command
+        .try_get_matches_from(std::iter::once("report").chain(extra.iter().copied()))
+        .map_err(|e| super::error::CommandError::Message(e.to_string()))?;
+    T::from_arg_matches(&matches).map_err(|e| super::error::CommandError::Message(e.to_string()))
+}
+
 /// `report` alone: every measurement with its defaults, then `report/index.md`.
 pub fn report_all(data: DataSet, #[cfg(feature = "render")] window: crate::app::WindowRunner<'_>) -> Result<ExitCode> {
     let out = PathBuf::from("report");
     let started = Instant::now();
     let step = |what: &str| eprintln!("== [{:6.0} s] {what}", started.elapsed().as_secs_f64());
     step("accuracy: avoidance phase step (trajectory sampling) × iteration cap");
-    report_accuracy(
-        &data,
-        ReportAccuracyArgs { template: "street".into(), patches: 40, out: out.clone(), json: false },
-    )?;
+    report_accuracy(&data, declared_defaults(&[])?)?;
     step("world: pattern variants and view distance");
-    report_world(&data, ReportWorldArgs { distance: 3000.0, out: out.clone() })?;
+    report_world(&data, declared_defaults(&[])?)?;
     step("city-scale: districts of 50 to 5,000 buildings, streamed and built");
-    report_city_scale(&data, ReportCityScaleArgs { out: out.clone(), json: false })?;
+    report_city_scale(&data, declared_defaults(&[])?)?;
     step("realism: the walkers against real pedestrians");
-    let r = RealismOptions::default();
-    let map = PathBuf::from("maps/blocks.geojson");
-    report_realism(
-        data.clone(),
-        ReportRealismArgs { seconds: r.seconds, patches: r.patches, map, out: out.clone(), json: false },
-    )?;
+    report_realism(data.clone(), declared_defaults(&[])?)?;
     #[cfg(feature = "render")]
     {
-        let db = PathBuf::from("out/assets.db");
         step("assets: Table 7.1");
-        report_assets(ReportAssetsArgs { db: db.clone(), out: Some(out.clone()), json: false })?;
+        report_assets(declared_defaults(&["--out", "report"])?)?;
         step("render: LOD distances, representations, shadow quality, skinning");
-        report_render(ReportRenderArgs {
-            width: 640,
-            height: 360,
-            counts: vec![200, 2000, 20000],
-            frames: 2,
-            compute_skinning: false,
-            db: db.clone(),
-            out: out.clone(),
-            images: None,
-        })?;
+        report_render(declared_defaults(&[])?)?;
         step("street: the book's scene and frame pacing");
-        let fly = ReportStreetArgs {
-            db,
-            out: out.clone(),
-            fly_seconds: 120.0,
-            frames: 20,
-            no_window: false,
-            from_json: false,
-        };
-        report_street(data, fly, window)?;
+        report_street(data, declared_defaults(&[])?, window)?;
     }
     report_index(&out)?;
     println!("({:.0} s)", started.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn report_alone_can_make_every_kinds_options_from_its_declared_defaults() {
+        // A kind that gained a required flag would fail `report` only after the kinds before
+        // it had measured for minutes: each must parse from its defaults alone.
+        let accuracy: ReportAccuracyArgs = declared_defaults(&[]).unwrap();
+        assert_eq!(
+            (accuracy.template.as_str(), accuracy.patches, accuracy.out.as_path()),
+            ("street", 40, Path::new("report"))
+        );
+        let _: ReportWorldArgs = declared_defaults(&[]).unwrap();
+        let _: ReportCityScaleArgs = declared_defaults(&[]).unwrap();
+        let realism: ReportRealismArgs = declared_defaults(&[]).unwrap();
+        assert_eq!(realism.map, Path::new("maps/blocks.geojson"));
+        let assets: ReportAssetsArgs = declared_defaults(&["--out", "report"]).unwrap();
+        assert_eq!(assets.out.as_deref(), Some(Path::new("report")));
+        #[cfg(feature = "render")]
+        {
+            let render: ReportRenderArgs = declared_defaults(&[]).unwrap();
+            assert_eq!(render.counts, [200, 2000, 20000]);
+            let street: ReportStreetArgs = declared_defaults(&[]).unwrap();
+            assert!(!street.no_window && !street.from_json);
+        }
+        // A flag the kind does not have is an error, not ignored.
+        assert!(declared_defaults::<ReportWorldArgs>(&["--json"]).is_err());
+    }
 }
