@@ -435,7 +435,10 @@ fn accuracy_report_prints_every_row_as_json() {
     assert!(o.status.success(), "{}", text(&o));
     let json: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
     let rows = json["rows"].as_array().expect("rows");
-    assert_eq!(rows.len(), 15, "5 steps × 3 caps");
+    assert_eq!(rows.len(), 20, "5 steps × (3 caps + the first pass alone)");
+    let first_pass: Vec<&serde_json::Value> = rows.iter().filter(|r| r["passes"] == 1).collect();
+    assert_eq!(first_pass.len(), 5, "one first-pass row per step");
+    assert!(first_pass.iter().all(|r| r["cap"] == 60));
     let mut steps: Vec<f64> = rows.iter().map(|r| r["h"].as_f64().unwrap()).collect();
     steps.dedup();
     assert_eq!(steps, [0.4, 0.2, 0.1, 0.05, 0.025]);
@@ -443,6 +446,7 @@ fn accuracy_report_prints_every_row_as_json() {
         for key in [
             "h",
             "cap",
+            "passes",
             "ms_p50",
             "ms_p99",
             "inputs",

@@ -519,3 +519,27 @@ fn held_crossing_near_a_flat_vertex_is_a_typed_error() {
         generate_checked(&input(poly.clone(), one_walker_faces(&poly, 4.0, 8.0), 1), &open_template(), &data).unwrap();
     assert_eq!(patch.trajectories.len(), 1);
 }
+
+/// Street inputs (seed 1, inputs 3, 5, 35, 48 at the default step) on which the solver's first
+/// pass stalls: with it alone the attempt does not verify; with the later passes (no margin,
+/// wider pushes), each from the same initial paths, it does — with the same pairing, so it is
+/// the same attempt, not a new one. (Found among the first 60 inputs; 59 is the fifth.)
+#[test]
+fn later_solver_passes_solve_what_the_first_pass_left() {
+    use crowdpatch::patch::generate_unchecked;
+    let data = data();
+    let template = data.template("street").unwrap();
+    let all = GenerationConfig::default();
+    let first = GenerationConfig { passes: 1, ..all.clone() };
+    for i in [3u64, 5, 35, 48] {
+        let input = random_input(template, &data, 1, 1 + i, PERIOD, &all).unwrap();
+        let (alone, report) = generate_unchecked(&input, template, &data, &first).unwrap();
+        assert!(!report.is_ok(), "input {i}: the first pass alone now verifies; pick another input");
+        let (patch, report) = generate_unchecked(&input, template, &data, &all).unwrap();
+        assert!(report.is_ok(), "input {i}: {:?}", report.violations.first());
+        let pairs =
+            |p: &crowdpatch::patch::Patch| p.trajectories.iter().map(|t| (t.input, t.output)).collect::<Vec<_>>();
+        assert_eq!(pairs(&alone), pairs(&patch), "input {i}: the later passes keep the pairing");
+        assert!(patch.trajectories.iter().all(|t| t.points.iter().all(|p| p.is_finite())));
+    }
+}

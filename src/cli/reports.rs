@@ -162,7 +162,7 @@ pub fn report_accuracy(data: &DataSet, args: ReportAccuracyArgs) -> Result<ExitC
     let opts = AccuracyOptions { template, patches, ..AccuracyOptions::default() };
     eprintln!(
         "measuring {} configurations × {} inputs against a reference at h = {} s…",
-        opts.steps.len() * opts.caps.len(),
+        opts.steps.len() * (opts.caps.len() + 1),
         opts.patches,
         opts.reference_step
     );

@@ -2,6 +2,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::limits::WalkerLimits;
 
+/// Most solver passes an attempt may take ([`GenerationConfig::passes`]); the avoidance has
+/// one setting for each.
+pub const MAX_PASSES: u32 = 5;
+
+/// What a configuration stored without `passes` was made with.
+fn one_pass() -> u32 {
+    1
+}
+
 /// Settings of patch generation. `Default` is what libraries are baked with.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GenerationConfig {
@@ -10,8 +19,14 @@ pub struct GenerationConfig {
     pub limits: WalkerLimits,
     /// Phase-grid step h, seconds (rounded so that it divides the period). Default 0.1 s.
     pub step: f64,
-    /// Cap on collision-avoidance iterations per attempt. Default 60.
+    /// Cap on collision-avoidance iterations per solver pass. Default 60.
     pub max_iterations: u32,
+    /// Solver passes an attempt may take, 1..=[`MAX_PASSES`] (default all): each from the
+    /// same initial chains, the first with the settings above, the later ones with others
+    /// (no margin, wider pushes) for what the first stalled on. Libraries written before
+    /// this setting existed read as 1, which is how they were baked.
+    #[serde(default = "one_pass")]
+    pub passes: u32,
     /// Extra distance the solver keeps beyond contact, metres. Default 0.03 (measured: 0.05
     /// rejected about twice as many draws, 0.02 no fewer).
     pub clearance_margin: f32,
@@ -33,6 +48,7 @@ impl Default for GenerationConfig {
             limits: WalkerLimits::default(),
             step: 0.1,
             max_iterations: 60,
+            passes: MAX_PASSES,
             clearance_margin: 0.03,
             crossing_hold: 0.2,
             attempts: 8,
@@ -89,9 +105,38 @@ impl GenerationConfig {
                 crate::limits::CROSSING_HORIZON
             ));
         }
+        if !(1..=MAX_PASSES).contains(&self.passes) {
+            return Err(format!("solver passes {} must be in 1..={MAX_PASSES}", self.passes));
+        }
         if !(0.0..=1.0).contains(&self.smoothing) || !self.clearance_margin.is_finite() || self.clearance_margin < 0.0 {
             return Err("smoothing must be in 0..1 and the clearance margin ≥ 0".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solver_passes_are_bounded() {
+        let ok = GenerationConfig::default();
+        assert_eq!(ok.passes, MAX_PASSES);
+        assert!(ok.validate().is_ok());
+        for passes in [0, MAX_PASSES + 1] {
+            let err = GenerationConfig { passes, ..ok.clone() }.validate().unwrap_err();
+            assert!(err.contains("solver passes") && err.contains(&format!("1..={MAX_PASSES}")), "{err}");
+        }
+    }
+
+    #[test]
+    fn a_stored_configuration_without_passes_reads_as_one_pass() {
+        // Libraries baked before the later passes existed store no `passes`: they were made
+        // with the first pass alone, and a resumed bake must not mix them with more.
+        let mut json = serde_json::to_value(GenerationConfig::default()).unwrap();
+        json.as_object_mut().unwrap().remove("passes");
+        let old: GenerationConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(old.passes, 1);
     }
 }

@@ -342,7 +342,7 @@ impl Scene<'_> {
         }
         let mut solver_chains: Vec<Chain> = chains.iter().map(|c| c.0.clone()).collect();
         let env = Environment::new(polygon, obstacles, endogenous, solver_ghosts, &grid, &limits, config);
-        solve(&mut solver_chains, &env, config.max_iterations);
+        solve(&mut solver_chains, &env, config.max_iterations, config.passes);
         solver_chains
     }
 }

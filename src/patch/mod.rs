@@ -22,7 +22,7 @@ mod velocity;
 mod verify;
 
 pub use avoidance::{RELAX_AFTER, STALL_ROUNDS};
-pub use config::GenerationConfig;
+pub use config::{GenerationConfig, MAX_PASSES};
 pub use crossings::corner_margin;
 pub use error::GenerateError;
 pub use generate::{generate, generate_unchecked};

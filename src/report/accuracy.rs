@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::table::markdown_table;
 use crate::library::random_input;
-use crate::patch::{GenerationConfig, Patch, PatchInput, VerifyReport, Violation, generate_unchecked};
+use crate::patch::{GenerationConfig, MAX_PASSES, Patch, PatchInput, VerifyReport, Violation, generate_unchecked};
 use crate::stats::quantile;
 use crate::template::{DataSet, PatchTemplate};
 
@@ -60,8 +60,11 @@ impl Default for AccuracyOptions {
 pub struct AccuracyRow {
     /// Phase-grid step h of this row, seconds.
     pub h: f64,
-    /// Iteration cap of this row, rounds.
+    /// Iteration cap of this row, rounds per solver pass.
     pub cap: u32,
+    /// Solver passes an attempt may take in this row: all of them
+    /// ([`MAX_PASSES`](crate::patch::MAX_PASSES)), or 1 for the first pass alone.
+    pub passes: u32,
     /// Median time of one attempt per drawn input, ms.
     pub ms_p50: Option<f64>,
     /// 99th percentile of the time of one attempt per drawn input, ms.
@@ -155,8 +158,8 @@ fn distance_to(patch: &Patch, reference: &Patch) -> (f64, usize, f64, usize) {
     (sum, count, max, compared)
 }
 
-fn config_for(step: f64, cap: u32) -> GenerationConfig {
-    GenerationConfig { step, max_iterations: cap, ..GenerationConfig::default() }
+fn config_for(step: f64, cap: u32, passes: u32) -> GenerationConfig {
+    GenerationConfig { step, max_iterations: cap, passes, ..GenerationConfig::default() }
 }
 
 /// Draws the inputs (every index counted: a failed draw is `None`).
@@ -175,7 +178,7 @@ fn reference(
     opts: &AccuracyOptions,
 ) -> Reference {
     let cap = opts.caps.iter().copied().max().unwrap_or(GenerationConfig::default().max_iterations);
-    let config = config_for(opts.reference_step, cap);
+    let config = config_for(opts.reference_step, cap, MAX_PASSES);
     let mut reference = Reference { step: opts.reference_step, cap, patches: Vec::new(), valid: 0, made: 0 };
     for input in inputs {
         let made = input.as_ref().and_then(|i| generate_unchecked(i, template, data, &config).ok());
@@ -228,13 +231,18 @@ pub fn run_accuracy(data: &DataSet, opts: &AccuracyOptions) -> Result<(Vec<Accur
     let reference = reference(template, data, &inputs, opts);
     let not_drawn = inputs.iter().filter(|i| i.is_none()).count();
     let mut rows = Vec::new();
+    let default_cap = GenerationConfig::default().max_iterations;
     for &step in &opts.steps {
-        for &cap in &opts.caps {
-            let config = config_for(step, cap);
+        // Every cap with all the solver's passes, then the default cap with the first pass
+        // alone: what the later passes add, and what they cost.
+        let settings = opts.caps.iter().map(|&cap| (cap, MAX_PASSES)).chain([(default_cap, 1)]);
+        for (cap, passes) in settings {
+            let config = config_for(step, cap, passes);
             let mut times = Vec::with_capacity(inputs.len());
             let mut row = AccuracyRow {
                 h: step,
                 cap,
+                passes,
                 ms_p50: None,
                 ms_p99: None,
                 inputs: inputs.len(),
@@ -305,9 +313,12 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
     let d = GenerationConfig::default();
     let mut s = format!(
         "### Collision avoidance: phase step × iteration cap (template `{}`, {} inputs, one attempt each)\n\n\
-         Defaults: h = {} s, cap {} rounds; after {} rounds in which the violation left (integrated over \
-         time) fell by less than 2 % the pushes are under-relaxed, and after {} more such rounds the attempt \
-         ends; `generate` then tries up to {} pairings. \
+         Defaults: h = {} s, cap {} rounds per solver pass; after {} rounds in which the violation left \
+         (integrated over time) fell by less than 2 % the pushes are under-relaxed, and after {} more such \
+         rounds the pass ends. A pass that leaves a state `verify` would refuse is followed by the next of \
+         up to {} passes with other settings (no margin, wider or narrower pushes), each from the same \
+         initial paths, with the same pairing (*passes*: 1 is the first pass alone); `generate` then tries \
+         up to {} pairings. \
          *valid*: patches that pass `verify()` after this one attempt, of the inputs asked for \
          (*not drawn*: inputs whose random draw failed, *errors*: typed errors before avoidance). \
          *deepest overlap*: the worst residual overlap, checked between samples too. \
@@ -321,6 +332,7 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
         d.max_iterations,
         crate::patch::RELAX_AFTER,
         crate::patch::STALL_ROUNDS,
+        MAX_PASSES,
         d.attempts,
         ACCEL_WINDOW,
         reference.step,
@@ -332,6 +344,7 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
     let header = [
         "h (s)",
         "cap",
+        "passes",
         "ms/patch p50",
         "ms/patch p99",
         "valid",
@@ -348,6 +361,7 @@ pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &Acc
         vec![
             r.h.to_string(),
             r.cap.to_string(),
+            r.passes.to_string(),
             cell(r.ms_p50, 1.0, 2),
             cell(r.ms_p99, 1.0, 2),
             format!("{}/{}", r.valid, r.inputs),

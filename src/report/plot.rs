@@ -105,20 +105,30 @@ pub fn plot_panels(panels: &[Panel], path: &Path) -> Result<(), PlotError> {
     Ok(())
 }
 
-/// The accuracy sweep in three charts, one line per iteration cap: the Pareto curve of error
+/// The accuracy sweep in three charts, one line per iteration cap (and one for the first
+/// solver pass alone): the Pareto curve of error
 /// against the reference over time per patch, patches valid after one attempt and the
 /// largest acceleration against the phase grid's resolution (samples per second, 1/h).
 /// Rows with a value not measured are left out of that chart.
 pub fn plot_accuracy(rows: &[AccuracyRow], path: &Path) -> Result<(), PlotError> {
-    let mut caps: Vec<u32> = rows.iter().map(|r| r.cap).collect();
-    caps.sort_unstable();
-    caps.dedup();
+    // One line per (cap, passes): every cap with all the passes, the first pass alone.
+    let mut lines: Vec<(u32, std::cmp::Reverse<u32>)> =
+        rows.iter().map(|r| (r.cap, std::cmp::Reverse(r.passes))).collect();
+    lines.sort_unstable();
+    lines.dedup();
     let series = |point: &dyn Fn(&AccuracyRow) -> Option<(f64, f64)>| -> Vec<Series> {
-        caps.iter()
-            .map(|cap| {
-                let mut points: Vec<(f64, f64)> = rows.iter().filter(|r| r.cap == *cap).filter_map(point).collect();
+        lines
+            .iter()
+            .map(|&(cap, std::cmp::Reverse(passes))| {
+                let mut points: Vec<(f64, f64)> =
+                    rows.iter().filter(|r| r.cap == cap && r.passes == passes).filter_map(point).collect();
                 points.sort_by(|a, b| a.0.total_cmp(&b.0));
-                Series { label: format!("cap {cap} iterations"), points }
+                let label = if passes == 1 {
+                    format!("cap {cap} iterations, first pass alone")
+                } else {
+                    format!("cap {cap} iterations")
+                };
+                Series { label, points }
             })
             .collect()
     };

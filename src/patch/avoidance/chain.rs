@@ -72,7 +72,7 @@ impl Chain {
 
     /// The free particles and the last pinned one at each end, whose segments a re-timing
     /// may change.
-    fn movable_range(&self) -> (usize, usize) {
+    pub(super) fn movable_range(&self) -> (usize, usize) {
         let (lo, hi) = self.free_range();
         (lo - 1, hi + 1)
     }

@@ -26,14 +26,19 @@
 //!   particles). A push moves the contact by exactly the penetration, × 2 over-relaxation.
 //!
 //! The solver counts a violation with thresholds inside verify's (90 % of a_max, speeds 1 %
-//! inside the limits). An attempt ends when the state a round leaves is **checked whole and
+//! inside the limits). A pass ends when the state a round leaves is **checked whole and
 //! clean** (`Solver::clean`: every speed and turn, then every contact pass with pushes switched
 //! off — a round's own count proves nothing, since a later push, whose window spans many phase
 //! intervals at a fine step, can undo an earlier fix), after `max_iterations` rounds (default
 //! 60), or after [`STALL_ROUNDS`] rounds in which the violation left, integrated over time (not
 //! counted in knots), fell by less than 2 % — counted anew once the pushes are under-relaxed,
-//! which happens after [`RELAX_AFTER`] such rounds. The caller then verifies, and tries another
-//! pairing if needed.
+//! which happens after [`RELAX_AFTER`] such rounds.
+//!
+//! **Passes.** A pass that ends without a clean state, and whose state would not pass verify
+//! either (`Solver::residual` against thresholds just inside verify's), is followed by the
+//! next of up to five passes with other settings (no margin, wider or narrower pushes), each
+//! from the same initial chains; the state that came closest is kept. The caller then
+//! verifies, and tries another pairing if needed.
 //!
 //! **Convergence in h.** Everything that shapes a path is written in seconds, not in
 //! particles, so that a finer phase step samples the same continuous answer more densely
@@ -59,9 +64,13 @@ mod solver;
 pub(crate) use chain::Chain;
 pub(crate) use environment::{Environment, Ghost};
 
-use solver::{Round, Solver};
+use glam::Vec2;
+use solver::{Pass, Round, Solver};
 
-/// Rounds without a 2 % fall of the remaining violation after which an attempt is given up.
+use crate::patch::config::MAX_PASSES;
+
+/// Rounds without a 2 % fall of the remaining violation after which the first solver pass
+/// is given up.
 /// Measured on the street template at h = 0.1 s: 8 rounds gave 31/40 patches valid after one
 /// attempt, 20 rounds 34/40 (slow, not stalled, convergence in crowded patches).
 pub const STALL_ROUNDS: u32 = 20;
@@ -92,15 +101,74 @@ fn smoothing_weight(time: f64, h: f64) -> f32 {
     ((time / h) as f32).max(1.0).powi(4)
 }
 
-/// Runs at most `max_iterations` projection rounds; stops early (after at least three) when
-/// the state a round leaves breaks no hard limit ([`Solver::clean`]), or when the violation
-/// left (integrated over time) has not fallen by 2 % in [`STALL_ROUNDS`] rounds.
-pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32) {
+/// The solver's passes, tried in turn from the same initial chains until one leaves a
+/// clean state (the pairing is kept; a new pairing is the caller's business). The first is
+/// the configured margin with pushes spread over ±[`PUSH_WIDTH`](chain::PUSH_WIDTH) s; the
+/// others are for what the first one stalled on: a contact the margin leaves no room for,
+/// pushes that fight each other within their window. Measured on 200 street inputs, one
+/// attempt, valid after the first pass alone / after all five, at h = 0.4, 0.2, 0.1, 0.05,
+/// 0.025 s: 190 / 195, 187 / 196, 176 / 197, 170 / 189, 160 / 186. Of the 24 the first pass
+/// left at h = 0.1 s, aiming at contact itself (no margin) solved 13 alone and pushes over
+/// ±2 s 13 alone; the fifth pass solved none there but 4 of 40 at h = 0.025 s. Continuing
+/// from the first pass's state instead of restarting solved fewer (190 at h = 0.1 s).
+const PASSES: [Pass; MAX_PASSES as usize] = [
+    Pass { margin: None, push_width: chain::PUSH_WIDTH, stall_rounds: STALL_ROUNDS },
+    Pass { margin: Some(0.0), push_width: chain::PUSH_WIDTH, stall_rounds: RESCUE_STALL_ROUNDS },
+    Pass { margin: None, push_width: 2.0, stall_rounds: RESCUE_STALL_ROUNDS },
+    Pass { margin: Some(0.0), push_width: 2.0, stall_rounds: RESCUE_STALL_ROUNDS },
+    Pass { margin: None, push_width: 0.8, stall_rounds: RESCUE_STALL_ROUNDS },
+];
+
+/// The stall rule of the passes after the first: they give up sooner. Measured on 200
+/// street inputs against 20: valid at h = 0.1 / 0.025 s 197 / 186 (20: 198 / 186), p99 of
+/// the rounds per input 158 / 199 (20: 209 / 249).
+const RESCUE_STALL_ROUNDS: u32 = 10;
+
+/// Solves the chains: runs at most `passes` of the solver's passes, each from the same
+/// initial chains, and stops at the first whose state is clean (the rounds' strict
+/// thresholds) or would pass `verify` (just inside its tolerances). When none does, the
+/// chains are left as the pass that came closest left them. Returns the number of passes
+/// run.
+pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32, passes: u32) -> u32 {
     let h = env.grid.step();
     for ch in chains.iter_mut() {
         ch.prepare(h);
     }
-    let solver = Solver::new(chains, env);
+    let start: Vec<Vec<Vec2>> = chains.iter().map(|c| c.x.clone()).collect();
+    let mut closest: Option<(f64, Vec<Vec<Vec2>>)> = None;
+    let count = passes.clamp(1, MAX_PASSES) as usize;
+    for (p, pass) in PASSES.iter().take(count).enumerate() {
+        if p > 0 {
+            for (ch, x) in chains.iter_mut().zip(&start) {
+                ch.x.clone_from(x);
+            }
+        }
+        let solver = Solver::new(chains, env, *pass);
+        if run_pass(chains, &solver, max_iterations) {
+            return p as u32 + 1;
+        }
+        let left = solver.residual(chains, solver.loose, false);
+        if left == 0.0 {
+            return p as u32 + 1;
+        }
+        if closest.as_ref().is_none_or(|(c, _)| left < *c) {
+            closest = Some((left, chains.iter().map(|c| c.x.clone()).collect()));
+        }
+    }
+    if let Some((_, xs)) = closest {
+        for (ch, x) in chains.iter_mut().zip(xs) {
+            ch.x = x;
+        }
+    }
+    count as u32
+}
+
+/// One pass: at most `max_iterations` projection rounds; stops early (after at least three)
+/// when the state a round leaves breaks no hard limit ([`Solver::clean`], returns true), or
+/// when the violation left (integrated over time) has not fallen by 2 % in
+/// [`STALL_ROUNDS`] rounds.
+fn run_pass(chains: &mut [Chain], solver: &Solver<'_, '_>, max_iterations: u32) -> bool {
+    let h = solver.h;
     let mut starts = Vec::new();
     let (mut fewest, mut stalled) = (f64::INFINITY, 0u32);
     // Consecutive rounds each chain has been too sharp, and the smoothing weights by that.
@@ -112,7 +180,7 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
         // Limits of each path first: speed (re-timing where a segment is out of range),
         // acceleration, speed again (the acceleration sweeps may shorten a segment).
         for (c, ch) in chains.iter_mut().enumerate() {
-            let fast_or_slow = ch.speed_out_of(solver.v_min_hard, solver.v_max_hard);
+            let fast_or_slow = ch.speed_out_of(solver.strict.v_min, solver.strict.v_max);
             ch.retime(solver.v_lo, solver.v_hi, solver.window.half);
             round.rough[c] = solver.acceleration(ch, &mut round);
             ch.retime(solver.v_lo, solver.v_hi, solver.window.half);
@@ -139,10 +207,10 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
             solver.inside(ch, &mut round);
         }
         if it >= 2 && solver.clean(chains) {
-            break;
+            return true;
         }
-        // No progress for a while: under-relax once, then stop (the caller tries another
-        // pairing).
+        // No progress for a while: under-relax once, then stop (the next pass, or the caller
+        // with another pairing, takes over).
         if round.excess < fewest * 0.98 {
             (fewest, stalled) = (round.excess, 0);
         } else {
@@ -151,11 +219,12 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
                 solver.omega.set(solver::UNDER_RELAXATION);
                 (fewest, stalled) = (f64::INFINITY, 0);
             }
-            if stalled >= STALL_ROUNDS {
-                break;
+            if stalled >= solver.stall_rounds {
+                return false;
             }
         }
     }
+    false
 }
 
 #[cfg(test)]
@@ -193,7 +262,7 @@ mod tests {
         let config = GenerationConfig { step: h, ..GenerationConfig::default() };
         let mut chains: Vec<Chain> = walks.iter().map(|&(a, b)| straight(a, b, &grid)).collect();
         let env = Environment::new(&polygon, obstacles, &[], Vec::new(), &grid, &config.limits, &config);
-        solve(&mut chains, &env, config.max_iterations);
+        solve(&mut chains, &env, config.max_iterations, config.passes);
         (grid, chains)
     }
 

@@ -4,7 +4,7 @@
 
 use glam::Vec2;
 
-use super::chain::{Chain, PUSH_WIDTH, PushWindow};
+use super::chain::{Chain, PushWindow};
 use super::environment::{Environment, GhostStep, ghost_buckets};
 use crate::patch::patch::Outline;
 use crate::time::PhaseGrid;
@@ -39,6 +39,55 @@ impl Round {
     }
 }
 
+/// How one solver pass is set: the distance it keeps beyond contact (`None`: the
+/// configuration's [`clearance_margin`](crate::patch::GenerationConfig::clearance_margin)),
+/// how far along a path a push is spread (seconds on each side), and after how many rounds
+/// without progress it gives up.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Pass {
+    pub(super) margin: Option<f32>,
+    pub(super) push_width: f64,
+    pub(super) stall_rounds: u32,
+}
+
+/// What counts as a hard violation: a contact short of its target by more than the margin
+/// and `slack`, a face clearance short of `r` by more than `face_slack`, a segment outside
+/// `[v_min, v_max]` (speeds × h), a second difference over `a` (a_max × h²).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Hard {
+    slack: f32,
+    face_slack: f32,
+    pub(super) v_min: f32,
+    pub(super) v_max: f32,
+    a: f32,
+}
+
+impl Hard {
+    /// `slack` metres short of contact (half that at faces, as in verify), speeds the share
+    /// `speed_in` inside their limits, turns at `turn` × a_max.
+    fn new(l: &crate::limits::WalkerLimits, h: f32, slack: f32, speed_in: f32, turn: f32) -> Self {
+        Self {
+            slack,
+            face_slack: 0.5 * slack,
+            v_min: l.v_min * h * (1.0 + speed_in),
+            v_max: l.v_max * h * (1.0 - speed_in),
+            a: l.a_max * turn * h * h,
+        }
+    }
+
+    /// What the rounds aim inside of: 5 mm short of contact (verify allows 1 cm), speeds 1 %
+    /// and turns 10 % inside the limits.
+    fn strict(l: &crate::limits::WalkerLimits, h: f32) -> Self {
+        Self::new(l, h, 0.005, 0.01, 0.9)
+    }
+
+    /// Just inside what `verify` allows (1 mm, 0.1 % of each speed limit and 0.5 % of a_max
+    /// to spare for f32).
+    fn loose(l: &crate::limits::WalkerLimits, h: f32) -> Self {
+        Self::new(l, h, 0.009, 0.001, 0.995)
+    }
+}
+
 /// The closest approach of two linearly moving points over the part `span` (fractions of
 /// the step, `0 ≤ span[0] ≤ span[1] ≤ 1`) of one step: distance, the fraction `u` where it
 /// is reached, and the unit normal from `b` to `a` there.
@@ -64,6 +113,11 @@ fn buckets(chains: &[Chain], grid: &PhaseGrid) -> Vec<Vec<(u32, u32)>> {
     b
 }
 
+/// Longest stretch of a segment between the points checked against a polygon obstacle,
+/// metres (a segment is at most 0.2 m at the default step, so there it is its ends and
+/// middle).
+const POLYGON_SPACING: f32 = 0.1;
+
 /// Below this mobility a contact point is taken to move no more than this would (a push at
 /// a nearly pinned point would otherwise throw the rest of the chain far away).
 const MIN_MOBILITY: f32 = 0.25;
@@ -74,38 +128,38 @@ pub(super) struct Solver<'e, 'a> {
     buckets: Vec<Vec<(u32, u32)>>,
     pub(super) h: f64,
     r: f32,
+    /// Distance kept beyond contact, metres (this pass's).
+    margin: f32,
     /// Walker–walker distance the projection aims for (contact plus margin).
     ww_target: f32,
-    /// A contact counts as a violation below its target by more than the margin and this
-    /// (5 mm short of contact; verify allows 1 cm).
-    slack: f32,
+    /// What counts as a violation now: [`Solver::strict`] in the rounds and their check,
+    /// [`Solver::loose`] when a stalled attempt is judged.
+    hard: std::cell::Cell<Hard>,
+    pub(super) strict: Hard,
+    pub(super) loose: Hard,
     /// Segment length bounds (speed limits × h, slightly inside).
     pub(super) v_lo: f32,
     pub(super) v_hi: f32,
-    /// The speed limits themselves × h: a segment beyond them is a violation.
-    pub(super) v_min_hard: f32,
-    pub(super) v_max_hard: f32,
-    /// Second-difference bounds: the projection aims at `a_aim`, `a_hard` is a violation.
+    /// Second-difference bound the projection aims at.
     a_aim: f32,
-    a_hard: f32,
     /// How a push is spread along a chain.
     pub(super) window: PushWindow,
     /// The ghosts present in each phase interval, prepared once.
     ghost_buckets: Vec<Vec<GhostStep>>,
-    /// A face clearance counts as a violation below `r` by more than this (verify allows
-    /// half the walker–walker slack there).
-    face_slack: f32,
     /// Over-relaxation of contact pushes.
     pub(super) omega: std::cell::Cell<f32>,
     /// Gauss–Seidel sweeps of the acceleration projection per round.
     sweeps: u32,
     /// Set while [`Solver::clean`] checks the state: contacts are counted, not pushed.
     dry: std::cell::Cell<bool>,
+    /// This pass's stall rule: rounds without a 2 % fall before it gives up.
+    pub(super) stall_rounds: u32,
 }
 
 impl<'e, 'a> Solver<'e, 'a> {
-    pub(super) fn new(chains: &[Chain], env: &'e Environment<'a>) -> Self {
+    pub(super) fn new(chains: &[Chain], env: &'e Environment<'a>, pass: Pass) -> Self {
         let h = env.grid.step();
+        let margin = pass.margin.unwrap_or(env.margin);
         let hf = h as f32;
         let r = env.limits.radius;
         Self {
@@ -113,27 +167,27 @@ impl<'e, 'a> Solver<'e, 'a> {
             buckets: buckets(chains, &env.grid),
             h,
             r,
-            ww_target: 2.0 * r + env.margin,
-            slack: 0.005,
+            ww_target: 2.0 * r + margin,
+            margin,
+            hard: std::cell::Cell::new(Hard::strict(&env.limits, hf)),
+            strict: Hard::strict(&env.limits, hf),
+            loose: Hard::loose(&env.limits, hf),
             v_lo: env.limits.v_min * hf * 1.02,
             v_hi: env.limits.v_max * hf * 0.98,
-            v_min_hard: env.limits.v_min * hf * 1.01,
-            v_max_hard: env.limits.v_max * hf * 0.99,
             a_aim: env.limits.a_max * 0.7 * hf * hf,
-            a_hard: env.limits.a_max * 0.9 * hf * hf,
-            window: PushWindow::new(PUSH_WIDTH, h),
+            window: PushWindow::new(pass.push_width, h),
             ghost_buckets: ghost_buckets(&env.ghosts, &env.grid),
-            face_slack: 0.0025,
             sweeps: ((ACCELERATION_SWEEPS * (0.1 / h).max(1.0)).ceil() as u32).clamp(1, 100),
             omega: std::cell::Cell::new(OVER_RELAXATION),
             dry: std::cell::Cell::new(false),
+            stall_rounds: pass.stall_rounds,
         }
     }
 
     /// Notes a contact of penetration `pen` (below its target): a violation when it breaks
     /// the hard limit by more than the slack.
-    fn note_contact(&self, round: &mut Round, pen: f32, hard_slack: f32) {
-        let over = pen - self.env.margin - hard_slack;
+    fn note_contact(&self, round: &mut Round, pen: f32) {
+        let over = pen - self.margin - self.hard.get().slack;
         if over > 0.0 {
             round.contacts += 1;
             round.excess += f64::from(over / 0.01) * self.h;
@@ -196,7 +250,7 @@ impl<'e, 'a> Solver<'e, 'a> {
                     if ma + mb == 0.0 {
                         continue;
                     }
-                    self.note_contact(round, pen, self.slack);
+                    self.note_contact(round, pen);
                     if self.dry.get() {
                         continue;
                     }
@@ -221,14 +275,14 @@ impl<'e, 'a> Solver<'e, 'a> {
                 for (radius, track) in &self.env.endogenous {
                     let b = [track[ph], track[ph + 1]];
                     let a = [chains[c].x[k], chains[c].x[k + 1]];
-                    let reach = self.r + radius + self.env.margin + 2.0 * self.v_hi + 0.1;
+                    let reach = self.r + radius + self.margin + 2.0 * self.v_hi + 0.1;
                     if a[0].distance_squared(b[0]) > reach * reach {
                         continue;
                     }
                     let (dist, u, n) = closest(a, b, [0.0, 1.0]);
-                    let pen = self.r + radius + self.env.margin - dist;
+                    let pen = self.r + radius + self.margin - dist;
                     if pen > 0.0 {
-                        self.note_contact(round, pen, self.slack);
+                        self.note_contact(round, pen);
                         self.push_off(&mut chains[c], k, u, n, pen);
                     }
                 }
@@ -248,7 +302,7 @@ impl<'e, 'a> Solver<'e, 'a> {
             for (shape, (bc, br)) in env.obstacles.iter().zip(&env.obstacle_bounds) {
                 // Quick reject: the segment is far from the obstacle's bounding circle
                 // (compared squared: |start − centre| > reach + length).
-                let reach = br + self.r + env.margin;
+                let reach = br + self.r + self.margin;
                 let d2 = ch.x[k].distance_squared(*bc);
                 if d2 > reach * reach && d2 > (reach + seg2.sqrt()).powi(2) {
                     continue;
@@ -256,15 +310,18 @@ impl<'e, 'a> Solver<'e, 'a> {
                 match shape {
                     Outline::Circle { centre, radius } => {
                         let (dist, u, n) = closest([ch.x[k], ch.x[k + 1]], [*centre, *centre], [0.0, 1.0]);
-                        let pen = self.r + radius + env.margin - dist;
+                        let pen = self.r + radius + self.margin - dist;
                         if pen > 0.0 {
-                            self.note_contact(round, pen, self.slack);
+                            self.note_contact(round, pen);
                             self.push_off(ch, k, u, n, pen);
                         }
                     }
                     Outline::Polygon(_) => {
-                        for u in [0.0f32, 0.5, 1.0] {
-                            self.polygon_push(ch, k, u, shape, *bc, round);
+                        // Every 10 cm at most (at least the ends and the middle): at coarse
+                        // steps three samples left a corner's overlap between them.
+                        let parts = ((seg2.sqrt() / POLYGON_SPACING).ceil() as usize).max(2);
+                        for j in 0..=parts {
+                            self.polygon_push(ch, k, j as f32 / parts as f32, shape, *bc, round);
                         }
                     }
                 }
@@ -278,11 +335,11 @@ impl<'e, 'a> Solver<'e, 'a> {
         let p = ch.x[k].lerp(ch.x[k + 1], u);
         let (q, inside) = shape.closest_boundary_point(p);
         let dist = if inside { -p.distance(q) } else { p.distance(q) };
-        let target = self.r + self.env.margin;
+        let target = self.r + self.margin;
         if dist >= target {
             return;
         }
-        self.note_contact(round, target - dist, self.slack);
+        self.note_contact(round, target - dist);
         if self.dry.get() {
             return;
         }
@@ -328,7 +385,7 @@ impl<'e, 'a> Solver<'e, 'a> {
                     let (dist, u, n) = closest(a, gs.b, gs.span);
                     let pen = target - dist;
                     if pen > 0.0 {
-                        self.note_contact(round, pen, self.slack);
+                        self.note_contact(round, pen);
                         self.push_off(&mut chains[c], k, u, n, pen);
                     }
                 }
@@ -347,7 +404,7 @@ impl<'e, 'a> Solver<'e, 'a> {
         for k in lo..=hi {
             let d = self.env.polygon.inside_distance(ch.x[k]);
             if d < target {
-                let over = self.r - self.face_slack - d;
+                let over = self.r - self.hard.get().face_slack - d;
                 if over > 0.0 {
                     round.contacts += 1;
                     round.excess += f64::from(over / 0.01) * self.h;
@@ -366,27 +423,50 @@ impl<'e, 'a> Solver<'e, 'a> {
         }
     }
 
-    /// Whether the chains as they stand break no hard limit: every speed, turn and contact
-    /// checked, nothing moved. A round's own count proves nothing about the state it leaves:
-    /// each contact is judged when its phase interval is reached, and a later push (whose
-    /// window spans 2·[`PUSH_WIDTH`] seconds, many intervals at a fine step) can undo what an
-    /// earlier one fixed — a round that "found none" left walkers 9 cm too close on street
-    /// inputs at h = 0.025 s.
+    /// Whether the chains as they stand break no hard limit (the strict thresholds): every
+    /// speed, turn and contact checked, nothing moved. A round's own count proves nothing
+    /// about the state it leaves: each contact is judged when its phase interval is reached,
+    /// and a later push (whose window spans 2·[`PUSH_WIDTH`] seconds, many intervals at a fine
+    /// step) can undo what an earlier one fixed — a round that "found none" left walkers 9 cm
+    /// too close on street inputs at h = 0.025 s.
     pub(super) fn clean(&self, chains: &mut [Chain]) -> bool {
+        self.residual(chains, self.strict, true) == 0.0
+    }
+
+    /// The violation the chains as they stand leave against `hard`, integrated over time
+    /// (the units of [`Round::excess`]), nothing moved; with `first_only`, any positive
+    /// value as soon as one is found.
+    pub(super) fn residual(&self, chains: &mut [Chain], hard: Hard, first_only: bool) -> f64 {
+        let mut excess = 0.0;
+        let a_unit = 0.1 * self.env.limits.a_max * (self.h * self.h) as f32;
         for ch in chains.iter() {
-            if ch.speed_out_of(self.v_min_hard, self.v_max_hard) {
-                return false;
+            let (first, last) = ch.movable_range();
+            for i in first..last {
+                let l = ch.x[i].distance(ch.x[i + 1]);
+                let over = (hard.v_min - l).max(l - hard.v_max);
+                if over > 0.0 {
+                    excess += f64::from(over / hard.v_min.max(1e-9)) * self.h;
+                    if first_only {
+                        return excess;
+                    }
+                }
             }
             for k in 1..ch.x.len() - 1 {
-                if ch.w(k - 1) + ch.w(k) + ch.w(k + 1) > 0.0
-                    && (ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1]).length_squared() > self.a_hard * self.a_hard
-                {
-                    return false;
+                if ch.w(k - 1) + ch.w(k) + ch.w(k + 1) == 0.0 {
+                    continue;
+                }
+                let len = (ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1]).length();
+                if len > hard.a {
+                    excess += f64::from((len - hard.a) / a_unit) * self.h;
+                    if first_only {
+                        return excess;
+                    }
                 }
             }
         }
         let mut round = Round::new(chains.len());
         self.dry.set(true);
+        self.hard.set(hard);
         self.walkers(chains, &mut round, &mut Vec::new());
         self.endogenous(chains, &mut round);
         self.ghosts(chains, &mut round);
@@ -394,8 +474,9 @@ impl<'e, 'a> Solver<'e, 'a> {
             self.statics(ch, &mut round);
             self.inside(ch, &mut round);
         }
+        self.hard.set(self.strict);
         self.dry.set(false);
-        round.contacts == 0
+        excess + round.excess
     }
 
     /// Acceleration: second differences bounded, a few Gauss–Seidel sweeps. Returns
@@ -422,9 +503,10 @@ impl<'e, 'a> Solver<'e, 'a> {
                 let len2 = s.length_squared();
                 if len2 > self.a_aim * self.a_aim {
                     let len = len2.sqrt();
-                    if len > self.a_hard && sweep == 0 {
+                    let a_hard = self.strict.a;
+                    if len > a_hard && sweep == 0 {
                         round.sharp += 1;
-                        round.excess += f64::from((len - self.a_hard) / a_unit) * self.h;
+                        round.excess += f64::from((len - a_hard) / a_unit) * self.h;
                         rough = true;
                     }
                     let dir = s / len;
