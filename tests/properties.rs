@@ -209,9 +209,9 @@ fn adversarial_crossings_verify_or_fail_typed() {
 /// How many random inputs of the `street` template (the endless street's patch, default
 /// settings) generate a patch: a solver that gave up on most inputs would leave the property
 /// tests above (which only ask for a typed error) and the worlds with little to show. 200
-/// seeds; every generated patch must verify. Measured: 197 of 200 (98.5 %; the 3 others
-/// `Unresolved`), with the solver being reworked at the time; the floor is 90 % so that a
-/// better solver passes and a clearly worse one does not.
+/// seeds; every generated patch must verify. Measured: 200 of 200 with the solver passes
+/// (197 before them); the floor is 90 % so that a better solver passes and a clearly worse
+/// one does not.
 #[test]
 fn most_random_street_inputs_generate() {
     let data = data();

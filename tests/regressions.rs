@@ -523,7 +523,8 @@ fn held_crossing_near_a_flat_vertex_is_a_typed_error() {
 /// Street inputs (seed 1, inputs 3, 5, 35, 48 at the default step) on which the solver's first
 /// pass stalls: with it alone the attempt does not verify; with the later passes (no margin,
 /// wider pushes), each from the same initial paths, it does — with the same pairing, so it is
-/// the same attempt, not a new one. (Found among the first 60 inputs; 59 is the fifth.)
+/// the same attempt, not a new one. (Four of the five such inputs among the first 60; the fifth, 59, is left out to keep the
+/// test short.)
 #[test]
 fn later_solver_passes_solve_what_the_first_pass_left() {
     use crowdpatch::patch::generate_unchecked;

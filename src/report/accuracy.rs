@@ -312,10 +312,10 @@ fn cell(v: Option<f64>, scale: f64, digits: usize) -> String {
 pub fn accuracy_markdown(rows: &[AccuracyRow], reference: &Reference, opts: &AccuracyOptions) -> String {
     let d = GenerationConfig::default();
     let mut s = format!(
-        "### Collision avoidance: phase step × iteration cap (template `{}`, {} inputs, one attempt each)\n\n\
+        "### Collision avoidance: phase step × iteration cap × solver passes (template `{}`, {} inputs, one attempt each)\n\n\
          Defaults: h = {} s, cap {} rounds per solver pass; after {} rounds in which the violation left \
          (integrated over time) fell by less than 2 % the pushes are under-relaxed, and after {} more such \
-         rounds the pass ends. A pass that leaves a state `verify` would refuse is followed by the next of \
+         rounds the pass ends (after 10 in the later passes). A pass that leaves a state `verify` would refuse is followed by the next of \
          up to {} passes with other settings (no margin, wider or narrower pushes), each from the same \
          initial paths, with the same pairing (*passes*: 1 is the first pass alone); `generate` then tries \
          up to {} pairings. \

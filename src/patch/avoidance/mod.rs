@@ -30,9 +30,9 @@
 //! clean** (`Solver::clean`: every speed and turn, then every contact pass with pushes switched
 //! off — a round's own count proves nothing, since a later push, whose window spans many phase
 //! intervals at a fine step, can undo an earlier fix), after `max_iterations` rounds (default
-//! 60), or after [`STALL_ROUNDS`] rounds in which the violation left, integrated over time (not
-//! counted in knots), fell by less than 2 % — counted anew once the pushes are under-relaxed,
-//! which happens after [`RELAX_AFTER`] such rounds.
+//! 60), or after [`STALL_ROUNDS`] rounds (10 in the later passes) in which the violation left,
+//! integrated over time (not counted in knots), fell by less than 2 % — counted anew once the
+//! pushes are under-relaxed, which happens after [`RELAX_AFTER`] such rounds.
 //!
 //! **Passes.** A pass that ends without a clean state, and whose state would not pass verify
 //! either (`Solver::residual` against thresholds just inside verify's), is followed by the
@@ -102,7 +102,7 @@ fn smoothing_weight(time: f64, h: f64) -> f32 {
 }
 
 /// The solver's passes, tried in turn from the same initial chains until one leaves a
-/// clean state (the pairing is kept; a new pairing is the caller's business). The first is
+/// clean state or one that would pass verify (the pairing is kept; a new pairing is the caller's business). The first is
 /// the configured margin with pushes spread over ±[`PUSH_WIDTH`](chain::PUSH_WIDTH) s; the
 /// others are for what the first one stalled on: a contact the margin leaves no room for,
 /// pushes that fight each other within their window. Measured on 200 street inputs, one
@@ -124,19 +124,20 @@ const PASSES: [Pass; MAX_PASSES as usize] = [
 /// the rounds per input 158 / 199 (20: 209 / 249).
 const RESCUE_STALL_ROUNDS: u32 = 10;
 
-/// Solves the chains: runs at most `passes` of the solver's passes, each from the same
+/// Solves the chains: runs at most `passes` of the solver's passes (clamped to
+/// 1..=[`MAX_PASSES`]; `GenerationConfig::validate` refuses other values), each from the same
 /// initial chains, and stops at the first whose state is clean (the rounds' strict
 /// thresholds) or would pass `verify` (just inside its tolerances). When none does, the
-/// chains are left as the pass that came closest left them. Returns the number of passes
-/// run.
-pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32, passes: u32) -> u32 {
+/// chains are left as the pass that came closest left them (the earlier one on a tie).
+pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations: u32, passes: u32) {
     let h = env.grid.step();
     for ch in chains.iter_mut() {
         ch.prepare(h);
     }
-    let start: Vec<Vec<Vec2>> = chains.iter().map(|c| c.x.clone()).collect();
-    let mut closest: Option<(f64, Vec<Vec<Vec2>>)> = None;
     let count = passes.clamp(1, MAX_PASSES) as usize;
+    // The initial chains every later pass starts from (none needed for one pass).
+    let start: Vec<Vec<Vec2>> = if count > 1 { chains.iter().map(|c| c.x.clone()).collect() } else { Vec::new() };
+    let mut closest: Option<(f64, Vec<Vec<Vec2>>)> = None;
     for (p, pass) in PASSES.iter().take(count).enumerate() {
         if p > 0 {
             for (ch, x) in chains.iter_mut().zip(&start) {
@@ -145,28 +146,32 @@ pub(crate) fn solve(chains: &mut [Chain], env: &Environment<'_>, max_iterations:
         }
         let solver = Solver::new(chains, env, *pass);
         if run_pass(chains, &solver, max_iterations) {
-            return p as u32 + 1;
+            return;
         }
         let left = solver.residual(chains, solver.loose, false);
         if left == 0.0 {
-            return p as u32 + 1;
+            return;
         }
-        if closest.as_ref().is_none_or(|(c, _)| left < *c) {
+        let closer = closest.as_ref().is_none_or(|(c, _)| left < *c);
+        if p + 1 == count {
+            // The last pass: keep its state if it came closest, else go back to the one that did.
+            if let Some((_, xs)) = closest.filter(|_| !closer) {
+                for (ch, x) in chains.iter_mut().zip(xs) {
+                    ch.x = x;
+                }
+            }
+            return;
+        }
+        if closer {
             closest = Some((left, chains.iter().map(|c| c.x.clone()).collect()));
         }
     }
-    if let Some((_, xs)) = closest {
-        for (ch, x) in chains.iter_mut().zip(xs) {
-            ch.x = x;
-        }
-    }
-    count as u32
 }
 
 /// One pass: at most `max_iterations` projection rounds; stops early (after at least three)
 /// when the state a round leaves breaks no hard limit ([`Solver::clean`], returns true), or
-/// when the violation left (integrated over time) has not fallen by 2 % in
-/// [`STALL_ROUNDS`] rounds.
+/// when the violation left (integrated over time) has not fallen by 2 % in the pass's stall
+/// rounds ([`STALL_ROUNDS`] for the first, [`RESCUE_STALL_ROUNDS`] for the later ones).
 fn run_pass(chains: &mut [Chain], solver: &Solver<'_, '_>, max_iterations: u32) -> bool {
     let h = solver.h;
     let mut starts = Vec::new();
@@ -197,7 +202,7 @@ fn run_pass(chains: &mut [Chain], solver: &Solver<'_, '_>, max_iterations: u32) 
                 ch.smooth_globally(weights[(*count as usize - 1).min(SMOOTHING_STEPS as usize)]);
             }
         }
-        // Contacts last; the state they leave is checked whole before the attempt ends.
+        // Contacts last; the state they leave is checked whole before the pass ends.
         solver.springs(chains);
         solver.walkers(chains, &mut round, &mut starts);
         solver.endogenous(chains, &mut round);
@@ -259,7 +264,8 @@ mod tests {
     fn solve_scene(h: f64, walks: &[(Vec2, Vec2)], obstacles: &[Outline]) -> (PhaseGrid, Vec<Chain>) {
         let grid = PhaseGrid::with_step(PERIOD, h);
         let polygon = ConvexPolygon::rectangle(10.0, 10.0);
-        let config = GenerationConfig { step: h, ..GenerationConfig::default() };
+        // The first pass alone: the scheme's own convergence, not a later pass's rescue.
+        let config = GenerationConfig { step: h, passes: 1, ..GenerationConfig::default() };
         let mut chains: Vec<Chain> = walks.iter().map(|&(a, b)| straight(a, b, &grid)).collect();
         let env = Environment::new(&polygon, obstacles, &[], Vec::new(), &grid, &config.limits, &config);
         solve(&mut chains, &env, config.max_iterations, config.passes);

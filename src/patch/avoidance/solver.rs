@@ -133,7 +133,7 @@ pub(super) struct Solver<'e, 'a> {
     /// Walker–walker distance the projection aims for (contact plus margin).
     ww_target: f32,
     /// What counts as a violation now: [`Solver::strict`] in the rounds and their check,
-    /// [`Solver::loose`] when a stalled attempt is judged.
+    /// [`Solver::loose`] when a pass that ended unclean is judged.
     hard: std::cell::Cell<Hard>,
     pub(super) strict: Hard,
     pub(super) loose: Hard,
@@ -290,8 +290,9 @@ impl<'e, 'a> Solver<'e, 'a> {
         }
     }
 
-    /// Static obstacles: circles exactly along each segment, polygons at particles and
-    /// segment midpoints.
+    /// Static obstacles: circles exactly along each segment; polygons pushed from points at
+    /// most [`POLYGON_SPACING`] apart (at least the ends and the middle) and judged exactly
+    /// when nothing is pushed.
     pub(super) fn statics(&self, ch: &mut Chain, round: &mut Round) {
         let env = self.env;
         for k in 0..ch.x.len() - 1 {
@@ -314,6 +315,14 @@ impl<'e, 'a> Solver<'e, 'a> {
                         if pen > 0.0 {
                             self.note_contact(round, pen);
                             self.push_off(ch, k, u, n, pen);
+                        }
+                    }
+                    Outline::Polygon(_) if self.dry.get() => {
+                        // Judging a state: exactly, as verify does.
+                        let d = shape.segment_distance(ch.x[k].as_dvec2(), ch.x[k + 1].as_dvec2()) as f32;
+                        let target = self.r + self.margin;
+                        if d < target {
+                            self.note_contact(round, target - d);
                         }
                     }
                     Outline::Polygon(_) => {
@@ -433,9 +442,11 @@ impl<'e, 'a> Solver<'e, 'a> {
         self.residual(chains, self.strict, true) == 0.0
     }
 
-    /// The violation the chains as they stand leave against `hard`, integrated over time
-    /// (the units of [`Round::excess`]), nothing moved; with `first_only`, any positive
-    /// value as soon as one is found.
+    /// The violation the chains as they stand leave against `hard`, integrated over time,
+    /// nothing moved: contacts and turns in the units of [`Round::excess`], speeds as the
+    /// relative overshoot of each segment (a NaN counts as 1). With `first_only`, any
+    /// positive value as soon as one is found. Polygon obstacles are measured exactly here
+    /// (the pushes sample them), so that a state judged inside verify's tolerances is.
     pub(super) fn residual(&self, chains: &mut [Chain], hard: Hard, first_only: bool) -> f64 {
         let mut excess = 0.0;
         let a_unit = 0.1 * self.env.limits.a_max * (self.h * self.h) as f32;
@@ -443,9 +454,9 @@ impl<'e, 'a> Solver<'e, 'a> {
             let (first, last) = ch.movable_range();
             for i in first..last {
                 let l = ch.x[i].distance(ch.x[i + 1]);
-                let over = (hard.v_min - l).max(l - hard.v_max);
-                if over > 0.0 {
-                    excess += f64::from(over / hard.v_min.max(1e-9)) * self.h;
+                if !(hard.v_min..=hard.v_max).contains(&l) {
+                    let over = (hard.v_min - l).max(l - hard.v_max) / hard.v_min.max(1e-9);
+                    excess += if over.is_finite() { f64::from(over) } else { 1.0 } * self.h;
                     if first_only {
                         return excess;
                     }
@@ -456,8 +467,9 @@ impl<'e, 'a> Solver<'e, 'a> {
                     continue;
                 }
                 let len = (ch.x[k - 1] - ch.x[k] * 2.0 + ch.x[k + 1]).length();
-                if len > hard.a {
-                    excess += f64::from((len - hard.a) / a_unit) * self.h;
+                if len > hard.a || len.is_nan() {
+                    let over = (len - hard.a) / a_unit;
+                    excess += if over.is_finite() { f64::from(over) } else { 1.0 } * self.h;
                     if first_only {
                         return excess;
                     }
