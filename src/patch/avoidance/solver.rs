@@ -152,6 +152,9 @@ pub(super) struct Solver<'e, 'a> {
     sweeps: u32,
     /// Set while [`Solver::clean`] checks the state: contacts are counted, not pushed.
     dry: std::cell::Cell<bool>,
+    /// Set while a check needs only to know whether there is a violation: the contact
+    /// passes stop at the first (most checks of a pass that goes on find one early).
+    first_only: std::cell::Cell<bool>,
     /// This pass's stall rule: rounds without a 2 % fall before it gives up.
     pub(super) stall_rounds: u32,
 }
@@ -180,6 +183,7 @@ impl<'e, 'a> Solver<'e, 'a> {
             sweeps: ((ACCELERATION_SWEEPS * (0.1 / h).max(1.0)).ceil() as u32).clamp(1, 100),
             omega: std::cell::Cell::new(OVER_RELAXATION),
             dry: std::cell::Cell::new(false),
+            first_only: std::cell::Cell::new(false),
             stall_rounds: pass.stall_rounds,
         }
     }
@@ -192,6 +196,11 @@ impl<'e, 'a> Solver<'e, 'a> {
             round.contacts += 1;
             round.excess += f64::from(over / 0.01) * self.h;
         }
+    }
+
+    /// Whether a check that needs only one violation has found it (never while pushing).
+    fn found_one(&self, round: &Round) -> bool {
+        self.first_only.get() && round.contacts > 0
     }
 
     /// Springs: smooth each chain's displacement from its initial layout.
@@ -226,6 +235,9 @@ impl<'e, 'a> Solver<'e, 'a> {
     pub(super) fn walkers(&self, chains: &mut [Chain], round: &mut Round, starts: &mut Vec<Vec2>) {
         let reach = (self.ww_target + 2.0 * self.v_hi + 0.1).powi(2);
         for bucket in &self.buckets {
+            if self.found_one(round) {
+                return;
+            }
             // Segment starts gathered once per bucket for the quick reject (kept up to date
             // below when a push moves them).
             starts.clear();
@@ -267,6 +279,9 @@ impl<'e, 'a> Solver<'e, 'a> {
     /// Endogenous objects: moving, and never moved.
     pub(super) fn endogenous(&self, chains: &mut [Chain], round: &mut Round) {
         for (ph, bucket) in self.buckets.iter().enumerate() {
+            if self.found_one(round) {
+                return;
+            }
             for &(c, k) in bucket {
                 let (c, k) = (c as usize, k as usize);
                 if chains[c].w(k) + chains[c].w(k + 1) == 0.0 {
@@ -300,12 +315,12 @@ impl<'e, 'a> Solver<'e, 'a> {
                 continue;
             }
             let seg2 = ch.x[k].distance_squared(ch.x[k + 1]);
+            let seg = seg2.sqrt();
             for (shape, (bc, br)) in env.obstacles.iter().zip(&env.obstacle_bounds) {
                 // Quick reject: the segment is far from the obstacle's bounding circle
                 // (compared squared: |start − centre| > reach + length).
                 let reach = br + self.r + self.margin;
-                let d2 = ch.x[k].distance_squared(*bc);
-                if d2 > reach * reach && d2 > (reach + seg2.sqrt()).powi(2) {
+                if ch.x[k].distance_squared(*bc) > (reach + seg).powi(2) {
                     continue;
                 }
                 match shape {
@@ -328,7 +343,7 @@ impl<'e, 'a> Solver<'e, 'a> {
                     Outline::Polygon(_) => {
                         // Every 10 cm at most (at least the ends and the middle): at coarse
                         // steps three samples left a corner's overlap between them.
-                        let parts = ((seg2.sqrt() / POLYGON_SPACING).ceil() as usize).max(2);
+                        let parts = ((seg / POLYGON_SPACING).ceil() as usize).max(2);
                         for j in 0..=parts {
                             self.polygon_push(ch, k, j as f32 / parts as f32, shape, *bc, round);
                         }
@@ -376,6 +391,9 @@ impl<'e, 'a> Solver<'e, 'a> {
         let target = self.ww_target;
         let reach = (target + 2.0 * self.v_hi + 0.1).powi(2);
         for (bucket, here) in self.buckets.iter().zip(&self.ghost_buckets) {
+            if self.found_one(round) {
+                return;
+            }
             for gs in here {
                 for &(c, k) in bucket {
                     let (c, k) = (c as usize, k as usize);
@@ -478,15 +496,20 @@ impl<'e, 'a> Solver<'e, 'a> {
         }
         let mut round = Round::new(chains.len());
         self.dry.set(true);
+        self.first_only.set(first_only);
         self.hard.set(hard);
         self.walkers(chains, &mut round, &mut Vec::new());
         self.endogenous(chains, &mut round);
         self.ghosts(chains, &mut round);
         for ch in chains.iter_mut() {
+            if self.found_one(&round) {
+                break;
+            }
             self.statics(ch, &mut round);
             self.inside(ch, &mut round);
         }
         self.hard.set(self.strict);
+        self.first_only.set(false);
         self.dry.set(false);
         excess + round.excess
     }
