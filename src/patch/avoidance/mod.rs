@@ -102,8 +102,8 @@ fn smoothing_weight(time: f64, h: f64) -> f32 {
 }
 
 /// The solver's passes, tried in turn from the same initial chains until one leaves a
-/// clean state or one that would pass verify (the pairing is kept; a new pairing is the caller's business). The first is
-/// the configured margin with pushes spread over ±[`PUSH_WIDTH`](chain::PUSH_WIDTH) s; the
+/// clean state or one that would pass verify (the pairing is kept; a new pairing is the
+/// caller's business). The first is the configured margin with pushes spread over ±[`PUSH_WIDTH`](chain::PUSH_WIDTH) s; the
 /// others are for what the first one stalled on: a contact the margin leaves no room for,
 /// pushes that fight each other within their window. Measured on 200 street inputs, one
 /// attempt, valid after the first pass alone / after all five, at h = 0.4, 0.2, 0.1, 0.05,
